@@ -1,0 +1,14 @@
+# The artrack executable: CLI, config and input files, (later) the pipeline and its threads.
+# Error policy of app/: report the file and the field, exit 2 on bad input, 1 on failure while
+# running (DESIGN.md).
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
+
+add_library(artrack_app STATIC solve_command.cpp)
+target_include_directories(artrack_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(artrack_app PUBLIC artrack::core nlohmann_json::nlohmann_json
+                      PRIVATE artrack_warnings)
+
+add_executable(artrack main.cpp)
+target_link_libraries(artrack PRIVATE artrack_app CLI11::CLI11 artrack_warnings)
+target_compile_definitions(artrack PRIVATE ARTRACK_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,229 @@
+#include "solve_command.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/metrics.hpp"
+#include "artrack/core/solve.hpp"
+
+namespace artrack::app {
+
+namespace {
+
+using nlohmann::json;
+
+// An input error with the JSON path of the field at fault.
+struct FieldError {
+  std::string field;
+  std::string reason;
+};
+
+double number_at(const json& node, const std::string& field) {
+  if (!node.is_number()) throw FieldError{field, node.is_null() ? "is null" : "must be a number"};
+  const double value = node.get<double>();
+  if (!std::isfinite(value)) throw FieldError{field, "must be finite"};
+  return value;
+}
+
+Camera parse_camera(const json& root) {
+  if (!root.contains("camera")) throw FieldError{"camera", "is missing"};
+  const json& node = root.at("camera");
+  if (!node.is_object()) throw FieldError{"camera", "must be an object"};
+  static const std::set<std::string> known{"fx", "fy", "cx", "cy", "dist"};
+  for (const auto& [key, value] : node.items())
+    if (!known.count(key)) throw FieldError{"camera." + key, "is not a known camera field"};
+  Camera camera;
+  for (const char* key : {"fx", "fy"})
+    if (!node.contains(key)) throw FieldError{std::string("camera.") + key, "is missing"};
+  camera.fx = number_at(node.at("fx"), "camera.fx");
+  camera.fy = number_at(node.at("fy"), "camera.fy");
+  camera.cx = node.contains("cx") ? number_at(node.at("cx"), "camera.cx") : 0.0;
+  camera.cy = node.contains("cy") ? number_at(node.at("cy"), "camera.cy") : 0.0;
+  if (camera.fx <= 0) throw FieldError{"camera.fx", "must be > 0"};
+  if (camera.fy <= 0) throw FieldError{"camera.fy", "must be > 0"};
+  if (node.contains("dist")) {
+    const json& dist = node.at("dist");
+    if (!dist.is_array() || dist.size() > 5)
+      throw FieldError{"camera.dist", "must be an array of at most 5 numbers (k1 k2 p1 p2 k3)"};
+    for (size_t i = 0; i < dist.size(); ++i)
+      camera.dist[i] = number_at(dist[i], "camera.dist[" + std::to_string(i) + "]");
+  }
+  return camera;
+}
+
+SolveOptions parse_options(const json& root) {
+  SolveOptions options;
+  if (!root.contains("options")) return options;
+  const json& node = root.at("options");
+  if (!node.is_object()) throw FieldError{"options", "must be an object"};
+  for (const auto& [key, value] : node.items()) {
+    const std::string field = "options." + key;
+    if (key == "max_iterations") {
+      const double v = number_at(value, field);
+      if (v < 1 || v > 100000 || v != std::floor(v))
+        throw FieldError{field, "must be an integer in 1..100000"};
+      options.posit.max_iterations = options.oi.max_iterations = static_cast<int>(v);
+    } else if (key == "posit_stop") {
+      if (value == "epsilon")
+        options.posit.stop = PositStop::epsilon;
+      else if (value == "quantized")
+        options.posit.stop = PositStop::quantized;
+      else
+        throw FieldError{field, "must be \"epsilon\" or \"quantized\""};
+    } else if (key == "posit_epsilon") {
+      options.posit.epsilon_threshold = number_at(value, field);
+      if (options.posit.epsilon_threshold < 0) throw FieldError{field, "must be >= 0"};
+    } else if (key == "oi_weighting") {
+      if (value == "depth")
+        options.oi.weighting = OiWeighting::depth;
+      else if (value == "none")
+        options.oi.weighting = OiWeighting::none;
+      else
+        throw FieldError{field, "must be \"depth\" or \"none\""};
+    } else if (key == "oi_tolerance") {
+      options.oi.relative_tolerance = number_at(value, field);
+      if (options.oi.relative_tolerance < 0) throw FieldError{field, "must be >= 0"};
+    } else if (key == "npl_max_linear_points") {
+      const double v = number_at(value, field);
+      if (v < 4 || v > 64 || v != std::floor(v)) throw FieldError{field, "must be in 4..64"};
+      options.npl.max_linear_points = static_cast<int>(v);
+    } else {
+      throw FieldError{field, "is not a known option"};
+    }
+  }
+  return options;
+}
+
+template <int N>
+std::vector<Eigen::Matrix<double, N, 1>> parse_points(const json& problem, const char* key,
+                                                      const std::string& prefix) {
+  const std::string field = prefix + "." + key;
+  if (!problem.contains(key)) throw FieldError{field, "is missing"};
+  const json& list = problem.at(key);
+  if (!list.is_array()) throw FieldError{field, "must be an array of points"};
+  std::vector<Eigen::Matrix<double, N, 1>> points;
+  points.reserve(list.size());
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string pfield = field + "[" + std::to_string(i) + "]";
+    const json& p = list[i];
+    if (!p.is_array() || p.size() != N)
+      throw FieldError{pfield, "must be an array of " + std::to_string(N) + " numbers"};
+    Eigen::Matrix<double, N, 1> point;
+    for (int k = 0; k < N; ++k) point(k) = number_at(p[k], pfield + "[" + std::to_string(k) + "]");
+    points.push_back(point);
+  }
+  return points;
+}
+
+json pose_json(const Pose& pose) {
+  json r = json::array();
+  for (int i = 0; i < 3; ++i)
+    r.push_back({pose.rotation(i, 0), pose.rotation(i, 1), pose.rotation(i, 2)});
+  const Vec3 rvec = rodrigues_from_rotation(pose.rotation);
+  return {{"R", r},
+          {"rvec", {rvec.x(), rvec.y(), rvec.z()}},
+          {"t", {pose.translation.x(), pose.translation.y(), pose.translation.z()}}};
+}
+
+json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json solve_one(const json& problem, size_t index, Method method, const Camera& camera,
+               const SolveOptions& options) {
+  const std::string prefix = "problems[" + std::to_string(index) + "]";
+  json out;
+  try {
+    if (!problem.is_object()) throw FieldError{prefix, "must be an object"};
+    if (problem.contains("match") && !problem.at("match").is_boolean())
+      throw FieldError{prefix + ".match", "must be true or false"};
+    if (problem.value("match", false))
+      throw FieldError{prefix + ".match",
+                       "unlabeled points (correspondence search) are not supported yet"};
+    if (problem.contains("object_lines") || problem.contains("image_lines"))
+      throw FieldError{prefix, "line problems (nll) are not supported yet"};
+    const auto object = parse_points<3>(problem, "object_points", prefix);
+    const auto image_px = parse_points<2>(problem, "image_points", prefix);
+    if (object.size() != image_px.size())
+      throw FieldError{prefix, "object_points has " + std::to_string(object.size()) +
+                                   " points but image_points has " +
+                                   std::to_string(image_px.size())};
+    std::vector<Vec2> image(image_px.size());
+    for (size_t i = 0; i < image.size(); ++i) image[i] = camera.normalized_from_pixel(image_px[i]);
+
+    const auto start = std::chrono::steady_clock::now();
+    const SolveResult solved = solve(method, object, image, options);
+    const auto stop = std::chrono::steady_clock::now();
+
+    const PoseResult& best = solved.best;
+    out["status"] = std::string(to_string(best.status));
+    if (!best.ok()) out["error"] = std::string(prefix) + ": " + best.message;
+    out["method"] = std::string(to_string(solved.method_used));
+    if (best.cam_from_object.is_finite() && best.status != Status::invalid_input &&
+        best.status != Status::too_few && best.status != Status::degenerate) {
+      out.update(pose_json(best.cam_from_object));
+      out["reprojection_rms_px"] =
+          number_or_null(reprojection_rms_px(camera, best.cam_from_object, object, image_px));
+    }
+    out["iterations"] = best.iterations;
+    out["solve_us"] = std::chrono::duration<double, std::micro>(stop - start).count();
+    if (std::isfinite(best.deformation)) out["deformation"] = best.deformation;
+    if (best.points_used > 0) out["points_used"] = best.points_used;
+    if (best.ok() && best.message[0] != '\0') out["note"] = best.message;
+    if (solved.alternative) {
+      json alt = pose_json(solved.alternative->cam_from_object);
+      alt["reprojection_rms_px"] = number_or_null(
+          reprojection_rms_px(camera, solved.alternative->cam_from_object, object, image_px));
+      out["alternative"] = alt;
+    }
+  } catch (const FieldError& e) {
+    out = json{{"status", std::string(to_string(Status::invalid_input))},
+               {"error", e.field + ": " + e.reason}};
+  }
+  return out;
+}
+
+}  // namespace
+
+int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
+              std::ostream& err) {
+  json root;
+  try {
+    root = json::parse(json_text);
+  } catch (const json::parse_error& e) {
+    err << source_name << ": not valid JSON: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  try {
+    if (!root.is_object()) throw FieldError{"(top level)", "must be an object"};
+    const Camera camera = parse_camera(root);
+    Method method = Method::automatic;
+    if (root.contains("method")) {
+      const json& m = root.at("method");
+      const auto parsed = m.is_string() ? method_from_string(m.get<std::string>()) : std::nullopt;
+      if (!parsed)
+        throw FieldError{"method",
+                         "must be one of posit, posit+oi, npl, npl+oi, oi, planar, planar+oi, "
+                         "auto (nll and nll+oi are not supported yet)"};
+      method = *parsed;
+    }
+    const SolveOptions options = parse_options(root);
+    if (!root.contains("problems")) throw FieldError{"problems", "is missing"};
+    const json& problems = root.at("problems");
+    if (!problems.is_array()) throw FieldError{"problems", "must be an array"};
+    json results = json::array();
+    for (size_t i = 0; i < problems.size(); ++i)
+      results.push_back(solve_one(problems[i], i, method, camera, options));
+    out << json{{"results", results}}.dump(1) << "\n";
+    return kExitOk;
+  } catch (const FieldError& e) {
+    err << source_name << ": " << e.field << ": " << e.reason << "\n";
+    return kExitBadInput;
+  }
+}
+
+}  // namespace artrack::app

@@ -1,0 +1,21 @@
+// `artrack solve`: batches of pose problems in JSON (the contract in DESIGN.md).
+#pragma once
+
+#include <iosfwd>
+#include <string>
+
+namespace artrack::app {
+
+// Exit codes shared by every command (DESIGN.md).
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitBadInput = 2;
+
+// Reads the JSON text, solves every problem, writes the results JSON to `out`. `source_name`
+// names the input in error messages ("-" for stdin). Errors that make the whole input
+// unusable go to `err` as "source: field: reason" and return kExitBadInput; a bad problem only
+// gets a non-ok status in its own result.
+int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
+              std::ostream& err);
+
+}  // namespace artrack::app

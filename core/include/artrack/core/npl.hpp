@@ -1,0 +1,33 @@
+// NPL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003), paper 000
+// in ../shared/papers, sec. 2.1-2.2 and 3.2.
+//
+// Unknowns: the depth scalings t_i with camera point t_i p_i, p_i = (x_i, y_i, 1). The rigidity
+// constraints b_ij = t_i^2 p_ii + t_j^2 p_jj - 2 t_i t_j p_ij (eq. 7, p_ij = p_i . p_j) are
+// linearized with t_ij = t_i t_j (eq. 2) into M x = 0 (eq. 8). Ker(M) has dimension n + 1 and
+// its explicit basis (sec. 3.2) replaces the first SVD: with rho = 1,
+//   t_ii = lambda_i / p_ii,  t_jk = (lambda_j + lambda_k - b_jk) / (2 p_jk).
+// The relations t_ii t_jk = t_ij t_ik (the n^2 (n-1) / 2 constraints of sec. 2.2) are linear in
+// lambda_ab = lambda_a lambda_b (eq. 5); their null vector (the second SVD) gives the lambda,
+// hence the depths, and absolute orientation gives the pose. Works for coplanar points (Point
+// Experiment 3).
+//
+// The second system has O(n^3) rows and O(n^2) columns, so its cost grows steeply with n: above
+// `max_linear_points` a well-spread subset is used for the linear step (farthest-point
+// sampling in the object), and the result says so (points_used < n, message).
+#pragma once
+
+#include <span>
+
+#include "artrack/core/pose_result.hpp"
+
+namespace artrack {
+
+struct NplOptions {
+  int max_linear_points = 8;
+  bool is_valid() const;
+};
+
+PoseResult npl(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+               const NplOptions& options = {});
+
+}  // namespace artrack

@@ -1,0 +1,60 @@
+// Orthogonal Iteration: Lu, Hager & Mjolsness, "Fast and Globally Convergent Pose Estimation
+// from Video Images" (PAMI 2000), paper 001 in ../shared/papers.
+//
+// Minimizes the object-space collinearity error E(R, t) = sum |(I - V_i)(R p_i + t)|^2
+// (eq. 19) with V_i = v_i v_i^T / v_i^T v_i (eq. 18): each iteration solves the absolute
+// orientation problem (25)-(26) between p_i and V_i q_i^(k), then t = t(R) from (20).
+// Globally convergent: E never increases (eq. 32).
+//
+// Depth weighting (sec. 3.5, eq. 46): the object-space error of a point grows with its depth,
+// so the unweighted objective leans towards far points. Weights 1 / d_i^2, re-estimated from
+// the current depths at every iteration, turn the object-space error into (approximately) the
+// image-space error, i.e. the maximum-likelihood objective under isotropic pixel noise.
+//
+// Preconditions: >= 3 non-collinear points (>= 4 for a unique pose), normalized image points.
+#pragma once
+
+#include <span>
+
+#include "artrack/core/pose_result.hpp"
+
+namespace artrack {
+
+enum class OiWeighting {
+  none,   // eq. 19: the globally convergent object-space objective
+  depth,  // eq. 46: weights 1/d_i^2 re-estimated as the depths change
+};
+
+struct OiOptions {
+  int max_iterations = 100;
+  // Stop when the objective changes by less than this fraction between iterations ... Measured
+  // (BENCHMARKS.md): tighter values add iterations (planar targets converge slowly) without
+  // changing the mean pose error in the fourth significant digit.
+  double relative_tolerance = 1e-4;
+  // ... or falls below this absolute value (noise-free data converge towards E = 0). The
+  // weighted objective is in squared normalized image units, the unweighted one in squared
+  // object units: both are far above this for any real measurement.
+  double absolute_tolerance = 1e-24;
+  OiWeighting weighting = OiWeighting::depth;
+  // Record E after every iteration (unweighted objective, eq. 19) into `history`, for tests.
+  double* history = nullptr;
+  int history_capacity = 0;
+  bool is_valid() const;
+};
+
+// OI from its own weak-perspective start (sec. 3.4).
+PoseResult oi(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+              const OiOptions& options = {});
+// OI from a given pose (POSIT, NPL, planar, the previous frame).
+PoseResult oi_refine(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                     const Pose& initial_cam_from_object, const OiOptions& options = {});
+
+// The optimal translation for a rotation, t(R) of eq. 20 (unweighted).
+Vec3 oi_translation(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                    const Mat3& cam_from_object_rotation);
+
+// The weak-perspective initial rotation of sec. 3.4 with t from eq. 41.
+Pose oi_weak_perspective_start(std::span<const Vec3> object,
+                               std::span<const Vec2> image_normalized);
+
+}  // namespace artrack

@@ -1,0 +1,49 @@
+// Planar pose with both minima of the two-fold ambiguity, for coplanar points (a tag's corners,
+// a chessboard).
+//
+// Method: the homography between the object plane and the normalized image, and the two
+// rotations that agree with its Jacobian at the target's centre (Collins & Bartoli's
+// infinitesimal plane-based pose, IPPE, PAMI 2014): the local perspective ambiguity there is
+// exactly the two-fold planar ambiguity. The translation of each rotation is then the linear
+// least-squares solution of the projection equations. Both solutions are returned best first by
+// image residual, so that a tracker can choose by continuity.
+//
+// Why not coplanar POSIT (Oberkampf, DeMenthon & Davis 1996), the extension paper 002 points
+// to in sec. 8 and 18: implemented and measured here first, its two branches both settled in
+// the wrong minimum in 14 of 1000 noise-free views of a tag (near fronto-parallel, off-axis),
+// even when solved in a camera turned towards the target and restarted from the mirrored pose;
+// the homography's Jacobian gives both minima in closed form and never lost the true one in the
+// same trials (tests/core/planar_test.cpp).
+//
+// Preconditions: >= 4 coplanar points, not all collinear, no three... only non-degenerate
+// homographies (at least 4 points in general position in the plane).
+#pragma once
+
+#include <array>
+#include <span>
+
+#include "artrack/core/oi.hpp"
+#include "artrack/core/pose_result.hpp"
+
+namespace artrack {
+
+struct PlanarOptions {
+  // Refine each solution with OI (paper 001) inside the minimum it belongs to.
+  bool refine_with_oi = false;
+  OiOptions oi;
+  bool is_valid() const { return oi.is_valid(); }
+};
+
+struct PlanarResult {
+  Status status = Status::invalid_input;
+  const char* message = "";
+  std::array<PoseResult, 2> solutions;  // best first; solutions[1] may be non-ok
+  int count = 0;                        // number of ok solutions (0, 1 or 2)
+
+  const PoseResult& best() const { return solutions[0]; }
+};
+
+PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                         const PlanarOptions& options = {});
+
+}  // namespace artrack

@@ -1,0 +1,52 @@
+// The one result shape shared by every point solver (STYLE.md 2-3), and the input checks they
+// share.
+#pragma once
+
+#include <span>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/core/types.hpp"
+
+namespace artrack {
+
+struct PoseResult {
+  Status status = Status::invalid_input;
+  Pose cam_from_object;
+  int iterations = 0;           // iterations of the method (0 for closed-form steps)
+  double objective = kNaN;      // the method's own objective at exit (OI: eq. 19 / eq. 46)
+  double residual_rms = kNaN;   // image-space RMS, normalized units (multiply by f for pixels)
+  double deformation = kNaN;    // POS deformation G / s^2 (paper 002 sec. 12), dimensionless
+  int points_used = 0;          // points the linear step used (NPL subsets for large n)
+  const char* message = "";     // why a status is not ok, or a note on an ok result
+
+  bool ok() const { return status == Status::ok; }
+};
+
+// Shape of an object point set, from the singular values of its centred coordinates.
+enum class PointGeometry { general, coplanar, collinear, coincident };
+
+struct GeometryInfo {
+  PointGeometry geometry = PointGeometry::coincident;
+  Vec3 centroid = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();  // plane normal (smallest singular vector), meaningful if coplanar
+  double planarity = 0.0;       // sigma_min / sigma_max of the centred points
+};
+
+// Relative singular-value thresholds below which points count as coplanar / collinear. The
+// threshold is relative to the spread of the points so it does not depend on units.
+inline constexpr double kCoplanarTolerance = 1e-6;
+inline constexpr double kCollinearTolerance = 1e-6;
+
+GeometryInfo classify_points(std::span<const Vec3> object);
+
+// Common validation: sizes match, n >= min_points, all coordinates finite, object points neither
+// coincident nor collinear. Returns ok or the failing status with a message.
+Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2> image,
+                             int min_points, const char** message);
+
+// Fills residual_rms and turns an ok result whose pose puts a point at z <= 0 into
+// not_converged (a solver that "lands wrong" must say so).
+void finish_result(PoseResult& result, std::span<const Vec3> object,
+                   std::span<const Vec2> image_normalized);
+
+}  // namespace artrack

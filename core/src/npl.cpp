@@ -1,0 +1,211 @@
+#include "artrack/core/npl.hpp"
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "artrack/core/absolute_orientation.hpp"
+
+namespace artrack {
+
+bool NplOptions::is_valid() const { return max_linear_points >= 4; }
+
+namespace {
+
+// Farthest-point sampling: a well-spread subset of `count` points for the linear step.
+std::vector<int> spread_subset(std::span<const Vec3> object, int count) {
+  const int n = static_cast<int>(object.size());
+  Vec3 centroid = Vec3::Zero();
+  for (const Vec3& p : object) centroid += p;
+  centroid /= n;
+  std::vector<double> dist(n);
+  int first = 0;
+  for (int i = 0; i < n; ++i) {
+    dist[i] = (object[i] - centroid).squaredNorm();
+    if (dist[i] > dist[first]) first = i;
+  }
+  std::vector<int> chosen{first};
+  for (int i = 0; i < n; ++i) dist[i] = (object[i] - object[first]).squaredNorm();
+  while (static_cast<int>(chosen.size()) < count) {
+    const int next = static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin());
+    chosen.push_back(next);
+    for (int i = 0; i < n; ++i) dist[i] = std::min(dist[i], (object[i] - object[next]).squaredNorm());
+  }
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+// A linearized product t_xy as a linear form in Lambda = (lambda_0 = rho, lambda_1..lambda_n):
+// at most three non-zero coefficients (sec. 3.2's explicit kernel basis).
+struct LinearForm {
+  int index[3];
+  double coeff[3];
+  int size = 0;
+};
+
+}  // namespace
+
+PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all,
+               const NplOptions& options) {
+  PoseResult result;
+  result.status = check_correspondences(object_all, image_all, 4, &result.message);
+  if (!result.ok()) return result;
+  if (!options.is_valid()) {
+    result.status = Status::invalid_input;
+    result.message = "invalid NPL options";
+    return result;
+  }
+  // Linear step on all points, or on a well-spread subset when n is large.
+  std::vector<Vec3> object_sub;
+  std::vector<Vec2> image_sub;
+  std::span<const Vec3> object = object_all;
+  std::span<const Vec2> image = image_all;
+  const int n_all = static_cast<int>(object_all.size());
+  if (n_all > options.max_linear_points) {
+    for (int i : spread_subset(object_all, options.max_linear_points)) {
+      object_sub.push_back(object_all[i]);
+      image_sub.push_back(image_all[i]);
+    }
+    object = object_sub;
+    image = image_sub;
+    result.message = "linear step used a well-spread subset of the points (see points_used)";
+  }
+  const int n = static_cast<int>(object.size());
+
+  // Conditioning: scale the object so that the depths are about 1 (weak-perspective estimate:
+  // depth ~ object spread / image spread). The linear systems are then balanced.
+  Vec3 obj_mean = Vec3::Zero();
+  Vec2 img_mean = Vec2::Zero();
+  for (int i = 0; i < n; ++i) {
+    obj_mean += object[i];
+    img_mean += image[i];
+  }
+  obj_mean /= n;
+  img_mean /= n;
+  double obj_spread = 0, img_spread = 0;
+  for (int i = 0; i < n; ++i) {
+    obj_spread += (object[i] - obj_mean).squaredNorm();
+    img_spread += (image[i] - img_mean).squaredNorm();
+  }
+  const double scale = std::sqrt(img_spread / obj_spread);  // object units -> ~depth 1
+  if (!(scale > 0) || !std::isfinite(scale)) {
+    result.status = Status::degenerate;
+    result.message = "all image points coincide";
+    return result;
+  }
+
+  // p_ij = p_i . p_j with p_i = (x_i, y_i, 1); b_ij = |w_i - w_j|^2 (eq. 7).
+  std::vector<Vec3> p(n);
+  for (int i = 0; i < n; ++i) p[i] = Vec3(image[i].x(), image[i].y(), 1.0);
+  auto b = [&](int i, int j) { return (object[i] - object[j]).squaredNorm() * scale * scale; };
+
+  // Linear forms of t_xy in Lambda (kernel of eq. 8, sec. 3.2):
+  //   t_ii = lambda_i / p_ii,  t_jk = (lambda_j + lambda_k - b_jk rho) / (2 p_jk).
+  auto t_form = [&](int x, int y) {
+    LinearForm f;
+    if (x == y) {
+      f.index[0] = x + 1;
+      f.coeff[0] = 1.0 / p[x].squaredNorm();
+      f.size = 1;
+    } else {
+      const double inv = 1.0 / (2.0 * p[x].dot(p[y]));
+      f.index[0] = 0;
+      f.coeff[0] = -b(x, y) * inv;
+      f.index[1] = x + 1;
+      f.coeff[1] = inv;
+      f.index[2] = y + 1;
+      f.coeff[2] = inv;
+      f.size = 3;
+    }
+    return f;
+  };
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j)
+      if (!(std::abs(p[i].dot(p[j])) > 1e-12)) {
+        result.status = Status::degenerate;
+        result.message = "image rays are perpendicular";
+        return result;
+      }
+
+  // Unknowns lambda_ab = lambda_a lambda_b, a <= b in 0..n (eq. 5). With rho = 1, lambda_00 = 1
+  // is known and moves to the right-hand side (the inhomogeneous form sec. 3.2 points out), so
+  // the second SVD becomes a linear least-squares problem. It is solved by QR on K itself, not
+  // by the normal equations: K is ill-conditioned when the object is small against its
+  // distance, and K^T K would square that (measured: noise-free tags at 10x their size came out
+  // 1e-5 rad off through K^T K, 1e-11 through QR).
+  const int dim = n + 1;
+  std::vector<int> col_of(dim * dim);
+  int cols = 0;
+  for (int a = 0; a < dim; ++a)
+    for (int c = a; c < dim; ++c) col_of[a * dim + c] = col_of[c * dim + a] = cols++;
+  // The constraints t_ii t_jk = t_ij t_ik for j <= k, j, k != i (n^2 (n-1) / 2 of them, sec.
+  // 2.2); t_ii t_jj = t_ij^2 appears for i and for j, so it is taken once.
+  const int rows = n * ((n - 1) * (n - 2) / 2) + n * (n - 1) / 2;
+  Eigen::MatrixXd k_matrix = Eigen::MatrixXd::Zero(rows, cols);
+  int r = 0;
+  auto add_product = [&](const LinearForm& f, const LinearForm& g, double sign) {
+    for (int u = 0; u < f.size; ++u)
+      for (int v = 0; v < g.size; ++v)
+        k_matrix(r, col_of[f.index[u] * dim + g.index[v]]) += sign * f.coeff[u] * g.coeff[v];
+  };
+  for (int i = 0; i < n; ++i) {
+    const LinearForm tii = t_form(i, i);
+    for (int j = 0; j < n; ++j) {
+      if (j == i) continue;
+      for (int k = j; k < n; ++k) {
+        if (k == i) continue;
+        if (j == k && j < i) continue;  // duplicate of (j, i, i)
+        add_product(tii, t_form(j, k), 1.0);
+        add_product(t_form(i, j), t_form(i, k), -1.0);
+        ++r;
+      }
+    }
+  }
+  // Column 0 is lambda_00 = 1: K_z z = -k_0.
+  const Eigen::VectorXd z =
+      k_matrix.rightCols(cols - 1).householderQr().solve(-k_matrix.col(col_of[0]));
+  if (!z.allFinite()) {
+    result.status = Status::degenerate;
+    result.message = "NPL second linear system is singular (critical configuration)";
+    return result;
+  }
+  // Depths: t_ii = lambda_i / p_ii with lambda_i = lambda_0i (z index = column - 1). Noise can
+  // make a t_ii non-positive; lambda_ii = lambda_i^2 gives a second estimate, and a point with
+  // neither is left out of the absolute orientation.
+  std::vector<Vec3> cam, used_object;
+  cam.reserve(n);
+  used_object.reserve(n);
+  for (int a = 1; a <= n; ++a) {
+    const double pii = p[a - 1].squaredNorm();
+    double tii = z(col_of[a] - 1) / pii;
+    if (!(tii > 0)) {
+      const double laa = z(col_of[a * dim + a] - 1);
+      tii = laa > 0 ? std::sqrt(laa) / pii : 0.0;
+    }
+    if (!(tii > 0)) continue;
+    cam.push_back(p[a - 1] * (std::sqrt(tii) / scale));  // back to object units
+    used_object.push_back(object[a - 1]);
+  }
+  if (cam.size() < 3) {
+    result.status = Status::degenerate;
+    result.message = "NPL recovered fewer than 3 positive depths";
+    return result;
+  }
+  if (static_cast<int>(cam.size()) < n)
+    result.message = "some points got no positive depth and were left out (see points_used)";
+  const int used = static_cast<int>(cam.size());
+  const AbsoluteOrientationResult ao = absolute_orientation(used_object, cam);
+  if (ao.status != Status::ok) {
+    result.status = ao.status;
+    result.message = ao.message;
+    return result;
+  }
+  result.cam_from_object = ao.target_from_source;
+  result.status = Status::ok;
+  result.points_used = used;
+  finish_result(result, object_all, image_all);
+  return result;
+}
+
+}  // namespace artrack

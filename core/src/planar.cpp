@@ -1,0 +1,192 @@
+#include "artrack/core/planar.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "artrack/core/metrics.hpp"
+
+namespace artrack {
+
+namespace {
+
+// Points this far from a plane (relative to their spread) are still treated as coplanar:
+// measured boards are never exactly flat.
+constexpr double kPlanarAcceptTolerance = 1e-3;
+
+using Mat2 = Eigen::Matrix2d;
+using Mat32 = Eigen::Matrix<double, 3, 2>;
+
+// Homography with h22 = 1 mapping plane points (x, y) to normalized image points, by linear
+// least squares over 2n equations (exact for n = 4). Plane points are centred and scaled to
+// unit RMS by the caller, which keeps the 8x8 normal equations well conditioned.
+bool homography(std::span<const Vec2> plane, std::span<const Vec2> image, Mat3& h) {
+  Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
+  Eigen::Matrix<double, 8, 1> atb = Eigen::Matrix<double, 8, 1>::Zero();
+  for (size_t i = 0; i < plane.size(); ++i) {
+    const double x = plane[i].x(), y = plane[i].y(), u = image[i].x(), v = image[i].y();
+    Eigen::Matrix<double, 8, 1> r1, r2;
+    r1 << x, y, 1, 0, 0, 0, -u * x, -u * y;
+    r2 << 0, 0, 0, x, y, 1, -v * x, -v * y;
+    ata.selfadjointView<Eigen::Lower>().rankUpdate(r1);
+    ata.selfadjointView<Eigen::Lower>().rankUpdate(r2);
+    atb += r1 * u + r2 * v;
+  }
+  const Eigen::LDLT<Eigen::Matrix<double, 8, 8>> ldlt(ata.selfadjointView<Eigen::Lower>());
+  const Eigen::Matrix<double, 8, 1> sol = ldlt.solve(atb);
+  if (ldlt.info() != Eigen::Success || !sol.allFinite()) return false;
+  h << sol(0), sol(1), sol(2), sol(3), sol(4), sol(5), sol(6), sol(7), 1.0;
+  return std::abs(h.determinant()) > 1e-12;
+}
+
+// Translation for a known rotation: u_i (r3.P + tz) = r1.P + tx, v_i (r3.P + tz) = r2.P + ty,
+// linear least squares in t.
+Vec3 translation_for(const Mat3& r, std::span<const Vec2> plane, std::span<const Vec2> image) {
+  Mat3 ata = Mat3::Zero();
+  Vec3 atb = Vec3::Zero();
+  for (size_t i = 0; i < plane.size(); ++i) {
+    const Vec3 q = r.col(0) * plane[i].x() + r.col(1) * plane[i].y();  // R P with P.z = 0
+    const double u = image[i].x(), v = image[i].y();
+    const Vec3 a1(1, 0, -u), a2(0, 1, -v);
+    ata += a1 * a1.transpose() + a2 * a2.transpose();
+    atb += a1 * (u * q.z() - q.x()) + a2 * (v * q.z() - q.y());
+  }
+  return ata.ldlt().solve(atb);
+}
+
+}  // namespace
+
+PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                         const PlanarOptions& options) {
+  PlanarResult result;
+  result.status = check_correspondences(object, image_normalized, 4, &result.message);
+  if (result.status != Status::ok) return result;
+  if (!options.is_valid()) {
+    result.status = Status::invalid_input;
+    result.message = "invalid planar options";
+    return result;
+  }
+  const GeometryInfo info = classify_points(object);
+  if (info.planarity > kPlanarAcceptTolerance) {
+    result.status = Status::degenerate;
+    result.message = "object points are not coplanar: use posit or npl";
+    return result;
+  }
+  const int n = static_cast<int>(object.size());
+  // Plane frame: origin at the centroid, z along the normal, unit-RMS scale.
+  Mat3 plane_axes;  // rows: e1, e2, normal (object -> plane rotation)
+  {
+    Vec3 e1 = Vec3::Zero();
+    for (const Vec3& p : object) {
+      const Vec3 d = (p - info.centroid) - (p - info.centroid).dot(info.normal) * info.normal;
+      if (d.squaredNorm() > e1.squaredNorm()) e1 = d;
+    }
+    e1.normalize();
+    plane_axes.row(0) = e1.transpose();
+    plane_axes.row(1) = info.normal.cross(e1).transpose();
+    plane_axes.row(2) = info.normal.transpose();
+  }
+  std::array<Vec2, 64> plane_fixed;
+  std::vector<Vec2> plane_dynamic;
+  std::span<Vec2> plane;
+  if (n <= 64) {
+    plane = std::span<Vec2>(plane_fixed.data(), n);
+  } else {
+    plane_dynamic.resize(n);
+    plane = plane_dynamic;
+  }
+  double rms = 0;
+  for (int i = 0; i < n; ++i) {
+    plane[i] = (plane_axes * (object[i] - info.centroid)).head<2>();
+    rms += plane[i].squaredNorm();
+  }
+  rms = std::sqrt(rms / n);
+  for (Vec2& p : plane) p /= rms;
+
+  Mat3 h;
+  if (!homography(plane, image_normalized, h)) {
+    result.status = Status::degenerate;
+    result.message = "no homography: the points are (nearly) collinear in the plane or image";
+    return result;
+  }
+  // Image of the plane origin and the Jacobian of the homography there.
+  const Vec2 v(h(0, 2), h(1, 2));  // h22 = 1
+  Mat2 jac;
+  jac << h(0, 0) - h(2, 0) * v.x(), h(0, 1) - h(2, 1) * v.x(), h(1, 0) - h(2, 0) * v.y(),
+      h(1, 1) - h(2, 1) * v.y();
+  // Rv turns the optical axis onto the ray of v.
+  const Vec3 ray = Vec3(v.x(), v.y(), 1.0).normalized();
+  const Mat3 rv = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), ray).toRotationMatrix();
+  Eigen::Matrix<double, 2, 3> proj;
+  proj << 1, 0, -v.x(), 0, 1, -v.y();
+  const Mat2 b = proj * rv.leftCols<2>();
+  const Mat2 a = b.inverse() * jac;
+  // Largest singular value of A in closed form.
+  const Mat2 ata = a.transpose() * a;
+  const double tr = ata.trace(), det = ata.determinant();
+  const double gamma = std::sqrt(0.5 * (tr + std::sqrt(std::max(0.0, tr * tr - 4 * det))));
+  if (!(gamma > 0) || !std::isfinite(gamma)) {
+    result.status = Status::degenerate;
+    result.message = "degenerate homography Jacobian";
+    return result;
+  }
+  const Mat2 r22 = a / gamma;
+  // Complete [r22; b^T] to orthonormal columns: b0^2 = 1 - |c1|^2, b1^2 = 1 - |c2|^2,
+  // b0 b1 = -c1.c2; the sign of b is the two-fold ambiguity.
+  const double b0sq = std::max(0.0, 1 - r22.col(0).squaredNorm());
+  const double b1sq = std::max(0.0, 1 - r22.col(1).squaredNorm());
+  const double cross = -r22.col(0).dot(r22.col(1));
+  const double b0 = std::sqrt(b0sq);
+  const double b1 = (cross >= 0 ? 1.0 : -1.0) * std::sqrt(b1sq);
+  for (int s = 0; s < 2; ++s) {
+    const double sign = s == 0 ? 1.0 : -1.0;
+    Mat32 cols;
+    cols << r22(0, 0), r22(0, 1), r22(1, 0), r22(1, 1), sign * b0, sign * b1;
+    Mat3 local;
+    local.col(0) = cols.col(0);
+    local.col(1) = cols.col(1);
+    local.col(2) = cols.col(0).cross(cols.col(1));
+    // cam_from_plane rotation; re-orthonormalize (b from clamped square roots).
+    const Mat3 r = nearest_rotation(rv * local);
+    // Translation in unit-RMS plane units, then back to object units.
+    const Vec3 t_scaled = translation_for(r, plane, image_normalized);
+    const Pose cam_from_plane(r, t_scaled * rms);
+    const Pose plane_from_object(plane_axes, -plane_axes * info.centroid);
+    PoseResult& out = result.solutions[s];
+    out.cam_from_object = cam_from_plane * plane_from_object;
+    out.status = Status::ok;
+    out.points_used = n;
+  }
+  for (PoseResult& out : result.solutions) {
+    if (options.refine_with_oi && out.cam_from_object.is_finite()) {
+      const PoseResult refined =
+          oi_refine(object, image_normalized, out.cam_from_object, options.oi);
+      if (refined.cam_from_object.is_finite() &&
+          (refined.ok() || refined.status == Status::not_converged)) {
+        out.cam_from_object = refined.cam_from_object;
+        out.iterations = refined.iterations;
+        out.objective = refined.objective;
+      }
+    }
+    finish_result(out, object, image_normalized);
+  }
+  // Best first by image residual; non-ok solutions last.
+  auto rank = [](const PoseResult& r) {
+    return r.ok() ? r.residual_rms : std::numeric_limits<double>::infinity();
+  };
+  if (rank(result.solutions[1]) < rank(result.solutions[0]))
+    std::swap(result.solutions[0], result.solutions[1]);
+  result.count = static_cast<int>(result.solutions[0].ok()) +
+                 static_cast<int>(result.solutions[1].ok());
+  if (result.count == 0) {
+    result.status = Status::not_converged;
+    result.message = result.solutions[0].message;
+  } else {
+    result.status = Status::ok;
+  }
+  return result;
+}
+
+}  // namespace artrack

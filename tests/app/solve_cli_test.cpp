@@ -1,0 +1,166 @@
+// End-to-end tests of `artrack solve`: the real executable on real files and stdin.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out;
+};
+
+// Runs the executable with `input` on stdin; stderr is merged into `out` only if asked.
+RunResult run(const std::string& args, const std::string& input, bool merge_stderr = false) {
+  // One input file per test: ctest runs the tests of this file in parallel.
+  const std::string path = ::testing::TempDir() + "artrack_cli_" +
+                           ::testing::UnitTest::GetInstance()->current_test_info()->name() +
+                           ".json";
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << input;
+  }
+  const std::string cmd = std::string(ARTRACK_EXECUTABLE) + " " + args + " < " + path +
+                          (merge_stderr ? " 2>&1" : " 2>/dev/null");
+  RunResult result;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return result;
+  std::array<char, 4096> buffer{};
+  size_t n = 0;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+const char* kCube = R"("object_points": [[0,0,0],[10,0,0],[10,10,0],[0,10,0],[0,0,10],[10,0,10],[10,10,10],[0,10,10]])";
+const char* kCubeImage = R"("image_points": [[0,0],[80,-93],[245,-77],[185,32],[32,135],[99,35],[247,62],[195,179]])";
+
+TEST(SolveCli, SolvesTheBundledAppendixAExample) {
+  const RunResult r =
+      run(std::string("solve --input ") + ARTRACK_DATA_DIR + "/examples/appendix_a_cube.json", "");
+  ASSERT_EQ(r.exit_code, 0);
+  const auto json = nlohmann::json::parse(r.out);
+  const auto& result = json.at("results").at(0);
+  EXPECT_EQ(result.at("status"), "ok");
+  EXPECT_NEAR(result.at("t")[2].get<double>(), 40.02637, 1e-4);
+  EXPECT_NEAR(result.at("R")[0][0].get<double>(), 0.4901, 1e-3);
+  EXPECT_GT(result.at("solve_us").get<double>(), 0.0);
+  EXPECT_TRUE(result.contains("deformation"));
+  EXPECT_LT(result.at("reprojection_rms_px").get<double>(), 1.0);
+}
+
+TEST(SolveCli, OneBadProblemDoesNotTakeDownTheOthers) {
+  const std::string input = std::string(R"({"camera": {"fx": 760, "fy": 760}, "method": "auto",
+    "problems": [ {)") + kCube + "," + kCubeImage + R"(},
+      {"object_points": [[0,0,0],[1,0,0],[0,1,0]], "image_points": [[0,0],[1,0],[0,1]]},
+      {)" + kCube + R"(, "image_points": [[0,0],[80,-93]]},
+      {)" + kCube + R"(, "image_points": [[0,0],[80,-93],[245,null],[185,32],[32,135],[99,35],[247,62],[195,179]]},
+      {"object_points": [[1,1,1],[1,1,1],[1,1,1],[1,1,1]], "image_points": [[0,0],[1,0],[0,1],[1,1]]},
+      {"object_points": [[0,0,0],[1,0,0],[2,0,0],[3,0,0]], "image_points": [[0,0],[1,0],[0,1],[1,1]]},
+      {)" + kCube + "," + kCubeImage + R"(}]})";
+  const RunResult r = run("solve", input);
+  ASSERT_EQ(r.exit_code, 0);
+  const auto results = nlohmann::json::parse(r.out).at("results");
+  ASSERT_EQ(results.size(), 7u);
+  EXPECT_EQ(results[0].at("status"), "ok");
+  EXPECT_EQ(results[1].at("status"), "too_few");
+  EXPECT_EQ(results[2].at("status"), "invalid_input");
+  EXPECT_NE(results[2].at("error").get<std::string>().find("problems[2]"), std::string::npos);
+  EXPECT_EQ(results[3].at("status"), "invalid_input");
+  EXPECT_NE(results[3].at("error").get<std::string>().find("problems[3].image_points[2][1]"),
+            std::string::npos);
+  EXPECT_EQ(results[4].at("status"), "degenerate");
+  EXPECT_EQ(results[5].at("status"), "degenerate");
+  EXPECT_EQ(results[6].at("status"), "ok");
+  for (const auto& result : results) {
+    if (result.at("status") != "ok") {
+      EXPECT_TRUE(result.contains("error"));
+    }
+  }
+}
+
+TEST(SolveCli, CoplanarPointsGivenToPositAreReported) {
+  const std::string input = R"({"camera": {"fx": 800, "fy": 800, "cx": 320, "cy": 240},
+    "method": "posit", "problems": [{"object_points": [[-5,-5,0],[5,-5,0],[5,5,0],[-5,5,0]],
+    "image_points": [[250,170],[390,172],[388,310],[252,308]]}]})";
+  const RunResult r = run("solve", input);
+  ASSERT_EQ(r.exit_code, 0);
+  const auto result = nlohmann::json::parse(r.out).at("results").at(0);
+  EXPECT_EQ(result.at("status"), "degenerate");
+  EXPECT_NE(result.at("error").get<std::string>().find("coplanar"), std::string::npos);
+}
+
+TEST(SolveCli, PlanarReturnsTheAlternativeMinimum) {
+  const std::string input = R"({"camera": {"fx": 800, "fy": 800, "cx": 320, "cy": 240},
+    "method": "planar", "problems": [{"object_points": [[-5,-5,0],[5,-5,0],[5,5,0],[-5,5,0]],
+    "image_points": [[250,170],[390,172],[388,310],[252,308]]}]})";
+  const RunResult r = run("solve", input);
+  ASSERT_EQ(r.exit_code, 0);
+  const auto result = nlohmann::json::parse(r.out).at("results").at(0);
+  EXPECT_EQ(result.at("status"), "ok");
+  ASSERT_TRUE(result.contains("alternative"));
+  EXPECT_GE(result.at("alternative").at("reprojection_rms_px").get<double>(),
+            result.at("reprojection_rms_px").get<double>());
+}
+
+TEST(SolveCli, UnreadableInputExitsTwoAndNamesTheField) {
+  struct Case {
+    std::string input, fragment;
+  };
+  const std::vector<Case> cases = {
+      {"{not json", "not valid JSON"},
+      {R"({"camera": {"fx": 760, "fy": 760}, "problems": [{"object_points": [[NaN,0,0]]}]})",
+       "not valid JSON"},
+      {R"({"problems": []})", "camera: is missing"},
+      {R"({"camera": {"fx": 0, "fy": 760}, "problems": []})", "camera.fx: must be > 0"},
+      {R"({"camera": {"fx": 760, "fy": -3}, "problems": []})", "camera.fy: must be > 0"},
+      {R"({"camera": {"fx": 760, "fy": 760}, "method": "epnp", "problems": []})", "method:"},
+      {R"({"camera": {"fx": 760, "fy": 760}, "options": {"max_iter": 3}, "problems": []})",
+       "options.max_iter"},
+      {R"({"camera": {"fx": 760, "fy": 760}})", "problems: is missing"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = run("solve", c.input, true);
+    EXPECT_EQ(r.exit_code, 2) << c.input;
+    EXPECT_NE(r.out.find(c.fragment), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("-: "), std::string::npos) << "names the source: " << r.out;
+  }
+  const RunResult missing = run("solve --input /nonexistent/problems.json", "", true);
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.out.find("/nonexistent/problems.json"), std::string::npos);
+}
+
+TEST(SolveCli, AppliesLensDistortionToImagePoints) {
+  // Points distorted with k1 = -0.2 must give the same pose as the undistorted ones.
+  const std::string undistorted = R"({"camera": {"fx": 760, "fy": 760}, "method": "posit+oi",
+    "problems": [{)" + std::string(kCube) + "," + kCubeImage + "}]}";
+  const RunResult a = run("solve", undistorted);
+  ASSERT_EQ(a.exit_code, 0);
+  const auto ra = nlohmann::json::parse(a.out).at("results").at(0);
+  // Distort the same pixels: x_d = x (1 + k1 r^2) in normalized coordinates.
+  const double k1 = -0.2;
+  const std::vector<std::array<double, 2>> px = {{0, 0},   {80, -93}, {245, -77}, {185, 32},
+                                                 {32, 135}, {99, 35},  {247, 62},  {195, 179}};
+  std::string pts = "[";
+  for (size_t i = 0; i < px.size(); ++i) {
+    const double x = px[i][0] / 760, y = px[i][1] / 760, r2 = x * x + y * y;
+    if (i > 0) pts += ",";
+    pts += "[" + std::to_string(760 * x * (1 + k1 * r2)) + "," +
+           std::to_string(760 * y * (1 + k1 * r2)) + "]";
+  }
+  pts += "]";
+  const std::string distorted = R"({"camera": {"fx": 760, "fy": 760, "dist": [-0.2, 0, 0, 0, 0]},
+    "method": "posit+oi", "problems": [{)" + std::string(kCube) + R"(, "image_points": )" + pts + "}]}";
+  const RunResult b = run("solve", distorted);
+  ASSERT_EQ(b.exit_code, 0);
+  const auto rb = nlohmann::json::parse(b.out).at("results").at(0);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(ra.at("t")[i].get<double>(), rb.at("t")[i].get<double>(), 1e-3);
+}
+
+}  // namespace
