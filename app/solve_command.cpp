@@ -131,7 +131,9 @@ json pose_json(const Pose& pose) {
           {"t", {pose.translation.x(), pose.translation.y(), pose.translation.z()}}};
 }
 
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json number_or_null(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
 
 json solve_one(const json& problem, size_t index, Method method, const Camera& camera,
                const SolveOptions& options) {

@@ -27,8 +27,7 @@ inline ::testing::AssertionResult PoseNear(const Pose& truth, const Pose& estima
       et > max_relative_translation)
     return ::testing::AssertionFailure()
            << "rotation error " << er << " rad (max " << max_rotation_rad
-           << "), relative translation error " << et << " (max " << max_relative_translation
-           << ")";
+           << "), relative translation error " << et << " (max " << max_relative_translation << ")";
   return ::testing::AssertionSuccess();
 }
 

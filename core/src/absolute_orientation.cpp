@@ -1,5 +1,7 @@
 #include "artrack/core/absolute_orientation.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <cmath>
 
@@ -7,14 +9,45 @@
 
 namespace artrack {
 
-Mat3 rotation_from_cross_covariance(const Mat3& cross_covariance) {
-  // M = U S V^T; R = U V^T maximizes tr(R^T M) (paper 001 writes U^t M V = S, R = V U^t with its
-  // M^T; the same thing). If det < 0 the best proper rotation flips the last singular vector.
-  Eigen::JacobiSVD<Mat3> svd(cross_covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+namespace {
+
+Mat3 rotation_by_svd(const Mat3& m) {
+  Eigen::JacobiSVD<Mat3> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 u = svd.matrixU();
   const Mat3& v = svd.matrixV();
   if (u.determinant() * v.determinant() < 0) u.col(2) = -u.col(2);
   return u * v.transpose();
+}
+
+}  // namespace
+
+Mat3 rotation_from_cross_covariance(const Mat3& cross_covariance) {
+  // M = U S V^T; R = U V^T maximizes tr(R^T M) (paper 001 writes U^t M V = S, R = V U^t with its
+  // M^T; the same thing). If det(M) < 0 the best proper rotation flips the singular vector of
+  // the smallest singular value.
+  //
+  // This runs once per OI iteration, so instead of an iterative SVD: the closed-form
+  // eigen-decomposition of M^T M = V S^2 V^T gives v1, v2 (two largest); u1 = M v1 / |M v1|,
+  // u2 = the part of M v2 orthogonal to u1; u3 = u1 x u2 and v3 = v1 x v2 complete both
+  // frames as proper rotations, which is exactly the reflection-corrected optimum. It needs
+  // only the two largest singular values to be clear of zero (true for any non-collinear
+  // object, coplanar ones included); otherwise, or if the result is not a rotation to 1e-10,
+  // the Jacobi SVD decides.
+  const Mat3& m = cross_covariance;
+  Eigen::SelfAdjointEigenSolver<Mat3> eigen;
+  eigen.computeDirect(m.transpose() * m);
+  const Vec3 ev = eigen.eigenvalues();  // ascending
+  if (ev(2) > 0 && ev(1) > 1e-14 * ev(2)) {
+    const Vec3 v1 = eigen.eigenvectors().col(2), v2 = eigen.eigenvectors().col(1);
+    const Vec3 u1 = (m * v1).normalized();
+    const Vec3 mv2 = m * v2;
+    const Vec3 u2 = (mv2 - u1.dot(mv2) * u1).normalized();
+    const Mat3 r =
+        u1 * v1.transpose() + u2 * v2.transpose() + u1.cross(u2) * v1.cross(v2).transpose();
+    if (r.allFinite() && (r.transpose() * r - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-10)
+      return r;
+  }
+  return rotation_by_svd(m);
 }
 
 AbsoluteOrientationResult absolute_orientation(std::span<const Vec3> source,
@@ -65,6 +98,21 @@ AbsoluteOrientationResult absolute_orientation(std::span<const Vec3> source,
   result.target_from_source = Pose(r, target_mean - r * source_mean);  // eq. 15
   result.status = Status::ok;
   return result;
+}
+
+Vec3 translation_from_projections(const Mat3& cam_from_object_rotation,
+                                  std::span<const Vec3> object,
+                                  std::span<const Vec2> image_normalized) {
+  Mat3 ata = Mat3::Zero();
+  Vec3 atb = Vec3::Zero();
+  for (size_t i = 0; i < object.size(); ++i) {
+    const Vec3 q = cam_from_object_rotation * object[i];
+    const double u = image_normalized[i].x(), v = image_normalized[i].y();
+    const Vec3 a1(1, 0, -u), a2(0, 1, -v);
+    ata += a1 * a1.transpose() + a2 * a2.transpose();
+    atb += a1 * (u * q.z() - q.x()) + a2 * (v * q.z() - q.y());
+  }
+  return ata.ldlt().solve(atb);
 }
 
 }  // namespace artrack

@@ -1,5 +1,6 @@
 #include "artrack/core/npl.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
@@ -9,9 +10,16 @@
 
 namespace artrack {
 
-bool NplOptions::is_valid() const { return max_linear_points >= 4; }
+bool NplOptions::is_valid() const {
+  return max_linear_points >= 4;
+}
 
 namespace {
+
+// Largest spread of the LDLT pivots of K^T K for which the normal equations (with refinement)
+// are used; beyond it K is solved by QR. Measured on noise-free coplanar sets at 5-10x their
+// size: the refined normal equations stay at 1e-10 rad below 1e8.
+constexpr double kNormalEquationsMaxCondition = 1e8;
 
 // Farthest-point sampling: a well-spread subset of `count` points for the linear step.
 std::vector<int> spread_subset(std::span<const Vec3> object, int count) {
@@ -30,7 +38,8 @@ std::vector<int> spread_subset(std::span<const Vec3> object, int count) {
   while (static_cast<int>(chosen.size()) < count) {
     const int next = static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin());
     chosen.push_back(next);
-    for (int i = 0; i < n; ++i) dist[i] = std::min(dist[i], (object[i] - object[next]).squaredNorm());
+    for (int i = 0; i < n; ++i)
+      dist[i] = std::min(dist[i], (object[i] - object[next]).squaredNorm());
   }
   std::sort(chosen.begin(), chosen.end());
   return chosen;
@@ -140,14 +149,29 @@ PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all
   for (int a = 0; a < dim; ++a)
     for (int c = a; c < dim; ++c) col_of[a * dim + c] = col_of[c * dim + a] = cols++;
   // The constraints t_ii t_jk = t_ij t_ik for j <= k, j, k != i (n^2 (n-1) / 2 of them, sec.
-  // 2.2); t_ii t_jj = t_ij^2 appears for i and for j, so it is taken once.
+  // 2.2); t_ii t_jj = t_ij^2 appears for i and for j, so it is taken once. Each row of K has at
+  // most 1 x 3 + 3 x 3 non-zeros, so K is kept as sparse rows.
+  struct SparseRow {
+    int index[12];
+    double value[12];
+    int size = 0;
+    void add(int col, double v) {
+      for (int q = 0; q < size; ++q)
+        if (index[q] == col) {
+          value[q] += v;
+          return;
+        }
+      index[size] = col;
+      value[size++] = v;
+    }
+  };
   const int rows = n * ((n - 1) * (n - 2) / 2) + n * (n - 1) / 2;
-  Eigen::MatrixXd k_matrix = Eigen::MatrixXd::Zero(rows, cols);
+  std::vector<SparseRow> k_rows(rows);
   int r = 0;
   auto add_product = [&](const LinearForm& f, const LinearForm& g, double sign) {
     for (int u = 0; u < f.size; ++u)
       for (int v = 0; v < g.size; ++v)
-        k_matrix(r, col_of[f.index[u] * dim + g.index[v]]) += sign * f.coeff[u] * g.coeff[v];
+        k_rows[r].add(col_of[f.index[u] * dim + g.index[v]], sign * f.coeff[u] * g.coeff[v]);
   };
   for (int i = 0; i < n; ++i) {
     const LinearForm tii = t_form(i, i);
@@ -162,10 +186,62 @@ PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all
       }
     }
   }
-  // Column 0 is lambda_00 = 1: K_z z = -k_0.
-  const Eigen::VectorXd z =
-      k_matrix.rightCols(cols - 1).householderQr().solve(-k_matrix.col(col_of[0]));
-  if (!z.allFinite()) {
+  // Column 0 is lambda_00 = 1 and moves to the right-hand side: K_z z = -k_0. K is
+  // ill-conditioned when the object is small against its distance, and the normal equations
+  // square that; two steps of iterative refinement on the true residual (semi-normal equations)
+  // recover what QR on K would give at a fraction of its cost (measured: noise-free tags at 10x
+  // their size 1e-5 rad off with plain normal equations, 1e-11 with QR or with refinement).
+  const int m = cols - 1;
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(m);
+  for (const SparseRow& row : k_rows) {
+    double b0 = 0;
+    for (int q = 0; q < row.size; ++q)
+      if (row.index[q] == 0) b0 = -row.value[q];
+    for (int q = 0; q < row.size; ++q) {
+      const int cq = row.index[q] - 1;
+      if (cq < 0) continue;
+      rhs(cq) += row.value[q] * b0;
+      for (int w = 0; w < row.size; ++w) {
+        const int cw = row.index[w] - 1;
+        if (cw >= 0) normal(cq, cw) += row.value[q] * row.value[w];
+      }
+    }
+  }
+  // Equilibrate (unit diagonal) so that the pivots measure conditioning, not units.
+  const Eigen::VectorXd equilibrate = normal.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  normal = equilibrate.asDiagonal() * normal * equilibrate.asDiagonal();
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(normal);
+  Eigen::VectorXd z = equilibrate.asDiagonal() * ldlt.solve(equilibrate.asDiagonal() * rhs);
+  // When the pivots of the normal equations span more than kNormalEquationsMaxCondition the
+  // refinement cannot be trusted either: solve by QR on K itself.
+  const auto pivots = ldlt.vectorD().cwiseAbs();
+  if (!(pivots.minCoeff() * kNormalEquationsMaxCondition > pivots.maxCoeff())) {
+    Eigen::MatrixXd k_dense = Eigen::MatrixXd::Zero(rows, m);
+    Eigen::VectorXd rhs_dense = Eigen::VectorXd::Zero(rows);
+    for (int row = 0; row < rows; ++row)
+      for (int q = 0; q < k_rows[row].size; ++q) {
+        const int c = k_rows[row].index[q];
+        if (c == 0)
+          rhs_dense(row) = -k_rows[row].value[q];
+        else
+          k_dense(row, c - 1) = k_rows[row].value[q];
+      }
+    z = k_dense.householderQr().solve(rhs_dense);
+  }
+  Eigen::VectorXd correction_rhs(m);
+  for (int step = 0; step < 2 && z.allFinite(); ++step) {
+    correction_rhs.setZero();
+    for (const SparseRow& row : k_rows) {
+      double residual = 0;  // -k0 - K_z z
+      for (int q = 0; q < row.size; ++q)
+        residual -= row.index[q] == 0 ? row.value[q] : row.value[q] * z(row.index[q] - 1);
+      for (int q = 0; q < row.size; ++q)
+        if (row.index[q] > 0) correction_rhs(row.index[q] - 1) += row.value[q] * residual;
+    }
+    z += equilibrate.asDiagonal() * ldlt.solve(equilibrate.asDiagonal() * correction_rhs);
+  }
+  if (ldlt.info() != Eigen::Success || !z.allFinite()) {
     result.status = Status::degenerate;
     result.message = "NPL second linear system is singular (critical configuration)";
     return result;
@@ -201,7 +277,12 @@ PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all
     result.message = ao.message;
     return result;
   }
-  result.cam_from_object = ao.target_from_source;
+  // The depths fix the rotation well but their common scale poorly when the object is far
+  // against its size (the b_ij are then small beside t_i^2). The translation is therefore
+  // re-solved from the projection equations given the rotation, as NLL does (sec. 2.3); it is
+  // the same in the noise-free case.
+  const Mat3& rotation = ao.target_from_source.rotation;
+  result.cam_from_object = Pose(rotation, translation_from_projections(rotation, object, image));
   result.status = Status::ok;
   result.points_used = used;
   finish_result(result, object_all, image_all);

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -19,23 +20,33 @@ namespace {
 // Per-problem constants of paper 001 sec. 3.2, built once per call (never in the loop).
 struct OiProblem {
   std::span<const Vec3> p;
-  std::vector<Mat3> v;      // V_i = v v^T / v^T v (eq. 18)
-  std::vector<double> w;    // weights: 1 (eq. 19) or 1 / d_i^2 (eq. 46)
-  std::vector<Vec3> q;      // scratch: current camera points
-  Mat3 t_factor;            // (sum w_i (I - V_i))^-1, the factor of eq. 20
+  std::vector<Mat3> v;         // V_i = v v^T / v^T v (eq. 18)
+  std::vector<double> w;       // weights: 1 (eq. 19) or 1 / d_i^2 (eq. 46)
+  std::vector<Vec3> q;         // current camera points q_i = R p_i + t
+  std::vector<Vec3> vq;        // their projections onto the lines of sight, V_i q_i
+  Vec3 p_mean = Vec3::Zero();  // weighted centroid of the p_i
+  double w_sum = 0;
+  Mat3 t_factor;  // (sum w_i (I - V_i))^-1, the factor of eq. 20
 
   OiProblem(std::span<const Vec3> object, std::span<const Vec2> image)
-      : p(object), v(object.size()), w(object.size(), 1.0), q(object.size()) {
+      : p(object), v(object.size()), w(object.size(), 1.0), q(object.size()), vq(object.size()) {
     for (size_t i = 0; i < object.size(); ++i) {
       const Vec3 vi(image[i].x(), image[i].y(), 1.0);
       v[i] = vi * vi.transpose() / vi.squaredNorm();
     }
-    update_translation_factor();
+    update_weight_terms();
   }
 
-  void update_translation_factor() {
+  void update_weight_terms() {
     Mat3 sum = Mat3::Zero();
-    for (size_t i = 0; i < p.size(); ++i) sum += w[i] * (Mat3::Identity() - v[i]);
+    w_sum = 0;
+    p_mean.setZero();
+    for (size_t i = 0; i < p.size(); ++i) {
+      sum += w[i] * (Mat3::Identity() - v[i]);
+      w_sum += w[i];
+      p_mean += w[i] * p[i];
+    }
+    p_mean /= w_sum;
     t_factor = sum.inverse();  // positive definite unless all points share one ray (eq. 21)
   }
 
@@ -49,12 +60,13 @@ struct OiProblem {
     return -(t_factor * sum);
   }
 
-  // Fills q = R p + t and returns (weighted objective, unweighted objective eq. 19).
+  // Fills q and V q for (R, t); returns (weighted objective, unweighted objective eq. 19).
   std::pair<double, double> objective(const Mat3& r, const Vec3& t) {
     double weighted = 0, plain = 0;
     for (size_t i = 0; i < p.size(); ++i) {
       q[i] = r * p[i] + t;
-      const double e = (q[i] - v[i] * q[i]).squaredNorm();
+      vq[i] = v[i] * q[i];
+      const double e = (q[i] - vq[i]).squaredNorm();
       weighted += w[i] * e;
       plain += e;
     }
@@ -63,26 +75,21 @@ struct OiProblem {
 
   // Eqs. 25-26 (eq. 46 with weights): R = argmin sum w |R p + t - V q^(k)|^2.
   Mat3 rotation_step() const {
-    double wsum = 0;
-    Vec3 p_mean = Vec3::Zero(), g_mean = Vec3::Zero();
-    for (size_t i = 0; i < p.size(); ++i) {
-      wsum += w[i];
-      p_mean += w[i] * p[i];
-      g_mean += w[i] * (v[i] * q[i]);
-    }
-    p_mean /= wsum;
-    g_mean /= wsum;
+    Vec3 g_mean = Vec3::Zero();
+    for (size_t i = 0; i < p.size(); ++i) g_mean += w[i] * vq[i];
+    g_mean /= w_sum;
     Mat3 m = Mat3::Zero();
     for (size_t i = 0; i < p.size(); ++i)
-      m += w[i] * (v[i] * q[i] - g_mean) * (p[i] - p_mean).transpose();  // eq. 24
+      m += (w[i] * (vq[i] - g_mean)) * (p[i] - p_mean).transpose();  // eq. 24
     return rotation_from_cross_covariance(m);
   }
 
-  // Sec. 3.5: weights from the current depths, scaled to mean 1 for conditioning.
-  void reweight(const Mat3& r, const Vec3& t) {
+  // Sec. 3.5: weights 1 / d_i^2 from the depths of the current q_i (eq. 45-46), scaled to mean 1
+  // for conditioning.
+  void reweight_from_depths() {
     double sum = 0;
     for (size_t i = 0; i < p.size(); ++i) {
-      const double d = (r * p[i] + t).z();
+      const double d = q[i].z();
       w[i] = d > 0 ? 1.0 / (d * d) : 0.0;
       sum += w[i];
     }
@@ -92,7 +99,7 @@ struct OiProblem {
       const double scale = static_cast<double>(p.size()) / sum;
       for (double& wi : w) wi *= scale;
     }
-    update_translation_factor();
+    update_weight_terms();
   }
 };
 
@@ -103,27 +110,46 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
   Mat3 r = initial_rotation;
   Vec3 t = problem.translation(r);
   if (weighted) {
-    problem.reweight(r, initial_translation ? *initial_translation : t);
+    // First depths from the given pose (or from t(R0)); eq. 46 then re-estimates them from
+    // q^(k) at every iteration.
+    problem.objective(r, initial_translation ? *initial_translation : t);
+    problem.reweight_from_depths();
     t = problem.translation(r);
   }
   auto [e, e_plain] = problem.objective(r, t);
   if (options.history && options.history_capacity > 0) options.history[0] = e_plain;
   bool converged = false;
   int it = 0;
+  double previous_decrease = kNaN;
   while (it < options.max_iterations) {
     ++it;
-    r = problem.rotation_step();  // uses q = R^(k) p + t^(k) from objective()
-    if (weighted) problem.reweight(r, problem.translation(r));
+    r = problem.rotation_step();  // uses V q^(k) from objective()
+    if (weighted) problem.reweight_from_depths();
     t = problem.translation(r);  // eq. 27
     const double e_prev = e;
     std::tie(e, e_plain) = problem.objective(r, t);
     if (options.history && it < options.history_capacity) options.history[it] = e_plain;
     if (!std::isfinite(e)) break;
-    if (e <= options.absolute_tolerance ||
-        std::abs(e_prev - e) <= options.relative_tolerance * e_prev) {
+    if (e <= options.absolute_tolerance) {
       converged = true;
       break;
     }
+    // OI converges linearly: successive decreases shrink by a ratio rho, so the decrease still
+    // to come is about d rho / (1 - rho). Stopping on that estimate, rather than on d alone,
+    // keeps slowly converging problems (planar targets, rho near 1) from stopping early.
+    const double decrease = e_prev - e;
+    if (decrease <= 0) {  // no more progress (round-off, or weights shifting the objective)
+      converged = true;
+      break;
+    }
+    if (std::isfinite(previous_decrease)) {
+      const double rho = std::clamp(decrease / previous_decrease, 0.0, 0.999);
+      if (decrease * rho / (1 - rho) <= options.relative_tolerance * e) {
+        converged = true;
+        break;
+      }
+    }
+    previous_decrease = decrease;
   }
   result.cam_from_object = Pose(r, t);
   result.iterations = it;

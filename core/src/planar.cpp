@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/metrics.hpp"
 
 namespace artrack {
@@ -39,21 +40,6 @@ bool homography(std::span<const Vec2> plane, std::span<const Vec2> image, Mat3& 
   if (ldlt.info() != Eigen::Success || !sol.allFinite()) return false;
   h << sol(0), sol(1), sol(2), sol(3), sol(4), sol(5), sol(6), sol(7), 1.0;
   return std::abs(h.determinant()) > 1e-12;
-}
-
-// Translation for a known rotation: u_i (r3.P + tz) = r1.P + tx, v_i (r3.P + tz) = r2.P + ty,
-// linear least squares in t.
-Vec3 translation_for(const Mat3& r, std::span<const Vec2> plane, std::span<const Vec2> image) {
-  Mat3 ata = Mat3::Zero();
-  Vec3 atb = Vec3::Zero();
-  for (size_t i = 0; i < plane.size(); ++i) {
-    const Vec3 q = r.col(0) * plane[i].x() + r.col(1) * plane[i].y();  // R P with P.z = 0
-    const double u = image[i].x(), v = image[i].y();
-    const Vec3 a1(1, 0, -u), a2(0, 1, -v);
-    ata += a1 * a1.transpose() + a2 * a2.transpose();
-    atb += a1 * (u * q.z() - q.x()) + a2 * (v * q.z() - q.y());
-  }
-  return ata.ldlt().solve(atb);
 }
 
 }  // namespace
@@ -104,6 +90,8 @@ PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> ima
   }
   rms = std::sqrt(rms / n);
   for (Vec2& p : plane) p /= rms;
+  std::vector<Vec3> plane3(n);
+  for (int i = 0; i < n; ++i) plane3[i] = Vec3(plane[i].x(), plane[i].y(), 0.0);
 
   Mat3 h;
   if (!homography(plane, image_normalized, h)) {
@@ -151,7 +139,7 @@ PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> ima
     // cam_from_plane rotation; re-orthonormalize (b from clamped square roots).
     const Mat3 r = nearest_rotation(rv * local);
     // Translation in unit-RMS plane units, then back to object units.
-    const Vec3 t_scaled = translation_for(r, plane, image_normalized);
+    const Vec3 t_scaled = translation_from_projections(r, plane3, image_normalized);
     const Pose cam_from_plane(r, t_scaled * rms);
     const Pose plane_from_object(plane_axes, -plane_axes * info.centroid);
     PoseResult& out = result.solutions[s];
@@ -178,8 +166,8 @@ PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> ima
   };
   if (rank(result.solutions[1]) < rank(result.solutions[0]))
     std::swap(result.solutions[0], result.solutions[1]);
-  result.count = static_cast<int>(result.solutions[0].ok()) +
-                 static_cast<int>(result.solutions[1].ok());
+  result.count =
+      static_cast<int>(result.solutions[0].ok()) + static_cast<int>(result.solutions[1].ok());
   if (result.count == 0) {
     result.status = Status::not_converged;
     result.message = result.solutions[0].message;

@@ -8,11 +8,16 @@ namespace artrack {
 
 std::string_view to_string(Status status) {
   switch (status) {
-    case Status::ok: return "ok";
-    case Status::too_few: return "too_few";
-    case Status::degenerate: return "degenerate";
-    case Status::not_converged: return "not_converged";
-    case Status::invalid_input: return "invalid_input";
+    case Status::ok:
+      return "ok";
+    case Status::too_few:
+      return "too_few";
+    case Status::degenerate:
+      return "degenerate";
+    case Status::not_converged:
+      return "not_converged";
+    case Status::invalid_input:
+      return "invalid_input";
   }
   return "invalid_input";
 }

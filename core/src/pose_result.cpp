@@ -1,6 +1,6 @@
 #include "artrack/core/pose_result.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 #include "artrack/core/metrics.hpp"
@@ -14,10 +14,14 @@ GeometryInfo classify_points(std::span<const Vec3> object) {
   info.centroid /= static_cast<double>(object.size());
   Mat3 scatter = Mat3::Zero();
   for (const Vec3& p : object) scatter += (p - info.centroid) * (p - info.centroid).transpose();
-  Eigen::JacobiSVD<Mat3> svd(scatter, Eigen::ComputeFullU);
-  // Singular values of the scatter are squares of those of the centred points.
-  const Vec3 s = svd.singularValues().cwiseMax(0.0).cwiseSqrt();
-  info.normal = svd.matrixU().col(2);
+  // Closed-form 3x3 eigen-decomposition: this check runs before every solve, and the smallest
+  // eigenvalue's vector (the plane normal) is accurate whenever it is well separated, which is
+  // exactly when the points are (nearly) coplanar.
+  Eigen::SelfAdjointEigenSolver<Mat3> eigen;
+  eigen.computeDirect(scatter);
+  const Vec3 ev = eigen.eigenvalues().cwiseMax(0.0);  // ascending
+  const Vec3 s(std::sqrt(ev(2)), std::sqrt(ev(1)), std::sqrt(ev(0)));
+  info.normal = eigen.eigenvectors().col(0);
   const double scale = s(0);
   if (!(scale > 1e-300)) {
     info.geometry = PointGeometry::coincident;
@@ -66,6 +70,17 @@ Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2>
   return Status::ok;
 }
 
+bool implausible_residual(double residual_rms, std::span<const Vec2> image_normalized) {
+  if (image_normalized.empty()) return false;
+  Vec2 mean = Vec2::Zero();
+  for (const Vec2& x : image_normalized) mean += x;
+  mean /= static_cast<double>(image_normalized.size());
+  double spread = 0;
+  for (const Vec2& x : image_normalized) spread += (x - mean).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(image_normalized.size()));
+  return !(residual_rms <= kImplausibleResidualShare * spread);
+}
+
 void finish_result(PoseResult& result, std::span<const Vec3> object,
                    std::span<const Vec2> image_normalized) {
   if (!result.cam_from_object.is_finite()) {
@@ -75,11 +90,14 @@ void finish_result(PoseResult& result, std::span<const Vec3> object,
     }
     return;
   }
-  result.residual_rms = reprojection_rms_normalized(result.cam_from_object, object,
-                                                    image_normalized);
+  result.residual_rms =
+      reprojection_rms_normalized(result.cam_from_object, object, image_normalized);
   if (result.ok() && !all_in_front(result.cam_from_object, object)) {
     result.status = Status::not_converged;
     result.message = "solution places points behind the camera";
+  } else if (result.ok() && implausible_residual(result.residual_rms, image_normalized)) {
+    result.status = Status::not_converged;
+    result.message = "solution does not explain the image (residual far above any noise level)";
   }
 }
 

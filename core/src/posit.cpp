@@ -204,8 +204,8 @@ PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized
   double sum = 0;
   bool in_front = true;
   for (int i = 0; i < n; ++i) {
-    const Vec3 p = i == 0 ? model.reference_point
-                          : Vec3(model.reference_point + model.object_vectors[i - 1]);
+    const Vec3 p =
+        i == 0 ? model.reference_point : Vec3(model.reference_point + model.object_vectors[i - 1]);
     const Vec3 q = result.cam_from_object * p;
     if (!(q.z() > 0)) {
       in_front = false;
@@ -219,17 +219,9 @@ PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized
     result.message = "POSIT landed on a pose with points behind the camera";
   } else {
     result.residual_rms = std::sqrt(sum / n);
-    // A converged POSIT can still sit on a wrong fixed point when depths vary as much as the
-    // distance (paper 000's Point Simulation): its residual is then a large share of the
-    // image's own extent, which no plausible noise explains (measured: wrong landings leave
-    // 30-300 % of the spread, right ones under 5 % at 1 px noise).
-    double spread = 0;
-    Vec2 mean = Vec2::Zero();
-    for (const Vec2& x : image_normalized) mean += x;
-    mean /= n;
-    for (const Vec2& x : image_normalized) spread += (x - mean).squaredNorm();
-    spread = std::sqrt(spread / n);
-    if (result.ok() && result.residual_rms > kPositWrongLandingResidual * spread) {
+    if (result.ok() && implausible_residual(result.residual_rms, image_normalized)) {
+      // A converged POSIT can still sit on a wrong fixed point when depths vary as much as
+      // the distance (paper 000's Point Simulation).
       result.status = Status::not_converged;
       result.message = "POSIT converged to a wrong pose (residual far above any noise level)";
     }

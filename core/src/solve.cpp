@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "artrack/core/metrics.hpp"
+
 namespace artrack {
 
 std::optional<Method> method_from_string(std::string_view name) {
@@ -20,14 +22,22 @@ std::optional<Method> method_from_string(std::string_view name) {
 
 std::string_view to_string(Method method) {
   switch (method) {
-    case Method::posit: return "posit";
-    case Method::posit_oi: return "posit+oi";
-    case Method::npl: return "npl";
-    case Method::npl_oi: return "npl+oi";
-    case Method::oi: return "oi";
-    case Method::planar: return "planar";
-    case Method::planar_oi: return "planar+oi";
-    case Method::automatic: return "auto";
+    case Method::posit:
+      return "posit";
+    case Method::posit_oi:
+      return "posit+oi";
+    case Method::npl:
+      return "npl";
+    case Method::npl_oi:
+      return "npl+oi";
+    case Method::oi:
+      return "oi";
+    case Method::planar:
+      return "planar";
+    case Method::planar_oi:
+      return "planar+oi";
+    case Method::automatic:
+      return "auto";
   }
   return "auto";
 }
@@ -97,15 +107,15 @@ SolveResult solve(Method method, std::span<const Vec3> object,
       out.best = posit(object, image_normalized, options.posit);
       return out;
     case Method::posit_oi:
-      out.best = refine(posit(object, image_normalized, options.posit), object,
-                        image_normalized, options.oi);
+      out.best = refine(posit(object, image_normalized, options.posit), object, image_normalized,
+                        options.oi);
       return out;
     case Method::npl:
       out.best = npl(object, image_normalized, options.npl);
       return out;
     case Method::npl_oi:
-      out.best = refine(npl(object, image_normalized, options.npl), object, image_normalized,
-                        options.oi);
+      out.best =
+          refine(npl(object, image_normalized, options.npl), object, image_normalized, options.oi);
       return out;
     case Method::oi:
       out.best = oi(object, image_normalized, options.oi);
@@ -114,27 +124,50 @@ SolveResult solve(Method method, std::span<const Vec3> object,
       return solve_planar(object, image_normalized, options, false, method);
     case Method::planar_oi:
       return solve_planar(object, image_normalized, options, true, method);
-    case Method::automatic: break;
+    case Method::automatic:
+      break;
   }
   // auto: by geometry. Coplanar -> planar+oi (both minima). Otherwise POSIT when it converges
-  // to an object-like pose (depth range small against the distance), else NPL.
+  // to an object-like pose (depth range small against the distance): the fast path. Where it
+  // does not, no single start is safe (POSIT lands wrong on wide depth ranges, NPL's linear
+  // step loses accuracy on small distant objects, and OI from weak perspective can settle in a
+  // wrong minimum with few points), so each start is refined by OI and the pose with the
+  // smallest image residual wins.
   const GeometryInfo info = classify_points(object);
   if (info.planarity <= 1e-3) {
     SolveResult planar = solve_planar(object, image_normalized, options, true, Method::planar_oi);
     if (planar.best.ok()) return planar;
   }
+  PoseResult posit_start;
   if (info.geometry == PointGeometry::general) {
-    const PoseResult start = posit(object, image_normalized, options.posit);
-    if (start.ok() && relative_depth_range(start.cam_from_object, object) <=
-                          options.auto_max_relative_depth_range) {
-      out.best = refine(start, object, image_normalized, options.oi);
+    posit_start = posit(object, image_normalized, options.posit);
+    if (posit_start.ok() && relative_depth_range(posit_start.cam_from_object, object) <=
+                                options.auto_max_relative_depth_range) {
+      out.best = refine(posit_start, object, image_normalized, options.oi);
       out.method_used = Method::posit_oi;
       if (out.best.ok()) return out;
     }
   }
-  out.best = refine(npl(object, image_normalized, options.npl), object, image_normalized,
-                    options.oi);
+  auto better = [](const PoseResult& a, const PoseResult& b) {
+    if (a.ok() != b.ok()) return a.ok();
+    return a.residual_rms < b.residual_rms;
+  };
+  out.best =
+      refine(npl(object, image_normalized, options.npl), object, image_normalized, options.oi);
   out.method_used = Method::npl_oi;
+  if (posit_start.cam_from_object.is_finite() &&
+      all_in_front(posit_start.cam_from_object, object)) {
+    PoseResult candidate = refine(posit_start, object, image_normalized, options.oi);
+    if (better(candidate, out.best)) {
+      out.best = candidate;
+      out.method_used = Method::posit_oi;
+    }
+  }
+  PoseResult from_weak_perspective = oi(object, image_normalized, options.oi);
+  if (better(from_weak_perspective, out.best)) {
+    out.best = from_weak_perspective;
+    out.method_used = Method::oi;
+  }
   return out;
 }
 

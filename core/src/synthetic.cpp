@@ -67,17 +67,17 @@ Problem object_scene(Rng& rng, int n, double distance_ratio, int noise_level) {
   problem.camera.fx = problem.camera.fy = 760.0;
   std::uniform_real_distribution<double> angle(0.0, 2 * std::numbers::pi), in_cube(0.0, 10.0);
   if (n == 8) {
-    problem.object = {{0, 0, 0},   {10, 0, 0},  {10, 10, 0}, {0, 10, 0},
-                      {0, 0, 10},  {10, 0, 10}, {10, 10, 10}, {0, 10, 10}};
+    problem.object = {{0, 0, 0},  {10, 0, 0},  {10, 10, 0},  {0, 10, 0},
+                      {0, 0, 10}, {10, 0, 10}, {10, 10, 10}, {0, 10, 10}};
   } else {
     problem.object.push_back(Vec3::Zero());
     while (static_cast<int>(problem.object.size()) < n)
       problem.object.emplace_back(in_cube(rng), in_cube(rng), in_cube(rng));
   }
-  const Mat3 r = (Eigen::AngleAxisd(angle(rng), Vec3::UnitZ()) *
-                  Eigen::AngleAxisd(angle(rng), Vec3::UnitY()) *
-                  Eigen::AngleAxisd(angle(rng), Vec3::UnitX()))
-                     .toRotationMatrix();
+  const Mat3 r =
+      (Eigen::AngleAxisd(angle(rng), Vec3::UnitZ()) * Eigen::AngleAxisd(angle(rng), Vec3::UnitY()) *
+       Eigen::AngleAxisd(angle(rng), Vec3::UnitX()))
+          .toRotationMatrix();
   problem.cam_from_object = Pose(r, Vec3(0, 0, distance_ratio * 10.0));
   std::vector<Vec3> cam;
   for (const Vec3& p : problem.object) cam.push_back(problem.cam_from_object * p);
@@ -108,8 +108,7 @@ Problem planar_scene(Rng& rng, const std::vector<Vec3>& plane_points, double dis
                  Eigen::AngleAxisd(std::numbers::pi, Vec3::UnitX()).toRotationMatrix() *
                  Eigen::AngleAxisd(spin(rng), Vec3::UnitZ()).toRotationMatrix();
   std::uniform_real_distribution<double> offset(-0.15, 0.15);
-  problem.cam_from_object =
-      Pose(r, Vec3(offset(rng) * distance, offset(rng) * distance, distance));
+  problem.cam_from_object = Pose(r, Vec3(offset(rng) * distance, offset(rng) * distance, distance));
   std::vector<Vec3> cam;
   for (const Vec3& p : problem.object) cam.push_back(problem.cam_from_object * p);
   observe(problem, cam);

@@ -31,14 +31,17 @@ RunResult run(const std::string& args, const std::string& input, bool merge_stde
   if (!pipe) return result;
   std::array<char, 4096> buffer{};
   size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.out.append(buffer.data(), n);
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
+    result.out.append(buffer.data(), n);
   const int status = pclose(pipe);
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
 }
 
-const char* kCube = R"("object_points": [[0,0,0],[10,0,0],[10,10,0],[0,10,0],[0,0,10],[10,0,10],[10,10,10],[0,10,10]])";
-const char* kCubeImage = R"("image_points": [[0,0],[80,-93],[245,-77],[185,32],[32,135],[99,35],[247,62],[195,179]])";
+const char* kCube =
+    R"("object_points": [[0,0,0],[10,0,0],[10,10,0],[0,10,0],[0,0,10],[10,0,10],[10,10,10],[0,10,10]])";
+const char* kCubeImage =
+    R"("image_points": [[0,0],[80,-93],[245,-77],[185,32],[32,135],[99,35],[247,62],[195,179]])";
 
 TEST(SolveCli, SolvesTheBundledAppendixAExample) {
   const RunResult r =
@@ -55,14 +58,20 @@ TEST(SolveCli, SolvesTheBundledAppendixAExample) {
 }
 
 TEST(SolveCli, OneBadProblemDoesNotTakeDownTheOthers) {
-  const std::string input = std::string(R"({"camera": {"fx": 760, "fy": 760}, "method": "auto",
-    "problems": [ {)") + kCube + "," + kCubeImage + R"(},
+  const std::string input =
+      std::string(R"({"camera": {"fx": 760, "fy": 760}, "method": "auto",
+    "problems": [ {)") +
+      kCube + "," + kCubeImage + R"(},
       {"object_points": [[0,0,0],[1,0,0],[0,1,0]], "image_points": [[0,0],[1,0],[0,1]]},
-      {)" + kCube + R"(, "image_points": [[0,0],[80,-93]]},
-      {)" + kCube + R"(, "image_points": [[0,0],[80,-93],[245,null],[185,32],[32,135],[99,35],[247,62],[195,179]]},
+      {)" +
+      kCube + R"(, "image_points": [[0,0],[80,-93]]},
+      {)" +
+      kCube +
+      R"(, "image_points": [[0,0],[80,-93],[245,null],[185,32],[32,135],[99,35],[247,62],[195,179]]},
       {"object_points": [[1,1,1],[1,1,1],[1,1,1],[1,1,1]], "image_points": [[0,0],[1,0],[0,1],[1,1]]},
       {"object_points": [[0,0,0],[1,0,0],[2,0,0],[3,0,0]], "image_points": [[0,0],[1,0],[0,1],[1,1]]},
-      {)" + kCube + "," + kCubeImage + R"(}]})";
+      {)" +
+      kCube + "," + kCubeImage + R"(}]})";
   const RunResult r = run("solve", input);
   ASSERT_EQ(r.exit_code, 0);
   const auto results = nlohmann::json::parse(r.out).at("results");
@@ -138,13 +147,14 @@ TEST(SolveCli, UnreadableInputExitsTwoAndNamesTheField) {
 TEST(SolveCli, AppliesLensDistortionToImagePoints) {
   // Points distorted with k1 = -0.2 must give the same pose as the undistorted ones.
   const std::string undistorted = R"({"camera": {"fx": 760, "fy": 760}, "method": "posit+oi",
-    "problems": [{)" + std::string(kCube) + "," + kCubeImage + "}]}";
+    "problems": [{)" + std::string(kCube) +
+                                  "," + kCubeImage + "}]}";
   const RunResult a = run("solve", undistorted);
   ASSERT_EQ(a.exit_code, 0);
   const auto ra = nlohmann::json::parse(a.out).at("results").at(0);
   // Distort the same pixels: x_d = x (1 + k1 r^2) in normalized coordinates.
   const double k1 = -0.2;
-  const std::vector<std::array<double, 2>> px = {{0, 0},   {80, -93}, {245, -77}, {185, 32},
+  const std::vector<std::array<double, 2>> px = {{0, 0},    {80, -93}, {245, -77}, {185, 32},
                                                  {32, 135}, {99, 35},  {247, 62},  {195, 179}};
   std::string pts = "[";
   for (size_t i = 0; i < px.size(); ++i) {
@@ -155,7 +165,8 @@ TEST(SolveCli, AppliesLensDistortionToImagePoints) {
   }
   pts += "]";
   const std::string distorted = R"({"camera": {"fx": 760, "fy": 760, "dist": [-0.2, 0, 0, 0, 0]},
-    "method": "posit+oi", "problems": [{)" + std::string(kCube) + R"(, "image_points": )" + pts + "}]}";
+    "method": "posit+oi", "problems": [{)" +
+                                std::string(kCube) + R"(, "image_points": )" + pts + "}]}";
   const RunResult b = run("solve", distorted);
   ASSERT_EQ(b.exit_code, 0);
   const auto rb = nlohmann::json::parse(b.out).at("results").at(0);

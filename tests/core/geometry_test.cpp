@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/SVD>
+
 #include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/camera.hpp"
 #include "artrack/core/metrics.hpp"
@@ -43,8 +45,7 @@ TEST(Rodrigues, RoundTripsIncludingNearZeroAndNearPi) {
   for (const Vec3& r : cases) {
     const Mat3 rot = rotation_from_rodrigues(r);
     EXPECT_NEAR(rot.determinant(), 1.0, kTight);
-    EXPECT_LT(rotation_error_rad(rot, rotation_from_rodrigues(rodrigues_from_rotation(rot))),
-              1e-9);
+    EXPECT_LT(rotation_error_rad(rot, rotation_from_rodrigues(rodrigues_from_rotation(rot))), 1e-9);
   }
 }
 
@@ -54,6 +55,31 @@ TEST(NearestRotation, FixesTheReflectionCase) {
   const Mat3 r = nearest_rotation(reflection);
   EXPECT_NEAR(r.determinant(), 1.0, kTight);
   EXPECT_LT((r * r.transpose() - Mat3::Identity()).norm(), kTight);
+}
+
+// The closed-form rotation fit must give the maximizer of tr(R^T M) over SO(3), as the SVD
+// solution does, for general, rank-2 (coplanar objects), reflected and isotropic matrices.
+TEST(AbsoluteOrientation, ClosedFormRotationFitMatchesTheSvdSolution) {
+  synthetic::Rng rng(6);
+  auto svd_solution = [](const Mat3& m) {
+    Eigen::JacobiSVD<Mat3> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Mat3 u = svd.matrixU();
+    if (u.determinant() * svd.matrixV().determinant() < 0) u.col(2) = -u.col(2);
+    return Mat3(u * svd.matrixV().transpose());
+  };
+  std::uniform_real_distribution<double> u(0.01, 3.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Mat3 a = synthetic::random_rotation(rng), b = synthetic::random_rotation(rng);
+    Vec3 s(u(rng), u(rng), u(rng));
+    if (trial % 4 == 1) s(2) = 0;                                         // rank 2: coplanar object
+    if (trial % 4 == 2) s(2) = -s(2);                                     // reflection: det(M) < 0
+    if (trial % 4 == 3) s = Vec3::Constant(s(0)) + Vec3(0, 1e-9, -1e-9);  // near isotropic
+    const Mat3 m = a * s.asDiagonal() * b.transpose();
+    const Mat3 r = rotation_from_cross_covariance(m);
+    EXPECT_NEAR(r.determinant(), 1.0, 1e-12);
+    EXPECT_NEAR((r.transpose() * m).trace(), (svd_solution(m).transpose() * m).trace(), 1e-12)
+        << "trial " << trial;
+  }
 }
 
 TEST(AbsoluteOrientation, RecoversRandomTransformsExactly) {
@@ -124,8 +150,8 @@ TEST(Camera, ValidatesFocalLength) {
 TEST(Metrics, RotationErrorIsTheAngleAndFailsOnNaN) {
   const Mat3 r = rotation_from_rodrigues(Vec3(0, 0.3, 0));
   EXPECT_NEAR(rotation_error_rad(Mat3::Identity(), r), 0.3, kTight);
-  EXPECT_NEAR(rotation_error_rad(Mat3::Identity(), rotation_from_rodrigues(Vec3(0, 0, 3.1))),
-              3.1, 1e-9);
+  EXPECT_NEAR(rotation_error_rad(Mat3::Identity(), rotation_from_rodrigues(Vec3(0, 0, 3.1))), 3.1,
+              1e-9);
   EXPECT_FALSE(std::isfinite(rotation_error_rad(Mat3::Identity(), Mat3::Constant(kNaN))));
   EXPECT_NEAR(relative_translation_error(Vec3(0, 0, 10), Vec3(0, 1, 10)), 0.1, kTight);
 }

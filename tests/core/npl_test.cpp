@@ -64,21 +64,28 @@ TEST(Npl, DegradesGracefullyWithNoisePointSimulation1) {
   for (double sigma = 0.5; sigma <= 4.0; sigma += 0.5) {
     synthetic::Rng rng(33);
     std::vector<double> er, et;
+    int flagged = 0;
     for (int trial = 0; trial < 400; ++trial) {
       const auto problem = synthetic::point_simulation(rng, 6, sigma);
       const PoseResult result = npl(problem.object, problem.image_normalized);
-      ASSERT_EQ(result.status, Status::ok) << result.message;
-      er.push_back(quaternion_error(problem.cam_from_object.rotation,
-                                    result.cam_from_object.rotation));
+      if (!result.ok()) {
+        // A linear solution that explains nothing is reported, not returned as a pose.
+        ASSERT_EQ(result.status, Status::not_converged) << result.message;
+        ++flagged;
+        continue;
+      }
+      er.push_back(
+          quaternion_error(problem.cam_from_object.rotation, result.cam_from_object.rotation));
       et.push_back(relative_translation_error(problem.cam_from_object.translation,
                                               result.cam_from_object.translation));
     }
+    EXPECT_LE(flagged, 4) << "sigma " << sigma;  // measured: at most 2 of 400
     rotation.push_back(testing::mean(er));
     translation.push_back(testing::mean(et));
   }
   // Graceful: the error grows with the noise, no faster than linearly (same seeds at every
   // level, so the error scales with sigma), and stays small (measured: 0.0047 quaternion
-  // error and 2.4 % translation error at 4 px).
+  // error and 1.9 % translation error at 4 px).
   for (size_t i = 1; i < rotation.size(); ++i) {
     EXPECT_GT(rotation[i], rotation[i - 1]);
     EXPECT_GT(translation[i], translation[i - 1]);
@@ -99,13 +106,13 @@ TEST(Npl, ImprovesWithMorePointsPointSimulation2) {
       const auto problem = synthetic::point_simulation(rng, n, 1.5);
       const PoseResult result = npl(problem.object, problem.image_normalized);
       ASSERT_EQ(result.status, Status::ok) << result.message;
-      er.push_back(quaternion_error(problem.cam_from_object.rotation,
-                                    result.cam_from_object.rotation));
+      er.push_back(
+          quaternion_error(problem.cam_from_object.rotation, result.cam_from_object.rotation));
     }
     rotation.push_back(testing::mean(er));
   }
   EXPECT_LT(rotation.back(), 0.6 * rotation.front());  // measured 0.0012 vs 0.0028
-  EXPECT_LT(rotation[3], rotation[0]);                  // 8 points beat 5
+  EXPECT_LT(rotation[3], rotation[0]);                 // 8 points beat 5
 }
 
 TEST(Npl, UsesASpreadSubsetForManyPointsAndSaysSo) {

@@ -77,8 +77,7 @@ TEST(Oi, ReachesTheTruePoseFromRandomStartsThatKeepTheObjectInFront) {
       options.weighting = OiWeighting::none;
       options.relative_tolerance = 1e-9;
       options.max_iterations = 500;
-      const PoseResult result =
-          oi_refine(p.object, p.image, Pose(start, Vec3::Zero()), options);
+      const PoseResult result = oi_refine(p.object, p.image, Pose(start, Vec3::Zero()), options);
       ++trials;
       reached += PoseNear(p.truth, result.cam_from_object, 1e-3, 1e-3) ? 1 : 0;
     }
@@ -118,13 +117,13 @@ TEST(Oi, DepthWeightsBeatTheUnweightedObjectiveOnWideFieldNoisyData) {
     options.oi.weighting = OiWeighting::none;
     const auto b = solve(Method::npl_oi, problem.object, problem.image_normalized, options);
     ASSERT_TRUE(a.best.ok() && b.best.ok());
-    weighted.push_back(rotation_error_rad(problem.cam_from_object.rotation,
-                                          a.best.cam_from_object.rotation));
-    plain.push_back(rotation_error_rad(problem.cam_from_object.rotation,
-                                       b.best.cam_from_object.rotation));
+    weighted.push_back(
+        rotation_error_rad(problem.cam_from_object.rotation, a.best.cam_from_object.rotation));
+    plain.push_back(
+        rotation_error_rad(problem.cam_from_object.rotation, b.best.cam_from_object.rotation));
   }
   EXPECT_LT(testing::mean(weighted), 0.9 * testing::mean(plain));  // measured ~0.83
-  EXPECT_EQ(OiOptions{}.weighting, OiWeighting::depth);             // and it is the default
+  EXPECT_EQ(OiOptions{}.weighting, OiWeighting::depth);            // and it is the default
 }
 
 TEST(Oi, IsExactOnNoiseFreeData) {

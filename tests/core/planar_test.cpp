@@ -60,8 +60,8 @@ TEST(Planar, OneOfTheTwoMinimaIsTheTruePoseUnderNoise) {
     // Best first.
     EXPECT_LE(result.solutions[0].residual_rms, result.solutions[1].residual_rms);
   }
-  EXPECT_GE(any_right, kTrials - 1);          // measured: 1000 of 1000
-  EXPECT_GE(best_right, 0.98 * kTrials);      // measured: 989 to 997 of 1000 (seeds)
+  EXPECT_GE(any_right, kTrials - 1);      // measured: 1000 of 1000
+  EXPECT_GE(best_right, 0.98 * kTrials);  // measured: 989 to 997 of 1000 (seeds)
 }
 
 TEST(Planar, AcceptsTiltedObjectPlanesNotJustZEqualsZero) {
@@ -76,8 +76,8 @@ TEST(Planar, AcceptsTiltedObjectPlanesNotJustZEqualsZero) {
     problem.cam_from_object = problem.cam_from_object * object_from_board.inverse();
     const PlanarResult result = planar_pose(problem.object, problem.image_normalized);
     ASSERT_EQ(result.status, Status::ok);
-    EXPECT_TRUE(PoseNear(problem.cam_from_object, result.best().cam_from_object,
-                         kExactRotationRad, kExactRelativeTranslation));
+    EXPECT_TRUE(PoseNear(problem.cam_from_object, result.best().cam_from_object, kExactRotationRad,
+                         kExactRelativeTranslation));
   }
 }
 

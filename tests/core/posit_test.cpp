@@ -21,7 +21,7 @@ const std::vector<Vec3> kCube{{0, 0, 0},  {10, 0, 0},  {10, 10, 0},  {0, 10, 0},
 
 TEST(Posit, ReproducesAppendixACubeToThePrintedDigits) {
   // Appendix A: focal length 760, image coordinates relative to the image centre.
-  const std::vector<Vec2> pixels{{0, 0},   {80, -93}, {245, -77}, {185, 32},
+  const std::vector<Vec2> pixels{{0, 0},    {80, -93}, {245, -77}, {185, 32},
                                  {32, 135}, {99, 35},  {247, 62},  {195, 179}};
   std::vector<Vec2> image;
   for (const Vec2& p : pixels) image.push_back(p / 760.0);
@@ -31,9 +31,8 @@ TEST(Posit, ReproducesAppendixACubeToThePrintedDigits) {
   options.raw_rotation = true;  // Appendix A prints rows i, j, i x j as POS builds them
   const PoseResult result = posit(kCube, image, options);
   ASSERT_EQ(result.status, Status::ok) << result.message;
-  const double printed[3][3] = {{0.49010, 0.85057, 0.19063},
-                                {-0.56948, 0.14671, 0.80880},
-                                {0.65997, -0.50495, 0.55629}};
+  const double printed[3][3] = {
+      {0.49010, 0.85057, 0.19063}, {-0.56948, 0.14671, 0.80880}, {0.65997, -0.50495, 0.55629}};
   constexpr double kHalfLastDigit = 0.5e-5;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
@@ -48,7 +47,9 @@ TEST(Posit, ReproducesAppendixACubeToThePrintedDigits) {
   const PoseResult ortho = posit(kCube, image, options);
   EXPECT_NEAR(ortho.cam_from_object.rotation.determinant(), 1.0, 1e-12);
   EXPECT_LT((ortho.cam_from_object.rotation.transpose() * ortho.cam_from_object.rotation -
-             Mat3::Identity()).norm(), 1e-12);
+             Mat3::Identity())
+                .norm(),
+            1e-12);
   EXPECT_LT((ortho.cam_from_object.rotation - result.cam_from_object.rotation).norm(), 1e-3);
 }
 

@@ -29,21 +29,18 @@ TEST(Solve, AutoPicksPlanarForCoplanarPoints) {
   EXPECT_TRUE(result.alternative.has_value());
 }
 
-TEST(Solve, AutoPicksPositOnObjectScenesAndNplOnWideDepthRanges) {
+TEST(Solve, AutoTakesThePositFastPathOnObjectScenesOnly) {
   synthetic::Rng rng(62);
-  int posit_used = 0, npl_used = 0;
+  int posit_fast_path = 0;
   for (int trial = 0; trial < 100; ++trial) {
     const auto cube = synthetic::object_scene(rng, 8, 6 + trial % 30, 1);
     const SolveResult a = solve(Method::automatic, cube.object, cube.image_normalized);
     ASSERT_TRUE(a.best.ok());
-    posit_used += a.method_used == Method::posit_oi;
-    const auto wide = synthetic::point_simulation(rng, 6, 1.0);
-    const SolveResult b = solve(Method::automatic, wide.object, wide.image_normalized);
-    ASSERT_TRUE(b.best.ok());
-    npl_used += b.method_used == Method::npl_oi;
+    posit_fast_path += a.method_used == Method::posit_oi;
   }
-  EXPECT_EQ(posit_used, 100);
-  EXPECT_GE(npl_used, 90);
+  // Wide depth ranges are covered by the accuracy test below: there auto keeps the candidate
+  // with the smallest residual, which may still be POSIT's.
+  EXPECT_EQ(posit_fast_path, 100);
 }
 
 TEST(Solve, AutoIsAsAccurateAsNplOiWherePositLandsWrong) {
@@ -54,12 +51,14 @@ TEST(Solve, AutoIsAsAccurateAsNplOiWherePositLandsWrong) {
     const SolveResult a = solve(Method::automatic, problem.object, problem.image_normalized);
     const SolveResult b = solve(Method::npl_oi, problem.object, problem.image_normalized);
     ASSERT_TRUE(a.best.ok() && b.best.ok());
-    auto_err.push_back(rotation_error_rad(problem.cam_from_object.rotation,
-                                          a.best.cam_from_object.rotation));
-    npl_err.push_back(rotation_error_rad(problem.cam_from_object.rotation,
-                                         b.best.cam_from_object.rotation));
+    auto_err.push_back(
+        rotation_error_rad(problem.cam_from_object.rotation, a.best.cam_from_object.rotation));
+    npl_err.push_back(
+        rotation_error_rad(problem.cam_from_object.rotation, b.best.cam_from_object.rotation));
   }
   EXPECT_LE(testing::mean(auto_err), 1.02 * testing::mean(npl_err));
+  // And it is never far off on a single problem: it keeps the smallest-residual candidate.
+  EXPECT_LE(testing::median(auto_err), 1.05 * testing::median(npl_err));
 }
 
 TEST(Solve, EveryMethodSolvesItsHomeGround) {
@@ -70,15 +69,13 @@ TEST(Solve, EveryMethodSolvesItsHomeGround) {
     const SolveResult r = solve(m, cube.object, cube.image_normalized);
     ASSERT_TRUE(r.best.ok()) << to_string(m) << ": " << r.best.message;
     // Pixel quantization at f = 760 and 80 cm: a degree and a few percent.
-    EXPECT_TRUE(PoseNear(cube.cam_from_object, r.best.cam_from_object, 0.05, 0.05))
-        << to_string(m);
+    EXPECT_TRUE(PoseNear(cube.cam_from_object, r.best.cam_from_object, 0.05, 0.05)) << to_string(m);
   }
   const auto tag = synthetic::planar_scene(rng, synthetic::tag_corners(10), 40, 1.0, 0.0);
   for (Method m : {Method::planar, Method::planar_oi, Method::npl, Method::npl_oi}) {
     const SolveResult r = solve(m, tag.object, tag.image_normalized);
     ASSERT_TRUE(r.best.ok()) << to_string(m) << ": " << r.best.message;
-    EXPECT_TRUE(PoseNear(tag.cam_from_object, r.best.cam_from_object, 1e-6, 1e-6))
-        << to_string(m);
+    EXPECT_TRUE(PoseNear(tag.cam_from_object, r.best.cam_from_object, 1e-6, 1e-6)) << to_string(m);
   }
 }
 
@@ -101,8 +98,8 @@ TEST(Solve, BadInputGetsANonOkStatusAndAReason) {
     nan_image[2].y() = kNaN;
     expect(solve(m, cube.object, nan_image), Status::invalid_input, "not finite");
     // All points equal, collinear points.
-    expect(solve(m, std::vector<Vec3>(8, Vec3(1, 2, 3)), cube.image_normalized),
-           Status::degenerate, "equal");
+    expect(solve(m, std::vector<Vec3>(8, Vec3(1, 2, 3)), cube.image_normalized), Status::degenerate,
+           "equal");
     std::vector<Vec3> line;
     for (int i = 0; i < 8; ++i) line.emplace_back(i, 2.0 * i, 0.0);
     expect(solve(m, line, cube.image_normalized), Status::degenerate, "collinear");
@@ -110,8 +107,7 @@ TEST(Solve, BadInputGetsANonOkStatusAndAReason) {
   // Coplanar points given to posit.
   const auto tag = synthetic::planar_scene(rng, synthetic::tag_corners(10), 40, 1.0, 0.0);
   expect(solve(Method::posit, tag.object, tag.image_normalized), Status::degenerate, "coplanar");
-  expect(solve(Method::posit_oi, tag.object, tag.image_normalized), Status::degenerate,
-         "coplanar");
+  expect(solve(Method::posit_oi, tag.object, tag.image_normalized), Status::degenerate, "coplanar");
 }
 
 TEST(Solve, PointsBehindTheCameraAreReported) {

@@ -26,4 +26,10 @@ AbsoluteOrientationResult absolute_orientation(std::span<const Vec3> source,
                                                std::span<const Vec3> target,
                                                std::span<const double> weights = {});
 
+// The translation that best explains normalized image points for a known rotation: the linear
+// least-squares solution of u_i (r3.P_i + tz) = r1.P_i + tx, v_i (r3.P_i + tz) = r2.P_i + ty.
+Vec3 translation_from_projections(const Mat3& cam_from_object_rotation,
+                                  std::span<const Vec3> object,
+                                  std::span<const Vec2> image_normalized);
+
 }  // namespace artrack

@@ -27,10 +27,12 @@ enum class OiWeighting {
 
 struct OiOptions {
   int max_iterations = 100;
-  // Stop when the objective changes by less than this fraction between iterations ... Measured
-  // (BENCHMARKS.md): tighter values add iterations (planar targets converge slowly) without
-  // changing the mean pose error in the fourth significant digit.
-  double relative_tolerance = 1e-4;
+  // Stop when the decrease of the objective still to come is below this fraction of it. OI
+  // converges linearly (successive decreases shrink by a ratio rho), so what remains is
+  // estimated as d rho / (1 - rho) from the last decrease d: slowly converging problems
+  // (planar targets, rho near 1) are not stopped early. Measured (BENCHMARKS.md): 1e-3 gives
+  // the same mean pose errors as 1e-9 to the fourth digit at a third of the iterations.
+  double relative_tolerance = 1e-3;
   // ... or falls below this absolute value (noise-free data converge towards E = 0). The
   // weighted objective is in squared normalized image units, the unweighted one in squared
   // object units: both are far above this for any real measurement.

@@ -12,12 +12,12 @@ namespace artrack {
 struct PoseResult {
   Status status = Status::invalid_input;
   Pose cam_from_object;
-  int iterations = 0;           // iterations of the method (0 for closed-form steps)
-  double objective = kNaN;      // the method's own objective at exit (OI: eq. 19 / eq. 46)
-  double residual_rms = kNaN;   // image-space RMS, normalized units (multiply by f for pixels)
-  double deformation = kNaN;    // POS deformation G / s^2 (paper 002 sec. 12), dimensionless
-  int points_used = 0;          // points the linear step used (NPL subsets for large n)
-  const char* message = "";     // why a status is not ok, or a note on an ok result
+  int iterations = 0;          // iterations of the method (0 for closed-form steps)
+  double objective = kNaN;     // the method's own objective at exit (OI: eq. 19 / eq. 46)
+  double residual_rms = kNaN;  // image-space RMS, normalized units (multiply by f for pixels)
+  double deformation = kNaN;   // POS deformation G / s^2 (paper 002 sec. 12), dimensionless
+  int points_used = 0;         // points the linear step used (NPL subsets for large n)
+  const char* message = "";    // why a status is not ok, or a note on an ok result
 
   bool ok() const { return status == Status::ok; }
 };
@@ -44,8 +44,14 @@ GeometryInfo classify_points(std::span<const Vec3> object);
 Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2> image,
                              int min_points, const char** message);
 
-// Fills residual_rms and turns an ok result whose pose puts a point at z <= 0 into
-// not_converged (a solver that "lands wrong" must say so).
+// A pose whose image residual exceeds this fraction of the image points' own RMS spread explains
+// nothing: no plausible noise does that (measured on POSIT's wrong landings: 30-300 % of the
+// spread; right answers stay under 5 % at 1 px noise).
+inline constexpr double kImplausibleResidualShare = 0.2;
+bool implausible_residual(double residual_rms, std::span<const Vec2> image_normalized);
+
+// Fills residual_rms and turns an ok result whose pose puts a point at z <= 0, or whose residual
+// is implausible, into not_converged (a solver that "lands wrong" must say so).
 void finish_result(PoseResult& result, std::span<const Vec3> object,
                    std::span<const Vec2> image_normalized);
 

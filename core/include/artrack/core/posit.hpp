@@ -18,16 +18,12 @@
 
 namespace artrack {
 
-// A converged POSIT whose image residual exceeds this fraction of the image points' RMS spread
-// is reported as not_converged: it landed on a wrong fixed point.
-inline constexpr double kPositWrongLandingResidual = 0.2;
-
 // Step 0 of sec. 10: computed once per model and reused for every frame.
 struct PositModel {
   Status status = Status::invalid_input;
   const char* message = "";
-  Vec3 reference_point = Vec3::Zero();       // M0, the first object point
-  std::vector<Vec3> object_vectors;          // M0Mi for i = 1..n-1
+  Vec3 reference_point = Vec3::Zero();                     // M0, the first object point
+  std::vector<Vec3> object_vectors;                        // M0Mi for i = 1..n-1
   Eigen::Matrix<double, 3, Eigen::Dynamic> object_matrix;  // B = pinv(A), 3 x (n-1)
 
   static PositModel build(std::span<const Vec3> object);

@@ -33,8 +33,8 @@ struct SolveOptions {
 
 struct SolveResult {
   PoseResult best;
-  std::optional<PoseResult> alternative;  // planar: the other minimum of the two-fold ambiguity
-  Method method_used = Method::automatic; // what `auto` chose, or the method asked for
+  std::optional<PoseResult> alternative;   // planar: the other minimum of the two-fold ambiguity
+  Method method_used = Method::automatic;  // what `auto` chose, or the method asked for
 };
 
 SolveResult solve(Method method, std::span<const Vec3> object,

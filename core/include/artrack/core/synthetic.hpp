@@ -14,9 +14,9 @@ using Rng = std::mt19937_64;
 
 struct Problem {
   Camera camera;
-  Pose cam_from_object;            // ground truth
-  std::vector<Vec3> object;        // object points
-  std::vector<Vec2> image_px;      // observed pixels (with noise)
+  Pose cam_from_object;                // ground truth
+  std::vector<Vec3> object;            // object points
+  std::vector<Vec2> image_px;          // observed pixels (with noise)
   std::vector<Vec2> image_normalized;  // the same, normalized (camera has no distortion)
 };
 
