@@ -28,6 +28,8 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(core)
+add_subdirectory(detect)
+add_subdirectory(render)
 add_subdirectory(app)
 
 if(ARTRACK_BUILD_TESTS)

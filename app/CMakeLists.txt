@@ -4,10 +4,12 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
 
-add_library(artrack_app STATIC solve_command.cpp)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+add_library(artrack_app STATIC solve_command.cpp synth_command.cpp)
 target_include_directories(artrack_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(artrack_app PUBLIC artrack::core nlohmann_json::nlohmann_json
-                      PRIVATE artrack_warnings)
+target_link_libraries(artrack_app PUBLIC artrack::core artrack::detect artrack::render
+                      nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs
+                      opencv_videoio PRIVATE artrack_warnings)
 
 add_executable(artrack main.cpp)
 target_link_libraries(artrack PRIVATE artrack_app CLI11::CLI11 artrack_warnings)

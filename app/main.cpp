@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "solve_command.hpp"
+#include "synth_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"artrack " ARTRACK_VERSION ": AR tracking pipeline for recorded video"};
@@ -18,6 +19,17 @@ int main(int argc, char** argv) {
       "solve", "Solve pose problems given as JSON (file or '-' for stdin); results on stdout");
   solve->add_option("--input,-i", solve_input, "input JSON file, or - for stdin")
       ->capture_default_str();
+
+  artrack::app::SynthOptions synth_options;
+  CLI::App* synth = app.add_subcommand(
+      "synth", "Make the bundled sample: a tag board clip with ground truth, calib and scene");
+  synth->add_option("--out-dir", synth_options.out_dir, "output folder")->capture_default_str();
+  synth->add_option("--seconds", synth_options.seconds, "clip length")->capture_default_str();
+  synth->add_option("--fps", synth_options.fps, "frame rate")->capture_default_str();
+  synth->add_option("--seed", synth_options.seed, "noise seed")->capture_default_str();
+  synth->add_option("--codec", synth_options.codec, "fourcc (mp4v, avc1, MJPG)")
+      ->capture_default_str();
+  synth->add_option("--png-dir", synth_options.png_dir, "also write each frame as PNG here");
 
   try {
     app.parse(argc, argv);
@@ -42,5 +54,6 @@ int main(int argc, char** argv) {
     }
     return artrack::app::run_solve(text, solve_input, std::cout, std::cerr);
   }
+  if (synth->parsed()) return artrack::app::run_synth(synth_options);
   return artrack::app::kExitBadInput;
 }

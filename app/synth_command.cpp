@@ -1,0 +1,242 @@
+#include "synth_command.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <numbers>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <random>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/apriltag_detector.hpp"
+#include "artrack/detect/calibration.hpp"
+#include "solve_command.hpp"
+
+namespace artrack::app {
+
+namespace {
+
+// The world is the board's plane z = 0, board frame: x right, y up, z towards the viewer
+// (DESIGN.md's tag frame). Its texture covers kPlaneWidth x kPlaneHeight metres.
+constexpr double kPlaneWidth = 1.20, kPlaneHeight = 0.90;
+// 3200 px/m makes a tag cell (6.25 mm) exactly 20 texture pixels: with a fractional cell size the
+// nearest-neighbour painting would grow the black squares by one texture pixel (measured).
+constexpr double kPixelsPerMetre = 3200.0;
+constexpr double kTagSize = 0.05;     // black square edge
+constexpr double kTagSpacing = 0.08;  // centre to centre
+const int kTagIds[4] = {0, 1, 2, 3};  // top-left, top-right, bottom-left, bottom-right
+
+Vec3 tag_centre(int index) {
+  const double h = kTagSpacing / 2;
+  return {index % 2 ? h : -h, index < 2 ? h : -h, 0.0};
+}
+
+// A wood-like table: low-frequency colour noise, grain, a few darker knots.
+cv::Mat table_texture(std::mt19937& rng, int w, int h) {
+  cv::Mat noise(h / 16, w / 16, CV_32FC3);
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(1));
+  cv::Mat low;
+  cv::resize(noise, low, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+  cv::Mat grain(h, w / 8, CV_32FC1);
+  cv::randn(grain, 0, 1);
+  cv::resize(grain, grain, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
+  cv::Mat out(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const cv::Vec3f n = low.at<cv::Vec3f>(y, x);
+      const float g = grain.at<float>(y, x);
+      const float base = 150 + 18 * n[0] + 10 * g;
+      out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(base * 0.55f + 6 * n[1]),
+                                          cv::saturate_cast<uchar>(base * 0.78f + 6 * n[2]),
+                                          cv::saturate_cast<uchar>(base));
+    }
+  std::uniform_int_distribution<int> ux(0, w - 1), uy(0, h - 1), ur(10, 40);
+  for (int i = 0; i < 25; ++i)
+    cv::circle(out, {ux(rng), uy(rng)}, ur(rng), cv::Scalar(60, 85, 110), cv::FILLED, cv::LINE_AA);
+  cv::GaussianBlur(out, out, cv::Size(0, 0), 3.0);
+  return out;
+}
+
+// Paints a tag so that its black square spans `size` metres around `centre` on the plane.
+void paint_tag(cv::Mat& plane, const detect::TagImage& tag, const Vec3& centre, double size) {
+  const double cell = size / tag.width_at_border * kPixelsPerMetre;  // texture px per cell
+  const int px = static_cast<int>(std::lround(cell * tag.total_width));
+  cv::Mat big;
+  cv::resize(tag.cells, big, cv::Size(px, px), 0, 0, cv::INTER_NEAREST);
+  cv::cvtColor(big, big, cv::COLOR_GRAY2BGR);
+  const double u = (centre.x() + kPlaneWidth / 2) * kPixelsPerMetre - px / 2.0;
+  const double v = (kPlaneHeight / 2 - centre.y()) * kPixelsPerMetre - px / 2.0;
+  big.copyTo(plane(cv::Rect(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)),
+                            px, px)));
+}
+
+Pose look_at(const Vec3& eye_in_board, const Vec3& target_in_board) {
+  const Vec3 z = (target_in_board - eye_in_board).normalized();
+  const Vec3 x = z.cross(Vec3::UnitY()).normalized();
+  const Vec3 y = z.cross(x);
+  Mat3 board_from_cam;
+  board_from_cam.col(0) = x;
+  board_from_cam.col(1) = y;
+  board_from_cam.col(2) = z;
+  const Mat3 r = board_from_cam.transpose();
+  return Pose(r, -r * eye_in_board);
+}
+
+}  // namespace
+
+int run_synth(const SynthOptions& o) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(o.out_dir, ec);
+  std::mt19937 rng(o.seed);
+
+  // Plane texture with the 2x2 board (white margin around each tag comes from its border).
+  const int tw = static_cast<int>(kPlaneWidth * kPixelsPerMetre);
+  const int th = static_cast<int>(kPlaneHeight * kPixelsPerMetre);
+  cv::Mat plane = table_texture(rng, tw, th);
+  {
+    // A white card under the tags.
+    const double half = kTagSpacing / 2 + kTagSize * 0.85;
+    const cv::Point a(static_cast<int>((kPlaneWidth / 2 - half) * kPixelsPerMetre),
+                      static_cast<int>((kPlaneHeight / 2 - half) * kPixelsPerMetre));
+    const cv::Point b(static_cast<int>((kPlaneWidth / 2 + half) * kPixelsPerMetre),
+                      static_cast<int>((kPlaneHeight / 2 + half) * kPixelsPerMetre));
+    cv::rectangle(plane, a, b, cv::Scalar(235, 238, 240), cv::FILLED);
+  }
+  for (int i = 0; i < 4; ++i) {
+    const auto tag = detect::tag_image("tag36h11", kTagIds[i]);
+    if (!tag) {
+      std::cerr << "synth: cannot make tag36h11 images\n";
+      return kExitFailure;
+    }
+    paint_tag(plane, *tag, tag_centre(i), kTagSize);
+  }
+
+  // A texture for the virtual faces: a colour checker with a frame.
+  cv::Mat texture(256, 256, CV_8UC3);
+  for (int y = 0; y < 256; ++y)
+    for (int x = 0; x < 256; ++x)
+      texture.at<cv::Vec3b>(y, x) = ((x / 32 + y / 32) % 2)
+                                        ? cv::Vec3b(40, 140, 230)
+                                        : cv::Vec3b(static_cast<uchar>(x), 200, static_cast<uchar>(255 - y));
+  cv::rectangle(texture, {0, 0}, {255, 255}, cv::Scalar(20, 20, 20), 10);
+  cv::putText(texture, "artrack", {30, 140}, cv::FONT_HERSHEY_SIMPLEX, 1.4,
+              cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
+  cv::imwrite((fs::path(o.out_dir) / "texture.png").string(), texture);
+
+  detect::Calibration calib;
+  calib.image_width = o.width;
+  calib.image_height = o.height;
+  calib.camera.fx = calib.camera.fy = 600.0;
+  calib.camera.cx = (o.width - 1) / 2.0;
+  calib.camera.cy = (o.height - 1) / 2.0;
+  std::string error;
+  if (!detect::save_calibration((fs::path(o.out_dir) / "calib.yml").string(), calib, &error)) {
+    std::cerr << error << "\n";
+    return kExitFailure;
+  }
+
+  const std::string video_path = (fs::path(o.out_dir) / "sample.mp4").string();
+  const int fourcc = cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]);
+  cv::VideoWriter writer(video_path, cv::CAP_FFMPEG, fourcc, o.fps, cv::Size(o.width, o.height));
+  if (!writer.isOpened()) {
+    std::cerr << video_path << ": cannot open for writing with codec " << o.codec << "\n";
+    return kExitFailure;
+  }
+  std::ofstream truth(fs::path(o.out_dir) / "ground_truth.csv");
+  truth << "frame,time_s,rx,ry,rz,tx,ty,tz\n";
+
+  // Render at 2x and area-average down: pixel i of the output covers 2i and 2i+1 of the
+  // supersampled image, whose centre is at 2i + 0.5.
+  const int ss = 2;
+  const Mat3 k_ss = (Mat3() << calib.camera.fx * ss, 0, calib.camera.cx * ss + (ss - 1) / 2.0, 0,
+                     calib.camera.fy * ss, calib.camera.cy * ss + (ss - 1) / 2.0, 0, 0, 1)
+                        .finished();
+  // Texture pixel (u, v) -> board point: its centre at X = (u + 0.5) / ppm - W / 2.
+  const Mat3 board_from_texture = (Mat3() << 1 / kPixelsPerMetre, 0,
+                                   0.5 / kPixelsPerMetre - kPlaneWidth / 2, 0,
+                                   -1 / kPixelsPerMetre, kPlaneHeight / 2 - 0.5 / kPixelsPerMetre,
+                                   0, 0, 1)
+                                      .finished();
+  std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_sigma));
+  const int frames = static_cast<int>(std::lround(o.seconds * o.fps));
+  cv::Mat big, frame, noisy(o.height, o.width, CV_32FC3);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / o.fps;
+    const double a = 2 * std::numbers::pi * t / o.seconds;
+    // A smooth loop: the camera circles above the board, closing in and backing off, with a
+    // little hand-held wobble of the aim point.
+    const double distance = 0.42 + 0.10 * std::sin(a * 2 + 0.4);
+    const double azimuth = 0.55 * std::sin(a) - std::numbers::pi / 2;
+    const double elevation = 0.95 + 0.22 * std::sin(a * 3 + 1.0);
+    const Vec3 eye(distance * std::cos(elevation) * std::cos(azimuth),
+                   distance * std::cos(elevation) * std::sin(azimuth),
+                   distance * std::sin(elevation));
+    const Vec3 aim(0.012 * std::sin(a * 5), 0.010 * std::cos(a * 4), 0.0);
+    const Pose cam_from_board = look_at(eye, aim);
+    Mat3 rt;
+    rt.col(0) = cam_from_board.rotation.col(0);
+    rt.col(1) = cam_from_board.rotation.col(1);
+    rt.col(2) = cam_from_board.translation;
+    const Mat3 h = k_ss * rt * board_from_texture;
+    cv::Matx33d hm;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) hm(r, c) = h(r, c);
+    cv::warpPerspective(plane, big, hm, cv::Size(o.width * ss, o.height * ss), cv::INTER_LINEAR,
+                        cv::BORDER_CONSTANT, cv::Scalar(70, 70, 70));
+    cv::resize(big, frame, cv::Size(o.width, o.height), 0, 0, cv::INTER_AREA);
+    cv::GaussianBlur(frame, frame, cv::Size(0, 0), o.blur_sigma);
+    frame.convertTo(noisy, CV_32FC3);
+    for (int y = 0; y < noisy.rows; ++y)
+      for (int x = 0; x < noisy.cols; ++x) {
+        cv::Vec3f& p = noisy.at<cv::Vec3f>(y, x);
+        p += cv::Vec3f(noise(rng), noise(rng), noise(rng));
+      }
+    noisy.convertTo(frame, CV_8UC3);
+    writer.write(frame);
+    if (!o.png_dir.empty()) {
+      char name[64];
+      std::snprintf(name, sizeof name, "%04d.png", f);
+      fs::create_directories(o.png_dir, ec);
+      cv::imwrite((fs::path(o.png_dir) / name).string(), frame);
+    }
+    const Vec3 rvec = rodrigues_from_rotation(cam_from_board.rotation);
+    char line[256];
+    std::snprintf(line, sizeof line, "%d,%.6f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", f, t, rvec.x(),
+                  rvec.y(), rvec.z(), cam_from_board.translation.x(),
+                  cam_from_board.translation.y(), cam_from_board.translation.z());
+    truth << line;
+  }
+  writer.release();
+
+  // The scene: the board and the virtual objects of the paper's AR experiments.
+  std::ofstream scene(fs::path(o.out_dir) / "scene.json");
+  scene << R"({
+  "targets": [
+    {"name": "board", "type": "tag_board", "family": "tag36h11",
+     "tags": [
+      {"id": 0, "size": 0.05, "position": [-0.04,  0.04, 0]},
+      {"id": 1, "size": 0.05, "position": [ 0.04,  0.04, 0]},
+      {"id": 2, "size": 0.05, "position": [-0.04, -0.04, 0]},
+      {"id": 3, "size": 0.05, "position": [ 0.04, -0.04, 0]}]}
+  ],
+  "objects": [
+    {"type": "box", "target": "board", "size": [0.06, 0.06, 0.06], "position": [0, 0, 0],
+     "color": [0.15, 0.55, 1.0], "opacity": 0.55, "edge_color": [1, 1, 1], "edge_width": 2,
+     "texture": "texture.png", "textured_faces": ["top"]},
+    {"type": "box", "target": "board", "size": [0.03, 0.03, 0.03], "position": [0, 0, 0.06],
+     "color": [1.0, 0.45, 0.1], "opacity": 0.9, "edge_color": [0.1, 0.1, 0.1], "edge_width": 2},
+    {"type": "textured_quad", "target": "board", "texture": "texture.png",
+     "width": 0.07, "height": 0.07, "position": [0.13, 0, 0], "opacity": 0.9}
+  ]
+}
+)";
+  std::cerr << "synth: wrote " << frames << " frames to " << video_path << "\n";
+  return kExitOk;
+}
+
+}  // namespace artrack::app

@@ -1,0 +1,24 @@
+// Camera calibration files as OpenCV's calibration writes them (FileStorage YAML or XML:
+// camera_matrix, distortion_coefficients, image_width, image_height).
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "artrack/core/camera.hpp"
+
+namespace artrack::detect {
+
+struct Calibration {
+  Camera camera;
+  int image_width = 0;
+  int image_height = 0;
+};
+
+// Nullopt and "path: field: reason" on failure.
+std::optional<Calibration> load_calibration(const std::string& path, std::string* error);
+// Writes the same fields (for `artrack synth`).
+bool save_calibration(const std::string& path, const Calibration& calibration,
+                      std::string* error);
+
+}  // namespace artrack::detect

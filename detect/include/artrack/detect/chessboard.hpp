@@ -1,0 +1,15 @@
+// Chessboard inner corners (OpenCV's detector with sub-pixel refinement), row by row from the
+// first corner OpenCV reports, as calibrateCamera numbers them.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+namespace artrack::detect {
+
+// `cols` x `rows` inner corners. Empty if the board is not found whole.
+std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols,
+                                                          int rows);
+
+}  // namespace artrack::detect

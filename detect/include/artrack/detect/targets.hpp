@@ -1,0 +1,59 @@
+// Target models and the correspondences their detections give.
+//
+// Kinds: a single tag, a board of tags in one plane, tags on the faces of a 3D object (any
+// placement per tag, so the points need not be coplanar and POSIT applies), "every tag of a
+// family is its own target" (default size plus per-id sizes), and a chessboard (inner corners,
+// square size). Units are the scene's (metres in the bundled sample).
+#pragma once
+
+#include <map>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/apriltag_detector.hpp"
+
+namespace artrack::detect {
+
+struct TagPlacement {
+  int id = 0;
+  double size = 0;       // edge of the black square
+  Pose target_from_tag;  // where the tag's frame sits in the target's frame
+};
+
+struct TargetModel {
+  enum class Kind { tags, tag_family, chessboard };
+  std::string name;
+  Kind kind = Kind::tags;
+  // tags / tag_family
+  std::string family = "tag36h11";
+  std::vector<TagPlacement> tags;
+  double default_size = 0;        // tag_family
+  std::map<int, double> sizes;    // tag_family: per-id sizes
+  // chessboard: inner corners and square edge
+  int cols = 0, rows = 0;
+  double square = 0;
+};
+
+// The object points and pixels of one target in one frame.
+struct Correspondences {
+  std::string target;  // model name, or "name/id" for tag_family targets
+  const TargetModel* model = nullptr;
+  int tag_id = -1;     // tag_family targets
+  std::vector<Vec3> object;
+  std::vector<cv::Point2d> image_px;
+  int tags_seen = 0;
+};
+
+// Corner k of a tag of edge `size` in its own frame (libapriltag's p[k]; DESIGN.md).
+Vec3 tag_corner(double size, int k);
+// Chessboard inner corners in the board frame, in OpenCV's order (row-major, z = 0).
+std::vector<Vec3> chessboard_points(const TargetModel& model);
+
+// One entry per tag target that has at least one detected tag. tag_family targets give one
+// entry per detected id.
+std::vector<Correspondences> match_tags(const std::vector<TargetModel>& models,
+                                        const std::vector<TagDetection>& detections);
+
+}  // namespace artrack::detect

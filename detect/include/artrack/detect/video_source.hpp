@@ -1,0 +1,33 @@
+// Frame sources: video files (OpenCV/FFmpeg), a single image, a printf-style image sequence
+// ("frames/%04d.png") and a directory of images (sorted by name). Frames are counted by
+// decoding, never from CAP_PROP_FRAME_COUNT, which is wrong for some files.
+#pragma once
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+
+namespace artrack::detect {
+
+enum class ReadStatus {
+  frame,    // `frame` holds the next decoded frame (8-bit BGR)
+  corrupt,  // the next frame could not be decoded; skip it (the source moves on)
+  end,      // no more frames
+};
+
+class VideoSource {
+ public:
+  virtual ~VideoSource() = default;
+  virtual ReadStatus read(cv::Mat& frame) = 0;
+  // Frames per second of the input (30 for images and sequences unless the caller sets one).
+  virtual double fps() const = 0;
+  // Name of the item last read (file name or "frame N"), for error messages.
+  virtual std::string current_name() const = 0;
+};
+
+// Opens `path`: a directory, a pattern containing '%', an image file, or a video file. Null and
+// a reason on failure. `sequence_fps` is the rate given to image inputs.
+std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::string* error,
+                                               double sequence_fps = 30.0);
+
+}  // namespace artrack::detect

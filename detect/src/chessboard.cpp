@@ -1,0 +1,22 @@
+#include "artrack/detect/chessboard.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace artrack::detect {
+
+std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols,
+                                                          int rows) {
+  std::vector<cv::Point2f> corners;
+  const bool found = cv::findChessboardCorners(
+      gray, cv::Size(cols, rows), corners,
+      cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
+  if (!found || static_cast<int>(corners.size()) != cols * rows) return std::nullopt;
+  // The window of OpenCV's calibration sample (11 x 11).
+  cv::cornerSubPix(gray, corners, cv::Size(11, 11), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
+  std::vector<cv::Point2d> out(corners.begin(), corners.end());
+  return out;
+}
+
+}  // namespace artrack::detect

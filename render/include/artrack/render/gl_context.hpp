@@ -1,0 +1,30 @@
+// The offscreen GL context, owned by one small class so that another backend (EGL
+// surfaceless; OSMesa is gone from Mesa 25) can replace it without touching drawing code.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace artrack::render {
+
+class OffscreenContext {
+ public:
+  virtual ~OffscreenContext() = default;
+  // Makes the context current on the calling thread (a context is used by one thread at a time).
+  virtual bool make_current() = 0;
+  // RGBA8 pixels of the last frame, rows top-down (row 0 is the image's top row), width*4 bytes
+  // per row. Valid until the next draw.
+  virtual const std::uint8_t* pixels() const = 0;
+  virtual int width() const = 0;
+  virtual int height() const = 0;
+  // GL_RENDERER, for timing reports ("llvmpipe (LLVM 15.0.6, 256 bits)").
+  virtual std::string renderer() const = 0;
+};
+
+// An OSMesa context rendering into its own RGBA buffer, compatibility profile. Null (and a
+// reason) if OSMesa cannot create one.
+std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height,
+                                                        std::string* error);
+
+}  // namespace artrack::render

@@ -1,0 +1,71 @@
+// Draws virtual objects for one camera into the offscreen context: solid boxes with depth test
+// and their edges on top, textured planar quads and textured box faces (paper 000, Line
+// Experiment 1). The output is premultiplied RGBA, composited onto the frame by composite().
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/pose.hpp"
+#include "artrack/render/gl_context.hpp"
+
+namespace artrack::render {
+
+struct Rgba {
+  float r = 1, g = 1, b = 1, a = 1;
+};
+
+// Box faces, for choosing which ones carry a texture.
+enum BoxFace : unsigned {
+  kFacePlusX = 1, kFaceMinusX = 2, kFacePlusY = 4, kFaceMinusY = 8,
+  kFaceTop = 16,  // +z
+  kFaceBottom = 32,
+};
+
+// A box in its own frame: x in [-sx/2, sx/2], y in [-sy/2, sy/2], z in [0, sz]: it stands on
+// the xy plane of its parent (a tag's frame has z towards the viewer, so the box rises from
+// the tag).
+struct BoxStyle {
+  Vec3 size{1, 1, 1};
+  Rgba face{0.2f, 0.6f, 1.0f, 0.6f};  // a < 1: translucent faces
+  Rgba edge{1, 1, 1, 1};
+  float edge_width_px = 2.0f;
+  int texture = -1;           // texture id, or -1
+  unsigned textured_faces = 0;  // BoxFace bits that show the texture
+};
+
+class Renderer {
+ public:
+  // The context must stay alive and be used only through this renderer on one thread.
+  Renderer(OffscreenContext& context, const Camera& camera, double near_plane = 0.01,
+           double far_plane = 1000.0);
+
+  // Uploads a BGR or BGRA image; returns its id.
+  int add_texture(const cv::Mat& image);
+
+  void begin_frame();
+  void draw_box(const Pose& cam_from_box, const BoxStyle& style);
+  // Corners in the quad's frame, in the order image top-left, top-right, bottom-right,
+  // bottom-left.
+  void draw_textured_quad(const Pose& cam_from_quad, const std::array<Vec3, 4>& corners,
+                          int texture, float opacity);
+  // Points as single pixels (for tests and debugging).
+  void draw_points(const Pose& cam_from_object, const std::vector<Vec3>& points, Rgba colour);
+  // Filled convex polygon without blending or depth (for tests).
+  void draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>& points, Rgba colour);
+  // Premultiplied RGBA, top-down rows, width*4 bytes per row.
+  const std::uint8_t* finish();
+
+  int width() const { return context_.width(); }
+  int height() const { return context_.height(); }
+
+ private:
+  void load_pose(const Pose& cam_from_object);
+  OffscreenContext& context_;
+  std::vector<unsigned> textures_;
+};
+
+}  // namespace artrack::render

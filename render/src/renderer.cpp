@@ -1,0 +1,180 @@
+#include "artrack/render/renderer.hpp"
+
+// clang-format off
+#include <GL/gl.h>
+// clang-format on
+
+#include <opencv2/imgproc.hpp>
+
+#include "artrack/render/projection.hpp"
+
+namespace artrack::render {
+
+Renderer::Renderer(OffscreenContext& context, const Camera& camera, double near_plane,
+                   double far_plane)
+    : context_(context) {
+  context_.make_current();
+  glViewport(0, 0, context_.width(), context_.height());
+  glMatrixMode(GL_PROJECTION);
+  const Mat4 p =
+      projection_from_intrinsics(camera, context_.width(), context_.height(), near_plane,
+                                 far_plane);
+  glLoadMatrixd(p.data());  // Eigen is column-major, as GL expects
+  glMatrixMode(GL_MODELVIEW);
+  glLoadIdentity();
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+}
+
+int Renderer::add_texture(const cv::Mat& image) {
+  cv::Mat rgba;
+  if (image.channels() == 4)
+    cv::cvtColor(image, rgba, cv::COLOR_BGRA2RGBA);
+  else if (image.channels() == 3)
+    cv::cvtColor(image, rgba, cv::COLOR_BGR2RGBA);
+  else
+    cv::cvtColor(image, rgba, cv::COLOR_GRAY2RGBA);
+  GLuint id = 0;
+  glGenTextures(1, &id);
+  glBindTexture(GL_TEXTURE_2D, id);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA, rgba.cols, rgba.rows, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+               rgba.isContinuous() ? rgba.data : rgba.clone().data);
+  textures_.push_back(id);
+  return static_cast<int>(textures_.size()) - 1;
+}
+
+void Renderer::begin_frame() {
+  glClearColor(0, 0, 0, 0);  // transparent: composite() keeps the frame where nothing is drawn
+  glClearDepth(1.0);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LEQUAL);
+  glEnable(GL_BLEND);
+  glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);  // premultiplied colours
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_LIGHTING);
+}
+
+void Renderer::load_pose(const Pose& cam_from_object) {
+  glMatrixMode(GL_MODELVIEW);
+  const Mat4 v = view_from_pose(cam_from_object);
+  glLoadMatrixd(v.data());
+}
+
+namespace {
+
+void premultiplied(const Rgba& c, float opacity = 1.0f) {
+  const float a = c.a * opacity;
+  glColor4f(c.r * a, c.g * a, c.b * a, a);
+}
+
+// Corner k of the box: bit 0 x, bit 1 y, bit 2 z.
+Vec3 box_corner(const Vec3& size, int k) {
+  return {(k & 1 ? 0.5 : -0.5) * size.x(), (k & 2 ? 0.5 : -0.5) * size.y(),
+          (k & 4 ? 1.0 : 0.0) * size.z()};
+}
+
+struct Face {
+  unsigned bit;
+  int corners[4];  // counter-clockwise seen from outside; texture (0,0) (1,0) (1,1) (0,1)
+};
+constexpr Face kFaces[6] = {
+    {kFacePlusX, {1, 3, 7, 5}},  {kFaceMinusX, {2, 0, 4, 6}}, {kFacePlusY, {3, 2, 6, 7}},
+    {kFaceMinusY, {0, 1, 5, 4}}, {kFaceTop, {4, 5, 7, 6}},    {kFaceBottom, {2, 3, 1, 0}},
+};
+
+}  // namespace
+
+void Renderer::draw_box(const Pose& cam_from_box, const BoxStyle& style) {
+  load_pose(cam_from_box);
+  const bool translucent = style.face.a < 1.0f;
+  // Faces first, pushed back a little so that the edges drawn after them win depth ties.
+  glEnable(GL_POLYGON_OFFSET_FILL);
+  glPolygonOffset(1.0f, 1.0f);
+  glDepthMask(translucent ? GL_FALSE : GL_TRUE);
+  for (const Face& face : kFaces) {
+    const bool textured = style.texture >= 0 && (style.textured_faces & face.bit) &&
+                          style.texture < static_cast<int>(textures_.size());
+    if (textured) {
+      glEnable(GL_TEXTURE_2D);
+      glBindTexture(GL_TEXTURE_2D, textures_[style.texture]);
+      glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+      glColor4f(1, 1, 1, 1);  // a textured face is opaque
+    } else {
+      premultiplied(style.face);
+    }
+    static constexpr float kUv[4][2] = {{0, 1}, {1, 1}, {1, 0}, {0, 0}};
+    glBegin(GL_QUADS);
+    for (int k = 0; k < 4; ++k) {
+      if (textured) glTexCoord2f(kUv[k][0], kUv[k][1]);
+      const Vec3 c = box_corner(style.size, face.corners[k]);
+      glVertex3d(c.x(), c.y(), c.z());
+    }
+    glEnd();
+    if (textured) glDisable(GL_TEXTURE_2D);
+  }
+  glDepthMask(GL_TRUE);
+  glDisable(GL_POLYGON_OFFSET_FILL);
+  // Edges.
+  if (style.edge_width_px > 0 && style.edge.a > 0) {
+    glLineWidth(style.edge_width_px);
+    premultiplied(style.edge);
+    static constexpr int kEdges[12][2] = {{0, 1}, {1, 3}, {3, 2}, {2, 0}, {4, 5}, {5, 7},
+                                          {7, 6}, {6, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    glBegin(GL_LINES);
+    for (const auto& e : kEdges)
+      for (int k : e) {
+        const Vec3 c = box_corner(style.size, k);
+        glVertex3d(c.x(), c.y(), c.z());
+      }
+    glEnd();
+  }
+}
+
+void Renderer::draw_textured_quad(const Pose& cam_from_quad, const std::array<Vec3, 4>& corners,
+                                  int texture, float opacity) {
+  if (texture < 0 || texture >= static_cast<int>(textures_.size())) return;
+  load_pose(cam_from_quad);
+  glEnable(GL_TEXTURE_2D);
+  glBindTexture(GL_TEXTURE_2D, textures_[texture]);
+  glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+  glColor4f(opacity, opacity, opacity, opacity);  // premultiplied texel * opacity
+  static constexpr float kUv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  glBegin(GL_QUADS);
+  for (int k = 0; k < 4; ++k) {
+    glTexCoord2f(kUv[k][0], kUv[k][1]);
+    glVertex3d(corners[k].x(), corners[k].y(), corners[k].z());
+  }
+  glEnd();
+  glDisable(GL_TEXTURE_2D);
+}
+
+void Renderer::draw_points(const Pose& cam_from_object, const std::vector<Vec3>& points,
+                           Rgba colour) {
+  load_pose(cam_from_object);
+  glPointSize(1.0f);
+  premultiplied(colour);
+  glBegin(GL_POINTS);
+  for (const Vec3& p : points) glVertex3d(p.x(), p.y(), p.z());
+  glEnd();
+}
+
+void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>& points,
+                            Rgba colour) {
+  load_pose(cam_from_object);
+  glDisable(GL_BLEND);
+  glDisable(GL_DEPTH_TEST);
+  premultiplied(colour);
+  glBegin(GL_POLYGON);
+  for (const Vec3& p : points) glVertex3d(p.x(), p.y(), p.z());
+  glEnd();
+  glEnable(GL_DEPTH_TEST);
+  glEnable(GL_BLEND);
+}
+
+const std::uint8_t* Renderer::finish() { return context_.pixels(); }
+
+}  // namespace artrack::render
