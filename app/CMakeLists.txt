@@ -4,13 +4,18 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
-add_library(artrack_app STATIC solve_command.cpp synth_command.cpp)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
+add_library(artrack_app STATIC solve_command.cpp synth_command.cpp scene.cpp overlay_command.cpp)
 target_include_directories(artrack_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(artrack_app PUBLIC artrack::core artrack::detect artrack::render
                       nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs
-                      opencv_videoio PRIVATE artrack_warnings)
+                      opencv_videoio opencv_calib3d PRIVATE artrack_warnings)
 
 add_executable(artrack main.cpp)
 target_link_libraries(artrack PRIVATE artrack_app CLI11::CLI11 artrack_warnings)
 target_compile_definitions(artrack PRIVATE ARTRACK_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(artrack_app PRIVATE ARTRACK_VERSION="${PROJECT_VERSION}"
+                           ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                           ARTRACK_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+find_package(Threads REQUIRED)
+target_link_libraries(artrack_app PUBLIC Threads::Threads)

@@ -1,12 +1,14 @@
 // artrack: augmented-reality tracking for recorded video. Subcommands:
 //   solve   batches of pose problems in JSON (DESIGN.md contract)
 #include <CLI/CLI.hpp>
+#include <stdexcept>
 #include <fstream>
 #include <iostream>
 #include <iterator>
 #include <sstream>
 
 #include "solve_command.hpp"
+#include "overlay_command.hpp"
 #include "synth_command.hpp"
 
 int main(int argc, char** argv) {
@@ -19,6 +21,47 @@ int main(int argc, char** argv) {
       "solve", "Solve pose problems given as JSON (file or '-' for stdin); results on stdout");
   solve->add_option("--input,-i", solve_input, "input JSON file, or - for stdin")
       ->capture_default_str();
+
+  artrack::app::OverlayOptions overlay_options;
+  std::string frames_range;
+  CLI::App* overlay = app.add_subcommand(
+      "overlay",
+      "Track the scene's targets in a video and composite its virtual objects onto every frame "
+      "(no options: the bundled sample)");
+  overlay->add_option("--video", overlay_options.video,
+                      "video file, image, image sequence (frames/%04d.png) or folder of images");
+  overlay->add_option("--calib", overlay_options.calib,
+                      "OpenCV calibration YAML/XML (camera_matrix, distortion_coefficients, "
+                      "image_width, image_height)");
+  overlay->add_option("--scene", overlay_options.scene, "scene JSON (targets and virtual objects)");
+  overlay->add_option("--out", overlay_options.out, "output video")->capture_default_str();
+  overlay->add_option("--poses", overlay_options.poses, "pose log CSV")->capture_default_str();
+  overlay->add_option("--timing", overlay_options.timing, "frame-timing JSON")
+      ->capture_default_str();
+  overlay->add_option("--frames", frames_range, "decoded-frame range START:END (END exclusive)");
+  overlay->add_option("--codec", overlay_options.codec, "output fourcc: mp4v, avc1 (H.264), MJPG")
+      ->capture_default_str();
+  auto& det = overlay_options.detector;
+  overlay->add_option("--family", det.family, "AprilTag family")->capture_default_str();
+  overlay->add_option("--quad-decimate", det.quad_decimate,
+                      "quad detection on an image decimated by this (2: ~4x faster)")
+      ->capture_default_str();
+  overlay->add_option("--quad-sigma", det.quad_sigma, "blur before segmentation (noisy images)")
+      ->capture_default_str();
+  overlay->add_option("--detector-threads", det.nthreads, "libapriltag worker threads")
+      ->capture_default_str();
+  overlay->add_option("--refine-edges", det.refine_edges, "snap quad edges to gradients")
+      ->capture_default_str();
+  overlay->add_option("--decode-sharpening", det.decode_sharpening, "payload sharpening")
+      ->capture_default_str();
+  overlay->add_option("--max-hamming", det.max_hamming, "corrected bits accepted (0-2)")
+      ->capture_default_str();
+  overlay->add_option("--refine-corners", det.refine_corners,
+                      "re-fit tag corners on the full image")
+      ->capture_default_str();
+  overlay->add_flag("!--no-progress", overlay_options.progress, "no progress line on stderr");
+  overlay->add_flag("!--sequential", overlay_options.pipelined,
+                    "run every stage on one thread (no pipelining)");
 
   artrack::app::SynthOptions synth_options;
   CLI::App* synth = app.add_subcommand(
@@ -55,5 +98,24 @@ int main(int argc, char** argv) {
     return artrack::app::run_solve(text, solve_input, std::cout, std::cerr);
   }
   if (synth->parsed()) return artrack::app::run_synth(synth_options);
+  if (overlay->parsed()) {
+    if (!frames_range.empty()) {
+      const auto colon = frames_range.find(':');
+      try {
+        if (colon == std::string::npos) throw std::invalid_argument(frames_range);
+        const std::string a = frames_range.substr(0, colon), b = frames_range.substr(colon + 1);
+        overlay_options.first_frame = a.empty() ? 0 : std::stol(a);
+        overlay_options.last_frame = b.empty() ? -1 : std::stol(b);
+        if (overlay_options.first_frame < 0 ||
+            (overlay_options.last_frame >= 0 &&
+             overlay_options.last_frame <= overlay_options.first_frame))
+          throw std::invalid_argument(frames_range);
+      } catch (const std::exception&) {
+        std::cerr << "--frames: must be START:END with 0 <= START < END (END may be empty)\n";
+        return artrack::app::kExitBadInput;
+      }
+    }
+    return artrack::app::run_overlay(overlay_options);
+  }
   return artrack::app::kExitBadInput;
 }

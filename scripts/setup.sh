@@ -9,7 +9,9 @@ packages=(
   libeigen3-dev            # core/
   nlohmann-json3-dev libcli11-dev   # app/
   libgtest-dev libgmock-dev         # tests/
-  libopencv-dev            # tests/bench: OpenCV solvePnP as the peer
+  libopencv-dev            # detect/ (video, chessboard), render/ (images), tests/bench peers
+  libapriltag-dev          # detect/: AprilTag 3
+  libosmesa6-dev libgl-dev # render/: offscreen OpenGL (llvmpipe)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -13,9 +13,23 @@ target_link_libraries(core_tests PRIVATE artrack::core GTest::gtest_main artrack
 target_include_directories(core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
+# render/: GL against the pinhole model (real OSMesa context).
+add_executable(render_tests render/projection_test.cpp)
+target_link_libraries(render_tests PRIVATE artrack::render GTest::gtest_main artrack_warnings)
+gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60)
+
+# detect/: corner conventions on the bundled sample, real chessboard photos, sources, files.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+add_executable(detect_tests detect/detect_test.cpp)
+target_link_libraries(detect_tests PRIVATE artrack::detect opencv_imgcodecs opencv_calib3d
+                      GTest::gtest_main artrack_warnings)
+target_compile_definitions(detect_tests PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60)
+
 # End-to-end tests of the CLI: they run the real executable.
-add_executable(app_tests app/solve_cli_test.cpp)
-target_link_libraries(app_tests PRIVATE artrack_app GTest::gtest_main artrack_warnings)
+add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp)
+target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
+                      artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +
 target_compile_definitions(app_tests PRIVATE ARTRACK_EXECUTABLE="$<TARGET_FILE:artrack>"
                                              ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -38,6 +38,7 @@ class ImageListSource final : public VideoSource {
     return ReadStatus::frame;
   }
   double fps() const override { return fps_; }
+  long frame_count_hint() const override { return static_cast<long>(files_.size()); }
   std::string current_name() const override { return current_; }
 
  private:
@@ -64,6 +65,10 @@ class VideoFileSource final : public VideoSource {
     return ReadStatus::frame;
   }
   double fps() const override { return fps_; }
+  long frame_count_hint() const override {
+    const double n = capture_->get(cv::CAP_PROP_FRAME_COUNT);
+    return n > 0 ? static_cast<long>(n) : -1;
+  }
   std::string current_name() const override {
     return path_ + " frame " + std::to_string(index_ - 1);
   }

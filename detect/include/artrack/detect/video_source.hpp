@@ -21,6 +21,9 @@ class VideoSource {
   virtual ReadStatus read(cv::Mat& frame) = 0;
   // Frames per second of the input (30 for images and sequences unless the caller sets one).
   virtual double fps() const = 0;
+  // How many frames the container claims, for progress estimates only (never for counting);
+  // -1 when unknown.
+  virtual long frame_count_hint() const { return -1; }
   // Name of the item last read (file name or "frame N"), for error messages.
   virtual std::string current_name() const = 0;
 };

@@ -1,0 +1,630 @@
+#include "overlay_command.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+#include "artrack/core/metrics.hpp"
+#include "artrack/core/solve.hpp"
+#include "artrack/detect/calibration.hpp"
+#include "artrack/detect/chessboard.hpp"
+#include "artrack/detect/video_source.hpp"
+#include "artrack/render/composite.hpp"
+#include "artrack/render/gl_context.hpp"
+#include "artrack/render/renderer.hpp"
+#include "bounded_queue.hpp"
+#include "scene.hpp"
+#include "solve_command.hpp"
+
+#ifndef ARTRACK_DATA_DIR
+#define ARTRACK_DATA_DIR "data"
+#endif
+#ifndef ARTRACK_VERSION
+#define ARTRACK_VERSION "0"
+#endif
+#ifndef ARTRACK_BUILD_TYPE
+#define ARTRACK_BUILD_TYPE "unknown"
+#endif
+
+namespace artrack::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+double ms_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// When the two planar minima explain the image about equally well (residual ratio below
+// this), the one closer to the previous frame's pose is taken.
+constexpr double kAmbiguityResidualRatio = 1.5;
+
+struct StageTimes {
+  double decode = 0, detect = 0, pose = 0, render = 0, composite = 0, encode = 0;
+};
+constexpr const char* kStages[] = {"decode", "detect", "pose", "render", "composite", "encode"};
+double stage(const StageTimes& t, int i) {
+  const double v[] = {t.decode, t.detect, t.pose, t.render, t.composite, t.encode};
+  return v[i];
+}
+
+struct TargetResult {
+  std::string target;
+  std::string status = "not_seen";
+  std::string method;
+  Pose cam_from_target;
+  double rms_px = kNaN;
+  int points = 0;
+  bool ok() const { return status == "ok"; }
+};
+
+struct Work {
+  long index = 0;
+  double time_s = 0;
+  bool corrupt = false;
+  std::string corrupt_name;
+  cv::Mat frame;
+  std::vector<TargetResult> targets;
+  StageTimes times;
+  Clock::time_point started;
+};
+
+// Detection and pose: sequential (it keeps each target's previous pose).
+class Tracker {
+ public:
+  Tracker(const Scene& scene, const detect::Calibration& calib,
+          std::unique_ptr<detect::AprilTagDetector> detector)
+      : scene_(scene), calib_(calib), detector_(std::move(detector)) {
+    k_ = (cv::Mat_<double>(3, 3) << calib.camera.fx, 0, calib.camera.cx, 0, calib.camera.fy,
+          calib.camera.cy, 0, 0, 1);
+    dist_ = cv::Mat(1, 5, CV_64F);
+    for (int i = 0; i < 5; ++i) dist_.at<double>(i) = calib.camera.dist[i];
+    for (const auto& t : scene.targets) {
+      if (t.kind == detect::TargetModel::Kind::tags && t.family != detector_->options().family)
+        families_mismatch_ = t.name;
+      has_chessboard_ = has_chessboard_ || t.kind == detect::TargetModel::Kind::chessboard;
+      has_tags_ = has_tags_ || t.kind != detect::TargetModel::Kind::chessboard;
+    }
+  }
+  const std::string& family_mismatch() const { return families_mismatch_; }
+
+  void process(Work& w) {
+    const auto t0 = Clock::now();
+    cv::cvtColor(w.frame, gray_, cv::COLOR_BGR2GRAY);
+    std::vector<detect::Correspondences> found;
+    if (has_tags_) found = detect::match_tags(scene_.targets, detector_->detect(gray_));
+    for (const auto& t : scene_.targets) {
+      if (t.kind != detect::TargetModel::Kind::chessboard) continue;
+      if (auto corners = detect::detect_chessboard(gray_, t.cols, t.rows)) {
+        detect::Correspondences c;
+        c.target = t.name;
+        c.model = &t;
+        c.object = detect::chessboard_points(t);
+        c.image_px = *corners;
+        found.push_back(std::move(c));
+      }
+    }
+    const auto t1 = Clock::now();
+    w.times.detect = ms_between(t0, t1);
+    // One row per target; tag_family targets give one per detected id, or one not_seen row.
+    std::map<std::string, bool> seen;
+    for (const auto& c : found) {
+      w.targets.push_back(solve_target(c));
+      seen[c.model->name] = true;
+    }
+    for (const auto& t : scene_.targets)
+      if (!seen.count(t.name)) {
+        TargetResult r;
+        r.target = t.name;
+        w.targets.push_back(r);
+        if (t.kind != detect::TargetModel::Kind::tag_family) previous_.erase(t.name);
+      }
+    w.times.pose = ms_between(t1, Clock::now());
+  }
+
+ private:
+  TargetResult solve_target(const detect::Correspondences& c) {
+    TargetResult r;
+    r.target = c.target;
+    r.points = static_cast<int>(c.object.size());
+    std::vector<cv::Point2d> undistorted;
+    cv::undistortPoints(c.image_px, undistorted, k_, dist_);  // normalized coordinates
+    std::vector<Vec2> image(undistorted.size());
+    for (size_t i = 0; i < image.size(); ++i) image[i] = Vec2(undistorted[i].x, undistorted[i].y);
+    const auto prev = previous_.find(c.target);
+    SolveOptions options;
+    if (prev != previous_.end()) options.posit.warm_start = &prev->second;  // sec. 7
+    const SolveResult solved = solve(Method::automatic, c.object, image, options);
+    PoseResult chosen = solved.best;
+    if (solved.alternative && prev != previous_.end() && solved.alternative->ok() &&
+        solved.alternative->residual_rms < kAmbiguityResidualRatio * chosen.residual_rms) {
+      // Residuals do not decide: continuity with the previous frame does.
+      const Mat3& before = prev->second.rotation;
+      if (rotation_error_rad(before, solved.alternative->cam_from_object.rotation) <
+          rotation_error_rad(before, chosen.cam_from_object.rotation))
+        chosen = *solved.alternative;
+    }
+    r.status = std::string(to_string(chosen.status));
+    r.method = std::string(to_string(solved.method_used));
+    if (chosen.ok()) {
+      r.cam_from_target = chosen.cam_from_object;
+      std::vector<Vec2> pixels(c.image_px.size());
+      for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = Vec2(c.image_px[i].x, c.image_px[i].y);
+      r.rms_px = reprojection_rms_px(calib_.camera, chosen.cam_from_object, c.object, pixels);
+      previous_[c.target] = chosen.cam_from_object;
+    } else {
+      previous_.erase(c.target);
+    }
+    return r;
+  }
+
+  const Scene& scene_;
+  const detect::Calibration& calib_;
+  std::unique_ptr<detect::AprilTagDetector> detector_;
+  cv::Mat k_, dist_, gray_;
+  std::map<std::string, Pose> previous_;
+  bool has_chessboard_ = false, has_tags_ = false;
+  std::string families_mismatch_;
+};
+
+// Rendering and compositing: owns the GL context, so it lives on one thread.
+class Drawer {
+ public:
+  Drawer(const Scene& scene, const detect::Calibration& calib) : scene_(scene), calib_(calib) {}
+
+  bool init(std::string* error) {
+    context_ = render::create_osmesa_context(calib_.image_width, calib_.image_height, error);
+    if (!context_) return false;
+    renderer_ = std::make_unique<render::Renderer>(*context_, calib_.camera);
+    renderer_name_ = context_->renderer();  // while the context is current on this thread
+    for (const auto& o : scene_.objects) {
+      int id = -1;
+      if (!o.texture_path.empty()) {
+        auto it = texture_ids_.find(o.texture_path);
+        if (it == texture_ids_.end()) {
+          const cv::Mat image = cv::imread(o.texture_path, cv::IMREAD_COLOR);
+          if (image.empty()) {
+            *error = o.texture_path + ": cannot decode the texture";
+            return false;
+          }
+          it = texture_ids_.emplace(o.texture_path, renderer_->add_texture(image)).first;
+        }
+        id = it->second;
+      }
+      object_textures_.push_back(id);
+    }
+    return true;
+  }
+  const std::string& renderer_name() const { return renderer_name_; }
+
+  void process(Work& w) {
+    const auto t0 = Clock::now();
+    renderer_->begin_frame();
+    bool drew = false;
+    for (size_t i = 0; i < scene_.objects.size(); ++i) {
+      const VirtualObject& o = scene_.objects[i];
+      for (const TargetResult& t : w.targets) {
+        if (!t.ok()) continue;
+        const bool match = t.target == o.target || t.target.rfind(o.target + "/", 0) == 0;
+        if (!match) continue;
+        const Pose cam_from_object = t.cam_from_target * o.target_from_object;
+        if (o.kind == VirtualObject::Kind::box) {
+          render::BoxStyle style = o.box;
+          style.texture = object_textures_[i];
+          renderer_->draw_box(cam_from_object, style);
+        } else {
+          const double w2 = o.width / 2, h2 = o.height / 2;
+          renderer_->draw_textured_quad(
+              cam_from_object, {Vec3(-w2, h2, 0), Vec3(w2, h2, 0), Vec3(w2, -h2, 0), Vec3(-w2, -h2, 0)},
+              object_textures_[i], o.opacity);
+        }
+        drew = true;
+      }
+    }
+    const std::uint8_t* overlay = renderer_->finish();
+    const auto t1 = Clock::now();
+    w.times.render = ms_between(t0, t1);
+    if (drew) render::composite(w.frame, overlay);
+    w.times.composite = ms_between(t1, Clock::now());
+  }
+
+ private:
+  const Scene& scene_;
+  const detect::Calibration& calib_;
+  std::unique_ptr<render::OffscreenContext> context_;
+  std::unique_ptr<render::Renderer> renderer_;
+  std::map<std::string, int> texture_ids_;
+  std::vector<int> object_textures_;
+  std::string renderer_name_;
+};
+
+struct Summary {
+  double mean = 0, p50 = 0, p90 = 0, p99 = 0, max = 0;
+};
+Summary summarize(std::vector<double> v) {
+  Summary s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto pct = [&](double p) {
+    const double pos = p * static_cast<double>(v.size() - 1);
+    const size_t lo = static_cast<size_t>(std::floor(pos));
+    const size_t hi = std::min(v.size() - 1, lo + 1);
+    return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
+  };
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  s.p50 = pct(0.5);
+  s.p90 = pct(0.9);
+  s.p99 = pct(0.99);
+  s.max = v.back();
+  return s;
+}
+json summary_json(const Summary& s) {
+  return {{"mean", s.mean}, {"p50", s.p50}, {"p90", s.p90}, {"p99", s.p99}, {"max", s.max}};
+}
+
+std::string partial_name(const std::string& path) {
+  const fs::path p(path);
+  return (p.parent_path() / (p.stem().string() + ".partial" + p.extension().string())).string();
+}
+
+std::string fmt(double v, const char* f = "%.9g") {
+  if (!std::isfinite(v)) return "";
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace
+
+int run_overlay(const OverlayOptions& options_in) {
+  OverlayOptions o = options_in;
+  const std::string data = ARTRACK_DATA_DIR;
+  if (o.video.empty()) o.video = data + "/sample/sample.mp4";
+  if (o.calib.empty()) o.calib = data + "/sample/calib.yml";
+  if (o.scene.empty()) o.scene = data + "/sample/scene.json";
+
+  std::string error;
+  const auto calib = detect::load_calibration(o.calib, &error);
+  if (!calib) {
+    std::cerr << error << "\n";
+    return kExitBadInput;
+  }
+  const auto scene = load_scene(o.scene, &error);
+  if (!scene) {
+    std::cerr << error << "\n";
+    return kExitBadInput;
+  }
+  auto detector = detect::AprilTagDetector::create(o.detector, &error);
+  if (!detector) {
+    std::cerr << "detector options: " << error << "\n";
+    return kExitBadInput;
+  }
+  auto source = detect::open_video_source(o.video, &error);
+  if (!source) {
+    std::cerr << error << "\n";
+    return kExitBadInput;
+  }
+  // The first decodable frame fixes the size; it must match the calibration.
+  cv::Mat first;
+  long index = 0;
+  std::vector<std::pair<long, std::string>> corrupt_early;
+  for (;;) {
+    const detect::ReadStatus s = source->read(first);
+    if (s == detect::ReadStatus::end) {
+      std::cerr << o.video << ": no decodable frame\n";
+      return kExitBadInput;
+    }
+    if (s == detect::ReadStatus::frame) break;
+    corrupt_early.emplace_back(index++, source->current_name());
+  }
+  if (first.cols != calib->image_width || first.rows != calib->image_height) {
+    std::cerr << o.calib << ": image_width x image_height " << calib->image_width << "x"
+              << calib->image_height << " does not match the video's " << first.cols << "x"
+              << first.rows << " (" << o.video << ")\n";
+    return kExitBadInput;
+  }
+  Tracker tracker(*scene, *calib, std::move(detector));
+  if (!tracker.family_mismatch().empty()) {
+    std::cerr << o.scene << ": target " << tracker.family_mismatch()
+              << " uses a tag family other than the detector's (--family)\n";
+    return kExitBadInput;
+  }
+  const double fps = source->fps();
+  std::error_code ec;
+  for (const std::string& path : {o.out, o.poses, o.timing}) {
+    const fs::path parent = fs::path(path).parent_path();
+    if (!parent.empty()) fs::create_directories(parent, ec);
+  }
+  const std::string out_tmp = partial_name(o.out), poses_tmp = partial_name(o.poses),
+                    timing_tmp = partial_name(o.timing);
+  auto discard = [&]() {
+    for (const auto& p : {out_tmp, poses_tmp, timing_tmp}) fs::remove(p, ec);
+  };
+  if (o.codec.size() != 4) {
+    std::cerr << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
+    return kExitBadInput;
+  }
+  cv::VideoWriter writer(out_tmp, cv::CAP_FFMPEG,
+                         cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]),
+                         fps, first.size());
+  if (!writer.isOpened()) {
+    std::cerr << o.out << ": cannot open for writing with codec " << o.codec << "\n";
+    discard();
+    return kExitBadInput;
+  }
+  std::ofstream poses(poses_tmp);
+  if (!poses) {
+    std::cerr << o.poses << ": cannot open for writing\n";
+    discard();
+    return kExitBadInput;
+  }
+  poses << "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points\n";
+
+  Drawer drawer(*scene, *calib);
+  // Progress and results, kept by the encoding end of the pipeline.
+  json frames_json = json::array();
+  std::vector<StageTimes> times;
+  std::vector<double> latency;
+  std::vector<long> corrupt_frames;
+  long written = 0, seen_frames = 0;
+  const long hint = source->frame_count_hint();
+  const bool tty = isatty(2);
+  const auto run_start = Clock::now();
+  auto last_progress = run_start;
+
+  auto encode = [&](Work& w) {
+    if (w.corrupt) {
+      std::cerr << w.corrupt_name << ": cannot decode this frame; skipped\n";
+      corrupt_frames.push_back(w.index);
+      return;
+    }
+    const auto t0 = Clock::now();
+    writer.write(w.frame);
+    const auto t1 = Clock::now();
+    w.times.encode = ms_between(t0, t1);
+    bool any = false;
+    for (const TargetResult& t : w.targets) {
+      poses << w.index << "," << fmt(w.time_s, "%.6f") << "," << t.target << "," << t.status
+            << "," << t.method;
+      if (t.ok()) {
+        any = true;
+        const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
+        const Vec3& tr = t.cam_from_target.translation;
+        poses << "," << fmt(r.x()) << "," << fmt(r.y()) << "," << fmt(r.z()) << "," << fmt(tr.x())
+              << "," << fmt(tr.y()) << "," << fmt(tr.z()) << "," << fmt(t.rms_px, "%.4f") << ","
+              << t.points << "\n";
+      } else {
+        poses << ",,,,,,,," << t.points << "\n";
+      }
+    }
+    seen_frames += any;
+    times.push_back(w.times);
+    latency.push_back(ms_between(w.started, t1));
+    json f = {{"frame", w.index}, {"latency_ms", latency.back()}};
+    for (int s = 0; s < 6; ++s) f[std::string(kStages[s]) + "_ms"] = stage(w.times, s);
+    frames_json.push_back(f);
+    ++written;
+    const auto now = Clock::now();
+    if (o.progress && ms_between(last_progress, now) > (tty ? 500 : 5000)) {
+      last_progress = now;
+      const double elapsed = ms_between(run_start, now) / 1000;
+      const double rate = static_cast<double>(written) / std::max(elapsed, 1e-9);
+      char line[160];
+      if (hint > 0) {
+        const long end = std::min(hint, o.last_frame < 0 ? hint : o.last_frame);
+        const double left =
+            std::max(0.0, static_cast<double>(end - o.first_frame - written) / rate);
+        std::snprintf(line, sizeof line, "overlay: %ld frames, %.1f fps, ~%.0f s left", written,
+                      rate, left);
+      } else {
+        std::snprintf(line, sizeof line, "overlay: %ld frames, %.1f fps", written, rate);
+      }
+      std::cerr << (tty ? "\r" : "") << line << (tty ? "   " : "\n") << std::flush;
+    }
+  };
+
+  // The decoder hands out frames in order, with the one already read first.
+  bool first_pending = true;
+  auto next = [&](Work& w) -> bool {
+    for (;;) {
+      if (o.last_frame >= 0 && index >= o.last_frame) return false;
+      const auto t0 = Clock::now();
+      detect::ReadStatus s;
+      if (!corrupt_early.empty()) {
+        w = Work{};
+        w.index = corrupt_early.front().first;
+        w.corrupt = true;
+        w.corrupt_name = corrupt_early.front().second;
+        corrupt_early.erase(corrupt_early.begin());
+        w.started = t0;
+        if (w.index < o.first_frame) continue;
+        return true;
+      }
+      if (first_pending) {
+        first_pending = false;
+        s = detect::ReadStatus::frame;
+        w = Work{};
+        w.frame = first;
+      } else {
+        w = Work{};
+        s = source->read(w.frame);
+      }
+      if (s == detect::ReadStatus::end) return false;
+      w.index = index++;
+      w.time_s = static_cast<double>(w.index) / fps;
+      w.started = t0;
+      w.times.decode = ms_between(t0, Clock::now());
+      if (s == detect::ReadStatus::corrupt) {
+        w.corrupt = true;
+        w.corrupt_name = source->current_name();
+      }
+      if (w.index < o.first_frame) continue;
+      return true;
+    }
+  };
+
+  std::string failure;
+  if (!o.pipelined) {
+    if (!drawer.init(&failure)) {
+      std::cerr << "render: " << failure << "\n";
+      discard();
+      return kExitFailure;
+    }
+    Work w;
+    while (next(w)) {
+      if (!w.corrupt) {
+        tracker.process(w);
+        drawer.process(w);
+      }
+      encode(w);
+    }
+  } else {
+    // decode -> detect+pose -> render+composite -> encode (this thread), bounded queues
+    // between them so that both cores stay busy and memory stays flat.
+    BoundedQueue<Work> decoded(o.queue_capacity), tracked(o.queue_capacity),
+        drawn(o.queue_capacity);
+    std::atomic<bool> draw_failed{false};
+    std::thread decode_thread([&] {
+      Work w;
+      while (next(w))
+        if (!decoded.push(std::move(w))) break;
+      decoded.close();
+    });
+    std::thread track_thread([&] {
+      while (auto w = decoded.pop()) {
+        if (!w->corrupt) tracker.process(*w);
+        if (!tracked.push(std::move(*w))) break;
+      }
+      tracked.close();
+    });
+    std::thread draw_thread([&] {
+      if (!drawer.init(&failure)) {
+        draw_failed = true;
+        decoded.close();
+        tracked.close();
+        drawn.close();
+        return;
+      }
+      while (auto w = tracked.pop()) {
+        if (!w->corrupt) drawer.process(*w);
+        if (!drawn.push(std::move(*w))) break;
+      }
+      drawn.close();
+    });
+    while (auto w = drawn.pop()) encode(*w);
+    decode_thread.join();
+    track_thread.join();
+    draw_thread.join();
+    if (draw_failed) {
+      std::cerr << "render: " << failure << "\n";
+      writer.release();
+      discard();
+      return kExitFailure;
+    }
+  }
+  writer.release();
+  poses.close();
+  const double wall_s = ms_between(run_start, Clock::now()) / 1000;
+  if (o.progress) std::cerr << (tty ? "\n" : "");
+
+  // Timing report: per frame, and a summary with the first frame apart from the steady state.
+  json summary;
+  summary["frames"] = written;
+  summary["corrupt_frames"] = corrupt_frames.size();
+  summary["wall_s"] = wall_s;
+  summary["fps"] = static_cast<double>(written) / std::max(wall_s, 1e-9);
+  if (!times.empty()) {
+    json first_frame = {{"latency_ms", latency.front()}};
+    for (int s = 0; s < 6; ++s) first_frame[std::string(kStages[s]) + "_ms"] = stage(times[0], s);
+    summary["first_frame"] = first_frame;
+    json steady;
+    double total_work = 0, slowest = 0;
+    for (int s = 0; s < 6; ++s) {
+      std::vector<double> v;
+      for (size_t i = 1; i < times.size(); ++i) v.push_back(stage(times[i], s));
+      if (v.empty()) v.push_back(stage(times[0], s));
+      const Summary sm = summarize(v);
+      steady[kStages[s]] = summary_json(sm);
+      total_work += sm.mean;
+      slowest = std::max(slowest, sm.mean);
+    }
+    std::vector<double> lat(latency.begin() + (latency.size() > 1 ? 1 : 0), latency.end());
+    steady["latency"] = summary_json(summarize(lat));
+    summary["steady_state_ms"] = steady;
+    // What two cores could do with this work per frame: the stage sum over two, or the
+    // slowest stage (one thread each) if that is larger.
+    const double bound_ms = std::max(total_work / 2, slowest);
+    summary["work_per_frame_ms"] = total_work;
+    summary["bound_fps"] = 1000.0 / bound_ms;
+  }
+  json report = {
+      {"version", ARTRACK_VERSION},
+      {"build_type", ARTRACK_BUILD_TYPE},
+      {"machine", {{"cores", std::thread::hardware_concurrency()}}},
+      {"renderer", drawer.renderer_name()},
+      {"pipelined", o.pipelined},
+      {"input",
+       {{"video", o.video}, {"fps", fps}, {"width", first.cols}, {"height", first.rows}}},
+      {"detector",
+       {{"family", o.detector.family}, {"quad_decimate", o.detector.quad_decimate},
+        {"quad_sigma", o.detector.quad_sigma}, {"nthreads", o.detector.nthreads},
+        {"refine_edges", o.detector.refine_edges},
+        {"decode_sharpening", o.detector.decode_sharpening},
+        {"max_hamming", o.detector.max_hamming}, {"refine_corners", o.detector.refine_corners}}},
+      {"summary", summary},
+      {"corrupt_frames", corrupt_frames},
+      {"frames", frames_json}};
+  {
+    std::ofstream t(timing_tmp);
+    t << report.dump(1) << "\n";
+    if (!t) {
+      std::cerr << o.timing << ": cannot write\n";
+      discard();
+      return kExitFailure;
+    }
+  }
+  if (written == 0) {
+    std::cerr << o.video << ": no frame in the requested range\n";
+    discard();
+    return kExitBadInput;
+  }
+  for (const auto& [from, to] : {std::pair{out_tmp, o.out}, {poses_tmp, o.poses}, {timing_tmp, o.timing}}) {
+    fs::rename(from, to, ec);
+    if (ec) {
+      std::cerr << to << ": cannot move the finished file into place: " << ec.message() << "\n";
+      discard();
+      return kExitFailure;
+    }
+  }
+  std::cerr << "overlay: " << written << " frames (" << corrupt_frames.size()
+            << " undecodable) in " << fmt(wall_s, "%.2f") << " s, "
+            << fmt(static_cast<double>(written) / std::max(wall_s, 1e-9), "%.1f") << " fps -> " << o.out << ", "
+            << o.poses << ", " << o.timing << "\n";
+  if (seen_frames == 0) {
+    std::cerr << "overlay: no target was seen in any frame (check the scene's targets, the tag "
+                 "family and the detector options)\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace artrack::app

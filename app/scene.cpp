@@ -1,0 +1,273 @@
+#include "scene.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+namespace artrack::app {
+
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+struct FieldError {
+  std::string field, reason;
+};
+
+double number(const json& node, const std::string& field) {
+  if (!node.is_number()) throw FieldError{field, "must be a number"};
+  const double v = node.get<double>();
+  if (!std::isfinite(v)) throw FieldError{field, "must be finite"};
+  return v;
+}
+
+double positive(const json& node, const std::string& field) {
+  const double v = number(node, field);
+  if (!(v > 0)) throw FieldError{field, "must be > 0"};
+  return v;
+}
+
+int integer(const json& node, const std::string& field) {
+  const double v = number(node, field);
+  if (v != std::floor(v) || std::abs(v) > 1e9) throw FieldError{field, "must be an integer"};
+  return static_cast<int>(v);
+}
+
+Vec3 vec3(const json& node, const std::string& field) {
+  if (!node.is_array() || node.size() != 3) throw FieldError{field, "must be an array of 3 numbers"};
+  return {number(node[0], field + "[0]"), number(node[1], field + "[1]"),
+          number(node[2], field + "[2]")};
+}
+
+const json& required(const json& object, const char* key, const std::string& prefix) {
+  if (!object.contains(key)) throw FieldError{prefix + "." + key, "is missing"};
+  return object.at(key);
+}
+
+void check_keys(const json& object, const std::set<std::string>& known, const std::string& prefix) {
+  for (const auto& [key, value] : object.items())
+    if (!known.count(key)) throw FieldError{prefix + "." + key, "is not a known field"};
+}
+
+// "position" [x y z] and "rotation" (Rodrigues vector, radians), both optional.
+Pose placement(const json& node, const std::string& prefix) {
+  Pose pose;
+  if (node.contains("position")) pose.translation = vec3(node.at("position"), prefix + ".position");
+  if (node.contains("rotation"))
+    pose.rotation = rotation_from_rodrigues(vec3(node.at("rotation"), prefix + ".rotation"));
+  return pose;
+}
+
+render::Rgba colour(const json& node, const std::string& field, float alpha) {
+  const Vec3 c = vec3(node, field);
+  for (int i = 0; i < 3; ++i)
+    if (c(i) < 0 || c(i) > 1) throw FieldError{field, "components must be in 0..1"};
+  return {static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()), alpha};
+}
+
+std::string family_of(const json& node, const std::string& prefix) {
+  const std::string family = node.value("family", std::string("tag36h11"));
+  std::string why;
+  detect::AprilTagOptions probe;
+  probe.family = family;
+  if (!probe.is_valid(&why)) throw FieldError{prefix + ".family", why};
+  return family;
+}
+
+detect::TargetModel parse_target(const json& node, const std::string& prefix) {
+  if (!node.is_object()) throw FieldError{prefix, "must be an object"};
+  detect::TargetModel t;
+  const json& name = required(node, "name", prefix);
+  if (!name.is_string() || name.get<std::string>().empty())
+    throw FieldError{prefix + ".name", "must be a non-empty string"};
+  t.name = name.get<std::string>();
+  if (t.name.find('/') != std::string::npos)
+    throw FieldError{prefix + ".name", "must not contain '/'"};
+  const json& type_node = required(node, "type", prefix);
+  const std::string type = type_node.is_string() ? type_node.get<std::string>() : "";
+  if (type == "tag") {
+    check_keys(node, {"name", "type", "family", "id", "size"}, prefix);
+    t.kind = detect::TargetModel::Kind::tags;
+    t.family = family_of(node, prefix);
+    t.tags.push_back({integer(required(node, "id", prefix), prefix + ".id"),
+                      positive(required(node, "size", prefix), prefix + ".size"), Pose()});
+  } else if (type == "tag_board" || type == "tag_object") {
+    check_keys(node, {"name", "type", "family", "tags"}, prefix);
+    t.kind = detect::TargetModel::Kind::tags;
+    t.family = family_of(node, prefix);
+    const json& tags = required(node, "tags", prefix);
+    if (!tags.is_array() || tags.empty()) throw FieldError{prefix + ".tags", "must be a non-empty array"};
+    std::set<int> ids;
+    for (size_t i = 0; i < tags.size(); ++i) {
+      const std::string p = prefix + ".tags[" + std::to_string(i) + "]";
+      check_keys(tags[i], {"id", "size", "position", "rotation"}, p);
+      detect::TagPlacement tag;
+      tag.id = integer(required(tags[i], "id", p), p + ".id");
+      tag.size = positive(required(tags[i], "size", p), p + ".size");
+      tag.target_from_tag = placement(tags[i], p);
+      if (type == "tag_board" && tags[i].contains("rotation"))
+        throw FieldError{p + ".rotation", "tags of a tag_board lie in its plane (use tag_object)"};
+      if (!ids.insert(tag.id).second) throw FieldError{p + ".id", "appears twice"};
+      t.tags.push_back(tag);
+    }
+  } else if (type == "tag_family") {
+    check_keys(node, {"name", "type", "family", "default_size", "sizes"}, prefix);
+    t.kind = detect::TargetModel::Kind::tag_family;
+    t.family = family_of(node, prefix);
+    t.default_size = positive(required(node, "default_size", prefix), prefix + ".default_size");
+    if (node.contains("sizes")) {
+      const json& sizes = node.at("sizes");
+      if (!sizes.is_object()) throw FieldError{prefix + ".sizes", "must map ids to sizes"};
+      for (const auto& [key, value] : sizes.items()) {
+        int id = 0;
+        try {
+          size_t used = 0;
+          id = std::stoi(key, &used);
+          if (used != key.size()) throw std::invalid_argument(key);
+        } catch (const std::exception&) {
+          throw FieldError{prefix + ".sizes." + key, "key must be a tag id"};
+        }
+        t.sizes[id] = positive(value, prefix + ".sizes." + key);
+      }
+    }
+  } else if (type == "chessboard") {
+    check_keys(node, {"name", "type", "cols", "rows", "square"}, prefix);
+    t.kind = detect::TargetModel::Kind::chessboard;
+    t.cols = integer(required(node, "cols", prefix), prefix + ".cols");
+    t.rows = integer(required(node, "rows", prefix), prefix + ".rows");
+    if (t.cols < 2 || t.rows < 2) throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
+    t.square = positive(required(node, "square", prefix), prefix + ".square");
+  } else {
+    throw FieldError{prefix + ".type", "must be tag, tag_board, tag_object, tag_family or chessboard"};
+  }
+  return t;
+}
+
+VirtualObject parse_object(const json& node, const std::string& prefix, const fs::path& base,
+                           const std::vector<detect::TargetModel>& targets) {
+  if (!node.is_object()) throw FieldError{prefix, "must be an object"};
+  VirtualObject o;
+  const json& target = required(node, "target", prefix);
+  if (!target.is_string()) throw FieldError{prefix + ".target", "must be a target name"};
+  o.target = target.get<std::string>();
+  const std::string base_name = o.target.substr(0, o.target.find('/'));
+  bool known = false;
+  for (const auto& t : targets) known = known || t.name == base_name;
+  if (!known) throw FieldError{prefix + ".target", "names no target of this scene"};
+  o.target_from_object = placement(node, prefix);
+  if (node.contains("texture")) {
+    const json& tex = node.at("texture");
+    if (!tex.is_string()) throw FieldError{prefix + ".texture", "must be a file name"};
+    const fs::path p = base / tex.get<std::string>();
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) throw FieldError{prefix + ".texture", "no such file: " + p.string()};
+    o.texture_path = p.string();
+  }
+  const json& type_node = required(node, "type", prefix);
+  const std::string type = type_node.is_string() ? type_node.get<std::string>() : "";
+  if (type == "box") {
+    check_keys(node, {"type", "target", "size", "position", "rotation", "color", "opacity",
+                      "edge_color", "edge_width", "texture", "textured_faces"}, prefix);
+    o.kind = VirtualObject::Kind::box;
+    o.box.size = vec3(required(node, "size", prefix), prefix + ".size");
+    if ((o.box.size.array() <= 0).any()) throw FieldError{prefix + ".size", "must be positive"};
+    const float opacity = node.contains("opacity")
+                              ? static_cast<float>(number(node.at("opacity"), prefix + ".opacity"))
+                              : 0.6f;
+    if (opacity < 0 || opacity > 1) throw FieldError{prefix + ".opacity", "must be in 0..1"};
+    if (node.contains("color")) o.box.face = colour(node.at("color"), prefix + ".color", opacity);
+    o.box.face.a = opacity;
+    if (node.contains("edge_color"))
+      o.box.edge = colour(node.at("edge_color"), prefix + ".edge_color", 1.0f);
+    if (node.contains("edge_width")) {
+      o.box.edge_width_px = static_cast<float>(number(node.at("edge_width"), prefix + ".edge_width"));
+      if (o.box.edge_width_px < 0 || o.box.edge_width_px > 20)
+        throw FieldError{prefix + ".edge_width", "must be in 0..20 pixels"};
+    }
+    if (node.contains("textured_faces")) {
+      if (o.texture_path.empty()) throw FieldError{prefix + ".textured_faces", "needs a texture"};
+      const json& faces = node.at("textured_faces");
+      if (!faces.is_array()) throw FieldError{prefix + ".textured_faces", "must be an array"};
+      for (size_t i = 0; i < faces.size(); ++i) {
+        const std::string f = faces[i].is_string() ? faces[i].get<std::string>() : "";
+        const std::string field = prefix + ".textured_faces[" + std::to_string(i) + "]";
+        if (f == "top") o.box.textured_faces |= render::kFaceTop;
+        else if (f == "bottom") o.box.textured_faces |= render::kFaceBottom;
+        else if (f == "+x") o.box.textured_faces |= render::kFacePlusX;
+        else if (f == "-x") o.box.textured_faces |= render::kFaceMinusX;
+        else if (f == "+y") o.box.textured_faces |= render::kFacePlusY;
+        else if (f == "-y") o.box.textured_faces |= render::kFaceMinusY;
+        else throw FieldError{field, "must be top, bottom, +x, -x, +y or -y"};
+      }
+    } else if (!o.texture_path.empty()) {
+      o.box.textured_faces = render::kFaceTop | render::kFacePlusX | render::kFaceMinusX |
+                             render::kFacePlusY | render::kFaceMinusY;
+    }
+  } else if (type == "textured_quad") {
+    check_keys(node, {"type", "target", "texture", "width", "height", "position", "rotation",
+                      "opacity"}, prefix);
+    o.kind = VirtualObject::Kind::textured_quad;
+    if (o.texture_path.empty()) throw FieldError{prefix + ".texture", "is missing"};
+    o.width = positive(required(node, "width", prefix), prefix + ".width");
+    o.height = positive(required(node, "height", prefix), prefix + ".height");
+    if (node.contains("opacity")) {
+      o.opacity = static_cast<float>(number(node.at("opacity"), prefix + ".opacity"));
+      if (o.opacity < 0 || o.opacity > 1) throw FieldError{prefix + ".opacity", "must be in 0..1"};
+    }
+  } else {
+    throw FieldError{prefix + ".type", "must be box or textured_quad"};
+  }
+  return o;
+}
+
+}  // namespace
+
+std::optional<Scene> load_scene(const std::string& path, std::string* error) {
+  auto fail = [&](const std::string& field, const std::string& why) -> std::optional<Scene> {
+    if (error) *error = path + ": " + (field.empty() ? "" : field + ": ") + why;
+    return std::nullopt;
+  };
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return fail("", "cannot open file");
+  std::stringstream text;
+  text << file.rdbuf();
+  json root;
+  try {
+    root = json::parse(text.str());
+  } catch (const json::parse_error& e) {
+    return fail("", std::string("not valid JSON: ") + e.what());
+  }
+  try {
+    if (!root.is_object()) throw FieldError{"(top level)", "must be an object"};
+    check_keys(root, {"targets", "objects"}, "scene");
+    Scene scene;
+    const json& targets = required(root, "targets", "scene");
+    if (!targets.is_array() || targets.empty())
+      throw FieldError{"targets", "must be a non-empty array"};
+    std::set<std::string> names;
+    for (size_t i = 0; i < targets.size(); ++i) {
+      scene.targets.push_back(parse_target(targets[i], "targets[" + std::to_string(i) + "]"));
+      if (!names.insert(scene.targets.back().name).second)
+        throw FieldError{"targets[" + std::to_string(i) + "].name", "appears twice"};
+    }
+    if (root.contains("objects")) {
+      const json& objects = root.at("objects");
+      if (!objects.is_array()) throw FieldError{"objects", "must be an array"};
+      const fs::path base = fs::path(path).parent_path();
+      for (size_t i = 0; i < objects.size(); ++i)
+        scene.objects.push_back(parse_object(objects[i], "objects[" + std::to_string(i) + "]",
+                                             base, scene.targets));
+    }
+    return scene;
+  } catch (const FieldError& e) {
+    std::string field = e.field;
+    if (field.rfind("scene.", 0) == 0) field = field.substr(6);
+    return fail(field, e.reason);
+  }
+}
+
+}  // namespace artrack::app

@@ -1,0 +1,37 @@
+// Scene files: the targets to track and the virtual objects drawn on them (JSON; the format is
+// documented in the README).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/targets.hpp"
+#include "artrack/render/renderer.hpp"
+
+namespace artrack::app {
+
+struct VirtualObject {
+  enum class Kind { box, textured_quad };
+  Kind kind = Kind::box;
+  // The target it sits on: a target name, or "name/id" for one tag of a tag_family target
+  // (plain "name" then means every tag of that family).
+  std::string target;
+  Pose target_from_object;
+  render::BoxStyle box;       // box (its texture id is set when the renderer loads textures)
+  std::string texture_path;   // absolute, or empty
+  double width = 0, height = 0;  // textured_quad, centred on the object origin in its xy plane
+  float opacity = 1.0f;
+};
+
+struct Scene {
+  std::vector<detect::TargetModel> targets;
+  std::vector<VirtualObject> objects;
+};
+
+// Nullopt and "path: field: reason" on failure. Texture paths are resolved against the scene
+// file's folder and must exist.
+std::optional<Scene> load_scene(const std::string& path, std::string* error);
+
+}  // namespace artrack::app

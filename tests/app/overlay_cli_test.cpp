@@ -1,0 +1,282 @@
+// End-to-end tests of `artrack overlay`: the real executable on the bundled sample and on
+// broken inputs.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/metrics.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kData = ARTRACK_DATA_DIR;
+
+struct CliRun {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+CliRun run_in(const fs::path& cwd, const std::string& args) {
+  const std::string cmd = "cd '" + cwd.string() + "' && " + ARTRACK_EXECUTABLE + " " + args + " 2>&1";
+  CliRun r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  size_t n = 0;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("artrack_overlay_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+int count_frames(const std::string& path, cv::Size* size = nullptr, double* fps = nullptr) {
+  cv::VideoCapture capture(path, cv::CAP_FFMPEG);
+  if (!capture.isOpened()) return -1;
+  if (fps) *fps = capture.get(cv::CAP_PROP_FPS);
+  int n = 0;
+  cv::Mat frame;
+  while (capture.read(frame)) {
+    if (size) *size = frame.size();
+    ++n;
+  }
+  return n;
+}
+
+std::vector<std::vector<std::string>> read_csv(const fs::path& path) {
+  std::ifstream file(path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(file, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.emplace_back();
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+std::vector<artrack::Pose> ground_truth() {
+  std::vector<artrack::Pose> poses;
+  const auto rows = read_csv(kData + "/sample/ground_truth.csv");
+  for (size_t i = 1; i < rows.size(); ++i) {
+    auto v = [&](int k) { return std::stod(rows[i][k]); };
+    poses.emplace_back(artrack::rotation_from_rodrigues(artrack::Vec3(v(2), v(3), v(4))),
+                       artrack::Vec3(v(5), v(6), v(7)));
+  }
+  return poses;
+}
+
+// The main job with no arguments: the bundled sample in, out/ written in the working folder.
+class BundledSample : public ::testing::Test {
+ protected:
+  // ctest runs each test in its own process, in parallel: one folder per process.
+  static void SetUpTestSuite() {
+    dir_ = fresh_dir("sample_" + std::to_string(getpid()));
+    run_ = run_in(dir_, "overlay --no-progress");
+  }
+  static fs::path dir_;
+  static CliRun run_;
+};
+fs::path BundledSample::dir_;
+CliRun BundledSample::run_;
+
+TEST_F(BundledSample, WritesOneFramePerInputFrameAtTheInputSizeAndRate) {
+  ASSERT_EQ(run_.exit_code, 0) << run_.output;
+  cv::Size size;
+  double fps = 0;
+  EXPECT_EQ(count_frames((dir_ / "out/overlay.mp4").string(), &size, &fps),
+            count_frames(kData + "/sample/sample.mp4"));
+  EXPECT_EQ(count_frames((dir_ / "out/overlay.mp4").string()), 300);
+  EXPECT_EQ(size, cv::Size(640, 480));
+  EXPECT_NEAR(fps, 30.0, 1e-6);
+  EXPECT_FALSE(fs::exists(dir_ / "out/overlay.partial.mp4"));
+}
+
+// Measured on the sample: rotation within 0.2 deg and translation within 1.5 mm of the truth
+// in every frame (the board is 13 cm across, 35-55 cm away).
+TEST_F(BundledSample, PosesMatchTheGroundTruth) {
+  ASSERT_EQ(run_.exit_code, 0) << run_.output;
+  const auto rows = read_csv(dir_ / "out/poses.csv");
+  const auto truth = ground_truth();
+  ASSERT_EQ(rows.size(), truth.size() + 1);
+  EXPECT_EQ(rows[0][0], "frame");
+  double worst_rot = 0, worst_trans = 0;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i][2], "board");
+    ASSERT_EQ(rows[i][3], "ok") << "frame " << rows[i][0];
+    const artrack::Pose pose(
+        artrack::rotation_from_rodrigues(artrack::Vec3(std::stod(rows[i][5]), std::stod(rows[i][6]),
+                                                       std::stod(rows[i][7]))),
+        artrack::Vec3(std::stod(rows[i][8]), std::stod(rows[i][9]), std::stod(rows[i][10])));
+    const artrack::Pose& t = truth[std::stoul(rows[i][0])];
+    worst_rot = std::max(worst_rot, artrack::rotation_error_rad(t.rotation, pose.rotation));
+    worst_trans = std::max(worst_trans, (t.translation - pose.translation).norm());
+    EXPECT_LT(std::stod(rows[i][11]), 0.5) << "reprojection RMS px, frame " << rows[i][0];
+    EXPECT_EQ(rows[i][12], "16");
+  }
+  EXPECT_LT(worst_rot * 180 / M_PI, 0.2);
+  EXPECT_LT(worst_trans, 0.0015);
+}
+
+TEST_F(BundledSample, BoxEdgesLandWhereThePinholeProjectionPutsThem) {
+  ASSERT_EQ(run_.exit_code, 0) << run_.output;
+  // The big box's top edges are white, 2 px wide, drawn over its texture; its top corners,
+  // projected with the true pose, must be on white pixels of the output.
+  artrack::Camera camera;
+  camera.fx = camera.fy = 600;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  const auto truth = ground_truth();
+  cv::VideoCapture capture((dir_ / "out/overlay.mp4").string(), cv::CAP_FFMPEG);
+  cv::Mat frame;
+  int checked = 0, visible = 0;
+  for (int index = 0; capture.read(frame); ++index) {
+    if (index % 50 != 0) continue;
+    // The small box standing on the big one may hide a corner in oblique views.
+    std::vector<cv::Point2f> small_box, hull;
+    for (int k = 0; k < 8; ++k) {
+      const artrack::Vec2 q = camera.project(
+          truth[index] * artrack::Vec3(k & 1 ? 0.015 : -0.015, k & 2 ? 0.015 : -0.015, k & 4 ? 0.09 : 0.06));
+      small_box.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()));
+    }
+    cv::convexHull(small_box, hull);
+    for (double x : {-0.03, 0.03})
+      for (double y : {-0.03, 0.03}) {
+        const artrack::Vec2 p = camera.project(truth[index] * artrack::Vec3(x, y, 0.06));
+        if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y())), true) > -3) {
+          ++checked;  // hidden (or nearly) behind the small box
+          continue;
+        }
+        const cv::Vec3b px = frame.at<cv::Vec3b>(static_cast<int>(std::lround(p.y())),
+                                                 static_cast<int>(std::lround(p.x())));
+        EXPECT_GT(std::min({px[0], px[1], px[2]}), 170) << "frame " << index << " corner " << x
+                                                          << "," << y;
+        ++checked;
+        ++visible;
+      }
+  }
+  EXPECT_EQ(checked, 24);
+  EXPECT_GE(visible, 16);
+}
+
+TEST_F(BundledSample, TimingReportHasEveryStageAndTheSummary) {
+  ASSERT_EQ(run_.exit_code, 0) << run_.output;
+  std::ifstream file(dir_ / "out/timing.json");
+  const auto report = nlohmann::json::parse(file);
+  EXPECT_EQ(report.at("frames").size(), 300u);
+  const auto& summary = report.at("summary");
+  EXPECT_EQ(summary.at("frames"), 300);
+  EXPECT_GT(summary.at("fps").get<double>(), 0);
+  for (const char* stage : {"decode", "detect", "pose", "render", "composite", "encode", "latency"})
+    for (const char* stat : {"mean", "p50", "p90", "p99", "max"})
+      EXPECT_TRUE(summary.at("steady_state_ms").at(stage).contains(stat)) << stage << " " << stat;
+  EXPECT_TRUE(summary.at("first_frame").contains("render_ms"));
+  EXPECT_FALSE(report.at("renderer").get<std::string>().empty());
+}
+
+TEST(OverlayCli, FrameRangeAndImageSequenceWithACorruptFrame) {
+  const fs::path dir = fresh_dir("sequence");
+  fs::create_directories(dir / "frames");
+  cv::VideoCapture capture(kData + "/sample/sample.mp4", cv::CAP_FFMPEG);
+  cv::Mat frame;
+  for (int i = 0; i < 10 && capture.read(frame); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frames/%04d.png", i);
+    if (i == 4)
+      std::ofstream(dir / name) << "truncated";
+    else
+      cv::imwrite((dir / name).string(), frame);
+  }
+  const std::string common = " --calib " + kData + "/sample/calib.yml --scene " + kData +
+                             "/sample/scene.json --no-progress";
+  const CliRun r = run_in(dir, "overlay --video 'frames/%04d.png'" + common);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("0004.png: cannot decode this frame; skipped"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(count_frames((dir / "out/overlay.mp4").string()), 9);
+  std::ifstream timing(dir / "out/timing.json");
+  const auto report = nlohmann::json::parse(timing);
+  EXPECT_EQ(report.at("corrupt_frames"), nlohmann::json::array({4}));
+
+  const CliRun range = run_in(dir, "overlay --video " + kData + "/sample/sample.mp4 --frames 10:20 --out r.mp4 --poses r.csv --timing r.json" + common);
+  ASSERT_EQ(range.exit_code, 0) << range.output;
+  EXPECT_EQ(count_frames((dir / "r.mp4").string()), 10);
+  const auto rows = read_csv(dir / "r.csv");
+  ASSERT_EQ(rows.size(), 11u);
+  EXPECT_EQ(rows[1][0], "10");
+}
+
+TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
+  const fs::path dir = fresh_dir("bad");
+  std::ofstream(dir / "fake.mp4") << "not a video at all";
+  std::ofstream(dir / "calib_missing.yml") << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n";
+  std::ofstream(dir / "calib_small.yml")
+      << "%YAML:1.0\n---\nimage_width: 320\nimage_height: 240\ncamera_matrix: !!opencv-matrix\n"
+         "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 300., 0., 160., 0., 300., 120., 0., 0., 1. ]\n";
+  std::ofstream(dir / "scene_bad.json")
+      << R"({"targets": [{"name": "b", "type": "tag", "id": 0, "size": -1}]})";
+  std::ofstream(dir / "scene_object.json")
+      << R"({"targets": [{"name": "b", "type": "tag", "id": 0, "size": 0.05}],
+            "objects": [{"type": "box", "target": "nothing", "size": [1, 1, 1]}]})";
+  const std::string video = " --video " + kData + "/sample/sample.mp4";
+  const std::string calib = " --calib " + kData + "/sample/calib.yml";
+  const std::string scene = " --scene " + kData + "/sample/scene.json";
+  struct Case {
+    std::string args, fragment;
+  };
+  const std::vector<Case> cases = {
+      {"--video missing.mp4" + calib + scene, "missing.mp4: no such file"},
+      {"--video fake.mp4" + calib + scene, "fake.mp4: cannot open as a video"},
+      {video + " --calib calib_missing.yml" + scene, "calib_missing.yml: camera_matrix: is missing"},
+      {video + " --calib calib_small.yml" + scene, "does not match the video's 640x480"},
+      {video + calib + " --scene scene_bad.json", "scene_bad.json: targets[0].size: must be > 0"},
+      {video + calib + " --scene scene_object.json",
+       "scene_object.json: objects[0].target: names no target"},
+      {video + calib + scene + " --quad-decimate 0", "quad_decimate"},
+      {video + calib + scene + " --frames 5:2", "--frames"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = run_in(dir, "overlay --no-progress " + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.fragment), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(dir / "out/overlay.mp4")) << c.args;
+    EXPECT_FALSE(fs::exists(dir / "out/overlay.partial.mp4")) << c.args;
+    EXPECT_FALSE(fs::exists(dir / "out/poses.csv")) << c.args;
+  }
+}
+
+TEST(OverlayCli, NoTargetEverSeenIsAFailure) {
+  const fs::path dir = fresh_dir("blank");
+  fs::create_directories(dir / "frames");
+  const cv::Mat blank(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  for (int i = 0; i < 3; ++i)
+    cv::imwrite((dir / "frames" / (std::to_string(i) + ".png")).string(), blank);
+  const CliRun r = run_in(dir, "overlay --no-progress --video frames --calib " + kData +
+                                "/sample/calib.yml --scene " + kData + "/sample/scene.json");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("no target was seen"), std::string::npos) << r.output;
+  const auto rows = read_csv(dir / "out/poses.csv");
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows[1][3], "not_seen");
+}
+
+}  // namespace

@@ -1,0 +1,153 @@
+// GL places known 3D points on the pixels the pinhole model gives, off-centre principal point
+// included (the commonly copied K-to-GL formula is off by the principal point and half-pixel
+// terms), and boxes land where their projected corners say.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "artrack/render/gl_context.hpp"
+#include "artrack/render/renderer.hpp"
+
+namespace artrack::render {
+namespace {
+
+constexpr int kW = 640, kH = 480;
+
+Camera off_centre_camera() {
+  Camera c;
+  c.fx = 610.0;
+  c.fy = 598.0;
+  c.cx = 300.3;  // far from (W - 1) / 2
+  c.cy = 251.7;
+  return c;
+}
+
+struct Gl {
+  std::unique_ptr<OffscreenContext> context;
+  std::unique_ptr<Renderer> renderer;
+  explicit Gl(const Camera& camera) {
+    std::string error;
+    context = create_osmesa_context(kW, kH, &error);
+    EXPECT_TRUE(context) << error;
+    if (context) renderer = std::make_unique<Renderer>(*context, camera);
+  }
+  unsigned alpha(int x, int y) const {
+    return context->pixels()[(static_cast<size_t>(y) * kW + x) * 4 + 3];
+  }
+};
+
+// A point of the plane z = depth whose projection is pixel (u, v).
+Vec3 back_project(const Camera& c, double u, double v, double depth) {
+  return {(u - c.cx) / c.fx * depth, (v - c.cy) / c.fy * depth, depth};
+}
+
+// GL fills a pixel when its centre is inside the polygon. A rectangle whose right edge
+// projects to column k + delta fills column k for delta = +0.02 and not for delta = -0.02:
+// the mapping is right to within 0.02 px (the half-pixel error of the usual formula would
+// flip both).
+TEST(Projection, PolygonEdgesLandOnPinholePixelsToAFiftiethOfAPixel) {
+  const Camera camera = off_centre_camera();
+  Gl gl(camera);
+  ASSERT_TRUE(gl.renderer);
+  constexpr double kDelta = 0.02;
+  for (int column : {5, 100, 300, 301, 500, 630})
+    for (double sign : {+1.0, -1.0}) {
+      gl.renderer->begin_frame();
+      const double edge = column + sign * kDelta, depth = 2.0;
+      gl.renderer->draw_polygon(Pose(), {back_project(camera, -50, -50, depth),
+                                         back_project(camera, edge, -50, depth),
+                                         back_project(camera, edge, kH + 50, depth),
+                                         back_project(camera, -50, kH + 50, depth)},
+                                {1, 0, 0, 1});
+      gl.renderer->finish();
+      EXPECT_EQ(gl.alpha(column, 240) > 0, sign > 0) << "column " << column << " sign " << sign;
+      EXPECT_EQ(gl.alpha(column - 1, 240), 255u);
+      EXPECT_EQ(gl.alpha(column + 1, 240), 0u);
+    }
+  for (int row : {3, 120, 251, 252, 400, 476})
+    for (double sign : {+1.0, -1.0}) {
+      gl.renderer->begin_frame();
+      const double edge = row + sign * kDelta, depth = 3.0;
+      gl.renderer->draw_polygon(Pose(), {back_project(camera, -50, -50, depth),
+                                         back_project(camera, kW + 50, -50, depth),
+                                         back_project(camera, kW + 50, edge, depth),
+                                         back_project(camera, -50, edge, depth)},
+                                {0, 1, 0, 1});
+      gl.renderer->finish();
+      EXPECT_EQ(gl.alpha(320, row) > 0, sign > 0) << "row " << row << " sign " << sign;
+    }
+}
+
+TEST(Projection, PointsLightThePixelTheirProjectionRoundsTo) {
+  const Camera camera = off_centre_camera();
+  Gl gl(camera);
+  ASSERT_TRUE(gl.renderer);
+  // Sub-pixel positions away from the rounding boundary, under a rotated, translated pose.
+  const Pose cam_from_object(rotation_from_rodrigues(Vec3(0.3, -0.2, 0.1)), Vec3(0.1, -0.2, 4));
+  const Pose object_from_cam = cam_from_object.inverse();
+  for (double u : {10.2, 123.7, 300.3, 411.9, 629.6})
+    for (double v : {8.3, 200.8, 251.7, 470.1}) {
+      gl.renderer->begin_frame();
+      gl.renderer->draw_points(cam_from_object,
+                               {object_from_cam * back_project(camera, u, v, 3.5)}, {1, 1, 1, 1});
+      gl.renderer->finish();
+      const int x = static_cast<int>(std::lround(u)), y = static_cast<int>(std::lround(v));
+      EXPECT_EQ(gl.alpha(x, y), 255u) << u << ", " << v;
+      int lit = 0;
+      for (int yy = 0; yy < kH; ++yy)
+        for (int xx = 0; xx < kW; ++xx) lit += gl.alpha(xx, yy) > 0;
+      EXPECT_EQ(lit, 1);
+    }
+}
+
+TEST(Renderer, BoxCornersLandWhereThePinholeProjectionPutsThem) {
+  const Camera camera = off_centre_camera();
+  Gl gl(camera);
+  ASSERT_TRUE(gl.renderer);
+  const Pose cam_from_box(rotation_from_rodrigues(Vec3(2.4, 0.3, -0.2)), Vec3(0.02, -0.01, 0.5));
+  BoxStyle style;
+  style.size = Vec3(0.1, 0.08, 0.06);
+  style.face = {1, 0, 0, 1};  // opaque
+  style.edge_width_px = 0;
+  gl.renderer->begin_frame();
+  gl.renderer->draw_box(cam_from_box, style);
+  gl.renderer->finish();
+  // Every projected corner is on the silhouette: a pixel 1.5 px from it towards the
+  // silhouette's centre is covered, one 1.5 px away from it (outwards) is not, for the
+  // corners on the convex hull.
+  std::vector<Vec2> corners;
+  Vec2 centre = Vec2::Zero();
+  for (int k = 0; k < 8; ++k) {
+    const Vec3 p((k & 1 ? 0.5 : -0.5) * 0.1, (k & 2 ? 0.5 : -0.5) * 0.08, (k & 4 ? 1.0 : 0.0) * 0.06);
+    corners.push_back(camera.project(cam_from_box * p));
+    centre += corners.back() / 8;
+  }
+  int hull_corners = 0;
+  for (const Vec2& c : corners) {
+    const Vec2 in = c + (centre - c).normalized() * 1.5;
+    EXPECT_EQ(gl.alpha(static_cast<int>(std::lround(in.x())), static_cast<int>(std::lround(in.y()))),
+              255u);
+    const Vec2 out = c - (centre - c).normalized() * 1.5;
+    const double farthest = (c - centre).norm();
+    bool extreme = true;
+    for (const Vec2& other : corners) extreme = extreme && (other - centre).norm() <= farthest;
+    if (extreme) {
+      ++hull_corners;
+      EXPECT_EQ(gl.alpha(static_cast<int>(std::lround(out.x())),
+                         static_cast<int>(std::lround(out.y()))), 0u);
+    }
+  }
+  EXPECT_GE(hull_corners, 1);
+}
+
+TEST(GlContext, ReportsLlvmpipe) {
+  std::string error;
+  auto context = create_osmesa_context(64, 64, &error);
+  ASSERT_TRUE(context) << error;
+  EXPECT_FALSE(context->renderer().empty());
+  EXPECT_FALSE(create_osmesa_context(0, 64, &error));
+  EXPECT_FALSE(error.empty());
+}
+
+}  // namespace
+}  // namespace artrack::render
