@@ -4,6 +4,7 @@
 
 #include <condition_variable>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <optional>
 
@@ -44,6 +45,49 @@ class BoundedQueue {
   std::mutex mutex_;
   std::condition_variable not_empty_, not_full_;
   std::deque<T> items_;
+  bool closed_ = false;
+};
+
+// Items pushed with consecutive sequence numbers, out of order, by several producers; pop
+// returns them in order. A producer ahead of the consumer by `window` items waits.
+template <typename T>
+class OrderedQueue {
+ public:
+  explicit OrderedQueue(size_t window) : window_(window) {}
+
+  bool push(long seq, T item) {
+    std::unique_lock lock(mutex_);
+    room_.wait(lock, [&] { return closed_ || seq < next_ + static_cast<long>(window_); });
+    if (closed_) return false;
+    items_.emplace(seq, std::move(item));
+    ready_.notify_all();
+    return true;
+  }
+  std::optional<T> pop() {
+    std::unique_lock lock(mutex_);
+    ready_.wait(lock, [&] { return items_.count(next_) || (closed_ && items_.empty()); });
+    auto it = items_.find(next_);
+    if (it == items_.end()) return std::nullopt;
+    T item = std::move(it->second);
+    items_.erase(it);
+    ++next_;
+    room_.notify_all();
+    return item;
+  }
+  // Producers are done: pop drains what is left in order, then returns nullopt.
+  void close() {
+    std::lock_guard lock(mutex_);
+    closed_ = true;
+    ready_.notify_all();
+    room_.notify_all();
+  }
+
+ private:
+  size_t window_;
+  std::mutex mutex_;
+  std::condition_variable ready_, room_;
+  std::map<long, T> items_;
+  long next_ = 0;
   bool closed_ = false;
 };
 

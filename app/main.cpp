@@ -1,14 +1,14 @@
 // artrack: augmented-reality tracking for recorded video. Subcommands:
 //   solve   batches of pose problems in JSON (DESIGN.md contract)
 #include <CLI/CLI.hpp>
-#include <stdexcept>
 #include <fstream>
 #include <iostream>
 #include <iterator>
 #include <sstream>
+#include <stdexcept>
 
-#include "solve_command.hpp"
 #include "overlay_command.hpp"
+#include "solve_command.hpp"
 #include "synth_command.hpp"
 
 int main(int argc, char** argv) {
@@ -43,8 +43,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   auto& det = overlay_options.detector;
   overlay->add_option("--family", det.family, "AprilTag family")->capture_default_str();
-  overlay->add_option("--quad-decimate", det.quad_decimate,
-                      "quad detection on an image decimated by this (2: ~4x faster)")
+  overlay
+      ->add_option("--quad-decimate", det.quad_decimate,
+                   "quad detection on an image decimated by this (2: ~4x faster)")
       ->capture_default_str();
   overlay->add_option("--quad-sigma", det.quad_sigma, "blur before segmentation (noisy images)")
       ->capture_default_str();
@@ -56,8 +57,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   overlay->add_option("--max-hamming", det.max_hamming, "corrected bits accepted (0-2)")
       ->capture_default_str();
-  overlay->add_option("--refine-corners", det.refine_corners,
-                      "re-fit tag corners on the full image")
+  overlay
+      ->add_option("--refine-corners", det.refine_corners, "re-fit tag corners on the full image")
       ->capture_default_str();
   overlay->add_flag("!--no-progress", overlay_options.progress, "no progress line on stderr");
   overlay->add_flag("!--sequential", overlay_options.pipelined,

@@ -1,5 +1,6 @@
 #include "overlay_command.hpp"
 
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -52,6 +54,23 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
+// CPU time of the calling thread: with stages sharing two cores, wall time per stage counts
+// the waiting too; the work bound is computed from CPU time.
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+// Detection is the heaviest stage (~4.5 ms of ~8 ms per frame on the sample): two workers run
+// it on consecutive frames, and the pose stage takes their results back in frame order.
+constexpr int kDetectWorkers = 2;
+
 // When the two planar minima explain the image about equally well (residual ratio below
 // this), the one closer to the previous frame's pose is taken.
 constexpr double kAmbiguityResidualRatio = 1.5;
@@ -76,40 +95,32 @@ struct TargetResult {
 };
 
 struct Work {
+  long seq = 0;  // position in the decoded stream (corrupt frames included)
   long index = 0;
   double time_s = 0;
   bool corrupt = false;
   std::string corrupt_name;
   cv::Mat frame;
+  std::vector<detect::Correspondences> found;  // detection's output, pose's input
   std::vector<TargetResult> targets;
-  StageTimes times;
+  StageTimes times;  // wall clock per stage
+  StageTimes cpu;    // thread CPU time per stage
   Clock::time_point started;
 };
 
-// Detection and pose: sequential (it keeps each target's previous pose).
-class Tracker {
+// Detection: stateless per frame, so several workers can run it on different frames.
+class DetectStage {
  public:
-  Tracker(const Scene& scene, const detect::Calibration& calib,
-          std::unique_ptr<detect::AprilTagDetector> detector)
-      : scene_(scene), calib_(calib), detector_(std::move(detector)) {
-    k_ = (cv::Mat_<double>(3, 3) << calib.camera.fx, 0, calib.camera.cx, 0, calib.camera.fy,
-          calib.camera.cy, 0, 0, 1);
-    dist_ = cv::Mat(1, 5, CV_64F);
-    for (int i = 0; i < 5; ++i) dist_.at<double>(i) = calib.camera.dist[i];
-    for (const auto& t : scene.targets) {
-      if (t.kind == detect::TargetModel::Kind::tags && t.family != detector_->options().family)
-        families_mismatch_ = t.name;
-      has_chessboard_ = has_chessboard_ || t.kind == detect::TargetModel::Kind::chessboard;
+  DetectStage(const Scene& scene, std::unique_ptr<detect::AprilTagDetector> detector)
+      : scene_(scene), detector_(std::move(detector)) {
+    for (const auto& t : scene.targets)
       has_tags_ = has_tags_ || t.kind != detect::TargetModel::Kind::chessboard;
-    }
   }
-  const std::string& family_mismatch() const { return families_mismatch_; }
-
   void process(Work& w) {
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu_ms();
     cv::cvtColor(w.frame, gray_, cv::COLOR_BGR2GRAY);
-    std::vector<detect::Correspondences> found;
-    if (has_tags_) found = detect::match_tags(scene_.targets, detector_->detect(gray_));
+    if (has_tags_) w.found = detect::match_tags(scene_.targets, detector_->detect(gray_));
     for (const auto& t : scene_.targets) {
       if (t.kind != detect::TargetModel::Kind::chessboard) continue;
       if (auto corners = detect::detect_chessboard(gray_, t.cols, t.rows)) {
@@ -118,14 +129,36 @@ class Tracker {
         c.model = &t;
         c.object = detect::chessboard_points(t);
         c.image_px = *corners;
-        found.push_back(std::move(c));
+        w.found.push_back(std::move(c));
       }
     }
+    w.times.detect = ms_between(t0, Clock::now());
+    w.cpu.detect = thread_cpu_ms() - c0;
+  }
+
+ private:
+  const Scene& scene_;
+  std::unique_ptr<detect::AprilTagDetector> detector_;
+  cv::Mat gray_;
+  bool has_tags_ = false;
+};
+
+// Pose: sequential, in frame order (it keeps each target's previous pose).
+class Tracker {
+ public:
+  Tracker(const Scene& scene, const detect::Calibration& calib) : scene_(scene), calib_(calib) {
+    k_ = (cv::Mat_<double>(3, 3) << calib.camera.fx, 0, calib.camera.cx, 0, calib.camera.fy,
+          calib.camera.cy, 0, 0, 1);
+    dist_ = cv::Mat(1, 5, CV_64F);
+    for (int i = 0; i < 5; ++i) dist_.at<double>(i) = calib.camera.dist[i];
+  }
+
+  void process(Work& w) {
     const auto t1 = Clock::now();
-    w.times.detect = ms_between(t0, t1);
+    const double c1 = thread_cpu_ms();
     // One row per target; tag_family targets give one per detected id, or one not_seen row.
     std::map<std::string, bool> seen;
-    for (const auto& c : found) {
+    for (const auto& c : w.found) {
       w.targets.push_back(solve_target(c));
       seen[c.model->name] = true;
     }
@@ -137,6 +170,7 @@ class Tracker {
         if (t.kind != detect::TargetModel::Kind::tag_family) previous_.erase(t.name);
       }
     w.times.pose = ms_between(t1, Clock::now());
+    w.cpu.pose = thread_cpu_ms() - c1;
   }
 
  private:
@@ -177,11 +211,8 @@ class Tracker {
 
   const Scene& scene_;
   const detect::Calibration& calib_;
-  std::unique_ptr<detect::AprilTagDetector> detector_;
-  cv::Mat k_, dist_, gray_;
+  cv::Mat k_, dist_;
   std::map<std::string, Pose> previous_;
-  bool has_chessboard_ = false, has_tags_ = false;
-  std::string families_mismatch_;
 };
 
 // Rendering and compositing: owns the GL context, so it lives on one thread.
@@ -216,6 +247,7 @@ class Drawer {
 
   void process(Work& w) {
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu_ms();
     renderer_->begin_frame();
     bool drew = false;
     for (size_t i = 0; i < scene_.objects.size(); ++i) {
@@ -232,7 +264,8 @@ class Drawer {
         } else {
           const double w2 = o.width / 2, h2 = o.height / 2;
           renderer_->draw_textured_quad(
-              cam_from_object, {Vec3(-w2, h2, 0), Vec3(w2, h2, 0), Vec3(w2, -h2, 0), Vec3(-w2, -h2, 0)},
+              cam_from_object,
+              {Vec3(-w2, h2, 0), Vec3(w2, h2, 0), Vec3(w2, -h2, 0), Vec3(-w2, -h2, 0)},
               object_textures_[i], o.opacity);
         }
         drew = true;
@@ -240,9 +273,12 @@ class Drawer {
     }
     const std::uint8_t* overlay = renderer_->finish();
     const auto t1 = Clock::now();
+    const double c1 = thread_cpu_ms();
     w.times.render = ms_between(t0, t1);
+    w.cpu.render = c1 - c0;
     if (drew) render::composite(w.frame, overlay);
     w.times.composite = ms_between(t1, Clock::now());
+    w.cpu.composite = thread_cpu_ms() - c1;
   }
 
  private:
@@ -342,12 +378,19 @@ int run_overlay(const OverlayOptions& options_in) {
               << first.rows << " (" << o.video << ")\n";
     return kExitBadInput;
   }
-  Tracker tracker(*scene, *calib, std::move(detector));
-  if (!tracker.family_mismatch().empty()) {
-    std::cerr << o.scene << ": target " << tracker.family_mismatch()
-              << " uses a tag family other than the detector's (--family)\n";
-    return kExitBadInput;
-  }
+  for (const auto& t : scene->targets)
+    if (t.kind != detect::TargetModel::Kind::chessboard && t.family != o.detector.family) {
+      std::cerr << o.scene << ": target " << t.name << " uses tag family " << t.family
+                << " but the detector looks for " << o.detector.family << " (--family)\n";
+      return kExitBadInput;
+    }
+  // One detector per detection worker (a libapriltag detector serves one call at a time).
+  std::vector<DetectStage> detect_stages;
+  detect_stages.emplace_back(*scene, std::move(detector));
+  if (o.pipelined)
+    for (int i = 1; i < kDetectWorkers; ++i)
+      detect_stages.emplace_back(*scene, detect::AprilTagDetector::create(o.detector, &error));
+  Tracker tracker(*scene, *calib);
   const double fps = source->fps();
   std::error_code ec;
   for (const std::string& path : {o.out, o.poses, o.timing}) {
@@ -379,16 +422,21 @@ int run_overlay(const OverlayOptions& options_in) {
   }
   poses << "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points\n";
 
+  // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
+  // none (rendering on the render stage's thread) the whole pipeline ran faster here
+  // (BENCHMARKS.md). A value the user set is kept.
+  setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   Drawer drawer(*scene, *calib);
   // Progress and results, kept by the encoding end of the pipeline.
   json frames_json = json::array();
-  std::vector<StageTimes> times;
+  std::vector<StageTimes> times, cpu_times;
   std::vector<double> latency;
   std::vector<long> corrupt_frames;
   long written = 0, seen_frames = 0;
   const long hint = source->frame_count_hint();
   const bool tty = isatty(2);
   const auto run_start = Clock::now();
+  const double run_cpu_start = process_cpu_ms();
   auto last_progress = run_start;
 
   auto encode = [&](Work& w) {
@@ -398,13 +446,15 @@ int run_overlay(const OverlayOptions& options_in) {
       return;
     }
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu_ms();
     writer.write(w.frame);
     const auto t1 = Clock::now();
     w.times.encode = ms_between(t0, t1);
+    w.cpu.encode = thread_cpu_ms() - c0;
     bool any = false;
     for (const TargetResult& t : w.targets) {
-      poses << w.index << "," << fmt(w.time_s, "%.6f") << "," << t.target << "," << t.status
-            << "," << t.method;
+      poses << w.index << "," << fmt(w.time_s, "%.6f") << "," << t.target << "," << t.status << ","
+            << t.method;
       if (t.ok()) {
         any = true;
         const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
@@ -418,6 +468,7 @@ int run_overlay(const OverlayOptions& options_in) {
     }
     seen_frames += any;
     times.push_back(w.times);
+    cpu_times.push_back(w.cpu);
     latency.push_back(ms_between(w.started, t1));
     json f = {{"frame", w.index}, {"latency_ms", latency.back()}};
     for (int s = 0; s < 6; ++s) f[std::string(kStages[s]) + "_ms"] = stage(w.times, s);
@@ -448,6 +499,7 @@ int run_overlay(const OverlayOptions& options_in) {
     for (;;) {
       if (o.last_frame >= 0 && index >= o.last_frame) return false;
       const auto t0 = Clock::now();
+      const double c_start = thread_cpu_ms();
       detect::ReadStatus s;
       if (!corrupt_early.empty()) {
         w = Work{};
@@ -469,6 +521,7 @@ int run_overlay(const OverlayOptions& options_in) {
         s = source->read(w.frame);
       }
       if (s == detect::ReadStatus::end) return false;
+      w.cpu.decode = thread_cpu_ms() - c_start;
       w.index = index++;
       w.time_s = static_cast<double>(w.index) / fps;
       w.started = t0;
@@ -492,47 +545,59 @@ int run_overlay(const OverlayOptions& options_in) {
     Work w;
     while (next(w)) {
       if (!w.corrupt) {
+        detect_stages[0].process(w);
         tracker.process(w);
         drawer.process(w);
       }
       encode(w);
     }
   } else {
-    // decode -> detect+pose -> render+composite -> encode (this thread), bounded queues
-    // between them so that both cores stay busy and memory stays flat.
-    BoundedQueue<Work> decoded(o.queue_capacity), tracked(o.queue_capacity),
-        drawn(o.queue_capacity);
+    // decode -> detect (two workers) -> pose+render+composite (in frame order) -> encode (this
+    // thread), with bounded queues between them so that both cores stay busy and memory stays
+    // flat.
+    BoundedQueue<Work> decoded(o.queue_capacity), drawn(o.queue_capacity);
+    OrderedQueue<Work> detected(o.queue_capacity + kDetectWorkers);
     std::atomic<bool> draw_failed{false};
     std::thread decode_thread([&] {
       Work w;
-      while (next(w))
+      long seq = 0;
+      while (next(w)) {
+        w.seq = seq++;
         if (!decoded.push(std::move(w))) break;
+      }
       decoded.close();
     });
-    std::thread track_thread([&] {
-      while (auto w = decoded.pop()) {
-        if (!w->corrupt) tracker.process(*w);
-        if (!tracked.push(std::move(*w))) break;
-      }
-      tracked.close();
-    });
+    std::vector<std::thread> detect_threads;
+    std::atomic<int> detect_running{static_cast<int>(detect_stages.size())};
+    for (auto& stage_worker : detect_stages)
+      detect_threads.emplace_back([&, worker = &stage_worker] {
+        while (auto w = decoded.pop()) {
+          if (!w->corrupt) worker->process(*w);
+          const long seq = w->seq;
+          if (!detected.push(seq, std::move(*w))) break;
+        }
+        if (--detect_running == 0) detected.close();
+      });
     std::thread draw_thread([&] {
       if (!drawer.init(&failure)) {
         draw_failed = true;
         decoded.close();
-        tracked.close();
+        detected.close();
         drawn.close();
         return;
       }
-      while (auto w = tracked.pop()) {
-        if (!w->corrupt) drawer.process(*w);
+      while (auto w = detected.pop()) {
+        if (!w->corrupt) {
+          tracker.process(*w);
+          drawer.process(*w);
+        }
         if (!drawn.push(std::move(*w))) break;
       }
       drawn.close();
     });
     while (auto w = drawn.pop()) encode(*w);
     decode_thread.join();
-    track_thread.join();
+    for (auto& t : detect_threads) t.join();
     draw_thread.join();
     if (draw_failed) {
       std::cerr << "render: " << failure << "\n";
@@ -544,6 +609,7 @@ int run_overlay(const OverlayOptions& options_in) {
   writer.release();
   poses.close();
   const double wall_s = ms_between(run_start, Clock::now()) / 1000;
+  const double run_cpu_ms = process_cpu_ms() - run_cpu_start;
   if (o.progress) std::cerr << (tty ? "\n" : "");
 
   // Timing report: per frame, and a summary with the first frame apart from the steady state.
@@ -556,24 +622,43 @@ int run_overlay(const OverlayOptions& options_in) {
     json first_frame = {{"latency_ms", latency.front()}};
     for (int s = 0; s < 6; ++s) first_frame[std::string(kStages[s]) + "_ms"] = stage(times[0], s);
     summary["first_frame"] = first_frame;
-    json steady;
-    double total_work = 0, slowest = 0;
+    json steady, steady_cpu;
+    double total_work = 0;
+    double mean[6] = {};
     for (int s = 0; s < 6; ++s) {
-      std::vector<double> v;
-      for (size_t i = 1; i < times.size(); ++i) v.push_back(stage(times[i], s));
-      if (v.empty()) v.push_back(stage(times[0], s));
-      const Summary sm = summarize(v);
-      steady[kStages[s]] = summary_json(sm);
-      total_work += sm.mean;
-      slowest = std::max(slowest, sm.mean);
+      std::vector<double> wall, cpu;
+      for (size_t i = 1; i < times.size(); ++i) {
+        wall.push_back(stage(times[i], s));
+        cpu.push_back(stage(cpu_times[i], s));
+      }
+      if (wall.empty()) {
+        wall.push_back(stage(times[0], s));
+        cpu.push_back(stage(cpu_times[0], s));
+      }
+      steady[kStages[s]] = summary_json(summarize(wall));
+      const Summary c = summarize(cpu);
+      steady_cpu[kStages[s]] = summary_json(c);
+      total_work += c.mean;
+      mean[s] = c.mean;
     }
+    // The serial stages of the pipeline: decode; detection, shared by its workers; pose,
+    // render and composite on one thread; encode. Sequentially, everything is one stage.
+    const int workers = o.pipelined ? kDetectWorkers : 1;
+    const double slowest =
+        o.pipelined ? std::max({mean[0], mean[1] / workers, mean[2] + mean[3] + mean[4], mean[5]})
+                    : total_work;
     std::vector<double> lat(latency.begin() + (latency.size() > 1 ? 1 : 0), latency.end());
     steady["latency"] = summary_json(summarize(lat));
     summary["steady_state_ms"] = steady;
-    // What two cores could do with this work per frame: the stage sum over two, or the
-    // slowest stage (one thread each) if that is larger.
-    const double bound_ms = std::max(total_work / 2, slowest);
-    summary["work_per_frame_ms"] = total_work;
+    summary["steady_state_cpu_ms"] = steady_cpu;
+    // What two cores could do with this work per frame: all the CPU time the process spent per
+    // frame (the stages plus FFmpeg's and llvmpipe's helper threads) over two, or the slowest
+    // serial stage if that is larger (the whole frame when not pipelined).
+    const double process_ms = run_cpu_ms / static_cast<double>(written);
+    const double bound_ms =
+        std::max(o.pipelined ? std::max(total_work, process_ms) / 2 : total_work, slowest);
+    summary["work_per_frame_ms"] = total_work;  // stage CPU time (the stages' own threads)
+    summary["process_cpu_per_frame_ms"] = process_ms;
     summary["bound_fps"] = 1000.0 / bound_ms;
   }
   json report = {
@@ -582,14 +667,17 @@ int run_overlay(const OverlayOptions& options_in) {
       {"machine", {{"cores", std::thread::hardware_concurrency()}}},
       {"renderer", drawer.renderer_name()},
       {"pipelined", o.pipelined},
-      {"input",
-       {{"video", o.video}, {"fps", fps}, {"width", first.cols}, {"height", first.rows}}},
+      {"detect_workers", o.pipelined ? kDetectWorkers : 1},
+      {"input", {{"video", o.video}, {"fps", fps}, {"width", first.cols}, {"height", first.rows}}},
       {"detector",
-       {{"family", o.detector.family}, {"quad_decimate", o.detector.quad_decimate},
-        {"quad_sigma", o.detector.quad_sigma}, {"nthreads", o.detector.nthreads},
+       {{"family", o.detector.family},
+        {"quad_decimate", o.detector.quad_decimate},
+        {"quad_sigma", o.detector.quad_sigma},
+        {"nthreads", o.detector.nthreads},
         {"refine_edges", o.detector.refine_edges},
         {"decode_sharpening", o.detector.decode_sharpening},
-        {"max_hamming", o.detector.max_hamming}, {"refine_corners", o.detector.refine_corners}}},
+        {"max_hamming", o.detector.max_hamming},
+        {"refine_corners", o.detector.refine_corners}}},
       {"summary", summary},
       {"corrupt_frames", corrupt_frames},
       {"frames", frames_json}};
@@ -607,7 +695,8 @@ int run_overlay(const OverlayOptions& options_in) {
     discard();
     return kExitBadInput;
   }
-  for (const auto& [from, to] : {std::pair{out_tmp, o.out}, {poses_tmp, o.poses}, {timing_tmp, o.timing}}) {
+  for (const auto& [from, to] :
+       {std::pair{out_tmp, o.out}, {poses_tmp, o.poses}, {timing_tmp, o.timing}}) {
     fs::rename(from, to, ec);
     if (ec) {
       std::cerr << to << ": cannot move the finished file into place: " << ec.message() << "\n";
@@ -615,10 +704,10 @@ int run_overlay(const OverlayOptions& options_in) {
       return kExitFailure;
     }
   }
-  std::cerr << "overlay: " << written << " frames (" << corrupt_frames.size()
-            << " undecodable) in " << fmt(wall_s, "%.2f") << " s, "
-            << fmt(static_cast<double>(written) / std::max(wall_s, 1e-9), "%.1f") << " fps -> " << o.out << ", "
-            << o.poses << ", " << o.timing << "\n";
+  std::cerr << "overlay: " << written << " frames (" << corrupt_frames.size() << " undecodable) in "
+            << fmt(wall_s, "%.2f") << " s, "
+            << fmt(static_cast<double>(written) / std::max(wall_s, 1e-9), "%.1f") << " fps -> "
+            << o.out << ", " << o.poses << ", " << o.timing << "\n";
   if (seen_frames == 0) {
     std::cerr << "overlay: no target was seen in any frame (check the scene's targets, the tag "
                  "family and the detector options)\n";

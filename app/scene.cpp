@@ -38,7 +38,8 @@ int integer(const json& node, const std::string& field) {
 }
 
 Vec3 vec3(const json& node, const std::string& field) {
-  if (!node.is_array() || node.size() != 3) throw FieldError{field, "must be an array of 3 numbers"};
+  if (!node.is_array() || node.size() != 3)
+    throw FieldError{field, "must be an array of 3 numbers"};
   return {number(node[0], field + "[0]"), number(node[1], field + "[1]"),
           number(node[2], field + "[2]")};
 }
@@ -100,7 +101,8 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     t.kind = detect::TargetModel::Kind::tags;
     t.family = family_of(node, prefix);
     const json& tags = required(node, "tags", prefix);
-    if (!tags.is_array() || tags.empty()) throw FieldError{prefix + ".tags", "must be a non-empty array"};
+    if (!tags.is_array() || tags.empty())
+      throw FieldError{prefix + ".tags", "must be a non-empty array"};
     std::set<int> ids;
     for (size_t i = 0; i < tags.size(); ++i) {
       const std::string p = prefix + ".tags[" + std::to_string(i) + "]";
@@ -139,10 +141,12 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     t.kind = detect::TargetModel::Kind::chessboard;
     t.cols = integer(required(node, "cols", prefix), prefix + ".cols");
     t.rows = integer(required(node, "rows", prefix), prefix + ".rows");
-    if (t.cols < 2 || t.rows < 2) throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
+    if (t.cols < 2 || t.rows < 2)
+      throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
     t.square = positive(required(node, "square", prefix), prefix + ".square");
   } else {
-    throw FieldError{prefix + ".type", "must be tag, tag_board, tag_object, tag_family or chessboard"};
+    throw FieldError{prefix + ".type",
+                     "must be tag, tag_board, tag_object, tag_family or chessboard"};
   }
   return t;
 }
@@ -164,14 +168,17 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
     if (!tex.is_string()) throw FieldError{prefix + ".texture", "must be a file name"};
     const fs::path p = base / tex.get<std::string>();
     std::error_code ec;
-    if (!fs::is_regular_file(p, ec)) throw FieldError{prefix + ".texture", "no such file: " + p.string()};
+    if (!fs::is_regular_file(p, ec))
+      throw FieldError{prefix + ".texture", "no such file: " + p.string()};
     o.texture_path = p.string();
   }
   const json& type_node = required(node, "type", prefix);
   const std::string type = type_node.is_string() ? type_node.get<std::string>() : "";
   if (type == "box") {
-    check_keys(node, {"type", "target", "size", "position", "rotation", "color", "opacity",
-                      "edge_color", "edge_width", "texture", "textured_faces"}, prefix);
+    check_keys(node,
+               {"type", "target", "size", "position", "rotation", "color", "opacity", "edge_color",
+                "edge_width", "texture", "textured_faces"},
+               prefix);
     o.kind = VirtualObject::Kind::box;
     o.box.size = vec3(required(node, "size", prefix), prefix + ".size");
     if ((o.box.size.array() <= 0).any()) throw FieldError{prefix + ".size", "must be positive"};
@@ -184,7 +191,8 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
     if (node.contains("edge_color"))
       o.box.edge = colour(node.at("edge_color"), prefix + ".edge_color", 1.0f);
     if (node.contains("edge_width")) {
-      o.box.edge_width_px = static_cast<float>(number(node.at("edge_width"), prefix + ".edge_width"));
+      o.box.edge_width_px =
+          static_cast<float>(number(node.at("edge_width"), prefix + ".edge_width"));
       if (o.box.edge_width_px < 0 || o.box.edge_width_px > 20)
         throw FieldError{prefix + ".edge_width", "must be in 0..20 pixels"};
     }
@@ -195,21 +203,29 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
       for (size_t i = 0; i < faces.size(); ++i) {
         const std::string f = faces[i].is_string() ? faces[i].get<std::string>() : "";
         const std::string field = prefix + ".textured_faces[" + std::to_string(i) + "]";
-        if (f == "top") o.box.textured_faces |= render::kFaceTop;
-        else if (f == "bottom") o.box.textured_faces |= render::kFaceBottom;
-        else if (f == "+x") o.box.textured_faces |= render::kFacePlusX;
-        else if (f == "-x") o.box.textured_faces |= render::kFaceMinusX;
-        else if (f == "+y") o.box.textured_faces |= render::kFacePlusY;
-        else if (f == "-y") o.box.textured_faces |= render::kFaceMinusY;
-        else throw FieldError{field, "must be top, bottom, +x, -x, +y or -y"};
+        if (f == "top")
+          o.box.textured_faces |= render::kFaceTop;
+        else if (f == "bottom")
+          o.box.textured_faces |= render::kFaceBottom;
+        else if (f == "+x")
+          o.box.textured_faces |= render::kFacePlusX;
+        else if (f == "-x")
+          o.box.textured_faces |= render::kFaceMinusX;
+        else if (f == "+y")
+          o.box.textured_faces |= render::kFacePlusY;
+        else if (f == "-y")
+          o.box.textured_faces |= render::kFaceMinusY;
+        else
+          throw FieldError{field, "must be top, bottom, +x, -x, +y or -y"};
       }
     } else if (!o.texture_path.empty()) {
       o.box.textured_faces = render::kFaceTop | render::kFacePlusX | render::kFaceMinusX |
                              render::kFacePlusY | render::kFaceMinusY;
     }
   } else if (type == "textured_quad") {
-    check_keys(node, {"type", "target", "texture", "width", "height", "position", "rotation",
-                      "opacity"}, prefix);
+    check_keys(node,
+               {"type", "target", "texture", "width", "height", "position", "rotation", "opacity"},
+               prefix);
     o.kind = VirtualObject::Kind::textured_quad;
     if (o.texture_path.empty()) throw FieldError{prefix + ".texture", "is missing"};
     o.width = positive(required(node, "width", prefix), prefix + ".width");
@@ -259,8 +275,8 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
       if (!objects.is_array()) throw FieldError{"objects", "must be an array"};
       const fs::path base = fs::path(path).parent_path();
       for (size_t i = 0; i < objects.size(); ++i)
-        scene.objects.push_back(parse_object(objects[i], "objects[" + std::to_string(i) + "]",
-                                             base, scene.targets));
+        scene.objects.push_back(
+            parse_object(objects[i], "objects[" + std::to_string(i) + "]", base, scene.targets));
     }
     return scene;
   } catch (const FieldError& e) {

@@ -19,8 +19,8 @@ struct VirtualObject {
   // (plain "name" then means every tag of that family).
   std::string target;
   Pose target_from_object;
-  render::BoxStyle box;       // box (its texture id is set when the renderer loads textures)
-  std::string texture_path;   // absolute, or empty
+  render::BoxStyle box;          // box (its texture id is set when the renderer loads textures)
+  std::string texture_path;      // absolute, or empty
   double width = 0, height = 0;  // textured_quad, centred on the object origin in its xy plane
   float opacity = 1.0f;
 };

@@ -70,8 +70,8 @@ void paint_tag(cv::Mat& plane, const detect::TagImage& tag, const Vec3& centre, 
   cv::cvtColor(big, big, cv::COLOR_GRAY2BGR);
   const double u = (centre.x() + kPlaneWidth / 2) * kPixelsPerMetre - px / 2.0;
   const double v = (kPlaneHeight / 2 - centre.y()) * kPixelsPerMetre - px / 2.0;
-  big.copyTo(plane(cv::Rect(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)),
-                            px, px)));
+  big.copyTo(
+      plane(cv::Rect(static_cast<int>(std::lround(u)), static_cast<int>(std::lround(v)), px, px)));
 }
 
 Pose look_at(const Vec3& eye_in_board, const Vec3& target_in_board) {
@@ -120,9 +120,10 @@ int run_synth(const SynthOptions& o) {
   cv::Mat texture(256, 256, CV_8UC3);
   for (int y = 0; y < 256; ++y)
     for (int x = 0; x < 256; ++x)
-      texture.at<cv::Vec3b>(y, x) = ((x / 32 + y / 32) % 2)
-                                        ? cv::Vec3b(40, 140, 230)
-                                        : cv::Vec3b(static_cast<uchar>(x), 200, static_cast<uchar>(255 - y));
+      texture.at<cv::Vec3b>(y, x) =
+          ((x / 32 + y / 32) % 2)
+              ? cv::Vec3b(40, 140, 230)
+              : cv::Vec3b(static_cast<uchar>(x), 200, static_cast<uchar>(255 - y));
   cv::rectangle(texture, {0, 0}, {255, 255}, cv::Scalar(20, 20, 20), 10);
   cv::putText(texture, "artrack", {30, 140}, cv::FONT_HERSHEY_SIMPLEX, 1.4,
               cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
@@ -157,11 +158,10 @@ int run_synth(const SynthOptions& o) {
                      calib.camera.fy * ss, calib.camera.cy * ss + (ss - 1) / 2.0, 0, 0, 1)
                         .finished();
   // Texture pixel (u, v) -> board point: its centre at X = (u + 0.5) / ppm - W / 2.
-  const Mat3 board_from_texture = (Mat3() << 1 / kPixelsPerMetre, 0,
-                                   0.5 / kPixelsPerMetre - kPlaneWidth / 2, 0,
-                                   -1 / kPixelsPerMetre, kPlaneHeight / 2 - 0.5 / kPixelsPerMetre,
-                                   0, 0, 1)
-                                      .finished();
+  const Mat3 board_from_texture =
+      (Mat3() << 1 / kPixelsPerMetre, 0, 0.5 / kPixelsPerMetre - kPlaneWidth / 2, 0,
+       -1 / kPixelsPerMetre, kPlaneHeight / 2 - 0.5 / kPixelsPerMetre, 0, 0, 1)
+          .finished();
   std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_sigma));
   const int frames = static_cast<int>(std::lround(o.seconds * o.fps));
   cv::Mat big, frame, noisy(o.height, o.width, CV_32FC3);

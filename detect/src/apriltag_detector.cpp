@@ -53,7 +53,8 @@ double bilinear(const cv::Mat& gray, double x, double y) {
   const double fx = x - x0, fy = y - y0;
   const uint8_t* r0 = gray.ptr<uint8_t>(y0);
   const uint8_t* r1 = gray.ptr<uint8_t>(y0 + 1);
-  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+         fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
 }
 
 // Re-fits each edge of the quad: along the edge's normal, the step from the black border to
@@ -127,8 +128,9 @@ bool AprilTagOptions::is_valid(std::string* why) const {
     return false;
   };
   if (!find_family(family))
-    return fail("unknown tag family (tag36h11 tag25h9 tag16h5 tagStandard41h12 "
-                "tagStandard52h13 tagCircle21h7 tagCircle49h12 tagCustom48h12)");
+    return fail(
+        "unknown tag family (tag36h11 tag25h9 tag16h5 tagStandard41h12 "
+        "tagStandard52h13 tagCircle21h7 tagCircle49h12 tagCustom48h12)");
   if (!(quad_decimate >= 1.0f)) return fail("quad_decimate must be >= 1");
   if (!(quad_sigma >= 0.0f)) return fail("quad_sigma must be >= 0");
   if (nthreads < 1 || nthreads > 64) return fail("nthreads must be in 1..64");

@@ -5,8 +5,7 @@
 
 namespace artrack::detect {
 
-std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols,
-                                                          int rows) {
+std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols, int rows) {
   std::vector<cv::Point2f> corners;
   const bool found = cv::findChessboardCorners(
       gray, cv::Size(cols, rows), corners,

@@ -11,7 +11,8 @@ Vec3 tag_corner(double size, int k) {
 std::vector<Vec3> chessboard_points(const TargetModel& model) {
   std::vector<Vec3> points;
   for (int r = 0; r < model.rows; ++r)
-    for (int c = 0; c < model.cols; ++c) points.emplace_back(c * model.square, r * model.square, 0.0);
+    for (int c = 0; c < model.cols; ++c)
+      points.emplace_back(c * model.square, r * model.square, 0.0);
   return points;
 }
 

@@ -16,7 +16,8 @@ namespace fs = std::filesystem;
 
 bool is_image_file(const fs::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" ||
          ext == ".tiff" || ext == ".pgm" || ext == ".ppm";
 }
@@ -28,7 +29,8 @@ void to_bgr(cv::Mat& frame) {
 
 class ImageListSource final : public VideoSource {
  public:
-  ImageListSource(std::vector<std::string> files, double fps) : files_(std::move(files)), fps_(fps) {}
+  ImageListSource(std::vector<std::string> files, double fps)
+      : files_(std::move(files)), fps_(fps) {}
   ReadStatus read(cv::Mat& frame) override {
     if (next_ >= files_.size()) return ReadStatus::end;
     current_ = files_[next_++];

@@ -14,7 +14,9 @@ namespace {
 class OsmesaContext final : public OffscreenContext {
  public:
   OsmesaContext(OSMesaContext context, int width, int height)
-      : context_(context), width_(width), height_(height),
+      : context_(context),
+        width_(width),
+        height_(height),
         buffer_(static_cast<size_t>(width) * height * 4) {}
   ~OsmesaContext() override { OSMesaDestroyContext(context_); }
 
@@ -44,15 +46,22 @@ class OsmesaContext final : public OffscreenContext {
 
 }  // namespace
 
-std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height,
-                                                        std::string* error) {
+std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height, std::string* error) {
   if (width <= 0 || height <= 0 || width > 16384 || height > 16384) {
     if (error) *error = "invalid render size";
     return nullptr;
   }
-  const int attributes[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24,
-                            OSMESA_STENCIL_BITS, 0, OSMESA_ACCUM_BITS, 0,
-                            OSMESA_PROFILE, OSMESA_COMPAT_PROFILE, 0};
+  const int attributes[] = {OSMESA_FORMAT,
+                            OSMESA_RGBA,
+                            OSMESA_DEPTH_BITS,
+                            24,
+                            OSMESA_STENCIL_BITS,
+                            0,
+                            OSMESA_ACCUM_BITS,
+                            0,
+                            OSMESA_PROFILE,
+                            OSMESA_COMPAT_PROFILE,
+                            0};
   OSMesaContext context = OSMesaCreateContextAttribs(attributes, nullptr);
   if (!context) {
     if (error) *error = "OSMesaCreateContextAttribs failed";

@@ -16,9 +16,8 @@ Renderer::Renderer(OffscreenContext& context, const Camera& camera, double near_
   context_.make_current();
   glViewport(0, 0, context_.width(), context_.height());
   glMatrixMode(GL_PROJECTION);
-  const Mat4 p =
-      projection_from_intrinsics(camera, context_.width(), context_.height(), near_plane,
-                                 far_plane);
+  const Mat4 p = projection_from_intrinsics(camera, context_.width(), context_.height(), near_plane,
+                                            far_plane);
   glLoadMatrixd(p.data());  // Eigen is column-major, as GL expects
   glMatrixMode(GL_MODELVIEW);
   glLoadIdentity();
@@ -175,6 +174,8 @@ void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>
   glEnable(GL_BLEND);
 }
 
-const std::uint8_t* Renderer::finish() { return context_.pixels(); }
+const std::uint8_t* Renderer::finish() {
+  return context_.pixels();
+}
 
 }  // namespace artrack::render

@@ -27,7 +27,8 @@ struct CliRun {
 };
 
 CliRun run_in(const fs::path& cwd, const std::string& args) {
-  const std::string cmd = "cd '" + cwd.string() + "' && " + ARTRACK_EXECUTABLE + " " + args + " 2>&1";
+  const std::string cmd =
+      "cd '" + cwd.string() + "' && " + ARTRACK_EXECUTABLE + " " + args + " 2>&1";
   CliRun r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
@@ -124,8 +125,8 @@ TEST_F(BundledSample, PosesMatchTheGroundTruth) {
     ASSERT_EQ(rows[i][2], "board");
     ASSERT_EQ(rows[i][3], "ok") << "frame " << rows[i][0];
     const artrack::Pose pose(
-        artrack::rotation_from_rodrigues(artrack::Vec3(std::stod(rows[i][5]), std::stod(rows[i][6]),
-                                                       std::stod(rows[i][7]))),
+        artrack::rotation_from_rodrigues(
+            artrack::Vec3(std::stod(rows[i][5]), std::stod(rows[i][6]), std::stod(rows[i][7]))),
         artrack::Vec3(std::stod(rows[i][8]), std::stod(rows[i][9]), std::stod(rows[i][10])));
     const artrack::Pose& t = truth[std::stoul(rows[i][0])];
     worst_rot = std::max(worst_rot, artrack::rotation_error_rad(t.rotation, pose.rotation));
@@ -154,22 +155,25 @@ TEST_F(BundledSample, BoxEdgesLandWhereThePinholeProjectionPutsThem) {
     // The small box standing on the big one may hide a corner in oblique views.
     std::vector<cv::Point2f> small_box, hull;
     for (int k = 0; k < 8; ++k) {
-      const artrack::Vec2 q = camera.project(
-          truth[index] * artrack::Vec3(k & 1 ? 0.015 : -0.015, k & 2 ? 0.015 : -0.015, k & 4 ? 0.09 : 0.06));
+      const artrack::Vec2 q =
+          camera.project(truth[index] * artrack::Vec3(k & 1 ? 0.015 : -0.015,
+                                                      k & 2 ? 0.015 : -0.015, k & 4 ? 0.09 : 0.06));
       small_box.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()));
     }
     cv::convexHull(small_box, hull);
     for (double x : {-0.03, 0.03})
       for (double y : {-0.03, 0.03}) {
         const artrack::Vec2 p = camera.project(truth[index] * artrack::Vec3(x, y, 0.06));
-        if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y())), true) > -3) {
+        if (cv::pointPolygonTest(hull,
+                                 cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y())),
+                                 true) > -3) {
           ++checked;  // hidden (or nearly) behind the small box
           continue;
         }
         const cv::Vec3b px = frame.at<cv::Vec3b>(static_cast<int>(std::lround(p.y())),
                                                  static_cast<int>(std::lround(p.x())));
-        EXPECT_GT(std::min({px[0], px[1], px[2]}), 170) << "frame " << index << " corner " << x
-                                                          << "," << y;
+        EXPECT_GT(std::min({px[0], px[1], px[2]}), 170)
+            << "frame " << index << " corner " << x << "," << y;
         ++checked;
         ++visible;
       }
@@ -217,7 +221,10 @@ TEST(OverlayCli, FrameRangeAndImageSequenceWithACorruptFrame) {
   const auto report = nlohmann::json::parse(timing);
   EXPECT_EQ(report.at("corrupt_frames"), nlohmann::json::array({4}));
 
-  const CliRun range = run_in(dir, "overlay --video " + kData + "/sample/sample.mp4 --frames 10:20 --out r.mp4 --poses r.csv --timing r.json" + common);
+  const CliRun range = run_in(
+      dir, "overlay --video " + kData +
+               "/sample/sample.mp4 --frames 10:20 --out r.mp4 --poses r.csv --timing r.json" +
+               common);
   ASSERT_EQ(range.exit_code, 0) << range.output;
   EXPECT_EQ(count_frames((dir / "r.mp4").string()), 10);
   const auto rows = read_csv(dir / "r.csv");
@@ -228,10 +235,12 @@ TEST(OverlayCli, FrameRangeAndImageSequenceWithACorruptFrame) {
 TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
   const fs::path dir = fresh_dir("bad");
   std::ofstream(dir / "fake.mp4") << "not a video at all";
-  std::ofstream(dir / "calib_missing.yml") << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n";
+  std::ofstream(dir / "calib_missing.yml")
+      << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n";
   std::ofstream(dir / "calib_small.yml")
       << "%YAML:1.0\n---\nimage_width: 320\nimage_height: 240\ncamera_matrix: !!opencv-matrix\n"
-         "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 300., 0., 160., 0., 300., 120., 0., 0., 1. ]\n";
+         "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 300., 0., 160., 0., 300., 120., 0., 0., 1. "
+         "]\n";
   std::ofstream(dir / "scene_bad.json")
       << R"({"targets": [{"name": "b", "type": "tag", "id": 0, "size": -1}]})";
   std::ofstream(dir / "scene_object.json")
@@ -246,7 +255,8 @@ TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
   const std::vector<Case> cases = {
       {"--video missing.mp4" + calib + scene, "missing.mp4: no such file"},
       {"--video fake.mp4" + calib + scene, "fake.mp4: cannot open as a video"},
-      {video + " --calib calib_missing.yml" + scene, "calib_missing.yml: camera_matrix: is missing"},
+      {video + " --calib calib_missing.yml" + scene,
+       "calib_missing.yml: camera_matrix: is missing"},
       {video + " --calib calib_small.yml" + scene, "does not match the video's 640x480"},
       {video + calib + " --scene scene_bad.json", "scene_bad.json: targets[0].size: must be > 0"},
       {video + calib + " --scene scene_object.json",
@@ -271,7 +281,7 @@ TEST(OverlayCli, NoTargetEverSeenIsAFailure) {
   for (int i = 0; i < 3; ++i)
     cv::imwrite((dir / "frames" / (std::to_string(i) + ".png")).string(), blank);
   const CliRun r = run_in(dir, "overlay --no-progress --video frames --calib " + kData +
-                                "/sample/calib.yml --scene " + kData + "/sample/scene.json");
+                                   "/sample/calib.yml --scene " + kData + "/sample/scene.json");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("no target was seen"), std::string::npos) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");

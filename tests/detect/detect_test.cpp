@@ -68,7 +68,8 @@ CornerStats corner_stats(float decimate, bool refine) {
       // The sample's board: ids 0..3 at (-+4 cm, +-4 cm), 5 cm tags (artrack synth).
       const Vec3 centre(t.id % 2 ? 0.04 : -0.04, t.id < 2 ? 0.04 : -0.04, 0);
       for (int k = 0; k < 4; ++k) {
-        const Vec2 expected = calib->camera.project(cam_from_board * (centre + tag_corner(0.05, k)));
+        const Vec2 expected =
+            calib->camera.project(cam_from_board * (centre + tag_corner(0.05, k)));
         const double dx = t.corners[k].x - expected.x(), dy = t.corners[k].y - expected.y();
         sum[k][0] += dx;
         sum[k][1] += dy;
@@ -107,8 +108,8 @@ TEST(AprilTag, RefinedCornersAreExactOnSharpAndBlurredFrontalTags) {
   for (int cell : {6, 12})
     for (double blur : {0.0, 1.2}) {
       cv::Mat big;
-      cv::resize(tag->cells, big, cv::Size(cell * tag->total_width, cell * tag->total_width), 0,
-                 0, cv::INTER_NEAREST);
+      cv::resize(tag->cells, big, cv::Size(cell * tag->total_width, cell * tag->total_width), 0, 0,
+                 cv::INTER_NEAREST);
       cv::Mat image(480, 640, CV_8UC1, cv::Scalar(255));
       big.copyTo(image(cv::Rect(200, 100, big.cols, big.rows)));
       if (blur > 0) cv::GaussianBlur(image, image, cv::Size(0, 0), blur);
@@ -178,11 +179,11 @@ TEST(Chessboard, RealPhotosAgreeWithTheCalibrationsExtrinsics) {
     for (const auto& p : undistorted) image.emplace_back(p.x, p.y);
     const SolveResult solved = solve(Method::automatic, object, image);
     ASSERT_TRUE(solved.best.ok()) << name;
-    const Pose truth(rotation_from_rodrigues(Vec3(extrinsics.at<double>(row, 0),
-                                                  extrinsics.at<double>(row, 1),
-                                                  extrinsics.at<double>(row, 2))),
-                     Vec3(extrinsics.at<double>(row, 3), extrinsics.at<double>(row, 4),
-                          extrinsics.at<double>(row, 5)));
+    const Pose truth(
+        rotation_from_rodrigues(Vec3(extrinsics.at<double>(row, 0), extrinsics.at<double>(row, 1),
+                                     extrinsics.at<double>(row, 2))),
+        Vec3(extrinsics.at<double>(row, 3), extrinsics.at<double>(row, 4),
+             extrinsics.at<double>(row, 5)));
     EXPECT_LT(rotation_error_rad(truth.rotation, solved.best.cam_from_object.rotation) * 180 / M_PI,
               0.1)
         << name;
@@ -243,14 +244,16 @@ TEST(Calibration, NamesTheFieldAtFault) {
   EXPECT_FALSE(load_calibration(write("c1.yml", "%YAML:1.0\n---\nimage_width: 640\n"), &error));
   EXPECT_NE(error.find("camera_matrix: is missing"), std::string::npos) << error;
   EXPECT_FALSE(load_calibration(
-      write("c2.yml", "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
-                      "   dt: d\n   data: [ 0., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
-                      "image_width: 640\nimage_height: 480\n"),
+      write("c2.yml",
+            "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
+            "   dt: d\n   data: [ 0., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
+            "image_width: 640\nimage_height: 480\n"),
       &error));
   EXPECT_NE(error.find("fx must be > 0"), std::string::npos) << error;
   EXPECT_FALSE(load_calibration(
-      write("c3.yml", "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
-                      "   dt: d\n   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"),
+      write("c3.yml",
+            "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
+            "   dt: d\n   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"),
       &error));
   EXPECT_NE(error.find("image_width"), std::string::npos) << error;
   EXPECT_FALSE(load_calibration(write("c4.yml", "{{{ not yaml"), &error));

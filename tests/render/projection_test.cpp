@@ -54,11 +54,11 @@ TEST(Projection, PolygonEdgesLandOnPinholePixelsToAFiftiethOfAPixel) {
     for (double sign : {+1.0, -1.0}) {
       gl.renderer->begin_frame();
       const double edge = column + sign * kDelta, depth = 2.0;
-      gl.renderer->draw_polygon(Pose(), {back_project(camera, -50, -50, depth),
-                                         back_project(camera, edge, -50, depth),
-                                         back_project(camera, edge, kH + 50, depth),
-                                         back_project(camera, -50, kH + 50, depth)},
-                                {1, 0, 0, 1});
+      gl.renderer->draw_polygon(
+          Pose(),
+          {back_project(camera, -50, -50, depth), back_project(camera, edge, -50, depth),
+           back_project(camera, edge, kH + 50, depth), back_project(camera, -50, kH + 50, depth)},
+          {1, 0, 0, 1});
       gl.renderer->finish();
       EXPECT_EQ(gl.alpha(column, 240) > 0, sign > 0) << "column " << column << " sign " << sign;
       EXPECT_EQ(gl.alpha(column - 1, 240), 255u);
@@ -68,11 +68,11 @@ TEST(Projection, PolygonEdgesLandOnPinholePixelsToAFiftiethOfAPixel) {
     for (double sign : {+1.0, -1.0}) {
       gl.renderer->begin_frame();
       const double edge = row + sign * kDelta, depth = 3.0;
-      gl.renderer->draw_polygon(Pose(), {back_project(camera, -50, -50, depth),
-                                         back_project(camera, kW + 50, -50, depth),
-                                         back_project(camera, kW + 50, edge, depth),
-                                         back_project(camera, -50, edge, depth)},
-                                {0, 1, 0, 1});
+      gl.renderer->draw_polygon(
+          Pose(),
+          {back_project(camera, -50, -50, depth), back_project(camera, kW + 50, -50, depth),
+           back_project(camera, kW + 50, edge, depth), back_project(camera, -50, edge, depth)},
+          {0, 1, 0, 1});
       gl.renderer->finish();
       EXPECT_EQ(gl.alpha(320, row) > 0, sign > 0) << "row " << row << " sign " << sign;
     }
@@ -88,8 +88,8 @@ TEST(Projection, PointsLightThePixelTheirProjectionRoundsTo) {
   for (double u : {10.2, 123.7, 300.3, 411.9, 629.6})
     for (double v : {8.3, 200.8, 251.7, 470.1}) {
       gl.renderer->begin_frame();
-      gl.renderer->draw_points(cam_from_object,
-                               {object_from_cam * back_project(camera, u, v, 3.5)}, {1, 1, 1, 1});
+      gl.renderer->draw_points(cam_from_object, {object_from_cam * back_project(camera, u, v, 3.5)},
+                               {1, 1, 1, 1});
       gl.renderer->finish();
       const int x = static_cast<int>(std::lround(u)), y = static_cast<int>(std::lround(v));
       EXPECT_EQ(gl.alpha(x, y), 255u) << u << ", " << v;
@@ -118,23 +118,26 @@ TEST(Renderer, BoxCornersLandWhereThePinholeProjectionPutsThem) {
   std::vector<Vec2> corners;
   Vec2 centre = Vec2::Zero();
   for (int k = 0; k < 8; ++k) {
-    const Vec3 p((k & 1 ? 0.5 : -0.5) * 0.1, (k & 2 ? 0.5 : -0.5) * 0.08, (k & 4 ? 1.0 : 0.0) * 0.06);
+    const Vec3 p((k & 1 ? 0.5 : -0.5) * 0.1, (k & 2 ? 0.5 : -0.5) * 0.08,
+                 (k & 4 ? 1.0 : 0.0) * 0.06);
     corners.push_back(camera.project(cam_from_box * p));
     centre += corners.back() / 8;
   }
   int hull_corners = 0;
   for (const Vec2& c : corners) {
     const Vec2 in = c + (centre - c).normalized() * 1.5;
-    EXPECT_EQ(gl.alpha(static_cast<int>(std::lround(in.x())), static_cast<int>(std::lround(in.y()))),
-              255u);
+    EXPECT_EQ(
+        gl.alpha(static_cast<int>(std::lround(in.x())), static_cast<int>(std::lround(in.y()))),
+        255u);
     const Vec2 out = c - (centre - c).normalized() * 1.5;
     const double farthest = (c - centre).norm();
     bool extreme = true;
     for (const Vec2& other : corners) extreme = extreme && (other - centre).norm() <= farthest;
     if (extreme) {
       ++hull_corners;
-      EXPECT_EQ(gl.alpha(static_cast<int>(std::lround(out.x())),
-                         static_cast<int>(std::lround(out.y()))), 0u);
+      EXPECT_EQ(
+          gl.alpha(static_cast<int>(std::lround(out.x())), static_cast<int>(std::lround(out.y()))),
+          0u);
     }
   }
   EXPECT_GE(hull_corners, 1);

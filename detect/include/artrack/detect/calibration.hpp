@@ -18,7 +18,6 @@ struct Calibration {
 // Nullopt and "path: field: reason" on failure.
 std::optional<Calibration> load_calibration(const std::string& path, std::string* error);
 // Writes the same fields (for `artrack synth`).
-bool save_calibration(const std::string& path, const Calibration& calibration,
-                      std::string* error);
+bool save_calibration(const std::string& path, const Calibration& calibration, std::string* error);
 
 }  // namespace artrack::detect

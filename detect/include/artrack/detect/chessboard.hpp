@@ -9,7 +9,6 @@
 namespace artrack::detect {
 
 // `cols` x `rows` inner corners. Empty if the board is not found whole.
-std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols,
-                                                          int rows);
+std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols, int rows);
 
 }  // namespace artrack::detect

@@ -29,8 +29,8 @@ struct TargetModel {
   // tags / tag_family
   std::string family = "tag36h11";
   std::vector<TagPlacement> tags;
-  double default_size = 0;        // tag_family
-  std::map<int, double> sizes;    // tag_family: per-id sizes
+  double default_size = 0;      // tag_family
+  std::map<int, double> sizes;  // tag_family: per-id sizes
   // chessboard: inner corners and square edge
   int cols = 0, rows = 0;
   double square = 0;
@@ -40,7 +40,7 @@ struct TargetModel {
 struct Correspondences {
   std::string target;  // model name, or "name/id" for tag_family targets
   const TargetModel* model = nullptr;
-  int tag_id = -1;     // tag_family targets
+  int tag_id = -1;  // tag_family targets
   std::vector<Vec3> object;
   std::vector<cv::Point2d> image_px;
   int tags_seen = 0;

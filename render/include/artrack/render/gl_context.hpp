@@ -24,7 +24,6 @@ class OffscreenContext {
 
 // An OSMesa context rendering into its own RGBA buffer, compatibility profile. Null (and a
 // reason) if OSMesa cannot create one.
-std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height,
-                                                        std::string* error);
+std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height, std::string* error);
 
 }  // namespace artrack::render

@@ -20,7 +20,10 @@ struct Rgba {
 
 // Box faces, for choosing which ones carry a texture.
 enum BoxFace : unsigned {
-  kFacePlusX = 1, kFaceMinusX = 2, kFacePlusY = 4, kFaceMinusY = 8,
+  kFacePlusX = 1,
+  kFaceMinusX = 2,
+  kFacePlusY = 4,
+  kFaceMinusY = 8,
   kFaceTop = 16,  // +z
   kFaceBottom = 32,
 };
@@ -33,7 +36,7 @@ struct BoxStyle {
   Rgba face{0.2f, 0.6f, 1.0f, 0.6f};  // a < 1: translucent faces
   Rgba edge{1, 1, 1, 1};
   float edge_width_px = 2.0f;
-  int texture = -1;           // texture id, or -1
+  int texture = -1;             // texture id, or -1
   unsigned textured_faces = 0;  // BoxFace bits that show the texture
 };
 
