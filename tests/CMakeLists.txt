@@ -26,6 +26,12 @@ target_link_libraries(detect_tests PRIVATE artrack::detect opencv_imgcodecs open
 target_compile_definitions(detect_tests PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60)
 
+# detect + render + core together, without the CLI.
+add_executable(integration_tests integration/tag_object_test.cpp)
+target_link_libraries(integration_tests PRIVATE artrack::detect artrack::render opencv_imgproc
+                      GTest::gtest_main artrack_warnings)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60)
+
 # End-to-end tests of the CLI: they run the real executable.
 add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp)
 target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main

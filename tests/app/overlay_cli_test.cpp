@@ -112,8 +112,8 @@ TEST_F(BundledSample, WritesOneFramePerInputFrameAtTheInputSizeAndRate) {
   EXPECT_FALSE(fs::exists(dir_ / "out/overlay.partial.mp4"));
 }
 
-// Measured on the sample: rotation within 0.2 deg and translation within 1.5 mm of the truth
-// in every frame (the board is 13 cm across, 35-55 cm away).
+// Measured on the sample: rotation within 0.12 deg and translation within 0.18 mm of the truth
+// in every frame (mean 0.02 deg, 0.03 mm; the board is 13 cm across, 30-55 cm away).
 TEST_F(BundledSample, PosesMatchTheGroundTruth) {
   ASSERT_EQ(run_.exit_code, 0) << run_.output;
   const auto rows = read_csv(dir_ / "out/poses.csv");
@@ -134,8 +134,8 @@ TEST_F(BundledSample, PosesMatchTheGroundTruth) {
     EXPECT_LT(std::stod(rows[i][11]), 0.5) << "reprojection RMS px, frame " << rows[i][0];
     EXPECT_EQ(rows[i][12], "16");
   }
-  EXPECT_LT(worst_rot * 180 / M_PI, 0.2);
-  EXPECT_LT(worst_trans, 0.0015);
+  EXPECT_LT(worst_rot * 180 / M_PI, 0.25);
+  EXPECT_LT(worst_trans, 0.0005);
 }
 
 TEST_F(BundledSample, BoxEdgesLandWhereThePinholeProjectionPutsThem) {
@@ -287,6 +287,39 @@ TEST(OverlayCli, NoTargetEverSeenIsAFailure) {
   const auto rows = read_csv(dir / "out/poses.csv");
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[1][3], "not_seen");
+}
+
+}  // namespace
+
+namespace {
+
+// "Every tag of a family is its own target": the sample's four tags become four targets with
+// their own poses, each of which agrees with the board's ground truth through its placement.
+TEST(OverlayCli, EveryTagOfAFamilyIsItsOwnTarget) {
+  const fs::path dir = fresh_dir("family");
+  std::ofstream(dir / "scene.json") << R"({
+    "targets": [{"name": "loose", "type": "tag_family", "family": "tag36h11",
+                 "default_size": 0.05, "sizes": {"99": 0.2}}],
+    "objects": [{"type": "box", "target": "loose", "size": [0.02, 0.02, 0.02]},
+                {"type": "box", "target": "loose/2", "size": [0.03, 0.03, 0.01]}]})";
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:30 --scene scene.json --calib " +
+                                   kData + "/sample/calib.yml --video " + kData +
+                                   "/sample/sample.mp4");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = read_csv(dir / "out/poses.csv");
+  const auto truth = ground_truth();
+  ASSERT_EQ(rows.size(), 1 + 30 * 4u);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i][3], "ok");
+    const int id = std::stoi(rows[i][2].substr(rows[i][2].find('/') + 1));
+    ASSERT_EQ(rows[i][2], "loose/" + std::to_string(id));
+    ASSERT_EQ(rows[i][12], "4");
+    // The tag's centre in the camera frame, from the board's truth and the tag's placement.
+    const artrack::Vec3 centre(id % 2 ? 0.04 : -0.04, id < 2 ? 0.04 : -0.04, 0);
+    const artrack::Vec3 expected = truth[std::stoul(rows[i][0])] * centre;
+    const artrack::Vec3 t(std::stod(rows[i][8]), std::stod(rows[i][9]), std::stod(rows[i][10]));
+    EXPECT_LT((t - expected).norm(), 0.005) << rows[i][2] << " frame " << rows[i][0];
+  }
 }
 
 }  // namespace

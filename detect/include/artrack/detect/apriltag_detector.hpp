@@ -18,8 +18,9 @@ namespace artrack::detect {
 
 // Every libapriltag option, with its trade-off (apriltag.h).
 struct AprilTagOptions {
-  std::string family = "tag36h11";  // tag36h11 tag25h9 tag16h5 tagStandard41h12 tagStandard52h13
-                                    // tagCircle21h7 tagCircle49h12 tagCustom48h12
+  // tag36h11 tag36h10 tag25h9 tag16h5 tagStandard41h12 tagStandard52h13 tagCircle21h7
+  // tagCircle49h12 tagCustom48h12 (every family libapriltag 3.3 ships)
+  std::string family = "tag36h11";
   // Quad detection on an image decimated by this factor: 2 is ~4x faster with a small loss of
   // detection range; decoding still uses the full image.
   float quad_decimate = 2.0f;
