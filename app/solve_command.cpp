@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <set>
@@ -135,6 +136,55 @@ json number_or_null(double v) {
   return std::isfinite(v) ? json(v) : json(nullptr);
 }
 
+// Lines: an object line is two 3D points on it, an image line two pixels on it (DESIGN.md).
+json solve_lines_problem(const json& problem, const std::string& prefix, Method method,
+                         const Camera& camera, const SolveOptions& options) {
+  const auto object6 = parse_points<6>(problem, "object_lines", prefix);
+  const auto image4 = parse_points<4>(problem, "image_lines", prefix);
+  if (object6.size() != image4.size())
+    throw FieldError{prefix, "object_lines has " + std::to_string(object6.size()) +
+                                 " lines but image_lines has " + std::to_string(image4.size())};
+  std::vector<ObjectLine> object;
+  std::vector<ImageLine> image;
+  for (size_t i = 0; i < object6.size(); ++i) {
+    object.push_back({object6[i].head<3>(), object6[i].tail<3>()});
+    image.push_back({camera.normalized_from_pixel(image4[i].head<2>()),
+                     camera.normalized_from_pixel(image4[i].tail<2>())});
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const SolveResult solved = solve_lines(method, object, image, options);
+  const auto stop = std::chrono::steady_clock::now();
+  const PoseResult& best = solved.best;
+  json out;
+  out["status"] = std::string(to_string(best.status));
+  if (!best.ok()) out["error"] = prefix + ": " + best.message;
+  out["method"] = std::string(to_string(solved.method_used));
+  if (best.cam_from_object.is_finite() && best.status != Status::invalid_input &&
+      best.status != Status::too_few && best.status != Status::degenerate) {
+    out.update(pose_json(best.cam_from_object));
+    // Distance in pixels of the projected object-line points to the image lines.
+    double sum = 0;
+    bool front = true;
+    for (size_t i = 0; i < object.size(); ++i) {
+      const Vec2 a = image4[i].head<2>(), b = image4[i].tail<2>();
+      const Vec2 d = (b - a).normalized();
+      for (const Vec3& p : {object[i].a, object[i].b}) {
+        const Vec3 q = best.cam_from_object * p;
+        if (!(q.z() > 0)) front = false;
+        const Vec2 x = camera.project(q) - a;
+        const double dist = x.x() * d.y() - x.y() * d.x();
+        sum += dist * dist;
+      }
+    }
+    out["reprojection_rms_px"] =
+        front ? json(std::sqrt(sum / (2.0 * static_cast<double>(object.size())))) : json(nullptr);
+  }
+  out["iterations"] = best.iterations;
+  out["solve_us"] = std::chrono::duration<double, std::micro>(stop - start).count();
+  out["lines_used"] = static_cast<int>(object.size());
+  return out;
+}
+
 json solve_one(const json& problem, size_t index, Method method, const Camera& camera,
                const SolveOptions& options) {
   const std::string prefix = "problems[" + std::to_string(index) + "]";
@@ -147,7 +197,7 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
       throw FieldError{prefix + ".match",
                        "unlabeled points (correspondence search) are not supported yet"};
     if (problem.contains("object_lines") || problem.contains("image_lines"))
-      throw FieldError{prefix, "line problems (nll) are not supported yet"};
+      return solve_lines_problem(problem, prefix, method, camera, options);
     const auto object = parse_points<3>(problem, "object_points", prefix);
     const auto image_px = parse_points<2>(problem, "image_points", prefix);
     if (object.size() != image_px.size())
@@ -210,7 +260,7 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
       if (!parsed)
         throw FieldError{"method",
                          "must be one of posit, posit+oi, npl, npl+oi, oi, planar, planar+oi, "
-                         "auto (nll and nll+oi are not supported yet)"};
+                         "nll, nll+oi, auto"};
       method = *parsed;
     }
     const SolveOptions options = parse_options(root);

@@ -9,6 +9,7 @@ add_library(artrack_core
   src/posit.cpp
   src/planar.cpp
   src/npl.cpp
+  src/nll.cpp
   src/oi.cpp
   src/solve.cpp
   src/synthetic.cpp)

@@ -36,6 +36,12 @@ struct OiProblem {
     }
     update_weight_terms();
   }
+  // Any orthogonal projectors: onto a line of sight (points) or an interpretation plane (lines).
+  OiProblem(std::span<const Vec3> object, std::span<const Mat3> projectors)
+      : p(object), v(projectors.begin(), projectors.end()), w(object.size(), 1.0),
+        q(object.size()), vq(object.size()) {
+    update_weight_terms();
+  }
 
   void update_weight_terms() {
     Mat3 sum = Mat3::Zero();
@@ -161,7 +167,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     result.status = Status::not_converged;
     result.message = std::isfinite(e) ? "OI hit its iteration cap" : "OI diverged";
   }
-  finish_result(result, problem.p, image_normalized);
+  if (!image_normalized.empty()) finish_result(result, problem.p, image_normalized);
   return result;
 }
 
@@ -183,6 +189,19 @@ Mat3 weak_perspective_rotation(const OiProblem& problem, std::span<const Vec2> i
 }
 
 }  // namespace
+
+PoseResult oi_refine_projectors(std::span<const Vec3> object, std::span<const Mat3> projectors,
+                                const Pose& initial_cam_from_object, const OiOptions& options) {
+  PoseResult result;
+  if (object.size() != projectors.size() || object.size() < 3 || !options.is_valid() ||
+      !initial_cam_from_object.is_finite()) {
+    result.message = "invalid input to OI";
+    return result;
+  }
+  OiProblem problem(object, projectors);
+  return run_oi(problem, initial_cam_from_object.rotation, &initial_cam_from_object.translation,
+                {}, options);
+}
 
 Vec3 oi_translation(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                     const Mat3& cam_from_object_rotation) {

@@ -16,6 +16,8 @@ std::optional<Method> method_from_string(std::string_view name) {
   if (name == "oi") return Method::oi;
   if (name == "planar") return Method::planar;
   if (name == "planar+oi") return Method::planar_oi;
+  if (name == "nll") return Method::nll;
+  if (name == "nll+oi") return Method::nll_oi;
   if (name == "auto") return Method::automatic;
   return std::nullopt;
 }
@@ -36,6 +38,10 @@ std::string_view to_string(Method method) {
       return "planar";
     case Method::planar_oi:
       return "planar+oi";
+    case Method::nll:
+      return "nll";
+    case Method::nll_oi:
+      return "nll+oi";
     case Method::automatic:
       return "auto";
   }
@@ -124,6 +130,11 @@ SolveResult solve(Method method, std::span<const Vec3> object,
       return solve_planar(object, image_normalized, options, false, method);
     case Method::planar_oi:
       return solve_planar(object, image_normalized, options, true, method);
+    case Method::nll:
+    case Method::nll_oi:
+      out.best.status = Status::invalid_input;
+      out.best.message = "nll and nll+oi solve line problems (object_lines, image_lines)";
+      return out;
     case Method::automatic:
       break;
   }
@@ -167,6 +178,25 @@ SolveResult solve(Method method, std::span<const Vec3> object,
   if (better(from_weak_perspective, out.best)) {
     out.best = from_weak_perspective;
     out.method_used = Method::oi;
+  }
+  return out;
+}
+
+SolveResult solve_lines(Method method, std::span<const ObjectLine> object,
+                        std::span<const ImageLine> image_normalized, const SolveOptions& options) {
+  SolveResult out;
+  out.method_used = method == Method::automatic ? Method::nll_oi : method;
+  if (method != Method::nll && method != Method::nll_oi && method != Method::automatic) {
+    out.best.status = Status::invalid_input;
+    out.best.message = "line problems take nll, nll+oi or auto";
+    return out;
+  }
+  out.best = nll(object, image_normalized);
+  if (out.method_used == Method::nll_oi && out.best.cam_from_object.is_finite() &&
+      (out.best.ok() || out.best.status == Status::not_converged)) {
+    const PoseResult refined =
+        nll_refine(object, image_normalized, out.best.cam_from_object, options.oi);
+    if (refined.cam_from_object.is_finite()) out.best = refined;
   }
   return out;
 }

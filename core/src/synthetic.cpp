@@ -118,6 +118,32 @@ Problem planar_scene(Rng& rng, const std::vector<Vec3>& plane_points, double dis
   return problem;
 }
 
+LineProblem line_simulation(Rng& rng, int n, double sigma_px) {
+  LineProblem problem;
+  problem.camera.fx = problem.camera.fy = 600.0;
+  std::uniform_real_distribution<double> xy(-10.0, 10.0), z(10.0, 30.0), unit(-1, 1);
+  Vec3 t;
+  do {
+    t = Vec3(unit(rng), unit(rng), unit(rng)) * 10.0;
+  } while (t.norm() >= 10.0);
+  problem.cam_from_object = Pose(random_rotation(rng), t);
+  const Pose object_from_cam = problem.cam_from_object.inverse();
+  const double s = sigma_px / problem.camera.fx;
+  for (int i = 0; i < n; ++i) {
+    Vec3 a, b;
+    do {
+      a = Vec3(xy(rng), xy(rng), z(rng));
+      b = Vec3(xy(rng), xy(rng), z(rng));
+    } while ((a - b).norm() < 5.0);  // segments of some length, as a detector would give
+    problem.object.push_back({object_from_cam * a, object_from_cam * b});
+    ImageLine line{a.head<2>() / a.z(), b.head<2>() / b.z()};
+    line.a += Vec2(clipped_gaussian(rng, s), clipped_gaussian(rng, s));
+    line.b += Vec2(clipped_gaussian(rng, s), clipped_gaussian(rng, s));
+    problem.image_normalized.push_back(line);
+  }
+  return problem;
+}
+
 std::vector<Vec3> tag_corners(double edge) {
   const double h = edge / 2;
   return {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}};

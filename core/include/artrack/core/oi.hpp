@@ -51,6 +51,14 @@ PoseResult oi(std::span<const Vec3> object, std::span<const Vec2> image_normaliz
 PoseResult oi_refine(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                      const Pose& initial_cam_from_object, const OiOptions& options = {});
 
+// OI for general constraints: point i must lie in the range of the orthogonal projector
+// projectors[i] (V_i of eq. 18 for a point's line of sight; I - n n^T for a point of a 3D line
+// that must lie in its image line's interpretation plane, as NLL's refinement uses it). The
+// objective, the iteration and its convergence proof (eqs. 19-33) only use that V_i is an
+// orthogonal projector. residual_rms is not filled (no image points).
+PoseResult oi_refine_projectors(std::span<const Vec3> object, std::span<const Mat3> projectors,
+                                const Pose& initial_cam_from_object, const OiOptions& options = {});
+
 // The optimal translation for a rotation, t(R) of eq. 20 (unweighted).
 Vec3 oi_translation(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                     const Mat3& cam_from_object_rotation);

@@ -6,6 +6,7 @@
 #include <span>
 #include <string_view>
 
+#include "artrack/core/nll.hpp"
 #include "artrack/core/npl.hpp"
 #include "artrack/core/oi.hpp"
 #include "artrack/core/planar.hpp"
@@ -14,9 +15,9 @@
 
 namespace artrack {
 
-enum class Method { posit, posit_oi, npl, npl_oi, oi, planar, planar_oi, automatic };
+enum class Method { posit, posit_oi, npl, npl_oi, oi, planar, planar_oi, nll, nll_oi, automatic };
 
-// "posit", "posit+oi", "npl", "npl+oi", "oi", "planar", "planar+oi", "auto".
+// "posit", "posit+oi", "npl", "npl+oi", "oi", "planar", "planar+oi", "nll", "nll+oi", "auto".
 std::optional<Method> method_from_string(std::string_view name);
 std::string_view to_string(Method method);
 
@@ -37,7 +38,12 @@ struct SolveResult {
   Method method_used = Method::automatic;  // what `auto` chose, or the method asked for
 };
 
+// Point problems: every method but nll and nll+oi.
 SolveResult solve(Method method, std::span<const Vec3> object,
                   std::span<const Vec2> image_normalized, const SolveOptions& options = {});
+// Line problems: nll, nll+oi (NLL refined by OI with plane constraints) and auto (= nll+oi).
+SolveResult solve_lines(Method method, std::span<const ObjectLine> object,
+                        std::span<const ImageLine> image_normalized,
+                        const SolveOptions& options = {});
 
 }  // namespace artrack

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "artrack/core/camera.hpp"
+#include "artrack/core/nll.hpp"
 #include "artrack/core/pose.hpp"
 
 namespace artrack::synthetic {
@@ -39,6 +40,18 @@ Problem object_scene(Rng& rng, int n, double distance_ratio, int noise_level);
 // `max_tilt_rad` from facing the camera; f = 800, 640 x 480, Gaussian noise sigma_px.
 Problem planar_scene(Rng& rng, const std::vector<Vec3>& plane_points, double distance,
                      double max_tilt_rad, double sigma_px);
+
+struct LineProblem {
+  Camera camera;
+  Pose cam_from_object;
+  std::vector<ObjectLine> object;      // segment endpoints in the object frame
+  std::vector<ImageLine> image_normalized;  // observed endpoints (with noise), normalized
+};
+
+// Paper 000 sec. 4.1, Line Simulation 1 and 2: f = 600, n segments inside a 20 x 20 x 20 box
+// in front of the camera (z from 10 to 30), a random pose with |T| < 10, Gaussian noise sigma
+// px on the image endpoints, clipped at 3 sigma.
+LineProblem line_simulation(Rng& rng, int n, double sigma_px);
 
 // The four corners of a square tag of edge s, in libapriltag's order (DESIGN.md).
 std::vector<Vec3> tag_corners(double edge);

@@ -1,0 +1,44 @@
+// NLL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003), paper 000
+// sec. 2.3: pose from n >= 4 lines.
+//
+// An object line (direction v_i, point p_i) seen in the camera has direction w_i = R v_i in the
+// interpretation plane P_i of its image line, spanned by the orthonormal alpha_i, gamma_i.
+// Quadratic equations in the entries r_k of R: invariance of inner products (eq. 9),
+// the cross product written two ways (eq. 10) and R^T R = R R^T = I (eq. 11): n (2n - 1) + 12
+// equations in the 46 unknowns {rho, r_kl = r_k r_l} (eq. 2). For n >= 5 the kernel of M is
+// one-dimensional and gives R directly; for n = 4 it has dimension 8 and the second step of
+// sec. 2.1 (eq. 5, relations r_ii r_jk = r_ij r_ik in lambda_ab) picks the solution. The sign
+// is fixed by det(R) = 1; the translation comes from the projection equations: both given points
+// of each object line must lie in its interpretation plane.
+//
+// Image lines are given by two normalized (undistorted) points each; object lines by two
+// distinct points each.
+#pragma once
+
+#include <span>
+
+#include "artrack/core/oi.hpp"
+#include "artrack/core/pose_result.hpp"
+
+namespace artrack {
+
+struct ObjectLine {
+  Vec3 a, b;  // two distinct points on the line, object frame
+};
+struct ImageLine {
+  Vec2 a, b;  // two distinct points on the line, normalized image coordinates
+};
+
+PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image);
+
+// Refinement of the line reprojection error by OI with plane constraints: each given point of an
+// object line is pulled onto the interpretation plane of its image line (oi_refine_projectors).
+PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                      const Pose& initial_cam_from_object, const OiOptions& options = {});
+
+// RMS distance, in normalized image units, of the projected object-line points to their image
+// lines (+inf if a point is at or behind the camera).
+double line_residual_rms(const Pose& cam_from_object, std::span<const ObjectLine> object,
+                         std::span<const ImageLine> image);
+
+}  // namespace artrack

@@ -1,0 +1,287 @@
+#include "artrack/core/nll.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace artrack {
+
+namespace {
+
+// Pairs (k, l), k <= l, of the nine entries of R (row-major), as columns 0..44; column 45 is rho.
+constexpr int kPairs = 45;
+constexpr int kLineOiMaxIterations = 2000;
+constexpr int kColumns = 46;
+
+int pair_column(int k, int l) {
+  if (k > l) std::swap(k, l);
+  // Columns of row k start after the k previous rows of lengths 9, 8, ...
+  return k * 9 - k * (k - 1) / 2 + (l - k);
+}
+
+using Row = Eigen::Matrix<double, 1, kColumns>;
+
+// Adds s * u_h * w_l with u = R a, w = R b to a row: u_h w_l = sum_m,o R_hm R_lo a_m b_o.
+void add_product(Row& row, double s, int h, int l, const Vec3& a, const Vec3& b) {
+  for (int m = 0; m < 3; ++m)
+    for (int o = 0; o < 3; ++o) row(pair_column(3 * h + m, 3 * l + o)) += s * a(m) * b(o);
+}
+
+Vec3 plane_normal(const ImageLine& line) {
+  return Vec3(line.a.x(), line.a.y(), 1.0).cross(Vec3(line.b.x(), line.b.y(), 1.0)).normalized();
+}
+
+// R from the linearized solution x (rho = x(45) = 1): the 9 x 9 matrix of r_k r_l is rank one
+// in exact data; its leading eigenvector is r up to sign, det(R) = 1 picks the sign.
+Mat3 rotation_from_products(const Eigen::Matrix<double, kColumns, 1>& x) {
+  Eigen::Matrix<double, 9, 9> products;
+  for (int k = 0; k < 9; ++k)
+    for (int l = 0; l < 9; ++l) products(k, l) = x(pair_column(k, l));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eigen(products);
+  const double top = std::max(eigen.eigenvalues()(8), 0.0);
+  const Eigen::Matrix<double, 9, 1> r = eigen.eigenvectors().col(8) * std::sqrt(top);
+  Mat3 rotation;
+  for (int k = 0; k < 9; ++k) rotation(k / 3, k % 3) = r(k);
+  if (rotation.determinant() < 0) rotation = -rotation;
+  return nearest_rotation(rotation);
+}
+
+}  // namespace
+
+double line_residual_rms(const Pose& cam_from_object, std::span<const ObjectLine> object,
+                         std::span<const ImageLine> image) {
+  if (object.empty() || object.size() != image.size()) return kNaN;
+  double sum = 0;
+  for (size_t i = 0; i < object.size(); ++i) {
+    const Vec3 l = Vec3(image[i].a.x(), image[i].a.y(), 1.0)
+                       .cross(Vec3(image[i].b.x(), image[i].b.y(), 1.0));
+    const double norm = l.head<2>().norm();
+    for (const Vec3& p : {object[i].a, object[i].b}) {
+      const Vec3 q = cam_from_object * p;
+      if (!(q.z() > 0)) return std::numeric_limits<double>::infinity();
+      const double d = l.dot(q / q.z()) / norm;
+      sum += d * d;
+    }
+  }
+  return std::sqrt(sum / (2.0 * static_cast<double>(object.size())));
+}
+
+PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image) {
+  PoseResult result;
+  if (object.size() != image.size()) {
+    result.message = "object_lines and image_lines differ in length";
+    return result;
+  }
+  const int n = static_cast<int>(object.size());
+  if (n < 4) {
+    result.status = Status::too_few;
+    result.message = "NLL needs at least 4 lines";
+    return result;
+  }
+  std::vector<Vec3> v(n), normal(n);
+  std::vector<Mat3> plane(n);
+  for (int i = 0; i < n; ++i) {
+    if (!object[i].a.allFinite() || !object[i].b.allFinite() || !image[i].a.allFinite() ||
+        !image[i].b.allFinite()) {
+      result.message = "line coordinates are not finite (NaN or inf)";
+      return result;
+    }
+    const Vec3 d = object[i].b - object[i].a;
+    if (!(d.norm() > 1e-12 * (1 + object[i].a.norm()))) {
+      result.status = Status::degenerate;
+      result.message = "an object line's two points coincide";
+      return result;
+    }
+    if (!((image[i].b - image[i].a).norm() > 1e-12)) {
+      result.status = Status::degenerate;
+      result.message = "an image line's two points coincide";
+      return result;
+    }
+    v[i] = d.normalized();
+    normal[i] = plane_normal(image[i]);
+    plane[i] = Mat3::Identity() - normal[i] * normal[i].transpose();  // alpha alpha^T + gamma gamma^T
+  }
+  // Lines all parallel leave the rotation about their direction free.
+  double spread = 0;
+  for (int i = 1; i < n; ++i) spread = std::max(spread, v[0].cross(v[i]).norm());
+  if (spread < 1e-6) {
+    result.status = Status::degenerate;
+    result.message = "object lines are all parallel";
+    return result;
+  }
+
+  // The rows of M (eq. 3), each scaled to unit norm.
+  std::vector<Row> rows;
+  rows.reserve(n * (2 * n - 1) + 12);
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j) {
+      // Eq. 9: v_i . v_j = (P_i R v_i) . (P_j R v_j) = sum_kl (P_i P_j)_kl u_k w_l.
+      Row row = Row::Zero();
+      const Mat3 s = plane[i] * plane[j];
+      for (int k = 0; k < 3; ++k)
+        for (int l = 0; l < 3; ++l) add_product(row, s(k, l), k, l, v[i], v[j]);
+      row(kPairs) = -v[i].dot(v[j]);
+      rows.push_back(row);
+      if (i == j) continue;
+      // Eq. 10: (R v_i) x (R v_j) = (P_i R v_i) x (P_j R v_j), three components.
+      for (int e = 0; e < 3; ++e) {
+        Row cross = Row::Zero();
+        for (int h = 0; h < 3; ++h)
+          for (int l = 0; l < 3; ++l) {
+            // epsilon_ehl - sum_fg epsilon_efg P_i(f, h) P_j(g, l)
+            const int f1 = (e + 1) % 3, g1 = (e + 2) % 3;
+            double c = (h == f1 && l == g1) ? 1.0 : (h == g1 && l == f1) ? -1.0 : 0.0;
+            c -= plane[i](f1, h) * plane[j](g1, l) - plane[i](g1, h) * plane[j](f1, l);
+            if (c != 0.0) add_product(cross, c, h, l, v[i], v[j]);
+          }
+        rows.push_back(cross);
+      }
+    }
+  // Eq. 11: R^T R = I and R R^T = I (6 + 6 equations).
+  for (int a = 0; a < 3; ++a)
+    for (int b = a; b < 3; ++b) {
+      Row rtr = Row::Zero(), rrt = Row::Zero();
+      for (int k = 0; k < 3; ++k) {
+        rtr(pair_column(3 * k + a, 3 * k + b)) += 1.0;  // sum_k R_ka R_kb
+        rrt(pair_column(3 * a + k, 3 * b + k)) += 1.0;  // sum_k R_ak R_bk
+      }
+      rtr(kPairs) = rrt(kPairs) = a == b ? -1.0 : 0.0;
+      rows.push_back(rtr);
+      rows.push_back(rrt);
+    }
+  Eigen::Matrix<double, kColumns, kColumns> mtm = Eigen::Matrix<double, kColumns, kColumns>::Zero();
+  for (Row& row : rows) {
+    const double norm = row.norm();
+    if (norm > 0) row /= norm;
+    mtm.selfadjointView<Eigen::Lower>().rankUpdate(row.transpose());
+  }
+  mtm = mtm.selfadjointView<Eigen::Lower>();
+  Eigen::Matrix<double, kColumns, 1> x;
+  if (n >= 5) {
+    // The kernel of M (sec. 2.3, n >= 5) is the eigenvector of M^T M's smallest eigenvalue,
+    // far below the next one: inverse iteration on a barely shifted M^T M finds it in a few
+    // steps, at a fraction of a full 46 x 46 eigen-decomposition.
+    const double shift = 1e-13 * mtm.trace();
+    const Eigen::LDLT<Eigen::Matrix<double, kColumns, kColumns>> ldlt(
+        mtm + shift * Eigen::Matrix<double, kColumns, kColumns>::Identity());
+    x.setOnes();
+    for (int it = 0; it < 6; ++it) {
+      x = ldlt.solve(x);
+      x.normalize();
+    }
+    if (!x.allFinite()) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kColumns, kColumns>> eigen(mtm);
+      x = eigen.eigenvectors().col(0);
+    }
+  } else {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kColumns, kColumns>> eigen(mtm);
+    // n = 4: 40 equations, but the 12 of eq. 11 hold only 10 independent ones (R^T R and R R^T
+    // share their trace, ...): M has rank 38 and Ker(M) dimension 8 (measured). With
+    // x = sum lambda_a basis_a (eq. 4), the relations r_ii r_jk = r_ij r_ik are linear in the
+    // 36 lambda_ab (eq. 5).
+    constexpr int kN = 8;
+    const Eigen::Matrix<double, kColumns, kN> basis = eigen.eigenvectors().leftCols<kN>();
+    constexpr int kLambda = kN * (kN + 1) / 2;
+    auto lambda_column = [](int a, int b) {
+      if (a > b) std::swap(a, b);
+      return a * kN - a * (a - 1) / 2 + (b - a);
+    };
+    Eigen::Matrix<double, kLambda, kLambda> ktk = Eigen::Matrix<double, kLambda, kLambda>::Zero();
+    Eigen::Matrix<double, 1, kLambda> krow;
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 9; ++j)
+        for (int k = j; k < 9; ++k) {
+          if (j == i || k == i) continue;
+          if (j == k && j < i) continue;  // x_ii x_jj = x_ij^2 once
+          krow.setZero();
+          const int ii = pair_column(i, i), jk = pair_column(j, k), ij = pair_column(i, j),
+                    ik = pair_column(i, k);
+          for (int a = 0; a < kN; ++a)
+            for (int b = 0; b < kN; ++b)
+              krow(lambda_column(a, b)) +=
+                  basis(ii, a) * basis(jk, b) - basis(ij, a) * basis(ik, b);
+          const double norm = krow.norm();
+          if (norm > 0) ktk += (krow / norm).transpose() * (krow / norm);
+        }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kLambda, kLambda>> second(ktk);
+    const auto lambda_bar = second.eigenvectors().col(0);
+    Eigen::Matrix<double, kN, kN> lambda_products;
+    for (int a = 0; a < kN; ++a)
+      for (int b = 0; b < kN; ++b) lambda_products(a, b) = lambda_bar(lambda_column(a, b));
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kN, kN>> outer(lambda_products);
+    // lambda_bar is known up to sign; the rank-one factor with the largest |eigenvalue| holds.
+    const int top = std::abs(outer.eigenvalues()(0)) > std::abs(outer.eigenvalues()(kN - 1))
+                        ? 0
+                        : kN - 1;
+    const Eigen::Matrix<double, kN, 1> lambda =
+        outer.eigenvectors().col(top) * std::sqrt(std::abs(outer.eigenvalues()(top)));
+    x = basis * lambda;
+  }
+  if (!(std::abs(x(kPairs)) > 1e-12)) {
+    result.status = Status::degenerate;
+    result.message = "NLL's linear system has no solution with rho != 0 (critical configuration)";
+    return result;
+  }
+  x /= x(kPairs);  // rho = 1
+  const Mat3 rotation = rotation_from_products(x);
+
+  // Translation: n_i . (R p + T) = 0 for both given points of every line.
+  Mat3 ata = Mat3::Zero();
+  Vec3 atb = Vec3::Zero();
+  for (int i = 0; i < n; ++i)
+    for (const Vec3& p : {object[i].a, object[i].b}) {
+      ata += normal[i] * normal[i].transpose();
+      atb -= normal[i] * normal[i].dot(rotation * p);
+    }
+  Eigen::SelfAdjointEigenSolver<Mat3> check(ata);
+  if (!(check.eigenvalues()(0) > 1e-12 * check.eigenvalues()(2))) {
+    result.status = Status::degenerate;
+    result.message = "the lines do not fix the translation (interpretation planes share a line)";
+    return result;
+  }
+  result.cam_from_object = Pose(rotation, ata.ldlt().solve(atb));
+  result.status = Status::ok;
+  result.points_used = n;
+  result.residual_rms = line_residual_rms(result.cam_from_object, object, image);
+  if (!std::isfinite(result.residual_rms)) {
+    result.status = Status::not_converged;
+    result.message = "solution places line points behind the camera";
+  }
+  return result;
+}
+
+PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                      const Pose& initial_cam_from_object, const OiOptions& options) {
+  std::vector<Vec3> points;
+  std::vector<Mat3> projectors;
+  for (size_t i = 0; i < object.size(); ++i) {
+    const Vec3 nrm = plane_normal(image[i]);
+    const Mat3 projector = Mat3::Identity() - nrm * nrm.transpose();
+    points.push_back(object[i].a);
+    points.push_back(object[i].b);
+    projectors.push_back(projector);
+    projectors.push_back(projector);
+  }
+  // Plane constraints hold a point less firmly than a line of sight, and OI converges more
+  // slowly with them (measured on Line Simulation 1 at 1 px: median 36 iterations, 90th
+  // percentile 105, worst 707): the cap is raised accordingly.
+  OiOptions line_options = options;
+  line_options.max_iterations = std::max(options.max_iterations, kLineOiMaxIterations);
+  PoseResult result =
+      oi_refine_projectors(points, projectors, initial_cam_from_object, line_options);
+  if (result.cam_from_object.is_finite()) {
+    result.residual_rms = line_residual_rms(result.cam_from_object, object, image);
+    if (result.ok() && !std::isfinite(result.residual_rms)) {
+      result.status = Status::not_converged;
+      result.message = "refined pose places line points behind the camera";
+    }
+  }
+  result.points_used = static_cast<int>(object.size());
+  return result;
+}
+
+}  // namespace artrack

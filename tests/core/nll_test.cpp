@@ -1,0 +1,111 @@
+// NLL (paper 000 sec. 2.3): exact on noise-free lines (n = 4 through the second step, n >= 5
+// from the first SVD alone), Line Simulations 1 and 2 (sec. 4.1), and the OI refinement.
+#include <gtest/gtest.h>
+
+#include "artrack/core/nll.hpp"
+#include "artrack/core/solve.hpp"
+#include "artrack/core/synthetic.hpp"
+#include "matchers.hpp"
+
+namespace artrack {
+namespace {
+
+using testing::PoseNear;
+
+// Measured worst case over these trials: 4e-8 deg (n = 4).
+constexpr double kNllExactRad = 1e-7;
+
+TEST(Nll, RecoversTheExactPoseFromNoiseFreeLines) {
+  for (int n = 4; n <= 11; ++n) {
+    synthetic::Rng rng(80 + n);
+    for (int trial = 0; trial < 100; ++trial) {
+      const auto problem = synthetic::line_simulation(rng, n, 0.0);
+      const PoseResult result = nll(problem.object, problem.image_normalized);
+      ASSERT_EQ(result.status, Status::ok) << "n = " << n << ": " << result.message;
+      EXPECT_TRUE(PoseNear(problem.cam_from_object, result.cam_from_object, kNllExactRad,
+                           kNllExactRad))
+          << "n = " << n;
+      EXPECT_LT(result.residual_rms, 1e-9);
+    }
+  }
+}
+
+struct Errors {
+  double nll = 0, refined = 0;
+  int failed = 0;
+};
+
+Errors line_errors(int n, double sigma, int trials, unsigned seed) {
+  synthetic::Rng rng(seed);
+  std::vector<double> a, b;
+  Errors e;
+  for (int trial = 0; trial < trials; ++trial) {
+    const auto problem = synthetic::line_simulation(rng, n, sigma);
+    const SolveResult linear = solve_lines(Method::nll, problem.object, problem.image_normalized);
+    const SolveResult refined =
+        solve_lines(Method::nll_oi, problem.object, problem.image_normalized);
+    if (!linear.best.ok() || !refined.best.ok()) {
+      ++e.failed;
+      continue;
+    }
+    a.push_back(rotation_error_rad(problem.cam_from_object.rotation,
+                                   linear.best.cam_from_object.rotation));
+    b.push_back(rotation_error_rad(problem.cam_from_object.rotation,
+                                   refined.best.cam_from_object.rotation));
+  }
+  // Medians: a linear method's rare far-off answers (n = 4-5 at high noise) would dominate a
+  // mean; the benchmark prints both.
+  e.nll = testing::median(a);
+  e.refined = testing::median(b);
+  return e;
+}
+
+// Line Simulation 1: six lines, sigma 0.5 to 5 px, 400 poses per level.
+TEST(Nll, DegradesGracefullyAndTheRefinementHelpsLineSimulation1) {
+  std::vector<double> linear;
+  for (double sigma : {0.5, 1.0, 2.0, 3.0, 4.0, 5.0}) {
+    const Errors e = line_errors(6, sigma, 400, 90);
+    // A linear solution with a point behind the camera is reported, not returned: measured
+    // 6 to 15 of 400, rising with the noise.
+    EXPECT_LE(e.failed, 20) << "sigma " << sigma;
+    EXPECT_LT(e.refined, e.nll) << "sigma " << sigma;
+    linear.push_back(e.nll);
+  }
+  for (size_t i = 1; i < linear.size(); ++i) EXPECT_GT(linear[i], linear[i - 1]);
+  // About linear in the noise: 10x the noise, at most ~15x the error.
+  EXPECT_LT(linear.back() / linear.front(), 15.0);
+  EXPECT_LT(linear.back(), 0.1);  // radians, at 5 px
+}
+
+// Line Simulation 2: four to eleven lines at 1.5 px.
+TEST(Nll, ImprovesWithMoreLinesLineSimulation2) {
+  const Errors four = line_errors(4, 1.5, 400, 91);
+  const Errors eleven = line_errors(11, 1.5, 400, 92);
+  EXPECT_LT(eleven.nll, 0.6 * four.nll);
+  EXPECT_LT(eleven.refined, 0.6 * four.refined);
+}
+
+TEST(Nll, RejectsDegenerateInput) {
+  synthetic::Rng rng(93);
+  auto problem = synthetic::line_simulation(rng, 6, 0.0);
+  EXPECT_EQ(nll(std::span(problem.object).first(3), std::span(problem.image_normalized).first(3))
+                .status,
+            Status::too_few);
+  EXPECT_EQ(nll(problem.object, std::span(problem.image_normalized).first(5)).status,
+            Status::invalid_input);
+  auto parallel = problem.object;
+  for (auto& line : parallel) line.b = line.a + Vec3(0, 0, 1);
+  EXPECT_EQ(nll(parallel, problem.image_normalized).status, Status::degenerate);
+  auto coincident = problem.object;
+  coincident[2].b = coincident[2].a;
+  EXPECT_EQ(nll(coincident, problem.image_normalized).status, Status::degenerate);
+  auto nan = problem.image_normalized;
+  nan[1].a.x() = kNaN;
+  EXPECT_EQ(nll(problem.object, nan).status, Status::invalid_input);
+  // Point methods refuse lines and the reverse.
+  EXPECT_EQ(solve_lines(Method::posit, problem.object, problem.image_normalized).best.status,
+            Status::invalid_input);
+}
+
+}  // namespace
+}  // namespace artrack
