@@ -2,10 +2,27 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+
+namespace artrack_test_pose {
+struct Pose {
+  double r[3][3];
+  double t[3];
+};
+// A rotation of 0.7 rad about (1, 2, 3)/|.| and a translation in front of the camera.
+inline Pose example() {
+  const double n = std::sqrt(14.0), ax = 1 / n, ay = 2 / n, az = 3 / n, a = 0.7;
+  const double c = std::cos(a), s = std::sin(a), C = 1 - c;
+  return {{{c + ax * ax * C, ax * ay * C - az * s, ax * az * C + ay * s},
+           {ay * ax * C + az * s, c + ay * ay * C, ay * az * C - ax * s},
+           {az * ax * C - ay * s, az * ay * C + ax * s, c + az * az * C}},
+          {1.0, -2.0, 60.0}};
+}
+}  // namespace artrack_test_pose
 
 namespace {
 
@@ -172,6 +189,58 @@ TEST(SolveCli, AppliesLensDistortionToImagePoints) {
   const auto rb = nlohmann::json::parse(b.out).at("results").at(0);
   for (int i = 0; i < 3; ++i)
     EXPECT_NEAR(ra.at("t")[i].get<double>(), rb.at("t")[i].get<double>(), 1e-3);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
+  // The 12 edges of a cube seen from a general pose; image lines through two pixels each.
+  const double f = 600;
+  const artrack_test_pose::Pose pose = artrack_test_pose::example();
+  std::string object = "[", image = "[";
+  const int edges[12][2] = {{0, 1}, {1, 3}, {3, 2}, {2, 0}, {4, 5}, {5, 7},
+                            {7, 6}, {6, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+  for (int e = 0; e < 12; ++e) {
+    double p[2][3], px[2][2];
+    for (int s = 0; s < 2; ++s) {
+      const int c = edges[e][s];
+      const double x[3] = {c & 1 ? 5.0 : -5.0, c & 2 ? 5.0 : -5.0, c & 4 ? 5.0 : -5.0};
+      double q[3];
+      for (int r = 0; r < 3; ++r)
+        q[r] = pose.r[r][0] * x[0] + pose.r[r][1] * x[1] + pose.r[r][2] * x[2] + pose.t[r];
+      for (int k = 0; k < 3; ++k) p[s][k] = x[k];
+      px[s][0] = f * q[0] / q[2] + 320;
+      px[s][1] = f * q[1] / q[2] + 240;
+    }
+    if (e) object += ",", image += ",";
+    object += "[" + std::to_string(p[0][0]) + "," + std::to_string(p[0][1]) + "," +
+              std::to_string(p[0][2]) + "," + std::to_string(p[1][0]) + "," +
+              std::to_string(p[1][1]) + "," + std::to_string(p[1][2]) + "]";
+    image += "[" + std::to_string(px[0][0]) + "," + std::to_string(px[0][1]) + "," +
+             std::to_string(px[1][0]) + "," + std::to_string(px[1][1]) + "]";
+  }
+  object += "]";
+  image += "]";
+  for (const char* method : {"nll", "nll+oi", "auto"}) {
+    const std::string input = std::string(R"({"camera": {"fx": 600, "fy": 600, "cx": 320, "cy": 240},
+      "method": ")") + method + R"(", "problems": [{"object_lines": )" + object +
+                              R"(, "image_lines": )" + image + "}]}";
+    const RunResult r = run("solve", input);
+    ASSERT_EQ(r.exit_code, 0) << method;
+    const auto result = nlohmann::json::parse(r.out).at("results").at(0);
+    ASSERT_EQ(result.at("status"), "ok") << method << " " << result.dump();
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(result.at("t")[i].get<double>(), pose.t[i], 1e-3) << method;
+    EXPECT_LT(result.at("reprojection_rms_px").get<double>(), 0.01) << method;
+    EXPECT_EQ(result.at("lines_used"), 12);
+  }
+  // A point method on a line problem is that problem's error, not the batch's.
+  const RunResult bad = run("solve", R"({"camera": {"fx": 600, "fy": 600}, "method": "posit",
+    "problems": [{"object_lines": )" + object + R"(, "image_lines": )" + image + "}]}");
+  ASSERT_EQ(bad.exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(bad.out).at("results").at(0).at("status"), "invalid_input");
 }
 
 }  // namespace

@@ -206,6 +206,80 @@ int main(int argc, char** argv) {
       },
       planar, trials, repeats);
 
+  // Line Simulation 1 and 2 (paper 000 sec. 4.1): NLL, its OI refinement, and NPL on the same
+  // scenes (the segments' endpoints as points, with the same noise).
+  std::printf("\n### Line Simulation (paper 000 sec. 4.1): f = 600, segments in a 20^3 box, |T| < 10\n\n");
+  std::printf("| lines | sigma (px) | method | mean rot (deg) | median rot (deg) | mean trans (%%) | median time (us) | failed |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (const auto& [n, sigma] : std::vector<std::pair<int, double>>{
+           {6, 0.5}, {6, 1.5}, {6, 3.0}, {6, 5.0}, {4, 1.5}, {5, 1.5}, {8, 1.5}, {11, 1.5}}) {
+    synthetic::Rng rng(2000 + n * 10 + static_cast<int>(sigma * 2));
+    std::vector<synthetic::LineProblem> problems;
+    for (int t = 0; t < trials; ++t) problems.push_back(synthetic::line_simulation(rng, n, sigma));
+    struct LineEntry {
+      const char* name;
+      std::function<bool(const synthetic::LineProblem&, Pose&)> solve;
+    };
+    const std::vector<LineEntry> entries = {
+        {"nll", [](const synthetic::LineProblem& p, Pose& out) {
+           const auto r = solve_lines(Method::nll, p.object, p.image_normalized);
+           out = r.best.cam_from_object;
+           return r.best.ok();
+         }},
+        {"nll+oi", [](const synthetic::LineProblem& p, Pose& out) {
+           const auto r = solve_lines(Method::nll_oi, p.object, p.image_normalized);
+           out = r.best.cam_from_object;
+           return r.best.ok();
+         }},
+        {"npl (endpoints)", [](const synthetic::LineProblem& p, Pose& out) {
+           std::vector<Vec3> pts;
+           std::vector<Vec2> img;
+           for (size_t i = 0; i < p.object.size(); ++i) {
+             pts.push_back(p.object[i].a);
+             pts.push_back(p.object[i].b);
+             img.push_back(p.image_normalized[i].a);
+             img.push_back(p.image_normalized[i].b);
+           }
+           const auto r = solve(Method::npl, pts, img);
+           out = r.best.cam_from_object;
+           return r.best.ok();
+         }},
+        {"npl+oi (endpoints)", [](const synthetic::LineProblem& p, Pose& out) {
+           std::vector<Vec3> pts;
+           std::vector<Vec2> img;
+           for (size_t i = 0; i < p.object.size(); ++i) {
+             pts.push_back(p.object[i].a);
+             pts.push_back(p.object[i].b);
+             img.push_back(p.image_normalized[i].a);
+             img.push_back(p.image_normalized[i].b);
+           }
+           const auto r = solve(Method::npl_oi, pts, img);
+           out = r.best.cam_from_object;
+           return r.best.ok();
+         }}};
+    for (const LineEntry& e : entries) {
+      std::vector<double> rot, trans, time_us;
+      int failed = 0;
+      for (const auto& p : problems) {
+        Pose pose;
+        bool ok = false;
+        const auto start = Clock::now();
+        for (int r = 0; r < repeats; ++r) ok = e.solve(p, pose);
+        time_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - start).count() /
+                          repeats);
+        if (!ok) {
+          ++failed;
+          continue;
+        }
+        rot.push_back(rotation_error_rad(p.cam_from_object.rotation, pose.rotation) * 180 /
+                      std::numbers::pi);
+        trans.push_back(relative_translation_error(p.cam_from_object.translation, pose.translation));
+      }
+      std::printf("| %d | %.1f | %s | %.4f | %.4f | %.3f | %.2f | %d |\n", n, sigma, e.name,
+                  mean(rot), median(rot), 100 * mean(trans), median(time_us), failed);
+    }
+  }
+
   std::printf("\n### Speed goals (object-like scenes; planar table for planar)\n\n");
   std::printf(
       "| goal | ours (us) | peer (us) | speed-up | goal | status |\n|---|---|---|---|---|---|\n");
