@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "artrack/core/camera.hpp"
+#include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/solve.hpp"
 
@@ -185,6 +186,35 @@ json solve_lines_problem(const json& problem, const std::string& prefix, Method 
   return out;
 }
 
+// Unlabeled image points (possibly with extras): the assignment by minimum POS deformation,
+// confirmed by the POSIT + OI residual (paper 002 sec. 12).
+json solve_match_problem(const json& problem, const std::string& prefix, const Camera& camera) {
+  const auto object = parse_points<3>(problem, "object_points", prefix);
+  const auto image_px = parse_points<2>(problem, "image_points", prefix);
+  std::vector<Vec2> image(image_px.size());
+  for (size_t i = 0; i < image.size(); ++i) image[i] = camera.normalized_from_pixel(image_px[i]);
+  const auto start = std::chrono::steady_clock::now();
+  const MatchResult matched = match_points(object, image);
+  const auto stop = std::chrono::steady_clock::now();
+  json out;
+  out["status"] = std::string(to_string(matched.pose.status));
+  if (!matched.pose.ok()) out["error"] = prefix + ": " + matched.pose.message;
+  out["method"] = "match";
+  if (matched.pose.ok()) {
+    out.update(pose_json(matched.pose.cam_from_object));
+    out["assignment"] = matched.assignment;
+    std::vector<Vec2> assigned_px;
+    for (int j : matched.assignment) assigned_px.push_back(image_px[j]);
+    out["reprojection_rms_px"] = number_or_null(
+        reprojection_rms_px(camera, matched.pose.cam_from_object, object, assigned_px));
+    out["deformation"] = matched.deformation;
+  }
+  out["iterations"] = matched.pose.iterations;
+  out["bases_tried"] = matched.bases_tried;
+  out["solve_us"] = std::chrono::duration<double, std::micro>(stop - start).count();
+  return out;
+}
+
 json solve_one(const json& problem, size_t index, Method method, const Camera& camera,
                const SolveOptions& options) {
   const std::string prefix = "problems[" + std::to_string(index) + "]";
@@ -193,9 +223,7 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
     if (!problem.is_object()) throw FieldError{prefix, "must be an object"};
     if (problem.contains("match") && !problem.at("match").is_boolean())
       throw FieldError{prefix + ".match", "must be true or false"};
-    if (problem.value("match", false))
-      throw FieldError{prefix + ".match",
-                       "unlabeled points (correspondence search) are not supported yet"};
+    if (problem.value("match", false)) return solve_match_problem(problem, prefix, camera);
     if (problem.contains("object_lines") || problem.contains("image_lines"))
       return solve_lines_problem(problem, prefix, method, camera, options);
     const auto object = parse_points<3>(problem, "object_points", prefix);

@@ -10,6 +10,7 @@ add_library(artrack_core
   src/planar.cpp
   src/npl.cpp
   src/nll.cpp
+  src/correspondence.cpp
   src/oi.cpp
   src/solve.cpp
   src/synthetic.cpp)

@@ -244,3 +244,38 @@ TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(SolveCli, MatchProblemsReportTheAssignment) {
+  // Appendix A's cube seen by POSIT's example is symmetric; use an asymmetric object instead:
+  // six points, projected with f = 760 from (0, 0, 60), the image list shuffled plus one extra.
+  const double obj[6][3] = {{0, 0, 0}, {10, 0, 1}, {3, 9, 2}, {1, 2, 10}, {8, 7, 6}, {5, 1, 8}};
+  const int order[7] = {3, 6, 0, 5, 1, 4, 2};  // image slot k holds model point order[k] (6: extra)
+  std::string object = "[", image = "[";
+  for (int i = 0; i < 6; ++i)
+    object += std::string(i ? "," : "") + "[" + std::to_string(obj[i][0]) + "," +
+              std::to_string(obj[i][1]) + "," + std::to_string(obj[i][2]) + "]";
+  for (int k = 0; k < 7; ++k) {
+    double u = 140, v = -120;  // the extra point
+    if (order[k] < 6) {
+      const double* p = obj[order[k]];
+      u = 760 * p[0] / (60 + p[2]);
+      v = 760 * p[1] / (60 + p[2]);
+    }
+    image += std::string(k ? "," : "") + "[" + std::to_string(u) + "," + std::to_string(v) + "]";
+  }
+  object += "]";
+  image += "]";
+  const RunResult r = run("solve", R"({"camera": {"fx": 760, "fy": 760}, "problems": [
+      {"match": true, "object_points": )" + object + R"(, "image_points": )" + image + "}]}");
+  ASSERT_EQ(r.exit_code, 0);
+  const auto result = nlohmann::json::parse(r.out).at("results").at(0);
+  ASSERT_EQ(result.at("status"), "ok") << result.dump();
+  const std::vector<int> expected = {2, 4, 6, 0, 5, 3};  // image index of each model point
+  EXPECT_EQ(result.at("assignment").get<std::vector<int>>(), expected);
+  EXPECT_NEAR(result.at("t")[2].get<double>(), 60.0, 1e-3);
+  EXPECT_TRUE(result.contains("deformation"));
+}
+
+}  // namespace
