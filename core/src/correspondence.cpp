@@ -143,6 +143,8 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
   std::vector<char> used(m, 0);
   std::vector<Vec2> assigned(n);
   std::vector<int> assignment(n, -1);
+  std::vector<int> taken;  // reused across bases: no allocation in the search loop
+  taken.reserve(n);
   auto consider = [&](const std::vector<int>& full) {
     for (int i = 0; i < n; ++i) assigned[i] = image[full[i]];
     const double g = pos_deformation(model, assigned);
@@ -180,7 +182,7 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
           assignment[basis[1]] = j1;
           assignment[basis[2]] = j2;
           assignment[basis[3]] = j3;
-          std::vector<int> taken;
+          taken.clear();
           bool complete = true;
           for (int i : others) {
             const Vec3 q = pose * object[i];
