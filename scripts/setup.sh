@@ -12,6 +12,7 @@ packages=(
   libopencv-dev            # detect/ (video, chessboard), render/ (images), tests/bench peers
   libapriltag-dev          # detect/: AprilTag 3
   libosmesa6-dev libgl-dev # render/: offscreen OpenGL (llvmpipe)
+  python3-matplotlib python3-numpy  # scripts/report.py (run with /usr/bin/python3)
 )
 missing=()
 for p in "${packages[@]}"; do

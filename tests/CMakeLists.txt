@@ -44,6 +44,11 @@ target_compile_definitions(app_tests PRIVATE ARTRACK_EXECUTABLE="$<TARGET_FILE:a
 add_dependencies(app_tests artrack)
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60)
 
+# scripts/report.py (Debian's matplotlib through /usr/bin/python3) on real timing reports.
+add_test(NAME report_script
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/report_test.sh $<TARGET_FILE:artrack>
+                 ${PROJECT_SOURCE_DIR})
+
 if(ARTRACK_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
