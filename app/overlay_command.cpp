@@ -26,6 +26,7 @@
 #include "artrack/detect/chessboard.hpp"
 #include "artrack/detect/video_source.hpp"
 #include "artrack/render/composite.hpp"
+#include "artrack/render/distortion_warp.hpp"
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
 #include "bounded_queue.hpp"
@@ -221,9 +222,12 @@ class Drawer {
   Drawer(const Scene& scene, const detect::Calibration& calib) : scene_(scene), calib_(calib) {}
 
   bool init(std::string* error) {
-    context_ = render::create_osmesa_context(calib_.image_width, calib_.image_height, error);
+    // Pinhole rendering on a canvas that the distortion warp maps onto the raw frame.
+    warp_ = std::make_unique<render::DistortionWarp>(calib_.camera, calib_.image_width,
+                                                     calib_.image_height);
+    context_ = render::create_osmesa_context(warp_->render_width(), warp_->render_height(), error);
     if (!context_) return false;
-    renderer_ = std::make_unique<render::Renderer>(*context_, calib_.camera);
+    renderer_ = std::make_unique<render::Renderer>(*context_, warp_->render_camera());
     renderer_name_ = context_->renderer();  // while the context is current on this thread
     for (const auto& o : scene_.objects) {
       int id = -1;
@@ -276,7 +280,14 @@ class Drawer {
     const double c1 = thread_cpu_ms();
     w.times.render = ms_between(t0, t1);
     w.cpu.render = c1 - c0;
-    if (drew) render::composite(w.frame, overlay);
+    if (drew) {
+      if (warp_->identity()) {
+        render::composite(w.frame, overlay);
+      } else {
+        warp_->apply(overlay, warped_);
+        render::composite(w.frame, warped_.ptr<std::uint8_t>(0));
+      }
+    }
     w.times.composite = ms_between(t1, Clock::now());
     w.cpu.composite = thread_cpu_ms() - c1;
   }
@@ -284,8 +295,10 @@ class Drawer {
  private:
   const Scene& scene_;
   const detect::Calibration& calib_;
+  std::unique_ptr<render::DistortionWarp> warp_;
   std::unique_ptr<render::OffscreenContext> context_;
   std::unique_ptr<render::Renderer> renderer_;
+  cv::Mat warped_;
   std::map<std::string, int> texture_ids_;
   std::vector<int> object_textures_;
   std::string renderer_name_;

@@ -7,6 +7,7 @@ find_path(OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(artrack_render src/gl_context.cpp src/projection.cpp src/renderer.cpp
+                           src/distortion_warp.cpp
                            src/composite.cpp)
 add_library(artrack::render ALIAS artrack_render)
 target_include_directories(artrack_render PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

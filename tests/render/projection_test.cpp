@@ -154,3 +154,74 @@ TEST(GlContext, ReportsLlvmpipe) {
 
 }  // namespace
 }  // namespace artrack::render
+
+#include "artrack/render/distortion_warp.hpp"
+
+namespace artrack::render {
+namespace {
+
+// With lens distortion the overlay is rendered in the pinhole model on a larger canvas and
+// warped: a box's corners must land on the distorted projections of its corners.
+TEST(DistortionWarp, OverlayCornersLandOnDistortedProjections) {
+  Camera camera;
+  camera.fx = 536;
+  camera.fy = 536;
+  camera.cx = 342.3;
+  camera.cy = 235.6;
+  camera.dist = {-0.266, -0.0386, 0.00178, -0.00028, 0.238};  // OpenCV's left_intrinsics.yml
+  const DistortionWarp warp(camera, kW, kH);
+  ASSERT_FALSE(warp.identity());
+  EXPECT_GT(warp.render_width(), kW);  // barrel distortion: the canvas is larger
+  std::string error;
+  auto context = create_osmesa_context(warp.render_width(), warp.render_height(), &error);
+  ASSERT_TRUE(context) << error;
+  Renderer renderer(*context, warp.render_camera());
+  int checked = 0;
+  for (const Vec3& t : {Vec3(0, 0, 0.6), Vec3(0.18, 0.12, 0.6), Vec3(-0.2, -0.13, 0.55)}) {
+    const Pose cam_from_box(rotation_from_rodrigues(Vec3(2.5, 0.2, -0.3)), t);
+    BoxStyle style;
+    style.size = Vec3(0.12, 0.1, 0.08);
+    style.face = {1, 0, 0, 1};
+    style.edge_width_px = 0;
+    renderer.begin_frame();
+    renderer.draw_box(cam_from_box, style);
+    cv::Mat warped;
+    warp.apply(renderer.finish(), warped);
+    ASSERT_EQ(warped.size(), cv::Size(kW, kH));
+    std::vector<Vec2> corners;
+    Vec2 centre = Vec2::Zero();
+    for (int k = 0; k < 8; ++k) {
+      const Vec3 p((k & 1 ? 0.5 : -0.5) * 0.12, (k & 2 ? 0.5 : -0.5) * 0.1, (k & 4 ? 1.0 : 0.0) * 0.08);
+      corners.push_back(camera.project(cam_from_box * p));  // distorted projection
+      centre += corners.back() / 8;
+    }
+    auto alpha = [&](const Vec2& p) {
+      return warped.at<cv::Vec4b>(static_cast<int>(std::lround(p.y())), static_cast<int>(std::lround(p.x())))[3];
+    };
+    for (const Vec2& c : corners) {
+      bool extreme = true;
+      for (const Vec2& o : corners) extreme = extreme && (o - centre).norm() <= (c - centre).norm();
+      if (!extreme) continue;
+      const Vec2 towards = (centre - c).normalized();
+      EXPECT_GT(alpha(c + 2.0 * towards), 200) << "inside, corner " << c.transpose();
+      EXPECT_LT(alpha(c - 2.0 * towards), 50) << "outside, corner " << c.transpose();
+      // Without the warp the pinhole corner would be several pixels away near the edges.
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 3);
+}
+
+TEST(DistortionWarp, IsTheIdentityWithoutDistortion) {
+  Camera camera;
+  camera.fx = camera.fy = 500;
+  camera.cx = 320;
+  camera.cy = 240;
+  const DistortionWarp warp(camera, kW, kH);
+  EXPECT_TRUE(warp.identity());
+  EXPECT_EQ(warp.render_width(), kW);
+  EXPECT_EQ(warp.render_height(), kH);
+}
+
+}  // namespace
+}  // namespace artrack::render
