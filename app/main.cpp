@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "overlay_command.hpp"
+#include "regress_command.hpp"
 #include "solve_command.hpp"
 #include "synth_command.hpp"
 
@@ -64,6 +65,14 @@ int main(int argc, char** argv) {
   overlay->add_flag("!--sequential", overlay_options.pipelined,
                     "run every stage on one thread (no pipelining)");
 
+  artrack::app::RegressOptions regress_options;
+  CLI::App* regress = app.add_subcommand(
+      "regress", "Re-run the pipeline headless on the golden frames and compare (data/golden)");
+  regress->add_option("--manifest", regress_options.manifest, "golden manifest JSON");
+  regress->add_option("--out-dir", regress_options.out_dir, "diff images and summary")
+      ->capture_default_str();
+  regress->add_flag("--update", regress_options.update, "rewrite the golden files");
+
   artrack::app::SynthOptions synth_options;
   CLI::App* synth = app.add_subcommand(
       "synth", "Make the bundled sample: a tag board clip with ground truth, calib and scene");
@@ -99,6 +108,7 @@ int main(int argc, char** argv) {
     return artrack::app::run_solve(text, solve_input, std::cout, std::cerr);
   }
   if (synth->parsed()) return artrack::app::run_synth(synth_options);
+  if (regress->parsed()) return artrack::app::run_regress(regress_options);
   if (overlay->parsed()) {
     if (!frames_range.empty()) {
       const auto colon = frames_range.find(':');

@@ -1,0 +1,289 @@
+#include "regress_command.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "artrack/detect/video_source.hpp"
+#include "pipeline.hpp"
+#include "solve_command.hpp"
+
+#ifndef ARTRACK_DATA_DIR
+#define ARTRACK_DATA_DIR "data"
+#endif
+
+namespace artrack::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// The comparison policy (manifest "policy"; these are the defaults).
+struct Policy {
+  int pixel_tolerance = 12;          // a pixel differs when a channel moves by more than this
+  double max_differing_share = 0.001;  // ... and at most this share of the pixels may differ
+  double min_psnr_db = 38.0;
+  double max_rotation_deg = 0.02;
+  double max_translation_rel = 3e-4;  // |t - t_golden| / |t_golden|
+};
+
+struct Entry {
+  std::string name, video, calib, scene, expected_image, expected_poses;
+  long frame = 0;
+};
+
+struct Expected {
+  std::string target, status;
+  Pose pose;
+};
+
+struct Failure {
+  std::string what;
+};
+
+std::string resolve(const fs::path& base, const std::string& path) {
+  return fs::path(path).is_absolute() ? path : (base / path).lexically_normal().string();
+}
+
+void write_poses(const std::string& path, const std::vector<TargetResult>& targets) {
+  std::ofstream f(path);
+  f << "target,status,rx,ry,rz,tx,ty,tz\n";
+  f.precision(12);
+  for (const auto& t : targets) {
+    f << t.target << "," << t.status;
+    if (t.ok()) {
+      const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
+      const Vec3& tr = t.cam_from_target.translation;
+      f << "," << r.x() << "," << r.y() << "," << r.z() << "," << tr.x() << "," << tr.y() << ","
+        << tr.z();
+    } else {
+      f << ",,,,,,";
+    }
+    f << "\n";
+  }
+}
+
+std::vector<Expected> read_poses(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Failure{path + ": cannot open golden poses (run with --update to create them)"};
+  std::vector<Expected> out;
+  std::string line;
+  std::getline(f, line);
+  while (std::getline(f, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (cells.size() < 2) continue;
+    Expected e;
+    e.target = cells[0];
+    e.status = cells[1];
+    if (e.status == "ok" && cells.size() >= 8) {
+      const Vec3 r(std::stod(cells[2]), std::stod(cells[3]), std::stod(cells[4]));
+      e.pose = Pose(rotation_from_rodrigues(r),
+                    Vec3(std::stod(cells[5]), std::stod(cells[6]), std::stod(cells[7])));
+    }
+    out.push_back(e);
+  }
+  return out;
+}
+
+}  // namespace
+
+int run_regress(const RegressOptions& options) {
+  const std::string manifest_path =
+      options.manifest.empty() ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
+                               : options.manifest;
+  json manifest;
+  {
+    std::ifstream f(manifest_path);
+    if (!f) {
+      std::cerr << manifest_path << ": cannot open\n";
+      return kExitBadInput;
+    }
+    try {
+      manifest = json::parse(f);
+    } catch (const json::parse_error& e) {
+      std::cerr << manifest_path << ": not valid JSON: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+  const fs::path base = fs::path(manifest_path).parent_path();
+  Policy policy;
+  std::vector<Entry> entries;
+  try {
+    if (manifest.contains("policy")) {
+      const json& p = manifest.at("policy");
+      policy.pixel_tolerance = p.value("pixel_tolerance", policy.pixel_tolerance);
+      policy.max_differing_share = p.value("max_differing_share", policy.max_differing_share);
+      policy.min_psnr_db = p.value("min_psnr_db", policy.min_psnr_db);
+      policy.max_rotation_deg = p.value("max_rotation_deg", policy.max_rotation_deg);
+      policy.max_translation_rel = p.value("max_translation_rel", policy.max_translation_rel);
+    }
+    const json& list = manifest.at("entries");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const json& e = list[i];
+      Entry entry;
+      for (const char* key : {"name", "video", "calib", "scene"})
+        if (!e.contains(key) || !e.at(key).is_string())
+          throw Failure{"entries[" + std::to_string(i) + "]." + key + ": missing or not a string"};
+      entry.name = e.at("name");
+      entry.video = resolve(base, e.at("video"));
+      entry.calib = resolve(base, e.at("calib"));
+      entry.scene = resolve(base, e.at("scene"));
+      entry.frame = e.value("frame", 0L);
+      entry.expected_image = resolve(base, e.value("expected_image", entry.name + ".png"));
+      entry.expected_poses = resolve(base, e.value("expected_poses", entry.name + ".csv"));
+      entries.push_back(entry);
+    }
+  } catch (const json::exception& e) {
+    std::cerr << manifest_path << ": " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const Failure& f) {
+    std::cerr << manifest_path << ": " << f.what << "\n";
+    return kExitBadInput;
+  }
+
+  // Golden frames are llvmpipe's, rendered on one thread: pin both.
+  setenv("GALLIUM_DRIVER", "llvmpipe", 1);
+  setenv("LP_NUM_THREADS", "0", 1);
+  std::error_code ec;
+  fs::create_directories(options.out_dir, ec);
+  json summary = json::array();
+  int failures = 0;
+  std::cout << "regress: " << entries.size() << " entries from " << manifest_path << "\n";
+  for (const Entry& entry : entries) {
+    std::string error;
+    const auto calib = detect::load_calibration(entry.calib, &error);
+    const auto scene = calib ? load_scene(entry.scene, &error) : std::nullopt;
+    auto source = scene ? detect::open_video_source(entry.video, &error) : nullptr;
+    if (!source) {
+      std::cerr << entry.name << ": " << error << "\n";
+      return kExitBadInput;
+    }
+    Work w;
+    for (long i = 0; i <= entry.frame; ++i) {
+      if (source->read(w.frame) != detect::ReadStatus::frame) {
+        std::cerr << entry.name << ": " << entry.video << ": no decodable frame " << entry.frame
+                  << "\n";
+        return kExitBadInput;
+      }
+    }
+    if (w.frame.cols != calib->image_width || w.frame.rows != calib->image_height) {
+      std::cerr << entry.name << ": " << entry.calib << ": size does not match the frame\n";
+      return kExitBadInput;
+    }
+    auto detector = detect::AprilTagDetector::create({}, &error);
+    DetectStage detect_stage(*scene, std::move(detector));
+    Tracker tracker(*scene, *calib);
+    Drawer drawer(*scene, *calib);
+    if (!drawer.init(&error)) {
+      std::cerr << entry.name << ": render: " << error << "\n";
+      return kExitFailure;
+    }
+    if (drawer.renderer_name().find("llvmpipe") == std::string::npos) {
+      std::cerr << "regress: golden frames are llvmpipe's; this GL renderer is "
+                << drawer.renderer_name() << "\n";
+      return kExitFailure;
+    }
+    detect_stage.process(w);
+    tracker.process(w);
+    drawer.process(w);
+
+    json result = {{"name", entry.name}};
+    if (options.update) {
+      cv::imwrite(entry.expected_image, w.frame);
+      write_poses(entry.expected_poses, w.targets);
+      result["updated"] = true;
+      std::cout << "  " << entry.name << ": updated " << entry.expected_image << "\n";
+      summary.push_back(result);
+      continue;
+    }
+    std::vector<std::string> reasons;
+    const cv::Mat golden = cv::imread(entry.expected_image, cv::IMREAD_COLOR);
+    double share = 1, psnr = 0;
+    if (golden.empty() || golden.size() != w.frame.size()) {
+      reasons.push_back(entry.expected_image + ": missing or of another size");
+    } else {
+      cv::Mat diff;
+      cv::absdiff(w.frame, golden, diff);
+      std::vector<cv::Mat> channels;
+      cv::split(diff, channels);
+      cv::Mat worst = cv::max(cv::max(channels[0], channels[1]), channels[2]);
+      const int differing = cv::countNonZero(worst > policy.pixel_tolerance);
+      share = static_cast<double>(differing) / static_cast<double>(worst.total());
+      psnr = cv::PSNR(w.frame, golden);
+      if (share > policy.max_differing_share)
+        reasons.push_back("image: " + std::to_string(differing) + " pixels differ by more than " +
+                          std::to_string(policy.pixel_tolerance));
+      if (psnr < policy.min_psnr_db) reasons.push_back("image: PSNR " + std::to_string(psnr) + " dB");
+      if (!reasons.empty()) {
+        // A diff image a person can read: differences amplified, beyond-tolerance pixels red.
+        cv::Mat shown = diff * 8;
+        shown.setTo(cv::Scalar(0, 0, 255), worst > policy.pixel_tolerance);
+        cv::imwrite((fs::path(options.out_dir) / (entry.name + "_diff.png")).string(), shown);
+        cv::imwrite((fs::path(options.out_dir) / (entry.name + "_actual.png")).string(), w.frame);
+      }
+    }
+    double worst_rot = 0, worst_trans = 0;
+    try {
+      for (const Expected& e : read_poses(entry.expected_poses)) {
+        const TargetResult* actual = nullptr;
+        for (const auto& t : w.targets)
+          if (t.target == e.target) actual = &t;
+        if (!actual) {
+          reasons.push_back("pose: target " + e.target + " missing");
+          continue;
+        }
+        if (actual->status != e.status) {
+          reasons.push_back("pose: " + e.target + " status " + actual->status + ", golden " + e.status);
+          continue;
+        }
+        if (e.status != "ok") continue;
+        const double rot =
+            rotation_error_rad(e.pose.rotation, actual->cam_from_target.rotation) * 180 / M_PI;
+        const double trans =
+            relative_translation_error(e.pose.translation, actual->cam_from_target.translation);
+        worst_rot = std::max(worst_rot, rot);
+        worst_trans = std::max(worst_trans, trans);
+        if (rot > policy.max_rotation_deg)
+          reasons.push_back("pose: " + e.target + " rotated by " + std::to_string(rot) + " deg");
+        if (trans > policy.max_translation_rel)
+          reasons.push_back("pose: " + e.target + " moved by " + std::to_string(trans * 100) +
+                            " % of its distance");
+      }
+    } catch (const Failure& f) {
+      reasons.push_back(f.what);
+    }
+    result["pass"] = reasons.empty();
+    result["differing_share"] = share;
+    result["psnr_db"] = psnr;
+    result["rotation_diff_deg"] = worst_rot;
+    result["translation_diff_rel"] = worst_trans;
+    result["reasons"] = reasons;
+    summary.push_back(result);
+    char line[256];
+    std::snprintf(line, sizeof line, "  %-14s %s  differing %.4f %%  PSNR %.1f dB  rot %.4f deg  trans %.5f %%",
+                  entry.name.c_str(), reasons.empty() ? "pass" : "FAIL", 100 * share, psnr,
+                  worst_rot, 100 * worst_trans);
+    std::cout << line << "\n";
+    for (const auto& r : reasons) std::cout << "      " << r << "\n";
+    failures += !reasons.empty();
+  }
+  std::ofstream((fs::path(options.out_dir) / "summary.json").string())
+      << json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) << "\n";
+  if (options.update) {
+    std::cout << "regress: golden files rewritten; `git diff --stat data/golden` shows what changed\n";
+    return kExitOk;
+  }
+  std::cout << "regress: " << entries.size() - failures << " passed, " << failures << " failed"
+            << (failures ? " (diff images in " + options.out_dir + ")" : "") << "\n";
+  return failures ? kExitFailure : kExitOk;
+}
+
+}  // namespace artrack::app
