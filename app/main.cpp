@@ -62,6 +62,10 @@ int main(int argc, char** argv) {
       ->add_option("--refine-corners", det.refine_corners, "re-fit tag corners on the full image")
       ->capture_default_str();
   overlay->add_flag("!--no-progress", overlay_options.progress, "no progress line on stderr");
+  overlay
+      ->add_option("--gl-backend", overlay_options.gl_backend,
+                   "offscreen GL: osmesa, or egl (surfaceless)")
+      ->capture_default_str();
   overlay->add_flag("!--sequential", overlay_options.pipelined,
                     "run every stage on one thread (no pipelining)");
 
@@ -72,6 +76,8 @@ int main(int argc, char** argv) {
   regress->add_option("--out-dir", regress_options.out_dir, "diff images and summary")
       ->capture_default_str();
   regress->add_flag("--update", regress_options.update, "rewrite the golden files");
+  regress->add_option("--gl-backend", regress_options.gl_backend, "osmesa or egl")
+      ->capture_default_str();
 
   artrack::app::SynthOptions synth_options;
   CLI::App* synth = app.add_subcommand(

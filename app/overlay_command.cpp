@@ -186,7 +186,13 @@ int run_overlay(const OverlayOptions& options_in) {
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
   // (BENCHMARKS.md). A value the user set is kept.
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
-  Drawer drawer(*scene, *calib);
+  const auto backend = render::gl_backend_from_string(o.gl_backend);
+  if (!backend) {
+    std::cerr << "--gl-backend: must be osmesa or egl\n";
+    discard();
+    return kExitBadInput;
+  }
+  Drawer drawer(*scene, *calib, *backend);
   // Progress and results, kept by the encoding end of the pipeline.
   json frames_json = json::array();
   std::vector<StageTimes> times, cpu_times;
@@ -426,6 +432,7 @@ int run_overlay(const OverlayOptions& options_in) {
       {"build_type", ARTRACK_BUILD_TYPE},
       {"machine", {{"cores", std::thread::hardware_concurrency()}}},
       {"renderer", drawer.renderer_name()},
+      {"gl_backend", o.gl_backend},
       {"pipelined", o.pipelined},
       {"detect_workers", o.pipelined ? kDetectWorkers : 1},
       {"input", {{"video", o.video}, {"fps", fps}, {"width", first.cols}, {"height", first.rows}}},

@@ -21,6 +21,7 @@ struct OverlayOptions {
   bool progress = true;
   bool pipelined = true;  // false: every stage on one thread, one frame at a time
   int queue_capacity = 4;
+  std::string gl_backend = "osmesa";  // or "egl" (surfaceless)
 };
 
 int run_overlay(const OverlayOptions& options);

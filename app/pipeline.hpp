@@ -56,7 +56,8 @@ inline constexpr double kAmbiguityResidualRatio = 1.5;
 struct StageTimes {
   double decode = 0, detect = 0, pose = 0, render = 0, composite = 0, encode = 0;
 };
-inline constexpr const char* kStages[] = {"decode", "detect", "pose", "render", "composite", "encode"};
+inline constexpr const char* kStages[] = {"decode", "detect",    "pose",
+                                          "render", "composite", "encode"};
 inline double stage(const StageTimes& t, int i) {
   const double v[] = {t.decode, t.detect, t.pose, t.render, t.composite, t.encode};
   return v[i];
@@ -196,13 +197,16 @@ class Tracker {
 // Rendering and compositing: owns the GL context, so it lives on one thread.
 class Drawer {
  public:
-  Drawer(const Scene& scene, const detect::Calibration& calib) : scene_(scene), calib_(calib) {}
+  Drawer(const Scene& scene, const detect::Calibration& calib,
+         render::GlBackend backend = render::GlBackend::osmesa)
+      : scene_(scene), calib_(calib), backend_(backend) {}
 
   bool init(std::string* error) {
     // Pinhole rendering on a canvas that the distortion warp maps onto the raw frame.
     warp_ = std::make_unique<render::DistortionWarp>(calib_.camera, calib_.image_width,
                                                      calib_.image_height);
-    context_ = render::create_osmesa_context(warp_->render_width(), warp_->render_height(), error);
+    context_ =
+        render::create_context(backend_, warp_->render_width(), warp_->render_height(), error);
     if (!context_) return false;
     renderer_ = std::make_unique<render::Renderer>(*context_, warp_->render_camera());
     renderer_name_ = context_->renderer();  // while the context is current on this thread
@@ -272,6 +276,7 @@ class Drawer {
  private:
   const Scene& scene_;
   const detect::Calibration& calib_;
+  render::GlBackend backend_;
   std::unique_ptr<render::DistortionWarp> warp_;
   std::unique_ptr<render::OffscreenContext> context_;
   std::unique_ptr<render::Renderer> renderer_;

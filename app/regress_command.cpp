@@ -25,7 +25,7 @@ using nlohmann::json;
 
 // The comparison policy (manifest "policy"; these are the defaults).
 struct Policy {
-  int pixel_tolerance = 12;          // a pixel differs when a channel moves by more than this
+  int pixel_tolerance = 12;            // a pixel differs when a channel moves by more than this
   double max_differing_share = 0.001;  // ... and at most this share of the pixels may differ
   double min_psnr_db = 38.0;
   double max_rotation_deg = 0.02;
@@ -96,9 +96,9 @@ std::vector<Expected> read_poses(const std::string& path) {
 }  // namespace
 
 int run_regress(const RegressOptions& options) {
-  const std::string manifest_path =
-      options.manifest.empty() ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
-                               : options.manifest;
+  const std::string manifest_path = options.manifest.empty()
+                                        ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
+                                        : options.manifest;
   json manifest;
   {
     std::ifstream f(manifest_path);
@@ -149,6 +149,11 @@ int run_regress(const RegressOptions& options) {
     return kExitBadInput;
   }
 
+  const auto backend = render::gl_backend_from_string(options.gl_backend);
+  if (!backend) {
+    std::cerr << "--gl-backend: must be osmesa or egl\n";
+    return kExitBadInput;
+  }
   // Golden frames are llvmpipe's, rendered on one thread: pin both.
   setenv("GALLIUM_DRIVER", "llvmpipe", 1);
   setenv("LP_NUM_THREADS", "0", 1);
@@ -156,7 +161,8 @@ int run_regress(const RegressOptions& options) {
   fs::create_directories(options.out_dir, ec);
   json summary = json::array();
   int failures = 0;
-  std::cout << "regress: " << entries.size() << " entries from " << manifest_path << "\n";
+  std::cout << "regress: " << entries.size() << " entries from " << manifest_path << " ("
+            << options.gl_backend << ")\n";
   for (const Entry& entry : entries) {
     std::string error;
     const auto calib = detect::load_calibration(entry.calib, &error);
@@ -181,7 +187,7 @@ int run_regress(const RegressOptions& options) {
     auto detector = detect::AprilTagDetector::create({}, &error);
     DetectStage detect_stage(*scene, std::move(detector));
     Tracker tracker(*scene, *calib);
-    Drawer drawer(*scene, *calib);
+    Drawer drawer(*scene, *calib, *backend);
     if (!drawer.init(&error)) {
       std::cerr << entry.name << ": render: " << error << "\n";
       return kExitFailure;
@@ -221,7 +227,8 @@ int run_regress(const RegressOptions& options) {
       if (share > policy.max_differing_share)
         reasons.push_back("image: " + std::to_string(differing) + " pixels differ by more than " +
                           std::to_string(policy.pixel_tolerance));
-      if (psnr < policy.min_psnr_db) reasons.push_back("image: PSNR " + std::to_string(psnr) + " dB");
+      if (psnr < policy.min_psnr_db)
+        reasons.push_back("image: PSNR " + std::to_string(psnr) + " dB");
       if (!reasons.empty()) {
         // A diff image a person can read: differences amplified, beyond-tolerance pixels red.
         cv::Mat shown = diff * 8;
@@ -241,7 +248,8 @@ int run_regress(const RegressOptions& options) {
           continue;
         }
         if (actual->status != e.status) {
-          reasons.push_back("pose: " + e.target + " status " + actual->status + ", golden " + e.status);
+          reasons.push_back("pose: " + e.target + " status " + actual->status + ", golden " +
+                            e.status);
           continue;
         }
         if (e.status != "ok") continue;
@@ -268,7 +276,8 @@ int run_regress(const RegressOptions& options) {
     result["reasons"] = reasons;
     summary.push_back(result);
     char line[256];
-    std::snprintf(line, sizeof line, "  %-14s %s  differing %.4f %%  PSNR %.1f dB  rot %.4f deg  trans %.5f %%",
+    std::snprintf(line, sizeof line,
+                  "  %-14s %s  differing %.4f %%  PSNR %.1f dB  rot %.4f deg  trans %.5f %%",
                   entry.name.c_str(), reasons.empty() ? "pass" : "FAIL", 100 * share, psnr,
                   worst_rot, 100 * worst_trans);
     std::cout << line << "\n";
@@ -278,7 +287,8 @@ int run_regress(const RegressOptions& options) {
   std::ofstream((fs::path(options.out_dir) / "summary.json").string())
       << json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) << "\n";
   if (options.update) {
-    std::cout << "regress: golden files rewritten; `git diff --stat data/golden` shows what changed\n";
+    std::cout
+        << "regress: golden files rewritten; `git diff --stat data/golden` shows what changed\n";
     return kExitOk;
   }
   std::cout << "regress: " << entries.size() - failures << " passed, " << failures << " failed"

@@ -6,9 +6,10 @@
 namespace artrack::app {
 
 struct RegressOptions {
-  std::string manifest;              // empty: data/golden/manifest.json
+  std::string manifest;  // empty: data/golden/manifest.json
   std::string out_dir = "out/regress";
-  bool update = false;               // rewrite the golden files instead of comparing
+  bool update = false;                // rewrite the golden files instead of comparing
+  std::string gl_backend = "osmesa";  // or "egl": the same golden frames must pass with both
 };
 
 // 0: every entry within tolerance (or updated); 1: a regression (diff images and a summary in

@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cmath>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <set>

@@ -61,9 +61,8 @@ std::array<int, 4> best_basis(std::span<const Vec3> object) {
     for (int b = a + 1; b < n; ++b)
       for (int c = b + 1; c < n; ++c)
         for (int d = c + 1; d < n; ++d) {
-          const double v = std::abs((object[b] - object[a])
-                                        .cross(object[c] - object[a])
-                                        .dot(object[d] - object[a]));
+          const double v = std::abs(
+              (object[b] - object[a]).cross(object[c] - object[a]).dot(object[d] - object[a]));
           if (v > best_volume) {
             best_volume = v;
             best = {a, b, c, d};
@@ -152,8 +151,9 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
     if (!std::isfinite(g)) return;
     if (static_cast<int>(best.size()) < options.confirm || g < best.back().deformation) {
       best.push_back({full, g});
-      std::sort(best.begin(), best.end(),
-                [](const Candidate& x, const Candidate& y) { return x.deformation < y.deformation; });
+      std::sort(best.begin(), best.end(), [](const Candidate& x, const Candidate& y) {
+        return x.deformation < y.deformation;
+      });
       if (static_cast<int>(best.size()) > options.confirm) best.pop_back();
     }
   };

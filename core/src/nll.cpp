@@ -57,8 +57,8 @@ double line_residual_rms(const Pose& cam_from_object, std::span<const ObjectLine
   if (object.empty() || object.size() != image.size()) return kNaN;
   double sum = 0;
   for (size_t i = 0; i < object.size(); ++i) {
-    const Vec3 l = Vec3(image[i].a.x(), image[i].a.y(), 1.0)
-                       .cross(Vec3(image[i].b.x(), image[i].b.y(), 1.0));
+    const Vec3 l =
+        Vec3(image[i].a.x(), image[i].a.y(), 1.0).cross(Vec3(image[i].b.x(), image[i].b.y(), 1.0));
     const double norm = l.head<2>().norm();
     for (const Vec3& p : {object[i].a, object[i].b}) {
       const Vec3 q = cam_from_object * p;
@@ -103,7 +103,8 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
     }
     v[i] = d.normalized();
     normal[i] = plane_normal(image[i]);
-    plane[i] = Mat3::Identity() - normal[i] * normal[i].transpose();  // alpha alpha^T + gamma gamma^T
+    plane[i] =
+        Mat3::Identity() - normal[i] * normal[i].transpose();  // alpha alpha^T + gamma gamma^T
   }
   // Lines all parallel leave the rotation about their direction free.
   double spread = 0;
@@ -214,9 +215,8 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
       for (int b = 0; b < kN; ++b) lambda_products(a, b) = lambda_bar(lambda_column(a, b));
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kN, kN>> outer(lambda_products);
     // lambda_bar is known up to sign; the rank-one factor with the largest |eigenvalue| holds.
-    const int top = std::abs(outer.eigenvalues()(0)) > std::abs(outer.eigenvalues()(kN - 1))
-                        ? 0
-                        : kN - 1;
+    const int top =
+        std::abs(outer.eigenvalues()(0)) > std::abs(outer.eigenvalues()(kN - 1)) ? 0 : kN - 1;
     const Eigen::Matrix<double, kN, 1> lambda =
         outer.eigenvectors().col(top) * std::sqrt(std::abs(outer.eigenvalues()(top)));
     x = basis * lambda;

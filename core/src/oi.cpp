@@ -38,8 +38,11 @@ struct OiProblem {
   }
   // Any orthogonal projectors: onto a line of sight (points) or an interpretation plane (lines).
   OiProblem(std::span<const Vec3> object, std::span<const Mat3> projectors)
-      : p(object), v(projectors.begin(), projectors.end()), w(object.size(), 1.0),
-        q(object.size()), vq(object.size()) {
+      : p(object),
+        v(projectors.begin(), projectors.end()),
+        w(object.size(), 1.0),
+        q(object.size()),
+        vq(object.size()) {
     update_weight_terms();
   }
 
@@ -199,8 +202,8 @@ PoseResult oi_refine_projectors(std::span<const Vec3> object, std::span<const Ma
     return result;
   }
   OiProblem problem(object, projectors);
-  return run_oi(problem, initial_cam_from_object.rotation, &initial_cam_from_object.translation,
-                {}, options);
+  return run_oi(problem, initial_cam_from_object.rotation, &initial_cam_from_object.translation, {},
+                options);
 }
 
 Vec3 oi_translation(std::span<const Vec3> object, std::span<const Vec2> image_normalized,

@@ -28,7 +28,8 @@ DistortionWarp::DistortionWarp(const Camera& camera, int width, int height) {
       max_y = std::max(max_y, py);
     }
   // Canvas covering every sampled pinhole pixel, plus one for bilinear interpolation.
-  const int left = static_cast<int>(std::ceil(-min_x)) + 1, top = static_cast<int>(std::ceil(-min_y)) + 1;
+  const int left = static_cast<int>(std::ceil(-min_x)) + 1,
+            top = static_cast<int>(std::ceil(-min_y)) + 1;
   const int right = static_cast<int>(std::ceil(max_x - (width - 1))) + 1;
   const int bottom = static_cast<int>(std::ceil(max_y - (height - 1))) + 1;
   render_width_ = width + left + right;

@@ -46,6 +46,7 @@ int Renderer::add_texture(const cv::Mat& image) {
 }
 
 void Renderer::begin_frame() {
+  context_.make_current();   // several renderers (contexts) may share a thread
   glClearColor(0, 0, 0, 0);  // transparent: composite() keeps the frame where nothing is drawn
   glClearDepth(1.0);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);

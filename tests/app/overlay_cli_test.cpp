@@ -302,9 +302,9 @@ TEST(OverlayCli, EveryTagOfAFamilyIsItsOwnTarget) {
                  "default_size": 0.05, "sizes": {"99": 0.2}}],
     "objects": [{"type": "box", "target": "loose", "size": [0.02, 0.02, 0.02]},
                 {"type": "box", "target": "loose/2", "size": [0.03, 0.03, 0.01]}]})";
-  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:30 --scene scene.json --calib " +
-                                   kData + "/sample/calib.yml --video " + kData +
-                                   "/sample/sample.mp4");
+  const CliRun r =
+      run_in(dir, "overlay --no-progress --frames 0:30 --scene scene.json --calib " + kData +
+                      "/sample/calib.yml --video " + kData + "/sample/sample.mp4");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
   const auto truth = ground_truth();

@@ -72,6 +72,13 @@ TEST(Regress, TheGoldenSetPasses) {
   EXPECT_EQ(summary.at("entries").size(), 6u);
 }
 
+TEST(Regress, TheGoldenSetPassesWithTheEglBackendToo) {
+  const fs::path dir = fresh("egl");
+  const Result r = artrack("regress --gl-backend egl --out-dir " + dir.string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("6 passed, 0 failed"), std::string::npos) << r.output;
+}
+
 TEST(Regress, CatchesAOnePixelShiftOfThePrincipalPoint) {
   const fs::path dir = fresh("shift");
   std::string calib = read(kData + "/sample/calib.yml");
@@ -81,8 +88,9 @@ TEST(Regress, CatchesAOnePixelShiftOfThePrincipalPoint) {
   ASSERT_NE(at, std::string::npos) << calib;
   calib.replace(at, cx.size(), "3.2050000000000000e+02");
   std::ofstream(dir / "calib.yml") << calib;
-  const Result r = artrack("regress --out-dir " + (dir / "out").string() + " --manifest " +
-                           one_entry(dir, (dir / "calib.yml").string(), kData + "/sample/scene.json").string());
+  const Result r =
+      artrack("regress --out-dir " + (dir / "out").string() + " --manifest " +
+              one_entry(dir, (dir / "calib.yml").string(), kData + "/sample/scene.json").string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("FAIL"), std::string::npos) << r.output;
   const auto summary = nlohmann::json::parse(read(dir / "out/summary.json"));
@@ -96,8 +104,9 @@ TEST(Regress, CatchesAChangedBoxColourAndWritesADiffImage) {
   scene["objects"][0]["texture"] = kData + "/sample/texture.png";
   scene["objects"][2]["texture"] = kData + "/sample/texture.png";
   std::ofstream(dir / "scene.json") << scene.dump(1);
-  const Result r = artrack("regress --out-dir " + (dir / "out").string() + " --manifest " +
-                           one_entry(dir, kData + "/sample/calib.yml", (dir / "scene.json").string()).string());
+  const Result r =
+      artrack("regress --out-dir " + (dir / "out").string() + " --manifest " +
+              one_entry(dir, kData + "/sample/calib.yml", (dir / "scene.json").string()).string());
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("image:"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(dir / "out/sample_150_diff.png"));
@@ -114,11 +123,20 @@ TEST(Regress, UpdateRewritesTheGoldenFiles) {
   nlohmann::json manifest;
   manifest["entries"] = nlohmann::json::array({entry});
   std::ofstream(dir / "manifest.json") << manifest.dump(1);
-  EXPECT_EQ(artrack("regress --out-dir " + dir.string() + " --manifest " + (dir / "manifest.json").string()).exit_code, 1);
-  EXPECT_EQ(artrack("regress --update --out-dir " + dir.string() + " --manifest " + (dir / "manifest.json").string()).exit_code, 0);
+  EXPECT_EQ(artrack("regress --out-dir " + dir.string() + " --manifest " +
+                    (dir / "manifest.json").string())
+                .exit_code,
+            1);
+  EXPECT_EQ(artrack("regress --update --out-dir " + dir.string() + " --manifest " +
+                    (dir / "manifest.json").string())
+                .exit_code,
+            0);
   EXPECT_TRUE(fs::exists(dir / "left07.png"));
   EXPECT_EQ(read(dir / "left07.csv"), read(kData + "/golden/left07.csv"));
-  EXPECT_EQ(artrack("regress --out-dir " + dir.string() + " --manifest " + (dir / "manifest.json").string()).exit_code, 0);
+  EXPECT_EQ(artrack("regress --out-dir " + dir.string() + " --manifest " +
+                    (dir / "manifest.json").string())
+                .exit_code,
+            0);
   EXPECT_EQ(artrack("regress --manifest /nonexistent/manifest.json").exit_code, 2);
 }
 

@@ -224,9 +224,11 @@ TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
   object += "]";
   image += "]";
   for (const char* method : {"nll", "nll+oi", "auto"}) {
-    const std::string input = std::string(R"({"camera": {"fx": 600, "fy": 600, "cx": 320, "cy": 240},
-      "method": ")") + method + R"(", "problems": [{"object_lines": )" + object +
-                              R"(, "image_lines": )" + image + "}]}";
+    const std::string input =
+        std::string(R"({"camera": {"fx": 600, "fy": 600, "cx": 320, "cy": 240},
+      "method": ")") +
+        method + R"(", "problems": [{"object_lines": )" + object + R"(, "image_lines": )" + image +
+        "}]}";
     const RunResult r = run("solve", input);
     ASSERT_EQ(r.exit_code, 0) << method;
     const auto result = nlohmann::json::parse(r.out).at("results").at(0);
@@ -238,7 +240,8 @@ TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
   }
   // A point method on a line problem is that problem's error, not the batch's.
   const RunResult bad = run("solve", R"({"camera": {"fx": 600, "fy": 600}, "method": "posit",
-    "problems": [{"object_lines": )" + object + R"(, "image_lines": )" + image + "}]}");
+    "problems": [{"object_lines": )" + object +
+                                         R"(, "image_lines": )" + image + "}]}");
   ASSERT_EQ(bad.exit_code, 0);
   EXPECT_EQ(nlohmann::json::parse(bad.out).at("results").at(0).at("status"), "invalid_input");
 }
@@ -268,7 +271,8 @@ TEST(SolveCli, MatchProblemsReportTheAssignment) {
   object += "]";
   image += "]";
   const RunResult r = run("solve", R"({"camera": {"fx": 760, "fy": 760}, "problems": [
-      {"match": true, "object_points": )" + object + R"(, "image_points": )" + image + "}]}");
+      {"match": true, "object_points": )" +
+                                       object + R"(, "image_points": )" + image + "}]}");
   ASSERT_EQ(r.exit_code, 0);
   const auto result = nlohmann::json::parse(r.out).at("results").at(0);
   ASSERT_EQ(result.at("status"), "ok") << result.dump();

@@ -208,8 +208,11 @@ int main(int argc, char** argv) {
 
   // Line Simulation 1 and 2 (paper 000 sec. 4.1): NLL, its OI refinement, and NPL on the same
   // scenes (the segments' endpoints as points, with the same noise).
-  std::printf("\n### Line Simulation (paper 000 sec. 4.1): f = 600, segments in a 20^3 box, |T| < 10\n\n");
-  std::printf("| lines | sigma (px) | method | mean rot (deg) | median rot (deg) | mean trans (%%) | median time (us) | failed |\n");
+  std::printf(
+      "\n### Line Simulation (paper 000 sec. 4.1): f = 600, segments in a 20^3 box, |T| < 10\n\n");
+  std::printf(
+      "| lines | sigma (px) | method | mean rot (deg) | median rot (deg) | mean trans (%%) | "
+      "median time (us) | failed |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
   for (const auto& [n, sigma] : std::vector<std::pair<int, double>>{
            {6, 0.5}, {6, 1.5}, {6, 3.0}, {6, 5.0}, {4, 1.5}, {5, 1.5}, {8, 1.5}, {11, 1.5}}) {
@@ -221,17 +224,20 @@ int main(int argc, char** argv) {
       std::function<bool(const synthetic::LineProblem&, Pose&)> solve;
     };
     const std::vector<LineEntry> entries = {
-        {"nll", [](const synthetic::LineProblem& p, Pose& out) {
+        {"nll",
+         [](const synthetic::LineProblem& p, Pose& out) {
            const auto r = solve_lines(Method::nll, p.object, p.image_normalized);
            out = r.best.cam_from_object;
            return r.best.ok();
          }},
-        {"nll+oi", [](const synthetic::LineProblem& p, Pose& out) {
+        {"nll+oi",
+         [](const synthetic::LineProblem& p, Pose& out) {
            const auto r = solve_lines(Method::nll_oi, p.object, p.image_normalized);
            out = r.best.cam_from_object;
            return r.best.ok();
          }},
-        {"npl (endpoints)", [](const synthetic::LineProblem& p, Pose& out) {
+        {"npl (endpoints)",
+         [](const synthetic::LineProblem& p, Pose& out) {
            std::vector<Vec3> pts;
            std::vector<Vec2> img;
            for (size_t i = 0; i < p.object.size(); ++i) {
@@ -273,7 +279,8 @@ int main(int argc, char** argv) {
         }
         rot.push_back(rotation_error_rad(p.cam_from_object.rotation, pose.rotation) * 180 /
                       std::numbers::pi);
-        trans.push_back(relative_translation_error(p.cam_from_object.translation, pose.translation));
+        trans.push_back(
+            relative_translation_error(p.cam_from_object.translation, pose.translation));
       }
       std::printf("| %d | %.1f | %s | %.4f | %.4f | %.3f | %.2f | %d |\n", n, sigma, e.name,
                   mean(rot), median(rot), 100 * mean(trans), median(time_us), failed);

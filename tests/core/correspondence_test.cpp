@@ -27,8 +27,9 @@ Trial make_trial(synthetic::Rng& rng, int n, int extra, int k) {
   t.cam_from_object = p.cam_from_object;
   std::vector<Vec2> image;
   for (const Vec3& x : p.object) {
-    const Vec2 px = p.camera.project(p.cam_from_object * x) +
-                    Vec2(synthetic::clipped_gaussian(rng, 1.0), synthetic::clipped_gaussian(rng, 1.0));
+    const Vec2 px =
+        p.camera.project(p.cam_from_object * x) +
+        Vec2(synthetic::clipped_gaussian(rng, 1.0), synthetic::clipped_gaussian(rng, 1.0));
     image.push_back(p.camera.normalized_from_pixel(px));
   }
   std::uniform_real_distribution<double> u(-0.25, 0.25);

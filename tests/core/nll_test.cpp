@@ -22,8 +22,8 @@ TEST(Nll, RecoversTheExactPoseFromNoiseFreeLines) {
       const auto problem = synthetic::line_simulation(rng, n, 0.0);
       const PoseResult result = nll(problem.object, problem.image_normalized);
       ASSERT_EQ(result.status, Status::ok) << "n = " << n << ": " << result.message;
-      EXPECT_TRUE(PoseNear(problem.cam_from_object, result.cam_from_object, kNllExactRad,
-                           kNllExactRad))
+      EXPECT_TRUE(
+          PoseNear(problem.cam_from_object, result.cam_from_object, kNllExactRad, kNllExactRad))
           << "n = " << n;
       EXPECT_LT(result.residual_rms, 1e-9);
     }
@@ -48,8 +48,8 @@ Errors line_errors(int n, double sigma, int trials, unsigned seed) {
       ++e.failed;
       continue;
     }
-    a.push_back(rotation_error_rad(problem.cam_from_object.rotation,
-                                   linear.best.cam_from_object.rotation));
+    a.push_back(
+        rotation_error_rad(problem.cam_from_object.rotation, linear.best.cam_from_object.rotation));
     b.push_back(rotation_error_rad(problem.cam_from_object.rotation,
                                    refined.best.cam_from_object.rotation));
   }
@@ -88,9 +88,9 @@ TEST(Nll, ImprovesWithMoreLinesLineSimulation2) {
 TEST(Nll, RejectsDegenerateInput) {
   synthetic::Rng rng(93);
   auto problem = synthetic::line_simulation(rng, 6, 0.0);
-  EXPECT_EQ(nll(std::span(problem.object).first(3), std::span(problem.image_normalized).first(3))
-                .status,
-            Status::too_few);
+  EXPECT_EQ(
+      nll(std::span(problem.object).first(3), std::span(problem.image_normalized).first(3)).status,
+      Status::too_few);
   EXPECT_EQ(nll(problem.object, std::span(problem.image_normalized).first(5)).status,
             Status::invalid_input);
   auto parallel = problem.object;

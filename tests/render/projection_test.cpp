@@ -25,9 +25,9 @@ Camera off_centre_camera() {
 struct Gl {
   std::unique_ptr<OffscreenContext> context;
   std::unique_ptr<Renderer> renderer;
-  explicit Gl(const Camera& camera) {
+  explicit Gl(const Camera& camera, GlBackend backend = GlBackend::osmesa) {
     std::string error;
-    context = create_osmesa_context(kW, kH, &error);
+    context = create_context(backend, kW, kH, &error);
     EXPECT_TRUE(context) << error;
     if (context) renderer = std::make_unique<Renderer>(*context, camera);
   }
@@ -47,35 +47,67 @@ Vec3 back_project(const Camera& c, double u, double v, double depth) {
 // flip both).
 TEST(Projection, PolygonEdgesLandOnPinholePixelsToAFiftiethOfAPixel) {
   const Camera camera = off_centre_camera();
-  Gl gl(camera);
-  ASSERT_TRUE(gl.renderer);
-  constexpr double kDelta = 0.02;
-  for (int column : {5, 100, 300, 301, 500, 630})
-    for (double sign : {+1.0, -1.0}) {
-      gl.renderer->begin_frame();
-      const double edge = column + sign * kDelta, depth = 2.0;
-      gl.renderer->draw_polygon(
-          Pose(),
-          {back_project(camera, -50, -50, depth), back_project(camera, edge, -50, depth),
-           back_project(camera, edge, kH + 50, depth), back_project(camera, -50, kH + 50, depth)},
-          {1, 0, 0, 1});
-      gl.renderer->finish();
-      EXPECT_EQ(gl.alpha(column, 240) > 0, sign > 0) << "column " << column << " sign " << sign;
-      EXPECT_EQ(gl.alpha(column - 1, 240), 255u);
-      EXPECT_EQ(gl.alpha(column + 1, 240), 0u);
-    }
-  for (int row : {3, 120, 251, 252, 400, 476})
-    for (double sign : {+1.0, -1.0}) {
-      gl.renderer->begin_frame();
-      const double edge = row + sign * kDelta, depth = 3.0;
-      gl.renderer->draw_polygon(
-          Pose(),
-          {back_project(camera, -50, -50, depth), back_project(camera, kW + 50, -50, depth),
-           back_project(camera, kW + 50, edge, depth), back_project(camera, -50, edge, depth)},
-          {0, 1, 0, 1});
-      gl.renderer->finish();
-      EXPECT_EQ(gl.alpha(320, row) > 0, sign > 0) << "row " << row << " sign " << sign;
-    }
+  for (GlBackend backend : {GlBackend::osmesa, GlBackend::egl}) {
+    SCOPED_TRACE(backend == GlBackend::egl ? "egl" : "osmesa");
+    Gl gl(camera, backend);
+    ASSERT_TRUE(gl.renderer);
+    constexpr double kDelta = 0.02;
+    for (int column : {5, 100, 300, 301, 500, 630})
+      for (double sign : {+1.0, -1.0}) {
+        gl.renderer->begin_frame();
+        const double edge = column + sign * kDelta, depth = 2.0;
+        gl.renderer->draw_polygon(
+            Pose(),
+            {back_project(camera, -50, -50, depth), back_project(camera, edge, -50, depth),
+             back_project(camera, edge, kH + 50, depth), back_project(camera, -50, kH + 50, depth)},
+            {1, 0, 0, 1});
+        gl.renderer->finish();
+        EXPECT_EQ(gl.alpha(column, 240) > 0, sign > 0) << "column " << column << " sign " << sign;
+        EXPECT_EQ(gl.alpha(column - 1, 240), 255u);
+        EXPECT_EQ(gl.alpha(column + 1, 240), 0u);
+      }
+    for (int row : {3, 120, 251, 252, 400, 476})
+      for (double sign : {+1.0, -1.0}) {
+        gl.renderer->begin_frame();
+        const double edge = row + sign * kDelta, depth = 3.0;
+        gl.renderer->draw_polygon(
+            Pose(),
+            {back_project(camera, -50, -50, depth), back_project(camera, kW + 50, -50, depth),
+             back_project(camera, kW + 50, edge, depth), back_project(camera, -50, edge, depth)},
+            {0, 1, 0, 1});
+        gl.renderer->finish();
+        EXPECT_EQ(gl.alpha(320, row) > 0, sign > 0) << "row " << row << " sign " << sign;
+      }
+  }
+}
+
+// The EGL surfaceless backend (OSMesa's replacement in newer Mesa) renders what OSMesa renders.
+// One backend at a time: both frontends drive Mesa's one dispatch per thread.
+TEST(GlContext, EglAndOsmesaRenderTheSameBox) {
+  const Camera camera = off_centre_camera();
+  const Pose cam_from_box(rotation_from_rodrigues(Vec3(2.4, 0.3, -0.2)), Vec3(0.02, -0.01, 0.5));
+  BoxStyle style;
+  style.size = Vec3(0.1, 0.08, 0.06);
+  std::vector<std::uint8_t> images[2];
+  std::string renderer_names[2];
+  int k = 0;
+  for (GlBackend backend : {GlBackend::osmesa, GlBackend::egl}) {
+    Gl gl(camera, backend);
+    ASSERT_TRUE(gl.renderer);
+    gl.renderer->begin_frame();
+    gl.renderer->draw_box(cam_from_box, style);
+    const std::uint8_t* p = gl.renderer->finish();
+    images[k].assign(p, p + static_cast<size_t>(kW) * kH * 4);
+    renderer_names[k++] = gl.context->renderer();
+  }
+  int differing = 0, worst = 0;
+  for (size_t i = 0; i < images[0].size(); ++i) {
+    const int d = std::abs(images[0][i] - images[1][i]);
+    worst = std::max(worst, d);
+    differing += d > 2;
+  }
+  EXPECT_EQ(differing, 0) << "worst channel difference " << worst;
+  EXPECT_NE(renderer_names[1].find("llvmpipe"), std::string::npos);
 }
 
 TEST(Projection, PointsLightThePixelTheirProjectionRoundsTo) {
@@ -191,12 +223,14 @@ TEST(DistortionWarp, OverlayCornersLandOnDistortedProjections) {
     std::vector<Vec2> corners;
     Vec2 centre = Vec2::Zero();
     for (int k = 0; k < 8; ++k) {
-      const Vec3 p((k & 1 ? 0.5 : -0.5) * 0.12, (k & 2 ? 0.5 : -0.5) * 0.1, (k & 4 ? 1.0 : 0.0) * 0.08);
+      const Vec3 p((k & 1 ? 0.5 : -0.5) * 0.12, (k & 2 ? 0.5 : -0.5) * 0.1,
+                   (k & 4 ? 1.0 : 0.0) * 0.08);
       corners.push_back(camera.project(cam_from_box * p));  // distorted projection
       centre += corners.back() / 8;
     }
     auto alpha = [&](const Vec2& p) {
-      return warped.at<cv::Vec4b>(static_cast<int>(std::lround(p.y())), static_cast<int>(std::lround(p.x())))[3];
+      return warped.at<cv::Vec4b>(static_cast<int>(std::lround(p.y())),
+                                  static_cast<int>(std::lround(p.x())))[3];
     };
     for (const Vec2& c : corners) {
       bool extreme = true;

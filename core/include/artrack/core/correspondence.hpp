@@ -36,11 +36,11 @@ struct MatchOptions {
 };
 
 struct MatchResult {
-  PoseResult pose;               // status, pose, residual of the chosen assignment
-  std::vector<int> assignment;   // image index for each model point
-  double deformation = kNaN;     // POS deformation G of the chosen assignment (all n points)
-  long bases_tried = 0;          // four-point bases examined
-  long assignments_scored = 0;   // full assignments ranked by G
+  PoseResult pose;              // status, pose, residual of the chosen assignment
+  std::vector<int> assignment;  // image index for each model point
+  double deformation = kNaN;    // POS deformation G of the chosen assignment (all n points)
+  long bases_tried = 0;         // four-point bases examined
+  long assignments_scored = 0;  // full assignments ranked by G
 };
 
 MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image_normalized,

@@ -44,7 +44,7 @@ Problem planar_scene(Rng& rng, const std::vector<Vec3>& plane_points, double dis
 struct LineProblem {
   Camera camera;
   Pose cam_from_object;
-  std::vector<ObjectLine> object;      // segment endpoints in the object frame
+  std::vector<ObjectLine> object;           // segment endpoints in the object frame
   std::vector<ImageLine> image_normalized;  // observed endpoints (with noise), normalized
 };
 

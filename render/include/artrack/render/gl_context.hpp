@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace artrack::render {
@@ -25,5 +26,17 @@ class OffscreenContext {
 // An OSMesa context rendering into its own RGBA buffer, compatibility profile. Null (and a
 // reason) if OSMesa cannot create one.
 std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height, std::string* error);
+
+// An EGL context on Mesa's surfaceless platform (EGL_MESA_platform_surfaceless), desktop GL
+// compatibility profile, rendering into a framebuffer object read back with glReadPixels.
+// OSMesa is gone from newer Mesa (25.x); this is its replacement. Null and a reason if EGL or
+// the surfaceless platform is missing.
+std::unique_ptr<OffscreenContext> create_egl_context(int width, int height, std::string* error);
+
+enum class GlBackend { osmesa, egl };
+// "osmesa" or "egl"; nullopt otherwise.
+std::optional<GlBackend> gl_backend_from_string(const std::string& name);
+std::unique_ptr<OffscreenContext> create_context(GlBackend backend, int width, int height,
+                                                 std::string* error);
 
 }  // namespace artrack::render
