@@ -91,6 +91,45 @@ std::string fmt(double v, const char* f = "%.9g") {
 
 }  // namespace
 
+// Jitter: the RMS of the second difference of the pose over consecutive frames (a smooth camera
+// path has almost none; detector noise shows up in full). Flips: frames whose rotation jumps
+// by more than kFlipDeg from the previous frame and back within one frame, the mark of the
+// planar ambiguity resolved the wrong way.
+constexpr double kFlipDeg = 10.0;
+
+template <typename Tracks>
+json target_report(const Tracks& tracks) {
+  json out = json::object();
+  for (const auto& [name, track] : tracks) {
+    double rot_sq = 0, trans_sq = 0;
+    int count = 0, flips = 0;
+    const auto& p = track.poses;
+    for (size_t i = 2; i < p.size(); ++i) {
+      if (p[i].first != p[i - 1].first + 1 || p[i - 1].first != p[i - 2].first + 1) continue;
+      const Pose& a = p[i - 2].second;
+      const Pose& b = p[i - 1].second;
+      const Pose& c = p[i].second;
+      // Second differences: (c - b) - (b - a), in translation and in rotation angle.
+      const Vec3 dt = (c.translation - b.translation) - (b.translation - a.translation);
+      const Mat3 rb = b.rotation * a.rotation.transpose(), rc = c.rotation * b.rotation.transpose();
+      const double dr = rotation_error_rad(rb, rc) * 180 / M_PI;
+      rot_sq += dr * dr;
+      trans_sq += dt.squaredNorm();
+      ++count;
+      const double jump_in = rotation_error_rad(a.rotation, b.rotation) * 180 / M_PI;
+      const double back = rotation_error_rad(a.rotation, c.rotation) * 180 / M_PI;
+      if (jump_in > kFlipDeg && back < kFlipDeg / 2) ++flips;
+    }
+    out[name] = {{"frames_with_pose", p.size()},
+                 {"acquisitions", track.acquisitions},
+                 {"losses", track.losses},
+                 {"jitter_rotation_deg", count ? std::sqrt(rot_sq / count) : 0.0},
+                 {"jitter_translation", count ? std::sqrt(trans_sq / count) : 0.0},
+                 {"flips", flips}};
+  }
+  return out;
+}
+
 int run_overlay(const OverlayOptions& options_in) {
   OverlayOptions o = options_in;
   const std::string data = ARTRACK_DATA_DIR;
@@ -180,7 +219,8 @@ int run_overlay(const OverlayOptions& options_in) {
     discard();
     return kExitBadInput;
   }
-  poses << "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points\n";
+  poses << "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
+           "track\n";
 
   // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
@@ -198,6 +238,13 @@ int run_overlay(const OverlayOptions& options_in) {
   std::vector<StageTimes> times, cpu_times;
   std::vector<double> latency;
   std::vector<long> corrupt_frames;
+  // Per-target tracking record, for the lost/re-acquired marks and the jitter and flip figures.
+  struct TrackState {
+    bool had_pose = false, ever = false;
+    int acquisitions = 0, losses = 0;
+    std::vector<std::pair<long, Pose>> poses;
+  };
+  std::map<std::string, TrackState> tracks;
   long written = 0, seen_frames = 0;
   const long hint = source->frame_count_hint();
   const bool tty = isatty(2);
@@ -221,16 +268,29 @@ int run_overlay(const OverlayOptions& options_in) {
     for (const TargetResult& t : w.targets) {
       poses << w.index << "," << fmt(w.time_s, "%.6f") << "," << t.target << "," << t.status << ","
             << t.method;
+      // Tracking state: acquired (first pose after none), tracked, lost (first frame without).
+      TrackState& track = tracks[t.target];
+      std::string state;
       if (t.ok()) {
         any = true;
         const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
         const Vec3& tr = t.cam_from_target.translation;
         poses << "," << fmt(r.x()) << "," << fmt(r.y()) << "," << fmt(r.z()) << "," << fmt(tr.x())
               << "," << fmt(tr.y()) << "," << fmt(tr.z()) << "," << fmt(t.rms_px, "%.4f") << ","
-              << t.points << "\n";
+              << t.points;
+        state = track.had_pose ? "tracked" : (track.ever ? "reacquired" : "acquired");
+        if (!track.had_pose) ++track.acquisitions;
+        track.had_pose = track.ever = true;
+        track.poses.push_back({w.index, t.cam_from_target});
       } else {
-        poses << ",,,,,,,," << t.points << "\n";
+        poses << ",,,,,,,," << t.points;
+        if (track.had_pose) {
+          state = "lost";
+          ++track.losses;
+        }
+        track.had_pose = false;
       }
+      poses << "," << state << "\n";
     }
     seen_frames += any;
     times.push_back(w.times);
@@ -446,6 +506,7 @@ int run_overlay(const OverlayOptions& options_in) {
         {"max_hamming", o.detector.max_hamming},
         {"refine_corners", o.detector.refine_corners}}},
       {"summary", summary},
+      {"targets", target_report(tracks)},
       {"corrupt_frames", corrupt_frames},
       {"frames", frames_json}};
   {

@@ -323,3 +323,38 @@ TEST(OverlayCli, EveryTagOfAFamilyIsItsOwnTarget) {
 }
 
 }  // namespace
+
+namespace {
+
+// Tracking marks: a target that leaves the view is "lost" on the first frame without it and
+// "reacquired" when it comes back; the timing report counts both and gives jitter and flips.
+TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
+  const fs::path dir = fresh_dir("tracking");
+  fs::create_directories(dir / "frames");
+  cv::VideoCapture capture(kData + "/sample/sample.mp4", cv::CAP_FFMPEG);
+  cv::Mat frame;
+  for (int i = 0; i < 10 && capture.read(frame); ++i) {
+    if (i == 5 || i == 6) frame.setTo(cv::Scalar(128, 128, 128));  // the board leaves the view
+    char name[32];
+    std::snprintf(name, sizeof name, "frames/%04d.png", i);
+    cv::imwrite((dir / name).string(), frame);
+  }
+  const CliRun r = run_in(dir, "overlay --no-progress --video frames --calib " + kData +
+                                   "/sample/calib.yml --scene " + kData + "/sample/scene.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = read_csv(dir / "out/poses.csv");
+  ASSERT_EQ(rows.size(), 11u);
+  EXPECT_EQ(rows[0].back(), "track");
+  const std::vector<std::string> expected = {"acquired", "tracked", "tracked", "tracked",
+                                             "tracked",  "lost",    "",        "reacquired",
+                                             "tracked",  "tracked"};
+  for (size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(rows[i + 1][13], expected[i]) << "frame " << i;
+  std::ifstream timing(dir / "out/timing.json");
+  const auto board = nlohmann::json::parse(timing).at("targets").at("board");
+  EXPECT_EQ(board.at("acquisitions"), 2);
+  EXPECT_EQ(board.at("losses"), 1);
+  EXPECT_EQ(board.at("flips"), 0);
+  EXPECT_GE(board.at("jitter_rotation_deg").get<double>(), 0.0);
+}
+
+}  // namespace
