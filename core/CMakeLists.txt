@@ -9,6 +9,7 @@ add_library(artrack_core
   src/posit.cpp
   src/planar.cpp
   src/npl.cpp
+  src/npl_sensitivity.cpp
   src/nll.cpp
   src/correspondence.cpp
   src/oi.cpp

@@ -9,6 +9,7 @@ add_executable(core_tests
   core/npl_test.cpp
   core/oi_test.cpp
   core/nll_test.cpp
+  core/npl_sensitivity_test.cpp
   core/correspondence_test.cpp
   core/solve_test.cpp)
 target_link_libraries(core_tests PRIVATE artrack::core GTest::gtest_main artrack_warnings)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "artrack/core/absolute_orientation.hpp"
+#include "artrack/core/npl_sensitivity.hpp"
 
 namespace artrack {
 
@@ -249,6 +250,7 @@ PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all
   // Depths: t_ii = lambda_i / p_ii with lambda_i = lambda_0i (z index = column - 1). Noise can
   // make a t_ii non-positive; lambda_ii = lambda_i^2 gives a second estimate, and a point with
   // neither is left out of the absolute orientation.
+  if (options.depths) options.depths->assign(n, 0.0);
   std::vector<Vec3> cam, used_object;
   cam.reserve(n);
   used_object.reserve(n);
@@ -261,6 +263,7 @@ PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all
     }
     if (!(tii > 0)) continue;
     cam.push_back(p[a - 1] * (std::sqrt(tii) / scale));  // back to object units
+    if (options.depths) (*options.depths)[a - 1] = std::sqrt(tii) / scale;
     used_object.push_back(object[a - 1]);
   }
   if (cam.size() < 3) {
@@ -285,6 +288,12 @@ PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all
   result.cam_from_object = Pose(rotation, translation_from_projections(rotation, object, image));
   result.status = Status::ok;
   result.points_used = used;
+  if (options.assumed_noise > 0 && options.depths == nullptr) {
+    std::vector<double> depths(n);
+    for (int i = 0; i < n; ++i) depths[i] = (result.cam_from_object * object[i]).z();
+    const NplErrorBound bound = npl_error_bound(object, image, depths, options.assumed_noise, 2.0);
+    result.predicted_error = bound.total / bound.solution_norm;
+  }
   finish_result(result, object_all, image_all);
   return result;
 }

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <span>
+#include <vector>
 
 #include "artrack/core/pose_result.hpp"
 
@@ -24,6 +25,13 @@ namespace artrack {
 
 struct NplOptions {
   int max_linear_points = 8;
+  // If set, receives the recovered depth scalings t_i (camera point = t_i (x_i, y_i, 1)) of the
+  // points of the linear step, in object units; 0 for a point left out. For the sensitivity
+  // analysis (npl_sensitivity.hpp).
+  std::vector<double>* depths = nullptr;
+  // Assumed image noise (standard deviation, normalized units): if > 0, the result's
+  // predicted_error holds the bound of sec. 3.2 on |x_e| / |x| (lambda = 2).
+  double assumed_noise = 0;
   bool is_valid() const;
 };
 

@@ -17,6 +17,7 @@ struct PoseResult {
   double residual_rms = kNaN;  // image-space RMS, normalized units (multiply by f for pixels)
   double deformation = kNaN;   // POS deformation G / s^2 (paper 002 sec. 12), dimensionless
   int points_used = 0;         // points the linear step used (NPL subsets for large n)
+  double predicted_error = kNaN;  // NPL: sensitivity bound on |x_e| / |x| (paper 000 sec. 3)
   const char* message = "";    // why a status is not ok, or a note on an ok result
 
   bool ok() const { return status == Status::ok; }
