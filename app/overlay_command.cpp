@@ -178,7 +178,9 @@ int run_overlay(const OverlayOptions& options_in) {
     return kExitBadInput;
   }
   for (const auto& t : scene->targets)
-    if (t.kind != detect::TargetModel::Kind::chessboard && t.family != o.detector.family) {
+    if ((t.kind == detect::TargetModel::Kind::tags ||
+         t.kind == detect::TargetModel::Kind::tag_family) &&
+        t.family != o.detector.family) {
       std::cerr << o.scene << ": target " << t.name << " uses tag family " << t.family
                 << " but the detector looks for " << o.detector.family << " (--family)\n";
       return kExitBadInput;

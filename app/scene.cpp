@@ -144,9 +144,37 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     if (t.cols < 2 || t.rows < 2)
       throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
     t.square = positive(required(node, "square", prefix), prefix + ".square");
+  } else if (type == "corner_object") {
+    check_keys(node, {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px"},
+               prefix);
+    t.kind = detect::TargetModel::Kind::corner_object;
+    const json& points = required(node, "points", prefix);
+    if (!points.is_array() || points.size() < 4)
+      throw FieldError{prefix + ".points", "must hold at least 4 points"};
+    for (size_t i = 0; i < points.size(); ++i)
+      t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
+    const json& faces = required(node, "faces", prefix);
+    if (!faces.is_array()) throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
+    for (size_t i = 0; i < faces.size(); ++i) {
+      const std::string f = prefix + ".faces[" + std::to_string(i) + "]";
+      if (!faces[i].is_array() || faces[i].size() < 3) throw FieldError{f, "needs at least 3 indices"};
+      std::vector<int> face;
+      for (const json& k : faces[i]) {
+        const int index = integer(k, f);
+        if (index < 0 || index >= static_cast<int>(t.points.size()))
+          throw FieldError{f, "index out of range"};
+        face.push_back(index);
+      }
+      t.faces.push_back(face);
+    }
+    t.initial_cam_from_target =
+        placement(required(node, "initial_pose", prefix), prefix + ".initial_pose");
+    if (node.contains("gate_px")) t.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
+    if (node.contains("max_rms_px"))
+      t.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
   } else {
     throw FieldError{prefix + ".type",
-                     "must be tag, tag_board, tag_object, tag_family or chessboard"};
+                     "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object"};
   }
   return t;
 }

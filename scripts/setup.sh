@@ -13,6 +13,7 @@ packages=(
   libapriltag-dev          # detect/: AprilTag 3
   libosmesa6-dev libgl-dev # render/: offscreen OpenGL (llvmpipe)
   python3-matplotlib python3-numpy  # scripts/report.py (run with /usr/bin/python3)
+  visp-images-data         # ViSP's mbt/cube recording (GPL-2, read in place, not copied)
 )
 missing=()
 for p in "${packages[@]}"; do

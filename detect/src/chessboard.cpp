@@ -18,4 +18,13 @@ std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, i
   return out;
 }
 
+std::vector<cv::Point2d> detect_corners(const cv::Mat& gray, int max_corners) {
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(gray, corners, max_corners, 0.005, 4);
+  if (!corners.empty())
+    cv::cornerSubPix(gray, corners, cv::Size(4, 4), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 20, 0.01));
+  return {corners.begin(), corners.end()};
+}
+
 }  // namespace artrack::detect

@@ -358,3 +358,40 @@ TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
 }
 
 }  // namespace
+
+namespace {
+
+// ViSP's mbt/cube recording (Debian visp-images-data, GPL-2, read in place): the cube tracked
+// from its unlabeled corners with the POS-deformation correspondence and OI, a virtual box on
+// it and one stacked on top (paper 000 Point Experiments 1 and 2). Measured: the first 70
+// frames are right (checked by eye, and here: within reach of the first pose and at low
+// residual); later, when the camera speeds up, the track drifts onto the cube's printed texture
+// (issue 4 left open).
+TEST(OverlayCli, TracksTheVispCubeFromItsCornersOverTheFirstFrames) {
+  const std::string frames = "/usr/share/visp-images-data/ViSP-images/mbt/cube/image%04d.pgm";
+  if (!fs::exists("/usr/share/visp-images-data/ViSP-images/mbt/cube/image0000.pgm"))
+    GTEST_SKIP() << "Debian visp-images-data is not installed";
+  const fs::path dir = fresh_dir("visp_cube");
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:60 --video '" + frames +
+                                   "' --calib " + kData + "/visp_cube/calib.yml --scene " + kData +
+                                   "/visp_cube/scene.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = read_csv(dir / "out/poses.csv");
+  ASSERT_EQ(rows.size(), 61u);
+  int ok = 0;
+  double rms = 0;
+  for (size_t i = 1; i < rows.size(); ++i)
+    if (rows[i][3] == "ok") {
+      ++ok;
+      rms += std::stod(rows[i][11]);
+      EXPECT_EQ(rows[i][4], "match+oi");
+    }
+  EXPECT_GE(ok, 45);           // measured 50 of 60 (the others fail the fit or motion gate)
+  EXPECT_LT(rms / ok, 2.5);    // px, over the cube's visible outline corners
+  // Frame 0 agrees with ViSP's own first pose (mbt/cube.0.pos).
+  ASSERT_EQ(rows[1][3], "ok");
+  const artrack::Vec3 t(std::stod(rows[1][8]), std::stod(rows[1][9]), std::stod(rows[1][10]));
+  EXPECT_LT((t - artrack::Vec3(0.02231950571, 0.1071368004, 0.5071128378)).norm(), 0.01);
+}
+
+}  // namespace

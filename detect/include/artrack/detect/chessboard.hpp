@@ -11,4 +11,7 @@ namespace artrack::detect {
 // `cols` x `rows` inner corners. Empty if the board is not found whole.
 std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, int cols, int rows);
 
+// Unlabeled corner points (Shi-Tomasi, refined to sub-pixel), for corner_object targets.
+std::vector<cv::Point2d> detect_corners(const cv::Mat& gray, int max_corners = 400);
+
 }  // namespace artrack::detect

@@ -23,7 +23,7 @@ struct TagPlacement {
 };
 
 struct TargetModel {
-  enum class Kind { tags, tag_family, chessboard };
+  enum class Kind { tags, tag_family, chessboard, corner_object };
   std::string name;
   Kind kind = Kind::tags;
   // tags / tag_family
@@ -34,6 +34,15 @@ struct TargetModel {
   // chessboard: inner corners and square edge
   int cols = 0, rows = 0;
   double square = 0;
+  // corner_object: an object tracked from its unlabeled corners (DeMenthon's light sources, a
+  // cube's vertices): model points, faces (point indices, for visibility), the pose of the
+  // first frame, the gate around each predicted corner, and the largest reprojection RMS
+  // accepted before the frame counts as lost.
+  std::vector<Vec3> points;
+  std::vector<std::vector<int>> faces;
+  Pose initial_cam_from_target;
+  double gate_px = 14;
+  double max_rms_px = 3;
 };
 
 // The object points and pixels of one target in one frame.
