@@ -140,6 +140,21 @@ std::map<std::string, double> table(
   return median_time;
 }
 
+// A line problem's segment endpoints as a point problem (NPL on the same scenes as NLL).
+bool endpoints_as_points(Method method, const synthetic::LineProblem& p, Pose& out) {
+  std::vector<Vec3> points;
+  std::vector<Vec2> image;
+  for (size_t i = 0; i < p.object.size(); ++i) {
+    points.push_back(p.object[i].a);
+    points.push_back(p.object[i].b);
+    image.push_back(p.image_normalized[i].a);
+    image.push_back(p.image_normalized[i].b);
+  }
+  const auto r = solve(method, points, image);
+  out = r.best.cam_from_object;
+  return r.best.ok();
+}
+
 void ratio(const char* what, double ours_us, double peer_us, double goal) {
   const double r = peer_us / ours_us;
   std::printf("| %s | %.2f | %.2f | %.1fx | %.0fx | %s |\n", what, ours_us, peer_us, r, goal,
@@ -238,30 +253,10 @@ int main(int argc, char** argv) {
          }},
         {"npl (endpoints)",
          [](const synthetic::LineProblem& p, Pose& out) {
-           std::vector<Vec3> pts;
-           std::vector<Vec2> img;
-           for (size_t i = 0; i < p.object.size(); ++i) {
-             pts.push_back(p.object[i].a);
-             pts.push_back(p.object[i].b);
-             img.push_back(p.image_normalized[i].a);
-             img.push_back(p.image_normalized[i].b);
-           }
-           const auto r = solve(Method::npl, pts, img);
-           out = r.best.cam_from_object;
-           return r.best.ok();
+           return endpoints_as_points(Method::npl, p, out);
          }},
         {"npl+oi (endpoints)", [](const synthetic::LineProblem& p, Pose& out) {
-           std::vector<Vec3> pts;
-           std::vector<Vec2> img;
-           for (size_t i = 0; i < p.object.size(); ++i) {
-             pts.push_back(p.object[i].a);
-             pts.push_back(p.object[i].b);
-             img.push_back(p.image_normalized[i].a);
-             img.push_back(p.image_normalized[i].b);
-           }
-           const auto r = solve(Method::npl_oi, pts, img);
-           out = r.best.cam_from_object;
-           return r.best.ok();
+           return endpoints_as_points(Method::npl_oi, p, out);
          }}};
     for (const LineEntry& e : entries) {
       std::vector<double> rot, trans, time_us;
