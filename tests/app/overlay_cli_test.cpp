@@ -13,6 +13,8 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
+#include "run_shell.hpp"
+
 #include "artrack/core/camera.hpp"
 #include "artrack/core/metrics.hpp"
 
@@ -21,23 +23,11 @@ namespace {
 namespace fs = std::filesystem;
 const std::string kData = ARTRACK_DATA_DIR;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
+using CliRun = artrack::testing::ShellResult;
 
 CliRun run_in(const fs::path& cwd, const std::string& args) {
-  const std::string cmd =
-      "cd '" + cwd.string() + "' && " + ARTRACK_EXECUTABLE + " " + args + " 2>&1";
-  CliRun r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  size_t n = 0;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return artrack::testing::run_shell("cd '" + cwd.string() + "' && " + ARTRACK_EXECUTABLE + " " +
+                                     args + " 2>&1");
 }
 
 fs::path fresh_dir(const std::string& name) {

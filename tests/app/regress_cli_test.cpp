@@ -10,26 +10,17 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "run_shell.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 const std::string kData = ARTRACK_DATA_DIR;
 
-struct Result {
-  int exit_code = -1;
-  std::string output;
-};
+using Result = artrack::testing::ShellResult;
 
 Result artrack(const std::string& args) {
-  const std::string cmd = std::string(ARTRACK_EXECUTABLE) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  size_t n = 0;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return artrack::testing::run_shell(std::string(ARTRACK_EXECUTABLE) + " " + args + " 2>&1");
 }
 
 fs::path fresh(const std::string& name) {
