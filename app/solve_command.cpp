@@ -58,8 +58,9 @@ Camera parse_camera(const json& root) {
   return camera;
 }
 
-SolveOptions parse_options(const json& root) {
+SolveOptions parse_options(const json& root, const Camera& camera) {
   SolveOptions options;
+  double noise_px = 0;
   if (!root.contains("options")) return options;
   const json& node = root.at("options");
   if (!node.is_object()) throw FieldError{"options", "must be an object"};
@@ -90,6 +91,10 @@ SolveOptions parse_options(const json& root) {
     } else if (key == "oi_tolerance") {
       options.oi.relative_tolerance = number_at(value, field);
       if (options.oi.relative_tolerance < 0) throw FieldError{field, "must be >= 0"};
+    } else if (key == "assumed_noise_px") {
+      const double v = number_at(value, field);
+      if (v < 0) throw FieldError{field, "must be >= 0"};
+      noise_px = v;
     } else if (key == "npl_max_linear_points") {
       const double v = number_at(value, field);
       if (v < 4 || v > 64 || v != std::floor(v)) throw FieldError{field, "must be in 4..64"};
@@ -98,6 +103,8 @@ SolveOptions parse_options(const json& root) {
       throw FieldError{field, "is not a known option"};
     }
   }
+  // NPL's error prediction (paper 000 sec. 3) works in normalized units.
+  options.npl.assumed_noise = noise_px / std::sqrt(camera.fx * camera.fy);
   return options;
 }
 
@@ -251,6 +258,7 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
     out["iterations"] = best.iterations;
     out["solve_us"] = std::chrono::duration<double, std::micro>(stop - start).count();
     if (std::isfinite(best.deformation)) out["deformation"] = best.deformation;
+    if (std::isfinite(best.predicted_error)) out["predicted_error"] = best.predicted_error;
     if (best.points_used > 0) out["points_used"] = best.points_used;
     if (best.ok() && best.message[0] != '\0') out["note"] = best.message;
     if (solved.alternative) {
@@ -290,7 +298,7 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
                          "nll, nll+oi, auto"};
       method = *parsed;
     }
-    const SolveOptions options = parse_options(root);
+    const SolveOptions options = parse_options(root, camera);
     if (!root.contains("problems")) throw FieldError{"problems", "is missing"};
     const json& problems = root.at("problems");
     if (!problems.is_array()) throw FieldError{"problems", "must be an array"};

@@ -58,6 +58,7 @@ PoseResult refine(const PoseResult& start, std::span<const Vec3> object,
   PoseResult refined = oi_refine(object, image, start.cam_from_object, options);
   refined.iterations += start.iterations;
   refined.deformation = start.deformation;
+  refined.predicted_error = start.predicted_error;
   refined.points_used = std::max(refined.points_used, start.points_used);
   if (refined.ok() && !start.ok()) refined.message = start.message;  // say where it started
   return refined;
