@@ -17,6 +17,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/solve.hpp"
+#include "artrack/detect/blobs.hpp"
 #include "artrack/detect/calibration.hpp"
 #include "artrack/detect/chessboard.hpp"
 #include "artrack/render/composite.hpp"
@@ -87,7 +88,8 @@ struct Work {
   std::string corrupt_name;
   cv::Mat frame;
   std::vector<detect::Correspondences> found;  // detection's output, pose's input
-  std::vector<cv::Point2d> corners;            // unlabeled corners, for corner_object targets
+  // Unlabeled points for corner_object targets, by detector (corners, bright or dark blobs).
+  std::map<detect::TargetModel::PointDetector, std::vector<cv::Point2d>> points;
   std::vector<TargetResult> targets;
   StageTimes times;  // wall clock per stage
   StageTimes cpu;    // thread CPU time per stage
@@ -102,8 +104,6 @@ class DetectStage {
     for (const auto& t : scene.targets) {
       has_tags_ = has_tags_ || t.kind == detect::TargetModel::Kind::tags ||
                   t.kind == detect::TargetModel::Kind::tag_family;
-      has_corner_objects_ =
-          has_corner_objects_ || t.kind == detect::TargetModel::Kind::corner_object;
     }
   }
   void process(Work& w) {
@@ -111,7 +111,18 @@ class DetectStage {
     const double c0 = thread_cpu_ms();
     cv::cvtColor(w.frame, gray_, cv::COLOR_BGR2GRAY);
     if (has_tags_) w.found = detect::match_tags(scene_.targets, detector_->detect(gray_));
-    if (has_corner_objects_) w.corners = detect::detect_corners(gray_);
+    for (const auto& t : scene_.targets) {
+      if (t.kind != detect::TargetModel::Kind::corner_object || w.points.count(t.detector))
+        continue;
+      using D = detect::TargetModel::PointDetector;
+      if (t.detector == D::corners) {
+        w.points[t.detector] = detect::detect_corners(gray_);
+      } else {
+        detect::BlobOptions blobs;
+        blobs.bright = t.detector == D::bright_blobs;
+        w.points[t.detector] = detect::detect_blobs(gray_, blobs);
+      }
+    }
     for (const auto& t : scene_.targets) {
       if (t.kind != detect::TargetModel::Kind::chessboard) continue;
       if (auto corners = detect::detect_chessboard(gray_, t.cols, t.rows)) {
@@ -131,7 +142,7 @@ class DetectStage {
   const Scene& scene_;
   std::unique_ptr<detect::AprilTagDetector> detector_;
   cv::Mat gray_;
-  bool has_tags_ = false, has_corner_objects_ = false;
+  bool has_tags_ = false;
 };
 
 // Pose: sequential, in frame order (it keeps each target's previous pose).
@@ -155,7 +166,7 @@ class Tracker {
     }
     for (const auto& t : scene_.targets)
       if (t.kind == detect::TargetModel::Kind::corner_object) {
-        w.targets.push_back(track_corners(t, w.corners));
+        w.targets.push_back(track_corners(t, w.points[t.detector]));
         seen[t.name] = true;
       }
     for (const auto& t : scene_.targets)
@@ -174,7 +185,8 @@ class Tracker {
   // visible corner projects; detected corners within the gate are the candidates, and the
   // assignment is found by the minimum POS deformation with that prior (paper 002 sec. 12,
   // 17), then refined by OI. A fit worse than max_rms_px counts as lost; the prior stays.
-  TargetResult track_corners(const detect::TargetModel& t, const std::vector<cv::Point2d>& corners) {
+  TargetResult track_corners(const detect::TargetModel& t,
+                             const std::vector<cv::Point2d>& corners) {
     TargetResult r;
     r.target = t.name;
     r.method = "match+oi";
@@ -219,7 +231,9 @@ class Tracker {
         projected.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
       }
     std::vector<Vec3> object;
-    if (projected.size() >= 3) {
+    if (t.detector != detect::TargetModel::PointDetector::corners) {
+      for (int i : visible_ids) object.push_back(t.points[i]);  // spots: every one is clean
+    } else if (projected.size() >= 3) {
       std::vector<int> hull;
       cv::convexHull(projected, hull);
       for (int h : hull) object.push_back(t.points[visible_ids[h]]);

@@ -145,8 +145,22 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
       throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
     t.square = positive(required(node, "square", prefix), prefix + ".square");
   } else if (type == "corner_object") {
-    check_keys(node, {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px"},
-               prefix);
+    check_keys(
+        node,
+        {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector"},
+        prefix);
+    if (node.contains("detector")) {
+      const json& d = node.at("detector");
+      const std::string detector = d.is_string() ? d.get<std::string>() : "";
+      if (detector == "corners")
+        t.detector = detect::TargetModel::PointDetector::corners;
+      else if (detector == "bright_blobs")
+        t.detector = detect::TargetModel::PointDetector::bright_blobs;
+      else if (detector == "dark_blobs")
+        t.detector = detect::TargetModel::PointDetector::dark_blobs;
+      else
+        throw FieldError{prefix + ".detector", "must be corners, bright_blobs or dark_blobs"};
+    }
     t.kind = detect::TargetModel::Kind::corner_object;
     const json& points = required(node, "points", prefix);
     if (!points.is_array() || points.size() < 4)
@@ -154,10 +168,12 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     for (size_t i = 0; i < points.size(); ++i)
       t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
     const json& faces = required(node, "faces", prefix);
-    if (!faces.is_array()) throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
+    if (!faces.is_array())
+      throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
     for (size_t i = 0; i < faces.size(); ++i) {
       const std::string f = prefix + ".faces[" + std::to_string(i) + "]";
-      if (!faces[i].is_array() || faces[i].size() < 3) throw FieldError{f, "needs at least 3 indices"};
+      if (!faces[i].is_array() || faces[i].size() < 3)
+        throw FieldError{f, "needs at least 3 indices"};
       std::vector<int> face;
       for (const json& k : faces[i]) {
         const int index = integer(k, f);

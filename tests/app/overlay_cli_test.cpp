@@ -338,7 +338,8 @@ TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
   const std::vector<std::string> expected = {"acquired", "tracked", "tracked", "tracked",
                                              "tracked",  "lost",    "",        "reacquired",
                                              "tracked",  "tracked"};
-  for (size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(rows[i + 1][13], expected[i]) << "frame " << i;
+  for (size_t i = 0; i < expected.size(); ++i)
+    EXPECT_EQ(rows[i + 1][13], expected[i]) << "frame " << i;
   std::ifstream timing(dir / "out/timing.json");
   const auto board = nlohmann::json::parse(timing).at("targets").at("board");
   EXPECT_EQ(board.at("acquisitions"), 2);
@@ -362,9 +363,9 @@ TEST(OverlayCli, TracksTheVispCubeFromItsCornersOverTheFirstFrames) {
   if (!fs::exists("/usr/share/visp-images-data/ViSP-images/mbt/cube/image0000.pgm"))
     GTEST_SKIP() << "Debian visp-images-data is not installed";
   const fs::path dir = fresh_dir("visp_cube");
-  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:60 --video '" + frames +
-                                   "' --calib " + kData + "/visp_cube/calib.yml --scene " + kData +
-                                   "/visp_cube/scene.json");
+  const CliRun r =
+      run_in(dir, "overlay --no-progress --frames 0:60 --video '" + frames + "' --calib " + kData +
+                      "/visp_cube/calib.yml --scene " + kData + "/visp_cube/scene.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
   ASSERT_EQ(rows.size(), 61u);
@@ -376,12 +377,84 @@ TEST(OverlayCli, TracksTheVispCubeFromItsCornersOverTheFirstFrames) {
       rms += std::stod(rows[i][11]);
       EXPECT_EQ(rows[i][4], "match+oi");
     }
-  EXPECT_GE(ok, 45);           // measured 50 of 60 (the others fail the fit or motion gate)
-  EXPECT_LT(rms / ok, 2.5);    // px, over the cube's visible outline corners
+  EXPECT_GE(ok, 45);         // measured 50 of 60 (the others fail the fit or motion gate)
+  EXPECT_LT(rms / ok, 2.5);  // px, over the cube's visible outline corners
   // Frame 0 agrees with ViSP's own first pose (mbt/cube.0.pos).
   ASSERT_EQ(rows[1][3], "ok");
   const artrack::Vec3 t(std::stod(rows[1][8]), std::stod(rows[1][9]), std::stod(rows[1][10]));
   EXPECT_LT((t - artrack::Vec3(0.02231950571, 0.1071368004, 0.5071128378)).norm(), 0.01);
+}
+
+}  // namespace
+
+namespace {
+
+// DeMenthon's light sources (paper 002 sec. 17): six bright spots of a rigid 3D constellation,
+// unlabeled, tracked over a sequence from the first pose by the POS-deformation correspondence.
+TEST(OverlayCli, TracksAConstellationOfLightSourcesFromUnlabeledSpots) {
+  const fs::path dir = fresh_dir("leds");
+  fs::create_directories(dir / "frames");
+  const std::vector<artrack::Vec3> leds = {{0, 0, 0},       {0.1, 0, 0.01},     {0.02, 0.09, 0},
+                                           {0, 0.01, 0.08}, {0.07, 0.06, 0.05}, {0.05, -0.02, 0.1}};
+  artrack::Camera camera;
+  camera.fx = camera.fy = 700;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  std::vector<artrack::Pose> truth;
+  for (int f = 0; f < 40; ++f) {
+    const double a = 0.02 * f;
+    const artrack::Pose pose(
+        artrack::rotation_from_rodrigues(artrack::Vec3(0.3 + a, -0.4 + 0.5 * a, 0.2)),
+        artrack::Vec3(-0.05 + 0.002 * f, -0.04, 0.6 + 0.004 * f));
+    truth.push_back(pose);
+    cv::Mat image(480, 640, CV_32F, cv::Scalar(20));
+    for (const auto& p : leds) {
+      const artrack::Vec2 c = camera.project(pose * p);
+      for (int y = static_cast<int>(c.y()) - 8; y <= static_cast<int>(c.y()) + 8; ++y)
+        for (int x = static_cast<int>(c.x()) - 8; x <= static_cast<int>(c.x()) + 8; ++x)
+          image.at<float>(y, x) += static_cast<float>(
+              220 * std::exp(-((x - c.x()) * (x - c.x()) + (y - c.y()) * (y - c.y())) / 8.0));
+    }
+    cv::Mat gray;
+    image.convertTo(gray, CV_8U);
+    char name[32];
+    std::snprintf(name, sizeof name, "frames/%04d.png", f);
+    cv::imwrite((dir / name).string(), gray);
+  }
+  nlohmann::json scene;
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& p : leds) points.push_back({p.x(), p.y(), p.z()});
+  const artrack::Vec3 r0 = artrack::rodrigues_from_rotation(truth[0].rotation);
+  scene["targets"] = nlohmann::json::array(
+      {{{"name", "mouse"},
+        {"type", "corner_object"},
+        {"detector", "bright_blobs"},
+        {"points", points},
+        {"faces", nlohmann::json::array()},
+        {"initial_pose",
+         {{"position",
+           {truth[0].translation.x(), truth[0].translation.y(), truth[0].translation.z()}},
+          {"rotation", {r0.x(), r0.y(), r0.z()}}}}}});
+  scene["objects"] =
+      nlohmann::json::array({{{"type", "box"}, {"target", "mouse"}, {"size", {0.02, 0.02, 0.02}}}});
+  std::ofstream(dir / "scene.json") << scene.dump(1);
+  std::ofstream(dir / "calib.yml")
+      << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n"
+         "   rows: 3\n   cols: 3\n   dt: d\n   data: [ 700., 0., 319.5, 0., 700., 239.5, 0., 0., "
+         "1. ]\n";
+  const CliRun r =
+      run_in(dir, "overlay --no-progress --video frames --calib calib.yml --scene scene.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = read_csv(dir / "out/poses.csv");
+  ASSERT_EQ(rows.size(), 41u);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i][3], "ok") << "frame " << rows[i][0];
+    const artrack::Vec3 t(std::stod(rows[i][8]), std::stod(rows[i][9]), std::stod(rows[i][10]));
+    const artrack::Vec3 rv(std::stod(rows[i][5]), std::stod(rows[i][6]), std::stod(rows[i][7]));
+    const auto& g = truth[std::stoul(rows[i][0])];
+    EXPECT_LT((t - g.translation).norm(), 0.002) << "frame " << rows[i][0];
+    EXPECT_LT(artrack::rotation_error_rad(g.rotation, artrack::rotation_from_rodrigues(rv)), 0.01);
+  }
 }
 
 }  // namespace

@@ -288,7 +288,8 @@ namespace {
 
 TEST(SolveCli, NplReportsItsPredictedErrorForAnAssumedNoiseLevel) {
   const std::string input = std::string(R"({"camera": {"fx": 760, "fy": 760}, "method": "npl+oi",
-    "options": {"assumed_noise_px": 1.0}, "problems": [{)") + kCube + "," + kCubeImage + "}]}";
+    "options": {"assumed_noise_px": 1.0}, "problems": [{)") +
+                            kCube + "," + kCubeImage + "}]}";
   const RunResult r = run("solve", input);
   ASSERT_EQ(r.exit_code, 0);
   const auto result = nlohmann::json::parse(r.out).at("results").at(0);
@@ -297,7 +298,8 @@ TEST(SolveCli, NplReportsItsPredictedErrorForAnAssumedNoiseLevel) {
   EXPECT_GT(result.at("predicted_error").get<double>(), 0.0);
   EXPECT_LT(result.at("predicted_error").get<double>(), 0.5);
   const RunResult bad = run("solve", R"({"camera": {"fx": 760, "fy": 760},
-    "options": {"assumed_noise_px": -1}, "problems": []})", true);
+    "options": {"assumed_noise_px": -1}, "problems": []})",
+                            true);
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.out.find("options.assumed_noise_px"), std::string::npos);
 }

@@ -251,10 +251,8 @@ int main(int argc, char** argv) {
            out = r.best.cam_from_object;
            return r.best.ok();
          }},
-        {"npl (endpoints)",
-         [](const synthetic::LineProblem& p, Pose& out) {
-           return endpoints_as_points(Method::npl, p, out);
-         }},
+        {"npl (endpoints)", [](const synthetic::LineProblem& p,
+                               Pose& out) { return endpoints_as_points(Method::npl, p, out); }},
         {"npl+oi (endpoints)", [](const synthetic::LineProblem& p, Pose& out) {
            return endpoints_as_points(Method::npl_oi, p, out);
          }}};

@@ -36,8 +36,10 @@ Shares run(double sigma_px) {
     if (!all_positive) continue;
     // The real error of x (x_ij = t_i t_j) from the ground truth.
     const double real = (npl_solution_vector(true_depths) - npl_solution_vector(depths)).norm();
-    const auto b1 = npl_error_bound_exact(problem.object, problem.image_normalized, depths, truth, 1);
-    const auto b2 = npl_error_bound_exact(problem.object, problem.image_normalized, depths, truth, 2);
+    const auto b1 =
+        npl_error_bound_exact(problem.object, problem.image_normalized, depths, truth, 1);
+    const auto b2 =
+        npl_error_bound_exact(problem.object, problem.image_normalized, depths, truth, 2);
     const auto p = npl_error_bound(problem.object, problem.image_normalized, depths,
                                    sigma_px / problem.camera.fx, 2);
     ++n;

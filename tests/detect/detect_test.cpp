@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <sstream>
 
 #include "artrack/core/metrics.hpp"
@@ -260,6 +261,51 @@ TEST(Calibration, NamesTheFieldAtFault) {
   EXPECT_NE(error.find("c4.yml"), std::string::npos) << error;
   EXPECT_FALSE(load_calibration((dir / "none.yml").string(), &error));
   EXPECT_NE(error.find("none.yml: no such file"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace artrack::detect
+
+#include "artrack/detect/blobs.hpp"
+
+namespace artrack::detect {
+namespace {
+
+// Gaussian spots at known sub-pixel positions, bright on dark and dark on bright, with noise.
+TEST(Blobs, CentroidsOfSpotsAreSubPixelAccurate) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(40, 600), v(40, 440);
+  for (bool bright : {true, false}) {
+    std::vector<cv::Point2d> truth;
+    cv::Mat image(480, 640, CV_32F, cv::Scalar(bright ? 30 : 220));
+    for (int k = 0; k < 12; ++k) {
+      const cv::Point2d c(u(rng), v(rng));
+      bool apart = true;
+      for (const auto& t : truth) apart = apart && cv::norm(t - c) > 30;
+      if (!apart) continue;
+      truth.push_back(c);
+      for (int y = static_cast<int>(c.y) - 8; y <= static_cast<int>(c.y) + 8; ++y)
+        for (int x = static_cast<int>(c.x) - 8; x <= static_cast<int>(c.x) + 8; ++x) {
+          const double g =
+              std::exp(-((x - c.x) * (x - c.x) + (y - c.y) * (y - c.y)) / (2 * 2.0 * 2.0));
+          image.at<float>(y, x) += static_cast<float>((bright ? 200 : -180) * g);
+        }
+    }
+    cv::Mat noise(image.size(), CV_32F);
+    cv::randn(noise, 0, 2.0);
+    image += noise;
+    cv::Mat gray;
+    image.convertTo(gray, CV_8U);
+    BlobOptions options;
+    options.bright = bright;
+    const auto found = detect_blobs(gray, options);
+    ASSERT_EQ(found.size(), truth.size()) << (bright ? "bright" : "dark");
+    for (const auto& t : truth) {
+      double nearest = 1e9;
+      for (const auto& f : found) nearest = std::min(nearest, cv::norm(f - t));
+      EXPECT_LT(nearest, 0.05) << t;
+    }
+  }
 }
 
 }  // namespace

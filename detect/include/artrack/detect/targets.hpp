@@ -43,6 +43,8 @@ struct TargetModel {
   Pose initial_cam_from_target;
   double gate_px = 14;
   double max_rms_px = 3;
+  enum class PointDetector { corners, bright_blobs, dark_blobs };
+  PointDetector detector = PointDetector::corners;
 };
 
 // The object points and pixels of one target in one frame.
