@@ -41,7 +41,7 @@ struct FourPointPosit {
       const double s1 = iv.norm(), s2 = jv.norm();
       if (!(s1 > 0) || !(s2 > 0)) return std::numeric_limits<double>::infinity();
       const double s = (s1 + s2) / 2;
-      g = (std::abs(iv.dot(jv)) + std::abs(s1 * s1 - s2 * s2)) / (s * s);  // sec. 12
+      g = detail::pos_deformation(iv, jv);  // sec. 12
       const Vec3 i_unit = iv / s1, j_unit = jv / s2, k = i_unit.cross(j_unit);
       const double z0 = 1.0 / s;
       for (int i = 0; i < 3; ++i) eps[i] = vectors[i].dot(k) / z0;

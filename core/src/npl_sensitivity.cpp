@@ -12,6 +12,15 @@ namespace artrack {
 
 namespace {
 
+// Position of x_ij in x = (x_12 ... x_(n-1)n, x_11 ... x_nn, rho) (sec. 3.2's order).
+int pair_index(int n, int i, int j) {
+  if (i > j) std::swap(i, j);
+  return i * n - i * (i + 1) / 2 + (j - i - 1);
+}
+double component(const Eigen::VectorXd& v, int n, int i, int j) {
+  return i == j ? v(n * (n - 1) / 2 + i) : v(pair_index(n, i, j));
+}
+
 // M of eq. 8: rows (j, k), j < k: -2 p_jk x_jk + p_jj x_jj + p_kk x_kk - b_jk rho = 0; columns
 // x_12 ... x_(n-1)n, x_11 ... x_nn, rho (the order of sec. 3.2).
 Eigen::MatrixXd build_m(std::span<const Vec3> object, std::span<const Vec2> image) {
@@ -51,14 +60,9 @@ namespace {
 double kernel_bound(std::span<const Vec2> image, const Eigen::VectorXd& x,
                     const std::function<double(int, int)>& f_abs) {
   const int n = static_cast<int>(image.size());
-  const int pairs = n * (n - 1) / 2;
-  auto pair_index = [&](int i, int j) {
-    if (i > j) std::swap(i, j);
-    return i * n - i * (i + 1) / 2 + (j - i - 1);
-  };
   std::vector<Vec3> p(n);
   for (int i = 0; i < n; ++i) p[i] = Vec3(image[i].x(), image[i].y(), 1.0);
-  auto xij = [&](int i, int j) { return i == j ? x(pairs + i) : x(pair_index(i, j)); };
+  auto xij = [&](int i, int j) { return component(x, n, i, j); };
   auto pij = [&](int i, int j) { return p[i].dot(p[j]); };
   auto a = [&](int i, int j) { return xij(j, j) - xij(i, j) * pij(i, i) / pij(i, j); };
   auto b = [&](int i, int j) { return xij(i, i) - xij(i, j) * pij(j, j) / pij(i, j); };
@@ -106,7 +110,6 @@ NplErrorBound npl_error_bound_exact(std::span<const Vec3> object, std::span<cons
   NplErrorBound out;
   if (!valid(object, image, depths) || image_true.size() != image.size()) return out;
   const int n = static_cast<int>(object.size());
-  const int pairs = n * (n - 1) / 2;
   const Eigen::MatrixXd m = build_m(object, image);
   const Eigen::VectorXd x = npl_solution_vector(depths);
   out.solution_norm = x.norm();
@@ -114,16 +117,9 @@ NplErrorBound npl_error_bound_exact(std::span<const Vec3> object, std::span<cons
   const Eigen::VectorXd xn =
       lambda * (pseudoinverse(m) * ((build_m(object, image_true) - m) * x));
   out.normal = xn.norm();
-  auto pair_index = [&](int i, int j) {
-    if (i > j) std::swap(i, j);
-    return i * n - i * (i + 1) / 2 + (j - i - 1);
-  };
-  auto comp = [&](const Eigen::VectorXd& v, int i, int j) {
-    return i == j ? v(pairs + i) : v(pair_index(i, j));
-  };
   out.kernel = kernel_bound(image, x, [&](int i, int j) {  // eq. 19 with the actual x_n
-    return std::abs(2 * comp(x, i, j) * comp(xn, i, j) -
-                    (comp(x, i, i) * comp(xn, j, j) + comp(x, j, j) * comp(xn, i, i)));
+    return std::abs(2 * component(x, n, i, j) * component(xn, n, i, j) -
+                    (component(x, n, i, i) * component(xn, n, j, j) + component(x, n, j, j) * component(xn, n, i, i)));
   });
   out.total = out.normal + out.kernel;
   return out;
@@ -140,14 +136,10 @@ NplErrorBound npl_error_bound(std::span<const Vec3> object, std::span<const Vec2
   out.solution_norm = x.norm();
   // M_e x is linear in the image noise: row (j, k) is -2 dp_jk x_jk + dp_jj x_jj + dp_kk x_kk
   // with dp_jk = x_j dx_k + x_k dx_j + y_j dy_k + y_k dy_j. J maps the 2n noise terms to it.
-  auto pair_index = [&](int i, int j) {
-    if (i > j) std::swap(i, j);
-    return i * n - i * (i + 1) / 2 + (j - i - 1);
-  };
   Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(pairs, 2 * n);
   for (int j = 0; j < n; ++j)
     for (int k = j + 1; k < n; ++k) {
-      const int r = pair_index(j, k);
+      const int r = pair_index(n, j, k);
       const double xjk = x(r), xjj = x(pairs + j), xkk = x(pairs + k);
       jac(r, 2 * j) = -2 * xjk * image[k].x() + 2 * xjj * image[j].x();
       jac(r, 2 * j + 1) = -2 * xjk * image[k].y() + 2 * xjj * image[j].y();
@@ -158,13 +150,10 @@ NplErrorBound npl_error_bound(std::span<const Vec3> object, std::span<const Vec2
   const Eigen::MatrixXd sensitivity = pseudoinverse(m) * jac;
   const Eigen::VectorXd deviation = lambda * sigma * sensitivity.rowwise().norm();
   out.normal = deviation.norm();
-  auto comp = [&](const Eigen::VectorXd& v, int i, int j) {
-    return i == j ? v(pairs + i) : v(pair_index(i, j));
-  };
   out.kernel = kernel_bound(image, x, [&](int i, int j) {  // eq. 19, triangle inequality
-    return 2 * std::abs(comp(x, i, j)) * comp(deviation, i, j) +
-           std::abs(comp(x, i, i)) * comp(deviation, j, j) +
-           std::abs(comp(x, j, j)) * comp(deviation, i, i);
+    return 2 * std::abs(component(x, n, i, j)) * component(deviation, n, i, j) +
+           std::abs(component(x, n, i, i)) * component(deviation, n, j, j) +
+           std::abs(component(x, n, j, j)) * component(deviation, n, i, i);
   });
   out.total = out.normal + out.kernel;
   return out;

@@ -64,6 +64,13 @@ PositModel PositModel::build(std::span<const Vec3> object) {
 
 namespace detail {
 
+double pos_deformation(const Vec3& i_vec, const Vec3& j_vec) {
+  const double s1 = i_vec.norm(), s2 = j_vec.norm();
+  const double s = (s1 + s2) / 2;
+  if (!(s > 0)) return kNaN;
+  return (std::abs(i_vec.dot(j_vec)) + std::abs(s1 * s1 - s2 * s2)) / (s * s);
+}
+
 // Rows i and j are unit vectors that POS only makes approximately orthogonal. Sec. 10 step 5
 // renormalizes by k' = k/|k|, j' = k' x i, which keeps i exact and puts the whole correction on
 // j. Rotating i and j apart by the same angle in their plane instead gives the nearest
@@ -188,9 +195,7 @@ PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized
   // Step 5: OM0 = Om0 / s is the camera position of M0; shift to the object's own origin.
   const Vec3 cam_m0 = Vec3(x0.x(), x0.y(), 1.0) * z0;
   result.cam_from_object = Pose(rotation, cam_m0 - rotation * model.reference_point);
-  // Sec. 12: G = |I.J| + |I.I - J.J|, divided by s^2 so that it does not depend on distance.
-  const double s = (s1 + s2) / 2;
-  result.deformation = (std::abs(i_vec.dot(j_vec)) + std::abs(s1 * s1 - s2 * s2)) / (s * s);
+  result.deformation = detail::pos_deformation(i_vec, j_vec);  // sec. 12
   result.iterations = it;
   result.points_used = n;
   if (converged) {
@@ -245,10 +250,7 @@ double pos_deformation(const PositModel& model, std::span<const Vec2> image_norm
     i_vec += model.object_matrix.col(i) * d.x();
     j_vec += model.object_matrix.col(i) * d.y();
   }
-  const double s1 = i_vec.norm(), s2 = j_vec.norm();
-  const double s = (s1 + s2) / 2;
-  if (!(s > 0)) return kNaN;
-  return (std::abs(i_vec.dot(j_vec)) + std::abs(s1 * s1 - s2 * s2)) / (s * s);
+  return detail::pos_deformation(i_vec, j_vec);
 }
 
 }  // namespace artrack

@@ -63,6 +63,9 @@ PoseResult posit(std::span<const Vec3> object, std::span<const Vec2> image_norma
 double pos_deformation(const PositModel& model, std::span<const Vec2> image_normalized);
 
 namespace detail {
+// Sec. 12: G = |I.J| + |I.I - J.J|, divided by s^2 = ((|I| + |J|) / 2)^2 so that it does not
+// depend on the distance. NaN when I or J vanishes.
+double pos_deformation(const Vec3& i_vec, const Vec3& j_vec);
 // The nearest orthonormal rotation with rows close to the unit vectors i and j (sec. 10 step 5).
 Mat3 rotation_from_rows(const Vec3& i, const Vec3& j);
 }  // namespace detail
