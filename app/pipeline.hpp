@@ -149,10 +149,8 @@ class DetectStage {
 class Tracker {
  public:
   Tracker(const Scene& scene, const detect::Calibration& calib) : scene_(scene), calib_(calib) {
-    k_ = (cv::Mat_<double>(3, 3) << calib.camera.fx, 0, calib.camera.cx, 0, calib.camera.fy,
-          calib.camera.cy, 0, 0, 1);
-    dist_ = cv::Mat(1, 5, CV_64F);
-    for (int i = 0; i < 5; ++i) dist_.at<double>(i) = calib.camera.dist[i];
+    k_ = detect::camera_matrix(calib.camera);
+    dist_ = detect::distortion_vector(calib.camera);
   }
 
   void process(Work& w) {

@@ -6,6 +6,16 @@
 
 namespace artrack::detect {
 
+cv::Mat camera_matrix(const Camera& camera) {
+  return (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+}
+
+cv::Mat distortion_vector(const Camera& camera) {
+  cv::Mat d(1, 5, CV_64F);
+  for (int i = 0; i < 5; ++i) d.at<double>(i) = camera.dist[i];
+  return d;
+}
+
 std::optional<Calibration> load_calibration(const std::string& path, std::string* error) {
   auto fail = [&](const std::string& field, const std::string& why) -> std::optional<Calibration> {
     if (error) *error = path + ": " + (field.empty() ? "" : field + ": ") + why;
@@ -61,10 +71,8 @@ bool save_calibration(const std::string& path, const Calibration& c, std::string
       return false;
     }
     fs << "image_width" << c.image_width << "image_height" << c.image_height;
-    const cv::Matx33d k(c.camera.fx, 0, c.camera.cx, 0, c.camera.fy, c.camera.cy, 0, 0, 1);
-    fs << "camera_matrix" << cv::Mat(k);
-    cv::Mat d(5, 1, CV_64F);
-    for (int i = 0; i < 5; ++i) d.at<double>(i) = c.camera.dist[i];
+    fs << "camera_matrix" << camera_matrix(c.camera);
+    const cv::Mat d = distortion_vector(c.camera).reshape(1, 5);
     fs << "distortion_coefficients" << d;
   } catch (const cv::Exception& e) {
     if (error) *error = path + ": " + e.what();

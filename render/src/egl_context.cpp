@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "artrack/render/gl_context.hpp"
+#include "gl_common.hpp"
 
 namespace artrack::render {
 
@@ -116,10 +117,7 @@ class EglContext final : public OffscreenContext {
   }
   int width() const override { return width_; }
   int height() const override { return height_; }
-  std::string renderer() const override {
-    const auto* text = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    return text ? text : "unknown";
-  }
+  std::string renderer() const override { return detail::current_renderer(); }
 
  private:
   EGLDisplay display_;
@@ -137,8 +135,7 @@ std::unique_ptr<OffscreenContext> create_egl_context(int width, int height, std:
     if (error) *error = why;
     return nullptr;
   };
-  if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
-    return fail("invalid render size");
+  if (!detail::valid_render_size(width, height, error)) return nullptr;
   const auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
       eglGetProcAddress("eglGetPlatformDisplayEXT"));
   if (!get_platform_display) return fail("EGL has no eglGetPlatformDisplayEXT");

@@ -1,5 +1,7 @@
 #include "artrack/render/gl_context.hpp"
 
+#include "gl_common.hpp"
+
 #include <GL/osmesa.h>
 // clang-format off
 #include <GL/gl.h>
@@ -33,10 +35,7 @@ class OsmesaContext final : public OffscreenContext {
   }
   int width() const override { return width_; }
   int height() const override { return height_; }
-  std::string renderer() const override {
-    const auto* text = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    return text ? text : "unknown";
-  }
+  std::string renderer() const override { return detail::current_renderer(); }
 
  private:
   OSMesaContext context_;
@@ -46,11 +45,23 @@ class OsmesaContext final : public OffscreenContext {
 
 }  // namespace
 
+namespace detail {
+
+std::string current_renderer() {
+  const auto* text = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+  return text ? text : "unknown";
+}
+
+bool valid_render_size(int width, int height, std::string* error) {
+  if (width > 0 && height > 0 && width <= 16384 && height <= 16384) return true;
+  if (error) *error = "invalid render size";
+  return false;
+}
+
+}  // namespace detail
+
 std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height, std::string* error) {
-  if (width <= 0 || height <= 0 || width > 16384 || height > 16384) {
-    if (error) *error = "invalid render size";
-    return nullptr;
-  }
+  if (!detail::valid_render_size(width, height, error)) return nullptr;
   const int attributes[] = {OSMESA_FORMAT,
                             OSMESA_RGBA,
                             OSMESA_DEPTH_BITS,

@@ -50,6 +50,23 @@ int count_frames(const std::string& path, cv::Size* size = nullptr, double* fps 
   return n;
 }
 
+// The bundled sample's first `count` frames as dir/frames/0000.png ..., each passed through
+// `edit(index, frame)` first; `edit` returns false to write garbage instead of an image.
+template <typename Edit>
+void write_sample_frames(const fs::path& dir, int count, Edit edit) {
+  fs::create_directories(dir / "frames");
+  cv::VideoCapture capture(kData + "/sample/sample.mp4", cv::CAP_FFMPEG);
+  cv::Mat frame;
+  for (int i = 0; i < count && capture.read(frame); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frames/%04d.png", i);
+    if (edit(i, frame))
+      cv::imwrite((dir / name).string(), frame);
+    else
+      std::ofstream(dir / name) << "truncated";
+  }
+}
+
 std::vector<std::vector<std::string>> read_csv(const fs::path& path) {
   std::ifstream file(path);
   std::vector<std::vector<std::string>> rows;
@@ -189,17 +206,7 @@ TEST_F(BundledSample, TimingReportHasEveryStageAndTheSummary) {
 
 TEST(OverlayCli, FrameRangeAndImageSequenceWithACorruptFrame) {
   const fs::path dir = fresh_dir("sequence");
-  fs::create_directories(dir / "frames");
-  cv::VideoCapture capture(kData + "/sample/sample.mp4", cv::CAP_FFMPEG);
-  cv::Mat frame;
-  for (int i = 0; i < 10 && capture.read(frame); ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "frames/%04d.png", i);
-    if (i == 4)
-      std::ofstream(dir / name) << "truncated";
-    else
-      cv::imwrite((dir / name).string(), frame);
-  }
+  write_sample_frames(dir, 10, [](int i, cv::Mat&) { return i != 4; });
   const std::string common = " --calib " + kData + "/sample/calib.yml --scene " + kData +
                              "/sample/scene.json --no-progress";
   const CliRun r = run_in(dir, "overlay --video 'frames/%04d.png'" + common);
@@ -320,15 +327,10 @@ namespace {
 // "reacquired" when it comes back; the timing report counts both and gives jitter and flips.
 TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
   const fs::path dir = fresh_dir("tracking");
-  fs::create_directories(dir / "frames");
-  cv::VideoCapture capture(kData + "/sample/sample.mp4", cv::CAP_FFMPEG);
-  cv::Mat frame;
-  for (int i = 0; i < 10 && capture.read(frame); ++i) {
+  write_sample_frames(dir, 10, [](int i, cv::Mat& frame) {
     if (i == 5 || i == 6) frame.setTo(cv::Scalar(128, 128, 128));  // the board leaves the view
-    char name[32];
-    std::snprintf(name, sizeof name, "frames/%04d.png", i);
-    cv::imwrite((dir / name).string(), frame);
-  }
+    return true;
+  });
   const CliRun r = run_in(dir, "overlay --no-progress --video frames --calib " + kData +
                                    "/sample/calib.yml --scene " + kData + "/sample/scene.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;

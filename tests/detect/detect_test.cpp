@@ -162,10 +162,8 @@ TEST(Chessboard, RealPhotosAgreeWithTheCalibrationsExtrinsics) {
   board.rows = 6;
   board.square = 0.025;
   const auto object = chessboard_points(board);
-  const cv::Mat k = (cv::Mat_<double>(3, 3) << calib->camera.fx, 0, calib->camera.cx, 0,
-                     calib->camera.fy, calib->camera.cy, 0, 0, 1);
-  cv::Mat dist(1, 5, CV_64F);
-  for (int i = 0; i < 5; ++i) dist.at<double>(i) = calib->camera.dist[i];
+  const cv::Mat k = camera_matrix(calib->camera);
+  const cv::Mat dist = distortion_vector(calib->camera);
   int row = 0;
   for (int index : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
     char name[32];

@@ -2,6 +2,7 @@
 // camera_matrix, distortion_coefficients, image_width, image_height).
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 
@@ -14,6 +15,10 @@ struct Calibration {
   int image_width = 0;
   int image_height = 0;
 };
+
+// The camera in OpenCV's form: the 3x3 K and the 1x5 distortion vector (k1 k2 p1 p2 k3).
+cv::Mat camera_matrix(const Camera& camera);
+cv::Mat distortion_vector(const Camera& camera);
 
 // Nullopt and "path: field: reason" on failure.
 std::optional<Calibration> load_calibration(const std::string& path, std::string* error);
