@@ -24,6 +24,7 @@
 #include "artrack/render/distortion_warp.hpp"
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
+#include "object_tracker.hpp"
 #include "scene.hpp"
 
 namespace artrack::app {
@@ -55,11 +56,6 @@ inline constexpr int kDetectWorkers = 2;
 // this), the one closer to the previous frame's pose is taken.
 inline constexpr double kAmbiguityResidualRatio = 1.5;
 
-// corner_object tracking: the largest change accepted from the last good pose (a motion
-// gate): 15 degrees, and 10 % of the distance.
-inline constexpr double kMaxFrameRotationRad = 0.26;
-inline constexpr double kMaxFrameTranslationShare = 0.10;
-
 struct StageTimes {
   double decode = 0, detect = 0, pose = 0, render = 0, composite = 0, encode = 0;
 };
@@ -90,6 +86,8 @@ struct Work {
   std::vector<detect::Correspondences> found;  // detection's output, pose's input
   // Unlabeled points for corner_object targets, by detector (corners, bright or dark blobs).
   std::map<detect::TargetModel::PointDetector, std::vector<cv::Point2d>> points;
+  // The smoothed frame, searched along the edges of corner_object targets that track edges.
+  std::shared_ptr<const detect::EdgeImage> edge_image;
   std::vector<TargetResult> targets;
   StageTimes times;  // wall clock per stage
   StageTimes cpu;    // thread CPU time per stage
@@ -112,7 +110,11 @@ class DetectStage {
     cv::cvtColor(w.frame, gray_, cv::COLOR_BGR2GRAY);
     if (has_tags_) w.found = detect::match_tags(scene_.targets, detector_->detect(gray_));
     for (const auto& t : scene_.targets) {
-      if (t.kind != detect::TargetModel::Kind::corner_object || w.points.count(t.detector))
+      if (t.kind == detect::TargetModel::Kind::corner_object &&
+          t.edges != detect::TargetModel::Edges::none && !w.edge_image)
+        w.edge_image = std::make_shared<const detect::EdgeImage>(gray_);
+      if (t.kind != detect::TargetModel::Kind::corner_object || !t.use_points ||
+          w.points.count(t.detector))
         continue;
       using D = detect::TargetModel::PointDetector;
       if (t.detector == D::corners) {
@@ -164,7 +166,7 @@ class Tracker {
     }
     for (const auto& t : scene_.targets)
       if (t.kind == detect::TargetModel::Kind::corner_object) {
-        w.targets.push_back(track_corners(t, w.points[t.detector]));
+        w.targets.push_back(track_object(t, w));
         seen[t.name] = true;
       }
     for (const auto& t : scene_.targets)
@@ -179,98 +181,23 @@ class Tracker {
   }
 
  private:
-  // A corner_object: the previous good pose (or the scene's initial pose) predicts where each
-  // visible corner projects; detected corners within the gate are the candidates, and the
-  // assignment is found by the minimum POS deformation with that prior (paper 002 sec. 12,
-  // 17), then refined by OI. A fit worse than max_rms_px counts as lost; the prior stays.
-  TargetResult track_corners(const detect::TargetModel& t,
-                             const std::vector<cv::Point2d>& corners) {
+  TargetResult track_object(const detect::TargetModel& t, const Work& w) {
+    auto it = objects_.find(t.name);
+    if (it == objects_.end())
+      it = objects_.emplace(t.name, std::make_unique<ObjectTracker>(t, calib_.camera)).first;
+    const auto points = w.points.find(t.detector);
+    static const std::vector<cv::Point2d> none;
+    const ObjectTrack o = it->second->track(points != w.points.end() ? points->second : none,
+                                            w.edge_image.get());
     TargetResult r;
     r.target = t.name;
-    r.method = "match+oi";
-    auto prior_it = corner_priors_.find(t.name);
-    if (prior_it == corner_priors_.end())
-      prior_it = corner_priors_.emplace(t.name, t.initial_cam_from_target).first;
-    const Pose& prior = prior_it->second;
-    // After lost frames the object may have moved further: widen the gates (up to 4x).
-    int& lost = corner_lost_[t.name];
-    // (Measured on ViSP's cube: widening the gates while lost makes the search slow and the
-    // re-acquired poses worse; the gates stay as given.)
-    const double widen = 1.0;
-    const double gate_px = t.gate_px * widen;
-    auto fail = [&](TargetResult& result) -> TargetResult& {
-      result.status = "not_converged";
-      ++lost;
-      return result;
-    };
-    // Visible corners: those of a face turned towards the camera.
-    Vec3 centre = Vec3::Zero();
-    for (const Vec3& p : t.points) centre += p / static_cast<double>(t.points.size());
-    std::vector<bool> visible(t.points.size(), t.faces.empty());
-    for (const auto& face : t.faces) {
-      const Vec3& a = t.points[face[0]];
-      Vec3 normal = (t.points[face[1]] - a).cross(t.points[face[2]] - a);
-      if (normal.dot(a - centre) < 0) normal = -normal;
-      if ((prior.rotation * normal).dot(prior * a) < 0)
-        for (int k : face) visible[k] = true;
+    r.status = o.status;
+    r.method = o.method;
+    r.points = o.points;
+    if (o.status == "ok") {
+      r.cam_from_target = o.cam_from_target;
+      r.rms_px = o.rms_px;
     }
-    // Of the visible corners, keep those on the outline (the convex hull of their predicted
-    // projections): against the background they are sharp corners, while a corner inside the
-    // outline sits among the object's own texture corners (measured on ViSP's cube: with it,
-    // the track drifts onto texture within 100 frames).
-    std::vector<int> visible_ids;
-    std::vector<cv::Point2f> projected;
-    for (size_t i = 0; i < t.points.size(); ++i)
-      if (visible[i]) {
-        const Vec3 q = prior * t.points[i];
-        if (!(q.z() > 0)) continue;
-        const Vec2 px = calib_.camera.project(q);
-        visible_ids.push_back(static_cast<int>(i));
-        projected.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
-      }
-    std::vector<Vec3> object;
-    if (t.detector != detect::TargetModel::PointDetector::corners) {
-      for (int i : visible_ids) object.push_back(t.points[i]);  // spots: every one is clean
-    } else if (projected.size() >= 3) {
-      std::vector<int> hull;
-      cv::convexHull(projected, hull);
-      for (int h : hull) object.push_back(t.points[visible_ids[h]]);
-    }
-    std::vector<cv::Point2d> candidates_px;
-    for (const auto& c : corners)
-      for (const Vec3& o : object) {
-        const Vec3 q = prior * o;
-        if (q.z() > 0 && (calib_.camera.project(q) - Vec2(c.x, c.y)).norm() < gate_px) {
-          candidates_px.push_back(c);
-          break;
-        }
-      }
-    r.points = static_cast<int>(object.size());
-    if (object.size() < 4 || candidates_px.size() < object.size()) return fail(r);
-    std::vector<cv::Point2d> undistorted;
-    cv::undistortPoints(candidates_px, undistorted, k_, dist_);
-    std::vector<Vec2> candidates;
-    for (const auto& p : undistorted) candidates.emplace_back(p.x, p.y);
-    MatchOptions options;
-    options.prior = &prior;
-    options.gate = gate_px / calib_.camera.fx;
-    options.confirm = 8;
-    const MatchResult m = match_points(object, candidates, options);
-    if (!m.pose.ok()) return fail(r);
-    std::vector<Vec2> matched_px;
-    for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
-    r.rms_px = reprojection_rms_px(calib_.camera, m.pose.cam_from_object, object, matched_px);
-    if (!(r.rms_px <= t.max_rms_px)) return fail(r);
-    // A motion gate: between consecutive accepted frames the object cannot jump.
-    if (rotation_error_rad(prior.rotation, m.pose.cam_from_object.rotation) >
-            kMaxFrameRotationRad * widen ||
-        (prior.translation - m.pose.cam_from_object.translation).norm() >
-            kMaxFrameTranslationShare * widen * prior.translation.norm())
-      return fail(r);
-    lost = 0;
-    r.status = "ok";
-    r.cam_from_target = m.pose.cam_from_object;
-    prior_it->second = m.pose.cam_from_object;
     return r;
   }
 
@@ -313,8 +240,7 @@ class Tracker {
   const detect::Calibration& calib_;
   cv::Mat k_, dist_;
   std::map<std::string, Pose> previous_;
-  std::map<std::string, Pose> corner_priors_;  // last good pose of each corner_object
-  std::map<std::string, int> corner_lost_;     // frames lost since it
+  std::map<std::string, std::unique_ptr<ObjectTracker>> objects_;  // corner_object targets
 };
 
 // Rendering and compositing: owns the GL context, so it lives on one thread.

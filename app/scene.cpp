@@ -147,7 +147,8 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
   } else if (type == "corner_object") {
     check_keys(
         node,
-        {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector"},
+        {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
+         "edges", "edge_range_px", "edge_pose", "use_points"},
         prefix);
     if (node.contains("detector")) {
       const json& d = node.at("detector");
@@ -188,6 +189,40 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     if (node.contains("gate_px")) t.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
     if (node.contains("max_rms_px"))
       t.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
+    if (node.contains("edges")) {
+      const json& e = node.at("edges");
+      const std::string edges = e.is_string() ? e.get<std::string>() : "";
+      using E = detect::TargetModel::Edges;
+      if (edges == "outline")
+        t.edges = E::outline;
+      else if (edges == "all")
+        t.edges = E::all;
+      else if (edges == "none")
+        t.edges = E::none;
+      else
+        throw FieldError{prefix + ".edges", "must be outline, all or none"};
+      if (t.edges != E::none && t.faces.empty())
+        throw FieldError{prefix + ".edges", "needs faces (the edges are theirs)"};
+    }
+    if (node.contains("edge_pose")) {
+      const json& e = node.at("edge_pose");
+      const std::string pose = e.is_string() ? e.get<std::string>() : "";
+      if (pose == "oi")
+        t.edge_pose = detect::TargetModel::EdgePose::oi;
+      else if (pose == "nll")
+        t.edge_pose = detect::TargetModel::EdgePose::nll;
+      else
+        throw FieldError{prefix + ".edge_pose", "must be oi or nll"};
+    }
+    if (node.contains("use_points")) {
+      if (!node.at("use_points").is_boolean())
+        throw FieldError{prefix + ".use_points", "must be true or false"};
+      t.use_points = node.at("use_points").get<bool>();
+    }
+    if (!t.use_points && t.edges == detect::TargetModel::Edges::none)
+      throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
+    if (node.contains("edge_range_px"))
+      t.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
   } else {
     throw FieldError{prefix + ".type",
                      "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object"};

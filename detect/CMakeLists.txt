@@ -4,7 +4,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d
 find_package(apriltag REQUIRED)
 
 add_library(artrack_detect src/video_source.cpp src/apriltag_detector.cpp src/chessboard.cpp
-                           src/targets.cpp src/calibration.cpp src/blobs.cpp)
+                           src/targets.cpp src/calibration.cpp src/blobs.cpp
+                           src/edges.cpp)
 add_library(artrack::detect ALIAS artrack_detect)
 target_include_directories(artrack_detect PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(artrack_detect PUBLIC artrack::core opencv_core opencv_imgproc

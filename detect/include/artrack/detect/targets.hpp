@@ -45,6 +45,19 @@ struct TargetModel {
   double max_rms_px = 3;
   enum class PointDetector { corners, bright_blobs, dark_blobs };
   PointDetector detector = PointDetector::corners;
+  // corner_object: track from the points above, and/or from the model's edges (those of its
+  // faces) observed in the image as lines, searched within edge_range_px of their predicted
+  // place: the outline only (edges between a face seen and one not seen: against the
+  // background, where a printed or seamed object has no competing edges), or every edge of a
+  // face seen (creases too: plain objects). The pose from the lines: OI with plane constraints
+  // from the prediction (NLL's linear solution as the alternative), or NLL's linear solution
+  // alone, refined.
+  bool use_points = true;
+  enum class Edges { none, outline, all };
+  Edges edges = Edges::none;
+  double edge_range_px = 7;
+  enum class EdgePose { oi, nll };
+  EdgePose edge_pose = EdgePose::oi;
 };
 
 // The object points and pixels of one target in one frame.

@@ -1,0 +1,379 @@
+#include "object_tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <utility>
+
+#include "artrack/core/correspondence.hpp"
+#include "artrack/core/metrics.hpp"
+#include "artrack/core/nll.hpp"
+
+namespace artrack::app {
+
+namespace {
+
+// The largest change accepted from the predicted pose (a motion gate): 15 degrees, and 10 % of
+// the distance.
+constexpr double kMaxFrameRotationRad = 0.26;
+constexpr double kMaxFrameTranslationShare = 0.10;
+// A face counts as seen when its normal is within an angle of the line of sight, with
+// hysteresis (ViSP's cube.xml: faces appear at 65 degrees and disappear at 75). The far edge of
+// a face seen nearly edge-on projects next to its near edge and would be confused with it, or
+// with a shadow beside it: a face that was not seen needs the tighter angle to appear.
+constexpr double kFaceAppearCos = 0.42;     // cos 65 deg
+constexpr double kFaceDisappearCos = 0.26;  // cos 75 deg
+// Edges shorter than this in the image are not searched (too few samples to fit a line).
+constexpr double kMinEdgeLengthPx = 20;
+// Observed edges needed for a pose from lines (NLL needs 4; 6 keep one bad line from deciding).
+constexpr int kMinEdges = 4;
+// Search passes: the full range from the start pose, then a narrower one from the refined pose.
+constexpr double kSecondPassShare = 0.5;
+// An observed edge whose points lie further than this (RMS, pixels) from the fitted pose's
+// projected edge is taken for a wrong observation and dropped.
+constexpr double kEdgeOutlierPx = 1.5;
+// NLL's own solution replaces the one refined from the prediction when its residual is this
+// much smaller.
+constexpr double kLinearBetterShare = 0.95;
+// OI with plane constraints converges more slowly than with lines of sight (nll.cpp).
+constexpr int kEdgeOiMaxIterations = 2000;
+// Of two edge poses, the later start replaces the earlier only with this much more coverage.
+constexpr double kCoverageMargin = 0.02;
+
+cv::Point2d to_cv(const Vec2& v) { return {v.x(), v.y()}; }
+
+double point_line_distance(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
+  const cv::Point2d ab = b - a, ap = p - a;
+  const double len = std::hypot(ab.x, ab.y);
+  return len > 0 ? std::abs(ab.x * ap.y - ab.y * ap.x) / len : std::hypot(ap.x, ap.y);
+}
+
+}  // namespace
+
+ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& camera)
+    : model_(model), camera_(camera), prior_(model.initial_cam_from_target) {
+  for (const Vec3& p : model.points) centre_ += p / static_cast<double>(model.points.size());
+  std::map<std::pair<int, int>, int> index;
+  for (size_t f = 0; f < model.faces.size(); ++f) {
+    const auto& face = model.faces[f];
+    const Vec3& a = model.points[face[0]];
+    Vec3 normal = (model.points[face[1]] - a).cross(model.points[face[2]] - a).normalized();
+    if (normal.dot(a - centre_) < 0) normal = -normal;
+    face_normals_.push_back(normal);
+    if (model.edges == detect::TargetModel::Edges::none) continue;
+    for (size_t k = 0; k < face.size(); ++k) {
+      const int i = face[k], j = face[(k + 1) % face.size()];
+      const auto key = std::minmax(i, j);
+      auto it = index.find(key);
+      if (it == index.end()) {
+        it = index.emplace(key, static_cast<int>(edges_.size())).first;
+        edges_.push_back({key.first, key.second, {}});
+      }
+      edges_[it->second].faces.push_back(static_cast<int>(f));
+    }
+  }
+}
+
+bool ObjectTracker::within_motion_gate(const Pose& pose) const {
+  return rotation_error_rad(prior_.rotation, pose.rotation) <= kMaxFrameRotationRad &&
+         (prior_.translation - pose.translation).norm() <=
+             kMaxFrameTranslationShare * prior_.translation.norm();
+}
+
+ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
+                                 const detect::EdgeImage* edge_image) {
+  // Constant velocity between accepted frames (the camera of a recording moves smoothly).
+  const Pose prediction =
+      have_velocity_ ? prior_ * before_prior_.inverse() * prior_ : prior_;
+  ObjectTrack result;
+  if (model_.use_points) result = track_points(points_px, prediction);
+  if (!edges_.empty() && edge_image != nullptr) {
+    // Edges from the corners' pose and from the prediction: a wrong pose can fit the edges it
+    // finds, but it predicts edges the image does not have, so the pose whose predicted edges
+    // are best covered by image evidence wins. The last pose itself (no velocity) is the
+    // fallback when both fail.
+    std::vector<std::pair<Pose, bool>> starts;
+    if (result.status == "ok") starts.emplace_back(result.cam_from_target, true);
+    starts.emplace_back(prediction, false);
+    ObjectTrack best;
+    best.method = "edges+oi";
+    for (size_t k = 0; k < starts.size(); ++k) {
+      ObjectTrack t = track_edges(*edge_image, starts[k].first, model_.edge_range_px);
+      if (t.status == "ok") {
+        if (starts[k].second) t.method = "match+oi+edges";
+        if (best.status != "ok" || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
+      }
+      if (k + 1 == starts.size() && best.status != "ok" && have_velocity_)
+        starts.emplace_back(prior_, false);
+    }
+    if (best.status == "ok" || !model_.use_points) result = std::move(best);
+  }
+  if (result.status == "ok" && !within_motion_gate(result.cam_from_target)) {
+    result.status = "not_converged";  // an accepted pose cannot jump
+  }
+  if (result.status == "ok") {
+    face_seen_ = faces_seen(result.cam_from_target);
+    before_prior_ = prior_;
+    prior_ = result.cam_from_target;
+    have_velocity_ = true;
+  } else {
+    have_velocity_ = false;  // after a lost frame: predict from the last pose alone
+  }
+  return result;
+}
+
+// The last good pose predicts where each visible point projects; detected points within the
+// gate are the candidates, and the assignment is found by the minimum POS deformation with that
+// prior (paper 002 sec. 12, 17), then refined by OI. A fit worse than max_rms_px counts as lost.
+ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_px,
+                                        const Pose& prediction) {
+  ObjectTrack r;
+  r.method = "match+oi";
+  // Visible points: those of a face turned towards the camera.
+  std::vector<bool> visible(model_.points.size(), model_.faces.empty());
+  for (size_t f = 0; f < model_.faces.size(); ++f) {
+    const Vec3 a = prediction * model_.points[model_.faces[f][0]];
+    if ((prediction.rotation * face_normals_[f]).dot(a) < 0)
+      for (int k : model_.faces[f]) visible[k] = true;
+  }
+  // Of the visible corners, keep those on the outline (the convex hull of their predicted
+  // projections): against the background they are sharp corners, while a corner inside the
+  // outline sits among the object's own texture corners (measured on ViSP's cube: with it, the
+  // track drifts onto texture within 100 frames).
+  std::vector<int> visible_ids;
+  std::vector<cv::Point2f> projected;
+  for (size_t i = 0; i < model_.points.size(); ++i)
+    if (visible[i]) {
+      const Vec3 q = prediction * model_.points[i];
+      if (!(q.z() > 0)) continue;
+      const Vec2 px = camera_.project(q);
+      visible_ids.push_back(static_cast<int>(i));
+      projected.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
+    }
+  std::vector<Vec3> object;
+  if (model_.detector != detect::TargetModel::PointDetector::corners) {
+    for (int i : visible_ids) object.push_back(model_.points[i]);  // spots: every one is clean
+  } else if (projected.size() >= 3) {
+    std::vector<int> hull;
+    cv::convexHull(projected, hull);
+    for (int h : hull) object.push_back(model_.points[visible_ids[h]]);
+  }
+  std::vector<cv::Point2d> candidates_px;
+  for (const auto& c : points_px)
+    for (const Vec3& o : object) {
+      const Vec3 q = prediction * o;
+      if (q.z() > 0 && (camera_.project(q) - Vec2(c.x, c.y)).norm() < model_.gate_px) {
+        candidates_px.push_back(c);
+        break;
+      }
+    }
+  r.points = static_cast<int>(object.size());
+  if (object.size() < 4 || candidates_px.size() < object.size()) return r;
+  std::vector<Vec2> candidates;
+  for (const auto& p : candidates_px) candidates.push_back(camera_.normalized_from_pixel(Vec2(p.x, p.y)));
+  MatchOptions options;
+  options.prior = &prediction;
+  options.gate = model_.gate_px / camera_.fx;
+  options.confirm = 8;
+  const MatchResult m = match_points(object, candidates, options);
+  if (!m.pose.ok()) return r;
+  std::vector<Vec2> matched_px;
+  for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
+  r.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, object, matched_px);
+  if (!(r.rms_px <= model_.max_rms_px)) return r;
+  r.status = "ok";
+  r.cam_from_target = m.pose.cam_from_object;
+  return r;
+}
+
+// Faces seen at a pose, with the hysteresis above relative to the last accepted frame.
+std::vector<bool> ObjectTracker::faces_seen(const Pose& pose) const {
+  std::vector<bool> seen(face_normals_.size(), false);
+  for (size_t f = 0; f < face_normals_.size(); ++f) {
+    const Vec3 a = pose * model_.points[model_.faces[f][0]];
+    const double c = -(pose.rotation * face_normals_[f]).dot(a.normalized());
+    seen[f] = c > (face_seen_.empty() || face_seen_[f] ? kFaceDisappearCos : kFaceAppearCos);
+  }
+  return seen;
+}
+
+std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeImage& image,
+                                                            const Pose& pose, double range_px,
+                                                            std::vector<int>* edge_ids,
+                                                            int* samples) const {
+  const std::vector<bool> seen = faces_seen(pose);
+  detect::EdgeSearchOptions options;
+  options.range_px = range_px;
+  std::vector<detect::EdgeObservation> out;
+  edge_ids->clear();
+  *samples = 0;
+  for (size_t e = 0; e < edges_.size(); ++e) {
+    const Edge& edge = edges_[e];
+    const long n_seen = std::count_if(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; });
+    if (n_seen == 0) continue;
+    if (model_.edges == detect::TargetModel::Edges::outline && n_seen > 1) continue;
+    const Vec3 qa = pose * model_.points[edge.a], qb = pose * model_.points[edge.b];
+    if (!(qa.z() > 0 && qb.z() > 0)) continue;
+    const Vec2 pa = camera_.project(qa), pb = camera_.project(qb);
+    if ((pa - pb).norm() < kMinEdgeLengthPx) continue;
+    detect::EdgeObservation o = image.search(to_cv(pa), to_cv(pb), options);
+    *samples += o.samples;
+    if (!o.found) continue;
+    out.push_back(std::move(o));
+    edge_ids->push_back(static_cast<int>(e));
+  }
+  return out;
+}
+
+double ObjectTracker::edge_residual_px(const Pose& pose, const detect::EdgeObservation& o,
+                                       int edge) const {
+  const Edge& e = edges_[edge];
+  const cv::Point2d a = to_cv(camera_.project(pose * model_.points[e.a]));
+  const cv::Point2d b = to_cv(camera_.project(pose * model_.points[e.b]));
+  double ss = 0;
+  for (const auto& p : o.points) ss += std::pow(point_line_distance(p, a, b), 2);
+  return o.points.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(o.points.size()));
+}
+
+// OI with plane constraints (paper 001's iteration with V_i = I - n n^T): points of each model
+// edge, one per edge point found in the image (so that an edge counts by its evidence, and a
+// short or half-found edge less than a long one), must lie in the interpretation plane of the
+// edge's fitted image line. residual_rms: RMS edge-point distance in pixels.
+PoseResult ObjectTracker::refine_on_edges(const Pose& from,
+                                          const std::vector<detect::EdgeObservation>& observed,
+                                          const std::vector<int>& ids,
+                                          const std::vector<ImageLine>& lines) const {
+  std::vector<Vec3> points;
+  std::vector<Mat3> projectors;
+  for (size_t k = 0; k < observed.size(); ++k) {
+    const Edge& e = edges_[ids[k]];
+    const Vec3 &a = model_.points[e.a], &b = model_.points[e.b];
+    const Vec3 nrm = Vec3(lines[k].a.x(), lines[k].a.y(), 1)
+                         .cross(Vec3(lines[k].b.x(), lines[k].b.y(), 1))
+                         .normalized();
+    const Mat3 projector = Mat3::Identity() - nrm * nrm.transpose();
+    // Each image point's place along the edge, perspective-correct: image-space share t of the
+    // projected edge is object-space share t z_a / ((1 - t) z_b + t z_a).
+    const Vec3 qa = from * a, qb = from * b;
+    const cv::Point2d pa = to_cv(camera_.project(qa)), pb = to_cv(camera_.project(qb));
+    const cv::Point2d ab = pb - pa;
+    const double len2 = ab.dot(ab);
+    for (const auto& p : observed[k].points) {
+      const double t = std::clamp((p - pa).dot(ab) / len2, 0.0, 1.0);
+      const double s = t * qa.z() / ((1 - t) * qb.z() + t * qa.z());
+      points.push_back(a + s * (b - a));
+      projectors.push_back(projector);
+    }
+  }
+  OiOptions options;
+  options.max_iterations = kEdgeOiMaxIterations;
+  PoseResult result = oi_refine_projectors(points, projectors, from, options);
+  // OI never increases its objective (paper 001 eq. 32): a pose at the iteration cap is still
+  // better than the start, and the residual test below decides on it.
+  if (result.status == Status::not_converged && result.cam_from_object.is_finite())
+    result.status = Status::ok;
+  if (result.cam_from_object.is_finite()) {
+    double ss = 0;
+    int count = 0;
+    for (size_t k = 0; k < observed.size(); ++k) {
+      const double d = edge_residual_px(result.cam_from_object, observed[k], ids[k]);
+      ss += d * d * static_cast<double>(observed[k].points.size());
+      count += static_cast<int>(observed[k].points.size());
+    }
+    result.residual_rms = count > 0 ? std::sqrt(ss / count) : kNaN;
+  }
+  return result;
+}
+
+// Edges: the visible model edges, projected from the start pose, are observed as image lines;
+// OI with plane constraints (nll_refine) fits the pose to them. An edge that still lies far
+// from its line after the fit (the crease between two printed faces caught a texture edge) is
+// dropped and the fit repeated. A second, narrower search from that pose refines it. NLL on the
+// same lines (no prior) is the alternative start; the pose with the smaller residual is kept.
+ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pose& start,
+                                       double range_px) {
+  ObjectTrack r;
+  r.method = "edges+oi";
+  Pose pose = start;
+  std::vector<detect::EdgeObservation> observed;
+  std::vector<int> ids;
+  int samples = 0;
+  int passes = 0;  // completed
+  for (int pass = 0; pass < 2; ++pass) {
+    const double range = pass == 0 ? range_px : std::max(3.0, kSecondPassShare * range_px);
+    observed = observe(image, pose, range, &ids, &samples);
+    auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
+      std::vector<ObjectLine> object;
+      std::vector<ImageLine> lines;
+      for (size_t k = 0; k < observed.size(); ++k) {
+        const Edge& e = edges_[ids[k]];
+        object.push_back({model_.points[e.a], model_.points[e.b]});
+        lines.push_back({camera_.normalized_from_pixel(Vec2(observed[k].a.x, observed[k].a.y)),
+                         camera_.normalized_from_pixel(Vec2(observed[k].b.x, observed[k].b.y))});
+      }
+      if (model_.edge_pose == detect::TargetModel::EdgePose::nll) {
+        // Tracked by NLL: the prediction only finds the lines; the pose is NLL's linear solution
+        // from them (paper 000 sec. 2.3), refined on the edges.
+        const PoseResult linear = nll(object, lines);
+        *out = linear.ok() ? refine_on_edges(linear.cam_from_object, observed, ids, lines) : linear;
+        return out->ok();
+      }
+      *out = refine_on_edges(from, observed, ids, lines);
+      if (!try_linear) return false;
+      // The linear solution from the lines alone, refined the same way, as the alternative.
+      const PoseResult linear = nll(object, lines);
+      if (!linear.ok()) return false;
+      const PoseResult from_linear =
+          refine_on_edges(linear.cam_from_object, observed, ids, lines);
+      if (from_linear.ok() && out->ok() &&
+          from_linear.residual_rms < kLinearBetterShare * out->residual_rms &&
+          within_motion_gate(from_linear.cam_from_object)) {
+        *out = from_linear;
+        return true;
+      }
+      return false;
+    };
+    if (static_cast<int>(observed.size()) < kMinEdges) break;
+    PoseResult refined;
+    bool linear = fit(pose, pass == 1, &refined);
+    while (refined.ok() && static_cast<int>(observed.size()) > kMinEdges) {
+      size_t worst = 0;
+      double worst_px = 0;
+      for (size_t k = 0; k < observed.size(); ++k) {
+        const double d = edge_residual_px(refined.cam_from_object, observed[k], ids[k]);
+        if (d > worst_px) {
+          worst_px = d;
+          worst = k;
+        }
+      }
+      if (worst_px <= kEdgeOutlierPx) break;
+      observed.erase(observed.begin() + static_cast<long>(worst));
+      ids.erase(ids.begin() + static_cast<long>(worst));
+      linear = fit(pose, pass == 1, &refined);
+    }
+    if (!refined.ok()) break;
+    if (linear || model_.edge_pose == detect::TargetModel::EdgePose::nll) r.method = "nll+oi";
+    pose = refined.cam_from_object;
+    ++passes;
+  }
+  r.points = static_cast<int>(observed.size());
+  if (passes < 2) return r;
+  // Residual in pixels: the edge points' distances to the projected model edges.
+  double ss = 0;
+  int count = 0;
+  for (size_t k = 0; k < observed.size(); ++k) {
+    const double d = edge_residual_px(pose, observed[k], ids[k]);
+    ss += d * d * static_cast<double>(observed[k].points.size());
+    count += static_cast<int>(observed[k].points.size());
+  }
+  r.rms_px = count > 0 ? std::sqrt(ss / count) : kNaN;
+  r.coverage = samples > 0 ? static_cast<double>(count) / samples : 0.0;
+  if (!(r.rms_px <= model_.max_rms_px)) return r;
+  r.status = "ok";
+  r.cam_from_target = pose;
+  r.edges = std::move(observed);
+  return r;
+}
+
+}  // namespace artrack::app

@@ -1,0 +1,66 @@
+// Tracking of a corner_object target from frame to frame: its unlabeled points (corners or
+// blobs) by the POS-deformation correspondence (paper 002 sec. 12, 17), and, where the model has
+// edges, its edges observed in the image as lines (moving edges) for NLL and OI with plane
+// constraints (paper 000 sec. 2.3; paper 001's OI with V_i = I - n n^T).
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/nll.hpp"
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/edges.hpp"
+#include "artrack/detect/targets.hpp"
+
+namespace artrack::app {
+
+// What one frame gave for one target.
+struct ObjectTrack {
+  std::string status = "not_converged";  // "ok" when accepted
+  std::string method;                    // match+oi, match+oi+edges, edges+oi, nll+oi
+  Pose cam_from_target;
+  double rms_px = 0;  // corners: reprojection RMS of the matched corners; edges: RMS distance
+                      // of the edge points to the projected model edges
+  int points = 0;     // corners matched, or edges observed
+  double coverage = 0;  // edges: share of the predicted edges' samples found on their lines
+  std::vector<detect::EdgeObservation> edges;  // observed edges of the accepted pose
+};
+
+class ObjectTracker {
+ public:
+  ObjectTracker(const detect::TargetModel& model, const Camera& camera);
+  // One frame: the unlabeled points its detector found (pixels) and, for edges, the frame.
+  ObjectTrack track(const std::vector<cv::Point2d>& points_px, const detect::EdgeImage* edges);
+  const Pose& prior() const { return prior_; }
+
+ private:
+  ObjectTrack track_points(const std::vector<cv::Point2d>& points_px, const Pose& prediction);
+  ObjectTrack track_edges(const detect::EdgeImage& image, const Pose& start, double range_px);
+  std::vector<detect::EdgeObservation> observe(const detect::EdgeImage& image, const Pose& pose,
+                                               double range_px, std::vector<int>* edge_ids,
+                                               int* samples) const;
+  bool within_motion_gate(const Pose& pose) const;
+  std::vector<bool> faces_seen(const Pose& pose) const;
+  PoseResult refine_on_edges(const Pose& from, const std::vector<detect::EdgeObservation>& observed,
+                             const std::vector<int>& ids,
+                             const std::vector<ImageLine>& lines) const;
+  double edge_residual_px(const Pose& pose, const detect::EdgeObservation& o, int edge) const;
+
+  const detect::TargetModel& model_;
+  const Camera& camera_;
+  Pose prior_;          // last accepted pose (first: the model's initial pose)
+  Pose before_prior_;   // the one accepted before it, for the constant-velocity prediction
+  bool have_velocity_ = false;
+  struct Edge {
+    int a, b;
+    std::vector<int> faces;  // adjacent faces
+  };
+  std::vector<Edge> edges_;
+  std::vector<Vec3> face_normals_;  // outward, object frame
+  std::vector<bool> face_seen_;     // at the last accepted pose (empty before the first)
+  Vec3 centre_ = Vec3::Zero();
+};
+
+}  // namespace artrack::app

@@ -1,0 +1,57 @@
+// Image lines observed along projected model edges ("moving edges": Harris' RAPiD, and ViSP's
+// vpMe that its model-based tracker is built on).
+//
+// A model edge projected with the predicted pose is sampled every `spacing_px`; at each sample
+// the smoothed image is searched along the edge's normal, within +-range_px, for the strongest
+// intensity step of one polarity (dark-to-bright or bright-to-dark across the edge, the one most
+// samples agree on). The found points are fitted by a line robustly (RANSAC on pairs, then total
+// least squares on the inliers): that line is the edge's observation, an image line for NLL
+// (paper 000 sec. 2.3) and for OI with plane constraints.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace artrack::detect {
+
+struct EdgeSearchOptions {
+  double spacing_px = 4;     // between samples along the projected edge (ViSP's cube: 4)
+  double range_px = 10;      // searched either side of the projected edge, along its normal
+  double end_margin = 0.12;  // share of the edge left out at each end (corners, other edges)
+  double min_step = 3;       // weakest accepted intensity gradient (grey levels per pixel)
+  double inlier_px = 1.0;    // RANSAC distance of an inlier to the fitted line
+  double min_inlier_share = 0.5;  // of the samples, for the edge to count as observed
+  int min_inliers = 5;
+  bool is_valid() const {
+    return spacing_px > 0 && range_px > 0 && end_margin >= 0 && end_margin < 0.5 &&
+           min_step > 0 && inlier_px > 0 && min_inlier_share > 0 && min_inlier_share <= 1 &&
+           min_inliers >= 2;
+  }
+};
+
+struct EdgeObservation {
+  bool found = false;
+  cv::Point2d a, b;  // the fitted line, at the feet of the projected edge's two ends
+  int samples = 0;   // along the edge, inside the image
+  int inliers = 0;
+  double rms_px = 0;  // of the inliers about the fitted line
+  int polarity = 0;   // +1: brighter on the left of a -> b, -1: darker
+  std::vector<cv::Point2d> points;  // the inliers (for drawing and tests)
+};
+
+// The frame smoothed once (Gaussian, sigma in pixels), then searched along any number of edges.
+class EdgeImage {
+ public:
+  explicit EdgeImage(const cv::Mat& gray, double sigma = 1.0);
+  // Searches along the projected edge a -> b (pixels). polarity 0: chosen from the image.
+  EdgeObservation search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
+                         int polarity = 0) const;
+  int width() const { return image_.cols; }
+  int height() const { return image_.rows; }
+
+ private:
+  double at(double x, double y) const;  // bilinear
+  cv::Mat image_;                       // CV_32F
+};
+
+}  // namespace artrack::detect

@@ -1,0 +1,201 @@
+#include "artrack/detect/edges.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <opencv2/imgproc.hpp>
+
+namespace artrack::detect {
+
+EdgeImage::EdgeImage(const cv::Mat& gray, double sigma) {
+  cv::Mat g;
+  if (gray.channels() == 3)
+    cv::cvtColor(gray, g, cv::COLOR_BGR2GRAY);
+  else
+    g = gray;
+  g.convertTo(image_, CV_32F);
+  if (sigma > 0) cv::GaussianBlur(image_, image_, cv::Size(0, 0), sigma);
+}
+
+double EdgeImage::at(double x, double y) const {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = image_.ptr<float>(y0);
+  const float* r1 = image_.ptr<float>(y0 + 1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+         fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+}
+
+namespace {
+
+// Local maxima kept per sample and polarity, RANSAC draws, and the smallest cosine between a
+// candidate line and the projected edge (15 degrees off at most).
+constexpr size_t kCandidatesPerSample = 3;
+constexpr int kRansacTrials = 200;
+constexpr double kMinDirectionCos = 0.966;
+
+struct Line {
+  cv::Point2d point, direction;  // unit direction
+  double distance(cv::Point2d p) const {
+    const cv::Point2d d = p - point;
+    return std::abs(d.x * direction.y - d.y * direction.x);
+  }
+};
+
+// Total least squares: the line through the centroid along the principal direction.
+Line fit_line(const std::vector<cv::Point2d>& points) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : points) c += p;
+  c *= 1.0 / static_cast<double>(points.size());
+  double sxx = 0, sxy = 0, syy = 0;
+  for (const auto& p : points) {
+    const cv::Point2d d = p - c;
+    sxx += d.x * d.x;
+    sxy += d.x * d.y;
+    syy += d.y * d.y;
+  }
+  const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  return {c, {std::cos(angle), std::sin(angle)}};
+}
+
+}  // namespace
+
+EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
+                                  int polarity) const {
+  EdgeObservation out;
+  const cv::Point2d ab = b - a;
+  const double length = std::hypot(ab.x, ab.y);
+  if (!(length > 2 * options.spacing_px)) return out;
+  const cv::Point2d u = ab * (1.0 / length);
+  const cv::Point2d n(-u.y, u.x);  // the normal, to the left of a -> b in image coordinates
+  const int range = static_cast<int>(std::ceil(options.range_px));
+  const double lo = options.end_margin * length, hi = (1 - options.end_margin) * length;
+
+  // Per sample and polarity, the strongest few local maxima of the gradient along n: the edge
+  // sought is not always the strongest step near it (printed texture, shadows), but it is a
+  // local maximum at most samples, and the line through most samples picks it.
+  struct Candidate {
+    cv::Point2d point;
+    double strength;
+  };
+  std::vector<std::vector<Candidate>> candidates[2];  // [polarity][sample]
+  std::vector<double> profile(2 * range + 3), step(2 * range + 1);
+  for (double s = lo; s <= hi; s += options.spacing_px) {
+    const cv::Point2d base = a + u * s;
+    const cv::Point2d far1 = base + n * (range + 1.0), far2 = base - n * (range + 1.0);
+    if (std::min({far1.x, far2.x, far1.y, far2.y}) < 1 ||
+        std::max(far1.x, far2.x) > image_.cols - 2 || std::max(far1.y, far2.y) > image_.rows - 2)
+      continue;
+    for (int k = -range - 1; k <= range + 1; ++k) {
+      const cv::Point2d p = base + n * static_cast<double>(k);
+      profile[k + range + 1] = at(p.x, p.y);
+    }
+    for (int k = -range; k <= range; ++k)
+      step[k + range] = (profile[k + range + 2] - profile[k + range]) / 2;  // along +n
+    for (int pol = 0; pol < 2; ++pol) {
+      const double sign = pol == 0 ? 1.0 : -1.0;  // pol 0: brighter towards +n (the left)
+      std::vector<Candidate> found;
+      for (int k = 0; k <= 2 * range; ++k) {
+        const double c = sign * step[k];
+        const double l = k > 0 ? sign * step[k - 1] : -1e9;
+        const double r = k < 2 * range ? sign * step[k + 1] : -1e9;
+        if (!(c > options.min_step && c >= l && c > r)) continue;
+        double delta = 0;  // parabola through the peak and its neighbours
+        if (k > 0 && k < 2 * range) {
+          const double den = l - 2 * c + r;
+          if (den < 0) delta = std::clamp(0.5 * (l - r) / den, -0.5, 0.5);
+        }
+        found.push_back({base + n * (k - range + delta), c});
+      }
+      std::sort(found.begin(), found.end(),
+                [](const Candidate& x, const Candidate& y) { return x.strength > y.strength; });
+      if (found.size() > kCandidatesPerSample) found.resize(kCandidatesPerSample);
+      candidates[pol].push_back(std::move(found));
+    }
+  }
+  out.samples = static_cast<int>(candidates[0].size());
+  const int need = std::max(options.min_inliers,
+                            static_cast<int>(std::ceil(options.min_inlier_share * out.samples)));
+  if (out.samples < need) return out;
+
+  // RANSAC per polarity on pairs of candidates from different samples, drawn by a fixed LCG so
+  // that a frame always gives the same result. A line's support: the samples with a candidate
+  // within inlier_px of it (each sample counts once), ties broken by summed strength.
+  struct Hypothesis {
+    int count = 0;
+    double strength = 0;
+    Line line;
+    int pol = 0;
+  } best;
+  auto support = [&](const Line& line, int pol, std::vector<cv::Point2d>* points) {
+    Hypothesis h;
+    h.line = line;
+    h.pol = pol;
+    for (const auto& sample : candidates[pol]) {
+      const Candidate* nearest = nullptr;
+      double nearest_d = options.inlier_px;
+      for (const auto& c : sample) {
+        const double d = line.distance(c.point);
+        if (d < nearest_d) {
+          nearest_d = d;
+          nearest = &c;
+        }
+      }
+      if (nearest == nullptr) continue;
+      ++h.count;
+      h.strength += nearest->strength;
+      if (points) points->push_back(nearest->point);
+    }
+    return h;
+  };
+  for (int pol = 0; pol < 2; ++pol) {
+    if ((polarity > 0 && pol == 1) || (polarity < 0 && pol == 0)) continue;
+    std::vector<std::pair<int, int>> flat;  // (sample, candidate)
+    for (size_t i = 0; i < candidates[pol].size(); ++i)
+      for (size_t j = 0; j < candidates[pol][i].size(); ++j)
+        flat.emplace_back(static_cast<int>(i), static_cast<int>(j));
+    if (flat.size() < 2) continue;
+    std::uint32_t state = 12345;
+    auto next = [&] {
+      state = state * 1664525u + 1013904223u;
+      return (state >> 8) % flat.size();
+    };
+    for (int t = 0; t < kRansacTrials; ++t) {
+      const auto [si, ci] = flat[next()];
+      const auto [sj, cj] = flat[next()];
+      if (si == sj) continue;
+      const cv::Point2d p = candidates[pol][si][ci].point, q = candidates[pol][sj][cj].point;
+      const cv::Point2d d = q - p;
+      const double len = std::hypot(d.x, d.y);
+      // Lines far from the projected edge's direction are not this edge.
+      if (len < 1e-9 || std::abs(d.dot(u)) < kMinDirectionCos * len) continue;
+      const Hypothesis h = support({p, d * (1.0 / len)}, pol, nullptr);
+      if (h.count > best.count || (h.count == best.count && h.strength > best.strength))
+        best = h;
+    }
+  }
+  if (best.count < need) return out;
+  // Least squares on the supporting points, one re-selection about that line, the final fit.
+  std::vector<cv::Point2d> kept;
+  support(best.line, best.pol, &kept);
+  Line line = fit_line(kept);
+  kept.clear();
+  support(line, best.pol, &kept);
+  if (static_cast<int>(kept.size()) < need) return out;
+  line = fit_line(kept);
+  double ss = 0;
+  for (const auto& p : kept) ss += line.distance(p) * line.distance(p);
+  out.rms_px = std::sqrt(ss / static_cast<double>(kept.size()));
+  out.inliers = static_cast<int>(kept.size());
+  auto foot = [&](cv::Point2d p) {
+    return line.point + line.direction * (p - line.point).dot(line.direction);
+  };
+  out.a = foot(a);
+  out.b = foot(b);
+  out.polarity = best.pol == 0 ? 1 : -1;
+  out.points = std::move(kept);
+  out.found = true;
+  return out;
+}
+
+}  // namespace artrack::detect
