@@ -37,9 +37,13 @@ constexpr double kEdgeOutlierPx = 1.5;
 // much smaller.
 constexpr double kLinearBetterShare = 0.95;
 // OI with plane constraints converges more slowly than with lines of sight (nll.cpp).
-constexpr int kEdgeOiMaxIterations = 2000;
+constexpr int kEdgeOiMaxIterations = 150;
 // Of two edge poses, the later start replaces the earlier only with this much more coverage.
 constexpr double kCoverageMargin = 0.02;
+// Search range of a crease (an edge between two faces seen), pixels.
+constexpr double kCreaseRangePx = 3.5;
+// Beyond the search range, around the projected object, in the smoothed region (pixels).
+constexpr double kRegionMarginPx = 12;
 
 cv::Point2d to_cv(const Vec2& v) { return {v.x(), v.y()}; }
 
@@ -82,13 +86,13 @@ bool ObjectTracker::within_motion_gate(const Pose& pose) const {
 }
 
 ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
-                                 const detect::EdgeImage* edge_image) {
+                                 const cv::Mat* gray) {
   // Constant velocity between accepted frames (the camera of a recording moves smoothly).
   const Pose prediction =
       have_velocity_ ? prior_ * before_prior_.inverse() * prior_ : prior_;
   ObjectTrack result;
   if (model_.use_points) result = track_points(points_px, prediction);
-  if (!edges_.empty() && edge_image != nullptr) {
+  if (!edges_.empty() && gray != nullptr && !gray->empty()) {
     // Edges from the corners' pose and from the prediction: a wrong pose can fit the edges it
     // finds, but it predicts edges the image does not have, so the pose whose predicted edges
     // are best covered by image evidence wins. The last pose itself (no velocity) is the
@@ -96,16 +100,22 @@ ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
     std::vector<std::pair<Pose, bool>> starts;
     if (result.status == "ok") starts.emplace_back(result.cam_from_target, true);
     starts.emplace_back(prediction, false);
+    std::vector<Pose> around = {prediction, prior_};
+    if (result.status == "ok") around.push_back(result.cam_from_target);
+    const detect::EdgeImage edge_image(*gray, search_region(around, gray->cols, gray->rows));
     ObjectTrack best;
     best.method = "edges+oi";
+    bool fell_back = false;
     for (size_t k = 0; k < starts.size(); ++k) {
-      ObjectTrack t = track_edges(*edge_image, starts[k].first, model_.edge_range_px);
+      ObjectTrack t = track_edges(edge_image, starts[k].first, model_.edge_range_px);
       if (t.status == "ok") {
         if (starts[k].second) t.method = "match+oi+edges";
         if (best.status != "ok" || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
       }
-      if (k + 1 == starts.size() && best.status != "ok" && have_velocity_)
+      if (k + 1 == starts.size() && best.status != "ok" && have_velocity_ && !fell_back) {
         starts.emplace_back(prior_, false);
+        fell_back = true;
+      }
     }
     if (best.status == "ok" || !model_.use_points) result = std::move(best);
   }
@@ -121,6 +131,29 @@ ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
     have_velocity_ = false;  // after a lost frame: predict from the last pose alone
   }
   return result;
+}
+
+// The part of the frame the edge search can reach from these poses: the projected model's
+// bounding box, widened by the search range, the second pass's drift and the smoothing kernel.
+cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
+                                      int height) const {
+  double x0 = width, y0 = height, x1 = 0, y1 = 0;
+  for (const Pose& pose : poses)
+    for (const Vec3& p : model_.points) {
+      const Vec3 q = pose * p;
+      if (!(q.z() > 0)) return {0, 0, width, height};
+      const Vec2 px = camera_.project(q);
+      x0 = std::min(x0, px.x());
+      y0 = std::min(y0, px.y());
+      x1 = std::max(x1, px.x());
+      y1 = std::max(y1, px.y());
+    }
+  const double margin = 2 * model_.edge_range_px + kRegionMarginPx;
+  const cv::Rect r(static_cast<int>(std::floor(std::max(0.0, x0 - margin))),
+                   static_cast<int>(std::floor(std::max(0.0, y0 - margin))), 0, 0);
+  const int right = static_cast<int>(std::ceil(std::min<double>(width, x1 + margin)));
+  const int bottom = static_cast<int>(std::ceil(std::min<double>(height, y1 + margin)));
+  return {r.x, r.y, std::max(0, right - r.x), std::max(0, bottom - r.y)};
 }
 
 // The last good pose predicts where each visible point projects; detected points within the
@@ -187,6 +220,13 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   return r;
 }
 
+// An edge between two faces seen (rather than on the outline).
+bool ObjectTracker::is_crease(int edge, const Pose& pose) const {
+  const std::vector<bool> seen = faces_seen(pose);
+  return std::count_if(edges_[edge].faces.begin(), edges_[edge].faces.end(),
+                       [&](int f) { return seen[f]; }) > 1;
+}
+
 // Faces seen at a pose, with the hysteresis above relative to the last accepted frame.
 std::vector<bool> ObjectTracker::faces_seen(const Pose& pose) const {
   std::vector<bool> seen(face_normals_.size(), false);
@@ -201,7 +241,7 @@ std::vector<bool> ObjectTracker::faces_seen(const Pose& pose) const {
 std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeImage& image,
                                                             const Pose& pose, double range_px,
                                                             std::vector<int>* edge_ids,
-                                                            int* samples) const {
+                                                            int* samples, bool creases) const {
   const std::vector<bool> seen = faces_seen(pose);
   detect::EdgeSearchOptions options;
   options.range_px = range_px;
@@ -212,7 +252,8 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
     const Edge& edge = edges_[e];
     const long n_seen = std::count_if(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; });
     if (n_seen == 0) continue;
-    if (model_.edges == detect::TargetModel::Edges::outline && n_seen > 1) continue;
+    if (n_seen > 1 && !creases) continue;
+    options.range_px = n_seen > 1 ? std::min(range_px, kCreaseRangePx) : range_px;
     const Vec3 qa = pose * model_.points[edge.a], qb = pose * model_.points[edge.b];
     if (!(qa.z() > 0 && qb.z() > 0)) continue;
     const Vec2 pa = camera_.project(qa), pb = camera_.project(qb);
@@ -302,7 +343,11 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
   int passes = 0;  // completed
   for (int pass = 0; pass < 2; ++pass) {
     const double range = pass == 0 ? range_px : std::max(3.0, kSecondPassShare * range_px);
-    observed = observe(image, pose, range, &ids, &samples);
+    // With "all", the creases are searched too, but only close to where the start pose puts
+    // them (kCreaseRangePx): printed seams run parallel to them a little further away, while
+    // the outline alone cannot place a crease where the silhouette runs straight past it.
+    const bool creases = model_.edges == detect::TargetModel::Edges::all;
+    observed = observe(image, pose, range, &ids, &samples, creases);
     auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
       std::vector<ObjectLine> object;
       std::vector<ImageLine> lines;
@@ -348,6 +393,15 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
         }
       }
       if (worst_px <= kEdgeOutlierPx) break;
+      // A crease (printed seams run beside it) goes before the outline it pulls off.
+      if (!is_crease(ids[worst], refined.cam_from_object)) {
+        for (size_t k = 0; k < observed.size(); ++k)
+          if (is_crease(ids[k], refined.cam_from_object) &&
+              (!is_crease(ids[worst], refined.cam_from_object) ||
+               edge_residual_px(refined.cam_from_object, observed[k], ids[k]) >
+                   edge_residual_px(refined.cam_from_object, observed[worst], ids[worst])))
+            worst = k;
+      }
       observed.erase(observed.begin() + static_cast<long>(worst));
       ids.erase(ids.begin() + static_cast<long>(worst));
       linear = fit(pose, pass == 1, &refined);

@@ -31,8 +31,9 @@ struct ObjectTrack {
 class ObjectTracker {
  public:
   ObjectTracker(const detect::TargetModel& model, const Camera& camera);
-  // One frame: the unlabeled points its detector found (pixels) and, for edges, the frame.
-  ObjectTrack track(const std::vector<cv::Point2d>& points_px, const detect::EdgeImage* edges);
+  // One frame: the unlabeled points its detector found (pixels) and, for edges, the grey frame
+  // (only the part around the predicted object is smoothed and searched).
+  ObjectTrack track(const std::vector<cv::Point2d>& points_px, const cv::Mat* gray);
   const Pose& prior() const { return prior_; }
 
  private:
@@ -40,8 +41,10 @@ class ObjectTracker {
   ObjectTrack track_edges(const detect::EdgeImage& image, const Pose& start, double range_px);
   std::vector<detect::EdgeObservation> observe(const detect::EdgeImage& image, const Pose& pose,
                                                double range_px, std::vector<int>* edge_ids,
-                                               int* samples) const;
+                                               int* samples, bool creases) const;
+  bool is_crease(int edge, const Pose& pose) const;
   bool within_motion_gate(const Pose& pose) const;
+  cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
   std::vector<bool> faces_seen(const Pose& pose) const;
   PoseResult refine_on_edges(const Pose& from, const std::vector<detect::EdgeObservation>& observed,
                              const std::vector<int>& ids,

@@ -86,8 +86,8 @@ struct Work {
   std::vector<detect::Correspondences> found;  // detection's output, pose's input
   // Unlabeled points for corner_object targets, by detector (corners, bright or dark blobs).
   std::map<detect::TargetModel::PointDetector, std::vector<cv::Point2d>> points;
-  // The smoothed frame, searched along the edges of corner_object targets that track edges.
-  std::shared_ptr<const detect::EdgeImage> edge_image;
+  // The grey frame, for corner_object targets that track edges (searched by the pose stage).
+  cv::Mat gray;
   std::vector<TargetResult> targets;
   StageTimes times;  // wall clock per stage
   StageTimes cpu;    // thread CPU time per stage
@@ -111,8 +111,8 @@ class DetectStage {
     if (has_tags_) w.found = detect::match_tags(scene_.targets, detector_->detect(gray_));
     for (const auto& t : scene_.targets) {
       if (t.kind == detect::TargetModel::Kind::corner_object &&
-          t.edges != detect::TargetModel::Edges::none && !w.edge_image)
-        w.edge_image = std::make_shared<const detect::EdgeImage>(gray_);
+          t.edges != detect::TargetModel::Edges::none && w.gray.empty())
+        w.gray = gray_.clone();  // gray_ is this worker's buffer, reused by the next frame
       if (t.kind != detect::TargetModel::Kind::corner_object || !t.use_points ||
           w.points.count(t.detector))
         continue;
@@ -188,7 +188,7 @@ class Tracker {
     const auto points = w.points.find(t.detector);
     static const std::vector<cv::Point2d> none;
     const ObjectTrack o = it->second->track(points != w.points.end() ? points->second : none,
-                                            w.edge_image.get());
+                                            w.gray.empty() ? nullptr : &w.gray);
     TargetResult r;
     r.target = t.name;
     r.status = o.status;

@@ -23,7 +23,7 @@ gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60)
 
 # detect/: corner conventions on the bundled sample, real chessboard photos, sources, files.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
-add_executable(detect_tests detect/detect_test.cpp)
+add_executable(detect_tests detect/detect_test.cpp detect/edges_test.cpp)
 target_link_libraries(detect_tests PRIVATE artrack::detect opencv_imgcodecs opencv_calib3d
                       GTest::gtest_main artrack_warnings)
 target_compile_definitions(detect_tests PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
@@ -36,7 +36,8 @@ target_link_libraries(integration_tests PRIVATE artrack::detect artrack::render 
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60)
 
 # End-to-end tests of the CLI: they run the real executable.
-add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp)
+add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp
+                         app/object_tracker_test.cpp)
 target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
                       artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +

@@ -7,21 +7,33 @@
 
 namespace artrack::detect {
 
-EdgeImage::EdgeImage(const cv::Mat& gray, double sigma) {
+EdgeImage::EdgeImage(const cv::Mat& gray, double sigma)
+    : EdgeImage(gray, cv::Rect(0, 0, gray.cols, gray.rows), sigma) {}
+
+EdgeImage::EdgeImage(const cv::Mat& gray, cv::Rect region, double sigma) {
   cv::Mat g;
   if (gray.channels() == 3)
     cv::cvtColor(gray, g, cv::COLOR_BGR2GRAY);
   else
     g = gray;
-  g.convertTo(image_, CV_32F);
-  if (sigma > 0) cv::GaussianBlur(image_, image_, cv::Size(0, 0), sigma);
+  region_ = region & cv::Rect(0, 0, g.cols, g.rows);
+  image_ = cv::Mat::zeros(g.size(), CV_8U);
+  if (region_.empty()) return;
+  // Smoothed in 8 bits (the SIMD path: a quarter of the float path's time); reads interpolate.
+  // The region's border reads the pixels around it (BORDER_ISOLATED off), as a full-frame
+  // smoothing would.
+  cv::Mat out = image_(region_);
+  if (sigma > 0)
+    cv::GaussianBlur(g(region_), out, cv::Size(0, 0), sigma);
+  else
+    g(region_).copyTo(out);
 }
 
 double EdgeImage::at(double x, double y) const {
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
   const double fx = x - x0, fy = y - y0;
-  const float* r0 = image_.ptr<float>(y0);
-  const float* r1 = image_.ptr<float>(y0 + 1);
+  const std::uint8_t* r0 = image_.ptr<std::uint8_t>(y0);
+  const std::uint8_t* r1 = image_.ptr<std::uint8_t>(y0 + 1);
   return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
          fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
 }
@@ -31,7 +43,7 @@ namespace {
 // Local maxima kept per sample and polarity, RANSAC draws, and the smallest cosine between a
 // candidate line and the projected edge (15 degrees off at most).
 constexpr size_t kCandidatesPerSample = 3;
-constexpr int kRansacTrials = 200;
+constexpr int kRansacTrials = 100;
 constexpr double kMinDirectionCos = 0.966;
 
 struct Line {
@@ -83,8 +95,9 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
   for (double s = lo; s <= hi; s += options.spacing_px) {
     const cv::Point2d base = a + u * s;
     const cv::Point2d far1 = base + n * (range + 1.0), far2 = base - n * (range + 1.0);
-    if (std::min({far1.x, far2.x, far1.y, far2.y}) < 1 ||
-        std::max(far1.x, far2.x) > image_.cols - 2 || std::max(far1.y, far2.y) > image_.rows - 2)
+    if (std::min(far1.x, far2.x) < region_.x + 1 || std::min(far1.y, far2.y) < region_.y + 1 ||
+        std::max(far1.x, far2.x) > region_.x + region_.width - 2 ||
+        std::max(far1.y, far2.y) > region_.y + region_.height - 2)
       continue;
     for (int k = -range - 1; k <= range + 1; ++k) {
       const cv::Point2d p = base + n * static_cast<double>(k);
@@ -95,16 +108,14 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
     for (int pol = 0; pol < 2; ++pol) {
       const double sign = pol == 0 ? 1.0 : -1.0;  // pol 0: brighter towards +n (the left)
       std::vector<Candidate> found;
-      for (int k = 0; k <= 2 * range; ++k) {
+      // Interior maxima only: a gradient still rising at the end of the range peaks outside it.
+      for (int k = 1; k < 2 * range; ++k) {
         const double c = sign * step[k];
-        const double l = k > 0 ? sign * step[k - 1] : -1e9;
-        const double r = k < 2 * range ? sign * step[k + 1] : -1e9;
+        const double l = sign * step[k - 1], r = sign * step[k + 1];
         if (!(c > options.min_step && c >= l && c > r)) continue;
         double delta = 0;  // parabola through the peak and its neighbours
-        if (k > 0 && k < 2 * range) {
-          const double den = l - 2 * c + r;
-          if (den < 0) delta = std::clamp(0.5 * (l - r) / den, -0.5, 0.5);
-        }
+        const double den = l - 2 * c + r;
+        if (den < 0) delta = std::clamp(0.5 * (l - r) / den, -0.5, 0.5);
         found.push_back({base + n * (k - range + delta), c});
       }
       std::sort(found.begin(), found.end(),
@@ -172,6 +183,7 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
       const Hypothesis h = support({p, d * (1.0 / len)}, pol, nullptr);
       if (h.count > best.count || (h.count == best.count && h.strength > best.strength))
         best = h;
+      if (best.count == out.samples && best.pol == pol) break;  // every sample agrees
     }
   }
   if (best.count < need) return out;

@@ -12,3 +12,27 @@ add_executable(overlay_bench overlay_bench.cpp)
 target_link_libraries(overlay_bench PRIVATE artrack_app artrack::detect opencv_videoio opencv_calib3d
                       opencv_imgproc artrack_warnings)
 target_compile_definitions(overlay_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+# ViSP's cube recording: our corner_object tracker beside ViSP's own model-based edge tracker
+# (Debian libvisp-mbt-dev), built only where ViSP's headers and libraries are installed.
+find_path(VISP_MBT_INCLUDE_DIR visp3/mbt/vpMbEdgeTracker.h
+          HINTS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE})
+set(visp_modules mbt me vision visual_features klt io core)
+set(VISP_LIBRARIES "")
+foreach(m ${visp_modules})
+  find_library(VISP_${m}_LIBRARY visp_${m})
+  list(APPEND VISP_LIBRARIES ${VISP_${m}_LIBRARY})
+endforeach()
+if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
+  add_executable(cube_bench cube_bench.cpp visp_peer.cpp)
+  # ViSP 3.5's headers are C++17 only (and include OpenCV's highgui): that file alone is built
+  # as C++17 (the later -std wins), with ViSP's headers as system headers.
+  set_source_files_properties(visp_peer.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
+  target_include_directories(cube_bench SYSTEM PRIVATE ${VISP_MBT_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(cube_bench PRIVATE artrack_app artrack::detect ${VISP_LIBRARIES}
+                        opencv_imgproc opencv_imgcodecs)
+  target_compile_definitions(cube_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  message(STATUS "cube_bench: ViSP found (${VISP_mbt_LIBRARY})")
+else()
+  message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")
+endif()

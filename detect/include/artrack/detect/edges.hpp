@@ -40,9 +40,12 @@ struct EdgeObservation {
 };
 
 // The frame smoothed once (Gaussian, sigma in pixels), then searched along any number of edges.
+// With a region, only that part is smoothed (a tracked object covers a fraction of the frame);
+// searches must then stay inside it (samples whose search line leaves it are skipped).
 class EdgeImage {
  public:
   explicit EdgeImage(const cv::Mat& gray, double sigma = 1.0);
+  EdgeImage(const cv::Mat& gray, cv::Rect region, double sigma = 1.0);
   // Searches along the projected edge a -> b (pixels). polarity 0: chosen from the image.
   EdgeObservation search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
                          int polarity = 0) const;
@@ -51,7 +54,8 @@ class EdgeImage {
 
  private:
   double at(double x, double y) const;  // bilinear
-  cv::Mat image_;                       // CV_32F
+  cv::Mat image_;                       // CV_8U, smoothed (inside region_)
+  cv::Rect region_;
 };
 
 }  // namespace artrack::detect

@@ -1,0 +1,203 @@
+// The corner_object tracker (app/object_tracker.hpp) on a rendered sequence with known poses: a
+// cube printed like ViSP's puzzle cube (each face split in four shades, so the faces carry
+// straight seams parallel to the edges, half a cube away), over a cluttered background,
+// rendered by our GL renderer (real OSMesa) and composited. The camera circles and approaches
+// the cube; the tracker starts from a perturbed first pose.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "artrack/core/metrics.hpp"
+#include "artrack/detect/chessboard.hpp"
+#include "artrack/render/composite.hpp"
+#include "artrack/render/gl_context.hpp"
+#include "artrack/render/renderer.hpp"
+#include "object_tracker.hpp"
+
+namespace artrack {
+namespace {
+
+constexpr double kCube = 0.08;
+constexpr int kFrames = 60;
+
+struct Sequence {
+  Camera camera;
+  std::vector<cv::Mat> gray;
+  std::vector<Pose> truth;  // cam_from_cube
+};
+
+Pose look_at(const Vec3& eye, const Vec3& target) {
+  const Vec3 z = (target - eye).normalized();
+  const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
+  const Vec3 y = z.cross(x);
+  Mat3 cube_from_cam;
+  cube_from_cam << x, y, z;
+  return Pose(cube_from_cam.transpose(), -cube_from_cam.transpose() * eye);
+}
+
+const Sequence& sequence() {
+  static const Sequence s = [] {
+    Sequence seq;
+    seq.camera.fx = seq.camera.fy = 600;
+    seq.camera.cx = 319.5;
+    seq.camera.cy = 239.5;
+    std::string error;
+    auto context = render::create_osmesa_context(640, 480, &error);
+    if (!context) return seq;
+    render::Renderer renderer(*context, seq.camera);
+    // Each face: four shades and a disc, dimmed by its own factor (the light falls on the
+    // faces unequally, so creases show, as on a lit object).
+    const double light[6] = {1.0, 0.62, 0.85, 0.74, 0.93, 0.55};
+    std::vector<int> textures;
+    for (double l : light) {
+      cv::Mat face(256, 256, CV_8UC3);
+      const int shades[4] = {150, 95, 120, 75};
+      for (int q = 0; q < 4; ++q)
+        face(cv::Rect((q % 2) * 128, (q / 2) * 128, 128, 128)).setTo(cv::Scalar::all(shades[q] * l));
+      cv::circle(face, {90, 170}, 40, cv::Scalar::all(200 * l), -1);  // printed texture
+      textures.push_back(renderer.add_texture(face));
+    }
+    const double h = kCube / 2;
+    const Vec3 c[8] = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0},
+                       {-h, -h, kCube}, {h, -h, kCube}, {h, h, kCube}, {-h, h, kCube}};
+    const int quads[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                             {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+    std::mt19937 rng(5);
+    cv::Mat background(480, 640, CV_8UC3, cv::Scalar::all(205));
+    for (int k = 0; k < 12; ++k) {  // clutter: rectangles of other greys, off the cube's path
+      std::uniform_int_distribution<int> x(0, 600), y(0, 440), g(140, 240);
+      const cv::Rect r(x(rng), y(rng), 40, 30);
+      if ((r & cv::Rect(170, 90, 300, 300)).empty())
+        cv::rectangle(background, r, cv::Scalar::all(g(rng)), -1);
+    }
+    for (int f = 0; f < kFrames; ++f) {
+      // Around the cube (0.35 degrees a frame), lower and closer, rolling (0.5 degrees a frame):
+      // the same three faces stay in view, each within 65 degrees of the line of sight (see
+      // the README for what happens when a face turns edge-on).
+      const double a = 0.6 + 0.006 * f;
+      const double r = 0.50 - 0.002 * f;
+      const Vec3 eye(r * std::cos(a), r * std::sin(a), 0.34 - 0.0015 * f);
+      const Pose roll(rotation_from_rodrigues(Vec3(0, 0, 0.0087 * f)), Vec3::Zero());
+      const Pose cam_from_cube = roll * look_at(eye, Vec3(0, 0, kCube / 2));
+      renderer.begin_frame();
+      for (int q = 0; q < 6; ++q)
+        renderer.draw_textured_quad(
+            cam_from_cube, {c[quads[q][0]], c[quads[q][1]], c[quads[q][2]], c[quads[q][3]]},
+            textures[q], 1.0f);
+      cv::Mat frame = background.clone();
+      render::composite(frame, renderer.finish());
+      cv::Mat gray;
+      cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+      cv::GaussianBlur(gray, gray, cv::Size(0, 0), 0.7);  // a lens
+      seq.gray.push_back(gray);
+      seq.truth.push_back(cam_from_cube);
+    }
+    return seq;
+  }();
+  return s;
+}
+
+detect::TargetModel cube_model(const Pose& initial) {
+  detect::TargetModel m;
+  m.name = "cube";
+  m.kind = detect::TargetModel::Kind::corner_object;
+  const double h = kCube / 2;
+  m.points = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0},
+              {-h, -h, kCube}, {h, -h, kCube}, {h, h, kCube}, {-h, h, kCube}};
+  m.faces = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  m.initial_cam_from_target = initial;
+  return m;
+}
+
+struct Errors {
+  int ok = 0;
+  double worst_deg = 0, worst_mm = 0, mean_deg = 0, mean_mm = 0;
+  double p90_deg = 0;  // over the frames with a pose
+};
+
+Errors track(const detect::TargetModel& model) {
+  const Sequence& s = sequence();
+  app::ObjectTracker tracker(model, s.camera);
+  Errors e;
+  std::vector<double> degs;
+  for (int f = 0; f < kFrames; ++f) {
+    std::vector<cv::Point2d> corners;
+    if (model.use_points) corners = detect::detect_corners(s.gray[f]);
+    const app::ObjectTrack t = tracker.track(corners, &s.gray[f]);
+    if (t.status != "ok") continue;
+    ++e.ok;
+    const double deg = rotation_error_rad(s.truth[f].rotation, t.cam_from_target.rotation) * 180 / M_PI;
+    const double mm = 1000 * (s.truth[f].translation - t.cam_from_target.translation).norm();
+    e.worst_deg = std::max(e.worst_deg, deg);
+    e.worst_mm = std::max(e.worst_mm, mm);
+    e.mean_deg += deg / kFrames;
+    e.mean_mm += mm / kFrames;
+    degs.push_back(deg);
+  }
+  if (!degs.empty()) {
+    std::sort(degs.begin(), degs.end());
+    e.p90_deg = degs[degs.size() * 9 / 10];
+  }
+  std::printf("[ measured ] %d/%d frames, rotation mean %.2f p90 %.2f worst %.2f deg, "
+              "translation mean %.1f worst %.1f mm\n",
+              e.ok, kFrames, e.mean_deg, e.p90_deg, e.worst_deg, e.mean_mm, e.worst_mm);
+  return e;
+}
+
+// The first pose is off by 2 degrees and 4 mm (a hand-made initialisation).
+Pose perturbed_first_pose() {
+  const Pose& t = sequence().truth[0];
+  return Pose(rotation_from_rodrigues(Vec3(0.02, -0.025, 0.01)) * t.rotation,
+              t.translation + Vec3(0.003, -0.002, 0.002));
+}
+
+// Named tolerances. Measured over the 60 frames: outline edges mean 0.11, worst 0.44 deg and
+// 0.4 mm; every visible edge mean 0.06, worst 0.15 deg and 0.6 mm.
+constexpr double kOutlineWorstDeg = 0.8, kOutlineWorstMm = 1.5;
+constexpr double kAllEdgesWorstDeg = 0.4, kAllEdgesWorstMm = 1.5;
+
+TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {
+  ASSERT_EQ(sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  detect::TargetModel model = cube_model(perturbed_first_pose());
+  model.use_points = false;
+  model.edges = detect::TargetModel::Edges::outline;
+  const Errors e = track(model);
+  EXPECT_EQ(e.ok, kFrames);
+  EXPECT_LT(e.worst_deg, kOutlineWorstDeg);
+  EXPECT_LT(e.worst_mm, kOutlineWorstMm);
+}
+
+// Every edge of the faces seen: the creases too, searched close to where the start pose puts
+// them (the faces here are lit unequally, so the creases show).
+TEST(ObjectTracker, FollowsTheRenderedCubeFromAllItsVisibleEdges) {
+  detect::TargetModel all = cube_model(perturbed_first_pose());
+  all.use_points = false;
+  all.edges = detect::TargetModel::Edges::all;
+  const Errors a = track(all);
+  EXPECT_EQ(a.ok, kFrames);
+  EXPECT_LT(a.worst_deg, kAllEdgesWorstDeg);
+  EXPECT_LT(a.worst_mm, kAllEdgesWorstMm);
+}
+
+// Corners alone (Shi-Tomasi + the POS-deformation match + OI) are far less accurate than the
+// outline (measured: 47 of 60 frames accepted, mean 13 deg): the print's seams meet the
+// outline half-way along each edge, adding corners the deformation measure cannot tell from
+// the cube's own.
+TEST(ObjectTracker, OutlineEdgesBeatCornersAlone) {
+  detect::TargetModel corners = cube_model(perturbed_first_pose());
+  corners.gate_px = 14;
+  const Errors c = track(corners);
+  detect::TargetModel outline = corners;
+  outline.use_points = false;
+  outline.edges = detect::TargetModel::Edges::outline;
+  const Errors o = track(outline);
+  EXPECT_LT(o.mean_deg, c.mean_deg);
+  EXPECT_GE(o.ok, c.ok);
+}
+
+}  // namespace
+}  // namespace artrack

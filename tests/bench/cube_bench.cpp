@@ -1,0 +1,208 @@
+// ViSP's mbt/cube recording (Debian visp-images-data, GPL-2, read in place): artrack's
+// corner_object tracker in three configurations (corners by the POS-deformation correspondence
+// + OI; corners refined on the outline edges; outline edges alone) beside the peer, ViSP's own
+// model-based edge tracker (vpMbEdgeTracker with ViSP's cube.xml settings and cube.cao model),
+// all from ViSP's first pose (cube.0.pos), on the same frames in the same run.
+//
+// There is no ground truth: each pose is scored against the image alone, the same way for all
+// (the projected silhouette's mean distance to the frame's Canny edges, capped at 10 px; no
+// tracker computes it), and against the peer (mean distance of the 8 projected corners).
+//
+//   cube_bench [--mbt DIR] [--peer-out visp.csv]
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/metrics.hpp"
+#include "artrack/detect/calibration.hpp"
+#include "artrack/detect/chessboard.hpp"
+#include "artrack/detect/edges.hpp"
+#include "object_tracker.hpp"
+#include "scene.hpp"
+#include "visp_peer.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using artrack::Pose;
+using artrack::Vec2;
+using artrack::Vec3;
+const std::string kData = ARTRACK_DATA_DIR;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct Track {
+  std::vector<bool> ok;
+  std::vector<Pose> pose;
+  double ms_per_frame = 0;
+  double detect_ms_per_frame = 0;  // of which corner detection
+};
+
+// Silhouette (convex hull of the projected corners) sampled every pixel: mean distance to the
+// nearest Canny edge, capped at 10 px.
+double silhouette_px(const artrack::Camera& camera, const Pose& pose,
+                     const std::vector<Vec3>& corners, const cv::Mat& distance) {
+  std::vector<cv::Point2f> pts;
+  for (const Vec3& c : corners) {
+    const Vec2 p = camera.project(pose * c);
+    pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  }
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(pts, hull);
+  double sum = 0;
+  int count = 0;
+  for (size_t i = 0; i < hull.size(); ++i) {
+    const cv::Point2f a = hull[i], b = hull[(i + 1) % hull.size()];
+    const int n = std::max(2, static_cast<int>(cv::norm(b - a)));
+    for (int k = 0; k < n; ++k) {
+      const cv::Point2f p = a + (b - a) * (static_cast<float>(k) / static_cast<float>(n));
+      if (p.x < 0 || p.y < 0 || p.x >= distance.cols || p.y >= distance.rows) continue;
+      sum += std::min(10.0f, distance.at<float>(static_cast<int>(p.y), static_cast<int>(p.x)));
+      ++count;
+    }
+  }
+  return count > 0 ? sum / count : 10.0;
+}
+
+double corner_distance_px(const artrack::Camera& camera, const Pose& a, const Pose& b,
+                          const std::vector<Vec3>& corners) {
+  double sum = 0;
+  for (const Vec3& c : corners) sum += (camera.project(a * c) - camera.project(b * c)).norm();
+  return sum / static_cast<double>(corners.size());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string mbt = "/usr/share/visp-images-data/ViSP-images/mbt";
+  std::string peer_out;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--mbt") && i + 1 < argc) {
+      mbt = argv[++i];
+    } else if (!std::strcmp(argv[i], "--peer-out") && i + 1 < argc) {
+      peer_out = argv[++i];
+    } else {
+      std::fprintf(stderr, "usage: cube_bench [--mbt DIR] [--peer-out visp.csv]\n");
+      return 2;
+    }
+  }
+  std::vector<cv::Mat> frames;
+  for (int f = 0;; ++f) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/cube/image%04d.pgm", f);
+    cv::Mat gray = cv::imread(mbt + name, cv::IMREAD_GRAYSCALE);
+    if (gray.empty()) break;
+    frames.push_back(gray);
+  }
+  if (frames.empty()) {
+    std::fprintf(stderr, "cube_bench: no frames under %s/cube (Debian visp-images-data)\n",
+                 mbt.c_str());
+    return 2;
+  }
+  std::string error;
+  const auto scene = artrack::app::load_scene(kData + "/visp_cube/scene.json", &error);
+  const auto calib = artrack::detect::load_calibration(kData + "/visp_cube/calib.yml", &error);
+  if (!scene || !calib) {
+    std::fprintf(stderr, "cube_bench: %s\n", error.c_str());
+    return 2;
+  }
+  const artrack::detect::TargetModel& cube = scene->targets.at(0);
+  const size_t n = frames.size();
+
+  // The peer.
+  const artrack::bench::PeerRun visp = artrack::bench::run_visp_edge_tracker(mbt, frames);
+  if (!visp.error.empty()) {
+    std::fprintf(stderr, "cube_bench: %s\n", visp.error.c_str());
+    return 2;
+  }
+  Track peer;
+  peer.ms_per_frame = visp.ms_per_frame;
+  std::ofstream out;
+  if (!peer_out.empty()) {
+    out.open(peer_out);
+    out << "frame,rx,ry,rz,tx,ty,tz\n";
+    out.precision(9);
+  }
+  for (size_t f = 0; f < n; ++f) {
+    const auto& m = visp.poses[f];
+    artrack::Mat3 r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = m[4 * i + j];
+    peer.pose.emplace_back(r, Vec3(m[3], m[7], m[11]));
+    peer.ok.push_back(true);
+    if (out) {
+      const Vec3 rv = artrack::rodrigues_from_rotation(r);
+      out << f << ',' << rv.x() << ',' << rv.y() << ',' << rv.z() << ',' << m[3] << ',' << m[7]
+          << ',' << m[11] << '\n';
+    }
+  }
+
+  // Ours: the detection each configuration needs (corners, the smoothed frame) and the tracker.
+  struct Config {
+    const char* name;
+    bool points;
+    artrack::detect::TargetModel::Edges edges;
+  };
+  using E = artrack::detect::TargetModel::Edges;
+  const Config configs[] = {{"corners (match+oi)", true, E::none},
+                            {"corners + outline edges", true, E::outline},
+                            {"outline edges (edges+oi)", false, E::outline},
+                            {"all visible edges", false, E::all}};
+  std::vector<cv::Mat> distance(n);
+  for (size_t f = 0; f < n; ++f) {
+    cv::Mat blurred, edges;
+    cv::GaussianBlur(frames[f], blurred, cv::Size(5, 5), 1.0);
+    cv::Canny(blurred, edges, 20, 60);
+    cv::distanceTransform(255 - edges, distance[f], cv::DIST_L2, 5);
+  }
+  auto report = [&](const char* name, const Track& t, bool is_peer) {
+    int ok = 0, agree = 0;
+    double silhouette = 0;
+    for (size_t f = 0; f < n; ++f) {
+      if (!t.ok[f]) continue;
+      ++ok;
+      silhouette += silhouette_px(calib->camera, t.pose[f], cube.points, distance[f]);
+      agree += corner_distance_px(calib->camera, t.pose[f], peer.pose[f], cube.points) <= 3.0;
+    }
+    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f %10s\n", name, ok, n,
+                is_peer ? "-" : std::to_string(agree).c_str(), ok ? silhouette / ok : 10.0,
+                t.ms_per_frame, is_peer ? "-" : std::to_string(t.detect_ms_per_frame).substr(0, 5).c_str());
+  };
+  std::printf("ViSP mbt/cube, %zu frames, 640x480; silhouette: mean distance of the projected\n"
+              "outline to the frame's Canny edges (px, capped at 10; lower is closer to the\n"
+              "image); agree: frames within 3 px (mean corner distance) of ViSP's pose\n\n",
+              n);
+  std::printf("%-28s %9s %12s %10s %10s %10s\n", "tracker", "accepted", "agree(ViSP)",
+              "silhouette", "ms/frame", "of which corners");
+  for (const Config& c : configs) {
+    artrack::detect::TargetModel model = cube;
+    model.use_points = c.points;
+    model.edges = c.edges;
+    artrack::app::ObjectTracker tracker(model, calib->camera);
+    Track t;
+    double ms = 0, detect_ms = 0;
+    for (size_t f = 0; f < n; ++f) {
+      const auto t0 = Clock::now();
+      std::vector<cv::Point2d> corners;
+      if (c.points) corners = artrack::detect::detect_corners(frames[f]);
+      detect_ms += ms_since(t0);  // the edge search smooths its own region, in track()
+      const artrack::app::ObjectTrack r =
+          tracker.track(corners, c.edges != E::none ? &frames[f] : nullptr);
+      ms += ms_since(t0);
+      t.ok.push_back(r.status == "ok");
+      t.pose.push_back(r.cam_from_target);
+    }
+    t.ms_per_frame = ms / static_cast<double>(n);
+    t.detect_ms_per_frame = detect_ms / static_cast<double>(n);
+    report(c.name, t, false);
+  }
+  report("ViSP vpMbEdgeTracker (peer)", peer, true);
+  return 0;
+}

@@ -1,0 +1,107 @@
+// Moving edges (detect/edges.hpp): sub-pixel lines from a predicted edge, the polarity, and the
+// choice of the line most samples support over the strongest step.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "artrack/detect/edges.hpp"
+
+namespace {
+
+using artrack::detect::EdgeImage;
+using artrack::detect::EdgeObservation;
+using artrack::detect::EdgeSearchOptions;
+
+// Distance of point p to the infinite line through a and b.
+double distance_to_line(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
+  const cv::Point2d d = b - a;
+  return std::abs(d.x * (p.y - a.y) - d.y * (p.x - a.x)) / std::hypot(d.x, d.y);
+}
+
+// An image whose intensity steps across the line y = y0 + slope x (exactly, by area coverage
+// of each pixel, sampled 8x8), blurred like a lens, with noise.
+cv::Mat step_image(double y0, double slope, double low, double high, unsigned seed) {
+  cv::Mat image(240, 320, CV_32F);
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      int above = 0;
+      for (int sy = 0; sy < 8; ++sy)
+        for (int sx = 0; sx < 8; ++sx) {
+          const double px = x - 0.5 + (sx + 0.5) / 8, py = y - 0.5 + (sy + 0.5) / 8;
+          above += py < y0 + slope * px;
+        }
+      image.at<float>(y, x) = static_cast<float>(low + (high - low) * above / 64.0);
+    }
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.2);
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0, 2);
+  for (auto it = image.begin<float>(); it != image.end<float>(); ++it) *it += noise(rng);
+  cv::Mat out;
+  image.convertTo(out, CV_8U);
+  return out;
+}
+
+// Seeded trials: the true edge y = y0 + 0.1 x, searched from a prediction 4 px off and 2
+// degrees turned; the fitted line lies within kLinePx of the truth at both ends.
+TEST(Edges, FitsTheEdgeToSubPixelFromAnOffPrediction) {
+  constexpr double kLinePx = 0.1;  // measured: worst 0.040 px over these trials (noise 2 grey)
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    const double y0 = 100 + 3.3 * seed, slope = 0.1;
+    const cv::Mat gray = step_image(y0, slope, 60, 180, seed);
+    const EdgeImage image(gray);
+    const cv::Point2d a(60, y0 + slope * 60 + 4), b(260, y0 + slope * 260 - 3);
+    const EdgeObservation o = image.search(a, b, EdgeSearchOptions{});
+    ASSERT_TRUE(o.found) << seed;
+    const cv::Point2d ta(60, y0 + slope * 60), tb(260, y0 + slope * 260);
+    EXPECT_LT(distance_to_line(o.a, ta, tb), kLinePx) << seed;
+    EXPECT_LT(distance_to_line(o.b, ta, tb), kLinePx) << seed;
+    EXPECT_GE(o.inliers, o.samples * 9 / 10);
+    // Brighter above the line (-y); a -> b runs towards +x, so its normal n = (-u.y, u.x)
+    // points to +y, the darker side: polarity -1.
+    EXPECT_EQ(o.polarity, -1);
+  }
+}
+
+TEST(Edges, HonoursTheRequestedPolarityAndTheSearchRange) {
+  const cv::Mat gray = step_image(120, 0.0, 60, 180, 3);
+  const EdgeImage image(gray);
+  EdgeSearchOptions options;
+  EXPECT_TRUE(image.search({40, 124}, {280, 124}, options, -1).found);
+  EXPECT_FALSE(image.search({40, 124}, {280, 124}, options, +1).found);  // no dark-to-bright
+  options.range_px = 3;
+  EXPECT_FALSE(image.search({40, 126}, {280, 126}, options).found);  // 6 px away, 3 searched
+  // Outside the image, or inside a region that was not smoothed: no samples, not found.
+  EXPECT_FALSE(image.search({-100, 124}, {-20, 124}, options).found);
+  const EdgeImage part(gray, cv::Rect(0, 0, 100, 100));
+  EXPECT_FALSE(part.search({40, 124}, {280, 124}, EdgeSearchOptions{}).found);
+}
+
+// A long weak edge and, 5 px from it, a strong step that only a third of the samples see (a
+// texture patch): the line through most samples is the weak edge, although the strong step is
+// the largest gradient where it exists.
+TEST(Edges, PrefersTheLineMostSamplesSupportOverTheStrongestStep) {
+  cv::Mat image(240, 320, CV_32F, cv::Scalar(100));
+  image(cv::Rect(0, 120, 320, 120)).setTo(130);   // weak edge at y = 120 (30 grey levels)
+  image(cv::Rect(100, 125, 100, 115)).setTo(250);  // strong step at y = 125, x 100-200
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+  cv::Mat gray;
+  image.convertTo(gray, CV_8U);
+  const EdgeImage edges(gray);
+  const EdgeObservation o = edges.search({20, 122}, {300, 122}, EdgeSearchOptions{});
+  ASSERT_TRUE(o.found);
+  EXPECT_NEAR((o.a.y + o.b.y) / 2, 119.5, 0.3);  // the step between rows 119 and 120
+}
+
+TEST(Edges, OptionsAreChecked) {
+  EdgeSearchOptions o;
+  EXPECT_TRUE(o.is_valid());
+  o.end_margin = 0.5;
+  EXPECT_FALSE(o.is_valid());
+  o = {};
+  o.range_px = 0;
+  EXPECT_FALSE(o.is_valid());
+}
+
+}  // namespace
