@@ -77,6 +77,13 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& cam
       edges_[it->second].faces.push_back(static_cast<int>(f));
     }
   }
+  for (const auto& line : model.lines) {
+    const auto key = std::minmax(line[0], line[1]);
+    if (!index.count(key)) {
+      index.emplace(key, static_cast<int>(edges_.size()));
+      edges_.push_back({key.first, key.second, {}});
+    }
+  }
 }
 
 bool ObjectTracker::within_motion_gate(const Pose& pose) const {
@@ -251,7 +258,8 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
   for (size_t e = 0; e < edges_.size(); ++e) {
     const Edge& edge = edges_[e];
     const long n_seen = std::count_if(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; });
-    if (n_seen == 0) continue;
+    const bool bare = edge.faces.empty();  // a model line: no face to hide it
+    if (n_seen == 0 && !bare) continue;
     if (n_seen > 1 && !creases) continue;
     options.range_px = n_seen > 1 ? std::min(range_px, kCreaseRangePx) : range_px;
     const Vec3 qa = pose * model_.points[edge.a], qb = pose * model_.points[edge.b];

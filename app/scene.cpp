@@ -1,5 +1,6 @@
 #include "scene.hpp"
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -148,7 +149,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     check_keys(
         node,
         {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
-         "edges", "edge_range_px", "edge_pose", "use_points"},
+         "edges", "edge_range_px", "edge_pose", "use_points", "lines"},
         prefix);
     if (node.contains("detector")) {
       const json& d = node.at("detector");
@@ -168,7 +169,25 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
       throw FieldError{prefix + ".points", "must hold at least 4 points"};
     for (size_t i = 0; i < points.size(); ++i)
       t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
-    const json& faces = required(node, "faces", prefix);
+    if (node.contains("lines")) {
+      const json& lines = node.at("lines");
+      if (!lines.is_array() || lines.empty())
+        throw FieldError{prefix + ".lines", "must be an array of [i, j] point-index pairs"};
+      for (size_t i = 0; i < lines.size(); ++i) {
+        const std::string l = prefix + ".lines[" + std::to_string(i) + "]";
+        if (!lines[i].is_array() || lines[i].size() != 2) throw FieldError{l, "must be [i, j]"};
+        std::array<int, 2> line{integer(lines[i][0], l), integer(lines[i][1], l)};
+        for (int k : line)
+          if (k < 0 || k >= static_cast<int>(t.points.size()))
+            throw FieldError{l, "index out of range"};
+        if (line[0] == line[1]) throw FieldError{l, "needs two different points"};
+        t.lines.push_back(line);
+      }
+      t.edges = detect::TargetModel::Edges::all;  // lines are searched; "edges" may override
+    }
+    static const json kNoFaces = json::array();
+    const json& faces = t.lines.empty() ? required(node, "faces", prefix)
+                                        : (node.contains("faces") ? node.at("faces") : kNoFaces);
     if (!faces.is_array())
       throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
     for (size_t i = 0; i < faces.size(); ++i) {
@@ -201,8 +220,8 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
         t.edges = E::none;
       else
         throw FieldError{prefix + ".edges", "must be outline, all or none"};
-      if (t.edges != E::none && t.faces.empty())
-        throw FieldError{prefix + ".edges", "needs faces (the edges are theirs)"};
+      if (t.edges != E::none && t.faces.empty() && t.lines.empty())
+        throw FieldError{prefix + ".edges", "needs faces or lines (the edges are theirs)"};
     }
     if (node.contains("edge_pose")) {
       const json& e = node.at("edge_pose");

@@ -201,3 +201,79 @@ TEST(ObjectTracker, OutlineEdgesBeatCornersAlone) {
 
 }  // namespace
 }  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// A target described by its 3D lines (a tetrahedron's six edges, given as "lines", no faces):
+// each frame the lines are found around the prediction and the pose comes from NLL's linear
+// solution on them (paper 000 sec. 2.3; edge_pose "nll"), refined by OI with plane constraints.
+// The six edges run in six directions, so NLL's kernel is one-dimensional (a cube's edges, in
+// three parallel families, leave it four-dimensional and NLL without an answer: README).
+TEST(ObjectTracker, TracksALineTargetByNll) {
+  Camera camera;
+  camera.fx = camera.fy = 600;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  std::string error;
+  auto context = render::create_osmesa_context(640, 480, &error);
+  ASSERT_TRUE(context) << error;
+  render::Renderer renderer(*context, camera);
+  const std::vector<Vec3> v = {{0, 0, 0}, {0.12, 0, 0}, {0.04, 0.11, 0}, {0.05, 0.04, 0.10}};
+  const int faces[4][3] = {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {2, 0, 3}};
+  const float shade[4] = {0.25f, 0.45f, 0.6f, 0.35f};
+  detect::TargetModel model;
+  model.kind = detect::TargetModel::Kind::corner_object;
+  model.points = v;
+  model.lines = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
+  model.use_points = false;
+  model.edges = detect::TargetModel::Edges::all;
+  model.edge_pose = detect::TargetModel::EdgePose::nll;
+  const Vec3 centre(0.05, 0.04, 0.03);
+  auto pose_at = [&](int f) {
+    const double a = 1.35 + 0.01 * f;  // two faces in view throughout
+    const Vec3 eye = centre + Vec3(0.45 * std::cos(a), 0.45 * std::sin(a), 0.2 - 0.001 * f);
+    return look_at(eye, centre);
+  };
+  // Off by about 1.5 degrees and 4 mm, turned about the object (as the cube's first pose).
+  model.initial_cam_from_target =
+      Pose(rotation_from_rodrigues(Vec3(0.015, -0.02, 0.01)) * pose_at(0).rotation,
+           pose_at(0).translation + Vec3(0.003, -0.002, 0.002));
+  app::ObjectTracker tracker(model, camera);
+  double worst_deg = 0, worst_mm = 0;
+  int nll_used = 0;
+  for (int f = 0; f < 40; ++f) {
+    const Pose truth = pose_at(f);
+    renderer.begin_frame();
+    // Front faces only (a convex solid: they do not overlap), each its own shade.
+    for (int k = 0; k < 4; ++k) {
+      const Vec3 a = truth * v[faces[k][0]], b = truth * v[faces[k][1]], c = truth * v[faces[k][2]];
+      Vec3 n = (b - a).cross(c - a);
+      const Vec3 inside = truth * ((v[0] + v[1] + v[2] + v[3]) / 4);
+      if (n.dot(a - inside) < 0) n = -n;
+      if (n.dot(a) >= 0) continue;  // turned away
+      renderer.draw_polygon(truth, {v[faces[k][0]], v[faces[k][1]], v[faces[k][2]]},
+                            {shade[k], shade[k], shade[k], 1});
+    }
+    cv::Mat frame(480, 640, CV_8UC3, cv::Scalar::all(200));
+    render::composite(frame, renderer.finish());
+    cv::Mat gray;
+    cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+    cv::GaussianBlur(gray, gray, cv::Size(0, 0), 0.7);
+    const app::ObjectTrack t = tracker.track({}, &gray);
+    ASSERT_EQ(t.status, "ok") << "frame " << f;
+    nll_used += t.method == "nll+oi";
+    worst_deg = std::max(worst_deg,
+                         rotation_error_rad(truth.rotation, t.cam_from_target.rotation) * 180 / M_PI);
+    worst_mm = std::max(worst_mm, 1000 * (truth.translation - t.cam_from_target.translation).norm());
+  }
+  std::printf("[ measured ] NLL on the lines in %d/40 frames, worst %.2f deg, %.2f mm\n", nll_used,
+              worst_deg, worst_mm);
+  constexpr double kWorstDeg = 0.5, kWorstMm = 1.5;  // measured: 0.15 deg, 0.36 mm
+  EXPECT_EQ(nll_used, 40);
+  EXPECT_LT(worst_deg, kWorstDeg);
+  EXPECT_LT(worst_mm, kWorstMm);
+}
+
+}  // namespace
+}  // namespace artrack

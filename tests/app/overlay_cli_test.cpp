@@ -243,6 +243,14 @@ TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
   std::ofstream(dir / "scene_object.json")
       << R"({"targets": [{"name": "b", "type": "tag", "id": 0, "size": 0.05}],
             "objects": [{"type": "box", "target": "nothing", "size": [1, 1, 1]}]})";
+  const std::string cube = R"({"name": "c", "type": "corner_object",
+      "points": [[0,0,0],[1,0,0],[1,1,0],[0,1,0],[0,0,1]], "faces": [[0,1,2,3]],
+      "initial_pose": {"position": [0, 0, 5]}, )";
+  std::ofstream(dir / "scene_edges.json") << R"({"targets": [)" << cube << R"("edges": "some"}]})";
+  std::ofstream(dir / "scene_nothing.json")
+      << R"({"targets": [)" << cube << R"("use_points": false}]})";
+  std::ofstream(dir / "scene_edge_pose.json")
+      << R"({"targets": [)" << cube << R"("edges": "all", "edge_pose": "posit"}]})";
   const std::string video = " --video " + kData + "/sample/sample.mp4";
   const std::string calib = " --calib " + kData + "/sample/calib.yml";
   const std::string scene = " --scene " + kData + "/sample/scene.json";
@@ -258,6 +266,12 @@ TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
       {video + calib + " --scene scene_bad.json", "scene_bad.json: targets[0].size: must be > 0"},
       {video + calib + " --scene scene_object.json",
        "scene_object.json: objects[0].target: names no target"},
+      {video + calib + " --scene scene_edges.json",
+       "scene_edges.json: targets[0].edges: must be outline, all or none"},
+      {video + calib + " --scene scene_nothing.json",
+       "scene_nothing.json: targets[0].use_points: false needs \"edges\""},
+      {video + calib + " --scene scene_edge_pose.json",
+       "scene_edge_pose.json: targets[0].edge_pose: must be oi or nll"},
       {video + calib + scene + " --quad-decimate 0", "quad_decimate"},
       {video + calib + scene + " --frames 5:2", "--frames"},
   };
@@ -354,37 +368,73 @@ TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
 
 namespace {
 
-// ViSP's mbt/cube recording (Debian visp-images-data, GPL-2, read in place): the cube tracked
-// from its unlabeled corners with the POS-deformation correspondence and OI, a virtual box on
-// it and one stacked on top (paper 000 Point Experiments 1 and 2). Measured: the first 70
-// frames are right (checked by eye, and here: within reach of the first pose and at low
-// residual); later, when the camera speeds up, the track drifts onto the cube's printed texture
-// (issue 4 left open).
-TEST(OverlayCli, TracksTheVispCubeFromItsCornersOverTheFirstFrames) {
+// ViSP's mbt/cube recording (Debian visp-images-data, GPL-2, read in place), all 218 frames,
+// from ViSP's first pose: the cube's corners by the POS-deformation correspondence and OI,
+// refined on its outline edges (scene.json), and the outline edges alone (scene_edges.json).
+// Reference: ViSP's own tracker on the same frames (data/visp_cube/visp_poses.csv, written by
+// cube_bench), which is right by eye up to frame 186 and drifts after it (README). Agreement:
+// the mean distance of the 8 projected corners, in pixels.
+std::vector<artrack::Pose> read_poses(const fs::path& csv, int first_rotation_column) {
+  std::vector<artrack::Pose> poses;
+  const auto rows = read_csv(csv);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    const int c = first_rotation_column;
+    const bool ok = first_rotation_column == 1 || rows[i][3] == "ok";
+    poses.emplace_back(
+        artrack::rotation_from_rodrigues(artrack::Vec3(std::stod(rows[i][c]), std::stod(rows[i][c + 1]),
+                                                       std::stod(rows[i][c + 2]))),
+        ok ? artrack::Vec3(std::stod(rows[i][c + 3]), std::stod(rows[i][c + 4]), std::stod(rows[i][c + 5]))
+           : artrack::Vec3::Constant(artrack::kNaN));
+  }
+  return poses;
+}
+
+void expect_the_visp_cube_tracked(const std::string& scene, const std::string& method) {
   const std::string frames = "/usr/share/visp-images-data/ViSP-images/mbt/cube/image%04d.pgm";
   if (!fs::exists("/usr/share/visp-images-data/ViSP-images/mbt/cube/image0000.pgm"))
     GTEST_SKIP() << "Debian visp-images-data is not installed";
-  const fs::path dir = fresh_dir("visp_cube");
-  const CliRun r =
-      run_in(dir, "overlay --no-progress --frames 0:60 --video '" + frames + "' --calib " + kData +
-                      "/visp_cube/calib.yml --scene " + kData + "/visp_cube/scene.json");
+  const fs::path dir = fresh_dir("visp_cube_" + scene);
+  const CliRun r = run_in(dir, "overlay --no-progress --video '" + frames + "' --calib " + kData +
+                                   "/visp_cube/calib.yml --scene " + kData + "/visp_cube/" +
+                                   scene + ".json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
-  ASSERT_EQ(rows.size(), 61u);
-  int ok = 0;
-  double rms = 0;
-  for (size_t i = 1; i < rows.size(); ++i)
-    if (rows[i][3] == "ok") {
-      ++ok;
-      rms += std::stod(rows[i][11]);
-      EXPECT_EQ(rows[i][4], "match+oi");
-    }
-  EXPECT_GE(ok, 45);         // measured 50 of 60 (the others fail the fit or motion gate)
-  EXPECT_LT(rms / ok, 2.5);  // px, over the cube's visible outline corners
-  // Frame 0 agrees with ViSP's own first pose (mbt/cube.0.pos).
-  ASSERT_EQ(rows[1][3], "ok");
-  const artrack::Vec3 t(std::stod(rows[1][8]), std::stod(rows[1][9]), std::stod(rows[1][10]));
-  EXPECT_LT((t - artrack::Vec3(0.02231950571, 0.1071368004, 0.5071128378)).norm(), 0.01);
+  ASSERT_EQ(rows.size(), 219u);
+  int ok = 0, with_method = 0;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    ok += rows[i][3] == "ok";
+    with_method += rows[i][4] == method;
+  }
+  EXPECT_GE(ok, 215);  // measured: 218 of 218
+  EXPECT_GE(with_method, 150);
+  const auto ours = read_poses(dir / "out/poses.csv", 5);
+  const auto visp = read_poses(kData + "/visp_cube/visp_poses.csv", 1);
+  ASSERT_EQ(visp.size(), 218u);
+  artrack::Camera camera;
+  camera.fx = 547.7367575;
+  camera.fy = 542.0744058;
+  camera.cx = 338.7036994;
+  camera.cy = 234.5083345;
+  const double h = 0.084;
+  const std::vector<artrack::Vec3> corners = {{0, 0, 0}, {-h, 0, 0}, {-h, h, 0}, {0, h, 0},
+                                              {0, 0, h}, {-h, 0, h}, {-h, h, h}, {0, h, h}};
+  int agree = 0;
+  for (int f = 0; f <= 186; ++f) {
+    if (!ours[f].translation.allFinite()) continue;
+    double d = 0;
+    for (const auto& c : corners)
+      d += (camera.project(ours[f] * c) - camera.project(visp[f] * c)).norm() / 8;
+    agree += d <= 3.0;
+  }
+  EXPECT_GE(agree, 180);  // of 187; measured 185 (corners + outline) and 186 (outline)
+}
+
+TEST(OverlayCli, TracksTheVispCubeFromItsCornersRefinedOnItsOutline) {
+  expect_the_visp_cube_tracked("scene", "match+oi+edges");
+}
+
+TEST(OverlayCli, TracksTheVispCubeFromItsOutlineEdges) {
+  expect_the_visp_cube_tracked("scene_edges", "edges+oi");
 }
 
 }  // namespace

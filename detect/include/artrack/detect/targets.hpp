@@ -6,6 +6,7 @@
 // square size). Units are the scene's (metres in the bundled sample).
 #pragma once
 
+#include <array>
 #include <map>
 #include <opencv2/core.hpp>
 #include <string>
@@ -52,6 +53,9 @@ struct TargetModel {
   // face seen (creases too: plain objects). The pose from the lines: OI with plane constraints
   // from the prediction (NLL's linear solution as the alternative), or NLL's linear solution
   // alone, refined.
+  // Lines of the model given directly as point-index pairs (a wireframe, painted lines): always
+  // searched (no faces hide them), in addition to the faces' edges.
+  std::vector<std::array<int, 2>> lines;
   bool use_points = true;
   enum class Edges { none, outline, all };
   Edges edges = Edges::none;
