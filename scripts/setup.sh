@@ -14,6 +14,8 @@ packages=(
   libosmesa6-dev libgl-dev # render/: offscreen OpenGL (llvmpipe)
   python3-matplotlib python3-numpy  # scripts/report.py (run with /usr/bin/python3)
   visp-images-data         # ViSP's mbt/cube recording (GPL-2, read in place, not copied)
+  libvisp-mbt-dev          # tests/bench/cube_bench: ViSP's own tracker as the peer
+  python3-opencv           # scripts/compare_cube.py
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -13,6 +13,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
+#include "common/silhouette.hpp"
 #include "run_shell.hpp"
 
 #include "artrack/core/camera.hpp"
@@ -371,24 +372,11 @@ namespace {
 // ViSP's mbt/cube recording (Debian visp-images-data, GPL-2, read in place), all 218 frames,
 // from ViSP's first pose: the cube's corners by the POS-deformation correspondence and OI,
 // refined on its outline edges (scene.json), and the outline edges alone (scene_edges.json).
-// Reference: ViSP's own tracker on the same frames (data/visp_cube/visp_poses.csv, written by
-// cube_bench), which is right by eye up to frame 186 and drifts after it (README). Agreement:
-// the mean distance of the 8 projected corners, in pixels.
-std::vector<artrack::Pose> read_poses(const fs::path& csv, int first_rotation_column) {
-  std::vector<artrack::Pose> poses;
-  const auto rows = read_csv(csv);
-  for (size_t i = 1; i < rows.size(); ++i) {
-    const int c = first_rotation_column;
-    const bool ok = first_rotation_column == 1 || rows[i][3] == "ok";
-    poses.emplace_back(
-        artrack::rotation_from_rodrigues(artrack::Vec3(std::stod(rows[i][c]), std::stod(rows[i][c + 1]),
-                                                       std::stod(rows[i][c + 2]))),
-        ok ? artrack::Vec3(std::stod(rows[i][c + 3]), std::stod(rows[i][c + 4]), std::stod(rows[i][c + 5]))
-           : artrack::Vec3::Constant(artrack::kNaN));
-  }
-  return poses;
-}
-
+// There is no ground truth; each pose is scored against the image alone (tests/common/
+// silhouette.hpp: the projected outline's distance to the frame's Canny edges). Measured
+// (cube_bench, same score): ours 0.79-0.80 px on average, ViSP's own tracker 0.95 px.
+constexpr double kMeanSilhouettePx = 0.9;  // ViSP's tracker: 0.95 on the same frames
+constexpr double kOffOutlinePx = 2.5;
 void expect_the_visp_cube_tracked(const std::string& scene, const std::string& method) {
   const std::string frames = "/usr/share/visp-images-data/ViSP-images/mbt/cube/image%04d.pgm";
   if (!fs::exists("/usr/share/visp-images-data/ViSP-images/mbt/cube/image0000.pgm"))
@@ -400,16 +388,6 @@ void expect_the_visp_cube_tracked(const std::string& scene, const std::string& m
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
   ASSERT_EQ(rows.size(), 219u);
-  int ok = 0, with_method = 0;
-  for (size_t i = 1; i < rows.size(); ++i) {
-    ok += rows[i][3] == "ok";
-    with_method += rows[i][4] == method;
-  }
-  EXPECT_GE(ok, 215);  // measured: 218 of 218
-  EXPECT_GE(with_method, 150);
-  const auto ours = read_poses(dir / "out/poses.csv", 5);
-  const auto visp = read_poses(kData + "/visp_cube/visp_poses.csv", 1);
-  ASSERT_EQ(visp.size(), 218u);
   artrack::Camera camera;
   camera.fx = 547.7367575;
   camera.fy = 542.0744058;
@@ -418,15 +396,30 @@ void expect_the_visp_cube_tracked(const std::string& scene, const std::string& m
   const double h = 0.084;
   const std::vector<artrack::Vec3> corners = {{0, 0, 0}, {-h, 0, 0}, {-h, h, 0}, {0, h, 0},
                                               {0, 0, h}, {-h, 0, h}, {-h, h, h}, {0, h, h}};
-  int agree = 0;
-  for (int f = 0; f <= 186; ++f) {
-    if (!ours[f].translation.allFinite()) continue;
-    double d = 0;
-    for (const auto& c : corners)
-      d += (camera.project(ours[f] * c) - camera.project(visp[f] * c)).norm() / 8;
-    agree += d <= 3.0;
+  int ok = 0, with_method = 0, off = 0;
+  double sum = 0;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i][3] != "ok") continue;
+    ++ok;
+    with_method += rows[i][4] == method;
+    const artrack::Pose pose(
+        artrack::rotation_from_rodrigues(
+            artrack::Vec3(std::stod(rows[i][5]), std::stod(rows[i][6]), std::stod(rows[i][7]))),
+        artrack::Vec3(std::stod(rows[i][8]), std::stod(rows[i][9]), std::stod(rows[i][10])));
+    char name[32];
+    std::snprintf(name, sizeof name, "image%04zu.pgm", i - 1);
+    const cv::Mat gray = cv::imread(
+        "/usr/share/visp-images-data/ViSP-images/mbt/cube/" + std::string(name), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(gray.empty());
+    const double d = artrack::testing::silhouette_px(camera, pose, corners,
+                                                     artrack::testing::edge_distance(gray));
+    sum += d;
+    off += d > kOffOutlinePx;
   }
-  EXPECT_GE(agree, 180);  // of 187; measured 185 (corners + outline) and 186 (outline)
+  EXPECT_GE(ok, 215);  // measured: 218 of 218
+  EXPECT_GE(with_method, 150);
+  EXPECT_LT(sum / ok, kMeanSilhouettePx);
+  EXPECT_LE(off, 5);  // frames whose outline is off the image's edges
 }
 
 TEST(OverlayCli, TracksTheVispCubeFromItsCornersRefinedOnItsOutline) {

@@ -32,6 +32,7 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
   target_link_libraries(cube_bench PRIVATE artrack_app artrack::detect ${VISP_LIBRARIES}
                         opencv_imgproc opencv_imgcodecs)
   target_compile_definitions(cube_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  target_include_directories(cube_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   message(STATUS "cube_bench: ViSP found (${VISP_mbt_LIBRARY})")
 else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")

@@ -22,6 +22,7 @@
 #include "artrack/detect/calibration.hpp"
 #include "artrack/detect/chessboard.hpp"
 #include "artrack/detect/edges.hpp"
+#include "common/silhouette.hpp"
 #include "object_tracker.hpp"
 #include "scene.hpp"
 #include "visp_peer.hpp"
@@ -44,32 +45,6 @@ struct Track {
   double ms_per_frame = 0;
   double detect_ms_per_frame = 0;  // of which corner detection
 };
-
-// Silhouette (convex hull of the projected corners) sampled every pixel: mean distance to the
-// nearest Canny edge, capped at 10 px.
-double silhouette_px(const artrack::Camera& camera, const Pose& pose,
-                     const std::vector<Vec3>& corners, const cv::Mat& distance) {
-  std::vector<cv::Point2f> pts;
-  for (const Vec3& c : corners) {
-    const Vec2 p = camera.project(pose * c);
-    pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
-  }
-  std::vector<cv::Point2f> hull;
-  cv::convexHull(pts, hull);
-  double sum = 0;
-  int count = 0;
-  for (size_t i = 0; i < hull.size(); ++i) {
-    const cv::Point2f a = hull[i], b = hull[(i + 1) % hull.size()];
-    const int n = std::max(2, static_cast<int>(cv::norm(b - a)));
-    for (int k = 0; k < n; ++k) {
-      const cv::Point2f p = a + (b - a) * (static_cast<float>(k) / static_cast<float>(n));
-      if (p.x < 0 || p.y < 0 || p.x >= distance.cols || p.y >= distance.rows) continue;
-      sum += std::min(10.0f, distance.at<float>(static_cast<int>(p.y), static_cast<int>(p.x)));
-      ++count;
-    }
-  }
-  return count > 0 ? sum / count : 10.0;
-}
 
 double corner_distance_px(const artrack::Camera& camera, const Pose& a, const Pose& b,
                           const std::vector<Vec3>& corners) {
@@ -156,31 +131,41 @@ int main(int argc, char** argv) {
                             {"outline edges (edges+oi)", false, E::outline},
                             {"all visible edges", false, E::all}};
   std::vector<cv::Mat> distance(n);
-  for (size_t f = 0; f < n; ++f) {
-    cv::Mat blurred, edges;
-    cv::GaussianBlur(frames[f], blurred, cv::Size(5, 5), 1.0);
-    cv::Canny(blurred, edges, 20, 60);
-    cv::distanceTransform(255 - edges, distance[f], cv::DIST_L2, 5);
-  }
+  for (size_t f = 0; f < n; ++f) distance[f] = artrack::testing::edge_distance(frames[f]);
+  std::vector<double> peer_silhouette(n);
+  for (size_t f = 0; f < n; ++f)
+    peer_silhouette[f] =
+        artrack::testing::silhouette_px(calib->camera, peer.pose[f], cube.points, distance[f]);
   auto report = [&](const char* name, const Track& t, bool is_peer) {
-    int ok = 0, agree = 0;
+    int ok = 0, agree = 0, disagree = 0, closer = 0;
     double silhouette = 0;
     for (size_t f = 0; f < n; ++f) {
       if (!t.ok[f]) continue;
       ++ok;
-      silhouette += silhouette_px(calib->camera, t.pose[f], cube.points, distance[f]);
-      agree += corner_distance_px(calib->camera, t.pose[f], peer.pose[f], cube.points) <= 3.0;
+      const double s =
+          artrack::testing::silhouette_px(calib->camera, t.pose[f], cube.points, distance[f]);
+      silhouette += s;
+      if (corner_distance_px(calib->camera, t.pose[f], peer.pose[f], cube.points) <= 3.0) {
+        ++agree;
+      } else {
+        ++disagree;
+        closer += s < peer_silhouette[f];
+      }
     }
-    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f %10s\n", name, ok, n,
+    char split[32] = "-";
+    if (!is_peer) std::snprintf(split, sizeof split, "%d of %d", closer, disagree);
+    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f %10s   %s\n", name, ok, n,
                 is_peer ? "-" : std::to_string(agree).c_str(), ok ? silhouette / ok : 10.0,
-                t.ms_per_frame, is_peer ? "-" : std::to_string(t.detect_ms_per_frame).substr(0, 5).c_str());
+                t.ms_per_frame,
+                is_peer ? "-" : std::to_string(t.detect_ms_per_frame).substr(0, 5).c_str(), split);
   };
   std::printf("ViSP mbt/cube, %zu frames, 640x480; silhouette: mean distance of the projected\n"
               "outline to the frame's Canny edges (px, capped at 10; lower is closer to the\n"
-              "image); agree: frames within 3 px (mean corner distance) of ViSP's pose\n\n",
+              "image); agree: frames within 3 px (mean corner distance) of ViSP's pose;\n"
+              "closer: of the other frames, those where our silhouette is the closer one\n\n",
               n);
-  std::printf("%-28s %9s %12s %10s %10s %10s\n", "tracker", "accepted", "agree(ViSP)",
-              "silhouette", "ms/frame", "of which corners");
+  std::printf("%-28s %9s %12s %10s %10s %10s   %s\n", "tracker", "accepted", "agree(ViSP)",
+              "silhouette", "ms/frame", "of which corners", "closer");
   for (const Config& c : configs) {
     artrack::detect::TargetModel model = cube;
     model.use_points = c.points;
