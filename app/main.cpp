@@ -42,6 +42,11 @@ int main(int argc, char** argv) {
   overlay->add_option("--frames", frames_range, "decoded-frame range START:END (END exclusive)");
   overlay->add_option("--codec", overlay_options.codec, "output fourcc: mp4v, avc1 (H.264), MJPG")
       ->capture_default_str();
+  overlay
+      ->add_option("--assumed-noise-px", overlay_options.assumed_noise_px,
+                   "image noise (px) for NPL's predicted error per point target (poses.csv "
+                   "predicted_error; 0: off)")
+      ->check(CLI::NonNegativeNumber);
   auto& det = overlay_options.detector;
   overlay->add_option("--family", det.family, "AprilTag family")->capture_default_str();
   overlay

@@ -191,7 +191,7 @@ int run_overlay(const OverlayOptions& options_in) {
   if (o.pipelined)
     for (int i = 1; i < kDetectWorkers; ++i)
       detect_stages.emplace_back(*scene, detect::AprilTagDetector::create(o.detector, &error));
-  Tracker tracker(*scene, *calib);
+  Tracker tracker(*scene, *calib, o.assumed_noise_px);
   const double fps = source->fps();
   std::error_code ec;
   for (const std::string& path : {o.out, o.poses, o.timing}) {
@@ -222,7 +222,7 @@ int run_overlay(const OverlayOptions& options_in) {
     return kExitBadInput;
   }
   poses << "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
-           "track\n";
+           "track,predicted_error\n";
 
   // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
@@ -292,7 +292,9 @@ int run_overlay(const OverlayOptions& options_in) {
         }
         track.had_pose = false;
       }
-      poses << "," << state << "\n";
+      poses << "," << state << ",";
+      if (std::isfinite(t.predicted_error)) poses << fmt(t.predicted_error, "%.5f");
+      poses << "\n";
     }
     seen_frames += any;
     times.push_back(w.times);

@@ -22,6 +22,9 @@ struct OverlayOptions {
   bool pipelined = true;  // false: every stage on one thread, one frame at a time
   int queue_capacity = 4;
   std::string gl_backend = "osmesa";  // or "egl" (surfaceless)
+  // > 0: each point target's row carries NPL's predicted error at this image noise (pixels,
+  // paper 000 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
+  double assumed_noise_px = 0;
 };
 
 int run_overlay(const OverlayOptions& options);

@@ -16,6 +16,7 @@
 
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
+#include "artrack/core/npl.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/detect/blobs.hpp"
 #include "artrack/detect/calibration.hpp"
@@ -73,6 +74,7 @@ struct TargetResult {
   Pose cam_from_target;
   double rms_px = kNaN;
   int points = 0;
+  double predicted_error = kNaN;  // NPL's bound at the assumed noise (point targets), or NaN
   bool ok() const { return status == "ok"; }
 };
 
@@ -150,7 +152,10 @@ class DetectStage {
 // Pose: sequential, in frame order (it keeps each target's previous pose).
 class Tracker {
  public:
-  Tracker(const Scene& scene, const detect::Calibration& calib) : scene_(scene), calib_(calib) {
+  // assumed_noise_px > 0: the NPL error prediction (paper 000 sec. 3.2) per point target and
+  // frame, from this image noise.
+  Tracker(const Scene& scene, const detect::Calibration& calib, double assumed_noise_px = 0)
+      : scene_(scene), calib_(calib), assumed_noise_px_(assumed_noise_px) {
     k_ = detect::camera_matrix(calib.camera);
     dist_ = detect::distortion_vector(calib.camera);
   }
@@ -230,6 +235,14 @@ class Tracker {
       for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = Vec2(c.image_px[i].x, c.image_px[i].y);
       r.rms_px = reprojection_rms_px(calib_.camera, chosen.cam_from_object, c.object, pixels);
       previous_[c.target] = chosen.cam_from_object;
+      if (assumed_noise_px_ > 0 && c.object.size() >= 4) {
+        // What NPL's linear solution on these points would be off by at this noise: the
+        // geometry's conditioning, frame by frame (a few tens of microseconds for <= 8 points).
+        NplOptions npl_options;
+        npl_options.assumed_noise =
+            assumed_noise_px_ / std::sqrt(calib_.camera.fx * calib_.camera.fy);
+        r.predicted_error = npl(c.object, image, npl_options).predicted_error;
+      }
     } else {
       previous_.erase(c.target);
     }
@@ -238,6 +251,7 @@ class Tracker {
 
   const Scene& scene_;
   const detect::Calibration& calib_;
+  double assumed_noise_px_ = 0;
   cv::Mat k_, dist_;
   std::map<std::string, Pose> previous_;
   std::map<std::string, std::unique_ptr<ObjectTracker>> objects_;  // corner_object targets

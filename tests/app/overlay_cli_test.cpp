@@ -340,6 +340,29 @@ namespace {
 
 // Tracking marks: a target that leaves the view is "lost" on the first frame without it and
 // "reacquired" when it comes back; the timing report counts both and gives jitter and flips.
+// Per frame, NPL's predicted error (paper 000 sec. 3.2) at an assumed noise: a first-order
+// bound, so it scales with the noise exactly; the core's tests check it against real errors.
+TEST(OverlayCli, PredictedErrorPerFrameAtAnAssumedNoise) {
+  const fs::path dir = fresh_dir("predicted");
+  ASSERT_EQ(run_in(dir, "overlay --no-progress --frames 0:20 --assumed-noise-px 0.5 --poses "
+                        "half.csv").exit_code, 0);
+  ASSERT_EQ(run_in(dir, "overlay --no-progress --frames 0:20 --assumed-noise-px 1 --poses "
+                        "one.csv").exit_code, 0);
+  ASSERT_EQ(run_in(dir, "overlay --no-progress --frames 0:20 --poses off.csv").exit_code, 0);
+  const auto half = read_csv(dir / "half.csv"), one = read_csv(dir / "one.csv"),
+             off = read_csv(dir / "off.csv");
+  ASSERT_EQ(half.size(), 21u);
+  ASSERT_EQ(one[0].back(), "predicted_error");
+  for (size_t i = 1; i < half.size(); ++i) {
+    ASSERT_EQ(half[i][3], "ok");
+    const double a = std::stod(half[i].back()), b = std::stod(one[i].back());
+    EXPECT_GT(a, 0);
+    EXPECT_NEAR(b / a, 2.0, 0.01);
+    ASSERT_EQ(off[i].size(), 15u);
+    EXPECT_EQ(off[i].back(), "");  // empty without --assumed-noise-px
+  }
+}
+
 TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
   const fs::path dir = fresh_dir("tracking");
   write_sample_frames(dir, 10, [](int i, cv::Mat& frame) {
@@ -351,7 +374,7 @@ TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
   ASSERT_EQ(rows.size(), 11u);
-  EXPECT_EQ(rows[0].back(), "track");
+  EXPECT_EQ(rows[0][13], "track");
   const std::vector<std::string> expected = {"acquired", "tracked", "tracked", "tracked",
                                              "tracked",  "lost",    "",        "reacquired",
                                              "tracked",  "tracked"};
