@@ -189,6 +189,7 @@ json solve_lines_problem(const json& problem, const std::string& prefix, Method 
   out["iterations"] = best.iterations;
   out["solve_us"] = std::chrono::duration<double, std::micro>(stop - start).count();
   out["lines_used"] = static_cast<int>(object.size());
+  if (std::isfinite(best.predicted_error)) out["predicted_error"] = best.predicted_error;
   return out;
 }
 

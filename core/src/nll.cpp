@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -48,6 +49,51 @@ Mat3 rotation_from_products(const Eigen::Matrix<double, kColumns, 1>& x) {
   for (int k = 0; k < 9; ++k) rotation(k / 3, k % 3) = r(k);
   if (rotation.determinant() < 0) rotation = -rotation;
   return nearest_rotation(rotation);
+}
+
+// The rows of M (eqs. 9-11) from the object directions v_i and the projectors P_i onto the
+// interpretation planes (not yet scaled).
+std::vector<Row> nll_rows(const std::vector<Vec3>& v, const std::vector<Mat3>& plane) {
+  const int n = static_cast<int>(v.size());
+  std::vector<Row> rows;
+  rows.reserve(n * (2 * n - 1) + 12);
+  for (int i = 0; i < n; ++i)
+    for (int j = i; j < n; ++j) {
+      // Eq. 9: v_i . v_j = (P_i R v_i) . (P_j R v_j) = sum_kl (P_i P_j)_kl u_k w_l.
+      Row row = Row::Zero();
+      const Mat3 s = plane[i] * plane[j];
+      for (int k = 0; k < 3; ++k)
+        for (int l = 0; l < 3; ++l) add_product(row, s(k, l), k, l, v[i], v[j]);
+      row(kPairs) = -v[i].dot(v[j]);
+      rows.push_back(row);
+      if (i == j) continue;
+      // Eq. 10: (R v_i) x (R v_j) = (P_i R v_i) x (P_j R v_j), three components.
+      for (int e = 0; e < 3; ++e) {
+        Row cross = Row::Zero();
+        for (int h = 0; h < 3; ++h)
+          for (int l = 0; l < 3; ++l) {
+            // epsilon_ehl - sum_fg epsilon_efg P_i(f, h) P_j(g, l)
+            const int f1 = (e + 1) % 3, g1 = (e + 2) % 3;
+            double c = (h == f1 && l == g1) ? 1.0 : (h == g1 && l == f1) ? -1.0 : 0.0;
+            c -= plane[i](f1, h) * plane[j](g1, l) - plane[i](g1, h) * plane[j](f1, l);
+            if (c != 0.0) add_product(cross, c, h, l, v[i], v[j]);
+          }
+        rows.push_back(cross);
+      }
+    }
+  // Eq. 11: R^T R = I and R R^T = I (6 + 6 equations).
+  for (int a = 0; a < 3; ++a)
+    for (int b = a; b < 3; ++b) {
+      Row rtr = Row::Zero(), rrt = Row::Zero();
+      for (int k = 0; k < 3; ++k) {
+        rtr(pair_column(3 * k + a, 3 * k + b)) += 1.0;  // sum_k R_ka R_kb
+        rrt(pair_column(3 * a + k, 3 * b + k)) += 1.0;  // sum_k R_ak R_bk
+      }
+      rtr(kPairs) = rrt(kPairs) = a == b ? -1.0 : 0.0;
+      rows.push_back(rtr);
+      rows.push_back(rrt);
+    }
+  return rows;
 }
 
 }  // namespace
@@ -115,45 +161,7 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
     return result;
   }
 
-  // The rows of M (eq. 3), each scaled to unit norm.
-  std::vector<Row> rows;
-  rows.reserve(n * (2 * n - 1) + 12);
-  for (int i = 0; i < n; ++i)
-    for (int j = i; j < n; ++j) {
-      // Eq. 9: v_i . v_j = (P_i R v_i) . (P_j R v_j) = sum_kl (P_i P_j)_kl u_k w_l.
-      Row row = Row::Zero();
-      const Mat3 s = plane[i] * plane[j];
-      for (int k = 0; k < 3; ++k)
-        for (int l = 0; l < 3; ++l) add_product(row, s(k, l), k, l, v[i], v[j]);
-      row(kPairs) = -v[i].dot(v[j]);
-      rows.push_back(row);
-      if (i == j) continue;
-      // Eq. 10: (R v_i) x (R v_j) = (P_i R v_i) x (P_j R v_j), three components.
-      for (int e = 0; e < 3; ++e) {
-        Row cross = Row::Zero();
-        for (int h = 0; h < 3; ++h)
-          for (int l = 0; l < 3; ++l) {
-            // epsilon_ehl - sum_fg epsilon_efg P_i(f, h) P_j(g, l)
-            const int f1 = (e + 1) % 3, g1 = (e + 2) % 3;
-            double c = (h == f1 && l == g1) ? 1.0 : (h == g1 && l == f1) ? -1.0 : 0.0;
-            c -= plane[i](f1, h) * plane[j](g1, l) - plane[i](g1, h) * plane[j](f1, l);
-            if (c != 0.0) add_product(cross, c, h, l, v[i], v[j]);
-          }
-        rows.push_back(cross);
-      }
-    }
-  // Eq. 11: R^T R = I and R R^T = I (6 + 6 equations).
-  for (int a = 0; a < 3; ++a)
-    for (int b = a; b < 3; ++b) {
-      Row rtr = Row::Zero(), rrt = Row::Zero();
-      for (int k = 0; k < 3; ++k) {
-        rtr(pair_column(3 * k + a, 3 * k + b)) += 1.0;  // sum_k R_ka R_kb
-        rrt(pair_column(3 * a + k, 3 * b + k)) += 1.0;  // sum_k R_ak R_bk
-      }
-      rtr(kPairs) = rrt(kPairs) = a == b ? -1.0 : 0.0;
-      rows.push_back(rtr);
-      rows.push_back(rrt);
-    }
+  std::vector<Row> rows = nll_rows(v, plane);
   Eigen::Matrix<double, kColumns, kColumns> mtm = Eigen::Matrix<double, kColumns, kColumns>::Zero();
   for (Row& row : rows) {
     const double norm = row.norm();
@@ -282,6 +290,87 @@ PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageL
   }
   result.points_used = static_cast<int>(object.size());
   return result;
+}
+
+}  // namespace artrack
+
+namespace artrack {
+
+Eigen::Matrix<double, 46, 1> nll_solution_vector(const Mat3& rotation) {
+  Eigen::Matrix<double, kColumns, 1> x;
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> row_major = rotation;
+  const Eigen::Map<const Eigen::Matrix<double, 9, 1>> r(row_major.data());
+  for (int k = 0; k < 9; ++k)
+    for (int l = k; l < 9; ++l) x(pair_column(k, l)) = r(k) * r(l);
+  x(kPairs) = 1.0;
+  return x;
+}
+
+NllSensitivity nll_sensitivity(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                               double sigma, double lambda) {
+  NllSensitivity out;
+  const int n = static_cast<int>(object.size());
+  if (n < 5 || image.size() != object.size()) return out;
+  std::vector<Vec3> v(n);
+  for (int i = 0; i < n; ++i) v[i] = (object[i].b - object[i].a).normalized();
+  auto projectors = [&](std::span<const ImageLine> lines) {
+    std::vector<Mat3> plane(n);
+    for (int i = 0; i < n; ++i) {
+      const Vec3 nrm = plane_normal(lines[i]);
+      plane[i] = Mat3::Identity() - nrm * nrm.transpose();
+    }
+    return plane;
+  };
+  // M with its rows scaled to unit norm, as nll() solves it; the perturbed M's below keep these
+  // scales, so that their difference is M_e of the same system.
+  const std::vector<Row> rows = nll_rows(v, projectors(image));
+  const int m = static_cast<int>(rows.size());
+  Eigen::MatrixXd mat(m, kColumns);
+  std::vector<double> scale(m);
+  for (int r = 0; r < m; ++r) {
+    const double norm = rows[r].norm();
+    scale[r] = norm > 0 ? 1.0 / norm : 0.0;
+    mat.row(r) = rows[r] * scale[r];
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(mat, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const auto& sv = svd.singularValues();
+  Eigen::Matrix<double, kColumns, 1> x = svd.matrixV().col(kColumns - 1);
+  if (!(std::abs(x(kPairs)) > 1e-12)) return out;
+  out.x = x / x(kPairs);
+  // |M^+|_F over the non-kernel singular values (n >= 5: a one-dimensional kernel).
+  double pinv2 = 0;
+  Eigen::VectorXd inv_sv = Eigen::VectorXd::Zero(kColumns);
+  for (int k = 0; k < kColumns - 1; ++k) {
+    pinv2 += 1.0 / (sv(k) * sv(k));
+    inv_sv(k) = 1.0 / sv(k);
+  }
+  const Eigen::MatrixXd pinv =
+      svd.matrixV() * inv_sv.asDiagonal() * svd.matrixU().transpose();  // 46 x m
+  // E|M_e|_F^2 = sigma^2 sum_k |dM/du_k|_F^2 over the 4n image coordinates (central differences).
+  const double h = 1e-6;
+  std::vector<ImageLine> moved(image.begin(), image.end());
+  double dm2 = 0, dx2 = 0;
+  Eigen::VectorXd jx(m);
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < 4; ++c) {
+      double& u = c < 2 ? moved[i].a(c) : moved[i].b(c - 2);
+      const double keep = u;
+      u = keep + h;
+      const std::vector<Row> plus = nll_rows(v, projectors(moved));
+      u = keep - h;
+      const std::vector<Row> minus = nll_rows(v, projectors(moved));
+      u = keep;
+      for (int r = 0; r < m; ++r) {
+        const Row d = (plus[r] - minus[r]) * (scale[r] / (2 * h));
+        dm2 += d.squaredNorm();
+        jx(r) = d.dot(out.x.transpose());
+      }
+      dx2 += (pinv * jx).squaredNorm();
+    }
+  out.bound = lambda * std::sqrt(pinv2) * sigma * std::sqrt(dm2);
+  out.predicted = lambda * sigma * std::sqrt(dx2) / out.x.norm();
+  out.ok = std::isfinite(out.predicted) && std::isfinite(out.bound);
+  return out;
 }
 
 }  // namespace artrack

@@ -199,6 +199,12 @@ SolveResult solve_lines(Method method, std::span<const ObjectLine> object,
         nll_refine(object, image_normalized, out.best.cam_from_object, options.oi);
     if (refined.cam_from_object.is_finite()) out.best = refined;
   }
+  // Sec. 3.1: the predicted error of the linear solution at the assumed noise (n >= 5 lines).
+  if (options.npl.assumed_noise > 0 && object.size() >= 5) {
+    const NllSensitivity s =
+        nll_sensitivity(object, image_normalized, options.npl.assumed_noise, 2.0);
+    if (s.ok) out.best.predicted_error = s.predicted;
+  }
   return out;
 }
 

@@ -238,6 +238,14 @@ TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
     EXPECT_LT(result.at("reprojection_rms_px").get<double>(), 0.01) << method;
     EXPECT_EQ(result.at("lines_used"), 12);
   }
+  // With an assumed noise, NLL's predicted error (sec. 3.1) comes with the result.
+  const RunResult predicted = run("solve", R"({"camera": {"fx": 600, "fy": 600, "cx": 320,
+    "cy": 240}, "method": "nll", "options": {"assumed_noise_px": 1.0},
+    "problems": [{"object_lines": )" + object + R"(, "image_lines": )" + image + "}]}");
+  ASSERT_EQ(predicted.exit_code, 0);
+  const auto with_error = nlohmann::json::parse(predicted.out).at("results").at(0);
+  ASSERT_TRUE(with_error.contains("predicted_error")) << with_error.dump();
+  EXPECT_GT(with_error.at("predicted_error").get<double>(), 0.0);
   // A point method on a line problem is that problem's error, not the batch's.
   const RunResult bad = run("solve", R"({"camera": {"fx": 600, "fy": 600}, "method": "posit",
     "problems": [{"object_lines": )" + object +

@@ -2,6 +2,8 @@
 // from the first SVD alone), Line Simulations 1 and 2 (sec. 4.1), and the OI refinement.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "artrack/core/nll.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/core/synthetic.hpp"
@@ -105,6 +107,51 @@ TEST(Nll, RejectsDegenerateInput) {
   // Point methods refuse lines and the reverse.
   EXPECT_EQ(solve_lines(Method::posit, problem.object, problem.image_normalized).best.status,
             Status::invalid_input);
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// Sec. 3.1: the bound of eq. 15 on the error of NLL's linear solution, from an assumed image
+// noise. Line Simulation 1 scenes (sec. 4.1) with six lines, noise 0.5 to 5 px on the segment
+// endpoints, 200 trials per level; the share of trials whose real error |x - x~| / |x~|
+// exceeds the prediction, for lambda = 1 and 2. (The paper gives no figure for lines; its point
+// experiment, sec. 4.3, reports 4.5 % and 1 %.)
+// Measured: 36.9 % and 5.2 %, mean real/predicted 0.96 (a first-order RMS-like estimate:
+// about a third of the errors exceed it at lambda = 1).
+constexpr double kNllUnderestimatedLambda1 = 0.45, kNllUnderestimatedLambda2 = 0.08;
+TEST(NllSensitivity, PredictsTheLinearSolutionsErrorOnLineSimulation1) {
+  synthetic::Rng rng(4301);
+  int under1 = 0, under2 = 0, trials = 0, over_bound = 0;
+  double ratio_sum = 0;
+  for (double sigma_px : {0.5, 1.0, 2.0, 5.0})
+    for (int t = 0; t < 200; ++t) {
+      const synthetic::LineProblem p = synthetic::line_simulation(rng, 6, sigma_px);
+      const double sigma = sigma_px / p.camera.fx;
+      const NllSensitivity s1 = nll_sensitivity(p.object, p.image_normalized, sigma, 1.0);
+      if (!s1.ok) continue;
+      const auto truth = nll_solution_vector(p.cam_from_object.rotation);
+      const double real = (s1.x - truth).norm() / truth.norm();
+      ++trials;
+      under1 += real > s1.predicted;
+      under2 += real > 2 * s1.predicted;
+      ratio_sum += real / s1.predicted;
+      over_bound += real > s1.bound;  // eq. 15 (lambda 1)
+    }
+  const double share1 = static_cast<double>(under1) / trials;
+  const double share2 = static_cast<double>(under2) / trials;
+  std::printf("[ measured ] %d trials: first-order prediction underestimated %.1f %% (lambda 1), "
+              "%.1f %% (lambda 2), mean real/predicted %.2f (lambda 1); eq. 15 bound exceeded "
+              "%d times\n",
+              trials, 100 * share1, 100 * share2, ratio_sum / trials, over_bound);
+  EXPECT_EQ(over_bound, 0);
+  EXPECT_GE(trials, 780);
+  EXPECT_LT(share2, kNllUnderestimatedLambda2);
+  EXPECT_LT(share1, kNllUnderestimatedLambda1);
+  EXPECT_NEAR(ratio_sum / trials, 1.0, 0.2);
 }
 
 }  // namespace

@@ -36,6 +36,26 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
 PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageLine> image,
                       const Pose& initial_cam_from_object, const OiOptions& options = {});
 
+// The sensitivity analysis for lines (paper 000 sec. 3.1, n >= 5): the error of the linear
+// solution x (rho = 1) is bounded by eq. 15, |x_e| <= lambda |M^+|_F |M_e|_F |x|. The paper
+// leaves |M_e|_F to experiment ("complicated polynomial expressions"); here it is the expected
+// value, to first order, for independent noise of standard deviation sigma (normalized image
+// units) on both coordinates of both given points of every image line: M's rows are
+// differentiated numerically in those 4n coordinates (J_k = dM/du_k). M^+ excludes the kernel
+// direction. The Frobenius bound is loose (measured: 50x the real error on Line Simulation 1);
+// `predicted` is the first-order size of eq. 14's x_e = -M^+ M_e x itself,
+// lambda sigma sqrt(sum_k |M^+ J_k x|^2) / |x|, as npl_error_bound does for points.
+struct NllSensitivity {
+  Eigen::Matrix<double, 46, 1> x;  // the linear solution, rho = x(45) = 1 (n >= 5 lines)
+  double bound = kNaN;             // eq. 15: lambda |M^+|_F |M_e|_F (relative to |x|)
+  double predicted = kNaN;         // first order, relative to |x| (see above)
+  bool ok = false;                 // false: fewer than 5 lines, or no rho != 0 solution
+};
+NllSensitivity nll_sensitivity(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                               double sigma, double lambda);
+// x for a rotation (x_kl = r_k r_l, rho = 1), to compare with NllSensitivity::x.
+Eigen::Matrix<double, 46, 1> nll_solution_vector(const Mat3& cam_from_object_rotation);
+
 // RMS distance, in normalized image units, of the projected object-line points to their image
 // lines (+inf if a point is at or behind the camera).
 double line_residual_rms(const Pose& cam_from_object, std::span<const ObjectLine> object,
