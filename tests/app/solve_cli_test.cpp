@@ -199,30 +199,31 @@ TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
   // The 12 edges of a cube seen from a general pose; image lines through two pixels each.
   const double f = 600;
   const artrack_test_pose::Pose pose = artrack_test_pose::example();
-  std::string object = "[", image = "[";
-  const int edges[12][2] = {{0, 1}, {1, 3}, {3, 2}, {2, 0}, {4, 5}, {5, 7},
-                            {7, 6}, {6, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-  for (int e = 0; e < 12; ++e) {
-    double p[2][3], px[2][2];
-    for (int s = 0; s < 2; ++s) {
-      const int c = edges[e][s];
-      const double x[3] = {c & 1 ? 5.0 : -5.0, c & 2 ? 5.0 : -5.0, c & 4 ? 5.0 : -5.0};
-      double q[3];
-      for (int r = 0; r < 3; ++r)
-        q[r] = pose.r[r][0] * x[0] + pose.r[r][1] * x[1] + pose.r[r][2] * x[2] + pose.t[r];
-      for (int k = 0; k < 3; ++k) p[s][k] = x[k];
-      px[s][0] = f * q[0] / q[2] + 320;
-      px[s][1] = f * q[1] / q[2] + 240;
+  auto lines = [&](const std::vector<std::array<int, 2>>& pairs) {
+    std::string object = "[", image = "[";
+    for (size_t e = 0; e < pairs.size(); ++e) {
+      double p[2][3], px[2][2];
+      for (int s = 0; s < 2; ++s) {
+        const int c = pairs[e][s];
+        const double x[3] = {c & 1 ? 5.0 : -5.0, c & 2 ? 5.0 : -5.0, c & 4 ? 5.0 : -5.0};
+        double q[3];
+        for (int r = 0; r < 3; ++r)
+          q[r] = pose.r[r][0] * x[0] + pose.r[r][1] * x[1] + pose.r[r][2] * x[2] + pose.t[r];
+        for (int k = 0; k < 3; ++k) p[s][k] = x[k];
+        px[s][0] = f * q[0] / q[2] + 320;
+        px[s][1] = f * q[1] / q[2] + 240;
+      }
+      if (e) object += ",", image += ",";
+      object += "[" + std::to_string(p[0][0]) + "," + std::to_string(p[0][1]) + "," +
+                std::to_string(p[0][2]) + "," + std::to_string(p[1][0]) + "," +
+                std::to_string(p[1][1]) + "," + std::to_string(p[1][2]) + "]";
+      image += "[" + std::to_string(px[0][0]) + "," + std::to_string(px[0][1]) + "," +
+               std::to_string(px[1][0]) + "," + std::to_string(px[1][1]) + "]";
     }
-    if (e) object += ",", image += ",";
-    object += "[" + std::to_string(p[0][0]) + "," + std::to_string(p[0][1]) + "," +
-              std::to_string(p[0][2]) + "," + std::to_string(p[1][0]) + "," +
-              std::to_string(p[1][1]) + "," + std::to_string(p[1][2]) + "]";
-    image += "[" + std::to_string(px[0][0]) + "," + std::to_string(px[0][1]) + "," +
-             std::to_string(px[1][0]) + "," + std::to_string(px[1][1]) + "]";
-  }
-  object += "]";
-  image += "]";
+    return std::pair<std::string, std::string>{object + "]", image + "]"};
+  };
+  const auto [object, image] = lines({{0, 1}, {1, 3}, {3, 2}, {2, 0}, {4, 5}, {5, 7},
+                                      {7, 6}, {6, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}});
   for (const char* method : {"nll", "nll+oi", "auto"}) {
     const std::string input =
         std::string(R"({"camera": {"fx": 600, "fy": 600, "cx": 320, "cy": 240},
@@ -238,10 +239,13 @@ TEST(SolveCli, SolvesLineProblemsWithNllAndItsRefinement) {
     EXPECT_LT(result.at("reprojection_rms_px").get<double>(), 0.01) << method;
     EXPECT_EQ(result.at("lines_used"), 12);
   }
-  // With an assumed noise, NLL's predicted error (sec. 3.1) comes with the result.
+  // With an assumed noise, NLL's predicted error (sec. 3.1) comes with the result; for six
+  // face diagonals (six directions: the cube's edges run in three parallel families, which
+  // leave M a larger kernel and the prediction undefined).
+  const auto [diagonals, diagonal_image] = lines({{0, 3}, {1, 2}, {0, 5}, {1, 4}, {0, 6}, {2, 4}});
   const RunResult predicted = run("solve", R"({"camera": {"fx": 600, "fy": 600, "cx": 320,
     "cy": 240}, "method": "nll", "options": {"assumed_noise_px": 1.0},
-    "problems": [{"object_lines": )" + object + R"(, "image_lines": )" + image + "}]}");
+    "problems": [{"object_lines": )" + diagonals + R"(, "image_lines": )" + diagonal_image + "}]}");
   ASSERT_EQ(predicted.exit_code, 0);
   const auto with_error = nlohmann::json::parse(predicted.out).at("results").at(0);
   ASSERT_TRUE(with_error.contains("predicted_error")) << with_error.dump();
