@@ -106,13 +106,27 @@ bool valid(std::span<const Vec3> object, std::span<const Vec2> image, std::span<
 
 NplErrorBound npl_error_bound_exact(std::span<const Vec3> object, std::span<const Vec2> image,
                                     std::span<const double> depths,
-                                    std::span<const Vec2> image_true, double lambda) {
+                                    std::span<const Vec2> image_true, double lambda,
+                                    NormalPart normal) {
   NplErrorBound out;
   if (!valid(object, image, depths) || image_true.size() != image.size()) return out;
   const int n = static_cast<int>(object.size());
   const Eigen::MatrixXd m = build_m(object, image);
   const Eigen::VectorXd x = npl_solution_vector(depths);
   out.solution_norm = x.norm();
+  if (normal == NormalPart::frobenius || normal == NormalPart::vector_norm) {
+    const Eigen::MatrixXd me = build_m(object, image_true) - m;
+    out.normal = normal == NormalPart::frobenius
+                     ? lambda * pseudoinverse(m).norm() * me.norm() * x.norm()  // eq. 16
+                     : lambda * (pseudoinverse(m) * (me * x)).norm();
+    const double c = out.normal;  // |x_n| bounds each of its components
+    out.kernel = kernel_bound(image, x, [&](int i, int j) {  // eq. 19, triangle inequality
+      return (2 * std::abs(component(x, n, i, j)) + std::abs(component(x, n, i, i)) +
+              std::abs(component(x, n, j, j))) * c;
+    });
+    out.total = out.normal + out.kernel;
+    return out;
+  }
   // x_n = -M^+ M_e (x + x_e) ~ -M^+ M_e x, scaled by lambda for the neglected x_e (eq. 16).
   const Eigen::VectorXd xn =
       lambda * (pseudoinverse(m) * ((build_m(object, image_true) - m) * x));

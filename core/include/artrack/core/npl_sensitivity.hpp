@@ -25,12 +25,22 @@ struct NplErrorBound {
 // The x of depth scalings t_i (camera point = t_i (x_i, y_i, 1)): x_ij = t_i t_j, rho = 1.
 Eigen::VectorXd npl_solution_vector(std::span<const double> depths);
 
-// The experiment of sec. 4.3: M_e known exactly from the true image points; x_n = -lambda
-// M^+ M_e x and eq. 19 with its actual components. Points with depth 0 make the bound NaN.
+// The experiment of sec. 4.3: M_e known exactly from the true image points. Two readings of
+// "calculate x_n using this":
+//   vector:    x_n = -lambda M^+ M_e x itself, and eq. 19 with its actual components;
+//   frobenius: eq. 16's bound |x_n| <= lambda |M^+|_F |M_e|_F |x|, every component of x_n
+//              bounded by it in eq. 19 (the bound the section derives);
+//   vector_norm: |x_n| = lambda |M^+ M_e x| exactly, bounding every component in eq. 19.
+// Measured on the sec. 4.3 experiment (tests): 73-78 % / 43-47 % of the errors underestimated
+// (lambda 1 / 2) for `vector`, 0 % for `frobenius` (100x the real error), 0.4 % / 0.1 % for
+// `vector_norm`, against the paper's 4.5 % / 1 %.
+// Points with depth 0 make the bound NaN.
+enum class NormalPart { vector, frobenius, vector_norm };
 NplErrorBound npl_error_bound_exact(std::span<const Vec3> object,
                                     std::span<const Vec2> image_normalized,
                                     std::span<const double> depths,
-                                    std::span<const Vec2> image_true, double lambda);
+                                    std::span<const Vec2> image_true, double lambda,
+                                    NormalPart normal = NormalPart::vector);
 
 // The per-solve prediction from an assumed image noise sigma (normalized units, both
 // coordinates of every point): M_e x is linear in the noise, so the components of
