@@ -33,8 +33,9 @@ constexpr double kSecondPassShare = 0.5;
 // An observed edge whose points lie further than this (RMS, pixels) from the fitted pose's
 // projected edge is taken for a wrong observation and dropped.
 constexpr double kEdgeOutlierPx = 1.5;
-// NLL's own solution replaces the one refined from the prediction when its residual is this
-// much smaller.
+// NLL's own solution is tried when the fit from the prediction leaves more than this (RMS
+// pixels), and replaces it when its residual is kLinearBetterShare of it or less.
+constexpr double kTryLinearAbovePx = 0.8;
 constexpr double kLinearBetterShare = 0.95;
 // OI with plane constraints converges more slowly than with lines of sight (nll.cpp).
 constexpr int kEdgeOiMaxIterations = 150;
@@ -349,6 +350,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
   std::vector<int> ids;
   int samples = 0;
   int passes = 0;  // completed
+  bool by_nll = false;  // the last pass's pose came from NLL's linear solution
   for (int pass = 0; pass < 2; ++pass) {
     const double range = pass == 0 ? range_px : std::max(3.0, kSecondPassShare * range_px);
     // With "all", the creases are searched too, but only close to where the start pose puts
@@ -367,13 +369,20 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
       }
       if (model_.edge_pose == detect::TargetModel::EdgePose::nll) {
         // Tracked by NLL: the prediction only finds the lines; the pose is NLL's linear solution
-        // from them (paper 000 sec. 2.3), refined on the edges.
+        // from them (paper 000 sec. 2.3; parallel families by their vanishing directions),
+        // refined on the edges. Where NLL has no answer (too few directions seen twice), the
+        // prediction is refined instead and the row says edges+oi.
         const PoseResult linear = nll(object, lines);
-        *out = linear.ok() ? refine_on_edges(linear.cam_from_object, observed, ids, lines) : linear;
-        return out->ok();
+        if (linear.ok()) {
+          *out = refine_on_edges(linear.cam_from_object, observed, ids, lines);
+          if (out->ok() && within_motion_gate(out->cam_from_object)) return true;
+        }
+        *out = refine_on_edges(from, observed, ids, lines);
+        return false;
       }
       *out = refine_on_edges(from, observed, ids, lines);
-      if (!try_linear) return false;
+      // NLL's own solution as the alternative start, when the prediction's fit is poor.
+      if (!try_linear || (out->ok() && out->residual_rms <= kTryLinearAbovePx)) return false;
       // The linear solution from the lines alone, refined the same way, as the alternative.
       const PoseResult linear = nll(object, lines);
       if (!linear.ok()) return false;
@@ -415,12 +424,13 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
       linear = fit(pose, pass == 1, &refined);
     }
     if (!refined.ok()) break;
-    if (linear || model_.edge_pose == detect::TargetModel::EdgePose::nll) r.method = "nll+oi";
+    by_nll = linear;
     pose = refined.cam_from_object;
     ++passes;
   }
   r.points = static_cast<int>(observed.size());
   if (passes < 2) return r;
+  if (by_nll) r.method = "nll+oi";
   // Residual in pixels: the edge points' distances to the projected model edges.
   double ss = 0;
   int count = 0;

@@ -1,5 +1,7 @@
 #include "artrack/core/nll.hpp"
 
+#include "artrack/core/absolute_orientation.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -116,6 +118,89 @@ double line_residual_rms(const Pose& cam_from_object, std::span<const ObjectLine
   return std::sqrt(sum / (2.0 * static_cast<double>(object.size())));
 }
 
+namespace {
+
+// Object lines grouped by direction (up to sign).
+std::vector<std::vector<int>> parallel_families(const std::vector<Vec3>& v) {
+  std::vector<std::vector<int>> families;
+  for (int i = 0; i < static_cast<int>(v.size()); ++i) {
+    bool placed = false;
+    for (auto& f : families)
+      if (v[f[0]].cross(v[i]).norm() < 1e-9) {
+        f.push_back(i);
+        placed = true;
+        break;
+      }
+    if (!placed) families.push_back({i});
+  }
+  return families;
+}
+
+// Translation for a rotation: n_i . (R p + T) = 0 for both given points of every line.
+bool translation_from_planes(std::span<const ObjectLine> object, const std::vector<Vec3>& normal,
+                             const Mat3& rotation, Vec3* translation) {
+  Mat3 ata = Mat3::Zero();
+  Vec3 atb = Vec3::Zero();
+  for (size_t i = 0; i < object.size(); ++i)
+    for (const Vec3& p : {object[i].a, object[i].b}) {
+      ata += normal[i] * normal[i].transpose();
+      atb -= normal[i] * normal[i].dot(rotation * p);
+    }
+  Eigen::SelfAdjointEigenSolver<Mat3> check(ata);
+  if (!(check.eigenvalues()(0) > 1e-12 * check.eigenvalues()(2))) return false;
+  *translation = ata.ldlt().solve(atb);
+  return true;
+}
+
+// Lines in parallel families: all lines of a family lie in planes through the camera that
+// share the family's camera-frame direction R v_f (their vanishing direction), the
+// eigenvector of sum n_i n_i^T with the smallest eigenvalue, known up to sign. Two or more such
+// directions fix R (absolute orientation of the directions, the cross product of the first two
+// added); each sign choice is a candidate, its translation comes from the planes, and the one
+// that puts every line point in front with the smallest line residual wins. (Not in paper 000:
+// its linearization needs lines in general directions.)
+PoseResult nll_from_families(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                             const std::vector<Vec3>& v, const std::vector<Vec3>& normal,
+                             const std::vector<std::vector<int>>& families) {
+  std::vector<Vec3> model_dirs, camera_dirs;
+  for (const auto& f : families) {
+    if (f.size() < 2) continue;
+    Mat3 s = Mat3::Zero();
+    for (int i : f) s += normal[i] * normal[i].transpose();
+    Eigen::SelfAdjointEigenSolver<Mat3> eigen(s);
+    model_dirs.push_back(v[f[0]]);
+    camera_dirs.push_back(eigen.eigenvectors().col(0));
+  }
+  const int k = static_cast<int>(model_dirs.size());
+  PoseResult best;
+  best.status = Status::degenerate;
+  best.message = "no sign choice of the lines' vanishing directions puts them in front";
+  for (int signs = 0; signs < (1 << k); ++signs) {
+    Mat3 cross = Mat3::Zero();  // sum target source^T
+    std::vector<Vec3> dirs(k);
+    for (int f = 0; f < k; ++f) {
+      dirs[f] = (signs >> f & 1 ? -1.0 : 1.0) * camera_dirs[f];
+      cross += dirs[f] * model_dirs[f].transpose();
+    }
+    cross += dirs[0].cross(dirs[1]) * model_dirs[0].cross(model_dirs[1]).transpose();
+    const Mat3 rotation = rotation_from_cross_covariance(cross);
+    Vec3 t;
+    if (!translation_from_planes(object, normal, rotation, &t)) continue;
+    const Pose pose(rotation, t);
+    const double residual = line_residual_rms(pose, object, image);
+    if (std::isfinite(residual) && !(best.ok() && best.residual_rms <= residual)) {
+      best.status = Status::ok;
+      best.message = "";
+      best.cam_from_object = pose;
+      best.residual_rms = residual;
+      best.points_used = static_cast<int>(object.size());
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
 PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image) {
   PoseResult result;
   if (object.size() != image.size()) {
@@ -159,6 +244,15 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
     result.status = Status::degenerate;
     result.message = "object lines are all parallel";
     return result;
+  }
+
+  // Lines in parallel families (a cube's or a tag board's edges): the direction equations repeat,
+  // Ker(M) grows (dimension 4 for a cube, measured) and the linearization has no unique answer.
+  // Each family of two or more lines gives its camera-frame direction directly instead.
+  if (const auto families = parallel_families(v); families.size() >= 2) {
+    int repeated = 0;
+    for (const auto& f : families) repeated += f.size() >= 2;
+    if (repeated >= 2) return nll_from_families(object, image, v, normal, families);
   }
 
   std::vector<Row> rows = nll_rows(v, plane);

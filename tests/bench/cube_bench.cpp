@@ -8,9 +8,10 @@
 // (the projected silhouette's mean distance to the frame's Canny edges, capped at 10 px; no
 // tracker computes it), and against the peer (mean distance of the 8 projected corners).
 //
-//   cube_bench [--mbt DIR] [--peer-out visp.csv]
+//   cube_bench [--mbt DIR] [--repeats N] [--peer-out visp.csv]   (timing: best of N, default 3)
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -58,13 +59,16 @@ double corner_distance_px(const artrack::Camera& camera, const Pose& a, const Po
 int main(int argc, char** argv) {
   std::string mbt = "/usr/share/visp-images-data/ViSP-images/mbt";
   std::string peer_out;
+  int repeats = 3;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--mbt") && i + 1 < argc) {
       mbt = argv[++i];
+    } else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) {
+      repeats = std::max(1, std::atoi(argv[++i]));
     } else if (!std::strcmp(argv[i], "--peer-out") && i + 1 < argc) {
       peer_out = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: cube_bench [--mbt DIR] [--peer-out visp.csv]\n");
+      std::fprintf(stderr, "usage: cube_bench [--mbt DIR] [--repeats N] [--peer-out visp.csv]\n");
       return 2;
     }
   }
@@ -92,7 +96,11 @@ int main(int argc, char** argv) {
   const size_t n = frames.size();
 
   // The peer.
-  const artrack::bench::PeerRun visp = artrack::bench::run_visp_edge_tracker(mbt, frames);
+  artrack::bench::PeerRun visp = artrack::bench::run_visp_edge_tracker(mbt, frames);
+  for (int rep = 1; rep < repeats && visp.error.empty(); ++rep) {  // best time of the repeats
+    const artrack::bench::PeerRun again = artrack::bench::run_visp_edge_tracker(mbt, frames);
+    visp.ms_per_frame = std::min(visp.ms_per_frame, again.ms_per_frame);
+  }
   if (!visp.error.empty()) {
     std::fprintf(stderr, "cube_bench: %s\n", visp.error.c_str());
     return 2;
@@ -124,12 +132,15 @@ int main(int argc, char** argv) {
     const char* name;
     bool points;
     artrack::detect::TargetModel::Edges edges;
+    artrack::detect::TargetModel::EdgePose pose = artrack::detect::TargetModel::EdgePose::oi;
   };
   using E = artrack::detect::TargetModel::Edges;
   const Config configs[] = {{"corners (match+oi)", true, E::none},
                             {"corners + outline edges", true, E::outline},
                             {"outline edges (edges+oi)", false, E::outline},
-                            {"all visible edges", false, E::all}};
+                            {"all visible edges", false, E::all},
+                            {"outline edges, pose by NLL", false, E::outline,
+                             artrack::detect::TargetModel::EdgePose::nll}};
   std::vector<cv::Mat> distance(n);
   for (size_t f = 0; f < n; ++f) distance[f] = artrack::testing::edge_distance(frames[f]);
   std::vector<double> peer_silhouette(n);
@@ -170,22 +181,27 @@ int main(int argc, char** argv) {
     artrack::detect::TargetModel model = cube;
     model.use_points = c.points;
     model.edges = c.edges;
-    artrack::app::ObjectTracker tracker(model, calib->camera);
+    model.edge_pose = c.pose;
     Track t;
-    double ms = 0, detect_ms = 0;
-    for (size_t f = 0; f < n; ++f) {
-      const auto t0 = Clock::now();
-      std::vector<cv::Point2d> corners;
-      if (c.points) corners = artrack::detect::detect_corners(frames[f]);
-      detect_ms += ms_since(t0);  // the edge search smooths its own region, in track()
-      const artrack::app::ObjectTrack r =
-          tracker.track(corners, c.edges != E::none ? &frames[f] : nullptr);
-      ms += ms_since(t0);
-      t.ok.push_back(r.status == "ok");
-      t.pose.push_back(r.cam_from_target);
+    for (int rep = 0; rep < repeats; ++rep) {  // the same track each time; the best time kept
+      artrack::app::ObjectTracker tracker(model, calib->camera);
+      Track run;
+      double ms = 0, detect_ms = 0;
+      for (size_t f = 0; f < n; ++f) {
+        const auto t0 = Clock::now();
+        std::vector<cv::Point2d> corners;
+        if (c.points) corners = artrack::detect::detect_corners(frames[f]);
+        detect_ms += ms_since(t0);  // the edge search smooths its own region, in track()
+        const artrack::app::ObjectTrack r =
+            tracker.track(corners, c.edges != E::none ? &frames[f] : nullptr);
+        ms += ms_since(t0);
+        run.ok.push_back(r.status == "ok");
+        run.pose.push_back(r.cam_from_target);
+      }
+      run.ms_per_frame = ms / static_cast<double>(n);
+      run.detect_ms_per_frame = detect_ms / static_cast<double>(n);
+      if (rep == 0 || run.ms_per_frame < t.ms_per_frame) t = std::move(run);
     }
-    t.ms_per_frame = ms / static_cast<double>(n);
-    t.detect_ms_per_frame = detect_ms / static_cast<double>(n);
     report(c.name, t, false);
   }
   report("ViSP vpMbEdgeTracker (peer)", peer, true);

@@ -2,8 +2,11 @@
 // from the first SVD alone), Line Simulations 1 and 2 (sec. 4.1), and the OI refinement.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
+#include <random>
 
+#include "artrack/core/metrics.hpp"
 #include "artrack/core/nll.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/core/synthetic.hpp"
@@ -152,6 +155,61 @@ TEST(NllSensitivity, PredictsTheLinearSolutionsErrorOnLineSimulation1) {
   EXPECT_LT(share2, kNllUnderestimatedLambda2);
   EXPECT_LT(share1, kNllUnderestimatedLambda1);
   EXPECT_NEAR(ratio_sum / trials, 1.0, 0.2);
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// Lines in parallel families (a cube's edges, a tag board's): paper 000's linearization has no
+// unique answer there (Ker(M) of dimension 4 for a cube, measured); NLL takes each family's
+// vanishing direction instead, tries the sign choices and keeps the one in front with the
+// smallest residual. Exact on noise-free lines; at 0.3 px within kFamilyMeanDeg on average.
+TEST(Nll, SolvesLinesInParallelFamiliesFromTheirVanishingDirections) {
+  const double h = 0.084;
+  const std::vector<Vec3> c = {{0, 0, 0}, {-h, 0, 0}, {-h, h, 0}, {0, h, 0},
+                               {0, 0, h}, {-h, 0, h}, {-h, h, h}, {0, h, h}};
+  const Pose pose(rotation_from_rodrigues(Vec3(2.100485509, 1.146812236, -0.4560126437)),
+                  Vec3(0.02231950571, 0.1071368004, 0.5071128378));  // ViSP's cube, frame 0
+  const std::vector<std::vector<std::array<int, 2>>> sets = {
+      {{0, 1}, {1, 5}, {5, 6}, {6, 7}, {7, 3}, {3, 0}},                          // outline
+      {{0, 1}, {1, 5}, {5, 6}, {6, 7}, {7, 3}, {3, 0}, {0, 4}, {4, 5}, {4, 7}},  // + creases
+      {{0, 1}, {1, 2}, {2, 3}, {3, 0}},                                          // one face
+  };
+  synthetic::Rng rng(77);
+  // 0.3 px on the endpoints (fitted edge lines are good to a few tenths of a pixel), 50 trials.
+  std::normal_distribution<double> noise(0, 0.3 / 548);
+  constexpr double kFamilyMeanDeg = 0.8;  // measured: 0.36 (outline), 0.19 (9), 0.54 deg (a face)
+  for (const auto& set : sets) {
+    std::vector<ObjectLine> object;
+    std::vector<ImageLine> exact;
+    for (const auto& [a, b] : set) {
+      object.push_back({c[a], c[b]});
+      const Vec3 qa = pose * c[a], qb = pose * c[b];
+      exact.push_back({qa.head<2>() / qa.z(), qb.head<2>() / qb.z()});
+    }
+    const PoseResult r = nll(object, exact);
+    ASSERT_TRUE(r.ok()) << set.size() << " lines: " << r.message;
+    EXPECT_LT(rotation_error_rad(pose.rotation, r.cam_from_object.rotation), kNllExactRad);
+    EXPECT_LT((pose.translation - r.cam_from_object.translation).norm(), 1e-9);
+    double mean_deg = 0;
+    for (int trial = 0; trial < 50; ++trial) {
+      std::vector<ImageLine> noisy = exact;
+      for (auto& l : noisy) {
+        l.a += Vec2(noise(rng), noise(rng));
+        l.b += Vec2(noise(rng), noise(rng));
+      }
+      const PoseResult linear = nll(object, noisy);
+      ASSERT_TRUE(linear.ok()) << linear.message;
+      const PoseResult n = nll_refine(object, noisy, linear.cam_from_object);
+      mean_deg += rotation_error_rad(pose.rotation, n.cam_from_object.rotation) * 180 / M_PI / 50;
+    }
+    std::printf("[ measured ] %zu lines in families at 0.3 px: mean %.2f deg after OI\n",
+                set.size(), mean_deg);
+    EXPECT_LT(mean_deg, kFamilyMeanDeg);
+  }
 }
 
 }  // namespace
