@@ -56,8 +56,12 @@ double point_line_distance(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
 
 }  // namespace
 
-ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& camera)
-    : model_(model), camera_(camera), prior_(model.initial_cam_from_target) {
+ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& camera,
+                             double assumed_noise_px)
+    : model_(model),
+      camera_(camera),
+      assumed_noise_px_(assumed_noise_px),
+      prior_(model.initial_cam_from_target) {
   for (const Vec3& p : model.points) centre_ += p / static_cast<double>(model.points.size());
   std::map<std::pair<int, int>, int> index;
   for (size_t f = 0; f < model.faces.size(); ++f) {
@@ -129,6 +133,19 @@ ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
   }
   if (result.status == "ok" && !within_motion_gate(result.cam_from_target)) {
     result.status = "not_converged";  // an accepted pose cannot jump
+  }
+  if (result.status == "ok" && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
+    std::vector<ObjectLine> object;
+    std::vector<ImageLine> lines;
+    for (size_t k = 0; k < result.edges.size(); ++k) {
+      const Edge& e = edges_[result.edge_ids[k]];
+      object.push_back({model_.points[e.a], model_.points[e.b]});
+      lines.push_back({camera_.normalized_from_pixel(Vec2(result.edges[k].a.x, result.edges[k].a.y)),
+                       camera_.normalized_from_pixel(Vec2(result.edges[k].b.x, result.edges[k].b.y))});
+    }
+    const NllSensitivity s =
+        nll_sensitivity(object, lines, assumed_noise_px_ / std::sqrt(camera_.fx * camera_.fy), 2.0);
+    if (s.ok) result.predicted_error = s.predicted;
   }
   if (result.status == "ok") {
     face_seen_ = faces_seen(result.cam_from_target);
@@ -445,6 +462,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
   r.status = "ok";
   r.cam_from_target = pose;
   r.edges = std::move(observed);
+  r.edge_ids = std::move(ids);
   return r;
 }
 

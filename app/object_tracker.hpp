@@ -26,11 +26,16 @@ struct ObjectTrack {
   int points = 0;     // corners matched, or edges observed
   double coverage = 0;  // edges: share of the predicted edges' samples found on their lines
   std::vector<detect::EdgeObservation> edges;  // observed edges of the accepted pose
+  std::vector<int> edge_ids;                    // their model edges
+  double predicted_error = kNaN;  // NLL's sec. 3.1 prediction at the assumed noise, or NaN
 };
 
 class ObjectTracker {
  public:
-  ObjectTracker(const detect::TargetModel& model, const Camera& camera);
+  // assumed_noise_px > 0: each frame's edge lines get NLL's predicted error (paper 000
+  // sec. 3.1) at this noise on their endpoints (lines in general directions only).
+  ObjectTracker(const detect::TargetModel& model, const Camera& camera,
+                double assumed_noise_px = 0);
   // One frame: the unlabeled points its detector found (pixels) and, for edges, the grey frame
   // (only the part around the predicted object is smoothed and searched).
   ObjectTrack track(const std::vector<cv::Point2d>& points_px, const cv::Mat* gray);
@@ -53,6 +58,7 @@ class ObjectTracker {
 
   const detect::TargetModel& model_;
   const Camera& camera_;
+  double assumed_noise_px_ = 0;
   Pose prior_;          // last accepted pose (first: the model's initial pose)
   Pose before_prior_;   // the one accepted before it, for the constant-velocity prediction
   bool have_velocity_ = false;

@@ -189,7 +189,10 @@ class Tracker {
   TargetResult track_object(const detect::TargetModel& t, const Work& w) {
     auto it = objects_.find(t.name);
     if (it == objects_.end())
-      it = objects_.emplace(t.name, std::make_unique<ObjectTracker>(t, calib_.camera)).first;
+      it = objects_
+               .emplace(t.name,
+                        std::make_unique<ObjectTracker>(t, calib_.camera, assumed_noise_px_))
+               .first;
     const auto points = w.points.find(t.detector);
     static const std::vector<cv::Point2d> none;
     const ObjectTrack o = it->second->track(points != w.points.end() ? points->second : none,
@@ -202,6 +205,7 @@ class Tracker {
     if (o.status == "ok") {
       r.cam_from_target = o.cam_from_target;
       r.rms_px = o.rms_px;
+      r.predicted_error = o.predicted_error;
     }
     return r;
   }

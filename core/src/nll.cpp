@@ -407,6 +407,10 @@ NllSensitivity nll_sensitivity(std::span<const ObjectLine> object, std::span<con
   if (n < 5 || image.size() != object.size()) return out;
   std::vector<Vec3> v(n);
   for (int i = 0; i < n; ++i) v[i] = (object[i].b - object[i].a).normalized();
+  // Lines in parallel families leave Ker(M) more than one-dimensional: eq. 15 does not apply.
+  int repeated = 0;
+  for (const auto& f : parallel_families(v)) repeated += f.size() >= 2;
+  if (repeated >= 2) return out;
   auto projectors = [&](std::span<const ImageLine> lines) {
     std::vector<Mat3> plane(n);
     for (int i = 0; i < n; ++i) {

@@ -239,9 +239,9 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
   model.initial_cam_from_target =
       Pose(rotation_from_rodrigues(Vec3(0.015, -0.02, 0.01)) * pose_at(0).rotation,
            pose_at(0).translation + Vec3(0.003, -0.002, 0.002));
-  app::ObjectTracker tracker(model, camera);
+  app::ObjectTracker tracker(model, camera, /*assumed_noise_px=*/0.3);
   double worst_deg = 0, worst_mm = 0;
-  int nll_used = 0;
+  int nll_used = 0, predicted = 0;
   for (int f = 0; f < 40; ++f) {
     const Pose truth = pose_at(f);
     renderer.begin_frame();
@@ -263,6 +263,7 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
     const app::ObjectTrack t = tracker.track({}, &gray);
     ASSERT_EQ(t.status, "ok") << "frame " << f;
     nll_used += t.method == "nll+oi";
+    predicted += std::isfinite(t.predicted_error) && t.predicted_error > 0;
     worst_deg = std::max(worst_deg,
                          rotation_error_rad(truth.rotation, t.cam_from_target.rotation) * 180 / M_PI);
     worst_mm = std::max(worst_mm, 1000 * (truth.translation - t.cam_from_target.translation).norm());
@@ -271,6 +272,7 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
               worst_deg, worst_mm);
   constexpr double kWorstDeg = 0.5, kWorstMm = 1.5;  // measured: 0.15 deg, 0.36 mm
   EXPECT_EQ(nll_used, 40);
+  EXPECT_EQ(predicted, 40);  // the six lines run in six directions: sec. 3.1 applies
   EXPECT_LT(worst_deg, kWorstDeg);
   EXPECT_LT(worst_mm, kWorstMm);
 }

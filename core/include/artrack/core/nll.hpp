@@ -49,7 +49,8 @@ struct NllSensitivity {
   Eigen::Matrix<double, 46, 1> x;  // the linear solution, rho = x(45) = 1 (n >= 5 lines)
   double bound = kNaN;             // eq. 15: lambda |M^+|_F |M_e|_F (relative to |x|)
   double predicted = kNaN;         // first order, relative to |x| (see above)
-  bool ok = false;                 // false: fewer than 5 lines, or no rho != 0 solution
+  bool ok = false;  // false: fewer than 5 lines, lines in parallel families (two or more
+                    // directions seen twice: a larger kernel), or no rho != 0 solution
 };
 NllSensitivity nll_sensitivity(std::span<const ObjectLine> object, std::span<const ImageLine> image,
                                double sigma, double lambda);
