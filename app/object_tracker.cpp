@@ -26,7 +26,7 @@ constexpr double kFaceAppearCos = 0.42;     // cos 65 deg
 constexpr double kFaceDisappearCos = 0.26;  // cos 75 deg
 // Edges shorter than this in the image are not searched (too few samples to fit a line).
 constexpr double kMinEdgeLengthPx = 20;
-// Observed edges needed for a pose from lines (NLL needs 4; 6 keep one bad line from deciding).
+// Observed edges needed for a pose from lines (as NLL: four).
 constexpr int kMinEdges = 4;
 // Search passes: the full range from the start pose, then a narrower one from the refined pose.
 constexpr double kSecondPassShare = 0.5;
@@ -340,24 +340,31 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
   // better than the start, and the residual test below decides on it.
   if (result.status == Status::not_converged && result.cam_from_object.is_finite())
     result.status = Status::ok;
-  if (result.cam_from_object.is_finite()) {
-    double ss = 0;
-    int count = 0;
-    for (size_t k = 0; k < observed.size(); ++k) {
-      const double d = edge_residual_px(result.cam_from_object, observed[k], ids[k]);
-      ss += d * d * static_cast<double>(observed[k].points.size());
-      count += static_cast<int>(observed[k].points.size());
-    }
-    result.residual_rms = count > 0 ? std::sqrt(ss / count) : kNaN;
-  }
+  if (result.cam_from_object.is_finite())
+    result.residual_rms = edges_rms_px(result.cam_from_object, observed, ids);
   return result;
 }
 
+// RMS distance (pixels) of all the edge points found to their projected model edges.
+double ObjectTracker::edges_rms_px(const Pose& pose,
+                                   const std::vector<detect::EdgeObservation>& observed,
+                                   const std::vector<int>& ids) const {
+  double ss = 0;
+  size_t count = 0;
+  for (size_t k = 0; k < observed.size(); ++k) {
+    const double d = edge_residual_px(pose, observed[k], ids[k]);
+    ss += d * d * static_cast<double>(observed[k].points.size());
+    count += observed[k].points.size();
+  }
+  return count > 0 ? std::sqrt(ss / static_cast<double>(count)) : kNaN;
+}
+
 // Edges: the visible model edges, projected from the start pose, are observed as image lines;
-// OI with plane constraints (nll_refine) fits the pose to them. An edge that still lies far
+// OI with plane constraints (refine_on_edges) fits the pose to them. An edge that still lies far
 // from its line after the fit (the crease between two printed faces caught a texture edge) is
 // dropped and the fit repeated. A second, narrower search from that pose refines it. NLL on the
-// same lines (no prior) is the alternative start; the pose with the smaller residual is kept.
+// same lines (no prior) is the alternative start when the fit is poor, or (edge_pose nll) the
+// start every pass.
 ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pose& start,
                                        double range_px) {
   ObjectTrack r;
@@ -427,14 +434,18 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
         }
       }
       if (worst_px <= kEdgeOutlierPx) break;
-      // A crease (printed seams run beside it) goes before the outline it pulls off.
+      // A crease (printed seams run beside it) goes before the outline it pulls off: the
+      // worst crease, if there is one.
       if (!is_crease(ids[worst], refined.cam_from_object)) {
-        for (size_t k = 0; k < observed.size(); ++k)
-          if (is_crease(ids[k], refined.cam_from_object) &&
-              (!is_crease(ids[worst], refined.cam_from_object) ||
-               edge_residual_px(refined.cam_from_object, observed[k], ids[k]) >
-                   edge_residual_px(refined.cam_from_object, observed[worst], ids[worst])))
+        double worst_crease_px = -1;
+        for (size_t k = 0; k < observed.size(); ++k) {
+          if (!is_crease(ids[k], refined.cam_from_object)) continue;
+          const double d = edge_residual_px(refined.cam_from_object, observed[k], ids[k]);
+          if (d > worst_crease_px) {
+            worst_crease_px = d;
             worst = k;
+          }
+        }
       }
       observed.erase(observed.begin() + static_cast<long>(worst));
       ids.erase(ids.begin() + static_cast<long>(worst));
@@ -448,16 +459,10 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
   r.points = static_cast<int>(observed.size());
   if (passes < 2) return r;
   if (by_nll) r.method = "nll+oi";
-  // Residual in pixels: the edge points' distances to the projected model edges.
-  double ss = 0;
-  int count = 0;
-  for (size_t k = 0; k < observed.size(); ++k) {
-    const double d = edge_residual_px(pose, observed[k], ids[k]);
-    ss += d * d * static_cast<double>(observed[k].points.size());
-    count += static_cast<int>(observed[k].points.size());
-  }
-  r.rms_px = count > 0 ? std::sqrt(ss / count) : kNaN;
-  r.coverage = samples > 0 ? static_cast<double>(count) / samples : 0.0;
+  r.rms_px = edges_rms_px(pose, observed, ids);
+  size_t found = 0;
+  for (const auto& o : observed) found += o.points.size();
+  r.coverage = samples > 0 ? static_cast<double>(found) / samples : 0.0;
   if (!(r.rms_px <= model_.max_rms_px)) return r;
   r.status = "ok";
   r.cam_from_target = pose;

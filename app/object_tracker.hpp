@@ -54,6 +54,8 @@ class ObjectTracker {
   PoseResult refine_on_edges(const Pose& from, const std::vector<detect::EdgeObservation>& observed,
                              const std::vector<int>& ids,
                              const std::vector<ImageLine>& lines) const;
+  double edges_rms_px(const Pose& pose, const std::vector<detect::EdgeObservation>& observed,
+                      const std::vector<int>& ids) const;
   double edge_residual_px(const Pose& pose, const detect::EdgeObservation& o, int edge) const;
 
   const detect::TargetModel& model_;
