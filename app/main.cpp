@@ -47,6 +47,8 @@ int main(int argc, char** argv) {
                    "image noise (px) for NPL's predicted error per point target (poses.csv "
                    "predicted_error; 0: off)")
       ->check(CLI::NonNegativeNumber);
+  overlay->add_flag("--draw-evidence", overlay_options.draw_evidence,
+                    "mark the image edge points each edge-tracked pose rests on (blue dots)");
   auto& det = overlay_options.detector;
   overlay->add_option("--family", det.family, "AprilTag family")->capture_default_str();
   overlay

@@ -234,7 +234,7 @@ int run_overlay(const OverlayOptions& options_in) {
     discard();
     return kExitBadInput;
   }
-  Drawer drawer(*scene, *calib, *backend);
+  Drawer drawer(*scene, *calib, *backend, o.draw_evidence);
   // Progress and results, kept by the encoding end of the pipeline.
   json frames_json = json::array();
   std::vector<StageTimes> times, cpu_times;

@@ -25,6 +25,7 @@ struct OverlayOptions {
   // > 0: each point target's row carries NPL's predicted error at this image noise (pixels,
   // paper 000 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
   double assumed_noise_px = 0;
+  bool draw_evidence = false;  // mark the edge points each edge-tracked pose rests on
 };
 
 int run_overlay(const OverlayOptions& options);

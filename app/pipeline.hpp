@@ -75,6 +75,7 @@ struct TargetResult {
   double rms_px = kNaN;
   int points = 0;
   double predicted_error = kNaN;  // NPL's bound at the assumed noise (point targets), or NaN
+  std::vector<cv::Point2d> evidence_px;  // edge points the pose rests on (edge-tracked targets)
   bool ok() const { return status == "ok"; }
 };
 
@@ -206,6 +207,7 @@ class Tracker {
       r.cam_from_target = o.cam_from_target;
       r.rms_px = o.rms_px;
       r.predicted_error = o.predicted_error;
+      for (const auto& e : o.edges) r.evidence_px.insert(r.evidence_px.end(), e.points.begin(), e.points.end());
     }
     return r;
   }
@@ -264,9 +266,10 @@ class Tracker {
 // Rendering and compositing: owns the GL context, so it lives on one thread.
 class Drawer {
  public:
+  // show_evidence: the edge points each edge-tracked pose rests on are marked on the frame.
   Drawer(const Scene& scene, const detect::Calibration& calib,
-         render::GlBackend backend = render::GlBackend::osmesa)
-      : scene_(scene), calib_(calib), backend_(backend) {}
+         render::GlBackend backend = render::GlBackend::osmesa, bool show_evidence = false)
+      : scene_(scene), calib_(calib), backend_(backend), show_evidence_(show_evidence) {}
 
   bool init(std::string* error) {
     // Pinhole rendering on a canvas that the distortion warp maps onto the raw frame.
@@ -336,6 +339,12 @@ class Drawer {
         render::composite(w.frame, warped_.ptr<std::uint8_t>(0));
       }
     }
+    if (show_evidence_)
+      for (const TargetResult& t : w.targets)
+        for (const cv::Point2d& p : t.evidence_px)
+          cv::circle(w.frame, cv::Point(static_cast<int>(std::lround(p.x * 4)),
+                                        static_cast<int>(std::lround(p.y * 4))),
+                     4, cv::Scalar(255, 80, 0), 1, cv::LINE_AA, 2);  // 1 px, sub-pixel placed
     w.times.composite = ms_between(t1, Clock::now());
     w.cpu.composite = thread_cpu_ms() - c1;
   }
@@ -344,6 +353,7 @@ class Drawer {
   const Scene& scene_;
   const detect::Calibration& calib_;
   render::GlBackend backend_;
+  bool show_evidence_ = false;
   std::unique_ptr<render::DistortionWarp> warp_;
   std::unique_ptr<render::OffscreenContext> context_;
   std::unique_ptr<render::Renderer> renderer_;

@@ -453,6 +453,25 @@ TEST(OverlayCli, TracksTheVispCubeFromItsOutlineEdges) {
   expect_the_visp_cube_tracked("scene_edges", "edges+oi");
 }
 
+// --draw-evidence marks the edge points each pose rests on: blue dots on the cube's outline.
+TEST(OverlayCli, DrawEvidenceMarksTheEdgePointsFound) {
+  const std::string frames = "/usr/share/visp-images-data/ViSP-images/mbt/cube/image%04d.pgm";
+  if (!fs::exists("/usr/share/visp-images-data/ViSP-images/mbt/cube/image0000.pgm"))
+    GTEST_SKIP() << "Debian visp-images-data is not installed";
+  const fs::path dir = fresh_dir("evidence");
+  const std::string args = "overlay --no-progress --frames 0:3 --codec MJPG --video '" + frames +
+                           "' --calib " + kData + "/visp_cube/calib.yml --scene " + kData +
+                           "/visp_cube/scene_edges.json";
+  ASSERT_EQ(run_in(dir, args + " --out plain.avi").exit_code, 0);
+  ASSERT_EQ(run_in(dir, args + " --draw-evidence --out marked.avi").exit_code, 0);
+  cv::VideoCapture plain((dir / "plain.avi").string()), marked((dir / "marked.avi").string());
+  cv::Mat a, b;
+  ASSERT_TRUE(plain.read(a) && marked.read(b));
+  std::vector<cv::Mat> gained;  // per channel, what the marked frame gained (saturating)
+  cv::split(b - a, gained);
+  EXPECT_GT(cv::countNonZero(gained[0] > 40), 300);  // blue; measured: 1027 pixels of dots
+}
+
 }  // namespace
 
 namespace {
