@@ -18,12 +18,6 @@ namespace {
 // the distance.
 constexpr double kMaxFrameRotationRad = 0.26;
 constexpr double kMaxFrameTranslationShare = 0.10;
-// A face counts as seen when its normal is within an angle of the line of sight, with
-// hysteresis (ViSP's cube.xml: faces appear at 65 degrees and disappear at 75). The far edge of
-// a face seen nearly edge-on projects next to its near edge and would be confused with it, or
-// with a shadow beside it: a face that was not seen needs the tighter angle to appear.
-constexpr double kFaceAppearCos = 0.42;     // cos 65 deg
-constexpr double kFaceDisappearCos = 0.26;  // cos 75 deg
 // Edges shorter than this in the image are not searched (too few samples to fit a line).
 constexpr double kMinEdgeLengthPx = 20;
 // Observed edges needed for a pose from lines (as NLL: four).
@@ -61,6 +55,8 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& cam
     : model_(model),
       camera_(camera),
       assumed_noise_px_(assumed_noise_px),
+      appear_cos_(std::cos(model.face_appear_deg * M_PI / 180)),
+      disappear_cos_(std::cos(model.face_disappear_deg * M_PI / 180)),
       prior_(model.initial_cam_from_target) {
   for (const Vec3& p : model.points) centre_ += p / static_cast<double>(model.points.size());
   std::map<std::pair<int, int>, int> index;
@@ -258,7 +254,7 @@ std::vector<bool> ObjectTracker::faces_seen(const Pose& pose) const {
   for (size_t f = 0; f < face_normals_.size(); ++f) {
     const Vec3 a = pose * model_.points[model_.faces[f][0]];
     const double c = -(pose.rotation * face_normals_[f]).dot(a.normalized());
-    seen[f] = c > (face_seen_.empty() || face_seen_[f] ? kFaceDisappearCos : kFaceAppearCos);
+    seen[f] = c > (face_seen_.empty() || face_seen_[f] ? disappear_cos_ : appear_cos_);
   }
   return seen;
 }

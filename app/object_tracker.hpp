@@ -61,6 +61,11 @@ class ObjectTracker {
   const detect::TargetModel& model_;
   const Camera& camera_;
   double assumed_noise_px_ = 0;
+  // A face counts as seen when its normal is within an angle of the line of sight, with
+  // hysteresis: the far edge of a face seen nearly edge-on projects next to its near edge and
+  // would be confused with it, or with a shadow beside it, so a face that was not seen needs
+  // the tighter angle to appear (model.face_appear_deg / face_disappear_deg).
+  double appear_cos_, disappear_cos_;
   Pose prior_;          // last accepted pose (first: the model's initial pose)
   Pose before_prior_;   // the one accepted before it, for the constant-velocity prediction
   bool have_velocity_ = false;

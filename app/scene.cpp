@@ -149,7 +149,8 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     check_keys(
         node,
         {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
-         "edges", "edge_range_px", "edge_pose", "use_points", "lines"},
+         "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
+         "face_disappear_deg"},
         prefix);
     if (node.contains("detector")) {
       const json& d = node.at("detector");
@@ -242,6 +243,14 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
       throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
     if (node.contains("edge_range_px"))
       t.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
+    if (node.contains("face_appear_deg"))
+      t.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
+    if (node.contains("face_disappear_deg"))
+      t.face_disappear_deg = number(node.at("face_disappear_deg"), prefix + ".face_disappear_deg");
+    if (!(t.face_appear_deg > 0 && t.face_appear_deg <= t.face_disappear_deg &&
+          t.face_disappear_deg < 90))
+      throw FieldError{prefix + ".face_appear_deg",
+                       "needs 0 < face_appear_deg <= face_disappear_deg < 90"};
   } else {
     throw FieldError{prefix + ".type",
                      "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object"};

@@ -252,6 +252,8 @@ TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
       << R"({"targets": [)" << cube << R"("use_points": false}]})";
   std::ofstream(dir / "scene_edge_pose.json")
       << R"({"targets": [)" << cube << R"("edges": "all", "edge_pose": "posit"}]})";
+  std::ofstream(dir / "scene_faces.json")
+      << R"({"targets": [)" << cube << R"("face_appear_deg": 80, "face_disappear_deg": 70}]})";
   const std::string video = " --video " + kData + "/sample/sample.mp4";
   const std::string calib = " --calib " + kData + "/sample/calib.yml";
   const std::string scene = " --scene " + kData + "/sample/scene.json";
@@ -273,6 +275,8 @@ TEST(OverlayCli, BadInputExitsTwoNamesTheFileAndFieldAndLeavesNoOutput) {
        "scene_nothing.json: targets[0].use_points: false needs \"edges\""},
       {video + calib + " --scene scene_edge_pose.json",
        "scene_edge_pose.json: targets[0].edge_pose: must be oi or nll"},
+      {video + calib + " --scene scene_faces.json",
+       "scene_faces.json: targets[0].face_appear_deg: needs 0 < face_appear_deg <= "},
       {video + calib + scene + " --quad-decimate 0", "quad_decimate"},
       {video + calib + scene + " --frames 5:2", "--frames"},
   };

@@ -62,6 +62,9 @@ struct TargetModel {
   double edge_range_px = 7;
   enum class EdgePose { oi, nll };
   EdgePose edge_pose = EdgePose::oi;
+  // A face counts as seen when its normal is within face_appear_deg of the line of sight, and
+  // stays seen up to face_disappear_deg (ViSP's cube settings: 65 and 75).
+  double face_appear_deg = 65, face_disappear_deg = 75;
 };
 
 // The object points and pixels of one target in one frame.
