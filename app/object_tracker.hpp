@@ -39,7 +39,6 @@ class ObjectTracker {
   // One frame: the unlabeled points its detector found (pixels) and, for edges, the grey frame
   // (only the part around the predicted object is smoothed and searched).
   ObjectTrack track(const std::vector<cv::Point2d>& points_px, const cv::Mat* gray);
-  const Pose& prior() const { return prior_; }
 
  private:
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px, const Pose& prediction);

@@ -160,27 +160,27 @@ Pose perturbed_first_pose() {
 constexpr double kOutlineWorstDeg = 0.8, kOutlineWorstMm = 1.5;
 constexpr double kAllEdgesWorstDeg = 0.4, kAllEdgesWorstMm = 1.5;
 
-TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {
+// Edges only, from the perturbed first pose: every frame posed, within the tolerances.
+void expect_tracked_by_edges(detect::TargetModel::Edges edges, double worst_deg, double worst_mm) {
   ASSERT_EQ(sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
   detect::TargetModel model = cube_model(perturbed_first_pose());
   model.use_points = false;
-  model.edges = detect::TargetModel::Edges::outline;
+  model.edges = edges;
   const Errors e = track(model);
   EXPECT_EQ(e.ok, kFrames);
-  EXPECT_LT(e.worst_deg, kOutlineWorstDeg);
-  EXPECT_LT(e.worst_mm, kOutlineWorstMm);
+  EXPECT_LT(e.worst_deg, worst_deg);
+  EXPECT_LT(e.worst_mm, worst_mm);
+}
+
+TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {
+  expect_tracked_by_edges(detect::TargetModel::Edges::outline, kOutlineWorstDeg,
+                          kOutlineWorstMm);
 }
 
 // Every edge of the faces seen: the creases too, searched close to where the start pose puts
 // them (the faces here are lit unequally, so the creases show).
 TEST(ObjectTracker, FollowsTheRenderedCubeFromAllItsVisibleEdges) {
-  detect::TargetModel all = cube_model(perturbed_first_pose());
-  all.use_points = false;
-  all.edges = detect::TargetModel::Edges::all;
-  const Errors a = track(all);
-  EXPECT_EQ(a.ok, kFrames);
-  EXPECT_LT(a.worst_deg, kAllEdgesWorstDeg);
-  EXPECT_LT(a.worst_mm, kAllEdgesWorstMm);
+  expect_tracked_by_edges(detect::TargetModel::Edges::all, kAllEdgesWorstDeg, kAllEdgesWorstMm);
 }
 
 // Corners alone (Shi-Tomasi + the POS-deformation match + OI) are far less accurate than the

@@ -49,8 +49,6 @@ class EdgeImage {
   // Searches along the projected edge a -> b (pixels). polarity 0: chosen from the image.
   EdgeObservation search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
                          int polarity = 0) const;
-  int width() const { return image_.cols; }
-  int height() const { return image_.rows; }
 
  private:
   double at(double x, double y) const;  // bilinear
