@@ -398,7 +398,7 @@ namespace {
 
 // ViSP's mbt/cube recording (Debian visp-images-data, GPL-2, read in place), all 218 frames,
 // from ViSP's first pose: the cube's corners by the POS-deformation correspondence and OI,
-// refined on its outline edges (scene.json), and the outline edges alone (scene_edges.json).
+// refined on its outline edges (scene_corners.json), and the outline edges alone (scene.json).
 // There is no ground truth; each pose is scored against the image alone (tests/common/
 // silhouette.hpp: the projected outline's distance to the frame's Canny edges). Measured
 // (cube_bench, same score): ours 0.79-0.80 px on average, ViSP's own tracker 0.95 px.
@@ -450,11 +450,11 @@ void expect_the_visp_cube_tracked(const std::string& scene, const std::string& m
 }
 
 TEST(OverlayCli, TracksTheVispCubeFromItsCornersRefinedOnItsOutline) {
-  expect_the_visp_cube_tracked("scene", "match+oi+edges");
+  expect_the_visp_cube_tracked("scene_corners", "match+oi+edges");
 }
 
 TEST(OverlayCli, TracksTheVispCubeFromItsOutlineEdges) {
-  expect_the_visp_cube_tracked("scene_edges", "edges+oi");
+  expect_the_visp_cube_tracked("scene", "edges+oi");
 }
 
 // --draw-evidence marks the edge points each pose rests on: blue dots on the cube's outline.
@@ -465,7 +465,7 @@ TEST(OverlayCli, DrawEvidenceMarksTheEdgePointsFound) {
   const fs::path dir = fresh_dir("evidence");
   const std::string args = "overlay --no-progress --frames 0:3 --codec MJPG --video '" + frames +
                            "' --calib " + kData + "/visp_cube/calib.yml --scene " + kData +
-                           "/visp_cube/scene_edges.json";
+                           "/visp_cube/scene.json";
   ASSERT_EQ(run_in(dir, args + " --out plain.avi").exit_code, 0);
   ASSERT_EQ(run_in(dir, args + " --draw-evidence --out marked.avi").exit_code, 0);
   cv::VideoCapture plain((dir / "plain.avi").string()), marked((dir / "marked.avi").string());
