@@ -9,6 +9,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/nll.hpp"
+#include "artrack/detect/chessboard.hpp"
 
 namespace artrack::app {
 
@@ -99,7 +100,17 @@ ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
   const Pose prediction =
       have_velocity_ ? prior_ * before_prior_.inverse() * prior_ : prior_;
   ObjectTrack result;
-  if (model_.use_points) result = track_points(points_px, prediction);
+  if (model_.use_points) {
+    // Corners are found around the object only (a tenth of the frame's cost) when the frame is
+    // given and no points were detected for it.
+    if (points_px.empty() && gray != nullptr && !gray->empty() &&
+        model_.detector == detect::TargetModel::PointDetector::corners) {
+      const cv::Rect region = search_region({prediction, prior_}, gray->cols, gray->rows);
+      result = track_points(detect::detect_corners(*gray, region), prediction);
+    } else {
+      result = track_points(points_px, prediction);
+    }
+  }
   if (!edges_.empty() && gray != nullptr && !gray->empty()) {
     // Edges from the corners' pose and from the prediction: a wrong pose can fit the edges it
     // finds, but it predicts edges the image does not have, so the pose whose predicted edges
@@ -169,7 +180,8 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
       x1 = std::max(x1, px.x());
       y1 = std::max(y1, px.y());
     }
-  const double margin = 2 * model_.edge_range_px + kRegionMarginPx;
+  const double margin =
+      std::max(2 * model_.edge_range_px, model_.gate_px) + kRegionMarginPx;  // edges, corners
   const cv::Rect r(static_cast<int>(std::floor(std::max(0.0, x0 - margin))),
                    static_cast<int>(std::floor(std::max(0.0, y0 - margin))), 0, 0);
   const int right = static_cast<int>(std::ceil(std::min<double>(width, x1 + margin)));

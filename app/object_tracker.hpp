@@ -37,7 +37,8 @@ class ObjectTracker {
   ObjectTracker(const detect::TargetModel& model, const Camera& camera,
                 double assumed_noise_px = 0);
   // One frame: the unlabeled points its detector found (pixels) and, for edges, the grey frame
-  // (only the part around the predicted object is smoothed and searched).
+  // (only the part around the predicted object is smoothed and searched). With the frame and
+  // no points, a corners target finds its corners itself, around the predicted object.
   ObjectTrack track(const std::vector<cv::Point2d>& points_px, const cv::Mat* gray);
 
  private:

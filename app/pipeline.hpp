@@ -113,20 +113,20 @@ class DetectStage {
     cv::cvtColor(w.frame, gray_, cv::COLOR_BGR2GRAY);
     if (has_tags_) w.found = detect::match_tags(scene_.targets, detector_->detect(gray_));
     for (const auto& t : scene_.targets) {
-      if (t.kind == detect::TargetModel::Kind::corner_object &&
-          t.edges != detect::TargetModel::Edges::none && w.gray.empty())
-        w.gray = gray_.clone();  // gray_ is this worker's buffer, reused by the next frame
-      if (t.kind != detect::TargetModel::Kind::corner_object || !t.use_points ||
-          w.points.count(t.detector))
-        continue;
       using D = detect::TargetModel::PointDetector;
-      if (t.detector == D::corners) {
-        w.points[t.detector] = detect::detect_corners(gray_);
-      } else {
-        detect::BlobOptions blobs;
-        blobs.bright = t.detector == D::bright_blobs;
-        w.points[t.detector] = detect::detect_blobs(gray_, blobs);
-      }
+      // Edges and corners are searched by the pose stage around the predicted object, in the
+      // grey frame (gray_ is this worker's buffer, reused by the next frame: a copy).
+      if (t.kind == detect::TargetModel::Kind::corner_object &&
+          (t.edges != detect::TargetModel::Edges::none ||
+           (t.use_points && t.detector == D::corners)) &&
+          w.gray.empty())
+        w.gray = gray_.clone();
+      if (t.kind != detect::TargetModel::Kind::corner_object || !t.use_points ||
+          t.detector == D::corners || w.points.count(t.detector))
+        continue;
+      detect::BlobOptions blobs;
+      blobs.bright = t.detector == D::bright_blobs;
+      w.points[t.detector] = detect::detect_blobs(gray_, blobs);
     }
     for (const auto& t : scene_.targets) {
       if (t.kind != detect::TargetModel::Kind::chessboard) continue;

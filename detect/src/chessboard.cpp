@@ -18,6 +18,14 @@ std::optional<std::vector<cv::Point2d>> detect_chessboard(const cv::Mat& gray, i
   return out;
 }
 
+std::vector<cv::Point2d> detect_corners(const cv::Mat& gray, cv::Rect region, int max_corners) {
+  region &= cv::Rect(0, 0, gray.cols, gray.rows);
+  if (region.width < 8 || region.height < 8) return {};
+  std::vector<cv::Point2d> corners = detect_corners(gray(region), max_corners);
+  for (auto& c : corners) c += cv::Point2d(region.x, region.y);
+  return corners;
+}
+
 std::vector<cv::Point2d> detect_corners(const cv::Mat& gray, int max_corners) {
   std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(gray, corners, max_corners, 0.005, 4);

@@ -44,7 +44,6 @@ struct Track {
   std::vector<bool> ok;
   std::vector<Pose> pose;
   double ms_per_frame = 0;
-  double detect_ms_per_frame = 0;  // of which corner detection
 };
 
 double corner_distance_px(const artrack::Camera& camera, const Pose& a, const Pose& b,
@@ -165,18 +164,17 @@ int main(int argc, char** argv) {
     }
     char split[32] = "-";
     if (!is_peer) std::snprintf(split, sizeof split, "%d of %d", closer, disagree);
-    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f %10s   %s\n", name, ok, n,
+    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f   %s\n", name, ok, n,
                 is_peer ? "-" : std::to_string(agree).c_str(), ok ? silhouette / ok : 10.0,
-                t.ms_per_frame,
-                is_peer ? "-" : std::to_string(t.detect_ms_per_frame).substr(0, 5).c_str(), split);
+                t.ms_per_frame, split);
   };
   std::printf("ViSP mbt/cube, %zu frames, 640x480; silhouette: mean distance of the projected\n"
               "outline to the frame's Canny edges (px, capped at 10; lower is closer to the\n"
               "image); agree: frames within 3 px (mean corner distance) of ViSP's pose;\n"
               "closer: of the other frames, those where our silhouette is the closer one\n\n",
               n);
-  std::printf("%-28s %9s %12s %10s %10s %10s   %s\n", "tracker", "accepted", "agree(ViSP)",
-              "silhouette", "ms/frame", "of which corners", "closer");
+  std::printf("%-28s %9s %12s %10s %10s   %s\n", "tracker", "accepted", "agree(ViSP)",
+              "silhouette", "ms/frame", "closer");
   for (const Config& c : configs) {
     artrack::detect::TargetModel model = cube;
     model.use_points = c.points;
@@ -186,20 +184,16 @@ int main(int argc, char** argv) {
     for (int rep = 0; rep < repeats; ++rep) {  // the same track each time; the best time kept
       artrack::app::ObjectTracker tracker(model, calib->camera);
       Track run;
-      double ms = 0, detect_ms = 0;
+      double ms = 0;
       for (size_t f = 0; f < n; ++f) {
         const auto t0 = Clock::now();
-        std::vector<cv::Point2d> corners;
-        if (c.points) corners = artrack::detect::detect_corners(frames[f]);
-        detect_ms += ms_since(t0);  // the edge search smooths its own region, in track()
-        const artrack::app::ObjectTrack r =
-            tracker.track(corners, c.edges != E::none ? &frames[f] : nullptr);
+        // Corners and edges are searched by the tracker around the predicted cube.
+        const artrack::app::ObjectTrack r = tracker.track({}, &frames[f]);
         ms += ms_since(t0);
         run.ok.push_back(r.status == "ok");
         run.pose.push_back(r.cam_from_target);
       }
       run.ms_per_frame = ms / static_cast<double>(n);
-      run.detect_ms_per_frame = detect_ms / static_cast<double>(n);
       if (rep == 0 || run.ms_per_frame < t.ms_per_frame) t = std::move(run);
     }
     report(c.name, t, false);
