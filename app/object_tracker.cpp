@@ -32,6 +32,10 @@ constexpr double kEdgeOutlierPx = 1.5;
 // pixels), and replaces it when its residual is kLinearBetterShare of it or less.
 constexpr double kTryLinearAbovePx = 0.8;
 constexpr double kLinearBetterShare = 0.95;
+// Lines NLL's pose is taken from when tracking by NLL: with four (two directions seen twice
+// each on a cube) the vanishing directions rest on two lines apiece and drift (measured on
+// ViSP's cube: the track slid 10-20 px off within 20 frames).
+constexpr size_t kNllMinLines = 5;
 // OI with plane constraints converges more slowly than with lines of sight (nll.cpp).
 constexpr int kEdgeOiMaxIterations = 150;
 // Of two edge poses, the later start replaces the earlier only with this much more coverage.
@@ -404,7 +408,8 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
         // from them (paper 000 sec. 2.3; parallel families by their vanishing directions),
         // refined on the edges. Where NLL has no answer (too few directions seen twice), the
         // prediction is refined instead and the row says edges+oi.
-        const PoseResult linear = nll(object, lines);
+        const PoseResult linear =
+            object.size() >= kNllMinLines ? nll(object, lines) : PoseResult{};
         if (linear.ok()) {
           *out = refine_on_edges(linear.cam_from_object, observed, ids, lines);
           if (out->ok() && within_motion_gate(out->cam_from_object)) return true;
