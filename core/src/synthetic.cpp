@@ -149,4 +149,13 @@ std::vector<Vec3> tag_corners(double edge) {
   return {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}};
 }
 
+Pose look_at(const Vec3& eye, const Vec3& target) {
+  const Vec3 z = (target - eye).normalized();
+  const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
+  const Vec3 y = z.cross(x);
+  Mat3 object_from_cam;
+  object_from_cam << x, y, z;
+  return Pose(object_from_cam.transpose(), -object_from_cam.transpose() * eye);
+}
+
 }  // namespace artrack::synthetic

@@ -12,6 +12,7 @@
 #include <random>
 
 #include "artrack/core/metrics.hpp"
+#include "artrack/core/synthetic.hpp"
 #include "artrack/detect/chessboard.hpp"
 #include "artrack/render/composite.hpp"
 #include "artrack/render/gl_context.hpp"
@@ -30,21 +31,21 @@ struct Sequence {
   std::vector<Pose> truth;  // cam_from_cube
 };
 
-Pose look_at(const Vec3& eye, const Vec3& target) {
-  const Vec3 z = (target - eye).normalized();
-  const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
-  const Vec3 y = z.cross(x);
-  Mat3 cube_from_cam;
-  cube_from_cam << x, y, z;
-  return Pose(cube_from_cam.transpose(), -cube_from_cam.transpose() * eye);
+using synthetic::look_at;
+
+// The camera of both rendered sequences.
+Camera test_camera() {
+  Camera camera;
+  camera.fx = camera.fy = 600;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  return camera;
 }
 
 const Sequence& sequence() {
   static const Sequence s = [] {
     Sequence seq;
-    seq.camera.fx = seq.camera.fy = 600;
-    seq.camera.cx = 319.5;
-    seq.camera.cy = 239.5;
+    seq.camera = test_camera();
     std::string error;
     auto context = render::create_osmesa_context(640, 480, &error);
     if (!context) return seq;
@@ -209,12 +210,9 @@ namespace {
 // each frame the lines are found around the prediction and the pose comes from NLL's linear
 // solution on them (paper 000 sec. 2.3; edge_pose "nll"), refined by OI with plane constraints.
 // The six edges run in six directions, so NLL's kernel is one-dimensional (a cube's edges, in
-// three parallel families, leave it four-dimensional and NLL without an answer: README).
+// three parallel families, leave it four-dimensional: NLL then uses vanishing directions).
 TEST(ObjectTracker, TracksALineTargetByNll) {
-  Camera camera;
-  camera.fx = camera.fy = 600;
-  camera.cx = 319.5;
-  camera.cy = 239.5;
+  const Camera camera = test_camera();
   std::string error;
   auto context = render::create_osmesa_context(640, 480, &error);
   ASSERT_TRUE(context) << error;

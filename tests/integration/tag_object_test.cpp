@@ -64,12 +64,7 @@ TEST(TagObject, ThreeFacedCubeIsSolvedByPositAndOi) {
     // Looking at the corner between the three faces, from 45-60 cm.
     const Vec3 eye = Vec3(1.0 + jitter(rng), -1.0 + jitter(rng), 1.0 + jitter(rng)).normalized() *
                      (0.45 + 0.015 * trial);
-    const Vec3 z = (-eye).normalized();
-    const Vec3 x = z.cross(Vec3::UnitZ()).normalized();
-    const Vec3 y = z.cross(x);
-    Mat3 cube_from_cam;
-    cube_from_cam << x, y, z;
-    const Pose cam_from_cube(cube_from_cam.transpose(), -cube_from_cam.transpose() * eye);
+    const Pose cam_from_cube = synthetic::look_at(eye, Vec3::Zero());
 
     renderer.begin_frame();
     render::BoxStyle white;

@@ -53,6 +53,10 @@ struct LineProblem {
 // px on the image endpoints, clipped at 3 sigma.
 LineProblem line_simulation(Rng& rng, int n, double sigma_px);
 
+// A camera at `eye` (object frame) looking at `target`, its x axis level (normal to the
+// object's z): cam_from_object.
+Pose look_at(const Vec3& eye, const Vec3& target);
+
 // The four corners of a square tag of edge s, in libapriltag's order (DESIGN.md).
 std::vector<Vec3> tag_corners(double edge);
 
