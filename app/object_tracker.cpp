@@ -257,9 +257,8 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   return r;
 }
 
-// An edge between two faces seen (rather than on the outline).
-bool ObjectTracker::is_crease(int edge, const Pose& pose) const {
-  const std::vector<bool> seen = faces_seen(pose);
+// An edge between two faces seen (rather than on the outline), for the faces seen at a pose.
+bool ObjectTracker::is_crease(int edge, const std::vector<bool>& seen) const {
   return std::count_if(edges_[edge].faces.begin(), edges_[edge].faces.end(),
                        [&](int f) { return seen[f]; }) > 1;
 }
@@ -449,10 +448,11 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
       if (worst_px <= kEdgeOutlierPx) break;
       // A crease (printed seams run beside it) goes before the outline it pulls off: the
       // worst crease, if there is one.
-      if (!is_crease(ids[worst], refined.cam_from_object)) {
+      const std::vector<bool> seen = faces_seen(refined.cam_from_object);
+      if (!is_crease(ids[worst], seen)) {
         double worst_crease_px = -1;
         for (size_t k = 0; k < observed.size(); ++k) {
-          if (!is_crease(ids[k], refined.cam_from_object)) continue;
+          if (!is_crease(ids[k], seen)) continue;
           const double d = edge_residual_px(refined.cam_from_object, observed[k], ids[k]);
           if (d > worst_crease_px) {
             worst_crease_px = d;

@@ -47,7 +47,7 @@ class ObjectTracker {
   std::vector<detect::EdgeObservation> observe(const detect::EdgeImage& image, const Pose& pose,
                                                double range_px, std::vector<int>* edge_ids,
                                                int* samples, bool creases) const;
-  bool is_crease(int edge, const Pose& pose) const;
+  bool is_crease(int edge, const std::vector<bool>& seen) const;
   bool within_motion_gate(const Pose& pose) const;
   cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
   std::vector<bool> faces_seen(const Pose& pose) const;
