@@ -39,6 +39,9 @@ int main(int argc, char** argv) {
   overlay->add_option("--poses", overlay_options.poses, "pose log CSV")->capture_default_str();
   overlay->add_option("--timing", overlay_options.timing, "frame-timing JSON")
       ->capture_default_str();
+  overlay->add_option("--tum", overlay_options.tum,
+                      "also write the camera trajectory in the TUM format (timestamp tx ty tz "
+                      "qx qy qz qw), one file per target when the scene has several");
   overlay->add_option("--frames", frames_range, "decoded-frame range START:END (END exclusive)");
   overlay->add_option("--codec", overlay_options.codec, "output fourcc: mp4v, avc1 (H.264), MJPG")
       ->capture_default_str();
@@ -123,21 +126,12 @@ int main(int argc, char** argv) {
   if (synth->parsed()) return artrack::app::run_synth(synth_options);
   if (regress->parsed()) return artrack::app::run_regress(regress_options);
   if (overlay->parsed()) {
-    if (!frames_range.empty()) {
-      const auto colon = frames_range.find(':');
-      try {
-        if (colon == std::string::npos) throw std::invalid_argument(frames_range);
-        const std::string a = frames_range.substr(0, colon), b = frames_range.substr(colon + 1);
-        overlay_options.first_frame = a.empty() ? 0 : std::stol(a);
-        overlay_options.last_frame = b.empty() ? -1 : std::stol(b);
-        if (overlay_options.first_frame < 0 ||
-            (overlay_options.last_frame >= 0 &&
-             overlay_options.last_frame <= overlay_options.first_frame))
-          throw std::invalid_argument(frames_range);
-      } catch (const std::exception&) {
-        std::cerr << "--frames: must be START:END with 0 <= START < END (END may be empty)\n";
-        return artrack::app::kExitBadInput;
-      }
+    std::string error;
+    if (!frames_range.empty() &&
+        !artrack::app::parse_frame_range(frames_range, &overlay_options.first_frame,
+                                         &overlay_options.last_frame, &error)) {
+      std::cerr << error << "\n";
+      return artrack::app::kExitBadInput;
     }
     return artrack::app::run_overlay(overlay_options);
   }

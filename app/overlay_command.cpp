@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -130,8 +131,51 @@ json target_report(const Tracks& tracks) {
   return out;
 }
 
+bool parse_frame_range(const std::string& text, long* first, long* last, std::string* error) {
+  const auto colon = text.find(':');
+  const auto whole_number = [](const std::string& part, long* value) {
+    if (part.empty()) return true;
+    if (part.size() > 15 || part.find_first_not_of("0123456789") != std::string::npos)
+      return false;
+    *value = std::stol(part);
+    return true;
+  };
+  long a = 0, b = -1;
+  if (colon == std::string::npos || !whole_number(text.substr(0, colon), &a) ||
+      !whole_number(text.substr(colon + 1), &b) || (b >= 0 && b <= a)) {
+    *error = "--frames: must be START:END with 0 <= START < END (END may be empty)";
+    return false;
+  }
+  *first = a;
+  *last = b;
+  return true;
+}
+
+std::string tum_path(const std::string& path, const std::string& target, bool single_target) {
+  if (single_target) return path;
+  std::string name = target;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '-';
+  const fs::path p(path);
+  return (p.parent_path() / (p.stem().string() + "_" + name + p.extension().string())).string();
+}
+
+std::string tum_line(double time_s, const Pose& cam_from_target) {
+  // TUM RGB-D's trajectory format: the camera's position and orientation in the world (here the
+  // target's frame), orientation as a unit quaternion with the scalar last.
+  const Pose target_from_cam = cam_from_target.inverse();
+  Eigen::Quaterniond q(target_from_cam.rotation);
+  if (q.w() < 0) q.coeffs() = -q.coeffs();  // the same rotation; w >= 0 for a stable log
+  const Vec3& t = target_from_cam.translation;
+  char line[256];
+  std::snprintf(line, sizeof line, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", time_s, t.x(),
+                t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+  return line;
+}
+
 int run_overlay(const OverlayOptions& options_in) {
   OverlayOptions o = options_in;
+  std::ostream& err = o.log ? *o.log : std::cerr;
   const std::string data = ARTRACK_DATA_DIR;
   if (o.video.empty()) o.video = data + "/sample/sample.mp4";
   if (o.calib.empty()) o.calib = data + "/sample/calib.yml";
@@ -140,22 +184,22 @@ int run_overlay(const OverlayOptions& options_in) {
   std::string error;
   const auto calib = detect::load_calibration(o.calib, &error);
   if (!calib) {
-    std::cerr << error << "\n";
+    err << error << "\n";
     return kExitBadInput;
   }
   const auto scene = load_scene(o.scene, &error);
   if (!scene) {
-    std::cerr << error << "\n";
+    err << error << "\n";
     return kExitBadInput;
   }
   auto detector = detect::AprilTagDetector::create(o.detector, &error);
   if (!detector) {
-    std::cerr << "detector options: " << error << "\n";
+    err << "detector options: " << error << "\n";
     return kExitBadInput;
   }
   auto source = detect::open_video_source(o.video, &error);
   if (!source) {
-    std::cerr << error << "\n";
+    err << error << "\n";
     return kExitBadInput;
   }
   // The first decodable frame fixes the size; it must match the calibration.
@@ -165,14 +209,14 @@ int run_overlay(const OverlayOptions& options_in) {
   for (;;) {
     const detect::ReadStatus s = source->read(first);
     if (s == detect::ReadStatus::end) {
-      std::cerr << o.video << ": no decodable frame\n";
+      err << o.video << ": no decodable frame\n";
       return kExitBadInput;
     }
     if (s == detect::ReadStatus::frame) break;
     corrupt_early.emplace_back(index++, source->current_name());
   }
   if (first.cols != calib->image_width || first.rows != calib->image_height) {
-    std::cerr << o.calib << ": image_width x image_height " << calib->image_width << "x"
+    err << o.calib << ": image_width x image_height " << calib->image_width << "x"
               << calib->image_height << " does not match the video's " << first.cols << "x"
               << first.rows << " (" << o.video << ")\n";
     return kExitBadInput;
@@ -181,7 +225,7 @@ int run_overlay(const OverlayOptions& options_in) {
     if ((t.kind == detect::TargetModel::Kind::tags ||
          t.kind == detect::TargetModel::Kind::tag_family) &&
         t.family != o.detector.family) {
-      std::cerr << o.scene << ": target " << t.name << " uses tag family " << t.family
+      err << o.scene << ": target " << t.name << " uses tag family " << t.family
                 << " but the detector looks for " << o.detector.family << " (--family)\n";
       return kExitBadInput;
     }
@@ -194,30 +238,41 @@ int run_overlay(const OverlayOptions& options_in) {
   Tracker tracker(*scene, *calib, o.assumed_noise_px);
   const double fps = source->fps();
   std::error_code ec;
-  for (const std::string& path : {o.out, o.poses, o.timing}) {
+  for (const std::string& path : {o.out, o.poses, o.timing, o.tum}) {
     const fs::path parent = fs::path(path).parent_path();
     if (!parent.empty()) fs::create_directories(parent, ec);
   }
   const std::string out_tmp = partial_name(o.out), poses_tmp = partial_name(o.poses),
                     timing_tmp = partial_name(o.timing);
+  // TUM trajectories: one per target, kept in memory and written with the other outputs.
+  const bool single_target =
+      scene->targets.size() == 1 &&
+      scene->targets[0].kind != detect::TargetModel::Kind::tag_family;
+  std::map<std::string, std::string> tum_text;
+  std::vector<std::string> tum_tmp;
   auto discard = [&]() {
     for (const auto& p : {out_tmp, poses_tmp, timing_tmp}) fs::remove(p, ec);
+    for (const auto& p : tum_tmp) fs::remove(p, ec);
   };
+  if (!o.tum.empty() && fs::is_directory(o.tum)) {
+    err << "--tum: " << o.tum << " is a folder; give a file name\n";
+    return kExitBadInput;
+  }
   if (o.codec.size() != 4) {
-    std::cerr << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
+    err << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
     return kExitBadInput;
   }
   cv::VideoWriter writer(out_tmp, cv::CAP_FFMPEG,
                          cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]),
                          fps, first.size());
   if (!writer.isOpened()) {
-    std::cerr << o.out << ": cannot open for writing with codec " << o.codec << "\n";
+    err << o.out << ": cannot open for writing with codec " << o.codec << "\n";
     discard();
     return kExitBadInput;
   }
   std::ofstream poses(poses_tmp);
   if (!poses) {
-    std::cerr << o.poses << ": cannot open for writing\n";
+    err << o.poses << ": cannot open for writing\n";
     discard();
     return kExitBadInput;
   }
@@ -230,7 +285,7 @@ int run_overlay(const OverlayOptions& options_in) {
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   const auto backend = render::gl_backend_from_string(o.gl_backend);
   if (!backend) {
-    std::cerr << "--gl-backend: must be osmesa or egl\n";
+    err << "--gl-backend: must be osmesa or egl\n";
     discard();
     return kExitBadInput;
   }
@@ -249,6 +304,9 @@ int run_overlay(const OverlayOptions& options_in) {
   std::map<std::string, TrackState> tracks;
   long written = 0, seen_frames = 0;
   const long hint = source->frame_count_hint();
+  const long expected =
+      hint > 0 ? std::min(hint, o.last_frame < 0 ? hint : o.last_frame) - o.first_frame : -1;
+  std::atomic<bool> cancelled{false};
   const bool tty = isatty(2);
   const auto run_start = Clock::now();
   const double run_cpu_start = process_cpu_ms();
@@ -256,7 +314,7 @@ int run_overlay(const OverlayOptions& options_in) {
 
   auto encode = [&](Work& w) {
     if (w.corrupt) {
-      std::cerr << w.corrupt_name << ": cannot decode this frame; skipped\n";
+      err << w.corrupt_name << ": cannot decode this frame; skipped\n";
       corrupt_frames.push_back(w.index);
       return;
     }
@@ -295,6 +353,11 @@ int run_overlay(const OverlayOptions& options_in) {
       poses << "," << state << ",";
       if (std::isfinite(t.predicted_error)) poses << fmt(t.predicted_error, "%.5f");
       poses << "\n";
+      if (t.ok() && !o.tum.empty()) tum_text[t.target] += tum_line(w.time_s, t.cam_from_target);
+      if (o.report)
+        o.report->rows.push_back({w.index, w.time_s, t.target, t.status, t.method,
+                                  t.cam_from_target, t.rms_px, t.points, state,
+                                  t.predicted_error});
     }
     seen_frames += any;
     times.push_back(w.times);
@@ -319,14 +382,16 @@ int run_overlay(const OverlayOptions& options_in) {
       } else {
         std::snprintf(line, sizeof line, "overlay: %ld frames, %.1f fps", written, rate);
       }
-      std::cerr << (tty ? "\r" : "") << line << (tty ? "   " : "\n") << std::flush;
+      err << (tty ? "\r" : "") << line << (tty ? "   " : "\n") << std::flush;
     }
+    if (o.on_frame && !cancelled && !o.on_frame(written, expected)) cancelled = true;
   };
 
   // The decoder hands out frames in order, with the one already read first.
   bool first_pending = true;
   auto next = [&](Work& w) -> bool {
     for (;;) {
+      if (cancelled) return false;
       if (o.last_frame >= 0 && index >= o.last_frame) return false;
       const auto t0 = Clock::now();
       const double c_start = thread_cpu_ms();
@@ -368,7 +433,7 @@ int run_overlay(const OverlayOptions& options_in) {
   std::string failure;
   if (!o.pipelined) {
     if (!drawer.init(&failure)) {
-      std::cerr << "render: " << failure << "\n";
+      err << "render: " << failure << "\n";
       discard();
       return kExitFailure;
     }
@@ -430,7 +495,7 @@ int run_overlay(const OverlayOptions& options_in) {
     for (auto& t : detect_threads) t.join();
     draw_thread.join();
     if (draw_failed) {
-      std::cerr << "render: " << failure << "\n";
+      err << "render: " << failure << "\n";
       writer.release();
       discard();
       return kExitFailure;
@@ -438,9 +503,15 @@ int run_overlay(const OverlayOptions& options_in) {
   }
   writer.release();
   poses.close();
+  if (cancelled) {
+    discard();
+    err << (o.progress && tty ? "\n" : "") << "overlay: cancelled after " << written
+        << " frames; no output written\n";
+    return kExitCancelled;
+  }
   const double wall_s = ms_between(run_start, Clock::now()) / 1000;
   const double run_cpu_ms = process_cpu_ms() - run_cpu_start;
-  if (o.progress) std::cerr << (tty ? "\n" : "");
+  if (o.progress) err << (tty ? "\n" : "");
 
   // Timing report: per frame, and a summary with the first frame apart from the steady state.
   json summary;
@@ -517,31 +588,55 @@ int run_overlay(const OverlayOptions& options_in) {
     std::ofstream t(timing_tmp);
     t << report.dump(1) << "\n";
     if (!t) {
-      std::cerr << o.timing << ": cannot write\n";
+      err << o.timing << ": cannot write\n";
       discard();
       return kExitFailure;
     }
   }
   if (written == 0) {
-    std::cerr << o.video << ": no frame in the requested range\n";
+    err << o.video << ": no frame in the requested range\n";
     discard();
     return kExitBadInput;
   }
-  for (const auto& [from, to] :
-       {std::pair{out_tmp, o.out}, {poses_tmp, o.poses}, {timing_tmp, o.timing}}) {
+  std::vector<std::pair<std::string, std::string>> moves = {
+      {out_tmp, o.out}, {poses_tmp, o.poses}, {timing_tmp, o.timing}};
+  std::vector<std::string> tum_files;
+  for (const auto& [target, text] : tum_text) {
+    const std::string path = tum_path(o.tum, target, single_target);
+    tum_tmp.push_back(partial_name(path));
+    std::ofstream f(tum_tmp.back());
+    f << "# artrack " << ARTRACK_VERSION << ": camera trajectory in the frame of target "
+      << target << " (timestamp tx ty tz qx qy qz qw)\n"
+      << text;
+    f.close();
+    if (!f) {
+      err << path << ": cannot write\n";
+      discard();
+      return kExitFailure;
+    }
+    moves.emplace_back(tum_tmp.back(), path);
+    tum_files.push_back(path);
+  }
+  for (const auto& [from, to] : moves) {
     fs::rename(from, to, ec);
     if (ec) {
-      std::cerr << to << ": cannot move the finished file into place: " << ec.message() << "\n";
+      err << to << ": cannot move the finished file into place: " << ec.message() << "\n";
       discard();
       return kExitFailure;
     }
   }
-  std::cerr << "overlay: " << written << " frames (" << corrupt_frames.size() << " undecodable) in "
+  if (o.report) {
+    o.report->timing_json = report.dump(1);
+    o.report->tum_files = tum_files;
+  }
+  err << "overlay: " << written << " frames (" << corrupt_frames.size() << " undecodable) in "
             << fmt(wall_s, "%.2f") << " s, "
             << fmt(static_cast<double>(written) / std::max(wall_s, 1e-9), "%.1f") << " fps -> "
-            << o.out << ", " << o.poses << ", " << o.timing << "\n";
+            << o.out << ", " << o.poses << ", " << o.timing;
+  for (const auto& f : tum_files) err << ", " << f;
+  err << "\n";
   if (seen_frames == 0) {
-    std::cerr << "overlay: no target was seen in any frame (check the scene's targets, the tag "
+    err << "overlay: no target was seen in any frame (check the scene's targets, the tag "
                  "family and the detector options)\n";
     return kExitFailure;
   }

@@ -1,19 +1,49 @@
 // `artrack overlay`: the main job. Recorded video in; detection, correspondence, pose and OI
 // refinement per target; OSMesa rendering of the scene's virtual objects composited onto every
 // frame; a video, a pose log (CSV) and a frame-timing report (JSON) out.
+//
+// The same entry point serves the CLI and the Python module (app/python): messages go to
+// `log`, a caller may follow (and cancel) the run frame by frame, and may take the per-frame
+// poses and the timing report in memory besides the files.
 #pragma once
 
+#include <functional>
+#include <iosfwd>
 #include <string>
+#include <vector>
 
+#include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 
 namespace artrack::app {
+
+// One row of poses.csv, as the pose log writes it.
+struct PoseRow {
+  long frame = 0;
+  double time_s = 0;
+  std::string target, status, method;  // status "ok": cam_from_target holds the pose
+  Pose cam_from_target;
+  double rms_px = 0;
+  int points = 0;
+  std::string track;  // acquired, tracked, lost, reacquired or empty (poses.csv `track`)
+  double predicted_error = 0;  // NaN when not computed
+  bool ok() const { return status == "ok"; }
+};
+
+// What a finished run hands back in memory (filled only when the outputs were written).
+struct OverlayReport {
+  std::vector<PoseRow> rows;
+  std::string timing_json;              // the text of timing.json
+  std::vector<std::string> tum_files;   // the TUM trajectories written, if asked for
+};
 
 struct OverlayOptions {
   std::string video, calib, scene;  // empty: the bundled sample in data/sample
   std::string out = "out/overlay.mp4";
   std::string poses = "out/poses.csv";
   std::string timing = "out/timing.json";
+  // Non-empty: the camera trajectory in the TUM format (see tum_paths), one file per target.
+  std::string tum;
   long first_frame = 0;  // decoded-frame index range [first, last); last < 0: to the end
   long last_frame = -1;
   std::string codec = "mp4v";
@@ -26,8 +56,33 @@ struct OverlayOptions {
   // paper 000 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
   double assumed_noise_px = 0;
   bool draw_evidence = false;  // mark the edge points each edge-tracked pose rests on
+
+  // Messages (errors, the progress line, the closing line); null: std::cerr.
+  std::ostream* log = nullptr;
+  // Called on the calling thread after each frame is written, with the frames written so far
+  // and the expected total (-1 when the source cannot tell). Returning false cancels the run:
+  // the partial outputs are removed and run_overlay returns kExitCancelled.
+  std::function<bool(long written, long expected)> on_frame;
+  OverlayReport* report = nullptr;  // filled on success (and on "no target seen")
 };
 
+// run_overlay's exit code when on_frame asked to stop.
+inline constexpr int kExitCancelled = 130;
+
 int run_overlay(const OverlayOptions& options);
+
+// "START:END" (either may be empty, END exclusive) into the options' frame range; false and a
+// message for anything else.
+bool parse_frame_range(const std::string& text, long* first, long* last, std::string* error);
+
+// The TUM file for each target: `path` itself when the scene has a single target of a fixed
+// name; otherwise `<stem>_<target><ext>` beside it, with any character of the target's name
+// other than letters, digits, '-', '_' and '.' replaced by '-' (tag_family targets are named
+// `family/ID`: traj.txt -> traj_loose-7.txt).
+std::string tum_path(const std::string& path, const std::string& target, bool single_target);
+
+// One TUM line: `timestamp tx ty tz qx qy qz qw`, the camera in the target's frame
+// (target_from_cam, the inverse of the pose the pipeline solves for).
+std::string tum_line(double time_s, const Pose& cam_from_target);
 
 }  // namespace artrack::app

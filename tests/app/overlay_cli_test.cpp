@@ -549,3 +549,84 @@ TEST(OverlayCli, TracksAConstellationOfLightSourcesFromUnlabeledSpots) {
 }
 
 }  // namespace
+
+namespace {
+
+struct TumPose {
+  double time = 0;
+  artrack::Vec3 position;
+  Eigen::Quaterniond orientation;
+};
+
+// Reads a TUM trajectory as evo and the TUM RGB-D tools do: '#' lines are comments, every other
+// line is exactly `timestamp tx ty tz qx qy qz qw`.
+std::vector<TumPose> read_tum(const fs::path& path) {
+  std::ifstream file(path);
+  std::vector<TumPose> poses;
+  std::string line;
+  while (std::getline(file, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream in(line);
+    TumPose p;
+    double q[4];
+    in >> p.time >> p.position.x() >> p.position.y() >> p.position.z() >> q[0] >> q[1] >> q[2] >>
+        q[3];
+    std::string rest;
+    EXPECT_TRUE(in && !(in >> rest)) << path << ": not 8 numbers: " << line;
+    p.orientation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+// The TUM trajectory is the camera in the target's frame: the inverse of poses.csv's
+// cam_from_target, one line per frame with a pose, at that frame's time; it agrees with the
+// sample's ground truth as well as the poses do (0.25 deg, 0.5 mm in poses.csv's test).
+TEST(OverlayCli, TumTrajectoryIsTheCameraInTheTargetFrame) {
+  const fs::path dir = fresh_dir("tum");
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:40 --tum traj/camera.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto tum = read_tum(dir / "traj/camera.txt");
+  const auto rows = read_csv(dir / "out/poses.csv");
+  const auto truth = ground_truth();
+  ASSERT_EQ(tum.size(), 40u);
+  ASSERT_EQ(rows.size(), 41u);
+  for (size_t i = 0; i < tum.size(); ++i) {
+    const auto& row = rows[i + 1];
+    EXPECT_NEAR(tum[i].time, std::stod(row[1]), 1e-6);
+    EXPECT_NEAR(tum[i].orientation.norm(), 1.0, 1e-6);
+    EXPECT_GE(tum[i].orientation.w(), 0.0);
+    const artrack::Pose cam_from_board(
+        artrack::rotation_from_rodrigues(
+            artrack::Vec3(std::stod(row[5]), std::stod(row[6]), std::stod(row[7]))),
+        artrack::Vec3(std::stod(row[8]), std::stod(row[9]), std::stod(row[10])));
+    const artrack::Pose board_from_cam = cam_from_board.inverse();
+    EXPECT_LT((tum[i].position - board_from_cam.translation).norm(), 1e-6);
+    EXPECT_LT(artrack::rotation_error_rad(tum[i].orientation.normalized().toRotationMatrix(),
+                                          board_from_cam.rotation),
+              1e-6);
+    const artrack::Pose true_board_from_cam = truth[std::stoul(row[0])].inverse();
+    EXPECT_LT((tum[i].position - true_board_from_cam.translation).norm(), 0.001) << i;
+  }
+}
+
+// Several targets: one file per target seen, named <stem>_<target><ext>, '/' made '-'.
+TEST(OverlayCli, TumTrajectoryPerTargetWhenTheSceneHasSeveral) {
+  const fs::path dir = fresh_dir("tum_family");
+  std::ofstream(dir / "scene.json") << R"({
+    "targets": [{"name": "loose", "type": "tag_family", "family": "tag36h11",
+                 "default_size": 0.05}], "objects": []})";
+  const CliRun r =
+      run_in(dir, "overlay --no-progress --frames 0:10 --scene scene.json --calib " + kData +
+                      "/sample/calib.yml --video " + kData + "/sample/sample.mp4 --tum t.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "t.txt"));
+  for (int id = 0; id < 4; ++id) {
+    const fs::path path = dir / ("t_loose-" + std::to_string(id) + ".txt");
+    ASSERT_TRUE(fs::exists(path)) << path;
+    EXPECT_EQ(read_tum(path).size(), 10u);
+  }
+  EXPECT_NE(r.output.find("t_loose-3.txt"), std::string::npos) << r.output;
+}
+
+}  // namespace
