@@ -277,6 +277,20 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
 
 }  // namespace
 
+bool parse_solve_options(const std::string& options_json, const Camera& camera,
+                         SolveOptions* options, std::string* error) {
+  try {
+    json root = {{"options", json::parse(options_json)}};
+    *options = parse_options(root, camera);
+    return true;
+  } catch (const json::exception& e) {
+    *error = std::string("options: ") + e.what();
+  } catch (const FieldError& e) {
+    *error = e.field + ": " + e.reason;
+  }
+  return false;
+}
+
 int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
               std::ostream& err) {
   json root;

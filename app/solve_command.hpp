@@ -4,6 +4,9 @@
 #include <iosfwd>
 #include <string>
 
+#include "artrack/core/camera.hpp"
+#include "artrack/core/solve.hpp"
+
 namespace artrack::app {
 
 // Exit codes shared by every command (DESIGN.md).
@@ -17,5 +20,11 @@ inline constexpr int kExitBadInput = 2;
 // gets a non-ok status in its own result.
 int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
               std::ostream& err);
+
+// The `options` object of a solve document (JSON text, e.g. {"max_iterations": 50}), checked and
+// converted as `artrack solve` does, for callers that are not the CLI (the Python module): false
+// and "options.KEY: reason" in `error` for an unknown key or a bad value.
+bool parse_solve_options(const std::string& options_json, const Camera& camera,
+                         SolveOptions* options, std::string* error);
 
 }  // namespace artrack::app

@@ -1,0 +1,208 @@
+"""artrack from Python: the camera model, the pose solvers and the overlay pipeline.
+
+Solvers take numpy arrays: object points N x 3 and image points N x 2, in pixels when a
+``camera`` is given (undistorted through it, as ``artrack solve`` does) or in normalized
+coordinates (x/z, y/z) when not. Each returns a :class:`PoseResult` whose ``status`` says what
+happened (``ok``, ``too_few``, ``degenerate``, ``not_converged``, ``invalid_input``): a geometric
+failure is a status, never an exception. Poses are ``cam_from_object``: X_cam = R X_obj + t.
+
+The pipeline, :func:`overlay`, is ``artrack overlay`` in this process: the same files, the same
+checks and messages. Bad input raises :class:`BadInputError` (the CLI's exit 2) with the CLI's
+"file: field: reason" message; a failure while running raises :class:`RunError` (exit 1).
+"""
+
+import json as _json
+import os as _os
+
+import numpy as _np
+
+from ._artrack import (  # noqa: F401  (re-exported)
+    Camera,
+    PoseResult,
+    __version__,
+    match_points,
+    nll,
+    npl,
+    oi,
+    planar,
+    posit,
+    solve,
+    solve_json,
+)
+from . import _artrack
+
+__all__ = [
+    "Camera", "PoseResult", "solve", "posit", "npl", "nll", "oi", "planar", "match_points",
+    "solve_json", "overlay", "OverlayResult", "FramePose", "Error", "BadInputError",
+    "RunError", "Cancelled", "write_tum", "__version__",
+]
+
+
+class Error(Exception):
+    """Base of the errors the pipeline raises."""
+
+
+class BadInputError(Error, ValueError):
+    """Bad input (the CLI's exit 2): the message names the file and the field."""
+
+
+class RunError(Error, RuntimeError):
+    """A failure while running (the CLI's exit 1): renderer, disk, or no target ever seen."""
+
+
+class Cancelled(Error):
+    """The progress callback returned False: the run stopped and wrote nothing."""
+
+
+class FramePose:
+    """One row of poses.csv: a target in a frame.
+
+    ``R`` (3 x 3), ``t`` (3,) and ``rvec`` are cam_from_target, None when ``status`` is not
+    ``ok``; ``track`` is acquired / tracked / lost / reacquired or ''."""
+
+    __slots__ = ("frame", "time_s", "target", "status", "method", "R", "t", "rvec", "rms_px",
+                 "points", "track", "predicted_error")
+
+    def __init__(self, row):
+        for key in self.__slots__:
+            value = row[key]
+            if key in ("R", "t", "rvec") and value is not None:
+                value = _np.asarray(value, dtype=float)
+            setattr(self, key, value)
+
+    @property
+    def ok(self):
+        return self.status == "ok"
+
+    def __repr__(self):
+        return (f"FramePose(frame={self.frame}, target={self.target!r}, status={self.status!r}, "
+                f"track={self.track!r})")
+
+
+class OverlayResult:
+    """What :func:`overlay` returns.
+
+    ``poses``: every :class:`FramePose` in frame order (the rows of poses.csv);
+    ``timing``: the whole timing report (timing.json as a dict); ``summary``: its summary
+    (frames, fps, steady-state stage times, bound_fps); ``targets``: per target, frames with a
+    pose, acquisitions, losses, jitter, flips; ``files``: the paths written."""
+
+    def __init__(self, rows, timing_text, files):
+        self.poses = [FramePose(r) for r in rows]
+        self.timing = _json.loads(timing_text) if timing_text else {}
+        self.summary = self.timing.get("summary", {})
+        self.targets = self.timing.get("targets", {})
+        self.files = files
+
+    def target_names(self):
+        return sorted({p.target for p in self.poses})
+
+    def trajectory(self, target):
+        """The frames where ``target`` has a pose: dict of numpy arrays ``frame`` (N,),
+        ``time_s`` (N,), ``R`` (N, 3, 3), ``t`` (N, 3) (cam_from_target)."""
+        rows = [p for p in self.poses if p.target == target and p.ok]
+        return {
+            "frame": _np.array([p.frame for p in rows], dtype=int),
+            "time_s": _np.array([p.time_s for p in rows], dtype=float),
+            "R": _np.array([p.R for p in rows], dtype=float).reshape(-1, 3, 3),
+            "t": _np.array([p.t for p in rows], dtype=float).reshape(-1, 3),
+        }
+
+    def write_tum(self, path, target):
+        """Writes ``target``'s trajectory as ``artrack overlay --tum`` does (the camera in the
+        target's frame, ``timestamp tx ty tz qx qy qz qw``)."""
+        traj = self.trajectory(target)
+        write_tum(path, traj["time_s"], traj["R"], traj["t"], target=target)
+
+    def __repr__(self):
+        return (f"OverlayResult(frames={self.summary.get('frames')}, "
+                f"targets={self.target_names()}, fps={self.summary.get('fps')})")
+
+
+def _quaternion_xyzw(R):
+    # Shepperd's method on the largest diagonal term, as Eigen's Quaternion(Matrix3) does; w >= 0.
+    m = _np.asarray(R, dtype=float)
+    tr = _np.trace(m)
+    if tr > 0:
+        s = 2.0 * _np.sqrt(tr + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    else:
+        i = int(_np.argmax(_np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * _np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
+        q[i] = 0.25 * s
+        q[j] = (m[j, i] + m[i, j]) / s
+        q[k] = (m[k, i] + m[i, k]) / s
+    q = _np.array(q)
+    return -q if q[3] < 0 else q
+
+
+def write_tum(path, time_s, R, t, target="target"):
+    """Writes cam_from_target poses (R: N x 3 x 3, t: N x 3) as a TUM trajectory: each line
+    ``timestamp tx ty tz qx qy qz qw`` of the camera in the target's frame (the inverse pose)."""
+    R = _np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    t = _np.asarray(t, dtype=float).reshape(-1, 3)
+    lines = [f"# artrack {__version__}: camera trajectory in the frame of target {target} "
+             "(timestamp tx ty tz qx qy qz qw)\n"]
+    for ts, r, tr in zip(time_s, R, t):
+        position = -r.T @ tr
+        q = _quaternion_xyzw(r.T)
+        lines.append(f"{ts:.6f} " + " ".join(f"{v:.9g}" for v in (*position, *q)) + "\n")
+    tmp = f"{path}.partial-{_os.getpid()}"
+    with open(tmp, "w") as f:
+        f.writelines(lines)
+    _os.replace(tmp, path)
+
+
+def overlay(video=None, calib=None, scene=None, out="out/overlay.mp4", poses=None, timing=None,
+            tum=None, frames=None, progress=None, **options):
+    """Runs ``artrack overlay`` in this process and returns an :class:`OverlayResult`.
+
+    ``video``, ``calib``, ``scene``: as the CLI's options (None: the bundled sample).
+    ``out``: the overlaid video; ``poses`` and ``timing`` default to ``poses.csv`` and
+    ``timing.json`` beside it; ``tum``: also write TUM trajectories (one per target when the
+    scene has several: ``<stem>_<target><ext>``). ``frames``: "START:END" or (start, end), end
+    exclusive, either may be None. ``progress``: called as ``progress(done, total)`` after each
+    frame (total None when unknown); returning False cancels (:class:`Cancelled`), an
+    exception it raises cancels and propagates, and so does Ctrl-C. Other keywords: ``codec``,
+    ``family``, ``quad_decimate``, ``quad_sigma``, ``detector_threads``, ``refine_edges``,
+    ``decode_sharpening``, ``max_hamming``, ``refine_corners``, ``gl_backend``,
+    ``assumed_noise_px``, ``draw_evidence``, ``sequential`` (the CLI's options, dashes as
+    underscores)."""
+    known = {"codec", "family", "quad_decimate", "quad_sigma", "detector_threads", "refine_edges",
+             "decode_sharpening", "max_hamming", "refine_corners", "gl_backend",
+             "assumed_noise_px", "draw_evidence", "sequential"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise TypeError(f"overlay() got unknown option(s): {', '.join(unknown)}")
+    folder = _os.path.dirname(_os.fspath(out))
+    args = dict(options)
+    args.update(
+        video=_path(video), calib=_path(calib), scene=_path(scene), out=_os.fspath(out),
+        poses=_path(poses) or _os.path.join(folder, "poses.csv"),
+        timing=_path(timing) or _os.path.join(folder, "timing.json"), tum=_path(tum))
+    if frames is not None:
+        if isinstance(frames, str):
+            args["frames"] = frames
+        else:
+            start, end = frames
+            args["frames"] = f"{'' if start is None else int(start)}:" \
+                             f"{'' if end is None else int(end)}"
+    code, log, rows, timing_text, tum_files = _artrack._run_overlay(args, progress)
+    messages = [line for line in log.splitlines() if line.strip()]
+    if code == 0:
+        files = [args["out"], args["poses"], args["timing"], *tum_files]
+        return OverlayResult(rows, timing_text, files)
+    # The closing "overlay: N frames ... -> files" line is not part of an error.
+    errors = [m for m in messages if not (m.startswith("overlay: ") and " -> " in m)]
+    message = "\n".join(errors) or f"artrack overlay exited {code}"
+    if code == 2:
+        raise BadInputError(message)
+    if code == _artrack.EXIT_CANCELLED:
+        raise Cancelled(message)
+    raise RunError(message)
+
+
+def _path(p):
+    return None if p is None else _os.fspath(p)
