@@ -55,3 +55,13 @@ add_test(NAME report_script
 if(ARTRACK_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# The Python module against the CLI (Debian's pytest on the system interpreter).
+if(ARTRACK_BUILD_PYTHON)
+  add_test(NAME python_module
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_module PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ARTRACK_EXECUTABLE=$<TARGET_FILE:artrack>;ARTRACK_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 900)
+endif()

@@ -189,7 +189,10 @@ def overlay(video=None, calib=None, scene=None, out="out/overlay.mp4", poses=Non
             start, end = frames
             args["frames"] = f"{'' if start is None else int(start)}:" \
                              f"{'' if end is None else int(end)}"
-    code, log, rows, timing_text, tum_files = _artrack._run_overlay(args, progress)
+    try:
+        code, log, rows, timing_text, tum_files = _artrack._run_overlay(args, progress)
+    except ValueError as e:  # an option the module itself refused (frames, assumed_noise_px)
+        raise BadInputError(str(e)) from None
     messages = [line for line in log.splitlines() if line.strip()]
     if code == 0:
         files = [args["out"], args["poses"], args["timing"], *tum_files]

@@ -1,0 +1,384 @@
+#!/usr/bin/python3
+"""Runs `artrack overlay` over many videos on a Dask cluster.
+
+    scripts/batch.py MANIFEST --out-dir DIR [--workers N] [--scheduler ADDRESS]
+                     [--cluster local|slurm|pbs] [--cluster-option KEY=VALUE ...]
+                     [--retries R] [--artrack PATH] [--timeout-s S] [--no-chart]
+
+MANIFEST is JSON Lines, one video per line:
+
+    {"id": "clip1", "video": "clips/1.mp4", "calib": "calib.yml", "scene": "scene.json",
+     "options": ["--frames", "0:300", "--quad-decimate", "1"]}
+
+`id` names the entry's output folder DIR/<id>/ (letters, digits, '.', '_', '-'); relative
+paths are relative to the manifest's folder; `options` (optional) are extra `artrack overlay`
+arguments (not --out, --poses or --timing, which the batch sets). Each entry runs as one
+`artrack overlay` on a worker, in a hidden staging folder DIR/.<id>.tmp-XXXX that is renamed
+to DIR/<id>/ only when the run succeeded: DIR/<id>/ is either complete (overlay.mp4,
+poses.csv, timing.json, log.txt) or absent. A failure while running (exit 1, a crash, a lost
+worker, a timeout) is retried up to R times (default 2); bad input (exit 2) is not. Entries
+already complete in DIR are skipped, so an interrupted batch resumes where it stopped.
+
+Writes DIR/batch_summary.json (per entry: id, status ok / skipped / failed / bad_input, exit
+code, attempts, frames, fps, targets seen, frames without a pose, error message) and
+DIR/batch_summary.png (throughput and frames without a pose per entry). Exit 0 when every
+entry succeeded (ran or was already complete), 1 when any failed, 2 for a bad manifest or
+options.
+
+Clusters: a LocalCluster of N single-threaded worker processes by default (N: --workers, else
+one per two cores, since each overlay pipelines over two threads); --scheduler connects to a
+running `dask scheduler` (workers started with `dask worker ADDRESS`); --cluster slurm or pbs
+starts workers as batch jobs through dask-jobqueue (not a Debian package: `pip install
+dask-jobqueue`), --cluster-option passes its constructor arguments (cores=2, memory=4GB,
+queue=..., walltime=...) and --workers the number of jobs. Every worker must see the
+manifest's files and DIR under the same paths (a shared file system) and run the same artrack.
+"""
+
+import argparse
+import ctypes
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import uuid
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+OUTPUTS = ("overlay.mp4", "poses.csv", "timing.json")
+RESERVED = ("--out", "--poses", "--timing")
+ID_PATTERN = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}$")
+DEFAULT_ARTRACK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "build", "app",
+                               "artrack")
+
+
+class ManifestError(Exception):
+    pass
+
+
+def load_manifest(path):
+    """The manifest's entries with absolute paths; ManifestError naming the line and field."""
+    base = os.path.dirname(os.path.abspath(path))
+    try:
+        with open(path) as f:
+            lines = f.readlines()
+    except OSError as e:
+        raise ManifestError(f"{path}: cannot read: {e.strerror}")
+    entries, seen = [], set()
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        where = f"{path}:{number}"
+        try:
+            entry = json.loads(line)
+        except json.JSONDecodeError as e:
+            raise ManifestError(f"{where}: not valid JSON: {e.msg}")
+        if not isinstance(entry, dict):
+            raise ManifestError(f"{where}: must be a JSON object")
+        unknown = set(entry) - {"id", "video", "calib", "scene", "options"}
+        if unknown:
+            raise ManifestError(f"{where}: {sorted(unknown)[0]}: is not a known field")
+        for key in ("id", "video", "calib", "scene"):
+            if not isinstance(entry.get(key), str) or not entry[key]:
+                raise ManifestError(f"{where}: {key}: must be a non-empty string")
+        if not ID_PATTERN.match(entry["id"]):
+            raise ManifestError(f"{where}: id: must be a plain name (letters, digits, '.', '_', "
+                                f"'-', not starting with '.'), got {entry['id']!r}")
+        if entry["id"] in seen:
+            raise ManifestError(f"{where}: id: {entry['id']!r} appears twice")
+        seen.add(entry["id"])
+        options = entry.get("options", [])
+        if not isinstance(options, list) or not all(isinstance(o, str) for o in options):
+            raise ManifestError(f"{where}: options: must be a list of strings")
+        for o in options:
+            if o.split("=")[0] in RESERVED:
+                raise ManifestError(f"{where}: options: {o} is set by the batch (DIR/<id>/)")
+        for key in ("video", "calib", "scene"):
+            entry[key] = os.path.join(base, entry[key])
+        entry["options"] = options
+        entries.append(entry)
+    if not entries:
+        raise ManifestError(f"{path}: no entries")
+    return entries
+
+
+def is_complete(folder):
+    return all(os.path.isfile(os.path.join(folder, name)) for name in OUTPUTS)
+
+
+def _die_with_parent():
+    # The overlay must not outlive its worker (a killed worker, an interrupted batch): it
+    # would go on writing into a staging folder nobody will rename or remove.
+    PR_SET_PDEATHSIG = 1
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except OSError:
+        pass
+
+
+def run_entry(entry, out_dir, artrack, timeout_s):
+    """On a worker: one `artrack overlay` into a staging folder, renamed into place on success."""
+    final = os.path.join(out_dir, entry["id"])
+    stage = os.path.join(out_dir, f".{entry['id']}.tmp-{uuid.uuid4().hex[:8]}")
+    os.makedirs(stage)
+    cmd = [artrack, "overlay", "--no-progress", "--video", entry["video"], "--calib",
+           entry["calib"], "--scene", entry["scene"],
+           "--out", os.path.join(stage, "overlay.mp4"),
+           "--poses", os.path.join(stage, "poses.csv"),
+           "--timing", os.path.join(stage, "timing.json"), *entry["options"]]
+    started = time.time()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
+                              preexec_fn=_die_with_parent)
+        code, log = proc.returncode, proc.stderr
+    except subprocess.TimeoutExpired as e:
+        partial = e.stderr or ""
+        if isinstance(partial, bytes):
+            partial = partial.decode(errors="replace")
+        code, log = -1, partial + f"\nbatch: timed out after {timeout_s} s"
+    except OSError as e:
+        code, log = -1, f"batch: cannot run {artrack}: {e.strerror}"
+    result = {"exit_code": code, "log": log, "wall_s": time.time() - started,
+              "host": os.uname().nodename}
+    if code == EXIT_OK and is_complete(stage):
+        with open(os.path.join(stage, "log.txt"), "w") as f:
+            f.write(log)
+        try:
+            os.rename(stage, final)  # atomic: the folder is complete or absent
+        except OSError as e:
+            result["exit_code"] = -1
+            result["log"] = log + f"\nbatch: cannot move {stage} to {final}: {e.strerror}"
+            shutil.rmtree(stage, ignore_errors=True)
+    else:
+        shutil.rmtree(stage, ignore_errors=True)
+        if code == EXIT_OK:
+            result["exit_code"] = -1
+            result["log"] = log + "\nbatch: artrack exited 0 but an output is missing"
+    return result
+
+
+def entry_figures(folder):
+    """frames, fps, targets seen and frames without any pose, from a finished entry's files."""
+    with open(os.path.join(folder, "timing.json")) as f:
+        timing = json.load(f)
+    summary = timing.get("summary", {})
+    targets = timing.get("targets", {})
+    posed = set()
+    with open(os.path.join(folder, "poses.csv")) as f:
+        header = f.readline().strip().split(",")
+        frame_col, status_col = header.index("frame"), header.index("status")
+        frames = set()
+        for line in f:
+            cells = line.rstrip("\n").split(",")
+            frames.add(cells[frame_col])
+            if cells[status_col] == "ok":
+                posed.add(cells[frame_col])
+    return {"frames": summary.get("frames", 0), "fps": summary.get("fps"),
+            "targets_seen": sorted(t for t, v in targets.items() if v.get("frames_with_pose")),
+            "frames_without_pose": len(frames - posed)}
+
+
+def last_error(log):
+    lines = [l for l in (log or "").splitlines() if l.strip()]
+    errors = [l for l in lines if not (l.startswith("overlay: ") and " -> " in l)]
+    return (errors or lines or [""])[-1]
+
+
+def make_client(args):
+    from distributed import Client, LocalCluster
+
+    if args.scheduler:
+        return Client(args.scheduler), None
+    if args.cluster in ("slurm", "pbs"):
+        try:
+            import dask_jobqueue
+        except ImportError:
+            raise ManifestError("--cluster slurm/pbs needs dask-jobqueue (pip install "
+                                "dask-jobqueue); it is not a Debian package")
+        kwargs = {}
+        for item in args.cluster_option:
+            key, _, value = item.partition("=")
+            kwargs[key] = int(value) if value.isdigit() else value
+        kwargs.setdefault("cores", 2)
+        kwargs.setdefault("memory", "4GB")
+        cls = dask_jobqueue.SLURMCluster if args.cluster == "slurm" else dask_jobqueue.PBSCluster
+        cluster = cls(**kwargs)
+        cluster.scale(jobs=args.workers or 1)
+        return Client(cluster), cluster
+    workers = args.workers or max(1, (os.cpu_count() or 2) // 2)
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster), cluster
+
+
+def write_json_atomic(path, value):
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "w") as f:
+        json.dump(value, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def write_chart(path, rows):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ids = [r["id"] for r in rows]
+    colors = {"ok": "tab:blue", "skipped": "tab:gray", "failed": "tab:red",
+              "bad_input": "tab:orange"}
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(max(6, 0.5 * len(ids) + 2), 6),
+                                      sharex=True)
+    fps = [r.get("fps") or 0 for r in rows]
+    top.bar(ids, fps, color=[colors[r["status"]] for r in rows])
+    for x, r in enumerate(rows):
+        if r["status"] not in ("ok", "skipped"):  # no throughput to show: say why
+            top.text(x, 0, r["status"].replace("_", " "), ha="center", va="bottom",
+                     rotation=90, color=colors[r["status"]], fontsize=9)
+    top.set_ylabel("frames / s")
+    top.set_title("artrack batch: throughput per entry\n(blue ran, grey already complete, "
+                  "red failed, orange bad input)", fontsize=9)
+    bottom.bar(ids, [r.get("frames_without_pose") or 0 for r in rows], color="tab:purple")
+    bottom.set_ylim(bottom=0, top=max(1, *(r.get("frames_without_pose") or 0 for r in rows)))
+    bottom.yaxis.get_major_locator().set_params(integer=True)
+    bottom.set_ylabel("frames without a pose")
+    bottom.tick_params(axis="x", rotation=60, labelsize=8)
+    fig.tight_layout()
+    tmp = f"{path}.tmp-{os.getpid()}.png"
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("manifest")
+    parser.add_argument("--out-dir", required=True)
+    parser.add_argument("--workers", type=int, default=0)
+    parser.add_argument("--scheduler", default="")
+    parser.add_argument("--cluster", choices=("local", "slurm", "pbs"), default="local")
+    parser.add_argument("--cluster-option", action="append", default=[])
+    parser.add_argument("--retries", type=int, default=2)
+    parser.add_argument("--artrack", default=DEFAULT_ARTRACK)
+    parser.add_argument("--timeout-s", type=float, default=3600)
+    parser.add_argument("--no-chart", action="store_true")
+    args = parser.parse_args(argv)
+    if args.workers < 0 or args.retries < 0 or args.timeout_s <= 0:
+        print("batch: --workers, --retries must be >= 0 and --timeout-s > 0", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        entries = load_manifest(args.manifest)
+    except ManifestError as e:
+        print(e, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    artrack = os.path.abspath(args.artrack)
+    if not os.access(artrack, os.X_OK):
+        print(f"--artrack: {artrack}: not an executable (build it: scripts/build.sh)",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    out_dir = os.path.abspath(args.out_dir)
+    os.makedirs(out_dir, exist_ok=True)
+    # Staging folders of an earlier, interrupted batch: never renamed, so never complete.
+    for name in os.listdir(out_dir):
+        if name.startswith(".") and ".tmp-" in name:
+            shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
+
+    rows = {e["id"]: {"id": e["id"], "status": None, "exit_code": None, "attempts": 0,
+                      "frames": None, "fps": None, "targets_seen": [],
+                      "frames_without_pose": None, "error": ""} for e in entries}
+    todo = []
+    for e in entries:
+        folder = os.path.join(out_dir, e["id"])
+        if is_complete(folder):
+            rows[e["id"]].update(status="skipped", exit_code=0, **entry_figures(folder))
+        else:
+            if os.path.exists(folder):  # not ours to judge: never overwrite it
+                rows[e["id"]].update(status="failed", error=f"{folder} exists but is not a "
+                                     "complete output; remove it to run this entry again")
+                continue
+            todo.append(e)
+    print(f"batch: {len(entries)} entries, {len(entries) - len(todo)} already done or blocked, "
+          f"{len(todo)} to run", file=sys.stderr)
+
+    client = cluster = None
+    interrupted = False
+    try:
+        if todo:
+            from distributed import as_completed
+
+            client, cluster = make_client(args)
+            by_key = {}
+
+            def submit(entry):
+                rows[entry["id"]]["attempts"] += 1
+                f = client.submit(run_entry, entry, out_dir, artrack, args.timeout_s,
+                                  pure=False,
+                                  key=f"{entry['id']}-{rows[entry['id']]['attempts']}"
+                                      f"-{uuid.uuid4().hex[:6]}")
+                by_key[f.key] = entry
+                return f
+
+            pending = as_completed([submit(e) for e in todo])
+            done = 0
+            for future in pending:
+                entry = by_key.pop(future.key)
+                row = rows[entry["id"]]
+                try:
+                    result = future.result()
+                except Exception as e:  # the worker died or the task could not run
+                    result = {"exit_code": -1, "log": f"batch: {type(e).__name__}: {e}"}
+                code = result["exit_code"]
+                row["exit_code"] = code
+                if code == EXIT_OK:
+                    row.update(status="ok", error="",
+                               **entry_figures(os.path.join(out_dir, entry["id"])))
+                elif code == EXIT_BAD_INPUT:
+                    row.update(status="bad_input", error=last_error(result["log"]))
+                elif row["attempts"] <= args.retries:
+                    print(f"batch: {entry['id']}: attempt {row['attempts']} failed (exit "
+                          f"{code}): {last_error(result['log'])}; retrying", file=sys.stderr)
+                    pending.add(submit(entry))
+                    continue
+                else:
+                    row.update(status="failed", error=last_error(result["log"]))
+                done += 1
+                fps = f", {row['fps']:.0f} fps" if row.get("fps") else ""
+                print(f"batch: [{done}/{len(todo)}] {entry['id']}: {row['status']}"
+                      f"{fps}{': ' + row['error'] if row['error'] else ''}", file=sys.stderr)
+    except ManifestError as e:
+        print(e, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        interrupted = True
+        print("batch: interrupted; complete entries are kept, run again to resume",
+              file=sys.stderr)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+        for name in os.listdir(out_dir):
+            if name.startswith(".") and ".tmp-" in name:
+                shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
+    if interrupted:
+        return 130
+
+    table = [rows[e["id"]] for e in entries]
+    write_json_atomic(os.path.join(out_dir, "batch_summary.json"),
+                      {"entries": table,
+                       "ok": sum(r["status"] in ("ok", "skipped") for r in table),
+                       "failed": sum(r["status"] not in ("ok", "skipped") for r in table)})
+    if not args.no_chart:
+        write_chart(os.path.join(out_dir, "batch_summary.png"), table)
+    bad = [r for r in table if r["status"] not in ("ok", "skipped")]
+    print(f"batch: {len(table) - len(bad)} of {len(table)} entries done -> "
+          f"{os.path.join(out_dir, 'batch_summary.json')}", file=sys.stderr)
+    return EXIT_OK if not bad else EXIT_FAILURE
+
+
+if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""scripts/batch.py on a Dask LocalCluster: short clips of the bundled sample, one broken, one
+that fails while running, an interrupted batch resumed."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import EXECUTABLE, SAMPLE, SOURCE_DIR
+
+BATCH = os.path.join(SOURCE_DIR, "scripts", "batch.py")
+
+
+def write_manifest(path, entries):
+    with open(path, "w") as f:
+        for e in entries:
+            f.write(json.dumps(e) + "\n")
+
+
+def sample_entry(id_, frames, **extra):
+    e = {"id": id_, "video": os.path.join(SAMPLE, "sample.mp4"),
+         "calib": os.path.join(SAMPLE, "calib.yml"), "scene": os.path.join(SAMPLE, "scene.json"),
+         "options": ["--frames", frames]}
+    e.update(extra)
+    return e
+
+
+def batch(*args, timeout=300):
+    return subprocess.run([sys.executable, BATCH, *args, "--artrack", EXECUTABLE],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def staging_folders(out):
+    return [n for n in os.listdir(out) if ".tmp-" in n]
+
+
+def assert_complete(folder):
+    for name in ("overlay.mp4", "poses.csv", "timing.json", "log.txt"):
+        assert os.path.getsize(os.path.join(folder, name)) > 0, (folder, name)
+
+
+def test_runs_retries_failures_and_not_bad_input(tmp_path):
+    no_target = tmp_path / "no_target.json"
+    no_target.write_text('{"targets": [{"name": "far", "type": "tag", "family": "tag36h11", '
+                         '"id": 300, "size": 0.05}], "objects": []}')
+    # Relative paths are the manifest folder's: the broken entry names a video that is not there.
+    write_manifest(tmp_path / "m.jsonl", [
+        sample_entry("first", "0:20"),
+        sample_entry("second", "20:45"),
+        {"id": "broken", "video": "missing.mp4", "calib": os.path.join(SAMPLE, "calib.yml"),
+         "scene": os.path.join(SAMPLE, "scene.json")},
+        sample_entry("unseen", "0:5", scene=str(no_target)),
+    ])
+    out = tmp_path / "out"
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--workers", "2",
+              "--retries", "2")
+    assert r.returncode == 1, r.stderr
+    summary = json.loads((out / "batch_summary.json").read_text())
+    rows = {e["id"]: e for e in summary["entries"]}
+    assert [e["id"] for e in summary["entries"]] == ["first", "second", "broken", "unseen"]
+    assert rows["first"]["status"] == "ok" and rows["first"]["frames"] == 20
+    assert rows["second"]["status"] == "ok" and rows["second"]["frames"] == 25
+    assert rows["first"]["targets_seen"] == ["board"]
+    assert rows["first"]["frames_without_pose"] == 0 and rows["first"]["fps"] > 0
+    assert rows["broken"]["status"] == "bad_input" and rows["broken"]["exit_code"] == 2
+    assert rows["broken"]["attempts"] == 1
+    assert "missing.mp4" in rows["broken"]["error"]
+    assert rows["unseen"]["status"] == "failed" and rows["unseen"]["exit_code"] == 1
+    assert rows["unseen"]["attempts"] == 3  # the first try and two retries
+    assert "no target was seen" in rows["unseen"]["error"]
+    assert summary["ok"] == 2 and summary["failed"] == 2
+    assert_complete(out / "first")
+    assert_complete(out / "second")
+    assert not (out / "broken").exists() and not (out / "unseen").exists()
+    assert staging_folders(out) == []
+    assert (out / "batch_summary.png").stat().st_size > 1000
+
+
+def test_bad_manifests_are_refused_before_anything_runs(tmp_path):
+    cases = {
+        "not json": ("{oops\n", "m.jsonl:1: not valid JSON"),
+        "missing field": ('{"id": "a", "video": "v.mp4", "calib": "c.yml"}\n',
+                          "m.jsonl:1: scene: must be a non-empty string"),
+        "path id": (json.dumps(sample_entry("../escape", "0:2")) + "\n",
+                    "m.jsonl:1: id: must be a plain name"),
+        "reserved option": (json.dumps(sample_entry("a", "0:2", options=["--out", "x.mp4"]))
+                            + "\n", "m.jsonl:1: options: --out is set by the batch"),
+        "duplicate": ((json.dumps(sample_entry("a", "0:2")) + "\n") * 2,
+                      "m.jsonl:2: id: 'a' appears twice"),
+    }
+    for name, (text, message) in cases.items():
+        (tmp_path / "m.jsonl").write_text(text)
+        r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out"))
+        assert r.returncode == 2, name
+        assert message in r.stderr, (name, r.stderr)
+        assert not (tmp_path / "out").exists() or os.listdir(tmp_path / "out") == []
+
+
+def test_an_interrupted_batch_leaves_no_half_output_and_resumes(tmp_path):
+    ids = [f"clip{i}" for i in range(5)]
+    write_manifest(tmp_path / "m.jsonl", [sample_entry(i, "0:90") for i in ids])
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, BATCH, str(tmp_path / "m.jsonl"), "--out-dir",
+                             str(out), "--workers", "1", "--artrack", EXECUTABLE],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if out.exists() and any((out / i / "timing.json").exists() for i in ids):
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.fail("no entry finished within 120 s")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    done_before = [i for i in ids if (out / i).exists()]
+    assert 1 <= len(done_before) < len(ids), done_before
+    for i in done_before:
+        assert_complete(out / i)
+    assert staging_folders(out) == []
+    assert not (out / "batch_summary.json").exists()
+    time.sleep(1)  # an overlay killed with its worker must not write anything afterwards
+    assert staging_folders(out) == []
+
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    rows = {e["id"]: e for e in json.loads((out / "batch_summary.json").read_text())["entries"]}
+    for i in ids:
+        assert rows[i]["status"] == ("skipped" if i in done_before else "ok"), rows[i]
+        assert rows[i]["frames"] == 90
+        assert_complete(out / i)
