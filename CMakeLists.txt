@@ -49,21 +49,34 @@ if(ARTRACK_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-include(GNUInstallDirs)
+# Installed package: the libraries core, detect and render with their public headers, the
+# artrack executable, a CMake package (find_package(artrack): artrack::core, artrack::detect,
+# artrack::render) and a pkg-config file (artrack.pc). tests/consumer builds against both.
 include(CMakePackageConfigHelpers)
-install(TARGETS artrack_core artrack_warnings EXPORT artrackTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY core/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set_target_properties(artrack_core PROPERTIES EXPORT_NAME core)
+set_target_properties(artrack_detect PROPERTIES EXPORT_NAME detect)
+set_target_properties(artrack_render PROPERTIES EXPORT_NAME render)
+set_target_properties(artrack_warnings PROPERTIES EXPORT_NAME warnings)
+install(TARGETS artrack_core artrack_detect artrack_render artrack_warnings
+        EXPORT artrackTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY core/include/ detect/include/ render/include/
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS artrack RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(EXPORT artrackTargets NAMESPACE artrack:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/artrackConfig.cmake.in
-     "@PACKAGE_INIT@\ninclude(CMakeFindDependencyMacro)\nfind_dependency(Eigen3 3.4 NO_MODULE)\n"
-     "include(\"\${CMAKE_CURRENT_LIST_DIR}/artrackTargets.cmake\")\n")
-configure_package_config_file(${CMAKE_CURRENT_BINARY_DIR}/artrackConfig.cmake.in
+set(ARTRACK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
+install(EXPORT artrackTargets NAMESPACE artrack:: DESTINATION ${ARTRACK_CMAKE_DIR})
+configure_package_config_file(cmake/artrackConfig.cmake.in
                               ${CMAKE_CURRENT_BINARY_DIR}/artrackConfig.cmake
-                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
+                              INSTALL_DESTINATION ${ARTRACK_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/artrackConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/artrackConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/artrackConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
+        DESTINATION ${ARTRACK_CMAKE_DIR})
+# pkg-config: the prefix is found from the .pc file's own place, so that `cmake --install
+# --prefix ANY` gives a working file.
+file(RELATIVE_PATH ARTRACK_PC_TO_PREFIX "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+string(REGEX REPLACE "/$" "" ARTRACK_PC_TO_PREFIX "${ARTRACK_PC_TO_PREFIX}")
+configure_file(cmake/artrack.pc.in ${CMAKE_CURRENT_BINARY_DIR}/artrack.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/artrack.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

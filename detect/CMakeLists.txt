@@ -7,7 +7,8 @@ add_library(artrack_detect src/video_source.cpp src/apriltag_detector.cpp src/ch
                            src/targets.cpp src/calibration.cpp src/blobs.cpp
                            src/edges.cpp)
 add_library(artrack::detect ALIAS artrack_detect)
-target_include_directories(artrack_detect PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_include_directories(artrack_detect PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                 $<INSTALL_INTERFACE:include>)
 target_link_libraries(artrack_detect PUBLIC artrack::core opencv_core opencv_imgproc
                       PRIVATE apriltag::apriltag opencv_imgcodecs opencv_videoio opencv_calib3d
                               artrack_warnings)

@@ -11,6 +11,7 @@ add_library(artrack_render src/gl_context.cpp src/projection.cpp src/renderer.cp
                            src/composite.cpp)
 add_library(artrack::render ALIAS artrack_render)
 target_include_directories(artrack_render PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                 $<INSTALL_INTERFACE:include>
                            PRIVATE ${OSMESA_INCLUDE_DIR})
 target_link_libraries(artrack_render PUBLIC artrack::core opencv_core
                       PRIVATE ${OSMESA_LIBRARY} OpenGL::GL OpenGL::EGL opencv_imgproc opencv_imgcodecs

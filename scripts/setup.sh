@@ -16,6 +16,8 @@ packages=(
   visp-images-data         # ViSP's mbt/cube recording (GPL-2, read in place, not copied)
   libvisp-mbt-dev          # tests/bench/cube_bench: ViSP's own tracker as the peer
   python3-opencv           # scripts/compare_cube.py
+  pybind11-dev python3-dev python3-pytest   # app/python (the Python module) and its tests
+  python3-distributed      # scripts/batch.py (Dask distributed)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -65,3 +65,8 @@ if(ARTRACK_BUILD_PYTHON)
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;ARTRACK_EXECUTABLE=$<TARGET_FILE:artrack>;ARTRACK_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
     TIMEOUT 900)
 endif()
+
+# The installed package used from outside: find_package(artrack), pkg-config, Python, the CLI.
+add_test(NAME installed_package_consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(installed_package_consumer PROPERTIES TIMEOUT 600)
