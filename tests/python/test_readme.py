@@ -14,7 +14,7 @@ def test_readme_python_example_runs_from_the_repository_root():
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     assert blocks, "README.md has no ```python block"
     example = blocks[0]
-    assert len(example.strip().splitlines()) <= 14
+    assert len([l for l in example.splitlines() if l.strip()]) <= 10
     env = dict(os.environ)
     env["PYTHONPATH"] = os.path.dirname(os.path.dirname(__import__("artrack").__file__))
     r = subprocess.run([sys.executable, "-c", example], cwd=SOURCE_DIR, env=env,
