@@ -26,9 +26,14 @@ double number(const json& node, const std::string& field) {
   return v;
 }
 
+// Lengths and sizes: a scene is at most kMaxSceneExtent units across in any direction
+// (1e30 would reach the renderer as infinities).
+constexpr double kMaxSceneExtent = 1e6;
+
 double positive(const json& node, const std::string& field) {
   const double v = number(node, field);
   if (!(v > 0)) throw FieldError{field, "must be > 0"};
+  if (v > kMaxSceneExtent) throw FieldError{field, "must be at most 1e6"};
   return v;
 }
 
@@ -38,11 +43,24 @@ int integer(const json& node, const std::string& field) {
   return static_cast<int>(v);
 }
 
+// A tag id of the family: 0 .. codes - 1 (tag36h11 has 587 codes).
+int tag_id(const json& node, const std::string& family, const std::string& field) {
+  const int id = integer(node, field);
+  const auto info = detect::family_info(family);
+  if (id < 0 || (info && id >= info->codes))
+    throw FieldError{field, "must be a " + family + " id, 0.." +
+                                std::to_string(info ? info->codes - 1 : 0)};
+  return id;
+}
+
 Vec3 vec3(const json& node, const std::string& field) {
   if (!node.is_array() || node.size() != 3)
     throw FieldError{field, "must be an array of 3 numbers"};
-  return {number(node[0], field + "[0]"), number(node[1], field + "[1]"),
-          number(node[2], field + "[2]")};
+  const Vec3 v(number(node[0], field + "[0]"), number(node[1], field + "[1]"),
+               number(node[2], field + "[2]"));
+  if (v.cwiseAbs().maxCoeff() > kMaxSceneExtent)
+    throw FieldError{field, "components must be within +-1e6"};
+  return v;
 }
 
 const json& required(const json& object, const char* key, const std::string& prefix) {
@@ -57,6 +75,7 @@ void check_keys(const json& object, const std::set<std::string>& known, const st
 
 // "position" [x y z] and "rotation" (Rodrigues vector, radians), both optional.
 Pose placement(const json& node, const std::string& prefix) {
+  if (!node.is_object()) throw FieldError{prefix, "must be an object"};
   Pose pose;
   if (node.contains("position")) pose.translation = vec3(node.at("position"), prefix + ".position");
   if (node.contains("rotation"))
@@ -72,6 +91,8 @@ render::Rgba colour(const json& node, const std::string& field, float alpha) {
 }
 
 std::string family_of(const json& node, const std::string& prefix) {
+  if (node.contains("family") && !node.at("family").is_string())
+    throw FieldError{prefix + ".family", "must be a string naming a tag family"};
   const std::string family = node.value("family", std::string("tag36h11"));
   std::string why;
   detect::AprilTagOptions probe;
@@ -95,7 +116,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
     check_keys(node, {"name", "type", "family", "id", "size"}, prefix);
     t.kind = detect::TargetModel::Kind::tags;
     t.family = family_of(node, prefix);
-    t.tags.push_back({integer(required(node, "id", prefix), prefix + ".id"),
+    t.tags.push_back({tag_id(required(node, "id", prefix), t.family, prefix + ".id"),
                       positive(required(node, "size", prefix), prefix + ".size"), Pose()});
   } else if (type == "tag_board" || type == "tag_object") {
     check_keys(node, {"name", "type", "family", "tags"}, prefix);
@@ -109,7 +130,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
       const std::string p = prefix + ".tags[" + std::to_string(i) + "]";
       check_keys(tags[i], {"id", "size", "position", "rotation"}, p);
       detect::TagPlacement tag;
-      tag.id = integer(required(tags[i], "id", p), p + ".id");
+      tag.id = tag_id(required(tags[i], "id", p), t.family, p + ".id");
       tag.size = positive(required(tags[i], "size", p), p + ".size");
       tag.target_from_tag = placement(tags[i], p);
       if (type == "tag_board" && tags[i].contains("rotation"))
@@ -129,11 +150,13 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
         int id = 0;
         try {
           size_t used = 0;
+          if (key.empty() || key.find_first_not_of("0123456789") != std::string::npos)
+            throw std::invalid_argument(key);
           id = std::stoi(key, &used);
-          if (used != key.size()) throw std::invalid_argument(key);
         } catch (const std::exception&) {
           throw FieldError{prefix + ".sizes." + key, "key must be a tag id"};
         }
+        tag_id(json(id), t.family, prefix + ".sizes." + key);
         t.sizes[id] = positive(value, prefix + ".sizes." + key);
       }
     }
@@ -204,8 +227,9 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
       }
       t.faces.push_back(face);
     }
-    t.initial_cam_from_target =
-        placement(required(node, "initial_pose", prefix), prefix + ".initial_pose");
+    const json& initial = required(node, "initial_pose", prefix);
+    if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
+    t.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
     if (node.contains("gate_px")) t.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
     if (node.contains("max_rms_px"))
       t.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
@@ -361,7 +385,7 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
   json root;
   try {
     root = json::parse(text.str());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
     return fail("", std::string("not valid JSON: ") + e.what());
   }
   try {

@@ -133,12 +133,32 @@ bool AprilTagOptions::is_valid(std::string* why) const {
     return fail(
         "unknown tag family (tag36h11 tag25h9 tag16h5 tagStandard41h12 "
         "tagStandard52h13 tagCircle21h7 tagCircle49h12 tagCustom48h12)");
-  if (!(quad_decimate >= 1.0f)) return fail("quad_decimate must be >= 1");
-  if (!(quad_sigma >= 0.0f)) return fail("quad_sigma must be >= 0");
+  // Bounds: beyond them libapriltag crashes (decimate 1e30: an image of size 0), allocates
+  // absurdly (sigma 1e30: the kernel), or does nothing useful.
+  if (!(quad_decimate >= 1.0f && quad_decimate <= 16.0f))
+    return fail("quad_decimate must be in 1..16");
+  if (!(quad_sigma >= 0.0f && quad_sigma <= 10.0f)) return fail("quad_sigma must be in 0..10");
   if (nthreads < 1 || nthreads > 64) return fail("nthreads must be in 1..64");
-  if (!(decode_sharpening >= 0)) return fail("decode_sharpening must be >= 0");
+  if (!(decode_sharpening >= 0 && decode_sharpening <= 10))
+    return fail("decode_sharpening must be in 0..10");
   if (max_hamming < 0 || max_hamming > 2) return fail("max_hamming must be 0, 1 or 2");
+  const auto info = family_info(family);
+  long per_code = 1;
+  if (max_hamming >= 1) per_code += info->bits;
+  if (max_hamming >= 2) per_code += static_cast<long>(info->bits) * (info->bits - 1) / 2;
+  if (static_cast<long>(info->codes) * per_code > kMaxDecodeTableEntries)
+    return fail("max_hamming too large for this family (its decode table would take gigabytes; "
+                "use 1)");
   return true;
+}
+
+std::optional<FamilyInfo> family_info(const std::string& family) {
+  const FamilyFunctions* functions = find_family(family);
+  if (!functions) return std::nullopt;
+  apriltag_family_t* fam = functions->create();
+  const FamilyInfo info{static_cast<int>(fam->ncodes), static_cast<int>(fam->nbits)};
+  functions->destroy(fam);
+  return info;
 }
 
 std::optional<TagImage> tag_image(const std::string& family, int id) {

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cctype>
 #include <filesystem>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -82,6 +84,63 @@ class VideoFileSource final : public VideoSource {
   long index_ = 0;
 };
 
+// A printf-style image sequence, parsed here rather than handed to printf (a user's path is not
+// a format string): exactly one integer conversion %d, %i or %u, optionally zero-padded to a
+// width (%04d), and %% for a literal percent sign; anything else is not a sequence.
+struct SequencePattern {
+  std::string prefix, suffix;
+  int width = 0;
+  bool zero_pad = false;
+  std::string at(long index) const {
+    std::string number = std::to_string(index);
+    if (static_cast<int>(number.size()) < width)
+      number.insert(0, static_cast<size_t>(width) - number.size(), zero_pad ? '0' : ' ');
+    return prefix + number + suffix;
+  }
+};
+
+std::optional<SequencePattern> parse_sequence_pattern(const std::string& path, std::string* why) {
+  SequencePattern p;
+  int conversions = 0;
+  std::string* out = &p.prefix;
+  for (size_t i = 0; i < path.size(); ++i) {
+    if (path[i] != '%') {
+      *out += path[i];
+      continue;
+    }
+    if (i + 1 < path.size() && path[i + 1] == '%') {
+      *out += '%';
+      ++i;
+      continue;
+    }
+    size_t j = i + 1;
+    if (j < path.size() && path[j] == '0') p.zero_pad = true, ++j;
+    const size_t digits = j;
+    while (j < path.size() && std::isdigit(static_cast<unsigned char>(path[j]))) ++j;
+    if (j - digits > 2) {
+      *why = "a sequence's field width is at most 99";
+      return std::nullopt;
+    }
+    if (j > digits) p.width = std::stoi(path.substr(digits, j - digits));
+    if (j >= path.size() || (path[j] != 'd' && path[j] != 'i' && path[j] != 'u')) {
+      *why = "not a sequence pattern: only one integer conversion (%d, %04d, ...) and %% are "
+             "allowed";
+      return std::nullopt;
+    }
+    if (++conversions > 1) {
+      *why = "a sequence pattern holds exactly one integer conversion (%d, %04d, ...)";
+      return std::nullopt;
+    }
+    out = &p.suffix;
+    i = j;
+  }
+  if (conversions == 0) {
+    *why = "a sequence pattern needs one integer conversion (%d, %04d, ...)";
+    return std::nullopt;
+  }
+  return p;
+}
+
 }  // namespace
 
 std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::string* error,
@@ -91,15 +150,18 @@ std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::str
     return nullptr;
   };
   std::error_code ec;
-  if (path.find('%') != std::string::npos) {
-    // printf-style sequence: frames from index 0 (or 1) until the first missing file.
+  // A path with '%' is a sequence pattern unless a file of that very name exists.
+  if (path.find('%') != std::string::npos && !fs::exists(path, ec)) {
+    std::string why;
+    const auto pattern = parse_sequence_pattern(path, &why);
+    if (!pattern) return fail(why);
+    // Frames from index 0 (or 1) until the first missing file.
     std::vector<std::string> files;
-    char buffer[4096];
-    for (int start : {0, 1}) {
-      for (int i = start;; ++i) {
-        std::snprintf(buffer, sizeof buffer, path.c_str(), i);
-        if (!fs::exists(buffer, ec)) break;
-        files.emplace_back(buffer);
+    for (long start : {0L, 1L}) {
+      for (long i = start; i < kMaxSequenceFrames; ++i) {
+        std::string name = pattern->at(i);
+        if (!fs::exists(name, ec)) break;
+        files.push_back(std::move(name));
       }
       if (!files.empty()) break;
     }

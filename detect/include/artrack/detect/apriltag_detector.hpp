@@ -22,9 +22,9 @@ struct AprilTagOptions {
   // tagCircle49h12 tagCustom48h12 (every family libapriltag 3.3 ships)
   std::string family = "tag36h11";
   // Quad detection on an image decimated by this factor: 2 is ~4x faster with a small loss of
-  // detection range; decoding still uses the full image.
+  // detection range; decoding still uses the full image. 1 to 16.
   float quad_decimate = 2.0f;
-  // Gaussian blur sigma before segmentation; ~0.8 helps very noisy images.
+  // Gaussian blur sigma before segmentation; ~0.8 helps very noisy images. At most 10.
   float quad_sigma = 0.0f;
   // Threads of libapriltag's own worker pool.
   int nthreads = 1;
@@ -61,6 +61,19 @@ struct TagImage {
   int total_width = 0;
 };
 std::optional<TagImage> tag_image(const std::string& family, int id);
+
+// The number of codes (valid ids are 0 .. codes - 1) and payload bits of a family; nullopt for
+// an unknown family.
+struct FamilyInfo {
+  int codes = 0;
+  int bits = 0;
+};
+std::optional<FamilyInfo> family_info(const std::string& family);
+
+// libapriltag's decode table holds codes x (1 + bits + bits (bits - 1) / 2) entries at
+// max_hamming 2 (tagStandard52h13: 64 million, 12.5 GB and 32 s to build, measured); options
+// whose table would exceed this many entries are refused.
+inline constexpr long kMaxDecodeTableEntries = 4'000'000;
 
 class AprilTagDetector {
  public:

@@ -28,8 +28,13 @@ class VideoSource {
   virtual std::string current_name() const = 0;
 };
 
-// Opens `path`: a directory, a pattern containing '%', an image file, or a video file. Null and
-// a reason on failure. `sequence_fps` is the rate given to image inputs.
+// Opens `path`: a directory, a sequence pattern, an image file, or a video file. Null and a
+// reason on failure. `sequence_fps` is the rate given to image inputs. A path containing '%'
+// that is not an existing file is a sequence pattern: exactly one integer conversion (%d, %i,
+// %u, optionally zero-padded to a width of at most 99: %04d) and %% for a literal '%'; any
+// other conversion is refused (the path is never used as a printf format). A sequence runs
+// from index 0 (or 1) to the first missing file, at most kMaxSequenceFrames files.
+inline constexpr long kMaxSequenceFrames = 10'000'000;
 std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::string* error,
                                                double sequence_fps = 30.0);
 
