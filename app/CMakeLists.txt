@@ -6,7 +6,7 @@ find_package(CLI11 2 REQUIRED)
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
 add_library(artrack_app STATIC solve_command.cpp synth_command.cpp scene.cpp overlay_command.cpp
-                               regress_command.cpp object_tracker.cpp)
+                               regress_command.cpp object_tracker.cpp output_files.cpp)
 target_include_directories(artrack_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(artrack_app PUBLIC artrack::core artrack::detect artrack::render
                       nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs

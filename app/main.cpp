@@ -1,6 +1,8 @@
 // artrack: augmented-reality tracking for recorded video. Subcommands:
 //   solve   batches of pose problems in JSON (DESIGN.md contract)
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -12,7 +14,20 @@
 #include "solve_command.hpp"
 #include "synth_command.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+// SIGINT / SIGTERM during `overlay`: the run stops at the next frame and cleans up (a second
+// signal is not caught: it ends the process at once).
+std::atomic<int> g_stop_signal{0};
+
+extern "C" void on_stop_signal(int sig) {
+  g_stop_signal.store(sig);
+  std::signal(sig, SIG_DFL);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
   CLI::App app{"artrack " ARTRACK_VERSION ": AR tracking pipeline for recorded video"};
   app.require_subcommand(1);
   app.set_version_flag("--version", ARTRACK_VERSION);
@@ -133,7 +148,17 @@ int main(int argc, char** argv) {
       std::cerr << error << "\n";
       return artrack::app::kExitBadInput;
     }
+    overlay_options.stop_signal = &g_stop_signal;
+    struct sigaction action {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
     return artrack::app::run_overlay(overlay_options);
   }
   return artrack::app::kExitBadInput;
+} catch (const std::exception& e) {
+  // Every known bad input is reported where it is read; this is the net for what is not.
+  std::cerr << "artrack: internal error: " << e.what() << "\n";
+  return artrack::app::kExitFailure;
 }

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cctype>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -31,6 +32,7 @@
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
 #include "bounded_queue.hpp"
+#include "output_files.hpp"
 #include "pipeline.hpp"
 #include "scene.hpp"
 #include "solve_command.hpp"
@@ -76,11 +78,6 @@ Summary summarize(std::vector<double> v) {
 }
 json summary_json(const Summary& s) {
   return {{"mean", s.mean}, {"p50", s.p50}, {"p90", s.p90}, {"p99", s.p99}, {"max", s.max}};
-}
-
-std::string partial_name(const std::string& path) {
-  const fs::path p(path);
-  return (p.parent_path() / (p.stem().string() + ".partial" + p.extension().string())).string();
 }
 
 std::string fmt(double v, const char* f = "%.9g") {
@@ -182,6 +179,27 @@ int run_overlay(const OverlayOptions& options_in) {
   if (o.scene.empty()) o.scene = data + "/sample/scene.json";
 
   std::string error;
+  // Options first, before any file is read or written.
+  if (o.codec.size() != 4) {
+    err << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
+    return kExitBadInput;
+  }
+  const auto backend = render::gl_backend_from_string(o.gl_backend);
+  if (!backend) {
+    err << "--gl-backend: must be osmesa or egl\n";
+    return kExitBadInput;
+  }
+  if (!o.tum.empty() && fs::is_directory(o.tum)) {
+    err << "--tum: " << o.tum << " is a folder; give a file name\n";
+    return kExitBadInput;
+  }
+  if (!check_run_paths({{"--video", o.video}, {"--calib", o.calib}, {"--scene", o.scene}},
+                       {{"--out", o.out}, {"--poses", o.poses}, {"--timing", o.timing},
+                        {"--tum", o.tum}},
+                       &error)) {
+    err << error << "\n";
+    return kExitBadInput;
+  }
   const auto calib = detect::load_calibration(o.calib, &error);
   if (!calib) {
     err << error << "\n";
@@ -200,6 +218,13 @@ int run_overlay(const OverlayOptions& options_in) {
   auto source = detect::open_video_source(o.video, &error);
   if (!source) {
     err << error << "\n";
+    return kExitBadInput;
+  }
+  // A range past the end, refused before decoding the whole video when the source can tell
+  // its length (an image list exactly; a container from its header).
+  if (source->frame_count_hint() > 0 && o.first_frame >= source->frame_count_hint()) {
+    err << "--frames: START " << o.first_frame << " is past the end of " << o.video << " ("
+        << source->frame_count_hint() << " frames)\n";
     return kExitBadInput;
   }
   // The first decodable frame fixes the size; it must match the calibration.
@@ -237,43 +262,32 @@ int run_overlay(const OverlayOptions& options_in) {
       detect_stages.emplace_back(*scene, detect::AprilTagDetector::create(o.detector, &error));
   Tracker tracker(*scene, *calib, o.assumed_noise_px);
   const double fps = source->fps();
-  std::error_code ec;
-  for (const std::string& path : {o.out, o.poses, o.timing, o.tum}) {
-    const fs::path parent = fs::path(path).parent_path();
-    if (!parent.empty()) fs::create_directories(parent, ec);
-  }
-  const std::string out_tmp = partial_name(o.out), poses_tmp = partial_name(o.poses),
-                    timing_tmp = partial_name(o.timing);
+  // Outputs: exclusive temporaries beside the final names, renamed into place at the end
+  // (output_files.hpp); destroyed, they remove themselves.
+  StagedFile out_file, poses_file, timing_file;
+  for (auto [file, path, label] : {std::tuple{&out_file, &o.out, "--out"},
+                                   {&poses_file, &o.poses, "--poses"},
+                                   {&timing_file, &o.timing, "--timing"}})
+    if (!file->create(*path, &error)) {
+      err << label << " " << error << "\n";
+      return kExitBadInput;
+    }
   // TUM trajectories: one per target, kept in memory and written with the other outputs.
   const bool single_target =
       scene->targets.size() == 1 &&
       scene->targets[0].kind != detect::TargetModel::Kind::tag_family;
   std::map<std::string, std::string> tum_text;
-  std::vector<std::string> tum_tmp;
-  auto discard = [&]() {
-    for (const auto& p : {out_tmp, poses_tmp, timing_tmp}) fs::remove(p, ec);
-    for (const auto& p : tum_tmp) fs::remove(p, ec);
-  };
-  if (!o.tum.empty() && fs::is_directory(o.tum)) {
-    err << "--tum: " << o.tum << " is a folder; give a file name\n";
-    return kExitBadInput;
-  }
-  if (o.codec.size() != 4) {
-    err << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
-    return kExitBadInput;
-  }
-  cv::VideoWriter writer(out_tmp, cv::CAP_FFMPEG,
+  cv::VideoWriter writer(out_file.temp(), cv::CAP_FFMPEG,
                          cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]),
                          fps, first.size());
   if (!writer.isOpened()) {
-    err << o.out << ": cannot open for writing with codec " << o.codec << "\n";
-    discard();
+    err << "--out " << o.out << ": the video writer does not take codec " << o.codec
+        << " for this container (try mp4v for .mp4, MJPG for .avi)\n";
     return kExitBadInput;
   }
-  std::ofstream poses(poses_tmp);
+  std::ofstream poses(poses_file.temp(), std::ios::trunc);
   if (!poses) {
-    err << o.poses << ": cannot open for writing\n";
-    discard();
+    err << "--poses " << o.poses << ": cannot open for writing\n";
     return kExitBadInput;
   }
   poses << "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
@@ -283,18 +297,13 @@ int run_overlay(const OverlayOptions& options_in) {
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
   // (BENCHMARKS.md). A value the user set is kept.
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
-  const auto backend = render::gl_backend_from_string(o.gl_backend);
-  if (!backend) {
-    err << "--gl-backend: must be osmesa or egl\n";
-    discard();
-    return kExitBadInput;
-  }
   Drawer drawer(*scene, *calib, *backend, o.draw_evidence);
   // Progress and results, kept by the encoding end of the pipeline.
   json frames_json = json::array();
   std::vector<StageTimes> times, cpu_times;
   std::vector<double> latency;
   std::vector<long> corrupt_frames;
+  long wrong_size_frames = 0;
   // Per-target tracking record, for the lost/re-acquired marks and the jitter and flip figures.
   struct TrackState {
     bool had_pose = false, ever = false;
@@ -314,8 +323,9 @@ int run_overlay(const OverlayOptions& options_in) {
 
   auto encode = [&](Work& w) {
     if (w.corrupt) {
-      err << w.corrupt_name << ": cannot decode this frame; skipped\n";
+      err << w.corrupt_name << ": " << w.corrupt_reason << "; skipped\n";
       corrupt_frames.push_back(w.index);
+      wrong_size_frames += w.corrupt_reason.rfind("frame is ", 0) == 0;
       return;
     }
     const auto t0 = Clock::now();
@@ -391,7 +401,7 @@ int run_overlay(const OverlayOptions& options_in) {
   bool first_pending = true;
   auto next = [&](Work& w) -> bool {
     for (;;) {
-      if (cancelled) return false;
+      if (cancelled || (o.stop_signal && o.stop_signal->load() != 0)) return false;
       if (o.last_frame >= 0 && index >= o.last_frame) return false;
       const auto t0 = Clock::now();
       const double c_start = thread_cpu_ms();
@@ -401,6 +411,7 @@ int run_overlay(const OverlayOptions& options_in) {
         w.index = corrupt_early.front().first;
         w.corrupt = true;
         w.corrupt_name = corrupt_early.front().second;
+        w.corrupt_reason = "cannot decode this frame";
         corrupt_early.erase(corrupt_early.begin());
         w.started = t0;
         if (w.index < o.first_frame) continue;
@@ -424,6 +435,16 @@ int run_overlay(const OverlayOptions& options_in) {
       if (s == detect::ReadStatus::corrupt) {
         w.corrupt = true;
         w.corrupt_name = source->current_name();
+        w.corrupt_reason = "cannot decode this frame";
+      } else if (w.frame.size() != first.size()) {
+        // Every stage assumes the calibration's size (the compositor writes into the frame):
+        // a frame of another size is skipped, counted and named, and absent from every output.
+        w.corrupt = true;
+        w.corrupt_name = source->current_name();
+        w.corrupt_reason = "frame is " + std::to_string(w.frame.cols) + "x" +
+                           std::to_string(w.frame.rows) + ", not the calibration's " +
+                           std::to_string(first.cols) + "x" + std::to_string(first.rows);
+        w.frame.release();
       }
       if (w.index < o.first_frame) continue;
       return true;
@@ -434,7 +455,6 @@ int run_overlay(const OverlayOptions& options_in) {
   if (!o.pipelined) {
     if (!drawer.init(&failure)) {
       err << "render: " << failure << "\n";
-      discard();
       return kExitFailure;
     }
     Work w;
@@ -497,17 +517,43 @@ int run_overlay(const OverlayOptions& options_in) {
     if (draw_failed) {
       err << "render: " << failure << "\n";
       writer.release();
-      discard();
       return kExitFailure;
     }
   }
   writer.release();
+  poses.flush();
   poses.close();
-  if (cancelled) {
-    discard();
-    err << (o.progress && tty ? "\n" : "") << "overlay: cancelled after " << written
-        << " frames; no output written\n";
-    return kExitCancelled;
+  const auto stopped = [&]() -> int {  // a signal, or on_frame's word: nothing is kept
+    const int sig = o.stop_signal ? o.stop_signal->load() : 0;
+    if (sig != 0) {
+      err << (o.progress && tty ? "\n" : "") << "overlay: stopped by "
+          << (sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal") << " after "
+          << written << " frames; no output written\n";
+      return 128 + sig;
+    }
+    if (cancelled) {
+      err << (o.progress && tty ? "\n" : "") << "overlay: cancelled after " << written
+          << " frames; no output written\n";
+      return kExitCancelled;
+    }
+    return 0;
+  };
+  if (const int code = stopped()) return code;
+  // Every write is checked: the pose log's stream, and the video by reading back its frame
+  // count (VideoWriter::write reports nothing; a full disk leaves a truncated container).
+  if (!poses) {
+    err << "--poses " << o.poses << ": cannot write (disk full?); no output written\n";
+    return kExitFailure;
+  }
+  if (written > 0) {
+    cv::VideoCapture check(out_file.temp(), cv::CAP_FFMPEG);
+    const double frames_in_file = check.isOpened() ? check.get(cv::CAP_PROP_FRAME_COUNT) : -1;
+    if (!(frames_in_file > 0) || std::abs(frames_in_file - static_cast<double>(written)) > 1) {
+      err << "--out " << o.out << ": the video could not be written completely ("
+          << (frames_in_file > 0 ? std::to_string(static_cast<long>(frames_in_file)) : "no")
+          << " of " << written << " frames readable; disk full?); no output written\n";
+      return kExitFailure;
+    }
   }
   const double wall_s = ms_between(run_start, Clock::now()) / 1000;
   const double run_cpu_ms = process_cpu_ms() - run_cpu_start;
@@ -517,6 +563,7 @@ int run_overlay(const OverlayOptions& options_in) {
   json summary;
   summary["frames"] = written;
   summary["corrupt_frames"] = corrupt_frames.size();
+  summary["wrong_size_frames"] = wrong_size_frames;
   summary["wall_s"] = wall_s;
   summary["fps"] = static_cast<double>(written) / std::max(wall_s, 1e-9);
   if (!times.empty()) {
@@ -584,46 +631,47 @@ int run_overlay(const OverlayOptions& options_in) {
       {"targets", target_report(tracks)},
       {"corrupt_frames", corrupt_frames},
       {"frames", frames_json}};
-  {
-    std::ofstream t(timing_tmp);
-    t << report.dump(1) << "\n";
-    if (!t) {
-      err << o.timing << ": cannot write\n";
-      discard();
-      return kExitFailure;
-    }
-  }
   if (written == 0) {
     err << o.video << ": no frame in the requested range\n";
-    discard();
     return kExitBadInput;
   }
-  std::vector<std::pair<std::string, std::string>> moves = {
-      {out_tmp, o.out}, {poses_tmp, o.poses}, {timing_tmp, o.timing}};
+  const auto write_checked = [&](const std::string& path, const std::string& text) {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    f << text;
+    f.flush();
+    f.close();
+    return static_cast<bool>(f);
+  };
+  if (!write_checked(timing_file.temp(), report.dump(1) + "\n")) {
+    err << "--timing " << o.timing << ": cannot write (disk full?); no output written\n";
+    return kExitFailure;
+  }
+  std::vector<StagedFile> tum_staged(tum_text.size());
+  std::vector<StagedFile*> commit = {&out_file, &poses_file, &timing_file};
   std::vector<std::string> tum_files;
+  size_t k = 0;
   for (const auto& [target, text] : tum_text) {
     const std::string path = tum_path(o.tum, target, single_target);
-    tum_tmp.push_back(partial_name(path));
-    std::ofstream f(tum_tmp.back());
-    f << "# artrack " << ARTRACK_VERSION << ": camera trajectory in the frame of target "
-      << target << " (timestamp tx ty tz qx qy qz qw)\n"
-      << text;
-    f.close();
-    if (!f) {
-      err << path << ": cannot write\n";
-      discard();
+    if (!check_run_paths({{"--video", o.video}, {"--calib", o.calib}, {"--scene", o.scene},
+                          {"--out", o.out}, {"--poses", o.poses}, {"--timing", o.timing}},
+                         {{"--tum", path}}, &error) ||
+        !tum_staged[k].create(path, &error)) {
+      err << error << "\n";
+      return kExitBadInput;
+    }
+    if (!write_checked(tum_staged[k].temp(),
+                       "# artrack " ARTRACK_VERSION ": camera trajectory in the frame of target " +
+                           target + " (timestamp tx ty tz qx qy qz qw)\n" + text)) {
+      err << "--tum " << path << ": cannot write (disk full?); no output written\n";
       return kExitFailure;
     }
-    moves.emplace_back(tum_tmp.back(), path);
+    commit.push_back(&tum_staged[k++]);
     tum_files.push_back(path);
   }
-  for (const auto& [from, to] : moves) {
-    fs::rename(from, to, ec);
-    if (ec) {
-      err << to << ": cannot move the finished file into place: " << ec.message() << "\n";
-      discard();
-      return kExitFailure;
-    }
+  if (const int code = stopped()) return code;
+  if (!commit_all(commit, &error)) {
+    err << error << "\n";
+    return kExitFailure;
   }
   if (o.report) {
     o.report->timing_json = report.dump(1);

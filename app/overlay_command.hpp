@@ -7,6 +7,7 @@
 // poses and the timing report in memory besides the files.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <iosfwd>
 #include <string>
@@ -64,6 +65,9 @@ struct OverlayOptions {
   // the partial outputs are removed and run_overlay returns kExitCancelled.
   std::function<bool(long written, long expected)> on_frame;
   OverlayReport* report = nullptr;  // filled on success (and on "no target seen")
+  // Set (to the signal's number) by a signal handler: the run stops at the next frame, removes
+  // its temporaries, keeps any earlier outputs and returns 128 + the signal.
+  const std::atomic<int>* stop_signal = nullptr;
 };
 
 // run_overlay's exit code when on_frame asked to stop.

@@ -84,7 +84,7 @@ struct Work {
   long index = 0;
   double time_s = 0;
   bool corrupt = false;
-  std::string corrupt_name;
+  std::string corrupt_name, corrupt_reason;  // which frame, and why it is skipped
   cv::Mat frame;
   std::vector<detect::Correspondences> found;  // detection's output, pose's input
   // Unlabeled points for corner_object targets, by detector (corners, bright or dark blobs).
