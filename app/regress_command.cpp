@@ -1,5 +1,6 @@
 #include "regress_command.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <sstream>
 
 #include "artrack/detect/video_source.hpp"
+#include "output_files.hpp"
 #include "pipeline.hpp"
 #include "solve_command.hpp"
 
@@ -50,8 +52,8 @@ std::string resolve(const fs::path& base, const std::string& path) {
   return fs::path(path).is_absolute() ? path : (base / path).lexically_normal().string();
 }
 
-void write_poses(const std::string& path, const std::vector<TargetResult>& targets) {
-  std::ofstream f(path);
+std::string poses_csv(const std::vector<TargetResult>& targets) {
+  std::ostringstream f;
   f << "target,status,rx,ry,rz,tx,ty,tz\n";
   f.precision(12);
   for (const auto& t : targets) {
@@ -66,6 +68,33 @@ void write_poses(const std::string& path, const std::vector<TargetResult>& targe
     }
     f << "\n";
   }
+  return f.str();
+}
+
+// Entry names become file names in the golden and the out folder: plain names only.
+bool plain_name(const std::string& name) {
+  if (name.empty() || name.size() > 128 || name[0] == '.') return false;
+  for (unsigned char c : name)
+    if (!std::isalnum(c) && c != '_' && c != '-' && c != '.') return false;
+  return true;
+}
+
+// A golden file's path, relative to the manifest's folder and inside it.
+std::string inside(const fs::path& base, const std::string& path, const std::string& field) {
+  const fs::path p = fs::path(path).lexically_normal();
+  if (p.is_absolute() || p.empty() || *p.begin() == "..")
+    throw Failure{field + ": must be a path inside the manifest's folder, got " + path};
+  return (base / p).string();
+}
+
+double cell_number(const std::string& cell, const std::string& where) {
+  try {
+    size_t used = 0;
+    const double v = std::stod(cell, &used);
+    if (used == cell.size() && std::isfinite(v)) return v;
+  } catch (const std::exception&) {
+  }
+  throw Failure{where + ": '" + cell + "' is not a number"};
 }
 
 std::vector<Expected> read_poses(const std::string& path) {
@@ -74,7 +103,9 @@ std::vector<Expected> read_poses(const std::string& path) {
   std::vector<Expected> out;
   std::string line;
   std::getline(f, line);
+  int number = 1;
   while (std::getline(f, line)) {
+    const std::string where = path + ":" + std::to_string(++number);
     std::vector<std::string> cells;
     std::stringstream ss(line);
     std::string cell;
@@ -84,12 +115,14 @@ std::vector<Expected> read_poses(const std::string& path) {
     e.target = cells[0];
     e.status = cells[1];
     if (e.status == "ok" && cells.size() >= 8) {
-      const Vec3 r(std::stod(cells[2]), std::stod(cells[3]), std::stod(cells[4]));
-      e.pose = Pose(rotation_from_rodrigues(r),
-                    Vec3(std::stod(cells[5]), std::stod(cells[6]), std::stod(cells[7])));
+      double v[6];
+      for (int k = 0; k < 6; ++k) v[k] = cell_number(cells[2 + k], where);
+      e.pose = Pose(rotation_from_rodrigues(Vec3(v[0], v[1], v[2])), Vec3(v[3], v[4], v[5]));
     }
     out.push_back(e);
   }
+  // A golden file that compares nothing would pass anything.
+  if (out.empty()) throw Failure{path + ": holds no target row (run with --update to make it)"};
   return out;
 }
 
@@ -108,7 +141,7 @@ int run_regress(const RegressOptions& options) {
     }
     try {
       manifest = json::parse(f);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
       std::cerr << manifest_path << ": not valid JSON: " << e.what() << "\n";
       return kExitBadInput;
     }
@@ -133,12 +166,21 @@ int run_regress(const RegressOptions& options) {
         if (!e.contains(key) || !e.at(key).is_string())
           throw Failure{"entries[" + std::to_string(i) + "]." + key + ": missing or not a string"};
       entry.name = e.at("name");
+      if (!plain_name(entry.name))
+        throw Failure{"entries[" + std::to_string(i) +
+                      "].name: must be a plain name (letters, digits, '.', '_', '-', not "
+                      "starting with '.'): it names the golden and diff files"};
       entry.video = resolve(base, e.at("video"));
       entry.calib = resolve(base, e.at("calib"));
       entry.scene = resolve(base, e.at("scene"));
+      const std::string p = "entries[" + std::to_string(i) + "]";
       entry.frame = e.value("frame", 0L);
-      entry.expected_image = resolve(base, e.value("expected_image", entry.name + ".png"));
-      entry.expected_poses = resolve(base, e.value("expected_poses", entry.name + ".csv"));
+      if (entry.frame < 0 || entry.frame > 10'000'000)
+        throw Failure{p + ".frame: must be in 0..10000000"};
+      entry.expected_image =
+          inside(base, e.value("expected_image", entry.name + ".png"), p + ".expected_image");
+      entry.expected_poses =
+          inside(base, e.value("expected_poses", entry.name + ".csv"), p + ".expected_poses");
       entries.push_back(entry);
     }
   } catch (const json::exception& e) {
@@ -160,7 +202,7 @@ int run_regress(const RegressOptions& options) {
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
   json summary = json::array();
-  int failures = 0;
+  int failures = 0, diff_images = 0;
   std::cout << "regress: " << entries.size() << " entries from " << manifest_path << " ("
             << options.gl_backend << ")\n";
   for (const Entry& entry : entries) {
@@ -203,8 +245,14 @@ int run_regress(const RegressOptions& options) {
 
     json result = {{"name", entry.name}};
     if (options.update) {
-      cv::imwrite(entry.expected_image, w.frame);
-      write_poses(entry.expected_poses, w.targets);
+      std::vector<uchar> png;
+      if (!cv::imencode(".png", w.frame, png) ||
+          !write_file_atomically(entry.expected_image, std::string(png.begin(), png.end()),
+                                 &error) ||
+          !write_file_atomically(entry.expected_poses, poses_csv(w.targets), &error)) {
+        std::cerr << entry.name << ": " << error << "\n";
+        return kExitFailure;
+      }
       result["updated"] = true;
       std::cout << "  " << entry.name << ": updated " << entry.expected_image << "\n";
       summary.push_back(result);
@@ -233,8 +281,15 @@ int run_regress(const RegressOptions& options) {
         // A diff image a person can read: differences amplified, beyond-tolerance pixels red.
         cv::Mat shown = diff * 8;
         shown.setTo(cv::Scalar(0, 0, 255), worst > policy.pixel_tolerance);
-        cv::imwrite((fs::path(options.out_dir) / (entry.name + "_diff.png")).string(), shown);
-        cv::imwrite((fs::path(options.out_dir) / (entry.name + "_actual.png")).string(), w.frame);
+        const bool wrote =
+            cv::imwrite((fs::path(options.out_dir) / (entry.name + "_diff.png")).string(),
+                        shown) &&
+            cv::imwrite((fs::path(options.out_dir) / (entry.name + "_actual.png")).string(),
+                        w.frame);
+        if (wrote)
+          ++diff_images;
+        else
+          reasons.push_back("(could not write the diff images in " + options.out_dir + ")");
       }
     }
     double worst_rot = 0, worst_trans = 0;
@@ -284,15 +339,20 @@ int run_regress(const RegressOptions& options) {
     for (const auto& r : reasons) std::cout << "      " << r << "\n";
     failures += !reasons.empty();
   }
-  std::ofstream((fs::path(options.out_dir) / "summary.json").string())
-      << json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) << "\n";
+  std::string error;
+  if (!write_file_atomically((fs::path(options.out_dir) / "summary.json").string(),
+                             json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) + "\n",
+                             &error)) {
+    std::cerr << "regress: " << error << "\n";
+    return kExitFailure;
+  }
   if (options.update) {
     std::cout
         << "regress: golden files rewritten; `git diff --stat data/golden` shows what changed\n";
     return kExitOk;
   }
   std::cout << "regress: " << entries.size() - failures << " passed, " << failures << " failed"
-            << (failures ? " (diff images in " + options.out_dir + ")" : "") << "\n";
+            << (diff_images ? " (diff images in " + options.out_dir + ")" : "") << "\n";
   return failures ? kExitFailure : kExitOk;
 }
 

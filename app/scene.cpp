@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 
@@ -301,6 +302,9 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
     std::error_code ec;
     if (!fs::is_regular_file(p, ec))
       throw FieldError{prefix + ".texture", "no such file: " + p.string()};
+    // Decoded now, so that a bad image is bad input (exit 2), not a renderer failure later.
+    if (cv::imread(p.string(), cv::IMREAD_UNCHANGED).empty())
+      throw FieldError{prefix + ".texture", "cannot decode the image " + p.string()};
     o.texture_path = p.string();
   }
   const json& type_node = required(node, "type", prefix);

@@ -19,6 +19,11 @@ namespace {
 
 using nlohmann::json;
 
+// Per problem: more points than this are refused (the solvers are linear in n, but a document
+// of millions of points is a mistake, not a measurement). Lines and matching have their own,
+// smaller limits in core (kMaxNllLines, kMaxMatchModelPoints, kMaxMatchImagePoints).
+constexpr size_t kMaxSolvePoints = 100000;
+
 // An input error with the JSON path of the field at fault.
 struct FieldError {
   std::string field;
@@ -46,8 +51,12 @@ Camera parse_camera(const json& root) {
   camera.fy = number_at(node.at("fy"), "camera.fy");
   camera.cx = node.contains("cx") ? number_at(node.at("cx"), "camera.cx") : 0.0;
   camera.cy = node.contains("cy") ? number_at(node.at("cy"), "camera.cy") : 0.0;
-  if (camera.fx <= 0) throw FieldError{"camera.fx", "must be > 0"};
-  if (camera.fy <= 0) throw FieldError{"camera.fy", "must be > 0"};
+  // Focal lengths in pixels; normalized input uses 1. Outside this range the normalized
+  // coordinates overflow (fx = 1e-320 made every point infinite).
+  for (const auto& [value, field] : {std::pair{camera.fx, "camera.fx"}, {camera.fy, "camera.fy"}}) {
+    if (value <= 0) throw FieldError{field, "must be > 0"};
+    if (value < 1e-6 || value > 1e9) throw FieldError{field, "must be in 1e-6..1e9"};
+  }
   if (node.contains("dist")) {
     const json& dist = node.at("dist");
     if (!dist.is_array() || dist.size() > 5)
@@ -115,6 +124,9 @@ std::vector<Eigen::Matrix<double, N, 1>> parse_points(const json& problem, const
   if (!problem.contains(key)) throw FieldError{field, "is missing"};
   const json& list = problem.at(key);
   if (!list.is_array()) throw FieldError{field, "must be an array of points"};
+  if (list.size() > kMaxSolvePoints)
+    throw FieldError{field, "holds " + std::to_string(list.size()) + " entries; at most " +
+                                std::to_string(kMaxSolvePoints) + " per problem"};
   std::vector<Eigen::Matrix<double, N, 1>> points;
   points.reserve(list.size());
   for (size_t i = 0; i < list.size(); ++i) {
@@ -127,6 +139,15 @@ std::vector<Eigen::Matrix<double, N, 1>> parse_points(const json& problem, const
     points.push_back(point);
   }
   return points;
+}
+
+// A pixel through the camera's model; a point the distortion model cannot invert is that
+// point's error, named.
+Vec2 normalized(const Camera& camera, const Vec2& pixel, const std::string& field) {
+  const Vec2 x = camera.normalized_from_pixel(pixel);
+  if (!x.allFinite())
+    throw FieldError{field, "cannot be undistorted with this camera (the result is not finite)"};
+  return x;
 }
 
 json pose_json(const Pose& pose) {
@@ -155,8 +176,9 @@ json solve_lines_problem(const json& problem, const std::string& prefix, Method 
   std::vector<ImageLine> image;
   for (size_t i = 0; i < object6.size(); ++i) {
     object.push_back({object6[i].head<3>(), object6[i].tail<3>()});
-    image.push_back({camera.normalized_from_pixel(image4[i].head<2>()),
-                     camera.normalized_from_pixel(image4[i].tail<2>())});
+    const std::string field = prefix + ".image_lines[" + std::to_string(i) + "]";
+    image.push_back({normalized(camera, image4[i].head<2>(), field),
+                     normalized(camera, image4[i].tail<2>(), field)});
   }
   const auto start = std::chrono::steady_clock::now();
   const SolveResult solved = solve_lines(method, object, image, options);
@@ -199,7 +221,8 @@ json solve_match_problem(const json& problem, const std::string& prefix, const C
   const auto object = parse_points<3>(problem, "object_points", prefix);
   const auto image_px = parse_points<2>(problem, "image_points", prefix);
   std::vector<Vec2> image(image_px.size());
-  for (size_t i = 0; i < image.size(); ++i) image[i] = camera.normalized_from_pixel(image_px[i]);
+  for (size_t i = 0; i < image.size(); ++i)
+    image[i] = normalized(camera, image_px[i], prefix + ".image_points[" + std::to_string(i) + "]");
   const auto start = std::chrono::steady_clock::now();
   const MatchResult matched = match_points(object, image);
   const auto stop = std::chrono::steady_clock::now();
@@ -240,7 +263,8 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
                                    " points but image_points has " +
                                    std::to_string(image_px.size())};
     std::vector<Vec2> image(image_px.size());
-    for (size_t i = 0; i < image.size(); ++i) image[i] = camera.normalized_from_pixel(image_px[i]);
+    for (size_t i = 0; i < image.size(); ++i)
+    image[i] = normalized(camera, image_px[i], prefix + ".image_points[" + std::to_string(i) + "]");
 
     const auto start = std::chrono::steady_clock::now();
     const SolveResult solved = solve(method, object, image, options);
@@ -296,7 +320,7 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
   json root;
   try {
     root = json::parse(json_text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
     err << source_name << ": not valid JSON: " << e.what() << "\n";
     return kExitBadInput;
   }

@@ -90,6 +90,16 @@ Pose look_at(const Vec3& eye_in_board, const Vec3& target_in_board) {
 
 int run_synth(const SynthOptions& o) {
   namespace fs = std::filesystem;
+  if (!(o.seconds > 0 && o.seconds <= 3600) || !(o.fps > 0 && o.fps <= 240) ||
+      o.seconds * o.fps < 1) {
+    std::cerr << "synth: --seconds must be in (0, 3600] and --fps in (0, 240], for at least one "
+                 "frame\n";
+    return kExitBadInput;
+  }
+  if (o.codec.size() != 4) {
+    std::cerr << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
+    return kExitBadInput;
+  }
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);
   std::mt19937 rng(o.seed);

@@ -86,6 +86,10 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
     out.pose.message = "matching needs at least 4 model points";
     return out;
   }
+  if (n > kMaxMatchModelPoints || m > kMaxMatchImagePoints) {
+    out.pose.message = "matching takes at most 64 model points and 256 image points";
+    return out;
+  }
   if (m < n) {
     out.pose.status = Status::too_few;
     out.pose.message = "fewer image points than model points";

@@ -213,6 +213,10 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
     result.message = "NLL needs at least 4 lines";
     return result;
   }
+  if (n > kMaxNllLines) {
+    result.message = "NLL takes at most 200 lines (kMaxNllLines)";
+    return result;
+  }
   std::vector<Vec3> v(n), normal(n);
   std::vector<Mat3> plane(n);
   for (int i = 0; i < n; ++i) {
@@ -404,7 +408,7 @@ NllSensitivity nll_sensitivity(std::span<const ObjectLine> object, std::span<con
                                double sigma, double lambda) {
   NllSensitivity out;
   const int n = static_cast<int>(object.size());
-  if (n < 5 || image.size() != object.size()) return out;
+  if (n < 5 || n > kMaxNllLines || image.size() != object.size()) return out;
   std::vector<Vec3> v(n);
   for (int i = 0; i < n; ++i) v[i] = (object[i].b - object[i].a).normalized();
   // Lines in parallel families leave Ker(M) more than one-dimensional: eq. 15 does not apply.

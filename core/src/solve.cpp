@@ -199,6 +199,17 @@ SolveResult solve_lines(Method method, std::span<const ObjectLine> object,
         nll_refine(object, image_normalized, out.best.cam_from_object, options.oi);
     if (refined.cam_from_object.is_finite()) out.best = refined;
   }
+  // A pose whose lines residual is a large share of the image lines' own spread explains
+  // nothing (random lines came back "ok" at 312 px RMS): as finish_result does for points.
+  if (out.best.ok()) {
+    std::vector<Vec2> ends;
+    for (const ImageLine& l : image_normalized) ends.push_back(l.a), ends.push_back(l.b);
+    if (implausible_residual(line_residual_rms(out.best.cam_from_object, object, image_normalized),
+                             ends)) {
+      out.best.status = Status::not_converged;
+      out.best.message = "the pose explains none of the lines (residual far above any noise)";
+    }
+  }
   // Sec. 3.1: the predicted error of the linear solution at the assumed noise (n >= 5 lines).
   if (options.npl.assumed_noise > 0 && object.size() >= 5) {
     const NllSensitivity s =

@@ -38,7 +38,7 @@ std::string read(const fs::path& p) {
   return s.str();
 }
 
-// A one-entry manifest against the real golden files, with the given inputs.
+// A one-entry manifest against copies of the real golden files, with the given inputs.
 fs::path one_entry(const fs::path& dir, const std::string& calib, const std::string& scene) {
   nlohmann::json entry;
   entry["name"] = "sample_150";
@@ -46,8 +46,11 @@ fs::path one_entry(const fs::path& dir, const std::string& calib, const std::str
   entry["frame"] = 150;
   entry["calib"] = calib;
   entry["scene"] = scene;
-  entry["expected_image"] = kData + "/golden/sample_150.png";
-  entry["expected_poses"] = kData + "/golden/sample_150.csv";
+  // Golden files lie inside the manifest's folder (the default names, from the entry's name).
+  fs::copy_file(kData + "/golden/sample_150.png", dir / "sample_150.png",
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(kData + "/golden/sample_150.csv", dir / "sample_150.csv",
+                fs::copy_options::overwrite_existing);
   nlohmann::json manifest;
   manifest["entries"] = nlohmann::json::array({entry});
   std::ofstream(dir / "manifest.json") << manifest.dump(1);

@@ -43,6 +43,11 @@ struct MatchResult {
   long assignments_scored = 0;  // full assignments ranked by G
 };
 
+// The search grows with n m^4 (bases of four image points): larger problems are refused
+// (invalid_input) rather than left to run for minutes (1000 points did).
+inline constexpr int kMaxMatchModelPoints = 64;
+inline constexpr int kMaxMatchImagePoints = 256;
+
 MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                          const MatchOptions& options = {});
 

@@ -29,6 +29,10 @@ struct ImageLine {
   Vec2 a, b;  // two distinct points on the line, normalized image coordinates
 };
 
+// M has n (2n - 1) + 12 rows of 46: more lines than this are refused (invalid_input), since
+// 1000 lines would take 835 MB and give nothing 200 do not (the pose is over-determined long
+// before).
+inline constexpr int kMaxNllLines = 200;
 PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image);
 
 // Refinement of the line reprojection error by OI with plane constraints: each given point of an

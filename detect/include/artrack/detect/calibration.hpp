@@ -21,6 +21,12 @@ cv::Mat camera_matrix(const Camera& camera);
 cv::Mat distortion_vector(const Camera& camera);
 
 // Nullopt and "path: field: reason" on failure.
+// Largest image side accepted (16K): beyond it a frame is a mistake and its buffers gigabytes.
+inline constexpr int kMaxImageSide = 16384;
+
+// Reads an OpenCV calibration file; nullopt and "path: field: reason" for a missing or bad
+// field (non-finite values, fx or fy <= 0, a lens model that cannot be inverted over the
+// image, a size outside 1..kMaxImageSide).
 std::optional<Calibration> load_calibration(const std::string& path, std::string* error);
 // Writes the same fields (for `artrack synth`).
 bool save_calibration(const std::string& path, const Calibration& calibration, std::string* error);
