@@ -70,9 +70,11 @@ TEST(Nll, DegradesGracefullyAndTheRefinementHelpsLineSimulation1) {
   std::vector<double> linear;
   for (double sigma : {0.5, 1.0, 2.0, 3.0, 4.0, 5.0}) {
     const Errors e = line_errors(6, sigma, 400, 90);
-    // A linear solution with a point behind the camera is reported, not returned: measured
-    // 6 to 15 of 400, rising with the noise.
-    EXPECT_LE(e.failed, 20) << "sigma " << sigma;
+    // A linear solution with a point behind the camera, or whose line residual exceeds 20 %
+    // of the image lines' spread (it explains nothing: solve_lines reports not_converged), is
+    // not counted: measured 3 to 21 of 400, rising with the noise.
+    EXPECT_LE(e.failed, 25) << "sigma " << sigma;
+    std::printf("sigma %.1f px: %d of 400 not ok\n", sigma, e.failed);
     EXPECT_LT(e.refined, e.nll) << "sigma " << sigma;
     linear.push_back(e.nll);
   }

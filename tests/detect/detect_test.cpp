@@ -248,7 +248,7 @@ TEST(Calibration, NamesTheFieldAtFault) {
             "   dt: d\n   data: [ 0., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
             "image_width: 640\nimage_height: 480\n"),
       &error));
-  EXPECT_NE(error.find("fx must be > 0"), std::string::npos) << error;
+  EXPECT_NE(error.find("camera_matrix: fx and fy"), std::string::npos) << error;
   EXPECT_FALSE(load_calibration(
       write("c3.yml",
             "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
