@@ -1,0 +1,463 @@
+// What a hostile or careless user does, and what artrack promises back (README "Reliability"):
+// bad input is exit 2 naming the file and field, nothing crashes or hangs, work is bounded,
+// outputs are complete or absent, inputs are never overwritten, a signal stops a run cleanly.
+// Each test here reproduced a crash, a hang or a data loss before the fix it guards.
+#include <gtest/gtest.h>
+#include <sys/mount.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <thread>
+
+#include "cli_helpers.hpp"
+
+namespace {
+
+using namespace artrack::testing::cli;
+using nlohmann::json;
+
+std::string sample_args() {
+  return " --calib " + kData + "/sample/calib.yml --scene " + kData + "/sample/scene.json";
+}
+
+std::string read_all(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// Files in `dir` (recursively) whose names mark a temporary, partial output.
+std::vector<std::string> leftovers(const fs::path& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); it != fs::recursive_directory_iterator();
+       ++it)
+    if (it->path().filename().string().find("partial") != std::string::npos)
+      out.push_back(it->path().string());
+  return out;
+}
+
+CliRun solve_text(const fs::path& dir, const std::string& text) {
+  std::ofstream(dir / "in.json") << text;
+  return run_in(dir, "solve --input in.json");
+}
+
+// --- 1. Paths are never printf formats ----------------------------------------------------------
+
+TEST(Reliability, SequencePatternsAreNeverPrintfFormats) {
+  const fs::path dir = fresh_dir("rel_pattern");
+  write_sample_frames(dir, 2, [](int, cv::Mat&) { return true; });
+  for (const std::string bad : {"frames/%s.png", "frames/%n%n.png", "frames/%04d_%d.png",
+                                "frames/%x.png", "frames/%999d.png"}) {
+    const CliRun r = run_in(dir, "overlay --no-progress --video '" + bad + "'" + sample_args());
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find(bad), std::string::npos) << r.output;
+  }
+  // A literal '%' in a real file name, and '%%' in a pattern with no conversion: no loop.
+  fs::copy_file(dir / "frames/0000.png", dir / "frames/50%.png");
+  const auto start = std::chrono::steady_clock::now();
+  const CliRun loop = run_in(dir, "overlay --no-progress --video 'frames/50%%.png'" + sample_args());
+  EXPECT_EQ(loop.exit_code, 2) << loop.output;
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(20));
+  const CliRun literal =
+      run_in(dir, "overlay --no-progress --video 'frames/50%.png'" + sample_args());
+  EXPECT_EQ(literal.exit_code, 0) << literal.output;
+  const CliRun ok = run_in(dir, "overlay --no-progress --video 'frames/%04d.png'" + sample_args());
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  // The same pattern in a regress manifest.
+  json manifest = {{"entries", {{{"name", "x"}, {"video", "frames/%s.png"},
+                                 {"calib", kData + "/sample/calib.yml"},
+                                 {"scene", kData + "/sample/scene.json"}}}}};
+  std::ofstream(dir / "manifest.json") << manifest.dump();
+  const CliRun reg = run_in(dir, "regress --manifest manifest.json --out-dir rout");
+  EXPECT_EQ(reg.exit_code, 2) << reg.output;
+}
+
+// --- 2. Frames of another size ------------------------------------------------------------------
+
+TEST(Reliability, FramesOfAnotherSizeAreSkippedInEveryOutput) {
+  const fs::path dir = fresh_dir("rel_size");
+  write_sample_frames(dir, 4, [](int i, cv::Mat& frame) {
+    if (i == 1) cv::resize(frame, frame, {1280, 960});
+    if (i == 2) cv::resize(frame, frame, {320, 240});
+    return true;
+  });
+  const CliRun r = run_in(dir, "overlay --no-progress --video frames" + sample_args());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("0001.png: frame is 1280x960, not the calibration's 640x480"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("0002.png: frame is 320x240"), std::string::npos) << r.output;
+  EXPECT_EQ(count_frames((dir / "out/overlay.mp4").string()), 2);
+  const auto rows = read_csv(dir / "out/poses.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[1][0], "0");
+  EXPECT_EQ(rows[2][0], "3");
+  const json timing = json::parse(read_all(dir / "out/timing.json"));
+  EXPECT_EQ(timing["summary"]["frames"], 2);
+  EXPECT_EQ(timing["summary"]["wrong_size_frames"], 2);
+  EXPECT_EQ(timing["corrupt_frames"], json::array({1, 2}));
+}
+
+// --- 3. Exceptions are bad input, not aborts ----------------------------------------------------
+
+TEST(Reliability, MalformedValuesAreExitTwoNeverAnAbort) {
+  const fs::path dir = fresh_dir("rel_exceptions");
+  const CliRun solve = solve_text(dir, R"({"camera":{"fx":1e400,"fy":760},"problems":[]})");
+  EXPECT_EQ(solve.exit_code, 2) << solve.output;
+  EXPECT_NE(solve.output.find("in.json: not valid JSON"), std::string::npos) << solve.output;
+  const std::string base = R"({"targets": [{"name": "t", "type": "tag", "id": 0, "size": 0.05)";
+  for (const std::string tail : {R"(, "family": 5}]})", R"(, "family": null}]})",
+                                 R"(, "x": 1e400}]})"}) {
+    std::ofstream(dir / "scene.json") << base + tail;
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << tail << ": " << r.output;
+    EXPECT_NE(r.output.find("scene.json"), std::string::npos) << r.output;
+  }
+  std::ofstream(dir / "manifest.json") << R"({"entries": [], "policy": {"min_psnr_db": 1e400}})";
+  EXPECT_EQ(run_in(dir, "regress --manifest manifest.json --out-dir rout").exit_code, 2);
+  // A golden CSV with a cell that is not a number: that file and line are named.
+  fs::copy_file(kData + "/golden/sample_000.png", dir / "sample_000.png");
+  std::ofstream(dir / "sample_000.csv") << "target,status,rx,ry,rz,tx,ty,tz\n"
+                                           "board,ok,abc,0,0,0,0,1\n";
+  std::ofstream(dir / "manifest.json")
+      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
+                            {"calib", kData + "/sample/calib.yml"},
+                            {"scene", kData + "/sample/scene.json"}}}}}
+             .dump();
+  const CliRun golden = run_in(dir, "regress --manifest manifest.json --out-dir rout");
+  EXPECT_EQ(golden.exit_code, 1) << golden.output;
+  EXPECT_NE(golden.output.find("sample_000.csv:2: 'abc' is not a number"), std::string::npos)
+      << golden.output;
+}
+
+// --- 4. Bounded work ----------------------------------------------------------------------------
+
+TEST(Reliability, OversizedProblemsAndOptionsAreRefusedQuickly) {
+  const fs::path dir = fresh_dir("rel_bounds");
+  auto random_lines = [](int n) {
+    json lines = json::array(), image = json::array();
+    for (int i = 0; i < n; ++i) {
+      lines.push_back({i % 7 * 0.1, i % 5 * 0.1, 1.0 + i % 3, i % 11 * 0.1, 0.3, 1.5});
+      image.push_back({(i * 37) % 640, (i * 91) % 480, (i * 53) % 640, (i * 17) % 480});
+    }
+    return std::pair{lines, image};
+  };
+  const auto start = std::chrono::steady_clock::now();
+  {
+    auto [lines, image] = random_lines(1000);
+    json doc = {{"camera", {{"fx", 700}, {"fy", 700}}},
+                {"problems", {{{"object_lines", lines}, {"image_lines", image}}}}};
+    const CliRun r = solve_text(dir, doc.dump());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json out = json::parse(r.output);
+    EXPECT_EQ(out["results"][0]["status"], "invalid_input");
+    EXPECT_NE(out["results"][0]["error"].get<std::string>().find("at most 200 lines"),
+              std::string::npos);
+  }
+  {
+    // Lines that no pose explains are not "ok".
+    auto [lines, image] = random_lines(30);
+    json doc = {{"camera", {{"fx", 700}, {"fy", 700}}},
+                {"problems", {{{"object_lines", lines}, {"image_lines", image}}}}};
+    const json out = json::parse(solve_text(dir, doc.dump()).output);
+    EXPECT_NE(out["results"][0]["status"], "ok") << out.dump();
+  }
+  {
+    json object = json::array(), image = json::array();
+    for (int i = 0; i < 1000; ++i) {
+      object.push_back({i * 0.001, (i * 7 % 13) * 0.01, (i * 3 % 17) * 0.01});
+      image.push_back({i % 640, (i * 7) % 480});
+    }
+    json doc = {{"camera", {{"fx", 700}, {"fy", 700}}},
+                {"problems", {{{"match", true}, {"object_points", object}, {"image_points", image}}}}};
+    const json out = json::parse(solve_text(dir, doc.dump()).output);
+    EXPECT_EQ(out["results"][0]["status"], "invalid_input") << out.dump();
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(20));
+  for (const std::string option :
+       {"--quad-decimate 1e30", "--quad-sigma 1e30", "--decode-sharpening 1e9",
+        "--family tagStandard52h13 --max-hamming 2", "--detector-threads 1000"}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const CliRun r = run_in(dir, "overlay --no-progress " + option + " --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << option << ": " << r.output;
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(10)) << option;
+  }
+  EXPECT_FALSE(fs::exists(dir / "o")) << "no output folder for a rejected option";
+}
+
+// --- 5. Write errors (a 1 MiB tmpfs: a full disk) ------------------------------------------------
+
+class SmallDisk : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // ctest runs the two tests of this fixture at once: a folder (and a mount) each.
+    dir_ = fresh_dir(std::string("rel_disk_") +
+                     ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    mount_ = dir_ / "disk";
+    fs::create_directories(mount_);
+    if (::mount("tmpfs", mount_.c_str(), "tmpfs", 0, "size=1m") != 0)
+      GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): " << std::strerror(errno);
+    mounted_ = true;
+  }
+  void TearDown() override {
+    if (mounted_) ::umount2(mount_.c_str(), MNT_DETACH);
+  }
+  fs::path dir_, mount_;
+  bool mounted_ = false;
+};
+
+TEST_F(SmallDisk, AFullDiskIsAFailureAndKeepsTheEarlierOutputs) {
+  // An earlier, good run's outputs, small enough to fit.
+  const CliRun good = run_in(dir_, "overlay --no-progress --frames 0:2 --codec MJPG --out "
+                                   "disk/o.avi --poses disk/p.csv --timing disk/t.json");
+  ASSERT_EQ(good.exit_code, 0) << good.output;
+  const std::string poses_before = read_all(mount_ / "p.csv");
+  // The whole sample does not fit in 1 MiB.
+  const CliRun r = run_in(dir_, "overlay --no-progress --codec MJPG --out disk/o.avi --poses "
+                                "disk/p.csv --timing disk/t.json");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("disk full"), std::string::npos) << r.output;
+  EXPECT_EQ(read_all(mount_ / "p.csv"), poses_before);
+  EXPECT_EQ(count_frames((mount_ / "o.avi").string()), 2);
+  EXPECT_TRUE(leftovers(mount_).empty());
+}
+
+TEST_F(SmallDisk, RegressUpdateOnAReadOnlyFolderFails) {
+  fs::copy_file(kData + "/golden/sample_000.png", mount_ / "sample_000.png");
+  fs::copy_file(kData + "/golden/sample_000.csv", mount_ / "sample_000.csv");
+  std::ofstream(mount_ / "manifest.json")
+      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
+                            {"calib", kData + "/sample/calib.yml"},
+                            {"scene", kData + "/sample/scene.json"}}}}}
+             .dump();
+  ASSERT_EQ(::mount(nullptr, mount_.c_str(), nullptr, MS_REMOUNT | MS_RDONLY, nullptr), 0)
+      << std::strerror(errno);
+  const CliRun r = run_in(dir_, "regress --update --manifest disk/manifest.json --out-dir rout");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.output.find("updated"), std::string::npos) << r.output;
+}
+
+// --- 6. Outputs never replace inputs or each other -----------------------------------------------
+
+TEST(Reliability, TwoPathsNamingTheSameFileAreRefusedBeforeWriting) {
+  const fs::path dir = fresh_dir("rel_same");
+  fs::copy_file(kData + "/sample/sample.mp4", dir / "in.mp4");
+  const std::string before = read_all(dir / "in.mp4");
+  const std::string in = " --video in.mp4" + sample_args();
+  for (const std::string outs :
+       {" --out in.mp4", " --poses in.mp4", " --out ./x/../in.mp4",
+        " --out o/a.mp4 --poses o/a.mp4", " --out o/a.mp4 --poses o/p.csv --timing o/p.csv",
+        " --tum in.mp4"}) {
+    const CliRun r = run_in(dir, "overlay --no-progress" + in + outs);
+    EXPECT_EQ(r.exit_code, 2) << outs << ": " << r.output;
+    EXPECT_NE(r.output.find("name the same file"), std::string::npos) << r.output;
+  }
+  EXPECT_EQ(read_all(dir / "in.mp4"), before);
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+// --- 7. Signals and concurrent runs --------------------------------------------------------------
+
+TEST(Reliability, ASignalStopsTheRunCleanlyAndKeepsTheEarlierOutputs) {
+  const fs::path dir = fresh_dir("rel_signal");
+  for (const auto& [sig, code] : {std::pair{SIGINT, 130}, {SIGTERM, 143}}) {
+    fs::create_directories(dir / "out");
+    std::ofstream(dir / "out/poses.csv") << "earlier\n";
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::chdir(dir.c_str());
+      std::freopen("log.txt", "w", stderr);
+      execl(ARTRACK_EXECUTABLE, "artrack", "overlay", "--no-progress", "--sequential",
+            static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    ::kill(pid, sig);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status)) << "killed by the signal instead of stopping";
+    EXPECT_EQ(WEXITSTATUS(status), code);
+    const std::string log = read_all(dir / "log.txt");
+    EXPECT_NE(log.find("stopped by"), std::string::npos) << log;
+    EXPECT_EQ(read_all(dir / "out/poses.csv"), "earlier\n");
+    EXPECT_FALSE(fs::exists(dir / "out/overlay.mp4"));
+    EXPECT_TRUE(leftovers(dir).empty());
+  }
+}
+
+TEST(Reliability, ConcurrentRunsIntoOneFolderLeaveOneCompleteSet) {
+  const fs::path dir = fresh_dir("rel_concurrent");
+  // Two runs of different lengths at once: whichever finishes last, its three files agree.
+  const std::string cmd = std::string(ARTRACK_EXECUTABLE) + " overlay --no-progress --frames ";
+  const CliRun both = artrack::testing::run_shell(
+      "cd '" + dir.string() + "' && (" + cmd + "0:60 & " + cmd + "0:90 & wait) 2>&1");
+  const auto rows = read_csv(dir / "out/poses.csv");
+  const json timing = json::parse(read_all(dir / "out/timing.json"));
+  const long frames = timing["summary"]["frames"];
+  EXPECT_TRUE(frames == 60 || frames == 90) << both.output;
+  EXPECT_EQ(static_cast<long>(rows.size()) - 1, frames);
+  EXPECT_EQ(count_frames((dir / "out/overlay.mp4").string()), frames);
+  EXPECT_TRUE(leftovers(dir).empty());
+}
+
+// --- 8. Temporaries are never followed; non-regular outputs are never replaced -------------------
+
+TEST(Reliability, PlantedSymlinksAndDeviceLikeOutputsAreNotFollowedOrReplaced) {
+  const fs::path dir = fresh_dir("rel_symlink");
+  fs::create_directories(dir / "out");
+  std::ofstream(dir / "victim.txt") << "precious\n";
+  // The temporary names of earlier versions, planted.
+  for (const char* name : {"out/poses.partial.csv", "out/overlay.partial.mp4",
+                           "out/timing.partial.json"})
+    fs::create_symlink(dir / "victim.txt", dir / name);
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:5");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(read_all(dir / "victim.txt"), "precious\n");
+  // An output that exists and is not a regular file: a FIFO (as /dev/null would be).
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0644), 0);
+  const CliRun fifo = run_in(dir, "overlay --no-progress --frames 0:5 --timing fifo");
+  EXPECT_EQ(fifo.exit_code, 2) << fifo.output;
+  EXPECT_NE(fifo.output.find("not a regular file"), std::string::npos) << fifo.output;
+  struct stat st {};
+  ASSERT_EQ(::lstat((dir / "fifo").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  fs::create_symlink(dir / "victim.txt", dir / "link.csv");
+  EXPECT_EQ(run_in(dir, "overlay --no-progress --frames 0:5 --poses link.csv").exit_code, 2);
+  EXPECT_EQ(read_all(dir / "victim.txt"), "precious\n");
+}
+
+// --- 9. regress stays in its folders -------------------------------------------------------------
+
+TEST(Reliability, RegressEntryNamesCannotEscapeTheirFolders) {
+  const fs::path dir = fresh_dir("rel_escape");
+  const fs::path outside = fs::path(::testing::TempDir()) / "artrack_rel_escaped";
+  fs::remove_all(outside);
+  json entry = {{"name", "../../../../" + outside.string().substr(1) + "/x"},
+                {"video", kData + "/sample/sample.mp4"},
+                {"calib", kData + "/sample/calib.yml"},
+                {"scene", kData + "/sample/scene.json"}};
+  std::ofstream(dir / "manifest.json") << json{{"entries", {entry}}}.dump();
+  for (const std::string mode : {"", " --update"}) {
+    const CliRun r = run_in(dir, "regress --manifest manifest.json --out-dir rout" + mode);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("entries[0].name: must be a plain name"), std::string::npos);
+  }
+  entry["name"] = "ok_name";
+  entry["expected_image"] = "../elsewhere.png";
+  std::ofstream(dir / "manifest.json") << json{{"entries", {entry}}}.dump();
+  const CliRun r = run_in(dir, "regress --update --manifest manifest.json --out-dir rout");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(fs::exists(outside));
+  EXPECT_FALSE(fs::exists(dir.parent_path() / "elsewhere.png"));
+}
+
+// --- 10. Messages blame the right thing ----------------------------------------------------------
+
+TEST(Reliability, MessagesNameTheRealCulprit) {
+  const fs::path dir = fresh_dir("rel_messages");
+  const std::string calib = read_all(kData + "/sample/calib.yml");
+  auto with_distortion = [&](const std::string& coefficients) {
+    std::string c = calib;
+    const auto at = c.find("distortion_coefficients");
+    c = c.substr(0, at) + "distortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n" +
+        "   dt: d\n   data: [ " + coefficients + " ]\n";
+    std::ofstream(dir / "c.yml") << c;
+    return run_in(dir, "overlay --no-progress --calib c.yml --out o/o.mp4");
+  };
+  for (const std::string bad : {".nan, 0., 0., 0., 0.", "-5., 0., 0., 0., 0."}) {
+    const CliRun r = with_distortion(bad);
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find("c.yml: distortion_coefficients:"), std::string::npos) << r.output;
+  }
+  // A texture that is not an image: bad input (the scene and the field), before rendering.
+  std::ofstream(dir / "bad.png") << "not a png";
+  auto scene = json::parse(read_all(kData + "/sample/scene.json"));
+  scene["objects"][0]["texture"] = "bad.png";
+  std::ofstream(dir / "scene.json") << scene.dump();
+  const CliRun tex = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+  EXPECT_EQ(tex.exit_code, 2) << tex.output;
+  EXPECT_NE(tex.output.find("objects[0].texture: cannot decode"), std::string::npos) << tex.output;
+  // An --out that cannot be created is said so, not blamed on the codec.
+  std::ofstream(dir / "plain_file") << "x";
+  const CliRun out = run_in(dir, "overlay --no-progress --out plain_file/o.mp4");
+  EXPECT_EQ(out.exit_code, 2) << out.output;
+  EXPECT_NE(out.output.find("--out"), std::string::npos) << out.output;
+  EXPECT_EQ(out.output.find("codec"), std::string::npos) << out.output;
+  // A focal length that makes every point infinite is the camera's fault, and says so.
+  const CliRun fx = solve_text(dir, R"({"camera":{"fx":1e-320,"fy":700},"problems":[]})");
+  EXPECT_EQ(fx.exit_code, 2);
+  EXPECT_NE(fx.output.find("camera.fx"), std::string::npos) << fx.output;
+  // A rejected option creates no folder.
+  EXPECT_EQ(run_in(dir, "overlay --no-progress --codec xx --out new/o.mp4").exit_code, 2);
+  EXPECT_EQ(run_in(dir, "overlay --no-progress --gl-backend vulkan --out new/o.mp4").exit_code, 2);
+  EXPECT_FALSE(fs::exists(dir / "new"));
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+// --- 11. What used to be accepted silently -------------------------------------------------------
+
+TEST(Reliability, OutOfRangeValuesAreRefused) {
+  const fs::path dir = fresh_dir("rel_ranges");
+  auto scene_run = [&](const std::string& target) {
+    std::ofstream(dir / "scene.json") << R"({"targets": [)" + target + "]}";
+    return run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+  };
+  for (const std::string id : {"587", "1e9", "-1"}) {
+    const CliRun r = scene_run(R"({"name": "t", "type": "tag", "id": )" + id + R"(, "size": 0.05})");
+    EXPECT_EQ(r.exit_code, 2) << id << ": " << r.output;
+    EXPECT_NE(r.output.find("targets[0].id"), std::string::npos) << r.output;
+  }
+  const std::string cube = R"({"name": "c", "type": "corner_object", "points": [[0,0,0],[1,0,0],
+      [0,1,0],[0,0,1]], "faces": [[0,1,2]], "initial_pose": )";
+  for (const std::string pose : {"5", R"({"position": [0,0,1], "rotaton": [0,0,0]})"}) {
+    const CliRun r = scene_run(cube + pose + "}");
+    EXPECT_EQ(r.exit_code, 2) << pose << ": " << r.output;
+    EXPECT_NE(r.output.find("initial_pose"), std::string::npos) << r.output;
+  }
+  std::ofstream(dir / "scene.json")
+      << R"({"targets": [{"name": "t", "type": "tag", "id": 0, "size": 0.05}],
+             "objects": [{"type": "box", "target": "t", "size": [1e30, 1, 1]}]})";
+  EXPECT_EQ(run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4").exit_code, 2);
+  for (const std::string frames : {"0x10:", "5x:10", "1:2:3", "-1:", ":0"}) {
+    const CliRun r = run_in(dir, "overlay --no-progress --frames " + frames + " --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << frames << ": " << r.output;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const CliRun past = run_in(dir, "overlay --no-progress --frames 100000: --out o/o.mp4");
+  EXPECT_EQ(past.exit_code, 2) << past.output;
+  EXPECT_NE(past.output.find("past the end"), std::string::npos) << past.output;
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  EXPECT_EQ(run_in(dir, "synth --seconds -1 --out-dir s").exit_code, 2);
+  EXPECT_FALSE(fs::exists(dir / "s"));
+}
+
+// --- 12. regress compares something, and says what it wrote --------------------------------------
+
+TEST(Reliability, RegressRefusesAnEmptyGoldenFileAndReportsOnlyWhatItWrote) {
+  const fs::path dir = fresh_dir("rel_regress");
+  fs::copy_file(kData + "/golden/sample_000.png", dir / "sample_000.png");
+  std::ofstream(dir / "sample_000.csv") << "target,status,rx,ry,rz,tx,ty,tz\n";
+  std::ofstream(dir / "manifest.json")
+      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
+                            {"calib", kData + "/sample/calib.yml"},
+                            {"scene", kData + "/sample/scene.json"}}}}}
+             .dump();
+  const CliRun r = run_in(dir, "regress --manifest manifest.json --out-dir rout");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("holds no target row"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("diff images in"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "rout/sample_000_diff.png"));
+}
+
+}  // namespace
