@@ -29,7 +29,8 @@ target_compile_options(artrack_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsha
                        -Wno-sign-conversion
                        -Wno-maybe-uninitialized)  # GCC 12 false positives inside Eigen
 if(ARTRACK_SANITIZE)
-  target_compile_options(artrack_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_compile_options(artrack_warnings INTERFACE -fsanitize=address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(artrack_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 

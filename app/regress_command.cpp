@@ -25,20 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// The comparison policy (manifest "policy"; these are the defaults).
-struct Policy {
-  int pixel_tolerance = 12;            // a pixel differs when a channel moves by more than this
-  double max_differing_share = 0.001;  // ... and at most this share of the pixels may differ
-  double min_psnr_db = 38.0;
-  double max_rotation_deg = 0.02;
-  double max_translation_rel = 3e-4;  // |t - t_golden| / |t_golden|
-};
-
-struct Entry {
-  std::string name, video, calib, scene, expected_image, expected_poses;
-  long frame = 0;
-};
-
 struct Expected {
   std::string target, status;
   Pose pose;
@@ -128,27 +114,26 @@ std::vector<Expected> read_poses(const std::string& path) {
 
 }  // namespace
 
-int run_regress(const RegressOptions& options) {
-  const std::string manifest_path = options.manifest.empty()
-                                        ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
-                                        : options.manifest;
+std::optional<RegressManifest> load_regress_manifest(const std::string& manifest_path,
+                                                     std::string* error) {
   json manifest;
   {
     std::ifstream f(manifest_path);
     if (!f) {
-      std::cerr << manifest_path << ": cannot open\n";
-      return kExitBadInput;
+      *error = manifest_path + ": cannot open";
+      return std::nullopt;
     }
     try {
       manifest = json::parse(f);
     } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
-      std::cerr << manifest_path << ": not valid JSON: " << e.what() << "\n";
-      return kExitBadInput;
+      *error = manifest_path + ": not valid JSON: " + e.what();
+      return std::nullopt;
     }
   }
   const fs::path base = fs::path(manifest_path).parent_path();
-  Policy policy;
-  std::vector<Entry> entries;
+  RegressManifest out;
+  RegressPolicy& policy = out.policy;
+  std::vector<RegressEntry>& entries = out.entries;
   try {
     if (manifest.contains("policy")) {
       const json& p = manifest.at("policy");
@@ -157,11 +142,24 @@ int run_regress(const RegressOptions& options) {
       policy.min_psnr_db = p.value("min_psnr_db", policy.min_psnr_db);
       policy.max_rotation_deg = p.value("max_rotation_deg", policy.max_rotation_deg);
       policy.max_translation_rel = p.value("max_translation_rel", policy.max_translation_rel);
+      if (policy.pixel_tolerance < 0 || policy.pixel_tolerance > 255)
+        throw Failure{"policy.pixel_tolerance: must be in 0..255"};
+      if (!(policy.max_differing_share >= 0 && policy.max_differing_share <= 1))
+        throw Failure{"policy.max_differing_share: must be in 0..1"};
+      if (!(policy.min_psnr_db >= 0 && policy.min_psnr_db <= 400))
+        throw Failure{"policy.min_psnr_db: must be in 0..400"};
+      if (!(policy.max_rotation_deg >= 0 && policy.max_rotation_deg <= 180))
+        throw Failure{"policy.max_rotation_deg: must be in 0..180"};
+      if (!(policy.max_translation_rel >= 0 && policy.max_translation_rel <= 1))
+        throw Failure{"policy.max_translation_rel: must be in 0..1"};
     }
+    if (!manifest.is_object() || !manifest.contains("entries") ||
+        !manifest.at("entries").is_array())
+      throw Failure{"entries: must be an array"};
     const json& list = manifest.at("entries");
     for (size_t i = 0; i < list.size(); ++i) {
       const json& e = list[i];
-      Entry entry;
+      RegressEntry entry;
       for (const char* key : {"name", "video", "calib", "scene"})
         if (!e.contains(key) || !e.at(key).is_string())
           throw Failure{"entries[" + std::to_string(i) + "]." + key + ": missing or not a string"};
@@ -184,13 +182,27 @@ int run_regress(const RegressOptions& options) {
       entries.push_back(entry);
     }
   } catch (const json::exception& e) {
-    std::cerr << manifest_path << ": " << e.what() << "\n";
-    return kExitBadInput;
+    *error = manifest_path + ": " + e.what();
+    return std::nullopt;
   } catch (const Failure& f) {
-    std::cerr << manifest_path << ": " << f.what << "\n";
+    *error = manifest_path + ": " + f.what;
+    return std::nullopt;
+  }
+  return out;
+}
+
+int run_regress(const RegressOptions& options) {
+  const std::string manifest_path = options.manifest.empty()
+                                        ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
+                                        : options.manifest;
+  std::string load_error;
+  const auto loaded = load_regress_manifest(manifest_path, &load_error);
+  if (!loaded) {
+    std::cerr << load_error << "\n";
     return kExitBadInput;
   }
-
+  const RegressPolicy& policy = loaded->policy;
+  const std::vector<RegressEntry>& entries = loaded->entries;
   const auto backend = render::gl_backend_from_string(options.gl_backend);
   if (!backend) {
     std::cerr << "--gl-backend: must be osmesa or egl\n";
@@ -205,7 +217,7 @@ int run_regress(const RegressOptions& options) {
   int failures = 0, diff_images = 0;
   std::cout << "regress: " << entries.size() << " entries from " << manifest_path << " ("
             << options.gl_backend << ")\n";
-  for (const Entry& entry : entries) {
+  for (const RegressEntry& entry : entries) {
     std::string error;
     const auto calib = detect::load_calibration(entry.calib, &error);
     const auto scene = calib ? load_scene(entry.scene, &error) : std::nullopt;

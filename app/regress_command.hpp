@@ -1,7 +1,9 @@
 // `artrack regress`: headless regression on golden frames (data/golden/manifest.json).
 #pragma once
 
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace artrack::app {
 
@@ -11,6 +13,29 @@ struct RegressOptions {
   bool update = false;                // rewrite the golden files instead of comparing
   std::string gl_backend = "osmesa";  // or "egl": the same golden frames must pass with both
 };
+
+// The comparison policy (manifest "policy"; these are the defaults).
+struct RegressPolicy {
+  int pixel_tolerance = 12;            // a pixel differs when a channel moves by more than this
+  double max_differing_share = 0.001;  // ... and at most this share of the pixels may differ
+  double min_psnr_db = 38.0;
+  double max_rotation_deg = 0.02;
+  double max_translation_rel = 3e-4;  // |t - t_golden| / |t_golden|
+};
+
+struct RegressEntry {
+  std::string name, video, calib, scene, expected_image, expected_poses;
+  long frame = 0;
+};
+
+struct RegressManifest {
+  RegressPolicy policy;
+  std::vector<RegressEntry> entries;
+};
+
+// Reads and checks a manifest (entry names plain, golden paths inside the manifest's folder,
+// inputs resolved against it); nullopt and "path: field: reason" otherwise.
+std::optional<RegressManifest> load_regress_manifest(const std::string& path, std::string* error);
 
 // 0: every entry within tolerance (or updated); 1: a regression (diff images and a summary in
 // out_dir) or a renderer other than llvmpipe; 2: unreadable manifest or entry inputs.
