@@ -8,6 +8,7 @@ option(ARTRACK_BUILD_TESTS "Build the GoogleTest suites and register them with C
 option(ARTRACK_BUILD_BENCHMARKS "Build the benchmarks (need OpenCV for the peers)" ON)
 option(ARTRACK_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(ARTRACK_BUILD_PYTHON "Build the Python module (pybind11)" ON)
+option(ARTRACK_FUZZ "Build the libFuzzer harnesses (clang; instruments the whole tree)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -27,11 +28,21 @@ endif()
 add_library(artrack_warnings INTERFACE)
 target_compile_options(artrack_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                        -Wno-sign-conversion
-                       -Wno-maybe-uninitialized)  # GCC 12 false positives inside Eigen
+                       $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # GCC 12, in Eigen
 if(ARTRACK_SANITIZE)
   target_compile_options(artrack_warnings INTERFACE -fsanitize=address,undefined
                          -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(artrack_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+if(ARTRACK_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "ARTRACK_FUZZ needs clang (CXX=clang++)")
+  endif()
+  # Every library is instrumented for coverage and sanitized; harnesses add the fuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -45,7 +56,9 @@ if(ARTRACK_BUILD_PYTHON)
   add_subdirectory(app/python)
 endif()
 
-if(ARTRACK_BUILD_TESTS)
+if(ARTRACK_FUZZ)
+  add_subdirectory(tests/fuzz)
+elseif(ARTRACK_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()

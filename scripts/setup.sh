@@ -18,6 +18,7 @@ packages=(
   python3-opencv           # scripts/compare_cube.py
   pybind11-dev python3-dev python3-pytest   # app/python (the Python module) and its tests
   python3-distributed      # scripts/batch.py (Dask distributed)
+  clang libfuzzer-14-dev libclang-rt-14-dev   # scripts/fuzz.sh (libFuzzer harnesses)
 )
 missing=()
 for p in "${packages[@]}"; do
