@@ -5,10 +5,10 @@
 #   scripts/fuzz.sh                 # CI: a fixed number of runs per harness, fixed seed
 #   scripts/fuzz.sh --seconds 600   # longer: each harness for that long, random seed
 # Seeds: tests/fuzz/corpus/<harness>/ (never written); what a run finds new goes to
-# build-fuzz/corpus/<harness>/, crashes to build-fuzz/crashes/ (then: build-fuzz/fuzz_X FILE).
+# build-fuzz/corpus/<harness>/, crashes to build-fuzz/crashes/ (then: build-fuzz/tests/fuzz/fuzz_X FILE).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-mode=(-runs=${FUZZ_RUNS:-3000} -seed=1)
+mode=(-runs=${FUZZ_RUNS:-50000} -seed=1)
 if [ "${1:-}" = "--seconds" ]; then mode=(-max_total_time="$2"); fi
 if [ ! -f build-fuzz/build.ninja ]; then
   CXX=clang++ CC=clang cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -23,7 +23,7 @@ for h in solve scene calibration manifest; do
   mkdir -p "build-fuzz/corpus/$h"
   echo "fuzz: $h (${mode[*]})"
   rc=0
-  build-fuzz/fuzz_$h "${mode[@]}" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
+  build-fuzz/tests/fuzz/fuzz_$h "${mode[@]}" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
       -artifact_prefix=build-fuzz/crashes/$h- -print_final_stats=1 \
       "build-fuzz/corpus/$h" "tests/fuzz/corpus/$h" > "build-fuzz/fuzz_$h.log" 2>&1 || rc=$?
   tail -n 8 "build-fuzz/fuzz_$h.log"

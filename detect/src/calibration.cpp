@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <opencv2/core.hpp>
 
 namespace artrack::detect {
@@ -45,29 +47,55 @@ bool distortion_invertible(const Calibration& c) {
 
 }  // namespace
 
-std::optional<Calibration> load_calibration(const std::string& path, std::string* error) {
+namespace {
+
+std::optional<Calibration> read_calibration(const std::string& path, std::string* error) {
   auto fail = [&](const std::string& field, const std::string& why) -> std::optional<Calibration> {
     if (error) *error = path + ": " + (field.empty() ? "" : field + ": ") + why;
     return std::nullopt;
   };
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) return fail("", "no such file");
+  // A calibration is a small text file. Anything else is refused before OpenCV's parser sees
+  // it: under fuzzing that parser threw std::length_error on NUL bytes and allocated for
+  // garbage counts.
+  {
+    const auto size = std::filesystem::file_size(path, ec);
+    if (ec || size > (1u << 20)) return fail("", "not a calibration file (larger than 1 MiB)");
+    std::ifstream in(path, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (unsigned char ch : text)
+      if (ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t')
+        return fail("", "not a text file (control or NUL bytes)");
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) return fail("", "not an OpenCV YAML/XML file");
-  } catch (const cv::Exception& e) {
+  } catch (const std::exception& e) {  // cv::Exception, and the std:: ones OpenCV lets through
     return fail("", std::string("cannot parse: ") + e.what());
   }
   Calibration c;
   cv::Mat k, d;
+  // The matrices' headers are checked before OpenCV reads them: FileStorage takes "rows: s"
+  // for a huge count and allocates for it (48 GB, found by the calibration fuzzer).
+  for (const char* name : {"camera_matrix", "distortion_coefficients"}) {
+    const cv::FileNode node = fs[name];
+    if (node.empty()) continue;
+    const cv::FileNode rows = node["rows"], cols = node["cols"], data = node["data"];
+    if (!node.isMap() || !rows.isInt() || !cols.isInt() || !data.isSeq())
+      return fail(name, "must be an opencv-matrix (rows, cols, dt, data)");
+    const int r = static_cast<int>(rows), cl = static_cast<int>(cols);
+    if (r < 1 || r > 16 || cl < 1 || cl > 16 || data.size() != static_cast<size_t>(r) * cl)
+      return fail(name, "rows and cols must be 1..16 and data hold rows x cols numbers");
+  }
   try {
     fs["camera_matrix"] >> k;
-  } catch (const cv::Exception&) {
+  } catch (const std::exception&) {
     return fail("camera_matrix", "not a matrix");
   }
   try {
     fs["distortion_coefficients"] >> d;
-  } catch (const cv::Exception&) {
+  } catch (const std::exception&) {
     return fail("distortion_coefficients", "not a matrix");
   }
   if (k.empty()) return fail("camera_matrix", "is missing");
@@ -112,6 +140,17 @@ std::optional<Calibration> load_calibration(const std::string& path, std::string
                 "the lens model folds back inside the image (its radial function stops "
                 "increasing before the image's corners), so it cannot be inverted: check k1 k2 k3");
   return c;
+}
+
+}  // namespace
+
+std::optional<Calibration> load_calibration(const std::string& path, std::string* error) {
+  try {
+    return read_calibration(path, error);
+  } catch (const std::exception& e) {  // OpenCV's FileNode accessors on a malformed tree
+    if (error) *error = path + ": cannot parse: " + e.what();
+    return std::nullopt;
+  }
 }
 
 bool save_calibration(const std::string& path, const Calibration& c, std::string* error) {
