@@ -8,7 +8,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -f build-asan/build.ninja ]; then
-  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DARTRACK_SANITIZE=ON \
+  # -O1 -g1: a third of RelWithDebInfo's compile time, line numbers in every report.
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+        -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DARTRACK_SANITIZE=ON \
         -DARTRACK_BUILD_PYTHON=OFF -DARTRACK_BUILD_BENCHMARKS=OFF
 fi
 cmake --build build-asan -j2

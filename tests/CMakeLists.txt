@@ -43,7 +43,8 @@ target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcod
                       artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +
 target_compile_definitions(app_tests PRIVATE ARTRACK_EXECUTABLE="$<TARGET_FILE:artrack>"
-                                             ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+                                             ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                             ARTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(app_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(app_tests artrack)
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60)

@@ -405,6 +405,18 @@ TEST(Reliability, MessagesNameTheRealCulprit) {
   EXPECT_FALSE(fs::exists(dir / "o"));
 }
 
+// What the calibration fuzzer found (tests/fuzz/corpus/calibration/found_*): OpenCV's parser
+// allocated 48 GB for "rows: s" and threw std::length_error through us on NUL bytes.
+TEST(Reliability, CalibrationFilesTheFuzzerFoundAreBadInput) {
+  const fs::path dir = fresh_dir("rel_calib_fuzz");
+  const std::string corpus = std::string(ARTRACK_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/";
+  for (const std::string name : {"found_rows_not_a_number.yml", "found_nul_bytes.yml"}) {
+    const CliRun r = run_in(dir, "overlay --no-progress --calib " + corpus + name + " --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << name << ": " << r.output;
+    EXPECT_NE(r.output.find(name), std::string::npos) << r.output;
+  }
+}
+
 // --- 11. What used to be accepted silently -------------------------------------------------------
 
 TEST(Reliability, OutOfRangeValuesAreRefused) {

@@ -1,5 +1,5 @@
 // Orthogonal Iteration: Lu, Hager & Mjolsness, "Fast and Globally Convergent Pose Estimation
-// from Video Images" (PAMI 2000), paper 001 in ../shared/papers.
+// from Video Images" (PAMI 2000), paper 001 (docs/DESIGN.md lists the papers).
 //
 // Minimizes the object-space collinearity error E(R, t) = sum |(I - V_i)(R p_i + t)|^2
 // (eq. 19) with V_i = v_i v_i^T / v_i^T v_i (eq. 18): each iteration solves the absolute
