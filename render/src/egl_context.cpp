@@ -71,7 +71,11 @@ class EglContext final : public OffscreenContext {
     }
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    // The display is not terminated: the surfaceless EGL_DEFAULT_DISPLAY is one per process,
+    // shared by every context of the process, and eglTerminate would invalidate the others
+    // (two pipelines in one Python process). Left initialized until exit, it also keeps Mesa's
+    // DRI driver loaded: unloading it made its still-referenced allocations look leaked to
+    // LeakSanitizer.
   }
 
   bool init(std::string* error) {
@@ -144,10 +148,7 @@ std::unique_ptr<OffscreenContext> create_egl_context(int width, int height, std:
   if (display == EGL_NO_DISPLAY)
     return fail("no EGL surfaceless display (EGL_MESA_platform_surfaceless)");
   if (!eglInitialize(display, nullptr, nullptr)) return fail("eglInitialize failed");
-  if (!eglBindAPI(EGL_OPENGL_API)) {
-    eglTerminate(display);
-    return fail("EGL cannot bind desktop OpenGL");
-  }
+  if (!eglBindAPI(EGL_OPENGL_API)) return fail("EGL cannot bind desktop OpenGL");
   // Rendering goes to a framebuffer object, so no surface config is needed: a configless
   // context (EGL_KHR_no_config_context) where available, else any desktop-GL config.
   EGLConfig config = EGL_NO_CONFIG_KHR;
@@ -159,18 +160,13 @@ std::unique_ptr<OffscreenContext> create_egl_context(int width, int height, std:
   if (!configless) {
     const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
     EGLint count = 0;
-    if (!eglChooseConfig(display, config_attributes, &config, 1, &count) || count < 1) {
-      eglTerminate(display);
+    if (!eglChooseConfig(display, config_attributes, &config, 1, &count) || count < 1)
       return fail("no EGL config for desktop OpenGL");
-    }
   }
   const EGLint context_attributes[] = {EGL_CONTEXT_OPENGL_PROFILE_MASK,
                                        EGL_CONTEXT_OPENGL_COMPATIBILITY_PROFILE_BIT, EGL_NONE};
   EGLContext context = eglCreateContext(display, config, EGL_NO_CONTEXT, context_attributes);
-  if (context == EGL_NO_CONTEXT) {
-    eglTerminate(display);
-    return fail("eglCreateContext (compatibility profile) failed");
-  }
+  if (context == EGL_NO_CONTEXT) return fail("eglCreateContext (compatibility profile) failed");
   auto result = std::make_unique<EglContext>(display, context, width, height);
   std::string why;
   if (!result->init(&why)) {

@@ -353,13 +353,18 @@ TEST(Reliability, RegressEntryNamesCannotEscapeTheirFolders) {
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("entries[0].name: must be a plain name"), std::string::npos);
   }
+  // A golden path that leaves the manifest's folder (dir/m) for dir.
   entry["name"] = "ok_name";
   entry["expected_image"] = "../elsewhere.png";
-  std::ofstream(dir / "manifest.json") << json{{"entries", {entry}}}.dump();
-  const CliRun r = run_in(dir, "regress --update --manifest manifest.json --out-dir rout");
+  fs::create_directories(dir / "m");
+  std::ofstream(dir / "m/manifest.json") << json{{"entries", {entry}}}.dump();
+  const CliRun r = run_in(dir, "regress --update --manifest m/manifest.json --out-dir rout");
   EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("expected_image: must be a path inside the manifest's folder"),
+            std::string::npos)
+      << r.output;
   EXPECT_FALSE(fs::exists(outside));
-  EXPECT_FALSE(fs::exists(dir.parent_path() / "elsewhere.png"));
+  EXPECT_FALSE(fs::exists(dir / "elsewhere.png"));
 }
 
 // --- 10. Messages blame the right thing ----------------------------------------------------------
