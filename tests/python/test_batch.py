@@ -135,3 +135,34 @@ def test_an_interrupted_batch_leaves_no_half_output_and_resumes(tmp_path):
         assert rows[i]["status"] == ("skipped" if i in done_before else "ok"), rows[i]
         assert rows[i]["frames"] == 90
         assert_complete(out / i)
+
+
+def test_runs_on_a_running_scheduler_given_by_address(tmp_path):
+    # A cluster started apart from the driver, on the loopback interface (as `dask scheduler`
+    # and `dask worker` would be on other machines); the driver only gets its address.
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        write_manifest(tmp_path / "m.jsonl", [sample_entry("a", "0:10"), sample_entry("b", "10:20")])
+        out = tmp_path / "out"
+        r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--scheduler",
+                  cluster.scheduler_address)
+        assert r.returncode == 0, r.stderr
+        rows = json.loads((out / "batch_summary.json").read_text())["entries"]
+        assert [(e["id"], e["status"], e["frames"]) for e in rows] == [("a", "ok", 10),
+                                                                        ("b", "ok", 10)]
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+
+
+def test_slurm_without_dask_jobqueue_says_what_to_install(tmp_path):
+    try:
+        import dask_jobqueue  # noqa: F401
+        pytest.skip("dask-jobqueue is installed here: the Slurm path would try to submit jobs")
+    except ImportError:
+        pass
+    write_manifest(tmp_path / "m.jsonl", [sample_entry("a", "0:2")])
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out"), "--cluster", "slurm")
+    assert r.returncode == 2, r.stderr
+    assert "dask-jobqueue" in r.stderr
+    assert not (tmp_path / "out" / "a").exists()
