@@ -1,5 +1,7 @@
 #include "scene.hpp"
 
+#include "artrack/detect/model_file.hpp"
+
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -102,7 +104,8 @@ std::string family_of(const json& node, const std::string& prefix) {
   return family;
 }
 
-detect::TargetModel parse_target(const json& node, const std::string& prefix) {
+detect::TargetModel parse_target(const json& node, const std::string& prefix,
+                                 const fs::path& base) {
   if (!node.is_object()) throw FieldError{prefix, "must be an object"};
   detect::TargetModel t;
   const json& name = required(node, "name", prefix);
@@ -174,7 +177,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
         node,
         {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
          "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
-         "face_disappear_deg"},
+         "face_disappear_deg", "model"},
         prefix);
     if (node.contains("detector")) {
       const json& d = node.at("detector");
@@ -189,44 +192,65 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix) {
         throw FieldError{prefix + ".detector", "must be corners, bright_blobs or dark_blobs"};
     }
     t.kind = detect::TargetModel::Kind::corner_object;
-    const json& points = required(node, "points", prefix);
-    if (!points.is_array() || points.size() < 4)
-      throw FieldError{prefix + ".points", "must hold at least 4 points"};
-    for (size_t i = 0; i < points.size(); ++i)
-      t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
-    if (node.contains("lines")) {
-      const json& lines = node.at("lines");
-      if (!lines.is_array() || lines.empty())
-        throw FieldError{prefix + ".lines", "must be an array of [i, j] point-index pairs"};
-      for (size_t i = 0; i < lines.size(); ++i) {
-        const std::string l = prefix + ".lines[" + std::to_string(i) + "]";
-        if (!lines[i].is_array() || lines[i].size() != 2) throw FieldError{l, "must be [i, j]"};
-        std::array<int, 2> line{integer(lines[i][0], l), integer(lines[i][1], l)};
-        for (int k : line)
-          if (k < 0 || k >= static_cast<int>(t.points.size()))
-            throw FieldError{l, "index out of range"};
-        if (line[0] == line[1]) throw FieldError{l, "needs two different points"};
-        t.lines.push_back(line);
+    if (node.contains("model")) {
+      // Points, faces (oriented by winding) and lines from a .cao or .obj file.
+      const json& m = node.at("model");
+      if (!m.is_string() || m.get<std::string>().empty())
+        throw FieldError{prefix + ".model", "must be a .cao or .obj file name"};
+      for (const char* key : {"points", "faces", "lines"})
+        if (node.contains(key))
+          throw FieldError{prefix + "." + key, "is given by the model file (remove one of them)"};
+      const fs::path file = base / m.get<std::string>();
+      std::string why;
+      auto loaded = detect::load_model_file(file.string(), &why);
+      if (!loaded) throw FieldError{prefix + ".model", why};
+      if (loaded->points.size() > 10000)
+        throw FieldError{prefix + ".model", "more than 10000 points for one tracked object"};
+      t.points = std::move(loaded->points);
+      t.faces = std::move(loaded->faces);
+      t.lines = std::move(loaded->lines);
+      t.faces_wound = true;
+      if (!t.lines.empty()) t.edges = detect::TargetModel::Edges::all;
+    } else {
+      const json& points = required(node, "points", prefix);
+      if (!points.is_array() || points.size() < 4)
+        throw FieldError{prefix + ".points", "must hold at least 4 points"};
+      for (size_t i = 0; i < points.size(); ++i)
+        t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
+      if (node.contains("lines")) {
+        const json& lines = node.at("lines");
+        if (!lines.is_array() || lines.empty())
+          throw FieldError{prefix + ".lines", "must be an array of [i, j] point-index pairs"};
+        for (size_t i = 0; i < lines.size(); ++i) {
+          const std::string l = prefix + ".lines[" + std::to_string(i) + "]";
+          if (!lines[i].is_array() || lines[i].size() != 2) throw FieldError{l, "must be [i, j]"};
+          std::array<int, 2> line{integer(lines[i][0], l), integer(lines[i][1], l)};
+          for (int k : line)
+            if (k < 0 || k >= static_cast<int>(t.points.size()))
+              throw FieldError{l, "index out of range"};
+          if (line[0] == line[1]) throw FieldError{l, "needs two different points"};
+          t.lines.push_back(line);
+        }
+        t.edges = detect::TargetModel::Edges::all;  // lines are searched; "edges" may override
       }
-      t.edges = detect::TargetModel::Edges::all;  // lines are searched; "edges" may override
-    }
-    static const json kNoFaces = json::array();
-    const json& faces = t.lines.empty() ? required(node, "faces", prefix)
-                                        : (node.contains("faces") ? node.at("faces") : kNoFaces);
-    if (!faces.is_array())
-      throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
-    for (size_t i = 0; i < faces.size(); ++i) {
-      const std::string f = prefix + ".faces[" + std::to_string(i) + "]";
-      if (!faces[i].is_array() || faces[i].size() < 3)
-        throw FieldError{f, "needs at least 3 indices"};
-      std::vector<int> face;
-      for (const json& k : faces[i]) {
-        const int index = integer(k, f);
-        if (index < 0 || index >= static_cast<int>(t.points.size()))
-          throw FieldError{f, "index out of range"};
-        face.push_back(index);
+      static const json kNoFaces = json::array();
+      const json& faces = t.lines.empty() ? required(node, "faces", prefix)
+                                          : (node.contains("faces") ? node.at("faces") : kNoFaces);
+      if (!faces.is_array())
+        throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
+      for (size_t i = 0; i < faces.size(); ++i) {
+        const std::string f = prefix + ".faces[" + std::to_string(i) + "]";
+        if (!faces[i].is_array() || faces[i].size() < 3)
+          throw FieldError{f, "needs at least 3 indices"};
+        std::vector<int> face;
+        for (const json& k : faces[i]) {
+          const int index = integer(k, f);
+          if (index < 0 || index >= static_cast<int>(t.points.size()))
+            throw FieldError{f, "index out of range"};
+          face.push_back(index);
+        }
+        t.faces.push_back(face);
       }
-      t.faces.push_back(face);
     }
     const json& initial = required(node, "initial_pose", prefix);
     if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
@@ -401,7 +425,8 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
       throw FieldError{"targets", "must be a non-empty array"};
     std::set<std::string> names;
     for (size_t i = 0; i < targets.size(); ++i) {
-      scene.targets.push_back(parse_target(targets[i], "targets[" + std::to_string(i) + "]"));
+      scene.targets.push_back(parse_target(targets[i], "targets[" + std::to_string(i) + "]",
+                                           fs::path(path).parent_path()));
       if (!names.insert(scene.targets.back().name).second)
         throw FieldError{"targets[" + std::to_string(i) + "].name", "appears twice"};
     }

@@ -14,12 +14,12 @@ if [ ! -f build-fuzz/build.ninja ]; then
   CXX=clang++ CC=clang cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DARTRACK_FUZZ=ON -DARTRACK_BUILD_PYTHON=OFF -DARTRACK_BUILD_BENCHMARKS=OFF
 fi
-cmake --build build-fuzz -j2 --target fuzz_solve fuzz_scene fuzz_calibration fuzz_manifest
+cmake --build build-fuzz -j2 --target fuzz_solve fuzz_scene fuzz_calibration fuzz_manifest fuzz_model
 export ASAN_OPTIONS=detect_leaks=1
 export LSAN_OPTIONS=suppressions=$PWD/tests/sanitizers/lsan.supp:print_suppressions=0
 rm -rf build-fuzz/crashes
 mkdir -p build-fuzz/crashes
-for h in solve scene calibration manifest; do
+for h in solve scene calibration manifest model; do
   mkdir -p "build-fuzz/corpus/$h"
   echo "fuzz: $h (${mode[*]})"
   rc=0

@@ -570,3 +570,39 @@ TEST(OverlayCli, TumTrajectoryPerTargetWhenTheSceneHasSeveral) {
 }
 
 }  // namespace
+
+namespace {
+
+// ViSP's own model file, loaded as it is ("model": ".../mbt/cube.cao"), tracks the recording
+// exactly as the scene that spells out the same points and faces: poses.csv byte for byte.
+TEST(OverlayCli, AVispModelFileTracksLikeTheSameModelSpelledOut) {
+  const std::string visp = "/usr/share/visp-images-data/ViSP-images/mbt/";
+  if (!fs::exists(visp + "cube.cao")) GTEST_SKIP() << "Debian visp-images-data is not installed";
+  const fs::path dir = fresh_dir("visp_model_file");
+  auto scene = nlohmann::json::parse(std::ifstream(kData + "/visp_cube/scene.json"));
+  auto& target = scene["targets"][0];
+  target.erase("points");
+  target.erase("faces");
+  target["model"] = visp + "cube.cao";
+  std::ofstream(dir / "scene.json") << scene.dump(1);
+  const std::string common = "overlay --no-progress --frames 0:80 --video '" + visp +
+                             "cube/image%04d.pgm' --calib " + kData + "/visp_cube/calib.yml";
+  const CliRun with_file = run_in(dir, common + " --scene scene.json --poses file.csv");
+  ASSERT_EQ(with_file.exit_code, 0) << with_file.output;
+  const CliRun spelled =
+      run_in(dir, common + " --scene " + kData + "/visp_cube/scene.json --poses spelled.csv");
+  ASSERT_EQ(spelled.exit_code, 0) << spelled.output;
+  const auto a = read_csv(dir / "file.csv"), b = read_csv(dir / "spelled.csv");
+  ASSERT_EQ(a.size(), 81u);
+  EXPECT_EQ(a, b);
+  // A bad model is bad input naming the scene, the field, and the model's file and line.
+  std::ofstream(dir / "bad.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0.5\nv 0 1 0\nf 1 2 3 4\n";
+  target["model"] = "bad.obj";
+  std::ofstream(dir / "scene.json") << scene.dump(1);
+  const CliRun bad = run_in(dir, common + " --scene scene.json");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("targets[0].model: "), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("bad.obj:5: face 0: not planar"), std::string::npos) << bad.output;
+}
+
+}  // namespace

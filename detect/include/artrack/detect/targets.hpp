@@ -41,6 +41,10 @@ struct TargetModel {
   // accepted before the frame counts as lost.
   std::vector<Vec3> points;
   std::vector<std::vector<int>> faces;
+  // True when the faces come from a model file: each is wound counter-clockwise seen from
+  // outside, and its normal is taken from that winding. False (faces given in the scene):
+  // normals point away from the points' centroid, right for convex objects only.
+  bool faces_wound = false;
   Pose initial_cam_from_target;
   double gate_px = 14;
   double max_rms_px = 3;

@@ -1,0 +1,42 @@
+// Object models from files, for corner_object targets: ViSP's .cao format and Wavefront .obj.
+//
+// Faces are oriented by their winding: counter-clockwise seen from outside (the right-hand
+// normal points out of the object), as .obj does and as ViSP's own models are written (its
+// mbt/cube.cao loads with every normal outward). A model is checked at load:
+//   - every index in range, every face of at least 3 distinct points, of non-zero area, and
+//     planar (no vertex further than 1 % of the face's size from its best-fit plane);
+//   - consistent orientation: an edge shared by two faces is run in opposite directions by
+//     them (else the two faces are named); a closed model must enclose a positive volume
+//     (else it is wound clockwise, inside out).
+// Errors name the file, the line and the face: "cube.cao:18: face 2: not planar (...)".
+//
+// .cao (ViSP, "V1"): '#' starts a comment; `load("other.cao")` lines include another model
+// (its points and faces appended; relative to the including file; at most 8 deep, no cycles);
+// then the counts and entries of points (x y z), 3D lines (two point indices: become model
+// lines, searched as edges), faces from lines (refused), faces from points (n i1 .. in, extra
+// `key=value` words such as name= are ignored), cylinders and circles (refused when present).
+// .obj: `v x y z [w]`, `f a b c ...` (a, a/t, a/t/n, a//n; negative indices count from the
+// end), `l a b ...` (lines); other statements (vt, vn, g, o, s, usemtl, mtllib) are ignored.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "artrack/core/types.hpp"
+
+namespace artrack::detect {
+
+struct ModelFile {
+  std::vector<Vec3> points;
+  std::vector<std::vector<int>> faces;  // counter-clockwise seen from outside
+  std::vector<std::array<int, 2>> lines;
+};
+
+// At most this many points, faces or lines a model (a tracked object's model, not a mesh).
+inline constexpr size_t kMaxModelElements = 100000;
+
+std::optional<ModelFile> load_model_file(const std::string& path, std::string* error);
+
+}  // namespace artrack::detect
