@@ -10,6 +10,7 @@
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/nll.hpp"
 #include "artrack/detect/chessboard.hpp"
+#include "artrack/detect/model_file.hpp"
 
 namespace artrack::app {
 
@@ -68,16 +69,8 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& cam
   for (size_t f = 0; f < model.faces.size(); ++f) {
     const auto& face = model.faces[f];
     const Vec3& a = model.points[face[0]];
-    // Newell's normal: along the winding's right-hand normal for any planar polygon, also a
-    // non-convex one (an L-shaped face), where the first three points may turn the other way.
-    Vec3 normal = Vec3::Zero();
-    for (size_t k = 0; k < face.size(); ++k) {
-      const Vec3& p = model.points[face[k]];
-      const Vec3& q = model.points[face[(k + 1) % face.size()]];
-      normal += Vec3((p.y() - q.y()) * (p.z() + q.z()), (p.z() - q.z()) * (p.x() + q.x()),
-                     (p.x() - q.x()) * (p.y() + q.y()));
-    }
-    normal.normalize();
+    // Newell's normal: the winding's right-hand normal, also for a non-convex (L-shaped) face.
+    Vec3 normal = detect::newell_normal(model.points, face).normalized();
     // A model file's winding says which side is out; a scene's own faces have no stated
     // winding, and are turned away from the centroid (right for convex objects).
     if (!model.faces_wound && normal.dot(a - centre_) < 0) normal = -normal;

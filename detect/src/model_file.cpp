@@ -291,16 +291,12 @@ void check(const Builder& b) {
     if (face.size() < 3) throw ModelError{where(f) + "needs at least 3 points"};
     if (std::set<int>(face.begin(), face.end()).size() != face.size())
       throw ModelError{where(f) + "repeats a point"};
-    // Newell's normal: exact for any planar polygon, convex or not.
-    Vec3 normal = Vec3::Zero(), c = Vec3::Zero();
+    const Vec3 normal = newell_normal(pts, face);
+    Vec3 c = Vec3::Zero();
     double size = 0;
-    for (size_t k = 0; k < face.size(); ++k) {
-      const Vec3& a = pts[face[k]];
-      const Vec3& d = pts[face[(k + 1) % face.size()]];
-      normal += Vec3((a.y() - d.y()) * (a.z() + d.z()), (a.z() - d.z()) * (a.x() + d.x()),
-                     (a.x() - d.x()) * (a.y() + d.y()));
-      c += a / static_cast<double>(face.size());
-      for (int m : face) size = std::max(size, (pts[m] - a).norm());
+    for (int k : face) {
+      c += pts[k] / static_cast<double>(face.size());
+      for (int m : face) size = std::max(size, (pts[m] - pts[k]).norm());
     }
     if (!(normal.norm() > 1e-12 * size * size) || !(size > 0))
       throw ModelError{where(f) + "has no area (its points are collinear)"};
@@ -336,6 +332,17 @@ void check(const Builder& b) {
 }
 
 }  // namespace
+
+Vec3 newell_normal(const std::vector<Vec3>& points, const std::vector<int>& face) {
+  Vec3 n = Vec3::Zero();
+  for (size_t k = 0; k < face.size(); ++k) {
+    const Vec3& a = points[face[k]];
+    const Vec3& b = points[face[(k + 1) % face.size()]];
+    n += Vec3((a.y() - b.y()) * (a.z() + b.z()), (a.z() - b.z()) * (a.x() + b.x()),
+              (a.x() - b.x()) * (a.y() + b.y()));
+  }
+  return n;
+}
 
 std::optional<ModelFile> load_model_file(const std::string& path, std::string* error) {
   try {

@@ -24,14 +24,7 @@ fs::path write(const std::string& name, const std::string& text) {
 }
 
 Vec3 newell_normal(const ModelFile& m, const std::vector<int>& face) {
-  Vec3 n = Vec3::Zero();
-  for (size_t k = 0; k < face.size(); ++k) {
-    const Vec3& p = m.points[face[k]];
-    const Vec3& q = m.points[face[(k + 1) % face.size()]];
-    n += Vec3((p.y() - q.y()) * (p.z() + q.z()), (p.z() - q.z()) * (p.x() + q.x()),
-              (p.x() - q.x()) * (p.y() + q.y()));
-  }
-  return n.normalized();
+  return artrack::detect::newell_normal(m.points, face).normalized();
 }
 
 // For a convex model every face's winding normal points away from the centroid.

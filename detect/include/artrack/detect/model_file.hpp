@@ -39,4 +39,9 @@ inline constexpr size_t kMaxModelElements = 100000;
 
 std::optional<ModelFile> load_model_file(const std::string& path, std::string* error);
 
+// Newell's normal of the polygon points[face[0]], points[face[1]], ... (not normalized; its
+// length is twice the area): along the winding's right-hand normal for any planar polygon,
+// convex or not (where the first three points of a non-convex one may turn the other way).
+Vec3 newell_normal(const std::vector<Vec3>& points, const std::vector<int>& face);
+
 }  // namespace artrack::detect
