@@ -155,18 +155,20 @@ bool commit_all(std::vector<StagedFile*> files, std::string* error) {
   return ok;
 }
 
+bool write_text_checked(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  out.flush();
+  out.close();
+  return static_cast<bool>(out);
+}
+
 bool write_file_atomically(const std::string& path, const std::string& text, std::string* error) {
   StagedFile staged;
   if (!staged.create(path, error)) return false;
-  {
-    std::ofstream out(staged.temp(), std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    out.close();
-    if (!out) {
-      *error = path + ": cannot write (disk full?)";
-      return false;
-    }
+  if (!write_text_checked(staged.temp(), text)) {
+    *error = path + ": cannot write (disk full?)";
+    return false;
   }
   return commit_all({&staged}, error);
 }

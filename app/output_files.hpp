@@ -54,7 +54,11 @@ class StagedFile {
 // earlier output of the same name is then still the old one for those files).
 bool commit_all(std::vector<StagedFile*> files, std::string* error);
 
-// Writes `text` to `path` through a StagedFile: checked write, flush and close, then renamed.
+// Writes `text` to `path` (truncating it): false unless the write, the flush and the close
+// all succeeded (a full disk shows at the flush).
+bool write_text_checked(const std::string& path, const std::string& text);
+
+// Writes `text` to `path` through a StagedFile: write_text_checked, then renamed.
 bool write_file_atomically(const std::string& path, const std::string& text, std::string* error);
 
 }  // namespace artrack::app

@@ -635,14 +635,7 @@ int run_overlay(const OverlayOptions& options_in) {
     err << o.video << ": no frame in the requested range\n";
     return kExitBadInput;
   }
-  const auto write_checked = [&](const std::string& path, const std::string& text) {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    f.close();
-    return static_cast<bool>(f);
-  };
-  if (!write_checked(timing_file.temp(), report.dump(1) + "\n")) {
+  if (!write_text_checked(timing_file.temp(), report.dump(1) + "\n")) {
     err << "--timing " << o.timing << ": cannot write (disk full?); no output written\n";
     return kExitFailure;
   }
@@ -659,7 +652,7 @@ int run_overlay(const OverlayOptions& options_in) {
       err << error << "\n";
       return kExitBadInput;
     }
-    if (!write_checked(tum_staged[k].temp(),
+    if (!write_text_checked(tum_staged[k].temp(),
                        "# artrack " ARTRACK_VERSION ": camera trajectory in the frame of target " +
                            target + " (timestamp tx ty tz qx qy qz qw)\n" + text)) {
       err << "--tum " << path << ": cannot write (disk full?); no output written\n";

@@ -62,6 +62,17 @@ Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows_of(
   return m;
 }
 
+// Each row (K numbers) of an N x K array through `f(row, i)` -> Vec2: an N x 2 array.
+template <int K, typename F>
+Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> map_rows(const Array& a, const char* name,
+                                                                   F f) {
+  const auto rows = rows_of(a, K, name);
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> out(rows.rows(), 2);
+  for (Eigen::Index i = 0; i < rows.rows(); ++i)
+    out.row(i) = f(Eigen::Matrix<double, K, 1>(rows.row(i).transpose()), i).transpose();
+  return out;
+}
+
 std::vector<Vec3> points3(const Array& a, const char* name) {
   const auto m = rows_of(a, 3, name);
   std::vector<Vec3> v(m.rows());
@@ -366,34 +377,27 @@ PYBIND11_MODULE(_artrack, m) {
       .def(
           "normalized_from_pixel",
           [](const Camera& c, const Array& px) {
-            const auto rows = rows_of(px, 2, "pixels");
-            Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> out(rows.rows(), 2);
-            for (Eigen::Index i = 0; i < rows.rows(); ++i)
-              out.row(i) = c.normalized_from_pixel(rows.row(i).transpose()).transpose();
-            return out;
+            return map_rows<2>(px, "pixels", [&](const Vec2& p, Eigen::Index) {
+              return c.normalized_from_pixel(p);
+            });
           },
           py::arg("pixels"), "Undistorted normalized coordinates (N x 2) of pixels (N x 2)")
       .def(
           "pixel_from_normalized",
           [](const Camera& c, const Array& xy) {
-            const auto rows = rows_of(xy, 2, "normalized");
-            Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> out(rows.rows(), 2);
-            for (Eigen::Index i = 0; i < rows.rows(); ++i)
-              out.row(i) = c.pixel_from_normalized(rows.row(i).transpose()).transpose();
-            return out;
+            return map_rows<2>(xy, "normalized", [&](const Vec2& x, Eigen::Index) {
+              return c.pixel_from_normalized(x);
+            });
           },
           py::arg("normalized"), "Pixels (distortion applied) of normalized coordinates")
       .def(
           "project",
           [](const Camera& c, const Array& points) {
-            const auto rows = rows_of(points, 3, "points");
-            Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> out(rows.rows(), 2);
-            for (Eigen::Index i = 0; i < rows.rows(); ++i) {
-              if (!(rows(i, 2) > 0))
+            return map_rows<3>(points, "points", [&](const Vec3& q, Eigen::Index i) {
+              if (!(q.z() > 0))
                 throw py::value_error("points[" + std::to_string(i) + "]: z must be > 0");
-              out.row(i) = c.project(rows.row(i).transpose()).transpose();
-            }
-            return out;
+              return c.project(q);
+            });
           },
           py::arg("points"), "Pixels of camera-frame points (N x 3, z > 0)")
       .def("__repr__", [](const Camera& c) {

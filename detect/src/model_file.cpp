@@ -134,6 +134,9 @@ Pose load_placement(const std::string& args, const std::string& file, int line) 
   return pose;
 }
 
+void read_cao_sections(const CaoText& text, const std::string& path, const Pose& placement,
+                       Builder& b);
+
 void load_cao(const std::string& path, const Pose& placement, Builder& b,
               std::vector<std::string>& stack) {
   const std::string canonical = fs::weakly_canonical(path).string();
@@ -151,11 +154,16 @@ void load_cao(const std::string& path, const Pose& placement, Builder& b,
     load_cao(inner.string(), placement * load_placement(args.substr(q2 + 1), path, line), b,
              stack);
   }
+  read_cao_sections(text, path, placement, b);
+  stack.pop_back();
+}
+
+// The sections after the includes: V1, points, lines, faces, then cylinders and circles.
+// A file may end after any section's entries (older files stop before the cylinders).
+void read_cao_sections(const CaoText& text, const std::string& path, const Pose& placement,
+                       Builder& b) {
   Cursor c{text.tokens, path};
-  if (c.done()) {  // a file of load( ) lines only
-    stack.pop_back();
-    return;
-  }
+  if (c.done()) return;  // a file of load( ) lines only
   const Token& version = c.next("V1");
   if (version.text != "V1") fail(path, version.line, "a .cao model starts with V1");
   const int base = static_cast<int>(b.model.points.size());
@@ -174,10 +182,7 @@ void load_cao(const std::string& path, const Pose& placement, Builder& b,
                            std::to_string(n_points) + " points)");
     return base + static_cast<int>(k);
   };
-  if (c.done()) {
-    stack.pop_back();
-    return;
-  }
+  if (c.done()) return;
   const long n_lines = c.count("the number of 3D lines");
   for (long i = 0; i < n_lines; ++i) {
     const int line = c.line();
@@ -186,17 +191,11 @@ void load_cao(const std::string& path, const Pose& placement, Builder& b,
     if (a == d) fail(path, line, "line " + std::to_string(i) + ": needs two different points");
     b.model.lines.push_back({a, d});
   }
-  if (c.done()) {
-    stack.pop_back();
-    return;
-  }
+  if (c.done()) return;
   const long n_line_faces = c.count("the number of faces from lines");
   if (n_line_faces > 0)
     fail(path, c.line(), "faces from lines are not supported: give the faces by their points");
-  if (c.done()) {
-    stack.pop_back();
-    return;
-  }
+  if (c.done()) return;
   const long n_faces = c.count("the number of faces from points");
   for (long f = 0; f < n_faces; ++f) {
     const int line = c.line();
@@ -215,7 +214,6 @@ void load_cao(const std::string& path, const Pose& placement, Builder& b,
       fail(path, line, std::string(what) + " are not supported (points, lines and faces are)");
   }
   if (!c.done()) fail(path, c.line(), "unexpected '" + c.next("").text + "' after the model");
-  stack.pop_back();
 }
 
 void load_obj(const std::string& path, Builder& b) {

@@ -46,6 +46,16 @@ std::vector<std::string> leftovers(const fs::path& dir) {
   return out;
 }
 
+// A regress manifest in `dir` with one entry, frame 0 of the sample, its golden files (to be
+// put beside it by the test) named after it: sample_000.png, sample_000.csv.
+void write_sample_000_manifest(const fs::path& dir) {
+  std::ofstream(dir / "manifest.json")
+      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
+                            {"calib", kData + "/sample/calib.yml"},
+                            {"scene", kData + "/sample/scene.json"}}}}}
+             .dump();
+}
+
 CliRun solve_text(const fs::path& dir, const std::string& text) {
   std::ofstream(dir / "in.json") << text;
   return run_in(dir, "solve --input in.json");
@@ -129,11 +139,7 @@ TEST(Reliability, MalformedValuesAreExitTwoNeverAnAbort) {
   fs::copy_file(kData + "/golden/sample_000.png", dir / "sample_000.png");
   std::ofstream(dir / "sample_000.csv") << "target,status,rx,ry,rz,tx,ty,tz\n"
                                            "board,ok,abc,0,0,0,0,1\n";
-  std::ofstream(dir / "manifest.json")
-      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
-                            {"calib", kData + "/sample/calib.yml"},
-                            {"scene", kData + "/sample/scene.json"}}}}}
-             .dump();
+  write_sample_000_manifest(dir);
   const CliRun golden = run_in(dir, "regress --manifest manifest.json --out-dir rout");
   EXPECT_EQ(golden.exit_code, 1) << golden.output;
   EXPECT_NE(golden.output.find("sample_000.csv:2: 'abc' is not a number"), std::string::npos)
@@ -235,11 +241,7 @@ TEST_F(SmallDisk, AFullDiskIsAFailureAndKeepsTheEarlierOutputs) {
 TEST_F(SmallDisk, RegressUpdateOnAReadOnlyFolderFails) {
   fs::copy_file(kData + "/golden/sample_000.png", mount_ / "sample_000.png");
   fs::copy_file(kData + "/golden/sample_000.csv", mount_ / "sample_000.csv");
-  std::ofstream(mount_ / "manifest.json")
-      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
-                            {"calib", kData + "/sample/calib.yml"},
-                            {"scene", kData + "/sample/scene.json"}}}}}
-             .dump();
+  write_sample_000_manifest(mount_);
   ASSERT_EQ(::mount(nullptr, mount_.c_str(), nullptr, MS_REMOUNT | MS_RDONLY, nullptr), 0)
       << std::strerror(errno);
   const CliRun r = run_in(dir_, "regress --update --manifest disk/manifest.json --out-dir rout");
@@ -465,11 +467,7 @@ TEST(Reliability, RegressRefusesAnEmptyGoldenFileAndReportsOnlyWhatItWrote) {
   const fs::path dir = fresh_dir("rel_regress");
   fs::copy_file(kData + "/golden/sample_000.png", dir / "sample_000.png");
   std::ofstream(dir / "sample_000.csv") << "target,status,rx,ry,rz,tx,ty,tz\n";
-  std::ofstream(dir / "manifest.json")
-      << json{{"entries", {{{"name", "sample_000"}, {"video", kData + "/sample/sample.mp4"},
-                            {"calib", kData + "/sample/calib.yml"},
-                            {"scene", kData + "/sample/scene.json"}}}}}
-             .dump();
+  write_sample_000_manifest(dir);
   const CliRun r = run_in(dir, "regress --manifest manifest.json --out-dir rout");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("holds no target row"), std::string::npos) << r.output;

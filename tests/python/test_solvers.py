@@ -52,6 +52,12 @@ def problem(rng, n, coplanar=False, noise_px=0.5):
     return obj, px
 
 
+def document(method, problems, keys=("object_points", "image_points"), **extra):
+    """An `artrack solve` document for (object, image) array pairs."""
+    return {"camera": CAMERA_JSON, "method": method, **extra,
+            "problems": [{keys[0]: o.tolist(), keys[1]: i.tolist()} for o, i in problems]}
+
+
 def assert_same(py, cli, where):
     assert py.status == cli["status"], where
     assert py.method == cli["method"], where
@@ -82,10 +88,7 @@ def test_point_solvers_agree_with_the_cli(method):
     rng = np.random.default_rng(7)
     problems = [problem(rng, n) for n in (4, 5, 6, 8, 12) for _ in range(4)]
     options = {"assumed_noise_px": 0.5}
-    doc = {"camera": CAMERA_JSON, "method": method, "options": options,
-           "problems": [{"object_points": o.tolist(), "image_points": i.tolist()}
-                        for o, i in problems]}
-    results = cli_solve(doc)
+    results = cli_solve(document(method, problems, options=options))
     ok = 0
     for k, ((o, i), cli) in enumerate(zip(problems, results)):
         py = artrack.solve(o, i, camera=CAMERA, method=method, **options)
@@ -100,10 +103,7 @@ def test_point_solvers_agree_with_the_cli(method):
 def test_planar_minima_agree_with_the_cli(method):
     rng = np.random.default_rng(11)
     problems = [problem(rng, n, coplanar=True) for n in (4, 6, 9) for _ in range(5)]
-    doc = {"camera": CAMERA_JSON, "method": method,
-           "problems": [{"object_points": o.tolist(), "image_points": i.tolist()}
-                        for o, i in problems]}
-    for k, ((o, i), cli) in enumerate(zip(problems, cli_solve(doc))):
+    for k, ((o, i), cli) in enumerate(zip(problems, cli_solve(document(method, problems)))):
         py = artrack.solve(o, i, camera=CAMERA, method=method)
         assert_same(py, cli, f"{method} problem {k}")
         if "alternative" in cli:
@@ -139,9 +139,7 @@ def test_line_solvers_agree_with_the_cli():
             pa = CAMERA.project(a @ R.T + t) + rng.normal(scale=0.3, size=(n, 2))
             pb = CAMERA.project(b @ R.T + t) + rng.normal(scale=0.3, size=(n, 2))
             problems.append((np.hstack([a, b]), np.hstack([pa, pb])))
-        doc = {"camera": CAMERA_JSON, "method": method,
-               "problems": [{"object_lines": o.tolist(), "image_lines": i.tolist()}
-                            for o, i in problems]}
+        doc = document(method, problems, keys=("object_lines", "image_lines"))
         for k, ((o, i), cli) in enumerate(zip(problems, cli_solve(doc))):
             py = artrack.solve(o, i, camera=CAMERA, method=method)
             assert_same(py, cli, f"{method} problem {k}")
