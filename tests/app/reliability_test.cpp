@@ -284,7 +284,12 @@ TEST(Reliability, ASignalStopsTheRunCleanlyAndKeepsTheEarlierOutputs) {
             static_cast<char*>(nullptr));
       _exit(127);
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    // Signal once the run has begun writing (its staged output exists: the handler is in place
+    // by then), not after a fixed delay: a sanitized build starts too slowly for one.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (leftovers(dir / "out").empty() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
     ::kill(pid, sig);
     int status = 0;
     ::waitpid(pid, &status, 0);
