@@ -35,10 +35,16 @@ target_link_libraries(integration_tests PRIVATE artrack::detect artrack::render 
                       GTest::gtest_main artrack_warnings)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60)
 
+# The tracking library: the object tracker on rendered sequences with known poses.
+add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp)
+target_link_libraries(track_tests PRIVATE artrack::track artrack::render opencv_imgproc
+                      GTest::gtest_main artrack_warnings)
+target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60)
+
 # End-to-end tests of the CLI: they run the real executable.
 add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp
-                         app/reliability_test.cpp
-                         app/object_tracker_test.cpp)
+                         app/reliability_test.cpp)
 target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
                       artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +

@@ -27,8 +27,8 @@
 #include "artrack/core/nll.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/detect/calibration.hpp"
-#include "overlay_command.hpp"
-#include "solve_command.hpp"
+#include "pipeline/overlay.hpp"
+#include "commands/solve_command.hpp"
 
 namespace py = pybind11;
 
@@ -312,8 +312,8 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
     row["frame"] = r.frame;
     row["time_s"] = r.time_s;
     row["target"] = r.target;
-    row["status"] = r.status;
-    row["method"] = r.method;
+    row["status"] = std::string(track::to_string(r.status));
+    row["method"] = std::string(track::to_string(r.method));
     if (r.ok()) {
       row["R"] = Mat3(r.cam_from_target.rotation);
       row["t"] = Vec3(r.cam_from_target.translation);
@@ -323,7 +323,7 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
       for (const char* key : {"R", "t", "rvec", "rms_px"}) row[key] = py::none();
     }
     row["points"] = r.points;
-    row["track"] = r.track;
+    row["track"] = std::string(track::to_string(r.track));
     row["predicted_error"] = number_or_none(r.predicted_error);
     rows.append(row);
   }
@@ -504,7 +504,7 @@ PYBIND11_MODULE(_artrack, m) {
         options.max_linear_points = max_linear_points;
         if (assumed_noise_px > 0) {
           if (!cam) throw py::value_error("assumed_noise_px: needs a camera");
-          options.assumed_noise = assumed_noise_px / std::sqrt(cam->fx * cam->fy);
+          options.assumed_noise = cam->normalized_length(assumed_noise_px);
         }
         if (!options.is_valid()) throw py::value_error("max_linear_points: out of range");
         return to_py(npl(obj, img, options), "npl", cam, &obj, &px);
@@ -598,7 +598,7 @@ PYBIND11_MODULE(_artrack, m) {
         }
         if (gate_px > 0) {
           if (!cam) throw py::value_error("gate_px: needs a camera");
-          options.gate = gate_px / std::sqrt(cam->fx * cam->fy);
+          options.gate = cam->normalized_length(gate_px);
         }
         options.confirm = confirm;
         if (!options.is_valid()) throw py::value_error("gate_px, confirm: out of range");

@@ -46,6 +46,8 @@ Vec2 Camera::project(const Vec3& point_in_cam) const {
   return pixel_from_normalized(point_in_cam.head<2>() / point_in_cam.z());
 }
 
+double Camera::normalized_length(double pixels) const { return pixels / std::sqrt(fx * fy); }
+
 Vec2 Camera::normalized_from_pixel(const Vec2& pixel) const {
   const Vec2 distorted{(pixel.x() - cx) / fx, (pixel.y() - cy) / fy};
   if (!has_distortion()) return distorted;

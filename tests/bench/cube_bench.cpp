@@ -24,8 +24,8 @@
 #include "artrack/detect/chessboard.hpp"
 #include "artrack/detect/edges.hpp"
 #include "common/silhouette.hpp"
-#include "object_tracker.hpp"
-#include "scene.hpp"
+#include "artrack/track/object_tracker.hpp"
+#include "pipeline/scene.hpp"
 #include "visp_peer.hpp"
 
 namespace {
@@ -130,16 +130,16 @@ int main(int argc, char** argv) {
   struct Config {
     const char* name;
     bool points;
-    artrack::detect::TargetModel::Edges edges;
-    artrack::detect::TargetModel::EdgePose pose = artrack::detect::TargetModel::EdgePose::oi;
+    artrack::track::TrackingOptions::Edges edges;
+    artrack::track::TrackingOptions::EdgePose pose = artrack::track::TrackingOptions::EdgePose::oi;
   };
-  using E = artrack::detect::TargetModel::Edges;
+  using E = artrack::track::TrackingOptions::Edges;
   const Config configs[] = {{"corners (match+oi)", true, E::none},
                             {"corners + outline edges", true, E::outline},
                             {"outline edges (edges+oi)", false, E::outline},
                             {"all visible edges", false, E::all},
                             {"outline edges, pose by NLL", false, E::outline,
-                             artrack::detect::TargetModel::EdgePose::nll}};
+                             artrack::track::TrackingOptions::EdgePose::nll}};
   std::vector<cv::Mat> distance(n);
   for (size_t f = 0; f < n; ++f) distance[f] = artrack::testing::edge_distance(frames[f]);
   std::vector<double> peer_silhouette(n);
@@ -176,21 +176,22 @@ int main(int argc, char** argv) {
   std::printf("%-28s %9s %12s %10s %10s   %s\n", "tracker", "accepted", "agree(ViSP)",
               "silhouette", "ms/frame", "closer");
   for (const Config& c : configs) {
-    artrack::detect::TargetModel model = cube;
-    model.use_points = c.points;
-    model.edges = c.edges;
-    model.edge_pose = c.pose;
+    artrack::track::TrackingOptions tracking = scene->tracking.at(0);
+    tracking.use_points = c.points;
+    tracking.edges = c.edges;
+    tracking.edge_pose = c.pose;
     Track t;
     for (int rep = 0; rep < repeats; ++rep) {  // the same track each time; the best time kept
-      artrack::app::ObjectTracker tracker(model, calib->camera);
+      artrack::track::ObjectTracker tracker(cube, tracking, calib->camera);
+      artrack::track::TargetState state = tracker.initial_state();
       Track run;
       double ms = 0;
       for (size_t f = 0; f < n; ++f) {
         const auto t0 = Clock::now();
         // Corners and edges are searched by the tracker around the predicted cube.
-        const artrack::app::ObjectTrack r = tracker.track({}, &frames[f]);
+        const artrack::track::ObjectTrack r = tracker.track(state, {}, &frames[f]);
         ms += ms_since(t0);
-        run.ok.push_back(r.status == "ok");
+        run.ok.push_back(r.status == artrack::track::TargetStatus::ok);
         run.pose.push_back(r.cam_from_target);
       }
       run.ms_per_frame = ms / static_cast<double>(n);

@@ -15,7 +15,7 @@
 
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/targets.hpp"
-#include "overlay_command.hpp"
+#include "pipeline/overlay.hpp"
 
 namespace {
 

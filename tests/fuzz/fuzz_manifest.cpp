@@ -3,7 +3,7 @@
 #include <filesystem>
 
 #include "fuzz_file.hpp"
-#include "regress_command.hpp"
+#include "commands/regress_command.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string error;

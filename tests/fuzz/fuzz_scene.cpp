@@ -1,6 +1,6 @@
 // libFuzzer harness: the scene reader (load_scene) on arbitrary bytes.
 #include "fuzz_file.hpp"
-#include "scene.hpp"
+#include "pipeline/scene.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string error;

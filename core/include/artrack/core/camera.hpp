@@ -27,6 +27,9 @@ struct Camera {
   // Inverse of pixel_from_normalized by fixed-point iteration, as cv::undistortPoints does,
   // run until the correction is below 1e-12 or 20 iterations.
   Vec2 normalized_from_pixel(const Vec2& pixel) const;
+  // An image length (a noise level, a gate) in normalized units: pixels over the geometric mean
+  // focal length.
+  double normalized_length(double pixels) const;
 };
 
 }  // namespace artrack

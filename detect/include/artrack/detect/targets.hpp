@@ -35,40 +35,21 @@ struct TargetModel {
   // chessboard: inner corners and square edge
   int cols = 0, rows = 0;
   double square = 0;
-  // corner_object: an object tracked from its unlabeled corners (DeMenthon's light sources, a
-  // cube's vertices): model points, faces (point indices, for visibility), the pose of the
-  // first frame, the gate around each predicted corner, and the largest reprojection RMS
-  // accepted before the frame counts as lost.
+  // corner_object: an object seen through its unlabeled corners or blobs (DeMenthon's light
+  // sources, a cube's vertices) and its edges: model points, faces (point indices, for
+  // visibility and edges), and which detector finds its points.
   std::vector<Vec3> points;
   std::vector<std::vector<int>> faces;
   // True when the faces come from a model file: each is wound counter-clockwise seen from
   // outside, and its normal is taken from that winding. False (faces given in the scene):
   // normals point away from the points' centroid, right for convex objects only.
   bool faces_wound = false;
-  Pose initial_cam_from_target;
-  double gate_px = 14;
-  double max_rms_px = 3;
   enum class PointDetector { corners, bright_blobs, dark_blobs };
   PointDetector detector = PointDetector::corners;
-  // corner_object: track from the points above, and/or from the model's edges (those of its
-  // faces) observed in the image as lines, searched within edge_range_px of their predicted
-  // place: the outline only (edges between a face seen and one not seen: against the
-  // background, where a printed or seamed object has no competing edges), or every edge of a
-  // face seen (creases too: plain objects). The pose from the lines: OI with plane constraints
-  // from the prediction (NLL's linear solution as the alternative), or NLL's linear solution
-  // alone, refined.
-  // Lines of the model given directly as point-index pairs (a wireframe, painted lines): always
-  // searched (no faces hide them), in addition to the faces' edges.
+  // Lines of the model given directly as point-index pairs (a wireframe, painted lines), in
+  // addition to the faces' edges. How the object is tracked (its initial pose, gates, which of
+  // points and edges are used) is the tracking library's (artrack/track/tracking.hpp).
   std::vector<std::array<int, 2>> lines;
-  bool use_points = true;
-  enum class Edges { none, outline, all };
-  Edges edges = Edges::none;
-  double edge_range_px = 7;
-  enum class EdgePose { oi, nll };
-  EdgePose edge_pose = EdgePose::oi;
-  // A face counts as seen when its normal is within face_appear_deg of the line of sight, and
-  // stays seen up to face_disappear_deg (ViSP's cube settings: 65 and 75).
-  double face_appear_deg = 65, face_disappear_deg = 75;
 };
 
 // The object points and pixels of one target in one frame.

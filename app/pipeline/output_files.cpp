@@ -1,4 +1,4 @@
-#include "output_files.hpp"
+#include "pipeline/output_files.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>

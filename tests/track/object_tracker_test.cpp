@@ -17,7 +17,7 @@
 #include "artrack/render/composite.hpp"
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
-#include "object_tracker.hpp"
+#include "artrack/track/object_tracker.hpp"
 
 namespace artrack {
 namespace {
@@ -102,16 +102,23 @@ const Sequence& sequence() {
   return s;
 }
 
-detect::TargetModel cube_model(const Pose& initial) {
-  detect::TargetModel m;
+// A tracked object: its model and how it is tracked.
+struct Target {
+  detect::TargetModel model;
+  track::TrackingOptions tracking;
+};
+
+Target cube_model(const Pose& initial) {
+  Target target;
+  detect::TargetModel& m = target.model;
   m.name = "cube";
   m.kind = detect::TargetModel::Kind::corner_object;
   const double h = kCube / 2;
   m.points = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0},
               {-h, -h, kCube}, {h, -h, kCube}, {h, h, kCube}, {-h, h, kCube}};
   m.faces = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
-  m.initial_cam_from_target = initial;
-  return m;
+  target.tracking.initial_cam_from_target = initial;
+  return target;
 }
 
 struct Errors {
@@ -120,16 +127,17 @@ struct Errors {
   double p90_deg = 0;  // over the frames with a pose
 };
 
-Errors track(const detect::TargetModel& model) {
+Errors track(const Target& target) {
   const Sequence& s = sequence();
-  app::ObjectTracker tracker(model, s.camera);
+  track::ObjectTracker tracker(target.model, target.tracking, s.camera);
+  track::TargetState state = tracker.initial_state();
   Errors e;
   std::vector<double> degs;
   for (int f = 0; f < kFrames; ++f) {
     std::vector<cv::Point2d> corners;
-    if (model.use_points) corners = detect::detect_corners(s.gray[f]);
-    const app::ObjectTrack t = tracker.track(corners, &s.gray[f]);
-    if (t.status != "ok") continue;
+    if (target.tracking.use_points) corners = detect::detect_corners(s.gray[f]);
+    const track::ObjectTrack t = tracker.track(state, corners, &s.gray[f]);
+    if (t.status != track::TargetStatus::ok) continue;
     ++e.ok;
     const double deg = rotation_error_rad(s.truth[f].rotation, t.cam_from_target.rotation) * 180 / M_PI;
     const double mm = 1000 * (s.truth[f].translation - t.cam_from_target.translation).norm();
@@ -162,26 +170,27 @@ constexpr double kOutlineWorstDeg = 0.8, kOutlineWorstMm = 1.5;
 constexpr double kAllEdgesWorstDeg = 0.4, kAllEdgesWorstMm = 1.5;
 
 // Edges only, from the perturbed first pose: every frame posed, within the tolerances.
-void expect_tracked_by_edges(detect::TargetModel::Edges edges, double worst_deg, double worst_mm) {
+void expect_tracked_by_edges(track::TrackingOptions::Edges edges, double worst_deg,
+                             double worst_mm) {
   ASSERT_EQ(sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
-  detect::TargetModel model = cube_model(perturbed_first_pose());
-  model.use_points = false;
-  model.edges = edges;
-  const Errors e = track(model);
+  Target target = cube_model(perturbed_first_pose());
+  target.tracking.use_points = false;
+  target.tracking.edges = edges;
+  const Errors e = track(target);
   EXPECT_EQ(e.ok, kFrames);
   EXPECT_LT(e.worst_deg, worst_deg);
   EXPECT_LT(e.worst_mm, worst_mm);
 }
 
 TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {
-  expect_tracked_by_edges(detect::TargetModel::Edges::outline, kOutlineWorstDeg,
+  expect_tracked_by_edges(track::TrackingOptions::Edges::outline, kOutlineWorstDeg,
                           kOutlineWorstMm);
 }
 
 // Every edge of the faces seen: the creases too, searched close to where the start pose puts
 // them (the faces here are lit unequally, so the creases show).
 TEST(ObjectTracker, FollowsTheRenderedCubeFromAllItsVisibleEdges) {
-  expect_tracked_by_edges(detect::TargetModel::Edges::all, kAllEdgesWorstDeg, kAllEdgesWorstMm);
+  expect_tracked_by_edges(track::TrackingOptions::Edges::all, kAllEdgesWorstDeg, kAllEdgesWorstMm);
 }
 
 // Corners alone (Shi-Tomasi + the POS-deformation match + OI) are far less accurate than the
@@ -189,12 +198,12 @@ TEST(ObjectTracker, FollowsTheRenderedCubeFromAllItsVisibleEdges) {
 // outline half-way along each edge, adding corners the deformation measure cannot tell from
 // the cube's own.
 TEST(ObjectTracker, OutlineEdgesBeatCornersAlone) {
-  detect::TargetModel corners = cube_model(perturbed_first_pose());
-  corners.gate_px = 14;
+  Target corners = cube_model(perturbed_first_pose());
+  corners.tracking.gate_px = 14;
   const Errors c = track(corners);
-  detect::TargetModel outline = corners;
-  outline.use_points = false;
-  outline.edges = detect::TargetModel::Edges::outline;
+  Target outline = corners;
+  outline.tracking.use_points = false;
+  outline.tracking.edges = track::TrackingOptions::Edges::outline;
   const Errors o = track(outline);
   EXPECT_LT(o.mean_deg, c.mean_deg);
   EXPECT_GE(o.ok, c.ok);
@@ -224,9 +233,10 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
   model.kind = detect::TargetModel::Kind::corner_object;
   model.points = v;
   model.lines = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
-  model.use_points = false;
-  model.edges = detect::TargetModel::Edges::all;
-  model.edge_pose = detect::TargetModel::EdgePose::nll;
+  track::TrackingOptions tracking;
+  tracking.use_points = false;
+  tracking.edges = track::TrackingOptions::Edges::all;
+  tracking.edge_pose = track::TrackingOptions::EdgePose::nll;
   const Vec3 centre(0.05, 0.04, 0.03);
   auto pose_at = [&](int f) {
     const double a = 1.35 + 0.01 * f;  // two faces in view throughout
@@ -234,10 +244,11 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
     return look_at(eye, centre);
   };
   // Off by about 1.5 degrees and 4 mm, turned about the object (as the cube's first pose).
-  model.initial_cam_from_target =
+  tracking.initial_cam_from_target =
       Pose(rotation_from_rodrigues(Vec3(0.015, -0.02, 0.01)) * pose_at(0).rotation,
            pose_at(0).translation + Vec3(0.003, -0.002, 0.002));
-  app::ObjectTracker tracker(model, camera, /*assumed_noise_px=*/0.3);
+  track::ObjectTracker tracker(model, tracking, camera, /*assumed_noise_px=*/0.3);
+  track::TargetState state = tracker.initial_state();
   double worst_deg = 0, worst_mm = 0;
   int nll_used = 0, predicted = 0;
   for (int f = 0; f < 40; ++f) {
@@ -258,9 +269,9 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
     cv::Mat gray;
     cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
     cv::GaussianBlur(gray, gray, cv::Size(0, 0), 0.7);
-    const app::ObjectTrack t = tracker.track({}, &gray);
-    ASSERT_EQ(t.status, "ok") << "frame " << f;
-    nll_used += t.method == "nll+oi";
+    const track::ObjectTrack t = tracker.track(state, {}, &gray);
+    ASSERT_EQ(t.status, track::TargetStatus::ok) << "frame " << f;
+    nll_used += t.method == track::TrackMethod::nll_oi;
     predicted += std::isfinite(t.predicted_error) && t.predicted_error > 0;
     worst_deg = std::max(worst_deg,
                          rotation_error_rad(truth.rotation, t.cam_from_target.rotation) * 180 / M_PI);

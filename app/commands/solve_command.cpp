@@ -1,4 +1,4 @@
-#include "solve_command.hpp"
+#include "commands/solve_command.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -113,7 +113,7 @@ SolveOptions parse_options(const json& root, const Camera& camera) {
     }
   }
   // NPL's error prediction (paper 000 sec. 3) works in normalized units.
-  options.npl.assumed_noise = noise_px / std::sqrt(camera.fx * camera.fy);
+  options.npl.assumed_noise = camera.normalized_length(noise_px);
   return options;
 }
 

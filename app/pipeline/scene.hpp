@@ -9,6 +9,7 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/targets.hpp"
 #include "artrack/render/renderer.hpp"
+#include "artrack/track/tracking.hpp"
 
 namespace artrack::app {
 
@@ -27,6 +28,7 @@ struct VirtualObject {
 
 struct Scene {
   std::vector<detect::TargetModel> targets;
+  std::vector<track::TrackingOptions> tracking;  // one per target, in the same order
   std::vector<VirtualObject> objects;
 };
 

@@ -15,6 +15,7 @@
 
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
+#include "artrack/track/tracking.hpp"
 
 namespace artrack::app {
 
@@ -22,13 +23,15 @@ namespace artrack::app {
 struct PoseRow {
   long frame = 0;
   double time_s = 0;
-  std::string target, status, method;  // status "ok": cam_from_target holds the pose
+  std::string target;
+  track::TargetStatus status = track::TargetStatus::not_seen;  // ok: cam_from_target is the pose
+  track::TrackMethod method = track::TrackMethod::none;
   Pose cam_from_target;
   double rms_px = 0;
   int points = 0;
-  std::string track;  // acquired, tracked, lost, reacquired or empty (poses.csv `track`)
+  track::TrackState track = track::TrackState::none;  // poses.csv `track`
   double predicted_error = 0;  // NaN when not computed
-  bool ok() const { return status == "ok"; }
+  bool ok() const { return status == track::TargetStatus::ok; }
 };
 
 // What a finished run hands back in memory (filled only when the outputs were written).

@@ -1,9 +1,10 @@
-#include "object_tracker.hpp"
+#include "artrack/track/object_tracker.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <utility>
 
 #include "artrack/core/correspondence.hpp"
@@ -12,7 +13,7 @@
 #include "artrack/detect/chessboard.hpp"
 #include "artrack/detect/model_file.hpp"
 
-namespace artrack::app {
+namespace artrack::track {
 
 namespace {
 
@@ -56,14 +57,14 @@ double point_line_distance(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
 
 }  // namespace
 
-ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& camera,
-                             double assumed_noise_px)
+ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOptions& tracking,
+                             const Camera& camera, double assumed_noise_px)
     : model_(model),
+      tracking_(tracking),
       camera_(camera),
       assumed_noise_px_(assumed_noise_px),
-      appear_cos_(std::cos(model.face_appear_deg * M_PI / 180)),
-      disappear_cos_(std::cos(model.face_disappear_deg * M_PI / 180)),
-      prior_(model.initial_cam_from_target) {
+      appear_cos_(std::cos(tracking.face_appear_deg * M_PI / 180)),
+      disappear_cos_(std::cos(tracking.face_disappear_deg * M_PI / 180)) {
   for (const Vec3& p : model.points) centre_ += p / static_cast<double>(model.points.size());
   std::map<std::pair<int, int>, int> index;
   for (size_t f = 0; f < model.faces.size(); ++f) {
@@ -75,7 +76,7 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& cam
     // winding, and are turned away from the centroid (right for convex objects).
     if (!model.faces_wound && normal.dot(a - centre_) < 0) normal = -normal;
     face_normals_.push_back(normal);
-    if (model.edges == detect::TargetModel::Edges::none) continue;
+    if (tracking.edges == TrackingOptions::Edges::none) continue;
     for (size_t k = 0; k < face.size(); ++k) {
       const int i = face[k], j = face[(k + 1) % face.size()];
       const auto key = std::minmax(i, j);
@@ -96,25 +97,38 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const Camera& cam
   }
 }
 
-bool ObjectTracker::within_motion_gate(const Pose& pose) const {
-  return rotation_error_rad(prior_.rotation, pose.rotation) <= kMaxFrameRotationRad &&
-         (prior_.translation - pose.translation).norm() <=
-             kMaxFrameTranslationShare * prior_.translation.norm();
+TargetState ObjectTracker::initial_state() const {
+  TargetState state;
+  state.last = tracking_.initial_cam_from_target;
+  return state;
 }
 
-ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
+bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) {
+  return rotation_error_rad(last.rotation, pose.rotation) <= kMaxFrameRotationRad &&
+         (last.translation - pose.translation).norm() <=
+             kMaxFrameTranslationShare * last.translation.norm();
+}
+
+ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point2d>& points_px,
                                  const cv::Mat* gray) {
+  if (!state.last) state = initial_state();
+  const Pose last = *state.last;
+  const bool have_velocity = state.before.has_value();
   // Constant velocity between accepted frames (the camera of a recording moves smoothly).
-  const Pose prediction =
-      have_velocity_ ? prior_ * before_prior_.inverse() * prior_ : prior_;
+  const Pose prediction = state.predict();
   ObjectTrack result;
-  if (model_.use_points) {
+  // Time spent finding image evidence (corners, the edge image, the moving-edge search):
+  // detection, although it runs here, around the prediction.
+  DetectionClock detection;
+  if (tracking_.use_points) {
     // Corners are found around the object only (a tenth of the frame's cost) when the frame is
     // given and no points were detected for it.
     if (points_px.empty() && gray != nullptr && !gray->empty() &&
         model_.detector == detect::TargetModel::PointDetector::corners) {
-      const cv::Rect region = search_region({prediction, prior_}, gray->cols, gray->rows);
-      result = track_points(detect::detect_corners(*gray, region), prediction);
+      const cv::Rect region = search_region({prediction, last}, gray->cols, gray->rows);
+      std::vector<cv::Point2d> corners;
+      detection.run([&] { corners = detect::detect_corners(*gray, region); });
+      result = track_points(corners, prediction);
     } else {
       result = track_points(points_px, prediction);
     }
@@ -125,31 +139,34 @@ ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
     // are best covered by image evidence wins. The last pose itself (no velocity) is the
     // fallback when both fail.
     std::vector<std::pair<Pose, bool>> starts;
-    if (result.status == "ok") starts.emplace_back(result.cam_from_target, true);
+    if (result.status == TargetStatus::ok) starts.emplace_back(result.cam_from_target, true);
     starts.emplace_back(prediction, false);
-    std::vector<Pose> around = {prediction, prior_};
-    if (result.status == "ok") around.push_back(result.cam_from_target);
-    const detect::EdgeImage edge_image(*gray, search_region(around, gray->cols, gray->rows));
+    std::vector<Pose> around = {prediction, last};
+    if (result.status == TargetStatus::ok) around.push_back(result.cam_from_target);
+    std::optional<detect::EdgeImage> edge_image;
+    detection.run(
+        [&] { edge_image.emplace(*gray, search_region(around, gray->cols, gray->rows)); });
     ObjectTrack best;
-    best.method = "edges+oi";
+    best.method = TrackMethod::edges_oi;
     bool fell_back = false;
     for (size_t k = 0; k < starts.size(); ++k) {
-      ObjectTrack t = track_edges(edge_image, starts[k].first, model_.edge_range_px);
-      if (t.status == "ok") {
-        if (starts[k].second) t.method = "match+oi+edges";
-        if (best.status != "ok" || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
+      ObjectTrack t =
+          track_edges(*edge_image, last, starts[k].first, tracking_.edge_range_px, detection);
+      if (t.status == TargetStatus::ok) {
+        if (starts[k].second) t.method = TrackMethod::match_oi_edges;
+        if (best.status != TargetStatus::ok || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
       }
-      if (k + 1 == starts.size() && best.status != "ok" && have_velocity_ && !fell_back) {
-        starts.emplace_back(prior_, false);
+      if (k + 1 == starts.size() && best.status != TargetStatus::ok && have_velocity && !fell_back) {
+        starts.emplace_back(last, false);
         fell_back = true;
       }
     }
-    if (best.status == "ok" || !model_.use_points) result = std::move(best);
+    if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
-  if (result.status == "ok" && !within_motion_gate(result.cam_from_target)) {
-    result.status = "not_converged";  // an accepted pose cannot jump
+  if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
+    result.status = TargetStatus::not_converged;  // an accepted pose cannot jump
   }
-  if (result.status == "ok" && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
+  if (result.status == TargetStatus::ok && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
     std::vector<ObjectLine> object;
     std::vector<ImageLine> lines;
     for (size_t k = 0; k < result.edges.size(); ++k) {
@@ -159,17 +176,17 @@ ObjectTrack ObjectTracker::track(const std::vector<cv::Point2d>& points_px,
                        camera_.normalized_from_pixel(Vec2(result.edges[k].b.x, result.edges[k].b.y))});
     }
     const NllSensitivity s =
-        nll_sensitivity(object, lines, assumed_noise_px_ / std::sqrt(camera_.fx * camera_.fy), 2.0);
+        nll_sensitivity(object, lines, camera_.normalized_length(assumed_noise_px_), 2.0);
     if (s.ok) result.predicted_error = s.predicted;
   }
-  if (result.status == "ok") {
+  if (result.status == TargetStatus::ok) {
     face_seen_ = faces_seen(result.cam_from_target);
-    before_prior_ = prior_;
-    prior_ = result.cam_from_target;
-    have_velocity_ = true;
+    state.accept(result.cam_from_target);
   } else {
-    have_velocity_ = false;  // after a lost frame: predict from the last pose alone
+    state.miss();  // after a lost frame: predict from the last pose alone
   }
+  result.detect_ms = detection.wall_ms;
+  result.detect_cpu_ms = detection.cpu_ms;
   return result;
 }
 
@@ -189,7 +206,7 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
       y1 = std::max(y1, px.y());
     }
   const double margin =
-      std::max(2 * model_.edge_range_px, model_.gate_px) + kRegionMarginPx;  // edges, corners
+      std::max(2 * tracking_.edge_range_px, tracking_.gate_px) + kRegionMarginPx;  // edges, corners
   const cv::Rect r(static_cast<int>(std::floor(std::max(0.0, x0 - margin))),
                    static_cast<int>(std::floor(std::max(0.0, y0 - margin))), 0, 0);
   const int right = static_cast<int>(std::ceil(std::min<double>(width, x1 + margin)));
@@ -201,9 +218,9 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
 // gate are the candidates, and the assignment is found by the minimum POS deformation with that
 // prior (paper 002 sec. 12, 17), then refined by OI. A fit worse than max_rms_px counts as lost.
 ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_px,
-                                        const Pose& prediction) {
+                                        const Pose& prediction) const {
   ObjectTrack r;
-  r.method = "match+oi";
+  r.method = TrackMethod::match_oi;
   // Visible points: those of a face turned towards the camera.
   std::vector<bool> visible(model_.points.size(), model_.faces.empty());
   for (size_t f = 0; f < model_.faces.size(); ++f) {
@@ -237,7 +254,7 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   for (const auto& c : points_px)
     for (const Vec3& o : object) {
       const Vec3 q = prediction * o;
-      if (q.z() > 0 && (camera_.project(q) - Vec2(c.x, c.y)).norm() < model_.gate_px) {
+      if (q.z() > 0 && (camera_.project(q) - Vec2(c.x, c.y)).norm() < tracking_.gate_px) {
         candidates_px.push_back(c);
         break;
       }
@@ -248,15 +265,15 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   for (const auto& p : candidates_px) candidates.push_back(camera_.normalized_from_pixel(Vec2(p.x, p.y)));
   MatchOptions options;
   options.prior = &prediction;
-  options.gate = model_.gate_px / camera_.fx;
+  options.gate = tracking_.gate_px / camera_.fx;
   options.confirm = 8;
   const MatchResult m = match_points(object, candidates, options);
   if (!m.pose.ok()) return r;
   std::vector<Vec2> matched_px;
   for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
   r.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, object, matched_px);
-  if (!(r.rms_px <= model_.max_rms_px)) return r;
-  r.status = "ok";
+  if (!(r.rms_px <= tracking_.max_rms_px)) return r;
+  r.status = TargetStatus::ok;
   r.cam_from_target = m.pose.cam_from_object;
   return r;
 }
@@ -380,10 +397,11 @@ double ObjectTracker::edges_rms_px(const Pose& pose,
 // dropped and the fit repeated. A second, narrower search from that pose refines it. NLL on the
 // same lines (no prior) is the alternative start when the fit is poor, or (edge_pose nll) the
 // start every pass.
-ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pose& start,
-                                       double range_px) {
+ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pose& last,
+                                       const Pose& start, double range_px,
+                                       DetectionClock& detection) const {
   ObjectTrack r;
-  r.method = "edges+oi";
+  r.method = TrackMethod::edges_oi;
   Pose pose = start;
   std::vector<detect::EdgeObservation> observed;
   std::vector<int> ids;
@@ -395,8 +413,8 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
     // With "all", the creases are searched too, but only close to where the start pose puts
     // them (kCreaseRangePx): printed seams run parallel to them a little further away, while
     // the outline alone cannot place a crease where the silhouette runs straight past it.
-    const bool creases = model_.edges == detect::TargetModel::Edges::all;
-    observed = observe(image, pose, range, &ids, &samples, creases);
+    const bool creases = tracking_.edges == TrackingOptions::Edges::all;
+    detection.run([&] { observed = observe(image, pose, range, &ids, &samples, creases); });
     auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
       std::vector<ObjectLine> object;
       std::vector<ImageLine> lines;
@@ -406,7 +424,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
         lines.push_back({camera_.normalized_from_pixel(Vec2(observed[k].a.x, observed[k].a.y)),
                          camera_.normalized_from_pixel(Vec2(observed[k].b.x, observed[k].b.y))});
       }
-      if (model_.edge_pose == detect::TargetModel::EdgePose::nll) {
+      if (tracking_.edge_pose == TrackingOptions::EdgePose::nll) {
         // Tracked by NLL: the prediction only finds the lines; the pose is NLL's linear solution
         // from them (paper 000 sec. 2.3; parallel families by their vanishing directions),
         // refined on the edges. Where NLL has no answer (too few directions seen twice), the
@@ -415,7 +433,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
             object.size() >= kNllMinLines ? nll(object, lines) : PoseResult{};
         if (linear.ok()) {
           *out = refine_on_edges(linear.cam_from_object, observed, ids, lines);
-          if (out->ok() && within_motion_gate(out->cam_from_object)) return true;
+          if (out->ok() && within_motion_gate(last, out->cam_from_object)) return true;
         }
         *out = refine_on_edges(from, observed, ids, lines);
         return false;
@@ -430,7 +448,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
           refine_on_edges(linear.cam_from_object, observed, ids, lines);
       if (from_linear.ok() && out->ok() &&
           from_linear.residual_rms < kLinearBetterShare * out->residual_rms &&
-          within_motion_gate(from_linear.cam_from_object)) {
+          within_motion_gate(last, from_linear.cam_from_object)) {
         *out = from_linear;
         return true;
       }
@@ -475,17 +493,17 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
   }
   r.points = static_cast<int>(observed.size());
   if (passes < 2) return r;
-  if (by_nll) r.method = "nll+oi";
+  if (by_nll) r.method = TrackMethod::nll_oi;
   r.rms_px = edges_rms_px(pose, observed, ids);
   size_t found = 0;
   for (const auto& o : observed) found += o.points.size();
   r.coverage = samples > 0 ? static_cast<double>(found) / samples : 0.0;
-  if (!(r.rms_px <= model_.max_rms_px)) return r;
-  r.status = "ok";
+  if (!(r.rms_px <= tracking_.max_rms_px)) return r;
+  r.status = TargetStatus::ok;
   r.cam_from_target = pose;
   r.edges = std::move(observed);
   r.edge_ids = std::move(ids);
   return r;
 }
 
-}  // namespace artrack::app
+}  // namespace artrack::track

@@ -1,4 +1,4 @@
-#include "overlay_command.hpp"
+#include "pipeline/overlay.hpp"
 
 #include <time.h>
 #include <unistd.h>
@@ -31,11 +31,11 @@
 #include "artrack/render/distortion_warp.hpp"
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
-#include "bounded_queue.hpp"
-#include "output_files.hpp"
-#include "pipeline.hpp"
-#include "scene.hpp"
-#include "solve_command.hpp"
+#include "pipeline/bounded_queue.hpp"
+#include "pipeline/output_files.hpp"
+#include "pipeline/stages.hpp"
+#include "pipeline/scene.hpp"
+#include "commands/solve_command.hpp"
 
 #ifndef ARTRACK_DATA_DIR
 #define ARTRACK_DATA_DIR "data"
@@ -260,7 +260,7 @@ int run_overlay(const OverlayOptions& options_in) {
   if (o.pipelined)
     for (int i = 1; i < kDetectWorkers; ++i)
       detect_stages.emplace_back(*scene, detect::AprilTagDetector::create(o.detector, &error));
-  Tracker tracker(*scene, *calib, o.assumed_noise_px);
+  TrackStage tracker(*scene, *calib, o.assumed_noise_px);
   const double fps = source->fps();
   // Outputs: exclusive temporaries beside the final names, renamed into place at the end
   // (output_files.hpp); destroyed, they remove themselves.
@@ -305,12 +305,11 @@ int run_overlay(const OverlayOptions& options_in) {
   std::vector<long> corrupt_frames;
   long wrong_size_frames = 0;
   // Per-target tracking record, for the lost/re-acquired marks and the jitter and flip figures.
-  struct TrackState {
-    bool had_pose = false, ever = false;
+  struct TrackRecord {
     int acquisitions = 0, losses = 0;
     std::vector<std::pair<long, Pose>> poses;
   };
-  std::map<std::string, TrackState> tracks;
+  std::map<std::string, TrackRecord> tracks;
   long written = 0, seen_frames = 0;
   const long hint = source->frame_count_hint();
   const long expected =
@@ -335,12 +334,13 @@ int run_overlay(const OverlayOptions& options_in) {
     w.times.encode = ms_between(t0, t1);
     w.cpu.encode = thread_cpu_ms() - c0;
     bool any = false;
-    for (const TargetResult& t : w.targets) {
-      poses << w.index << "," << fmt(w.time_s, "%.6f") << "," << t.target << "," << t.status << ","
-            << t.method;
-      // Tracking state: acquired (first pose after none), tracked, lost (first frame without).
-      TrackState& track = tracks[t.target];
-      std::string state;
+    for (const track::TargetResult& t : w.targets) {
+      poses << w.index << "," << fmt(w.time_s, "%.6f") << "," << t.target << ","
+            << track::to_string(t.status) << "," << track::to_string(t.method);
+      TrackRecord& track = tracks[t.target];
+      if (t.track == track::TrackState::acquired || t.track == track::TrackState::reacquired)
+        ++track.acquisitions;
+      if (t.track == track::TrackState::lost) ++track.losses;
       if (t.ok()) {
         any = true;
         const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
@@ -348,25 +348,17 @@ int run_overlay(const OverlayOptions& options_in) {
         poses << "," << fmt(r.x()) << "," << fmt(r.y()) << "," << fmt(r.z()) << "," << fmt(tr.x())
               << "," << fmt(tr.y()) << "," << fmt(tr.z()) << "," << fmt(t.rms_px, "%.4f") << ","
               << t.points;
-        state = track.had_pose ? "tracked" : (track.ever ? "reacquired" : "acquired");
-        if (!track.had_pose) ++track.acquisitions;
-        track.had_pose = track.ever = true;
         track.poses.push_back({w.index, t.cam_from_target});
       } else {
         poses << ",,,,,,,," << t.points;
-        if (track.had_pose) {
-          state = "lost";
-          ++track.losses;
-        }
-        track.had_pose = false;
       }
-      poses << "," << state << ",";
+      poses << "," << track::to_string(t.track) << ",";
       if (std::isfinite(t.predicted_error)) poses << fmt(t.predicted_error, "%.5f");
       poses << "\n";
       if (t.ok() && !o.tum.empty()) tum_text[t.target] += tum_line(w.time_s, t.cam_from_target);
       if (o.report)
         o.report->rows.push_back({w.index, w.time_s, t.target, t.status, t.method,
-                                  t.cam_from_target, t.rms_px, t.points, state,
+                                  t.cam_from_target, t.rms_px, t.points, t.track,
                                   t.predicted_error});
     }
     seen_frames += any;
@@ -589,11 +581,17 @@ int run_overlay(const OverlayOptions& options_in) {
       total_work += c.mean;
       mean[s] = c.mean;
     }
-    // The serial stages of the pipeline: decode; detection, shared by its workers; pose,
-    // render and composite on one thread; encode. Sequentially, everything is one stage.
+    // The serial stages of the pipeline: decode; detection, shared by its workers; the search
+    // around predictions (detection too, but on the pose thread), pose, render and composite
+    // on one thread; encode. Sequentially, everything is one stage.
+    double tracked_detect = 0;
+    for (size_t i = times.size() > 1 ? 1 : 0; i < cpu_times.size(); ++i)
+      tracked_detect += cpu_times[i].detect_tracked;
+    tracked_detect /= static_cast<double>(cpu_times.size() > 1 ? cpu_times.size() - 1 : 1);
     const int workers = o.pipelined ? kDetectWorkers : 1;
     const double slowest =
-        o.pipelined ? std::max({mean[0], mean[1] / workers, mean[2] + mean[3] + mean[4], mean[5]})
+        o.pipelined ? std::max({mean[0], (mean[1] - tracked_detect) / workers,
+                                tracked_detect + mean[2] + mean[3] + mean[4], mean[5]})
                     : total_work;
     std::vector<double> lat(latency.begin() + (latency.size() > 1 ? 1 : 0), latency.end());
     steady["latency"] = summary_json(summarize(lat));

@@ -4,8 +4,10 @@
 // constraints (paper 000 sec. 2.3; paper 001's OI with V_i = I - n n^T).
 #pragma once
 
+#include <time.h>
+
+#include <chrono>
 #include <opencv2/core.hpp>
-#include <string>
 #include <vector>
 
 #include "artrack/core/camera.hpp"
@@ -13,13 +15,14 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/edges.hpp"
 #include "artrack/detect/targets.hpp"
+#include "artrack/track/tracking.hpp"
 
-namespace artrack::app {
+namespace artrack::track {
 
 // What one frame gave for one target.
 struct ObjectTrack {
-  std::string status = "not_converged";  // "ok" when accepted
-  std::string method;                    // match+oi, match+oi+edges, edges+oi, nll+oi
+  TargetStatus status = TargetStatus::not_converged;  // ok when accepted
+  TrackMethod method = TrackMethod::none;  // match_oi, match_oi_edges, edges_oi or nll_oi
   Pose cam_from_target;
   double rms_px = 0;  // corners: reprojection RMS of the matched corners; edges: RMS distance
                       // of the edge points to the projected model edges
@@ -28,27 +31,57 @@ struct ObjectTrack {
   std::vector<detect::EdgeObservation> edges;  // observed edges of the accepted pose
   std::vector<int> edge_ids;                    // their model edges
   double predicted_error = kNaN;  // NLL's sec. 3.1 prediction at the assumed noise, or NaN
+  // Of the frame's time in track(): finding the image evidence (corners, the edge image, the
+  // moving-edge search), which the pipeline reports as detection.
+  double detect_ms = 0, detect_cpu_ms = 0;
+};
+
+// Wall and thread-CPU time of the calls it runs, summed.
+class DetectionClock {
+ public:
+  template <typename F>
+  void run(F&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu_ms();
+    f();
+    wall_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                   .count();
+    cpu_ms += thread_cpu_ms() - c0;
+  }
+  static double thread_cpu_ms() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+  }
+  double wall_ms = 0, cpu_ms = 0;
 };
 
 class ObjectTracker {
  public:
   // assumed_noise_px > 0: each frame's edge lines get NLL's predicted error (paper 000
   // sec. 3.1) at this noise on their endpoints (lines in general directions only).
-  ObjectTracker(const detect::TargetModel& model, const Camera& camera,
-                double assumed_noise_px = 0);
-  // One frame: the unlabeled points its detector found (pixels) and, for edges, the grey frame
-  // (only the part around the predicted object is smoothed and searched). With the frame and
-  // no points, a corners target finds its corners itself, around the predicted object.
-  ObjectTrack track(const std::vector<cv::Point2d>& points_px, const cv::Mat* gray);
+  ObjectTracker(const detect::TargetModel& model, const TrackingOptions& tracking,
+                const Camera& camera, double assumed_noise_px = 0);
+  // The state before the first frame: the tracking options' initial pose, no velocity.
+  TargetState initial_state() const;
+  // One frame: the target's state (the pose stage's; an empty state is the initial one),
+  // predicted from, then updated with the accepted pose or the miss; the unlabeled points its
+  // detector found (pixels) and, for edges, the grey frame (only the part around the
+  // predicted object is smoothed and searched). With the frame and no points, a corners target
+  // finds its corners itself, around the predicted object.
+  ObjectTrack track(TargetState& state, const std::vector<cv::Point2d>& points_px,
+                    const cv::Mat* gray);
 
  private:
-  ObjectTrack track_points(const std::vector<cv::Point2d>& points_px, const Pose& prediction);
-  ObjectTrack track_edges(const detect::EdgeImage& image, const Pose& start, double range_px);
+  ObjectTrack track_points(const std::vector<cv::Point2d>& points_px,
+                           const Pose& prediction) const;
+  ObjectTrack track_edges(const detect::EdgeImage& image, const Pose& last, const Pose& start,
+                          double range_px, DetectionClock& detection) const;
   std::vector<detect::EdgeObservation> observe(const detect::EdgeImage& image, const Pose& pose,
                                                double range_px, std::vector<int>* edge_ids,
                                                int* samples, bool creases) const;
   bool is_crease(int edge, const std::vector<bool>& seen) const;
-  bool within_motion_gate(const Pose& pose) const;
+  static bool within_motion_gate(const Pose& last, const Pose& pose);
   cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
   std::vector<bool> faces_seen(const Pose& pose) const;
   PoseResult refine_on_edges(const Pose& from, const std::vector<detect::EdgeObservation>& observed,
@@ -59,16 +92,14 @@ class ObjectTracker {
   double edge_residual_px(const Pose& pose, const detect::EdgeObservation& o, int edge) const;
 
   const detect::TargetModel& model_;
+  const TrackingOptions& tracking_;
   const Camera& camera_;
   double assumed_noise_px_ = 0;
   // A face counts as seen when its normal is within an angle of the line of sight, with
   // hysteresis: the far edge of a face seen nearly edge-on projects next to its near edge and
   // would be confused with it, or with a shadow beside it, so a face that was not seen needs
-  // the tighter angle to appear (model.face_appear_deg / face_disappear_deg).
+  // the tighter angle to appear (TrackingOptions::face_appear_deg / face_disappear_deg).
   double appear_cos_, disappear_cos_;
-  Pose prior_;          // last accepted pose (first: the model's initial pose)
-  Pose before_prior_;   // the one accepted before it, for the constant-velocity prediction
-  bool have_velocity_ = false;
   struct Edge {
     int a, b;
     std::vector<int> faces;  // adjacent faces
@@ -79,4 +110,4 @@ class ObjectTracker {
   Vec3 centre_ = Vec3::Zero();
 };
 
-}  // namespace artrack::app
+}  // namespace artrack::track

@@ -1,4 +1,4 @@
-#include "synth_command.hpp"
+#include "commands/synth_command.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -14,7 +14,7 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/calibration.hpp"
-#include "solve_command.hpp"
+#include "commands/solve_command.hpp"
 
 namespace artrack::app {
 

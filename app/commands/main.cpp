@@ -9,10 +9,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "overlay_command.hpp"
-#include "regress_command.hpp"
-#include "solve_command.hpp"
-#include "synth_command.hpp"
+#include "pipeline/overlay.hpp"
+#include "commands/regress_command.hpp"
+#include "commands/solve_command.hpp"
+#include "commands/synth_command.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "regress_command.hpp"
+#include "commands/regress_command.hpp"
 
 #include <cctype>
 #include <cmath>
@@ -9,10 +9,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "artrack/core/metrics.hpp"
 #include "artrack/detect/video_source.hpp"
-#include "output_files.hpp"
-#include "pipeline.hpp"
-#include "solve_command.hpp"
+#include "pipeline/output_files.hpp"
+#include "pipeline/stages.hpp"
+#include "commands/solve_command.hpp"
 
 #ifndef ARTRACK_DATA_DIR
 #define ARTRACK_DATA_DIR "data"
@@ -38,12 +39,12 @@ std::string resolve(const fs::path& base, const std::string& path) {
   return fs::path(path).is_absolute() ? path : (base / path).lexically_normal().string();
 }
 
-std::string poses_csv(const std::vector<TargetResult>& targets) {
+std::string poses_csv(const std::vector<track::TargetResult>& targets) {
   std::ostringstream f;
   f << "target,status,rx,ry,rz,tx,ty,tz\n";
   f.precision(12);
   for (const auto& t : targets) {
-    f << t.target << "," << t.status;
+    f << t.target << "," << track::to_string(t.status);
     if (t.ok()) {
       const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
       const Vec3& tr = t.cam_from_target.translation;
@@ -240,7 +241,7 @@ int run_regress(const RegressOptions& options) {
     }
     auto detector = detect::AprilTagDetector::create({}, &error);
     DetectStage detect_stage(*scene, std::move(detector));
-    Tracker tracker(*scene, *calib);
+    TrackStage tracker(*scene, *calib);
     Drawer drawer(*scene, *calib, *backend);
     if (!drawer.init(&error)) {
       std::cerr << entry.name << ": render: " << error << "\n";
@@ -307,16 +308,16 @@ int run_regress(const RegressOptions& options) {
     double worst_rot = 0, worst_trans = 0;
     try {
       for (const Expected& e : read_poses(entry.expected_poses)) {
-        const TargetResult* actual = nullptr;
+        const track::TargetResult* actual = nullptr;
         for (const auto& t : w.targets)
           if (t.target == e.target) actual = &t;
         if (!actual) {
           reasons.push_back("pose: target " + e.target + " missing");
           continue;
         }
-        if (actual->status != e.status) {
-          reasons.push_back("pose: " + e.target + " status " + actual->status + ", golden " +
-                            e.status);
+        if (track::to_string(actual->status) != e.status) {
+          reasons.push_back("pose: " + e.target + " status " +
+                            std::string(track::to_string(actual->status)) + ", golden " + e.status);
           continue;
         }
         if (e.status != "ok") continue;

@@ -1,0 +1,87 @@
+// The pose stage: one frame's detections in, one result per target out, in frame order. It
+// holds the one per-target state (TargetState: the last poses for the prediction and the warm
+// start, the planar choice's reference, acquisitions and losses) and the object trackers of
+// corner_object targets.
+//
+// Tags and chessboards are solved from their correspondences (core's solve(), POSIT warm-started
+// from the previous frame, paper 002 sec. 7); of the planar two-fold ambiguity's two minima, the
+// one closer to the previous frame's pose wins when the residuals do not decide. corner_object
+// targets are tracked by ObjectTracker from their unlabeled points and edges.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/targets.hpp"
+#include "artrack/track/object_tracker.hpp"
+#include "artrack/track/tracking.hpp"
+
+namespace artrack::track {
+
+// When the two planar minima explain the image about equally well (residual ratio below
+// this), the one closer to the previous frame's pose is taken.
+inline constexpr double kAmbiguityResidualRatio = 1.5;
+
+// What detection found in one frame, for the pose stage.
+struct FrameDetections {
+  std::vector<detect::Correspondences> found;  // tags and chessboards, one entry per target
+  // Unlabeled points found over the whole frame, by detector (bright or dark blobs).
+  std::map<detect::TargetModel::PointDetector, std::vector<cv::Point2d>> points;
+  // The grey frame, for targets that search around their prediction (edges; corners); empty
+  // when no target needs it.
+  cv::Mat gray;
+};
+
+// One target's result in one frame (a row of poses.csv).
+struct TargetResult {
+  std::string target;  // the target's name, or "family/ID" for one tag of a tag_family target
+  TargetStatus status = TargetStatus::not_seen;
+  TrackMethod method = TrackMethod::none;
+  Pose cam_from_target;  // when ok
+  double rms_px = kNaN;
+  int points = 0;
+  double predicted_error = kNaN;  // NPL's / NLL's bound at the assumed noise, or NaN
+  TrackState track = TrackState::none;
+  std::vector<cv::Point2d> evidence_px;  // edge points the pose rests on (edge-tracked targets)
+  bool ok() const { return status == TargetStatus::ok; }
+};
+
+class PoseStage {
+ public:
+  // models and tracking (one per model, same order) must outlive the stage. assumed_noise_px
+  // > 0: NPL's error prediction (paper 000 sec. 3.2) per point target and frame, NLL's
+  // (sec. 3.1) per edge-tracked target, at this image noise.
+  PoseStage(const std::vector<detect::TargetModel>& models,
+            const std::vector<TrackingOptions>& tracking, const Camera& camera,
+            double assumed_noise_px = 0);
+  PoseStage(const PoseStage&) = delete;
+  PoseStage& operator=(const PoseStage&) = delete;
+
+  // One row per target (tag_family targets: one per detected id, or one not_seen row), in this
+  // order: tags and chessboards as detected, corner_objects, then the targets not seen.
+  // `detection` (optional) receives the time spent finding image evidence around predictions.
+  std::vector<TargetResult> process(const FrameDetections& frame,
+                                    DetectionClock* detection = nullptr);
+
+  // The state of a target (by row name), or null before its first row.
+  const TargetState* state(const std::string& target) const;
+
+ private:
+  TargetResult solve_target(const detect::Correspondences& c, TargetState& state) const;
+  TargetResult track_object(size_t index, const FrameDetections& frame, TargetState& state,
+                            DetectionClock* detection);
+
+  const std::vector<detect::TargetModel>& models_;
+  const std::vector<TrackingOptions>& tracking_;
+  Camera camera_;
+  double assumed_noise_px_ = 0;
+  std::map<std::string, TargetState> states_;
+  std::map<std::string, std::unique_ptr<ObjectTracker>> objects_;  // corner_object targets
+};
+
+}  // namespace artrack::track

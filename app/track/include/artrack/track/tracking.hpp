@@ -1,0 +1,89 @@
+// The vocabulary of the tracking library: how a corner_object target is tracked (its options,
+// apart from the model's geometry in detect::TargetModel), the status, method and track state
+// of a target in a frame (enums; strings only at the file boundary), and the per-target motion
+// history that predicts the next pose.
+#pragma once
+
+#include <optional>
+#include <string_view>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/core/solve.hpp"
+#include "artrack/detect/targets.hpp"
+
+namespace artrack::track {
+
+// How a corner_object target is followed from frame to frame. The model (points, faces, lines,
+// which point detector finds its points) is detect::TargetModel's; these are the tracker's.
+struct TrackingOptions {
+  // The pose of the first frame (the tracker searches near it).
+  Pose initial_cam_from_target;
+  // The gate around each predicted point, and the largest reprojection RMS accepted before
+  // the frame counts as lost (pixels).
+  double gate_px = 14;
+  double max_rms_px = 3;
+  // Track from the model's points (unlabeled, matched by the POS deformation), and/or from its
+  // edges observed as image lines, searched within edge_range_px of their predicted place: the
+  // outline only (edges between a face seen and one not seen: against the background, where a
+  // printed or seamed object has no competing edges), or every edge of a face seen (creases
+  // too: plain objects). The model's own lines (a wireframe) are always searched. The pose
+  // from the lines: OI with plane constraints from the prediction (NLL's linear solution as
+  // the alternative), or NLL's linear solution alone, refined.
+  bool use_points = true;
+  enum class Edges { none, outline, all };
+  Edges edges = Edges::none;
+  double edge_range_px = 7;
+  enum class EdgePose { oi, nll };
+  EdgePose edge_pose = EdgePose::oi;
+  // A face counts as seen when its normal is within face_appear_deg of the line of sight, and
+  // stays seen up to face_disappear_deg (ViSP's cube settings: 65 and 75).
+  double face_appear_deg = 65, face_disappear_deg = 75;
+};
+
+// What the tracker needs from detection for this target, before any prediction: the grey
+// frame (edges, or corners found around the predicted object) or the frame's blobs.
+bool needs_gray_frame(const detect::TargetModel& model, const TrackingOptions& tracking);
+bool needs_frame_blobs(const detect::TargetModel& model, const TrackingOptions& tracking);
+
+// A target's result in one frame. not_seen: nothing of it was detected; the others are the
+// solver's (core's Status).
+enum class TargetStatus { not_seen, ok, too_few, degenerate, not_converged, invalid_input };
+TargetStatus target_status(Status solver_status);
+std::string_view to_string(TargetStatus status);  // poses.csv's `status` column
+
+// How the pose was found: a core solver (tags, chessboards), or the object tracker's
+// combinations (points matched by the POS deformation, edges as lines).
+enum class TrackMethod {
+  none,
+  posit, posit_oi, npl, npl_oi, oi, planar, planar_oi, nll, nll_oi,  // core's methods
+  match_oi,        // unlabeled points matched (paper 002 sec. 12), then OI
+  match_oi_edges,  // the same, refined on the edges found from that pose
+  edges_oi,        // edges from the prediction, OI with plane constraints
+};
+TrackMethod track_method(Method solver_method);
+std::string_view to_string(TrackMethod method);  // poses.csv's `method` column
+
+// The target's track across frames: acquired (first pose after none), tracked, lost (first
+// frame without a pose after one), reacquired (a pose again after a loss); none otherwise.
+enum class TrackState { none, acquired, tracked, lost, reacquired };
+std::string_view to_string(TrackState state);  // poses.csv's `track` column ("" for none)
+
+// The per-target history kept by the pose stage: the last accepted pose and the one before
+// it (a constant-velocity prediction needs both, from consecutive accepted frames), and the
+// acquisition/loss bookkeeping.
+struct TargetState {
+  std::optional<Pose> last;    // last accepted pose (objects: the initial pose before any)
+  std::optional<Pose> before;  // the accepted pose before `last`, when the two are consecutive
+  bool had_pose = false;       // the previous frame with a row for this target had a pose
+  bool ever = false;           // some frame had a pose
+  int acquisitions = 0, losses = 0;
+
+  // Constant velocity between accepted frames; the last pose alone after a miss.
+  Pose predict() const;
+  void accept(const Pose& pose);  // `last` becomes `before`
+  void miss();                    // the velocity is no longer known
+  // The track state of this frame's row, with the counts updated.
+  TrackState record(bool posed);
+};
+
+}  // namespace artrack::track

@@ -1,0 +1,120 @@
+#include "artrack/track/pose_stage.hpp"
+
+#include <cmath>
+
+#include "artrack/core/metrics.hpp"
+#include "artrack/core/npl.hpp"
+#include "artrack/core/solve.hpp"
+
+namespace artrack::track {
+
+PoseStage::PoseStage(const std::vector<detect::TargetModel>& models,
+                     const std::vector<TrackingOptions>& tracking, const Camera& camera,
+                     double assumed_noise_px)
+    : models_(models), tracking_(tracking), camera_(camera), assumed_noise_px_(assumed_noise_px) {}
+
+const TargetState* PoseStage::state(const std::string& target) const {
+  const auto it = states_.find(target);
+  return it == states_.end() ? nullptr : &it->second;
+}
+
+std::vector<TargetResult> PoseStage::process(const FrameDetections& frame,
+                                             DetectionClock* detection) {
+  std::vector<TargetResult> rows;
+  std::map<std::string, bool> seen;
+  for (const auto& c : frame.found) {
+    rows.push_back(solve_target(c, states_[c.target]));
+    seen[c.model->name] = true;
+  }
+  for (size_t i = 0; i < models_.size(); ++i)
+    if (models_[i].kind == detect::TargetModel::Kind::corner_object) {
+      rows.push_back(track_object(i, frame, states_[models_[i].name], detection));
+      seen[models_[i].name] = true;
+    }
+  for (const auto& t : models_)
+    if (!seen.count(t.name)) {
+      TargetResult r;
+      r.target = t.name;
+      TargetState& state = states_[t.name];
+      // A tag_family target's ids keep their own states (the family's row has no pose).
+      if (t.kind != detect::TargetModel::Kind::tag_family) state.last.reset();
+      rows.push_back(r);
+    }
+  for (TargetResult& r : rows) r.track = states_[r.target].record(r.ok());
+  return rows;
+}
+
+TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
+                                     TargetState& state, DetectionClock* detection) {
+  const detect::TargetModel& t = models_[index];
+  auto it = objects_.find(t.name);
+  if (it == objects_.end())
+    it = objects_
+             .emplace(t.name, std::make_unique<ObjectTracker>(t, tracking_.at(index), camera_,
+                                                              assumed_noise_px_))
+             .first;
+  const auto points = frame.points.find(t.detector);
+  static const std::vector<cv::Point2d> none;
+  const ObjectTrack o = it->second->track(state, points != frame.points.end() ? points->second : none,
+                                          frame.gray.empty() ? nullptr : &frame.gray);
+  if (detection) {
+    detection->wall_ms += o.detect_ms;
+    detection->cpu_ms += o.detect_cpu_ms;
+  }
+  TargetResult r;
+  r.target = t.name;
+  r.status = o.status;
+  r.method = o.method;
+  r.points = o.points;
+  if (o.status == TargetStatus::ok) {
+    r.cam_from_target = o.cam_from_target;
+    r.rms_px = o.rms_px;
+    r.predicted_error = o.predicted_error;
+    for (const auto& e : o.edges)
+      r.evidence_px.insert(r.evidence_px.end(), e.points.begin(), e.points.end());
+  }
+  return r;
+}
+
+TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetState& state) const {
+  TargetResult r;
+  r.target = c.target;
+  r.points = static_cast<int>(c.object.size());
+  std::vector<Vec2> image(c.image_px.size()), pixels(c.image_px.size());
+  for (size_t i = 0; i < image.size(); ++i) {
+    pixels[i] = Vec2(c.image_px[i].x, c.image_px[i].y);
+    image[i] = camera_.normalized_from_pixel(pixels[i]);  // distortion removed
+  }
+  SolveOptions options;
+  if (state.last) options.posit.warm_start = &*state.last;  // sec. 7
+  const SolveResult solved = solve(Method::automatic, c.object, image, options);
+  PoseResult chosen = solved.best;
+  if (solved.alternative && state.last && solved.alternative->ok() &&
+      solved.alternative->residual_rms < kAmbiguityResidualRatio * chosen.residual_rms) {
+    // Residuals do not decide: continuity with the previous frame does.
+    const Mat3& before = state.last->rotation;
+    if (rotation_error_rad(before, solved.alternative->cam_from_object.rotation) <
+        rotation_error_rad(before, chosen.cam_from_object.rotation))
+      chosen = *solved.alternative;
+  }
+  r.status = target_status(chosen.status);
+  r.method = track_method(solved.method_used);
+  if (!chosen.ok()) {
+    state.last.reset();
+    state.before.reset();
+    return r;
+  }
+  r.cam_from_target = chosen.cam_from_object;
+  r.rms_px = reprojection_rms_px(camera_, chosen.cam_from_object, c.object, pixels);
+  state.accept(chosen.cam_from_object);
+  if (assumed_noise_px_ > 0 && c.object.size() >= 4) {
+    // What NPL's linear solution on these points would be off by at this noise: the
+    // geometry's conditioning, frame by frame (a few tens of microseconds for <= 8 points).
+    NplOptions npl_options;
+    npl_options.assumed_noise = camera_.normalized_length(assumed_noise_px_);
+    r.predicted_error = npl(c.object, image, npl_options).predicted_error;
+  }
+  return r;
+}
+
+}  // namespace artrack::track
