@@ -63,19 +63,21 @@ elseif(ARTRACK_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-# Installed package: the libraries core, detect and render with their public headers, the
-# artrack executable, a CMake package (find_package(artrack): artrack::core, artrack::detect,
-# artrack::render) and a pkg-config file (artrack.pc). tests/consumer builds against both.
+# Installed package: the libraries core, detect, render and track with their public headers,
+# the artrack executable, a CMake package (find_package(artrack): artrack::core,
+# artrack::detect, artrack::render, artrack::track) and a pkg-config file (artrack.pc).
+# tests/consumer builds against both.
 include(CMakePackageConfigHelpers)
 set_target_properties(artrack_core PROPERTIES EXPORT_NAME core)
 set_target_properties(artrack_detect PROPERTIES EXPORT_NAME detect)
 set_target_properties(artrack_render PROPERTIES EXPORT_NAME render)
+set_target_properties(artrack_track PROPERTIES EXPORT_NAME track)
 set_target_properties(artrack_warnings PROPERTIES EXPORT_NAME warnings)
-install(TARGETS artrack_core artrack_detect artrack_render artrack_warnings
+install(TARGETS artrack_core artrack_detect artrack_render artrack_track artrack_warnings
         EXPORT artrackTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY core/include/ detect/include/ render/include/
+install(DIRECTORY core/include/ detect/include/ render/include/ app/track/include/
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS artrack RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 set(ARTRACK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
