@@ -9,6 +9,7 @@ add_subdirectory(track)
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)
 add_library(artrack_app STATIC pipeline/scene.cpp pipeline/overlay.cpp pipeline/output_files.cpp
+                               pipeline/reports.cpp pipeline/frame_source.cpp pipeline/runner.cpp
                                commands/solve_command.cpp commands/synth_command.cpp
                                commands/regress_command.cpp)
 target_include_directories(artrack_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

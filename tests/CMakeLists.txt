@@ -44,7 +44,7 @@ gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60)
 
 # End-to-end tests of the CLI: they run the real executable.
 add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp
-                         app/reliability_test.cpp)
+                         app/reliability_test.cpp app/pipeline_parts_test.cpp)
 target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
                       artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +

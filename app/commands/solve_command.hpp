@@ -1,4 +1,4 @@
-// `artrack solve`: batches of pose problems in JSON (the contract in DESIGN.md).
+// `artrack solve`: batches of pose problems in JSON (the contract in docs/DESIGN.md).
 #pragma once
 
 #include <iosfwd>
@@ -6,13 +6,9 @@
 
 #include "artrack/core/camera.hpp"
 #include "artrack/core/solve.hpp"
+#include "pipeline/exit_codes.hpp"
 
 namespace artrack::app {
-
-// Exit codes shared by every command (DESIGN.md).
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailure = 1;
-inline constexpr int kExitBadInput = 2;
 
 // Reads the JSON text, solves every problem, writes the results JSON to `out`. `source_name`
 // names the input in error messages ("-" for stdin). Errors that make the whole input

@@ -16,6 +16,7 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/track/tracking.hpp"
+#include "pipeline/exit_codes.hpp"
 
 namespace artrack::app {
 
@@ -73,8 +74,6 @@ struct OverlayOptions {
   const std::atomic<int>* stop_signal = nullptr;
 };
 
-// run_overlay's exit code when on_frame asked to stop.
-inline constexpr int kExitCancelled = 130;
 
 int run_overlay(const OverlayOptions& options);
 

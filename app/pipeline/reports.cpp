@@ -1,0 +1,236 @@
+#include "pipeline/reports.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <thread>
+
+#include "artrack/core/metrics.hpp"
+
+#ifndef ARTRACK_VERSION
+#define ARTRACK_VERSION "0"
+#endif
+#ifndef ARTRACK_BUILD_TYPE
+#define ARTRACK_BUILD_TYPE "unknown"
+#endif
+
+namespace artrack::app {
+
+namespace {
+
+using nlohmann::json;
+
+struct Summary {
+  double mean = 0, p50 = 0, p90 = 0, p99 = 0, max = 0;
+};
+Summary summarize(std::vector<double> v) {
+  Summary s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto pct = [&](double p) {
+    const double pos = p * static_cast<double>(v.size() - 1);
+    const size_t lo = static_cast<size_t>(std::floor(pos));
+    const size_t hi = std::min(v.size() - 1, lo + 1);
+    return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
+  };
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  s.p50 = pct(0.5);
+  s.p90 = pct(0.9);
+  s.p99 = pct(0.99);
+  s.max = v.back();
+  return s;
+}
+json summary_json(const Summary& s) {
+  return {{"mean", s.mean}, {"p50", s.p50}, {"p90", s.p90}, {"p99", s.p99}, {"max", s.max}};
+}
+
+}  // namespace
+
+std::string format_number(double v, const char* format) {
+  if (!std::isfinite(v)) return "";
+  char b[64];
+  std::snprintf(b, sizeof b, format, v);
+  return b;
+}
+
+const char* PoseLog::header() {
+  return "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,track,"
+         "predicted_error\n";
+}
+
+std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t) {
+  std::ostringstream out;
+  out << frame << "," << format_number(time_s, "%.6f") << "," << t.target << ","
+      << track::to_string(t.status) << "," << track::to_string(t.method);
+  if (t.ok()) {
+    const Vec3 r = rodrigues_from_rotation(t.cam_from_target.rotation);
+    const Vec3& tr = t.cam_from_target.translation;
+    out << "," << format_number(r.x()) << "," << format_number(r.y()) << ","
+        << format_number(r.z()) << "," << format_number(tr.x()) << "," << format_number(tr.y())
+        << "," << format_number(tr.z()) << "," << format_number(t.rms_px, "%.4f") << ","
+        << t.points;
+  } else {
+    out << ",,,,,,,," << t.points;
+  }
+  out << "," << track::to_string(t.track) << ",";
+  if (std::isfinite(t.predicted_error)) out << format_number(t.predicted_error, "%.5f");
+  out << "\n";
+  return out.str();
+}
+
+PoseRow PoseLog::pose_row(long frame, double time_s, const track::TargetResult& t) {
+  return {frame,    time_s,   t.target, t.status,  t.method, t.cam_from_target,
+          t.rms_px, t.points, t.track,  t.predicted_error};
+}
+
+void TrackSummary::add(long frame, const track::TargetResult& t) {
+  Record& r = targets_[t.target];
+  if (t.track == track::TrackState::acquired || t.track == track::TrackState::reacquired)
+    ++r.acquisitions;
+  if (t.track == track::TrackState::lost) ++r.losses;
+  if (t.ok()) r.poses.push_back({frame, t.cam_from_target});
+}
+
+json TrackSummary::json() const {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [name, track] : targets_) {
+    double rot_sq = 0, trans_sq = 0;
+    int count = 0, flips = 0;
+    const auto& p = track.poses;
+    for (size_t i = 2; i < p.size(); ++i) {
+      if (p[i].first != p[i - 1].first + 1 || p[i - 1].first != p[i - 2].first + 1) continue;
+      const Pose& a = p[i - 2].second;
+      const Pose& b = p[i - 1].second;
+      const Pose& c = p[i].second;
+      // Second differences: (c - b) - (b - a), in translation and in rotation angle.
+      const Vec3 dt = (c.translation - b.translation) - (b.translation - a.translation);
+      const Mat3 rb = b.rotation * a.rotation.transpose(), rc = c.rotation * b.rotation.transpose();
+      const double dr = rotation_error_rad(rb, rc) * 180 / M_PI;
+      rot_sq += dr * dr;
+      trans_sq += dt.squaredNorm();
+      ++count;
+      const double jump_in = rotation_error_rad(a.rotation, b.rotation) * 180 / M_PI;
+      const double back = rotation_error_rad(a.rotation, c.rotation) * 180 / M_PI;
+      if (jump_in > kFlipDeg && back < kFlipDeg / 2) ++flips;
+    }
+    out[name] = {{"frames_with_pose", p.size()},
+                 {"acquisitions", track.acquisitions},
+                 {"losses", track.losses},
+                 {"jitter_rotation_deg", count ? std::sqrt(rot_sq / count) : 0.0},
+                 {"jitter_translation", count ? std::sqrt(trans_sq / count) : 0.0},
+                 {"flips", flips}};
+  }
+  return out;
+}
+
+void TimingReport::add_frame(const Work& w, double latency_ms) {
+  times_.push_back(w.times);
+  cpu_times_.push_back(w.cpu);
+  latency_.push_back(latency_ms);
+  nlohmann::json f = {{"frame", w.index}, {"latency_ms", latency_ms}};
+  for (int s = 0; s < 6; ++s) f[std::string(kStages[s]) + "_ms"] = stage(w.times, s);
+  frames_.push_back(f);
+}
+
+void TimingReport::add_skipped(const Work& w) {
+  skipped_.push_back(w.index);
+  wrong_size_ += w.corrupt_reason.rfind("frame is ", 0) == 0;
+}
+
+json TimingReport::summary(const RunFacts& facts) const {
+  const long written = frames();
+  nlohmann::json summary;
+  summary["frames"] = written;
+  summary["corrupt_frames"] = skipped_.size();
+  summary["wrong_size_frames"] = wrong_size_;
+  summary["wall_s"] = facts.wall_s;
+  summary["fps"] = static_cast<double>(written) / std::max(facts.wall_s, 1e-9);
+  if (times_.empty()) return summary;
+  nlohmann::json first_frame = {{"latency_ms", latency_.front()}};
+  for (int s = 0; s < 6; ++s) first_frame[std::string(kStages[s]) + "_ms"] = stage(times_[0], s);
+  summary["first_frame"] = first_frame;
+  // The steady state leaves the first frame out (it pays for every lazy initialisation).
+  const size_t from = times_.size() > 1 ? 1 : 0;
+  nlohmann::json steady, steady_cpu;
+  double total_work = 0;
+  double mean[6] = {};
+  for (int s = 0; s < 6; ++s) {
+    std::vector<double> wall, cpu;
+    for (size_t i = from; i < times_.size(); ++i) {
+      wall.push_back(stage(times_[i], s));
+      cpu.push_back(stage(cpu_times_[i], s));
+    }
+    steady[kStages[s]] = summary_json(summarize(wall));
+    const Summary c = summarize(cpu);
+    steady_cpu[kStages[s]] = summary_json(c);
+    total_work += c.mean;
+    mean[s] = c.mean;
+  }
+  // The serial stages of the pipeline: decode; detection, shared by its workers; the search
+  // around predictions (detection too, but on the pose thread), pose, render and composite
+  // on one thread; encode. Sequentially, everything is one stage.
+  double tracked_detect = 0;
+  for (size_t i = from; i < cpu_times_.size(); ++i) tracked_detect += cpu_times_[i].detect_tracked;
+  tracked_detect /= static_cast<double>(cpu_times_.size() - from);
+  const double slowest =
+      facts.pipelined
+          ? std::max({mean[0], (mean[1] - tracked_detect) / facts.detect_workers,
+                      tracked_detect + mean[2] + mean[3] + mean[4], mean[5]})
+          : total_work;
+  std::vector<double> lat(latency_.begin() + static_cast<long>(from), latency_.end());
+  steady["latency"] = summary_json(summarize(lat));
+  summary["steady_state_ms"] = steady;
+  summary["steady_state_cpu_ms"] = steady_cpu;
+  // What two cores could do with this work per frame: all the CPU time the process spent per
+  // frame (the stages plus FFmpeg's and llvmpipe's helper threads) over two, or the slowest
+  // serial stage if that is larger (the whole frame when not pipelined).
+  const double process_ms = facts.process_cpu_ms / static_cast<double>(written);
+  const double bound_ms =
+      std::max(facts.pipelined ? std::max(total_work, process_ms) / 2 : total_work, slowest);
+  summary["work_per_frame_ms"] = total_work;  // stage CPU time (the stages' own threads)
+  summary["process_cpu_per_frame_ms"] = process_ms;
+  summary["bound_fps"] = 1000.0 / bound_ms;
+  return summary;
+}
+
+json TimingReport::json(const RunFacts& facts) const {
+  const detect::AprilTagOptions& d = facts.detector;
+  return {{"version", ARTRACK_VERSION},
+          {"build_type", ARTRACK_BUILD_TYPE},
+          {"machine", {{"cores", std::thread::hardware_concurrency()}}},
+          {"renderer", facts.renderer},
+          {"gl_backend", facts.gl_backend},
+          {"pipelined", facts.pipelined},
+          {"detect_workers", facts.detect_workers},
+          {"input",
+           {{"video", facts.video}, {"fps", facts.fps}, {"width", facts.width},
+            {"height", facts.height}}},
+          {"detector",
+           {{"family", d.family},
+            {"quad_decimate", d.quad_decimate},
+            {"quad_sigma", d.quad_sigma},
+            {"nthreads", d.nthreads},
+            {"refine_edges", d.refine_edges},
+            {"decode_sharpening", d.decode_sharpening},
+            {"max_hamming", d.max_hamming},
+            {"refine_corners", d.refine_corners}}},
+          {"summary", summary(facts)},
+          {"targets", targets_.json()},
+          {"corrupt_frames", skipped_},
+          {"frames", frames_}};
+}
+
+void TumLog::add(double time_s, const std::vector<track::TargetResult>& rows) {
+  for (const auto& t : rows)
+    if (t.ok()) lines_[t.target] += tum_line(time_s, t.cam_from_target);
+}
+
+std::string TumLog::text(const std::string& target, const std::string& lines) {
+  return "# artrack " ARTRACK_VERSION ": camera trajectory in the frame of target " + target +
+         " (timestamp tx ty tz qx qy qz qw)\n" + lines;
+}
+
+}  // namespace artrack::app

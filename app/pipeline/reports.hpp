@@ -1,0 +1,99 @@
+// The overlay's reports, each fed frame by frame by the encoding end of the pipeline: the pose
+// log (poses.csv), the frame-timing report (timing.json) and the TUM trajectories. Each is
+// independent of the threads and of the files (it writes to a stream or returns text), so it can
+// be tested alone.
+#pragma once
+
+#include <map>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/track/pose_stage.hpp"
+#include "pipeline/overlay.hpp"
+#include "pipeline/stages.hpp"
+
+namespace artrack::app {
+
+// "%.9g" (or `format`) of a finite value; "" for NaN and infinities (an empty CSV cell).
+std::string format_number(double v, const char* format = "%.9g");
+
+// poses.csv: one row per target and frame (README "Outputs").
+class PoseLog {
+ public:
+  static const char* header();  // the first line, with its newline
+  // The CSV row of one target's result, with its newline.
+  static std::string row(long frame, double time_s, const track::TargetResult& t);
+  static PoseRow pose_row(long frame, double time_s, const track::TargetResult& t);
+};
+
+// The per-target figures of timing.json's "targets": frames with a pose, acquisitions, losses,
+// jitter (RMS of the second difference of the pose over consecutive frames) and flips (a
+// rotation jump of more than kFlipDeg that comes back within one frame: the planar ambiguity
+// resolved the wrong way).
+inline constexpr double kFlipDeg = 10.0;
+class TrackSummary {
+ public:
+  void add(long frame, const track::TargetResult& t);
+  nlohmann::json json() const;
+
+ private:
+  struct Record {
+    int acquisitions = 0, losses = 0;
+    std::vector<std::pair<long, Pose>> poses;
+  };
+  std::map<std::string, Record> targets_;
+};
+
+// Facts about the whole run that timing.json reports beside the per-frame times.
+struct RunFacts {
+  double wall_s = 0;
+  double process_cpu_ms = 0;  // all the process's CPU time during the run
+  bool pipelined = true;
+  int detect_workers = 1;
+  std::string renderer, gl_backend, video;
+  double fps = 0;
+  int width = 0, height = 0;
+  detect::AprilTagOptions detector;
+};
+
+// timing.json: per frame, and a summary with the first frame apart from the steady state, the
+// CPU time per stage and the throughput bound on two cores.
+class TimingReport {
+ public:
+  void add_frame(const Work& w, double latency_ms);
+  void add_skipped(const Work& w);  // undecodable or of the wrong size
+  void add_rows(long frame, const std::vector<track::TargetResult>& rows) {
+    for (const auto& t : rows) targets_.add(frame, t);
+  }
+  long frames() const { return static_cast<long>(times_.size()); }
+  long skipped() const { return static_cast<long>(skipped_.size()); }
+  nlohmann::json json(const RunFacts& facts) const;
+
+ private:
+  nlohmann::json summary(const RunFacts& facts) const;
+
+  std::vector<StageTimes> times_, cpu_times_;
+  std::vector<double> latency_;
+  std::vector<long> skipped_;
+  long wrong_size_ = 0;
+  nlohmann::json frames_ = nlohmann::json::array();
+  TrackSummary targets_;
+};
+
+// The TUM trajectories, one text per target (tum_path, tum_line in overlay.hpp).
+class TumLog {
+ public:
+  void add(double time_s, const std::vector<track::TargetResult>& rows);
+  // The file's whole text for a target: a comment line, then one line per posed frame.
+  static std::string text(const std::string& target, const std::string& lines);
+  const std::map<std::string, std::string>& lines() const { return lines_; }
+
+ private:
+  std::map<std::string, std::string> lines_;
+};
+
+}  // namespace artrack::app

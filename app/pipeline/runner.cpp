@@ -1,0 +1,74 @@
+#include "pipeline/runner.hpp"
+
+#include <atomic>
+#include <thread>
+
+#include "pipeline/bounded_queue.hpp"
+
+namespace artrack::app {
+
+bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
+                const std::function<void(Work&)>& sink, std::string* failure) {
+  const auto stop = [&] { return control.stop && control.stop(); };
+  if (!control.pipelined) {
+    if (!stages.draw.init(failure)) return false;
+    Work w;
+    while (frames.next(w, stop)) {
+      if (!w.corrupt) {
+        stages.detect[0].process(w);
+        stages.track.process(w);
+        stages.draw.process(w);
+      }
+      sink(w);
+    }
+    return true;
+  }
+  BoundedQueue<Work> decoded(control.queue_capacity), drawn(control.queue_capacity);
+  OrderedQueue<Work> detected(control.queue_capacity + static_cast<int>(stages.detect.size()));
+  std::atomic<bool> draw_failed{false};
+  std::thread decode_thread([&] {
+    Work w;
+    long seq = 0;
+    while (frames.next(w, stop)) {
+      w.seq = seq++;
+      if (!decoded.push(std::move(w))) break;
+    }
+    decoded.close();
+  });
+  std::vector<std::thread> detect_threads;
+  std::atomic<int> detect_running{static_cast<int>(stages.detect.size())};
+  for (auto& stage_worker : stages.detect)
+    detect_threads.emplace_back([&, worker = &stage_worker] {
+      while (auto w = decoded.pop()) {
+        if (!w->corrupt) worker->process(*w);
+        const long seq = w->seq;
+        if (!detected.push(seq, std::move(*w))) break;
+      }
+      if (--detect_running == 0) detected.close();
+    });
+  std::thread draw_thread([&] {
+    // The GL context lives on this thread.
+    if (!stages.draw.init(failure)) {
+      draw_failed = true;
+      decoded.close();
+      detected.close();
+      drawn.close();
+      return;
+    }
+    while (auto w = detected.pop()) {
+      if (!w->corrupt) {
+        stages.track.process(*w);
+        stages.draw.process(*w);
+      }
+      if (!drawn.push(std::move(*w))) break;
+    }
+    drawn.close();
+  });
+  while (auto w = drawn.pop()) sink(*w);
+  decode_thread.join();
+  for (auto& t : detect_threads) t.join();
+  draw_thread.join();
+  return !draw_failed;
+}
+
+}  // namespace artrack::app

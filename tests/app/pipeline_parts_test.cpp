@@ -1,0 +1,228 @@
+// The parts run_overlay is composed of, each on its own (pipeline/overlay_parts.hpp,
+// reports.hpp, frame_source.hpp, runner.hpp): what each must do, without running the whole
+// command. The whole command is specified by overlay_cli_test.cpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include "app/cli_helpers.hpp"
+#include "artrack/core/synthetic.hpp"
+#include "pipeline/frame_source.hpp"
+#include "pipeline/overlay_parts.hpp"
+#include "pipeline/reports.hpp"
+#include "pipeline/runner.hpp"
+
+namespace artrack::app {
+namespace {
+
+namespace fs = std::filesystem;
+using artrack::testing::cli::fresh_dir;
+using artrack::testing::cli::kData;
+
+OverlayOptions sample_options(const fs::path& dir) {
+  OverlayOptions o;
+  o.video = kData + "/sample/sample.mp4";
+  o.calib = kData + "/sample/calib.yml";
+  o.scene = kData + "/sample/scene.json";
+  o.out = (dir / "o.mp4").string();
+  o.poses = (dir / "p.csv").string();
+  o.timing = (dir / "t.json").string();
+  o.progress = false;
+  return o;
+}
+
+TEST(OverlayParts, CheckOptionsRefusesBadOptionsBeforeTouchingAnyFile) {
+  const fs::path dir = fresh_dir("parts_options");
+  OverlayOptions o = sample_options(dir);
+  std::ostringstream err;
+  EXPECT_EQ(check_options(o, err), 0) << err.str();
+  o.codec = "h264x";
+  EXPECT_EQ(check_options(o, err), kExitBadInput);
+  o = sample_options(dir);
+  o.gl_backend = "vulkan";
+  EXPECT_EQ(check_options(o, err), kExitBadInput);
+  o = sample_options(dir);
+  o.poses = o.video;  // would overwrite an input
+  EXPECT_EQ(check_options(o, err), kExitBadInput);
+  EXPECT_NE(err.str().find("--poses"), std::string::npos) << err.str();
+  EXPECT_TRUE(fs::is_empty(dir));
+}
+
+TEST(OverlayParts, OpenInputsGivesTheFirstFrameAndADetectorPerWorker) {
+  const fs::path dir = fresh_dir("parts_inputs");
+  OverlayOptions o = sample_options(dir);
+  std::ostringstream err;
+  Inputs in;
+  ASSERT_EQ(open_inputs(o, err, &in), 0) << err.str();
+  EXPECT_EQ(in.first.cols, 640);
+  EXPECT_EQ(in.first.rows, 480);
+  EXPECT_EQ(in.detectors.size(), static_cast<size_t>(kDetectWorkers));
+  EXPECT_EQ(in.scene->tracking.size(), in.scene->targets.size());
+  EXPECT_TRUE(in.undecodable_before.empty());
+  // A calibration of another size than the video is bad input, named.
+  std::ifstream sample(kData + "/sample/calib.yml");
+  std::string text((std::istreambuf_iterator<char>(sample)), std::istreambuf_iterator<char>());
+  const auto at = text.find("image_width: 640");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 16, "image_width: 800");
+  std::ofstream(dir / "calib.yml") << text;
+  o.calib = (dir / "calib.yml").string();
+  Inputs other;
+  EXPECT_EQ(open_inputs(o, err, &other), kExitBadInput);
+  EXPECT_NE(err.str().find("does not match the video's 640x480"), std::string::npos) << err.str();
+}
+
+TEST(OverlayParts, FrameSourceMarksUndecodableAndWrongSizeFramesAndKeepsTheRange) {
+  const fs::path dir = fresh_dir("parts_frames");
+  artrack::testing::cli::write_sample_frames(dir, 6, [](int i, cv::Mat& frame) {
+    if (i == 3) cv::resize(frame, frame, cv::Size(320, 240));
+    return i != 0 && i != 4;  // 0 and 4 are not images
+  });
+  std::string error;
+  auto source = detect::open_video_source((dir / "frames/%04d.png").string(), &error);
+  ASSERT_TRUE(source) << error;
+  cv::Mat first;
+  std::vector<std::pair<long, std::string>> before;
+  while (source->read(first) != detect::ReadStatus::frame) before.emplace_back(0L, "0000.png");
+  FrameSource frames(*source, first, before, /*first_frame=*/0, /*last_frame=*/5);
+  std::vector<long> index;
+  std::vector<bool> skipped;
+  Work w;
+  while (frames.next(w, [] { return false; })) {
+    index.push_back(w.index);
+    skipped.push_back(w.corrupt);
+    if (w.index == 3) {
+      EXPECT_EQ(w.corrupt_reason, "frame is 320x240, not the calibration's 640x480");
+    }
+  }
+  EXPECT_EQ(index, (std::vector<long>{0, 1, 2, 3, 4}));  // frame 5 is past the range
+  EXPECT_EQ(skipped, (std::vector<bool>{true, false, false, true, true}));
+}
+
+track::TargetResult posed(const std::string& target, const Pose& pose, track::TrackState state) {
+  track::TargetResult t;
+  t.target = target;
+  t.status = track::TargetStatus::ok;
+  t.method = track::TrackMethod::planar_oi;
+  t.cam_from_target = pose;
+  t.rms_px = 0.25;
+  t.points = 4;
+  t.track = state;
+  return t;
+}
+
+TEST(Reports, PoseLogRowsAreTheCsvColumnsInOrder) {
+  const Pose pose(Mat3::Identity(), Vec3(0.1, -0.2, 1.5));
+  EXPECT_EQ(PoseLog::row(7, 0.25, posed("board", pose, track::TrackState::tracked)),
+            "7,0.250000,board,ok,planar+oi,0,0,0,0.1,-0.2,1.5,0.2500,4,tracked,\n");
+  track::TargetResult lost;
+  lost.target = "board";
+  lost.track = track::TrackState::lost;
+  EXPECT_EQ(PoseLog::row(8, 0.5, lost), "8,0.500000,board,not_seen,,,,,,,,,0,lost,\n");
+  EXPECT_EQ(std::string(PoseLog::header()).substr(0, 33), "frame,time_s,target,status,method");
+}
+
+TEST(Reports, TrackSummaryCountsAcquisitionsLossesAndAFlip) {
+  TrackSummary summary;
+  const Mat3 flipped = rotation_from_rodrigues(Vec3(0, 0.5, 0));  // 28.6 degrees
+  for (long f = 0; f < 6; ++f) {
+    const Mat3 r = f == 3 ? flipped : Mat3::Identity();
+    summary.add(f, posed("tag", Pose(r, Vec3(0, 0, 1)),
+                         f == 0 ? track::TrackState::acquired : track::TrackState::tracked));
+  }
+  track::TargetResult gone;
+  gone.target = "tag";
+  gone.track = track::TrackState::lost;
+  summary.add(6, gone);
+  summary.add(7, posed("tag", Pose(), track::TrackState::reacquired));
+  const auto j = summary.json().at("tag");
+  EXPECT_EQ(j.at("frames_with_pose"), 7);
+  EXPECT_EQ(j.at("acquisitions"), 2);
+  EXPECT_EQ(j.at("losses"), 1);
+  EXPECT_EQ(j.at("flips"), 1);
+  EXPECT_GT(j.at("jitter_rotation_deg").get<double>(), 10.0);
+  EXPECT_EQ(j.at("jitter_translation").get<double>(), 0.0);
+}
+
+TEST(Reports, TimingSteadyStateLeavesTheFirstFrameOutAndBoundsByTheSlowestStage) {
+  TimingReport report;
+  for (int f = 0; f < 3; ++f) {
+    Work w;
+    w.index = f;
+    const double scale = f == 0 ? 10 : 1;  // the first frame pays for initialisation
+    w.cpu.decode = 1 * scale;
+    w.cpu.detect = 4 * scale;           // shared by two workers: 2 ms of the bound
+    w.cpu.detect_tracked = 0.5 * scale;  // on the pose thread, with pose, render, composite
+    w.cpu.pose = 0.5 * scale;
+    w.cpu.render = 1 * scale;
+    w.cpu.composite = 1 * scale;
+    w.cpu.encode = 2 * scale;
+    w.times = w.cpu;
+    report.add_frame(w, 5);
+  }
+  RunFacts facts;
+  facts.wall_s = 1;
+  facts.pipelined = true;
+  facts.detect_workers = 2;
+  facts.process_cpu_ms = 3 * 10.0;  // 10 ms a frame: 5 ms on two cores
+  const auto s = report.json(facts).at("summary");
+  const auto& cpu = s.at("steady_state_cpu_ms");
+  EXPECT_DOUBLE_EQ(cpu.at("detect").at("mean").get<double>(), 4.5);  // both kinds of detection
+  EXPECT_DOUBLE_EQ(cpu.at("pose").at("mean").get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(s.at("work_per_frame_ms").get<double>(), 10.0);
+  // Serial stages: decode 1, detect 4/2 = 2, pose thread 0.5 + 0.5 + 1 + 1 = 3, encode 2; the
+  // work on two cores (10 / 2 = 5 ms) is larger: 200 fps.
+  EXPECT_DOUBLE_EQ(s.at("bound_fps").get<double>(), 200.0);
+  EXPECT_DOUBLE_EQ(s.at("first_frame").at("detect_ms").get<double>(), 45.0);
+}
+
+TEST(Reports, TumLogKeepsOneTrajectoryPerTargetWithPosedFramesOnly) {
+  TumLog tum;
+  track::TargetResult unseen;
+  unseen.target = "b";
+  tum.add(0.5, {posed("a", Pose(Mat3::Identity(), Vec3(0, 0, 2)), track::TrackState::acquired),
+                unseen});
+  ASSERT_EQ(tum.lines().size(), 1u);
+  // The camera in the target's frame: 2 m behind it, no rotation (qw = 1).
+  EXPECT_EQ(tum.lines().at("a"), "0.500000 -0 -0 -2 0 0 0 1\n");
+  EXPECT_EQ(TumLog::text("a", "x\n").rfind("# artrack ", 0), 0u);
+}
+
+// The runner drives the same stages to the same rows one frame at a time and pipelined.
+TEST(Runner, SequentialAndPipelinedGiveTheSameRowsInFrameOrder) {
+  const fs::path dir = fresh_dir("parts_runner");
+  std::vector<std::string> rows[2];
+  for (int pipelined = 0; pipelined < 2; ++pipelined) {
+    OverlayOptions o = sample_options(dir);
+    o.pipelined = pipelined == 1;
+    o.last_frame = 40;
+    std::ostringstream err;
+    Inputs in;
+    ASSERT_EQ(open_inputs(o, err, &in), 0) << err.str();
+    TrackStage track(*in.scene, *in.calib);
+    Drawer draw(*in.scene, *in.calib);
+    Stages stages{{}, track, draw};
+    for (auto& d : in.detectors) stages.detect.emplace_back(*in.scene, std::move(d));
+    FrameSource frames(*in.source, in.first, in.undecodable_before, 0, o.last_frame);
+    std::string failure;
+    long last = -1;
+    ASSERT_TRUE(run_stages(stages, frames, {o.pipelined, 4, nullptr},
+                           [&](Work& w) {
+                             EXPECT_EQ(w.index, last + 1);
+                             last = w.index;
+                             for (const auto& t : w.targets)
+                               rows[pipelined].push_back(PoseLog::row(w.index, w.time_s, t));
+                           },
+                           &failure))
+        << failure;
+    EXPECT_EQ(last, 39);
+  }
+  EXPECT_EQ(rows[0].size(), 40u);
+  EXPECT_EQ(rows[0], rows[1]);
+}
+
+}  // namespace
+}  // namespace artrack::app
