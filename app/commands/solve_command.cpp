@@ -181,13 +181,13 @@ json solve_lines_problem(const json& problem, const std::string& prefix, Method 
                      normalized(camera, image4[i].tail<2>(), field)});
   }
   const auto start = std::chrono::steady_clock::now();
-  const SolveResult solved = solve_lines(method, object, image, options);
+  const PoseResult solved = solve_lines(method, object, image, options);
   const auto stop = std::chrono::steady_clock::now();
-  const PoseResult& best = solved.best;
+  const PoseResult& best = solved;
   json out;
   out["status"] = std::string(to_string(best.status));
   if (!best.ok()) out["error"] = prefix + ": " + best.message;
-  out["method"] = std::string(to_string(solved.method_used));
+  out["method"] = std::string(to_string(solved.method));
   if (best.cam_from_object.is_finite() && best.status != Status::invalid_input &&
       best.status != Status::too_few && best.status != Status::degenerate) {
     out.update(pose_json(best.cam_from_object));
@@ -267,13 +267,13 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
     image[i] = normalized(camera, image_px[i], prefix + ".image_points[" + std::to_string(i) + "]");
 
     const auto start = std::chrono::steady_clock::now();
-    const SolveResult solved = solve(method, object, image, options);
+    const PoseResult solved = solve(method, object, image, options);
     const auto stop = std::chrono::steady_clock::now();
 
-    const PoseResult& best = solved.best;
+    const PoseResult& best = solved;
     out["status"] = std::string(to_string(best.status));
     if (!best.ok()) out["error"] = std::string(prefix) + ": " + best.message;
-    out["method"] = std::string(to_string(solved.method_used));
+    out["method"] = std::string(to_string(solved.method));
     if (best.cam_from_object.is_finite() && best.status != Status::invalid_input &&
         best.status != Status::too_few && best.status != Status::degenerate) {
       out.update(pose_json(best.cam_from_object));
@@ -286,10 +286,10 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
     if (std::isfinite(best.predicted_error)) out["predicted_error"] = best.predicted_error;
     if (best.points_used > 0) out["points_used"] = best.points_used;
     if (best.ok() && best.message[0] != '\0') out["note"] = best.message;
-    if (solved.alternative) {
-      json alt = pose_json(solved.alternative->cam_from_object);
+    if (solved.alternative()) {
+      json alt = pose_json(solved.alternative()->cam_from_object);
       alt["reprojection_rms_px"] = number_or_null(
-          reprojection_rms_px(camera, solved.alternative->cam_from_object, object, image_px));
+          reprojection_rms_px(camera, solved.alternative()->cam_from_object, object, image_px));
       out["alternative"] = alt;
     }
   } catch (const FieldError& e) {

@@ -109,8 +109,8 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
                                  const fs::path& base, track::TrackingOptions* tracking) {
   if (!node.is_object()) throw FieldError{prefix, "must be an object"};
   detect::TargetModel t;
-  track::TrackingOptions& k = *tracking;
-  k = {};
+  track::TrackingOptions& tr = *tracking;
+  tr = {};
   const json& name = required(node, "name", prefix);
   if (!name.is_string() || name.get<std::string>().empty())
     throw FieldError{prefix + ".name", "must be a non-empty string"};
@@ -213,7 +213,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
       t.faces = std::move(loaded->faces);
       t.lines = std::move(loaded->lines);
       t.faces_wound = true;
-      if (!t.lines.empty()) k.edges = track::TrackingOptions::Edges::all;
+      if (!t.lines.empty()) tr.edges = track::TrackingOptions::Edges::all;
     } else {
       const json& points = required(node, "points", prefix);
       if (!points.is_array() || points.size() < 4)
@@ -234,7 +234,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
           if (line[0] == line[1]) throw FieldError{l, "needs two different points"};
           t.lines.push_back(line);
         }
-        k.edges = track::TrackingOptions::Edges::all;  // lines are searched; "edges" may override
+        tr.edges = track::TrackingOptions::Edges::all;  // lines are searched; "edges" may override
       }
       static const json kNoFaces = json::array();
       const json& faces = t.lines.empty() ? required(node, "faces", prefix)
@@ -257,50 +257,50 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
     }
     const json& initial = required(node, "initial_pose", prefix);
     if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
-    k.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
-    if (node.contains("gate_px")) k.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
+    tr.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
+    if (node.contains("gate_px")) tr.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
     if (node.contains("max_rms_px"))
-      k.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
+      tr.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
     if (node.contains("edges")) {
       const json& e = node.at("edges");
       const std::string edges = e.is_string() ? e.get<std::string>() : "";
       using E = track::TrackingOptions::Edges;
       if (edges == "outline")
-        k.edges = E::outline;
+        tr.edges = E::outline;
       else if (edges == "all")
-        k.edges = E::all;
+        tr.edges = E::all;
       else if (edges == "none")
-        k.edges = E::none;
+        tr.edges = E::none;
       else
         throw FieldError{prefix + ".edges", "must be outline, all or none"};
-      if (k.edges != E::none && t.faces.empty() && t.lines.empty())
+      if (tr.edges != E::none && t.faces.empty() && t.lines.empty())
         throw FieldError{prefix + ".edges", "needs faces or lines (the edges are theirs)"};
     }
     if (node.contains("edge_pose")) {
       const json& e = node.at("edge_pose");
       const std::string pose = e.is_string() ? e.get<std::string>() : "";
       if (pose == "oi")
-        k.edge_pose = track::TrackingOptions::EdgePose::oi;
+        tr.edge_pose = track::TrackingOptions::EdgePose::oi;
       else if (pose == "nll")
-        k.edge_pose = track::TrackingOptions::EdgePose::nll;
+        tr.edge_pose = track::TrackingOptions::EdgePose::nll;
       else
         throw FieldError{prefix + ".edge_pose", "must be oi or nll"};
     }
     if (node.contains("use_points")) {
       if (!node.at("use_points").is_boolean())
         throw FieldError{prefix + ".use_points", "must be true or false"};
-      k.use_points = node.at("use_points").get<bool>();
+      tr.use_points = node.at("use_points").get<bool>();
     }
-    if (!k.use_points && k.edges == track::TrackingOptions::Edges::none)
+    if (!tr.use_points && tr.edges == track::TrackingOptions::Edges::none)
       throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
     if (node.contains("edge_range_px"))
-      k.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
+      tr.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
     if (node.contains("face_appear_deg"))
-      k.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
+      tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
     if (node.contains("face_disappear_deg"))
-      k.face_disappear_deg = number(node.at("face_disappear_deg"), prefix + ".face_disappear_deg");
-    if (!(k.face_appear_deg > 0 && k.face_appear_deg <= k.face_disappear_deg &&
-          k.face_disappear_deg < 90))
+      tr.face_disappear_deg = number(node.at("face_disappear_deg"), prefix + ".face_disappear_deg");
+    if (!(tr.face_appear_deg > 0 && tr.face_appear_deg <= tr.face_disappear_deg &&
+          tr.face_disappear_deg < 90))
       throw FieldError{prefix + ".face_appear_deg",
                        "needs 0 < face_appear_deg <= face_disappear_deg < 90"};
   } else {

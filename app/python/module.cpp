@@ -196,9 +196,8 @@ PyPose solve_any(const Array& object, const Array& image, const std::optional<Ca
       if (camera) a = camera->normalized_from_pixel(a), b = camera->normalized_from_pixel(b);
       seen[k] = {a, b};
     }
-    const SolveResult solved = solve_lines(method, lines, seen, options);
-    PyPose p = to_py(solved.best, std::string(to_string(solved.method_used)), camera, nullptr,
-                     nullptr);
+    const PoseResult solved = solve_lines(method, lines, seen, options);
+    PyPose p = to_py(solved, std::string(to_string(solved.method)), camera, nullptr, nullptr);
     p.points_used = static_cast<int>(lines.size());
     if (p.has_pose && camera) {
       // The CLI's figure: RMS distance in pixels of the projected line points to the lines.
@@ -208,7 +207,7 @@ PyPose solve_any(const Array& object, const Array& image, const std::optional<Ca
         const Vec2 a = i.row(k).head<2>().transpose(), b = i.row(k).tail<2>().transpose();
         const Vec2 d = (b - a).normalized();
         for (const Vec3& x : {lines[k].a, lines[k].b}) {
-          const Vec3 q = solved.best.cam_from_object * x;
+          const Vec3 q = solved.cam_from_object * x;
           if (!(q.z() > 0)) front = false;
           const Vec2 e = camera->project(q) - a;
           const double dist = e.x() * d.y() - e.y() * d.x();
@@ -225,10 +224,10 @@ PyPose solve_any(const Array& object, const Array& image, const std::optional<Ca
   if (obj.size() != img.size())
     throw py::value_error("object has " + std::to_string(obj.size()) + " points but image has " +
                           std::to_string(img.size()));
-  const SolveResult solved = solve(method, obj, img, options);
-  PyPose p = to_py(solved.best, std::string(to_string(solved.method_used)), camera, &obj, &px);
-  if (solved.alternative)
-    p.alternative = py::cast(to_py(*solved.alternative, p.method, camera, &obj, &px));
+  const PoseResult solved = solve(method, obj, img, options);
+  PyPose p = to_py(solved, std::string(to_string(solved.method)), camera, &obj, &px);
+  if (solved.alternative())
+    p.alternative = py::cast(to_py(*solved.alternative(), p.method, camera, &obj, &px));
   return p;
 }
 
@@ -553,17 +552,15 @@ PYBIND11_MODULE(_artrack, m) {
         const auto img = points2(image, "image", cam);
         PlanarOptions options;
         options.refine_with_oi = refine;
-        const PlanarResult r = planar_pose(obj, img, options);
-        const std::string method = refine ? "planar+oi" : "planar";
+        const PoseResult r = planar_pose(obj, img, options);
+        const std::string method(to_string(r.method));
         py::list solutions;
-        for (int k = 0; k < 2; ++k)
-          if (r.solutions[k].ok()) solutions.append(to_py(r.solutions[k], method, cam, &obj, &px));
-        PyPose best = to_py(r.solutions[0], method, cam, &obj, &px);
-        if (!r.solutions[0].ok()) {
-          best.status = std::string(to_string(r.status));
-          best.message = r.message;
+        PyPose best = to_py(r, method, cam, &obj, &px);
+        if (r.ok()) solutions.append(best);
+        for (const PoseResult& other : r.alternatives) {
+          solutions.append(to_py(other, method, cam, &obj, &px));
+          best.alternative = solutions[solutions.size() - 1];
         }
-        if (r.count == 2) best.alternative = solutions[1];
         return py::make_tuple(best, solutions);
       },
       py::arg("object"), py::arg("image"), py::arg("camera") = py::none(),

@@ -201,41 +201,62 @@ PoseResult nll_from_families(std::span<const ObjectLine> object, std::span<const
 
 }  // namespace
 
-PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image) {
-  PoseResult result;
+Status check_lines(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                   CheckedLines* checked, const char** message) {
+  checked->object = object;
+  checked->image = image;
   if (object.size() != image.size()) {
-    result.message = "object_lines and image_lines differ in length";
-    return result;
+    *message = "object_lines and image_lines differ in length";
+    return Status::invalid_input;
   }
-  const int n = static_cast<int>(object.size());
+  const size_t n = object.size();
   if (n < 4) {
-    result.status = Status::too_few;
-    result.message = "NLL needs at least 4 lines";
-    return result;
+    *message = "NLL needs at least 4 lines";
+    return Status::too_few;
   }
-  if (n > kMaxNllLines) {
-    result.message = "NLL takes at most 200 lines (kMaxNllLines)";
-    return result;
+  if (n > static_cast<size_t>(kMaxNllLines)) {
+    *message = "NLL takes at most 200 lines (kMaxNllLines)";
+    return Status::invalid_input;
   }
+  for (size_t i = 0; i < n; ++i) {
+    if (!object[i].a.allFinite() || !object[i].b.allFinite() || !image[i].a.allFinite() ||
+        !image[i].b.allFinite()) {
+      *message = "line coordinates are not finite (NaN or inf)";
+      return Status::invalid_input;
+    }
+    if (!((object[i].b - object[i].a).norm() > 1e-12 * (1 + object[i].a.norm()))) {
+      *message = "an object line's two points coincide";
+      return Status::degenerate;
+    }
+    if (!((image[i].b - image[i].a).norm() > 1e-12)) {
+      *message = "an image line's two points coincide";
+      return Status::degenerate;
+    }
+  }
+  *message = "";
+  return Status::ok;
+}
+
+PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image) {
+  CheckedLines lines;
+  PoseResult result;
+  result.method = Method::nll;
+  result.status = check_lines(object, image, &lines, &result.message);
+  if (!result.ok()) return result;
+  return nll(lines);
+}
+
+// NLL's linear solution (sec. 2.3) on checked lines; nll() below names the method.
+static PoseResult nll_linear(const CheckedLines& lines) {
+  const std::span<const ObjectLine> object = lines.object;
+  const std::span<const ImageLine> image = lines.image;
+  PoseResult result;
+  result.method = Method::nll;
+  const int n = static_cast<int>(object.size());
   std::vector<Vec3> v(n), normal(n);
   std::vector<Mat3> plane(n);
   for (int i = 0; i < n; ++i) {
-    if (!object[i].a.allFinite() || !object[i].b.allFinite() || !image[i].a.allFinite() ||
-        !image[i].b.allFinite()) {
-      result.message = "line coordinates are not finite (NaN or inf)";
-      return result;
-    }
     const Vec3 d = object[i].b - object[i].a;
-    if (!(d.norm() > 1e-12 * (1 + object[i].a.norm()))) {
-      result.status = Status::degenerate;
-      result.message = "an object line's two points coincide";
-      return result;
-    }
-    if (!((image[i].b - image[i].a).norm() > 1e-12)) {
-      result.status = Status::degenerate;
-      result.message = "an image line's two points coincide";
-      return result;
-    }
     v[i] = d.normalized();
     normal[i] = plane_normal(image[i]);
     plane[i] =
@@ -360,8 +381,26 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
   return result;
 }
 
+PoseResult nll(const CheckedLines& lines) {
+  PoseResult result = nll_linear(lines);
+  result.method = Method::nll;
+  return result;
+}
+
 PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageLine> image,
                       const Pose& initial_cam_from_object, const OiOptions& options) {
+  CheckedLines lines;
+  PoseResult result;
+  result.method = Method::nll_oi;
+  result.status = check_lines(object, image, &lines, &result.message);
+  if (!result.ok()) return result;
+  return nll_refine(lines, initial_cam_from_object, options);
+}
+
+PoseResult nll_refine(const CheckedLines& lines, const Pose& initial_cam_from_object,
+                      const OiOptions& options) {
+  const std::span<const ObjectLine> object = lines.object;
+  const std::span<const ImageLine> image = lines.image;
   std::vector<Vec3> points;
   std::vector<Mat3> projectors;
   for (size_t i = 0; i < object.size(); ++i) {
@@ -387,6 +426,7 @@ PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageL
     }
   }
   result.points_used = static_cast<int>(object.size());
+  result.method = Method::nll_oi;
   return result;
 }
 

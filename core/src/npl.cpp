@@ -58,9 +58,19 @@ struct LinearForm {
 
 PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all,
                const NplOptions& options) {
+  CheckedPoints points;
   PoseResult result;
-  result.status = check_correspondences(object_all, image_all, 4, &result.message);
+  result.method = Method::npl;
+  result.status = check_points(object_all, image_all, &points, &result.message);
   if (!result.ok()) return result;
+  return npl(points, options);
+}
+
+PoseResult npl(const CheckedPoints& points, const NplOptions& options) {
+  const std::span<const Vec3> object_all = points.object;
+  const std::span<const Vec2> image_all = points.image;
+  PoseResult result;
+  result.method = Method::npl;
   if (!options.is_valid()) {
     result.status = Status::invalid_input;
     result.message = "invalid NPL options";

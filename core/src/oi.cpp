@@ -222,23 +222,44 @@ Pose oi_weak_perspective_start(std::span<const Vec3> object,
 PoseResult oi(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
               const OiOptions& options) {
   PoseResult result;
+  result.method = Method::oi;
   result.status = check_correspondences(object, image_normalized, 3, &result.message);
   if (!result.ok()) return result;
+  return oi(CheckedPoints{object, image_normalized, {}}, options);
+}
+
+PoseResult oi(const CheckedPoints& points, const OiOptions& options) {
+  const std::span<const Vec3> object = points.object;
+  const std::span<const Vec2> image_normalized = points.image;
+  PoseResult result;
+  result.method = Method::oi;
   if (!options.is_valid()) {
     result.status = Status::invalid_input;
     result.message = "invalid OI options";
     return result;
   }
   OiProblem problem(object, image_normalized);
-  return run_oi(problem, weak_perspective_rotation(problem, image_normalized), nullptr,
-                image_normalized, options);
+  result = run_oi(problem, weak_perspective_rotation(problem, image_normalized), nullptr,
+                  image_normalized, options);
+  result.method = Method::oi;
+  return result;
 }
 
 PoseResult oi_refine(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                      const Pose& initial_cam_from_object, const OiOptions& options) {
   PoseResult result;
+  result.method = Method::oi;
   result.status = check_correspondences(object, image_normalized, 3, &result.message);
   if (!result.ok()) return result;
+  return oi_refine(CheckedPoints{object, image_normalized, {}}, initial_cam_from_object, options);
+}
+
+PoseResult oi_refine(const CheckedPoints& points, const Pose& initial_cam_from_object,
+                     const OiOptions& options) {
+  const std::span<const Vec3> object = points.object;
+  const std::span<const Vec2> image_normalized = points.image;
+  PoseResult result;
+  result.method = Method::oi;
   if (!options.is_valid() || !initial_cam_from_object.is_finite()) {
     result.status = Status::invalid_input;
     result.message = "invalid OI options or initial pose";
@@ -247,8 +268,10 @@ PoseResult oi_refine(std::span<const Vec3> object, std::span<const Vec2> image_n
   OiProblem problem(object, image_normalized);
   // Only the rotation is used: t follows from eq. 20, as in sec. 3.4 ("compute t^(0)").
   // The initial translation sets the first depth weights when weighting is on.
-  return run_oi(problem, initial_cam_from_object.rotation, &initial_cam_from_object.translation,
-                image_normalized, options);
+  result = run_oi(problem, initial_cam_from_object.rotation,
+                  &initial_cam_from_object.translation, image_normalized, options);
+  result.method = Method::oi;
+  return result;
 }
 
 }  // namespace artrack

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -44,17 +45,27 @@ bool homography(std::span<const Vec2> plane, std::span<const Vec2> image, Mat3& 
 
 }  // namespace
 
-PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
-                         const PlanarOptions& options) {
-  PlanarResult result;
-  result.status = check_correspondences(object, image_normalized, 4, &result.message);
+PoseResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                       const PlanarOptions& options) {
+  CheckedPoints points;
+  PoseResult result;
+  result.method = options.refine_with_oi ? Method::planar_oi : Method::planar;
+  result.status = check_points(object, image_normalized, &points, &result.message);
   if (result.status != Status::ok) return result;
+  return planar_pose(points, options);
+}
+
+PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options) {
+  const std::span<const Vec3> object = points.object;
+  const std::span<const Vec2> image_normalized = points.image;
+  PoseResult result;
+  result.method = options.refine_with_oi ? Method::planar_oi : Method::planar;
   if (!options.is_valid()) {
     result.status = Status::invalid_input;
     result.message = "invalid planar options";
     return result;
   }
-  const GeometryInfo info = classify_points(object);
+  const GeometryInfo& info = points.geometry;
   if (info.planarity > kPlanarAcceptTolerance) {
     result.status = Status::degenerate;
     result.message = "object points are not coplanar: use posit or npl";
@@ -128,6 +139,7 @@ PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> ima
   const double cross = -r22.col(0).dot(r22.col(1));
   const double b0 = std::sqrt(b0sq);
   const double b1 = (cross >= 0 ? 1.0 : -1.0) * std::sqrt(b1sq);
+  std::array<PoseResult, 2> solutions;  // the two minima
   for (int s = 0; s < 2; ++s) {
     const double sign = s == 0 ? 1.0 : -1.0;
     Mat32 cols;
@@ -142,12 +154,12 @@ PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> ima
     const Vec3 t_scaled = translation_from_projections(r, plane3, image_normalized);
     const Pose cam_from_plane(r, t_scaled * rms);
     const Pose plane_from_object(plane_axes, -plane_axes * info.centroid);
-    PoseResult& out = result.solutions[s];
+    PoseResult& out = solutions[s];
     out.cam_from_object = cam_from_plane * plane_from_object;
     out.status = Status::ok;
     out.points_used = n;
   }
-  for (PoseResult& out : result.solutions) {
+  for (PoseResult& out : solutions) {
     if (options.refine_with_oi && out.cam_from_object.is_finite()) {
       const PoseResult refined =
           oi_refine(object, image_normalized, out.cam_from_object, options.oi);
@@ -164,16 +176,16 @@ PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> ima
   auto rank = [](const PoseResult& r) {
     return r.ok() ? r.residual_rms : std::numeric_limits<double>::infinity();
   };
-  if (rank(result.solutions[1]) < rank(result.solutions[0]))
-    std::swap(result.solutions[0], result.solutions[1]);
-  result.count =
-      static_cast<int>(result.solutions[0].ok()) + static_cast<int>(result.solutions[1].ok());
-  if (result.count == 0) {
+  if (rank(solutions[1]) < rank(solutions[0])) std::swap(solutions[0], solutions[1]);
+  for (PoseResult& out : solutions) out.method = result.method;
+  if (!solutions[0].ok()) {
+    // Neither minimum passed (both non-ok): the better pose, not converged.
+    result = solutions[0];
     result.status = Status::not_converged;
-    result.message = result.solutions[0].message;
-  } else {
-    result.status = Status::ok;
+    return result;
   }
+  result = solutions[0];
+  if (solutions[1].ok()) result.alternatives.push_back(solutions[1]);
   return result;
 }
 

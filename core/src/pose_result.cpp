@@ -37,8 +37,10 @@ GeometryInfo classify_points(std::span<const Vec3> object) {
   return info;
 }
 
-Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2> image,
-                             int min_points, const char** message) {
+namespace {
+
+Status check(std::span<const Vec3> object, std::span<const Vec2> image, int min_points,
+             GeometryInfo* geometry, const char** message) {
   if (object.size() != image.size()) {
     *message = "object_points and image_points differ in length";
     return Status::invalid_input;
@@ -58,6 +60,7 @@ Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2>
     }
   }
   const GeometryInfo info = classify_points(object);
+  *geometry = info;
   if (info.geometry == PointGeometry::coincident) {
     *message = "all object points are equal";
     return Status::degenerate;
@@ -68,6 +71,21 @@ Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2>
   }
   *message = "";
   return Status::ok;
+}
+
+}  // namespace
+
+Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2> image,
+                             int min_points, const char** message) {
+  GeometryInfo geometry;
+  return check(object, image, min_points, &geometry, message);
+}
+
+Status check_points(std::span<const Vec3> object, std::span<const Vec2> image,
+                    CheckedPoints* checked, const char** message) {
+  checked->object = object;
+  checked->image = image;
+  return check(object, image, 4, &checked->geometry, message);
 }
 
 bool implausible_residual(double residual_rms, std::span<const Vec2> image_normalized) {

@@ -95,6 +95,7 @@ Mat3 rotation_from_rows(const Vec3& i, const Vec3& j) {
 PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized,
                  const PositOptions& options) {
   PoseResult result;
+  result.method = Method::posit;
   if (model.status != Status::ok) {
     result.status = model.status;
     result.message = model.message;

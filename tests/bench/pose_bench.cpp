@@ -53,9 +53,9 @@ Solver ours(Method method) {
     std::vector<Vec2> normalized(p.image_px.size());
     for (size_t i = 0; i < normalized.size(); ++i)
       normalized[i] = p.camera.normalized_from_pixel(p.image_px[i]);
-    const SolveResult r = solve(method, p.object, normalized);
-    out = r.best.cam_from_object;
-    return r.best.ok();
+    const PoseResult r = solve(method, p.object, normalized);
+    out = r.cam_from_object;
+    return r.ok();
   };
 }
 
@@ -151,8 +151,8 @@ bool endpoints_as_points(Method method, const synthetic::LineProblem& p, Pose& o
     image.push_back(p.image_normalized[i].b);
   }
   const auto r = solve(method, points, image);
-  out = r.best.cam_from_object;
-  return r.best.ok();
+  out = r.cam_from_object;
+  return r.ok();
 }
 
 void ratio(const char* what, double ours_us, double peer_us, double goal) {
@@ -242,14 +242,14 @@ int main(int argc, char** argv) {
         {"nll",
          [](const synthetic::LineProblem& p, Pose& out) {
            const auto r = solve_lines(Method::nll, p.object, p.image_normalized);
-           out = r.best.cam_from_object;
-           return r.best.ok();
+           out = r.cam_from_object;
+           return r.ok();
          }},
         {"nll+oi",
          [](const synthetic::LineProblem& p, Pose& out) {
            const auto r = solve_lines(Method::nll_oi, p.object, p.image_normalized);
-           out = r.best.cam_from_object;
-           return r.best.ok();
+           out = r.cam_from_object;
+           return r.ok();
          }},
         {"npl (endpoints)", [](const synthetic::LineProblem& p,
                                Pose& out) { return endpoints_as_points(Method::npl, p, out); }},

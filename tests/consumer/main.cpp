@@ -25,10 +25,10 @@ int main() {
     const Vec3 q = truth * p;
     image.push_back(q.head<2>() / q.z());
   }
-  const SolveResult solved = solve(Method::posit_oi, object, image);
-  const double t_error = (solved.best.cam_from_object.translation - truth.translation).norm();
-  if (!solved.best.ok() || t_error > 1e-6) {
-    std::printf("core: %s, translation error %g\n", std::string(to_string(solved.best.status)).c_str(), t_error);
+  const PoseResult solved = solve(Method::posit_oi, object, image);
+  const double t_error = (solved.cam_from_object.translation - truth.translation).norm();
+  if (!solved.ok() || t_error > 1e-6) {
+    std::printf("core: %s, translation error %g\n", std::string(to_string(solved.status)).c_str(), t_error);
     return 1;
   }
   std::string error;
@@ -66,7 +66,7 @@ int main() {
                 rows.empty() ? "" : std::string(track::to_string(rows[0].track)).c_str());
     return 1;
   }
-  std::printf("consumer ok: %s, %d iterations\n", std::string(to_string(solved.method_used)).c_str(),
-              solved.best.iterations);
+  std::printf("consumer ok: %s, %d iterations\n", std::string(to_string(solved.method)).c_str(),
+              solved.iterations);
   return 0;
 }

@@ -46,17 +46,17 @@ Errors line_errors(int n, double sigma, int trials, unsigned seed) {
   Errors e;
   for (int trial = 0; trial < trials; ++trial) {
     const auto problem = synthetic::line_simulation(rng, n, sigma);
-    const SolveResult linear = solve_lines(Method::nll, problem.object, problem.image_normalized);
-    const SolveResult refined =
+    const PoseResult linear = solve_lines(Method::nll, problem.object, problem.image_normalized);
+    const PoseResult refined =
         solve_lines(Method::nll_oi, problem.object, problem.image_normalized);
-    if (!linear.best.ok() || !refined.best.ok()) {
+    if (!linear.ok() || !refined.ok()) {
       ++e.failed;
       continue;
     }
     a.push_back(
-        rotation_error_rad(problem.cam_from_object.rotation, linear.best.cam_from_object.rotation));
+        rotation_error_rad(problem.cam_from_object.rotation, linear.cam_from_object.rotation));
     b.push_back(rotation_error_rad(problem.cam_from_object.rotation,
-                                   refined.best.cam_from_object.rotation));
+                                   refined.cam_from_object.rotation));
   }
   // Medians: a linear method's rare far-off answers (n = 4-5 at high noise) would dominate a
   // mean; the benchmark prints both.
@@ -110,7 +110,7 @@ TEST(Nll, RejectsDegenerateInput) {
   nan[1].a.x() = kNaN;
   EXPECT_EQ(nll(problem.object, nan).status, Status::invalid_input);
   // Point methods refuse lines and the reverse.
-  EXPECT_EQ(solve_lines(Method::posit, problem.object, problem.image_normalized).best.status,
+  EXPECT_EQ(solve_lines(Method::posit, problem.object, problem.image_normalized).status,
             Status::invalid_input);
 }
 

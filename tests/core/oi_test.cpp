@@ -116,11 +116,11 @@ TEST(Oi, DepthWeightsBeatTheUnweightedObjectiveOnWideFieldNoisyData) {
     const auto a = solve(Method::npl_oi, problem.object, problem.image_normalized, options);
     options.oi.weighting = OiWeighting::none;
     const auto b = solve(Method::npl_oi, problem.object, problem.image_normalized, options);
-    ASSERT_TRUE(a.best.ok() && b.best.ok());
+    ASSERT_TRUE(a.ok() && b.ok());
     weighted.push_back(
-        rotation_error_rad(problem.cam_from_object.rotation, a.best.cam_from_object.rotation));
+        rotation_error_rad(problem.cam_from_object.rotation, a.cam_from_object.rotation));
     plain.push_back(
-        rotation_error_rad(problem.cam_from_object.rotation, b.best.cam_from_object.rotation));
+        rotation_error_rad(problem.cam_from_object.rotation, b.cam_from_object.rotation));
   }
   EXPECT_LT(testing::mean(weighted), 0.9 * testing::mean(plain));  // measured ~0.83
   EXPECT_EQ(OiOptions{}.weighting, OiWeighting::depth);            // and it is the default

@@ -29,11 +29,11 @@ TEST(Planar, IsExactOnNoiseFreeTagsAndBoards) {
     for (int trial = 0; trial < 300; ++trial) {
       // Up to 80 degrees of tilt, 3 to 12 target sizes away, anywhere in the view.
       const auto problem = synthetic::planar_scene(rng, target, 30.0 + trial % 90, 1.4, 0.0);
-      const PlanarResult result = planar_pose(problem.object, problem.image_normalized);
+      const PoseResult result = planar_pose(problem.object, problem.image_normalized);
       ASSERT_EQ(result.status, Status::ok) << result.message;
-      EXPECT_TRUE(PoseNear(problem.cam_from_object, result.best().cam_from_object,
+      EXPECT_TRUE(PoseNear(problem.cam_from_object, result.cam_from_object,
                            kExactRotationRad, kExactRelativeTranslation));
-      EXPECT_LT(result.best().residual_rms, 1e-10);
+      EXPECT_LT(result.residual_rms, 1e-10);
     }
 }
 
@@ -48,17 +48,17 @@ TEST(Planar, OneOfTheTwoMinimaIsTheTruePoseUnderNoise) {
     const auto problem = synthetic::planar_scene(rng, synthetic::tag_corners(10), 60, 1.0, 1.0);
     PlanarOptions options;
     options.refine_with_oi = true;
-    const PlanarResult result = planar_pose(problem.object, problem.image_normalized, options);
+    const PoseResult result = planar_pose(problem.object, problem.image_normalized, options);
     ASSERT_EQ(result.status, Status::ok);
-    ASSERT_EQ(result.count, 2);
+    ASSERT_EQ(result.alternatives.size(), 1u);
     const double e0 = rotation_error_rad(problem.cam_from_object.rotation,
-                                         result.solutions[0].cam_from_object.rotation);
+                                         result.cam_from_object.rotation);
     const double e1 = rotation_error_rad(problem.cam_from_object.rotation,
-                                         result.solutions[1].cam_from_object.rotation);
+                                         result.alternatives[0].cam_from_object.rotation);
     best_right += e0 < kToleranceRad;
     any_right += std::min(e0, e1) < kToleranceRad;
     // Best first.
-    EXPECT_LE(result.solutions[0].residual_rms, result.solutions[1].residual_rms);
+    EXPECT_LE(result.residual_rms, result.alternatives[0].residual_rms);
   }
   EXPECT_GE(any_right, kTrials - 1);      // measured: 1000 of 1000
   EXPECT_GE(best_right, 0.98 * kTrials);  // measured: 989 to 997 of 1000 (seeds)
@@ -74,9 +74,9 @@ TEST(Planar, AcceptsTiltedObjectPlanesNotJustZEqualsZero) {
     auto problem = synthetic::planar_scene(rng, chessboard(4, 3, 3), 40, 1.0, 0.0);
     problem.object = board;
     problem.cam_from_object = problem.cam_from_object * object_from_board.inverse();
-    const PlanarResult result = planar_pose(problem.object, problem.image_normalized);
+    const PoseResult result = planar_pose(problem.object, problem.image_normalized);
     ASSERT_EQ(result.status, Status::ok);
-    EXPECT_TRUE(PoseNear(problem.cam_from_object, result.best().cam_from_object, kExactRotationRad,
+    EXPECT_TRUE(PoseNear(problem.cam_from_object, result.cam_from_object, kExactRotationRad,
                          kExactRelativeTranslation));
   }
 }
@@ -84,7 +84,7 @@ TEST(Planar, AcceptsTiltedObjectPlanesNotJustZEqualsZero) {
 TEST(Planar, RejectsNonCoplanarAndCollinearPoints) {
   const std::vector<Vec3> tetra{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   const std::vector<Vec2> image{{0, 0}, {0.1, 0}, {0, 0.1}, {0.02, 0.02}};
-  const PlanarResult a = planar_pose(tetra, image);
+  const PoseResult a = planar_pose(tetra, image);
   EXPECT_EQ(a.status, Status::degenerate);
   EXPECT_NE(std::string(a.message).find("not coplanar"), std::string::npos);
   const std::vector<Vec3> line{{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}};

@@ -23,10 +23,10 @@ TEST(Solve, MethodNamesRoundTrip) {
 TEST(Solve, AutoPicksPlanarForCoplanarPoints) {
   synthetic::Rng rng(61);
   const auto problem = synthetic::planar_scene(rng, synthetic::tag_corners(10), 50, 1.0, 0.5);
-  const SolveResult result = solve(Method::automatic, problem.object, problem.image_normalized);
-  ASSERT_TRUE(result.best.ok());
-  EXPECT_EQ(result.method_used, Method::planar_oi);
-  EXPECT_TRUE(result.alternative.has_value());
+  const PoseResult result = solve(Method::automatic, problem.object, problem.image_normalized);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result.method, Method::planar_oi);
+  EXPECT_TRUE(result.alternative() != nullptr);
 }
 
 TEST(Solve, AutoTakesThePositFastPathOnObjectScenesOnly) {
@@ -34,9 +34,9 @@ TEST(Solve, AutoTakesThePositFastPathOnObjectScenesOnly) {
   int posit_fast_path = 0;
   for (int trial = 0; trial < 100; ++trial) {
     const auto cube = synthetic::object_scene(rng, 8, 6 + trial % 30, 1);
-    const SolveResult a = solve(Method::automatic, cube.object, cube.image_normalized);
-    ASSERT_TRUE(a.best.ok());
-    posit_fast_path += a.method_used == Method::posit_oi;
+    const PoseResult a = solve(Method::automatic, cube.object, cube.image_normalized);
+    ASSERT_TRUE(a.ok());
+    posit_fast_path += a.method == Method::posit_oi;
   }
   // Wide depth ranges are covered by the accuracy test below: there auto keeps the candidate
   // with the smallest residual, which may still be POSIT's.
@@ -48,13 +48,13 @@ TEST(Solve, AutoIsAsAccurateAsNplOiWherePositLandsWrong) {
   std::vector<double> auto_err, npl_err;
   for (int trial = 0; trial < 400; ++trial) {
     const auto problem = synthetic::point_simulation(rng, 6, 1.5);
-    const SolveResult a = solve(Method::automatic, problem.object, problem.image_normalized);
-    const SolveResult b = solve(Method::npl_oi, problem.object, problem.image_normalized);
-    ASSERT_TRUE(a.best.ok() && b.best.ok());
+    const PoseResult a = solve(Method::automatic, problem.object, problem.image_normalized);
+    const PoseResult b = solve(Method::npl_oi, problem.object, problem.image_normalized);
+    ASSERT_TRUE(a.ok() && b.ok());
     auto_err.push_back(
-        rotation_error_rad(problem.cam_from_object.rotation, a.best.cam_from_object.rotation));
+        rotation_error_rad(problem.cam_from_object.rotation, a.cam_from_object.rotation));
     npl_err.push_back(
-        rotation_error_rad(problem.cam_from_object.rotation, b.best.cam_from_object.rotation));
+        rotation_error_rad(problem.cam_from_object.rotation, b.cam_from_object.rotation));
   }
   EXPECT_LE(testing::mean(auto_err), 1.02 * testing::mean(npl_err));
   // And it is never far off on a single problem: it keeps the smallest-residual candidate.
@@ -66,25 +66,25 @@ TEST(Solve, EveryMethodSolvesItsHomeGround) {
   const auto cube = synthetic::object_scene(rng, 8, 8, 0);
   for (Method m : {Method::posit, Method::posit_oi, Method::npl, Method::npl_oi, Method::oi,
                    Method::automatic}) {
-    const SolveResult r = solve(m, cube.object, cube.image_normalized);
-    ASSERT_TRUE(r.best.ok()) << to_string(m) << ": " << r.best.message;
+    const PoseResult r = solve(m, cube.object, cube.image_normalized);
+    ASSERT_TRUE(r.ok()) << to_string(m) << ": " << r.message;
     // Pixel quantization at f = 760 and 80 cm: a degree and a few percent.
-    EXPECT_TRUE(PoseNear(cube.cam_from_object, r.best.cam_from_object, 0.05, 0.05)) << to_string(m);
+    EXPECT_TRUE(PoseNear(cube.cam_from_object, r.cam_from_object, 0.05, 0.05)) << to_string(m);
   }
   const auto tag = synthetic::planar_scene(rng, synthetic::tag_corners(10), 40, 1.0, 0.0);
   for (Method m : {Method::planar, Method::planar_oi, Method::npl, Method::npl_oi}) {
-    const SolveResult r = solve(m, tag.object, tag.image_normalized);
-    ASSERT_TRUE(r.best.ok()) << to_string(m) << ": " << r.best.message;
-    EXPECT_TRUE(PoseNear(tag.cam_from_object, r.best.cam_from_object, 1e-6, 1e-6)) << to_string(m);
+    const PoseResult r = solve(m, tag.object, tag.image_normalized);
+    ASSERT_TRUE(r.ok()) << to_string(m) << ": " << r.message;
+    EXPECT_TRUE(PoseNear(tag.cam_from_object, r.cam_from_object, 1e-6, 1e-6)) << to_string(m);
   }
 }
 
 TEST(Solve, BadInputGetsANonOkStatusAndAReason) {
   synthetic::Rng rng(65);
   const auto cube = synthetic::object_scene(rng, 8, 8, 0);
-  auto expect = [](const SolveResult& r, Status status, const char* fragment) {
-    EXPECT_EQ(r.best.status, status) << r.best.message;
-    EXPECT_NE(std::string(r.best.message).find(fragment), std::string::npos) << r.best.message;
+  auto expect = [](const PoseResult& r, Status status, const char* fragment) {
+    EXPECT_EQ(r.status, status) << r.message;
+    EXPECT_NE(std::string(r.message).find(fragment), std::string::npos) << r.message;
   };
   for (Method m : {Method::posit, Method::npl_oi, Method::oi, Method::planar, Method::automatic}) {
     // Fewer than 4 points.
@@ -123,14 +123,14 @@ TEST(Solve, PointsBehindTheCameraAreReported) {
     image.push_back(q.head<2>() / q.z());
   }
   for (Method m : {Method::posit, Method::npl, Method::npl_oi, Method::oi, Method::automatic}) {
-    const SolveResult r = solve(m, object, image);
-    if (r.best.ok()) {
+    const PoseResult r = solve(m, object, image);
+    if (r.ok()) {
       // Whatever an ok result is, it must put every point in front and explain the image.
-      EXPECT_TRUE(all_in_front(r.best.cam_from_object, object)) << to_string(m);
+      EXPECT_TRUE(all_in_front(r.cam_from_object, object)) << to_string(m);
     } else {
-      EXPECT_STRNE(r.best.message, "") << to_string(m);
+      EXPECT_STRNE(r.message, "") << to_string(m);
     }
-    EXPECT_FALSE(r.best.ok() && r.best.residual_rms < 1e-6) << to_string(m);
+    EXPECT_FALSE(r.ok() && r.residual_rms < 1e-6) << to_string(m);
   }
 }
 

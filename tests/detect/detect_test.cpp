@@ -176,17 +176,17 @@ TEST(Chessboard, RealPhotosAgreeWithTheCalibrationsExtrinsics) {
     cv::undistortPoints(*corners, undistorted, k, dist);
     std::vector<Vec2> image;
     for (const auto& p : undistorted) image.emplace_back(p.x, p.y);
-    const SolveResult solved = solve(Method::automatic, object, image);
-    ASSERT_TRUE(solved.best.ok()) << name;
+    const PoseResult solved = solve(Method::automatic, object, image);
+    ASSERT_TRUE(solved.ok()) << name;
     const Pose truth(
         rotation_from_rodrigues(Vec3(extrinsics.at<double>(row, 0), extrinsics.at<double>(row, 1),
                                      extrinsics.at<double>(row, 2))),
         Vec3(extrinsics.at<double>(row, 3), extrinsics.at<double>(row, 4),
              extrinsics.at<double>(row, 5)));
-    EXPECT_LT(rotation_error_rad(truth.rotation, solved.best.cam_from_object.rotation) * 180 / M_PI,
+    EXPECT_LT(rotation_error_rad(truth.rotation, solved.cam_from_object.rotation) * 180 / M_PI,
               0.1)
         << name;
-    EXPECT_LT((truth.translation - solved.best.cam_from_object.translation).norm(), 0.0005) << name;
+    EXPECT_LT((truth.translation - solved.cam_from_object.translation).norm(), 0.0005) << name;
     ++row;
   }
 }

@@ -99,14 +99,14 @@ TEST(TagObject, ThreeFacedCubeIsSolvedByPositAndOi) {
     std::vector<Vec2> image;
     for (const auto& p : found[0].image_px)
       image.push_back(camera.normalized_from_pixel({p.x, p.y}));
-    const SolveResult result = solve(Method::automatic, found[0].object, image);
-    ASSERT_TRUE(result.best.ok()) << result.best.message;
-    EXPECT_EQ(result.method_used, Method::posit_oi);
+    const PoseResult result = solve(Method::automatic, found[0].object, image);
+    ASSERT_TRUE(result.ok()) << result.message;
+    EXPECT_EQ(result.method, Method::posit_oi);
     const double rot_deg =
-        rotation_error_rad(cam_from_cube.rotation, result.best.cam_from_object.rotation) * 180 /
+        rotation_error_rad(cam_from_cube.rotation, result.cam_from_object.rotation) * 180 /
         M_PI;
     const double trans_m =
-        (cam_from_cube.translation - result.best.cam_from_object.translation).norm();
+        (cam_from_cube.translation - result.cam_from_object.translation).norm();
     worst_rot = std::max(worst_rot, rot_deg);
     worst_trans = std::max(worst_trans, trans_m);
     ++solved;

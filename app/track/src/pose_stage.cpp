@@ -87,18 +87,18 @@ TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetSta
   }
   SolveOptions options;
   if (state.last) options.posit.warm_start = &*state.last;  // sec. 7
-  const SolveResult solved = solve(Method::automatic, c.object, image, options);
-  PoseResult chosen = solved.best;
-  if (solved.alternative && state.last && solved.alternative->ok() &&
-      solved.alternative->residual_rms < kAmbiguityResidualRatio * chosen.residual_rms) {
+  const PoseResult solved = solve(Method::automatic, c.object, image, options);
+  PoseResult chosen = solved;
+  if (solved.alternative() && state.last && solved.alternative()->ok() &&
+      solved.alternative()->residual_rms < kAmbiguityResidualRatio * chosen.residual_rms) {
     // Residuals do not decide: continuity with the previous frame does.
     const Mat3& before = state.last->rotation;
-    if (rotation_error_rad(before, solved.alternative->cam_from_object.rotation) <
+    if (rotation_error_rad(before, solved.alternative()->cam_from_object.rotation) <
         rotation_error_rad(before, chosen.cam_from_object.rotation))
-      chosen = *solved.alternative;
+      chosen = *solved.alternative();
   }
   r.status = target_status(chosen.status);
-  r.method = track_method(solved.method_used);
+  r.method = track_method(solved.method);
   if (!chosen.ok()) {
     state.last.reset();
     state.before.reset();

@@ -33,12 +33,27 @@ struct ImageLine {
 // 1000 lines would take 835 MB and give nothing 200 do not (the pose is over-determined long
 // before).
 inline constexpr int kMaxNllLines = 200;
+
+// Line correspondences that passed check_lines: equal counts, 4..kMaxNllLines lines, finite,
+// two distinct points per object and per image line. The overloads that take one do not check
+// again (solve_lines() checks a problem once).
+struct CheckedLines {
+  std::span<const ObjectLine> object;
+  std::span<const ImageLine> image;  // normalized
+};
+Status check_lines(std::span<const ObjectLine> object, std::span<const ImageLine> image,
+                   CheckedLines* checked, const char** message);
+
 PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> image);
+PoseResult nll(const CheckedLines& lines);
 
 // Refinement of the line reprojection error by OI with plane constraints: each given point of an
 // object line is pulled onto the interpretation plane of its image line (oi_refine_projectors).
+// method: nll_oi.
 PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageLine> image,
                       const Pose& initial_cam_from_object, const OiOptions& options = {});
+PoseResult nll_refine(const CheckedLines& lines, const Pose& initial_cam_from_object,
+                      const OiOptions& options = {});
 
 // The sensitivity analysis for lines (paper 000 sec. 3.1, n >= 5): the error of the linear
 // solution x (rho = 1) is bounded by eq. 15, |x_e| <= lambda |M^+|_F |M_e|_F |x|. The paper

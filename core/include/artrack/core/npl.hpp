@@ -37,5 +37,7 @@ struct NplOptions {
 
 PoseResult npl(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                const NplOptions& options = {});
+// The same on points already checked (check_points): no second check.
+PoseResult npl(const CheckedPoints& points, const NplOptions& options = {});
 
 }  // namespace artrack

@@ -50,6 +50,10 @@ PoseResult oi(std::span<const Vec3> object, std::span<const Vec2> image_normaliz
 // OI from a given pose (POSIT, NPL, planar, the previous frame).
 PoseResult oi_refine(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                      const Pose& initial_cam_from_object, const OiOptions& options = {});
+// The same on points already checked (check_points): no second check.
+PoseResult oi(const CheckedPoints& points, const OiOptions& options = {});
+PoseResult oi_refine(const CheckedPoints& points, const Pose& initial_cam_from_object,
+                     const OiOptions& options = {});
 
 // OI for general constraints: point i must lie in the range of the orthogonal projector
 // projectors[i] (V_i of eq. 18 for a point's line of sight; I - n n^T for a point of a 3D line

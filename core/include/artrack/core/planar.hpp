@@ -15,11 +15,10 @@
 // the homography's Jacobian gives both minima in closed form and never lost the true one in the
 // same trials (tests/core/planar_test.cpp).
 //
-// Preconditions: >= 4 coplanar points, not all collinear, no three... only non-degenerate
-// homographies (at least 4 points in general position in the plane).
+// Preconditions: >= 4 coplanar points, not all collinear, and a non-degenerate homography (at
+// least 4 points in general position in the plane).
 #pragma once
 
-#include <array>
 #include <span>
 
 #include "artrack/core/oi.hpp"
@@ -34,16 +33,12 @@ struct PlanarOptions {
   bool is_valid() const { return oi.is_valid(); }
 };
 
-struct PlanarResult {
-  Status status = Status::invalid_input;
-  const char* message = "";
-  std::array<PoseResult, 2> solutions;  // best first; solutions[1] may be non-ok
-  int count = 0;                        // number of ok solutions (0, 1 or 2)
-
-  const PoseResult& best() const { return solutions[0]; }
-};
-
-PlanarResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
-                         const PlanarOptions& options = {});
+// The better of the two minima by image residual, the other in `alternatives` when it is ok
+// too. Status not_converged (with the better pose) when neither passes finish_result's checks.
+// method: planar, or planar_oi with refine_with_oi.
+PoseResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                       const PlanarOptions& options = {});
+// The same on points already checked (check_points): no second check.
+PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options = {});
 
 }  // namespace artrack

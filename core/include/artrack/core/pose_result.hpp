@@ -1,16 +1,27 @@
-// The one result shape shared by every point solver (STYLE.md 2-3), and the input checks they
-// share.
+// The one result shape shared by every solver, for points and for lines (POSIT, NPL, OI, the
+// planar solver, NLL, and the solve() dispatcher over them), and the input checks they share,
+// done once per problem.
 #pragma once
 
+#include <optional>
 #include <span>
+#include <string_view>
+#include <vector>
 
 #include "artrack/core/pose.hpp"
 #include "artrack/core/types.hpp"
 
 namespace artrack {
 
+// The pose methods, by the names `artrack solve` takes: "posit", "posit+oi", "npl", "npl+oi",
+// "oi", "planar", "planar+oi", "nll", "nll+oi", "auto".
+enum class Method { posit, posit_oi, npl, npl_oi, oi, planar, planar_oi, nll, nll_oi, automatic };
+std::optional<Method> method_from_string(std::string_view name);
+std::string_view to_string(Method method);
+
 struct PoseResult {
   Status status = Status::invalid_input;
+  Method method = Method::automatic;  // the method that produced it (solve(): what auto chose)
   Pose cam_from_object;
   int iterations = 0;          // iterations of the method (0 for closed-form steps)
   double objective = kNaN;     // the method's own objective at exit (OI: eq. 19 / eq. 46)
@@ -19,8 +30,14 @@ struct PoseResult {
   int points_used = 0;         // points the linear step used (NPL subsets for large n)
   double predicted_error = kNaN;  // NPL: sensitivity bound on |x_e| / |x| (paper 000 sec. 3)
   const char* message = "";    // why a status is not ok, or a note on an ok result
+  // Other minima that explain the image nearly as well, best first, ok ones only: for planar
+  // targets the second solution of the two-fold ambiguity (a tracker chooses by continuity).
+  std::vector<PoseResult> alternatives;
 
   bool ok() const { return status == Status::ok; }
+  const PoseResult* alternative() const {
+    return alternatives.empty() ? nullptr : &alternatives.front();
+  }
 };
 
 // Shape of an object point set, from the singular values of its centred coordinates.
@@ -44,6 +61,18 @@ GeometryInfo classify_points(std::span<const Vec3> object);
 // coincident nor collinear. Returns ok or the failing status with a message.
 Status check_correspondences(std::span<const Vec3> object, std::span<const Vec2> image,
                              int min_points, const char** message);
+
+// Point correspondences that passed check_correspondences (for at least 4 points), with their
+// geometry. The solvers' overloads that take one do not check again: solve() checks a problem
+// once, whichever solvers it then runs.
+struct CheckedPoints {
+  std::span<const Vec3> object;
+  std::span<const Vec2> image;  // normalized
+  GeometryInfo geometry;
+};
+// ok and *checked filled, or the failing status and its message (as check_correspondences).
+Status check_points(std::span<const Vec3> object, std::span<const Vec2> image,
+                    CheckedPoints* checked, const char** message);
 
 // A pose whose image residual exceeds this fraction of the image points' own RMS spread explains
 // nothing: no plausible noise does that (measured on POSIT's wrong landings: 30-300 % of the

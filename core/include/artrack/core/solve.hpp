@@ -1,5 +1,6 @@
-// One entry point over all point solvers, used by `artrack solve` and the pipeline: pick a
-// method by name, run it with shared options, get the best pose (and the planar alternative).
+// One entry point over all solvers, used by `artrack solve` and the pipeline: pick a method by
+// name, run it with shared options, get the best pose (with the planar alternative) in the
+// shape every solver returns (PoseResult; `method` says which method produced it).
 #pragma once
 
 #include <optional>
@@ -15,12 +16,6 @@
 
 namespace artrack {
 
-enum class Method { posit, posit_oi, npl, npl_oi, oi, planar, planar_oi, nll, nll_oi, automatic };
-
-// "posit", "posit+oi", "npl", "npl+oi", "oi", "planar", "planar+oi", "nll", "nll+oi", "auto".
-std::optional<Method> method_from_string(std::string_view name);
-std::string_view to_string(Method method);
-
 struct SolveOptions {
   PositOptions posit;
   NplOptions npl;
@@ -32,18 +27,13 @@ struct SolveOptions {
   double auto_max_relative_depth_range = 1.0;
 };
 
-struct SolveResult {
-  PoseResult best;
-  std::optional<PoseResult> alternative;   // planar: the other minimum of the two-fold ambiguity
-  Method method_used = Method::automatic;  // what `auto` chose, or the method asked for
-};
-
-// Point problems: every method but nll and nll+oi.
-SolveResult solve(Method method, std::span<const Vec3> object,
-                  std::span<const Vec2> image_normalized, const SolveOptions& options = {});
+// Point problems: every method but nll and nll+oi. The input is checked once (check_points),
+// whichever solvers run. method: what `auto` chose, or the method asked for.
+PoseResult solve(Method method, std::span<const Vec3> object,
+                 std::span<const Vec2> image_normalized, const SolveOptions& options = {});
 // Line problems: nll, nll+oi (NLL refined by OI with plane constraints) and auto (= nll+oi).
-SolveResult solve_lines(Method method, std::span<const ObjectLine> object,
-                        std::span<const ImageLine> image_normalized,
-                        const SolveOptions& options = {});
+PoseResult solve_lines(Method method, std::span<const ObjectLine> object,
+                       std::span<const ImageLine> image_normalized,
+                       const SolveOptions& options = {});
 
 }  // namespace artrack
