@@ -1,7 +1,8 @@
 cmake_minimum_required(VERSION 3.22)
 project(artrack VERSION 0.1.0 LANGUAGES CXX)
 
-# Dependency order between folders (DESIGN.md): core <- detect <- app, core <- render <- app.
+# Dependency order between folders (docs/DESIGN.md): core <- detect <- app/track <- app,
+# core <- render <- app (app/ = app/track, then app/pipeline and app/commands).
 # core/ depends on Eigen only; render/ never on detect/.
 
 option(ARTRACK_BUILD_TESTS "Build the GoogleTest suites and register them with CTest" ON)

@@ -1,5 +1,5 @@
 // artrack: augmented-reality tracking for recorded video. Subcommands:
-//   solve   batches of pose problems in JSON (DESIGN.md contract)
+//   solve   batches of pose problems in JSON (docs/DESIGN.md contract)
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>

@@ -164,7 +164,7 @@ json number_or_null(double v) {
   return std::isfinite(v) ? json(v) : json(nullptr);
 }
 
-// Lines: an object line is two 3D points on it, an image line two pixels on it (DESIGN.md).
+// Lines: an object line is two 3D points on it, an image line two pixels on it (docs/DESIGN.md).
 json solve_lines_problem(const json& problem, const std::string& prefix, Method method,
                          const Camera& camera, const SolveOptions& options) {
   const auto object6 = parse_points<6>(problem, "object_lines", prefix);

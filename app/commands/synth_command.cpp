@@ -21,7 +21,7 @@ namespace artrack::app {
 namespace {
 
 // The world is the board's plane z = 0, board frame: x right, y up, z towards the viewer
-// (DESIGN.md's tag frame). Its texture covers kPlaneWidth x kPlaneHeight metres.
+// (docs/DESIGN.md's tag frame). Its texture covers kPlaneWidth x kPlaneHeight metres.
 constexpr double kPlaneWidth = 1.20, kPlaneHeight = 0.90;
 // 3200 px/m makes a tag cell (6.25 mm) exactly 20 texture pixels: with a fractional cell size the
 // nearest-neighbour painting would grow the black squares by one texture pixel (measured).

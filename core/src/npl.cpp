@@ -150,10 +150,8 @@ PoseResult npl(const CheckedPoints& points, const NplOptions& options) {
 
   // Unknowns lambda_ab = lambda_a lambda_b, a <= b in 0..n (eq. 5). With rho = 1, lambda_00 = 1
   // is known and moves to the right-hand side (the inhomogeneous form sec. 3.2 points out), so
-  // the second SVD becomes a linear least-squares problem. It is solved by QR on K itself, not
-  // by the normal equations: K is ill-conditioned when the object is small against its
-  // distance, and K^T K would square that (measured: noise-free tags at 10x their size came out
-  // 1e-5 rad off through K^T K, 1e-11 through QR).
+  // the second SVD becomes a linear least-squares problem, solved below by the semi-normal
+  // equations with iterative refinement (why not plain normal equations: see there).
   const int dim = n + 1;
   std::vector<int> col_of(dim * dim);
   int cols = 0;

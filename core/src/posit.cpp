@@ -36,8 +36,8 @@ PositModel PositModel::build(std::span<const Vec3> object) {
     return model;
   }
   if (info.geometry == PointGeometry::coplanar) {
-    // Sec. 8: A has rank 2 for coplanar points and POS is undetermined; the planar solver
-    // (coplanar POSIT) handles this case.
+    // Sec. 8: A has rank 2 for coplanar points and POS is undetermined; planar_pose (the
+    // homography's two minima, planar.hpp) handles this case.
     model.status = Status::degenerate;
     model.message = "object points are coplanar: POSIT needs non-coplanar points (use planar)";
     return model;

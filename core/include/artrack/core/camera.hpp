@@ -1,6 +1,6 @@
 // Pinhole camera with OpenCV's five distortion coefficients (k1, k2, p1, p2, k3).
 //
-// Conventions (DESIGN.md): camera frame x right, y down, z forward; pixel centres at integer
+// Conventions (docs/DESIGN.md): camera frame x right, y down, z forward; pixel centres at integer
 // coordinates; u = fx * x / z + cx, v = fy * y / z + cy for an undistorted camera.
 // "Normalized" image coordinates are (x / z, y / z): what every core solver takes.
 #pragma once

@@ -57,7 +57,7 @@ LineProblem line_simulation(Rng& rng, int n, double sigma_px);
 // object's z): cam_from_object.
 Pose look_at(const Vec3& eye, const Vec3& target);
 
-// The four corners of a square tag of edge s, in libapriltag's order (DESIGN.md).
+// The four corners of a square tag of edge s, in libapriltag's order (docs/DESIGN.md).
 std::vector<Vec3> tag_corners(double edge);
 
 }  // namespace artrack::synthetic

@@ -1,7 +1,7 @@
 // AprilTag 3 detection through libapriltag, wrapping OpenCV image memory without copies.
 //
 // Corners are returned in OpenCV's pixel convention (pixel centres at integer coordinates) and
-// in libapriltag's order p[0..3], which DESIGN.md maps to the tag-frame points
+// in libapriltag's order p[0..3], which docs/DESIGN.md maps to the tag-frame points
 // (-s/2,-s/2,0), (s/2,-s/2,0), (s/2,s/2,0), (-s/2,s/2,0) (x right, y to the tag's top, z out of
 // the printed face). libapriltag 3.3 (Debian) puts pixel centres at (0.5, 0.5); that offset is
 // removed, and the corners are re-fitted on the full-resolution image (refine_corners).

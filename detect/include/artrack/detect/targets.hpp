@@ -62,7 +62,7 @@ struct Correspondences {
   int tags_seen = 0;
 };
 
-// Corner k of a tag of edge `size` in its own frame (libapriltag's p[k]; DESIGN.md).
+// Corner k of a tag of edge `size` in its own frame (libapriltag's p[k]; docs/DESIGN.md).
 Vec3 tag_corner(double size, int k);
 // Chessboard inner corners in the board frame, in OpenCV's order (row-major, z = 0).
 std::vector<Vec3> chessboard_points(const TargetModel& model);

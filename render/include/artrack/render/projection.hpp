@@ -1,4 +1,4 @@
-// GL matrices from the pinhole camera (DESIGN.md conventions).
+// GL matrices from the pinhole camera (docs/DESIGN.md conventions).
 //
 // GL's eye looks down -z with y up; OpenCV's camera looks down +z with y down. The view is
 // gl_from_cv * cam_from_object with gl_from_cv = diag(1, -1, -1). The projection puts a camera
