@@ -12,6 +12,7 @@ packages=(
   libopencv-dev            # detect/ (video, chessboard), render/ (images), tests/bench peers
   libapriltag-dev          # detect/: AprilTag 3
   libosmesa6-dev libgl-dev # render/: offscreen OpenGL (llvmpipe)
+  libglm-dev               # render/: the GL-side matrices
   python3-matplotlib python3-numpy  # scripts/report.py (run with /usr/bin/python3)
   visp-images-data         # ViSP's mbt/cube recording (GPL-2, read in place, not copied)
   libvisp-mbt-dev          # tests/bench/cube_bench: ViSP's own tracker as the peer

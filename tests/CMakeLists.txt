@@ -17,7 +17,7 @@ target_include_directories(core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
 # render/: GL against the pinhole model (real OSMesa context).
-add_executable(render_tests render/projection_test.cpp)
+add_executable(render_tests render/projection_test.cpp render/matrices_test.cpp)
 target_link_libraries(render_tests PRIVATE artrack::render GTest::gtest_main artrack_warnings)
 gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60)
 

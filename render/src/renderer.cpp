@@ -4,6 +4,7 @@
 #include <GL/gl.h>
 // clang-format on
 
+#include <glm/gtc/type_ptr.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "artrack/render/projection.hpp"
@@ -18,7 +19,7 @@ Renderer::Renderer(OffscreenContext& context, const Camera& camera, double near_
   glMatrixMode(GL_PROJECTION);
   const Mat4 p = projection_from_intrinsics(camera, context_.width(), context_.height(), near_plane,
                                             far_plane);
-  glLoadMatrixd(p.data());  // Eigen is column-major, as GL expects
+  glLoadMatrixd(glm::value_ptr(p));  // column-major, as GL expects
   glMatrixMode(GL_MODELVIEW);
   glLoadIdentity();
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
@@ -61,7 +62,7 @@ void Renderer::begin_frame() {
 void Renderer::load_pose(const Pose& cam_from_object) {
   glMatrixMode(GL_MODELVIEW);
   const Mat4 v = view_from_pose(cam_from_object);
-  glLoadMatrixd(v.data());
+  glLoadMatrixd(glm::value_ptr(v));
 }
 
 namespace {

@@ -38,7 +38,7 @@ int main() {
     return 1;
   }
   const render::Mat4 projection = render::projection_from_intrinsics(camera, 640, 480, 0.01, 10);
-  if (!std::isfinite(projection(0, 0)) || std::abs(projection(0, 0) - 2 * 800.0 / 640) > 1e-9) {
+  if (!std::isfinite(projection[0][0]) || std::abs(projection[0][0] - 2 * 800.0 / 640) > 1e-9) {
     std::printf("render: unexpected projection\n");
     return 1;
   }

@@ -1,4 +1,6 @@
-// GL matrices from the pinhole camera (docs/DESIGN.md conventions).
+// GL matrices from the pinhole camera (docs/DESIGN.md conventions), in GLM: the GL side of
+// render/ uses GLM's column-major matrices (double precision, as GL's fixed-function matrix
+// stack takes them); core's Eigen poses are converted once, in view_from_pose.
 //
 // GL's eye looks down -z with y up; OpenCV's camera looks down +z with y down. The view is
 // gl_from_cv * cam_from_object with gl_from_cv = diag(1, -1, -1). The projection puts a camera
@@ -7,23 +9,25 @@
 // terms that the commonly copied K-to-GL formula leaves out.
 #pragma once
 
-#include <Eigen/Core>
+#include <glm/mat3x3.hpp>
+#include <glm/mat4x4.hpp>
 
 #include "artrack/core/camera.hpp"
 #include "artrack/core/pose.hpp"
 
 namespace artrack::render {
 
-using Mat4 = Eigen::Matrix4d;
+// GL's layout: m[column][row]; glm::value_ptr(m) is what glLoadMatrixd takes.
+using Mat4 = glm::dmat4;
+using Mat3x3 = glm::dmat3;
 
-inline const Mat3& gl_from_cv() {
-  static const Mat3 flip = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  return flip;
-}
-
-// Row-major meaning; pass .data() of the column-major Eigen matrix to glLoadMatrixd.
 Mat4 projection_from_intrinsics(const Camera& camera, int width, int height, double near_plane,
                                 double far_plane);
+// The one boundary between core's Eigen poses and GL's matrices: the model-view of an object
+// at cam_from_object (OpenCV camera frame) in GL's eye frame.
 Mat4 view_from_pose(const Pose& cam_from_object);
+// The matrix that carries normals to eye space (inverse transpose of the model-view's upper
+// 3x3), for shading; for a rigid model-view it is that rotation itself.
+Mat3x3 normal_matrix(const Mat4& model_view);
 
 }  // namespace artrack::render
