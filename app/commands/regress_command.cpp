@@ -192,18 +192,136 @@ std::optional<RegressManifest> load_regress_manifest(const std::string& manifest
   return out;
 }
 
+namespace {
+
+// One golden entry rendered as the pipeline renders it (frame `entry.frame`, every stage once):
+// 0 with the frame and its rows in *w, or the exit code with the message on stderr.
+int render_entry(const RegressEntry& entry, render::GlBackend backend, Work* w) {
+  std::string error;
+  const auto calib = detect::load_calibration(entry.calib, &error);
+  const auto scene = calib ? load_scene(entry.scene, &error) : std::nullopt;
+  auto source = scene ? detect::open_video_source(entry.video, &error) : nullptr;
+  if (!source) {
+    std::cerr << entry.name << ": " << error << "\n";
+    return kExitBadInput;
+  }
+  for (long i = 0; i <= entry.frame; ++i) {
+    if (source->read(w->frame) != detect::ReadStatus::frame) {
+      std::cerr << entry.name << ": " << entry.video << ": no decodable frame " << entry.frame
+                << "\n";
+      return kExitBadInput;
+    }
+  }
+  if (w->frame.cols != calib->image_width || w->frame.rows != calib->image_height) {
+    std::cerr << entry.name << ": " << entry.calib << ": size does not match the frame\n";
+    return kExitBadInput;
+  }
+  DetectStage detect_stage(*scene, detect::AprilTagDetector::create({}, &error));
+  TrackStage tracker(*scene, *calib);
+  Drawer drawer(*scene, *calib, backend);
+  if (!drawer.init(&error)) {
+    std::cerr << entry.name << ": render: " << error << "\n";
+    return kExitFailure;
+  }
+  if (drawer.renderer_name().find("llvmpipe") == std::string::npos) {
+    std::cerr << "regress: golden frames are llvmpipe's; this GL renderer is "
+              << drawer.renderer_name() << "\n";
+    return kExitFailure;
+  }
+  detect_stage.process(*w);
+  tracker.process(*w);
+  drawer.process(*w);
+  return kExitOk;
+}
+
+struct Comparison {
+  std::vector<std::string> reasons;  // empty: the entry passes
+  double differing_share = 1, psnr_db = 0, worst_rotation_deg = 0, worst_translation_rel = 0;
+  bool wrote_diff_images = false;
+};
+
+// The frame against the golden image; on a difference, the diff and actual images are written
+// to out_dir for a person to read.
+void compare_image(const RegressEntry& entry, const RegressPolicy& policy, const cv::Mat& frame,
+                   const std::string& out_dir, Comparison* c) {
+  const cv::Mat golden = cv::imread(entry.expected_image, cv::IMREAD_COLOR);
+  if (golden.empty() || golden.size() != frame.size()) {
+    c->reasons.push_back(entry.expected_image + ": missing or of another size");
+    return;
+  }
+  const size_t before = c->reasons.size();
+  cv::Mat diff;
+  cv::absdiff(frame, golden, diff);
+  std::vector<cv::Mat> channels;
+  cv::split(diff, channels);
+  cv::Mat worst = cv::max(cv::max(channels[0], channels[1]), channels[2]);
+  const int differing = cv::countNonZero(worst > policy.pixel_tolerance);
+  c->differing_share = static_cast<double>(differing) / static_cast<double>(worst.total());
+  c->psnr_db = cv::PSNR(frame, golden);
+  if (c->differing_share > policy.max_differing_share)
+    c->reasons.push_back("image: " + std::to_string(differing) + " pixels differ by more than " +
+                         std::to_string(policy.pixel_tolerance));
+  if (c->psnr_db < policy.min_psnr_db)
+    c->reasons.push_back("image: PSNR " + std::to_string(c->psnr_db) + " dB");
+  if (c->reasons.size() == before) return;
+  // A diff image a person can read: differences amplified, beyond-tolerance pixels red.
+  cv::Mat shown = diff * 8;
+  shown.setTo(cv::Scalar(0, 0, 255), worst > policy.pixel_tolerance);
+  c->wrote_diff_images =
+      cv::imwrite((fs::path(out_dir) / (entry.name + "_diff.png")).string(), shown) &&
+      cv::imwrite((fs::path(out_dir) / (entry.name + "_actual.png")).string(), frame);
+  if (!c->wrote_diff_images)
+    c->reasons.push_back("(could not write the diff images in " + out_dir + ")");
+}
+
+// The frame's rows against the golden poses: status, rotation and relative translation.
+void compare_poses(const RegressEntry& entry, const RegressPolicy& policy,
+                   const std::vector<track::TargetResult>& rows, Comparison* c) {
+  try {
+    for (const Expected& e : read_poses(entry.expected_poses)) {
+      const track::TargetResult* actual = nullptr;
+      for (const auto& t : rows)
+        if (t.target == e.target) actual = &t;
+      if (!actual) {
+        c->reasons.push_back("pose: target " + e.target + " missing");
+        continue;
+      }
+      if (track::to_string(actual->status) != e.status) {
+        c->reasons.push_back("pose: " + e.target + " status " +
+                             std::string(track::to_string(actual->status)) + ", golden " +
+                             e.status);
+        continue;
+      }
+      if (e.status != "ok") continue;
+      const double rot =
+          rotation_error_rad(e.pose.rotation, actual->cam_from_target.rotation) * 180 / M_PI;
+      const double trans =
+          relative_translation_error(e.pose.translation, actual->cam_from_target.translation);
+      c->worst_rotation_deg = std::max(c->worst_rotation_deg, rot);
+      c->worst_translation_rel = std::max(c->worst_translation_rel, trans);
+      if (rot > policy.max_rotation_deg)
+        c->reasons.push_back("pose: " + e.target + " rotated by " + std::to_string(rot) + " deg");
+      if (trans > policy.max_translation_rel)
+        c->reasons.push_back("pose: " + e.target + " moved by " + std::to_string(trans * 100) +
+                             " % of its distance");
+    }
+  } catch (const Failure& f) {
+    c->reasons.push_back(f.what);
+  }
+}
+
+}  // namespace
+
 int run_regress(const RegressOptions& options) {
   const std::string manifest_path = options.manifest.empty()
                                         ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
                                         : options.manifest;
-  std::string load_error;
-  const auto loaded = load_regress_manifest(manifest_path, &load_error);
+  std::string error;
+  const auto loaded = load_regress_manifest(manifest_path, &error);
   if (!loaded) {
-    std::cerr << load_error << "\n";
+    std::cerr << error << "\n";
     return kExitBadInput;
   }
-  const RegressPolicy& policy = loaded->policy;
-  const std::vector<RegressEntry>& entries = loaded->entries;
   const auto backend = render::gl_backend_from_string(options.gl_backend);
   if (!backend) {
     std::cerr << "--gl-backend: must be osmesa or egl\n";
@@ -216,46 +334,11 @@ int run_regress(const RegressOptions& options) {
   fs::create_directories(options.out_dir, ec);
   json summary = json::array();
   int failures = 0, diff_images = 0;
-  std::cout << "regress: " << entries.size() << " entries from " << manifest_path << " ("
+  std::cout << "regress: " << loaded->entries.size() << " entries from " << manifest_path << " ("
             << options.gl_backend << ")\n";
-  for (const RegressEntry& entry : entries) {
-    std::string error;
-    const auto calib = detect::load_calibration(entry.calib, &error);
-    const auto scene = calib ? load_scene(entry.scene, &error) : std::nullopt;
-    auto source = scene ? detect::open_video_source(entry.video, &error) : nullptr;
-    if (!source) {
-      std::cerr << entry.name << ": " << error << "\n";
-      return kExitBadInput;
-    }
+  for (const RegressEntry& entry : loaded->entries) {
     Work w;
-    for (long i = 0; i <= entry.frame; ++i) {
-      if (source->read(w.frame) != detect::ReadStatus::frame) {
-        std::cerr << entry.name << ": " << entry.video << ": no decodable frame " << entry.frame
-                  << "\n";
-        return kExitBadInput;
-      }
-    }
-    if (w.frame.cols != calib->image_width || w.frame.rows != calib->image_height) {
-      std::cerr << entry.name << ": " << entry.calib << ": size does not match the frame\n";
-      return kExitBadInput;
-    }
-    auto detector = detect::AprilTagDetector::create({}, &error);
-    DetectStage detect_stage(*scene, std::move(detector));
-    TrackStage tracker(*scene, *calib);
-    Drawer drawer(*scene, *calib, *backend);
-    if (!drawer.init(&error)) {
-      std::cerr << entry.name << ": render: " << error << "\n";
-      return kExitFailure;
-    }
-    if (drawer.renderer_name().find("llvmpipe") == std::string::npos) {
-      std::cerr << "regress: golden frames are llvmpipe's; this GL renderer is "
-                << drawer.renderer_name() << "\n";
-      return kExitFailure;
-    }
-    detect_stage.process(w);
-    tracker.process(w);
-    drawer.process(w);
-
+    if (const int code = render_entry(entry, *backend, &w)) return code;
     json result = {{"name", entry.name}};
     if (options.update) {
       std::vector<uchar> png;
@@ -271,88 +354,27 @@ int run_regress(const RegressOptions& options) {
       summary.push_back(result);
       continue;
     }
-    std::vector<std::string> reasons;
-    const cv::Mat golden = cv::imread(entry.expected_image, cv::IMREAD_COLOR);
-    double share = 1, psnr = 0;
-    if (golden.empty() || golden.size() != w.frame.size()) {
-      reasons.push_back(entry.expected_image + ": missing or of another size");
-    } else {
-      cv::Mat diff;
-      cv::absdiff(w.frame, golden, diff);
-      std::vector<cv::Mat> channels;
-      cv::split(diff, channels);
-      cv::Mat worst = cv::max(cv::max(channels[0], channels[1]), channels[2]);
-      const int differing = cv::countNonZero(worst > policy.pixel_tolerance);
-      share = static_cast<double>(differing) / static_cast<double>(worst.total());
-      psnr = cv::PSNR(w.frame, golden);
-      if (share > policy.max_differing_share)
-        reasons.push_back("image: " + std::to_string(differing) + " pixels differ by more than " +
-                          std::to_string(policy.pixel_tolerance));
-      if (psnr < policy.min_psnr_db)
-        reasons.push_back("image: PSNR " + std::to_string(psnr) + " dB");
-      if (!reasons.empty()) {
-        // A diff image a person can read: differences amplified, beyond-tolerance pixels red.
-        cv::Mat shown = diff * 8;
-        shown.setTo(cv::Scalar(0, 0, 255), worst > policy.pixel_tolerance);
-        const bool wrote =
-            cv::imwrite((fs::path(options.out_dir) / (entry.name + "_diff.png")).string(),
-                        shown) &&
-            cv::imwrite((fs::path(options.out_dir) / (entry.name + "_actual.png")).string(),
-                        w.frame);
-        if (wrote)
-          ++diff_images;
-        else
-          reasons.push_back("(could not write the diff images in " + options.out_dir + ")");
-      }
-    }
-    double worst_rot = 0, worst_trans = 0;
-    try {
-      for (const Expected& e : read_poses(entry.expected_poses)) {
-        const track::TargetResult* actual = nullptr;
-        for (const auto& t : w.targets)
-          if (t.target == e.target) actual = &t;
-        if (!actual) {
-          reasons.push_back("pose: target " + e.target + " missing");
-          continue;
-        }
-        if (track::to_string(actual->status) != e.status) {
-          reasons.push_back("pose: " + e.target + " status " +
-                            std::string(track::to_string(actual->status)) + ", golden " + e.status);
-          continue;
-        }
-        if (e.status != "ok") continue;
-        const double rot =
-            rotation_error_rad(e.pose.rotation, actual->cam_from_target.rotation) * 180 / M_PI;
-        const double trans =
-            relative_translation_error(e.pose.translation, actual->cam_from_target.translation);
-        worst_rot = std::max(worst_rot, rot);
-        worst_trans = std::max(worst_trans, trans);
-        if (rot > policy.max_rotation_deg)
-          reasons.push_back("pose: " + e.target + " rotated by " + std::to_string(rot) + " deg");
-        if (trans > policy.max_translation_rel)
-          reasons.push_back("pose: " + e.target + " moved by " + std::to_string(trans * 100) +
-                            " % of its distance");
-      }
-    } catch (const Failure& f) {
-      reasons.push_back(f.what);
-    }
-    result["pass"] = reasons.empty();
-    result["differing_share"] = share;
-    result["psnr_db"] = psnr;
-    result["rotation_diff_deg"] = worst_rot;
-    result["translation_diff_rel"] = worst_trans;
-    result["reasons"] = reasons;
+    Comparison c;
+    compare_image(entry, loaded->policy, w.frame, options.out_dir, &c);
+    compare_poses(entry, loaded->policy, w.targets, &c);
+    diff_images += c.wrote_diff_images;
+    result["pass"] = c.reasons.empty();
+    result["differing_share"] = c.differing_share;
+    result["psnr_db"] = c.psnr_db;
+    result["rotation_diff_deg"] = c.worst_rotation_deg;
+    result["translation_diff_rel"] = c.worst_translation_rel;
+    result["reasons"] = c.reasons;
     summary.push_back(result);
     char line[256];
     std::snprintf(line, sizeof line,
                   "  %-14s %s  differing %.4f %%  PSNR %.1f dB  rot %.4f deg  trans %.5f %%",
-                  entry.name.c_str(), reasons.empty() ? "pass" : "FAIL", 100 * share, psnr,
-                  worst_rot, 100 * worst_trans);
+                  entry.name.c_str(), c.reasons.empty() ? "pass" : "FAIL",
+                  100 * c.differing_share, c.psnr_db, c.worst_rotation_deg,
+                  100 * c.worst_translation_rel);
     std::cout << line << "\n";
-    for (const auto& r : reasons) std::cout << "      " << r << "\n";
-    failures += !reasons.empty();
+    for (const auto& r : c.reasons) std::cout << "      " << r << "\n";
+    failures += !c.reasons.empty();
   }
-  std::string error;
   if (!write_file_atomically((fs::path(options.out_dir) / "summary.json").string(),
                              json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) + "\n",
                              &error)) {
@@ -364,8 +386,9 @@ int run_regress(const RegressOptions& options) {
         << "regress: golden files rewritten; `git diff --stat data/golden` shows what changed\n";
     return kExitOk;
   }
-  std::cout << "regress: " << entries.size() - failures << " passed, " << failures << " failed"
-            << (diff_images ? " (diff images in " + options.out_dir + ")" : "") << "\n";
+  std::cout << "regress: " << loaded->entries.size() - failures << " passed, " << failures
+            << " failed" << (diff_images ? " (diff images in " + options.out_dir + ")" : "")
+            << "\n";
   return failures ? kExitFailure : kExitOk;
 }
 

@@ -104,6 +104,210 @@ std::string family_of(const json& node, const std::string& prefix) {
   return family;
 }
 
+void parse_tag(const json& node, const std::string& prefix, detect::TargetModel& t) {
+  check_keys(node, {"name", "type", "family", "id", "size"}, prefix);
+  t.kind = detect::TargetModel::Kind::tags;
+  t.family = family_of(node, prefix);
+  t.tags.push_back({tag_id(required(node, "id", prefix), t.family, prefix + ".id"),
+                    positive(required(node, "size", prefix), prefix + ".size"), Pose()});
+}
+
+// tag_board (tags in the board's plane) and tag_object (tags on any face).
+void parse_tag_set(const json& node, const std::string& prefix, const std::string& type,
+                   detect::TargetModel& t) {
+  check_keys(node, {"name", "type", "family", "tags"}, prefix);
+  t.kind = detect::TargetModel::Kind::tags;
+  t.family = family_of(node, prefix);
+  const json& tags = required(node, "tags", prefix);
+  if (!tags.is_array() || tags.empty())
+    throw FieldError{prefix + ".tags", "must be a non-empty array"};
+  std::set<int> ids;
+  for (size_t i = 0; i < tags.size(); ++i) {
+    const std::string p = prefix + ".tags[" + std::to_string(i) + "]";
+    check_keys(tags[i], {"id", "size", "position", "rotation"}, p);
+    detect::TagPlacement tag;
+    tag.id = tag_id(required(tags[i], "id", p), t.family, p + ".id");
+    tag.size = positive(required(tags[i], "size", p), p + ".size");
+    tag.target_from_tag = placement(tags[i], p);
+    if (type == "tag_board" && tags[i].contains("rotation"))
+      throw FieldError{p + ".rotation", "tags of a tag_board lie in its plane (use tag_object)"};
+    if (!ids.insert(tag.id).second) throw FieldError{p + ".id", "appears twice"};
+    t.tags.push_back(tag);
+  }
+}
+
+void parse_tag_family(const json& node, const std::string& prefix, detect::TargetModel& t) {
+  check_keys(node, {"name", "type", "family", "default_size", "sizes"}, prefix);
+  t.kind = detect::TargetModel::Kind::tag_family;
+  t.family = family_of(node, prefix);
+  t.default_size = positive(required(node, "default_size", prefix), prefix + ".default_size");
+  if (node.contains("sizes")) {
+    const json& sizes = node.at("sizes");
+    if (!sizes.is_object()) throw FieldError{prefix + ".sizes", "must map ids to sizes"};
+    for (const auto& [key, value] : sizes.items()) {
+      int id = 0;
+      try {
+        size_t used = 0;
+        if (key.empty() || key.find_first_not_of("0123456789") != std::string::npos)
+          throw std::invalid_argument(key);
+        id = std::stoi(key, &used);
+      } catch (const std::exception&) {
+        throw FieldError{prefix + ".sizes." + key, "key must be a tag id"};
+      }
+      tag_id(json(id), t.family, prefix + ".sizes." + key);
+      t.sizes[id] = positive(value, prefix + ".sizes." + key);
+    }
+  }
+}
+
+void parse_chessboard(const json& node, const std::string& prefix, detect::TargetModel& t) {
+  check_keys(node, {"name", "type", "cols", "rows", "square"}, prefix);
+  t.kind = detect::TargetModel::Kind::chessboard;
+  t.cols = integer(required(node, "cols", prefix), prefix + ".cols");
+  t.rows = integer(required(node, "rows", prefix), prefix + ".rows");
+  if (t.cols < 2 || t.rows < 2)
+    throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
+  t.square = positive(required(node, "square", prefix), prefix + ".square");
+}
+
+// A corner_object's model: its point detector, and points, faces and lines from a model file
+// or written in the scene. The tracking options keep `tr`'s edges default (lines are searched).
+void parse_object_model(const json& node, const std::string& prefix, const fs::path& base,
+                        detect::TargetModel& t, track::TrackingOptions& tr) {
+  check_keys(
+      node,
+      {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
+       "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
+       "face_disappear_deg", "model"},
+      prefix);
+  if (node.contains("detector")) {
+    const json& d = node.at("detector");
+    const std::string detector = d.is_string() ? d.get<std::string>() : "";
+    if (detector == "corners")
+      t.detector = detect::TargetModel::PointDetector::corners;
+    else if (detector == "bright_blobs")
+      t.detector = detect::TargetModel::PointDetector::bright_blobs;
+    else if (detector == "dark_blobs")
+      t.detector = detect::TargetModel::PointDetector::dark_blobs;
+    else
+      throw FieldError{prefix + ".detector", "must be corners, bright_blobs or dark_blobs"};
+  }
+  t.kind = detect::TargetModel::Kind::corner_object;
+  if (node.contains("model")) {
+    // Points, faces (oriented by winding) and lines from a .cao or .obj file.
+    const json& m = node.at("model");
+    if (!m.is_string() || m.get<std::string>().empty())
+      throw FieldError{prefix + ".model", "must be a .cao or .obj file name"};
+    for (const char* key : {"points", "faces", "lines"})
+      if (node.contains(key))
+        throw FieldError{prefix + "." + key, "is given by the model file (remove one of them)"};
+    const fs::path file = base / m.get<std::string>();
+    std::string why;
+    auto loaded = detect::load_model_file(file.string(), &why);
+    if (!loaded) throw FieldError{prefix + ".model", why};
+    if (loaded->points.size() > 10000)
+      throw FieldError{prefix + ".model", "more than 10000 points for one tracked object"};
+    t.points = std::move(loaded->points);
+    t.faces = std::move(loaded->faces);
+    t.lines = std::move(loaded->lines);
+    t.faces_wound = true;
+    if (!t.lines.empty()) tr.edges = track::TrackingOptions::Edges::all;
+  } else {
+    const json& points = required(node, "points", prefix);
+    if (!points.is_array() || points.size() < 4)
+      throw FieldError{prefix + ".points", "must hold at least 4 points"};
+    for (size_t i = 0; i < points.size(); ++i)
+      t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
+    if (node.contains("lines")) {
+      const json& lines = node.at("lines");
+      if (!lines.is_array() || lines.empty())
+        throw FieldError{prefix + ".lines", "must be an array of [i, j] point-index pairs"};
+      for (size_t i = 0; i < lines.size(); ++i) {
+        const std::string l = prefix + ".lines[" + std::to_string(i) + "]";
+        if (!lines[i].is_array() || lines[i].size() != 2) throw FieldError{l, "must be [i, j]"};
+        std::array<int, 2> line{integer(lines[i][0], l), integer(lines[i][1], l)};
+        for (int k : line)
+          if (k < 0 || k >= static_cast<int>(t.points.size()))
+            throw FieldError{l, "index out of range"};
+        if (line[0] == line[1]) throw FieldError{l, "needs two different points"};
+        t.lines.push_back(line);
+      }
+      tr.edges = track::TrackingOptions::Edges::all;  // lines are searched; "edges" may override
+    }
+    static const json kNoFaces = json::array();
+    const json& faces = t.lines.empty() ? required(node, "faces", prefix)
+                                        : (node.contains("faces") ? node.at("faces") : kNoFaces);
+    if (!faces.is_array())
+      throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
+    for (size_t i = 0; i < faces.size(); ++i) {
+      const std::string f = prefix + ".faces[" + std::to_string(i) + "]";
+      if (!faces[i].is_array() || faces[i].size() < 3)
+        throw FieldError{f, "needs at least 3 indices"};
+      std::vector<int> face;
+      for (const json& k : faces[i]) {
+        const int index = integer(k, f);
+        if (index < 0 || index >= static_cast<int>(t.points.size()))
+          throw FieldError{f, "index out of range"};
+        face.push_back(index);
+      }
+      t.faces.push_back(face);
+    }
+  }
+}
+
+// How a corner_object is tracked (track::TrackingOptions).
+void parse_tracking(const json& node, const std::string& prefix, const detect::TargetModel& t,
+                    track::TrackingOptions& tr) {
+  const json& initial = required(node, "initial_pose", prefix);
+  if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
+  tr.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
+  if (node.contains("gate_px")) tr.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
+  if (node.contains("max_rms_px"))
+    tr.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
+  if (node.contains("edges")) {
+    const json& e = node.at("edges");
+    const std::string edges = e.is_string() ? e.get<std::string>() : "";
+    using E = track::TrackingOptions::Edges;
+    if (edges == "outline")
+      tr.edges = E::outline;
+    else if (edges == "all")
+      tr.edges = E::all;
+    else if (edges == "none")
+      tr.edges = E::none;
+    else
+      throw FieldError{prefix + ".edges", "must be outline, all or none"};
+    if (tr.edges != E::none && t.faces.empty() && t.lines.empty())
+      throw FieldError{prefix + ".edges", "needs faces or lines (the edges are theirs)"};
+  }
+  if (node.contains("edge_pose")) {
+    const json& e = node.at("edge_pose");
+    const std::string pose = e.is_string() ? e.get<std::string>() : "";
+    if (pose == "oi")
+      tr.edge_pose = track::TrackingOptions::EdgePose::oi;
+    else if (pose == "nll")
+      tr.edge_pose = track::TrackingOptions::EdgePose::nll;
+    else
+      throw FieldError{prefix + ".edge_pose", "must be oi or nll"};
+  }
+  if (node.contains("use_points")) {
+    if (!node.at("use_points").is_boolean())
+      throw FieldError{prefix + ".use_points", "must be true or false"};
+    tr.use_points = node.at("use_points").get<bool>();
+  }
+  if (!tr.use_points && tr.edges == track::TrackingOptions::Edges::none)
+    throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
+  if (node.contains("edge_range_px"))
+    tr.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
+  if (node.contains("face_appear_deg"))
+    tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
+  if (node.contains("face_disappear_deg"))
+    tr.face_disappear_deg = number(node.at("face_disappear_deg"), prefix + ".face_disappear_deg");
+  if (!(tr.face_appear_deg > 0 && tr.face_appear_deg <= tr.face_disappear_deg &&
+        tr.face_disappear_deg < 90))
+    throw FieldError{prefix + ".face_appear_deg",
+                     "needs 0 < face_appear_deg <= face_disappear_deg < 90"};
+}
+
 // The target's model, and (corner_object) how it is tracked.
 detect::TargetModel parse_target(const json& node, const std::string& prefix,
                                  const fs::path& base, track::TrackingOptions* tracking) {
@@ -120,189 +324,16 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
   const json& type_node = required(node, "type", prefix);
   const std::string type = type_node.is_string() ? type_node.get<std::string>() : "";
   if (type == "tag") {
-    check_keys(node, {"name", "type", "family", "id", "size"}, prefix);
-    t.kind = detect::TargetModel::Kind::tags;
-    t.family = family_of(node, prefix);
-    t.tags.push_back({tag_id(required(node, "id", prefix), t.family, prefix + ".id"),
-                      positive(required(node, "size", prefix), prefix + ".size"), Pose()});
+    parse_tag(node, prefix, t);
   } else if (type == "tag_board" || type == "tag_object") {
-    check_keys(node, {"name", "type", "family", "tags"}, prefix);
-    t.kind = detect::TargetModel::Kind::tags;
-    t.family = family_of(node, prefix);
-    const json& tags = required(node, "tags", prefix);
-    if (!tags.is_array() || tags.empty())
-      throw FieldError{prefix + ".tags", "must be a non-empty array"};
-    std::set<int> ids;
-    for (size_t i = 0; i < tags.size(); ++i) {
-      const std::string p = prefix + ".tags[" + std::to_string(i) + "]";
-      check_keys(tags[i], {"id", "size", "position", "rotation"}, p);
-      detect::TagPlacement tag;
-      tag.id = tag_id(required(tags[i], "id", p), t.family, p + ".id");
-      tag.size = positive(required(tags[i], "size", p), p + ".size");
-      tag.target_from_tag = placement(tags[i], p);
-      if (type == "tag_board" && tags[i].contains("rotation"))
-        throw FieldError{p + ".rotation", "tags of a tag_board lie in its plane (use tag_object)"};
-      if (!ids.insert(tag.id).second) throw FieldError{p + ".id", "appears twice"};
-      t.tags.push_back(tag);
-    }
+    parse_tag_set(node, prefix, type, t);
   } else if (type == "tag_family") {
-    check_keys(node, {"name", "type", "family", "default_size", "sizes"}, prefix);
-    t.kind = detect::TargetModel::Kind::tag_family;
-    t.family = family_of(node, prefix);
-    t.default_size = positive(required(node, "default_size", prefix), prefix + ".default_size");
-    if (node.contains("sizes")) {
-      const json& sizes = node.at("sizes");
-      if (!sizes.is_object()) throw FieldError{prefix + ".sizes", "must map ids to sizes"};
-      for (const auto& [key, value] : sizes.items()) {
-        int id = 0;
-        try {
-          size_t used = 0;
-          if (key.empty() || key.find_first_not_of("0123456789") != std::string::npos)
-            throw std::invalid_argument(key);
-          id = std::stoi(key, &used);
-        } catch (const std::exception&) {
-          throw FieldError{prefix + ".sizes." + key, "key must be a tag id"};
-        }
-        tag_id(json(id), t.family, prefix + ".sizes." + key);
-        t.sizes[id] = positive(value, prefix + ".sizes." + key);
-      }
-    }
+    parse_tag_family(node, prefix, t);
   } else if (type == "chessboard") {
-    check_keys(node, {"name", "type", "cols", "rows", "square"}, prefix);
-    t.kind = detect::TargetModel::Kind::chessboard;
-    t.cols = integer(required(node, "cols", prefix), prefix + ".cols");
-    t.rows = integer(required(node, "rows", prefix), prefix + ".rows");
-    if (t.cols < 2 || t.rows < 2)
-      throw FieldError{prefix + ".cols", "a chessboard needs at least 2x2 inner corners"};
-    t.square = positive(required(node, "square", prefix), prefix + ".square");
+    parse_chessboard(node, prefix, t);
   } else if (type == "corner_object") {
-    check_keys(
-        node,
-        {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
-         "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
-         "face_disappear_deg", "model"},
-        prefix);
-    if (node.contains("detector")) {
-      const json& d = node.at("detector");
-      const std::string detector = d.is_string() ? d.get<std::string>() : "";
-      if (detector == "corners")
-        t.detector = detect::TargetModel::PointDetector::corners;
-      else if (detector == "bright_blobs")
-        t.detector = detect::TargetModel::PointDetector::bright_blobs;
-      else if (detector == "dark_blobs")
-        t.detector = detect::TargetModel::PointDetector::dark_blobs;
-      else
-        throw FieldError{prefix + ".detector", "must be corners, bright_blobs or dark_blobs"};
-    }
-    t.kind = detect::TargetModel::Kind::corner_object;
-    if (node.contains("model")) {
-      // Points, faces (oriented by winding) and lines from a .cao or .obj file.
-      const json& m = node.at("model");
-      if (!m.is_string() || m.get<std::string>().empty())
-        throw FieldError{prefix + ".model", "must be a .cao or .obj file name"};
-      for (const char* key : {"points", "faces", "lines"})
-        if (node.contains(key))
-          throw FieldError{prefix + "." + key, "is given by the model file (remove one of them)"};
-      const fs::path file = base / m.get<std::string>();
-      std::string why;
-      auto loaded = detect::load_model_file(file.string(), &why);
-      if (!loaded) throw FieldError{prefix + ".model", why};
-      if (loaded->points.size() > 10000)
-        throw FieldError{prefix + ".model", "more than 10000 points for one tracked object"};
-      t.points = std::move(loaded->points);
-      t.faces = std::move(loaded->faces);
-      t.lines = std::move(loaded->lines);
-      t.faces_wound = true;
-      if (!t.lines.empty()) tr.edges = track::TrackingOptions::Edges::all;
-    } else {
-      const json& points = required(node, "points", prefix);
-      if (!points.is_array() || points.size() < 4)
-        throw FieldError{prefix + ".points", "must hold at least 4 points"};
-      for (size_t i = 0; i < points.size(); ++i)
-        t.points.push_back(vec3(points[i], prefix + ".points[" + std::to_string(i) + "]"));
-      if (node.contains("lines")) {
-        const json& lines = node.at("lines");
-        if (!lines.is_array() || lines.empty())
-          throw FieldError{prefix + ".lines", "must be an array of [i, j] point-index pairs"};
-        for (size_t i = 0; i < lines.size(); ++i) {
-          const std::string l = prefix + ".lines[" + std::to_string(i) + "]";
-          if (!lines[i].is_array() || lines[i].size() != 2) throw FieldError{l, "must be [i, j]"};
-          std::array<int, 2> line{integer(lines[i][0], l), integer(lines[i][1], l)};
-          for (int k : line)
-            if (k < 0 || k >= static_cast<int>(t.points.size()))
-              throw FieldError{l, "index out of range"};
-          if (line[0] == line[1]) throw FieldError{l, "needs two different points"};
-          t.lines.push_back(line);
-        }
-        tr.edges = track::TrackingOptions::Edges::all;  // lines are searched; "edges" may override
-      }
-      static const json kNoFaces = json::array();
-      const json& faces = t.lines.empty() ? required(node, "faces", prefix)
-                                          : (node.contains("faces") ? node.at("faces") : kNoFaces);
-      if (!faces.is_array())
-        throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
-      for (size_t i = 0; i < faces.size(); ++i) {
-        const std::string f = prefix + ".faces[" + std::to_string(i) + "]";
-        if (!faces[i].is_array() || faces[i].size() < 3)
-          throw FieldError{f, "needs at least 3 indices"};
-        std::vector<int> face;
-        for (const json& k : faces[i]) {
-          const int index = integer(k, f);
-          if (index < 0 || index >= static_cast<int>(t.points.size()))
-            throw FieldError{f, "index out of range"};
-          face.push_back(index);
-        }
-        t.faces.push_back(face);
-      }
-    }
-    const json& initial = required(node, "initial_pose", prefix);
-    if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
-    tr.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
-    if (node.contains("gate_px")) tr.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
-    if (node.contains("max_rms_px"))
-      tr.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");
-    if (node.contains("edges")) {
-      const json& e = node.at("edges");
-      const std::string edges = e.is_string() ? e.get<std::string>() : "";
-      using E = track::TrackingOptions::Edges;
-      if (edges == "outline")
-        tr.edges = E::outline;
-      else if (edges == "all")
-        tr.edges = E::all;
-      else if (edges == "none")
-        tr.edges = E::none;
-      else
-        throw FieldError{prefix + ".edges", "must be outline, all or none"};
-      if (tr.edges != E::none && t.faces.empty() && t.lines.empty())
-        throw FieldError{prefix + ".edges", "needs faces or lines (the edges are theirs)"};
-    }
-    if (node.contains("edge_pose")) {
-      const json& e = node.at("edge_pose");
-      const std::string pose = e.is_string() ? e.get<std::string>() : "";
-      if (pose == "oi")
-        tr.edge_pose = track::TrackingOptions::EdgePose::oi;
-      else if (pose == "nll")
-        tr.edge_pose = track::TrackingOptions::EdgePose::nll;
-      else
-        throw FieldError{prefix + ".edge_pose", "must be oi or nll"};
-    }
-    if (node.contains("use_points")) {
-      if (!node.at("use_points").is_boolean())
-        throw FieldError{prefix + ".use_points", "must be true or false"};
-      tr.use_points = node.at("use_points").get<bool>();
-    }
-    if (!tr.use_points && tr.edges == track::TrackingOptions::Edges::none)
-      throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
-    if (node.contains("edge_range_px"))
-      tr.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
-    if (node.contains("face_appear_deg"))
-      tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
-    if (node.contains("face_disappear_deg"))
-      tr.face_disappear_deg = number(node.at("face_disappear_deg"), prefix + ".face_disappear_deg");
-    if (!(tr.face_appear_deg > 0 && tr.face_appear_deg <= tr.face_disappear_deg &&
-          tr.face_disappear_deg < 90))
-      throw FieldError{prefix + ".face_appear_deg",
-                       "needs 0 < face_appear_deg <= face_disappear_deg < 90"};
+    parse_object_model(node, prefix, base, t, tr);
+    parse_tracking(node, prefix, t, tr);
   } else {
     throw FieldError{prefix + ".type",
                      "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object"};
