@@ -55,6 +55,10 @@ target_include_directories(app_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(app_tests artrack)
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60)
 
+# The include layering (docs/DESIGN.md), on the sources.
+add_test(NAME include_layering
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/layering_test.sh ${PROJECT_SOURCE_DIR})
+
 # scripts/report.py (Debian's matplotlib through /usr/bin/python3) on real timing reports.
 add_test(NAME report_script
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/report_test.sh $<TARGET_FILE:artrack>
