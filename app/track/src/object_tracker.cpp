@@ -151,7 +151,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     bool fell_back = false;
     for (size_t k = 0; k < starts.size(); ++k) {
       ObjectTrack t =
-          track_edges(*edge_image, last, starts[k].first, tracking_.edge_range_px, detection);
+          track_edges(*edge_image, state, starts[k].first, tracking_.edge_range_px, detection);
       if (t.status == TargetStatus::ok) {
         if (starts[k].second) t.method = TrackMethod::match_oi_edges;
         if (best.status != TargetStatus::ok || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
@@ -180,7 +180,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     if (s.ok) result.predicted_error = s.predicted;
   }
   if (result.status == TargetStatus::ok) {
-    face_seen_ = faces_seen(result.cam_from_target);
+    state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
     state.accept(result.cam_from_target);
   } else {
     state.miss();  // after a lost frame: predict from the last pose alone
@@ -285,12 +285,13 @@ bool ObjectTracker::is_crease(int edge, const std::vector<bool>& seen) const {
 }
 
 // Faces seen at a pose, with the hysteresis above relative to the last accepted frame.
-std::vector<bool> ObjectTracker::faces_seen(const Pose& pose) const {
+std::vector<bool> ObjectTracker::faces_seen(const Pose& pose,
+                                             const std::vector<bool>& before) const {
   std::vector<bool> seen(face_normals_.size(), false);
   for (size_t f = 0; f < face_normals_.size(); ++f) {
     const Vec3 a = pose * model_.points[model_.faces[f][0]];
     const double c = -(pose.rotation * face_normals_[f]).dot(a.normalized());
-    seen[f] = c > (face_seen_.empty() || face_seen_[f] ? disappear_cos_ : appear_cos_);
+    seen[f] = c > (before.empty() || before[f] ? disappear_cos_ : appear_cos_);
   }
   return seen;
 }
@@ -298,8 +299,9 @@ std::vector<bool> ObjectTracker::faces_seen(const Pose& pose) const {
 std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeImage& image,
                                                             const Pose& pose, double range_px,
                                                             std::vector<int>* edge_ids,
-                                                            int* samples, bool creases) const {
-  const std::vector<bool> seen = faces_seen(pose);
+                                                            int* samples, bool creases,
+                                                            const std::vector<bool>& before) const {
+  const std::vector<bool> seen = faces_seen(pose, before);
   detect::EdgeSearchOptions options;
   options.range_px = range_px;
   std::vector<detect::EdgeObservation> out;
@@ -397,9 +399,10 @@ double ObjectTracker::edges_rms_px(const Pose& pose,
 // dropped and the fit repeated. A second, narrower search from that pose refines it. NLL on the
 // same lines (no prior) is the alternative start when the fit is poor, or (edge_pose nll) the
 // start every pass.
-ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pose& last,
+ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const TargetState& state,
                                        const Pose& start, double range_px,
                                        DetectionClock& detection) const {
+  const Pose& last = *state.last;
   ObjectTrack r;
   r.method = TrackMethod::edges_oi;
   Pose pose = start;
@@ -414,7 +417,9 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
     // them (kCreaseRangePx): printed seams run parallel to them a little further away, while
     // the outline alone cannot place a crease where the silhouette runs straight past it.
     const bool creases = tracking_.edges == TrackingOptions::Edges::all;
-    detection.run([&] { observed = observe(image, pose, range, &ids, &samples, creases); });
+    detection.run([&] {
+      observed = observe(image, pose, range, &ids, &samples, creases, state.faces_seen);
+    });
     auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
       std::vector<ObjectLine> object;
       std::vector<ImageLine> lines;
@@ -470,7 +475,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Pos
       if (worst_px <= kEdgeOutlierPx) break;
       // A crease (printed seams run beside it) goes before the outline it pulls off: the
       // worst crease, if there is one.
-      const std::vector<bool> seen = faces_seen(refined.cam_from_object);
+      const std::vector<bool> seen = faces_seen(refined.cam_from_object, state.faces_seen);
       if (!is_crease(ids[worst], seen)) {
         double worst_crease_px = -1;
         for (size_t k = 0; k < observed.size(); ++k) {

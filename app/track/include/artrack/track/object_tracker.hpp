@@ -75,15 +75,18 @@ class ObjectTracker {
  private:
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px,
                            const Pose& prediction) const;
-  ObjectTrack track_edges(const detect::EdgeImage& image, const Pose& last, const Pose& start,
+  ObjectTrack track_edges(const detect::EdgeImage& image, const TargetState& state,
+                          const Pose& start,
                           double range_px, DetectionClock& detection) const;
   std::vector<detect::EdgeObservation> observe(const detect::EdgeImage& image, const Pose& pose,
                                                double range_px, std::vector<int>* edge_ids,
-                                               int* samples, bool creases) const;
+                                               int* samples, bool creases,
+                                               const std::vector<bool>& before) const;
   bool is_crease(int edge, const std::vector<bool>& seen) const;
   static bool within_motion_gate(const Pose& last, const Pose& pose);
   cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
-  std::vector<bool> faces_seen(const Pose& pose) const;
+  // Faces seen at a pose, with hysteresis against those seen before (empty: none known).
+  std::vector<bool> faces_seen(const Pose& pose, const std::vector<bool>& before) const;
   PoseResult refine_on_edges(const Pose& from, const std::vector<detect::EdgeObservation>& observed,
                              const std::vector<int>& ids,
                              const std::vector<ImageLine>& lines) const;
@@ -106,7 +109,6 @@ class ObjectTracker {
   };
   std::vector<Edge> edges_;
   std::vector<Vec3> face_normals_;  // outward, object frame
-  std::vector<bool> face_seen_;     // at the last accepted pose (empty before the first)
   Vec3 centre_ = Vec3::Zero();
 };
 

@@ -6,6 +6,7 @@
 
 #include <optional>
 #include <string_view>
+#include <vector>
 
 #include "artrack/core/pose.hpp"
 #include "artrack/core/solve.hpp"
@@ -74,6 +75,9 @@ std::string_view to_string(TrackState state);  // poses.csv's `track` column (""
 struct TargetState {
   std::optional<Pose> last;    // last accepted pose (objects: the initial pose before any)
   std::optional<Pose> before;  // the accepted pose before `last`, when the two are consecutive
+  // corner_object targets: the faces seen at the last accepted pose (the visibility
+  // hysteresis of ObjectTracker; empty before the first).
+  std::vector<bool> faces_seen;
   bool had_pose = false;       // the previous frame with a row for this target had a pose
   bool ever = false;           // some frame had a pose
   int acquisitions = 0, losses = 0;
