@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "artrack/core/absolute_orientation.hpp"
+#include "artrack/core/metrics.hpp"
 
 namespace artrack {
 
@@ -16,6 +17,23 @@ bool OiOptions::is_valid() const {
 }
 
 namespace {
+
+// The acceleration (OiOptions::accelerate): tried when a decrease is more than this share of
+// the one before it (slow linear convergence), extrapolating the last rotation increment up to
+// this many times.
+constexpr double kAccelerateAboveRho = 0.5;
+constexpr double kMaxExtrapolation = 1024;
+// Coplanar enough for the acceleration: the same planarity auto's planar path uses (solve.cpp).
+constexpr double kAcceleratePlanarity = 1e-3;
+// ... and the rotation still to come at which OI stops on them (radians; 0.006 degrees).
+constexpr double kPlanarRotationTolerance = 1e-4;
+
+// The acceleration is for planar targets, whose objective has the flat valley; on general
+// points extrapolating can leave the basin OI's start lies in (measured on the Point
+// Simulation at n = 4-5: more answers in another minimum), so it is not used there.
+bool is_planar(const CheckedPoints& points) {
+  return points.geometry.planarity <= kAcceleratePlanarity;
+}
 
 // Per-problem constants of paper 001 sec. 3.2, built once per call (never in the loop).
 struct OiProblem {
@@ -82,6 +100,16 @@ struct OiProblem {
     return {weighted, plain};
   }
 
+  // The weighted objective at (R, t) with the current weights; q and V q are left as they are.
+  double value(const Mat3& r, const Vec3& t) const {
+    double weighted = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+      const Vec3 qi = r * p[i] + t;
+      weighted += w[i] * (qi - v[i] * qi).squaredNorm();
+    }
+    return weighted;
+  }
+
   // Eqs. 25-26 (eq. 46 with weights): R = argmin sum w |R p + t - V q^(k)|^2.
   Mat3 rotation_step() const {
     Vec3 g_mean = Vec3::Zero();
@@ -112,8 +140,12 @@ struct OiProblem {
   }
 };
 
+// planar: coplanar object points, stopped by the planar rule (consistent weights, the rotation
+// still to come); extrapolate: also extrapolate slow steps (OiOptions::accelerate).
 PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* initial_translation,
-                  std::span<const Vec2> image_normalized, const OiOptions& options) {
+                  std::span<const Vec2> image_normalized, const OiOptions& options, bool planar,
+                  bool extrapolate) {
+  const bool accelerate = planar;  // (the name the planar stopping rule goes by below)
   PoseResult result;
   const bool weighted = options.weighting == OiWeighting::depth;
   Mat3 r = initial_rotation;
@@ -130,12 +162,19 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
   bool converged = false;
   int it = 0;
   double previous_decrease = kNaN;
+  double previous_angle = 0;  // planar targets: the last plain step's rotation angle
+  bool after_jump = false;    // the last step was an extrapolation
   while (it < options.max_iterations) {
     ++it;
+    const Mat3 r_before = r;
+    const Vec3 t_before = t;
     r = problem.rotation_step();  // uses V q^(k) from objective()
     if (weighted) problem.reweight_from_depths();
     t = problem.translation(r);  // eq. 27
-    const double e_prev = e;
+    // Planar targets: the decrease is measured with one set of weights, the previous pose's
+    // objective under the weights just re-estimated (eq. 46 moves them every iteration; across
+    // two sets, in a flat valley, a decrease can look like an increase and stop OI early).
+    const double e_prev = accelerate && weighted ? problem.value(r_before, t_before) : e;
     std::tie(e, e_plain) = problem.objective(r, t);
     if (options.history && it < options.history_capacity) options.history[it] = e_plain;
     if (!std::isfinite(e)) break;
@@ -147,18 +186,81 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     // to come is about d rho / (1 - rho). Stopping on that estimate, rather than on d alone,
     // keeps slowly converging problems (planar targets, rho near 1) from stopping early.
     const double decrease = e_prev - e;
+    const double angle = accelerate ? Eigen::AngleAxisd(r * r_before.transpose()).angle() : 0;
     if (decrease <= 0) {  // no more progress (round-off, or weights shifting the objective)
-      converged = true;
-      break;
+      // ... unless a planar target's rotation still moves: in its flat valley the weights'
+      // shift can outweigh a real step.
+      if (!accelerate || angle <= kPlanarRotationTolerance) {
+        converged = true;
+        break;
+      }
+      previous_decrease = kNaN;
+      previous_angle = 0;
+      continue;
+    }
+    if (extrapolate && std::isfinite(previous_decrease) &&
+        decrease > kAccelerateAboveRho * previous_decrease) {
+      // Slow linear convergence on a planar target: each step repeats nearly the same rotation
+      // increment, crawling along the valley between the two minima of its ambiguity (rho near
+      // 1; from NPL's start 8 deg off, plain OI could still be 5 deg away after 100 steps).
+      // Extrapolate along it, R = exp(m w) R_(k-1) with w = log(R_k R_(k-1)^T), m = 2, 4, ...,
+      // t = t(R) by eq. 20, and keep the lowest objective: only a decrease is accepted, so
+      // E still never increases (eq. 32). The rate is then measured afresh.
+      const Eigen::AngleAxisd step(r * r_before.transpose());
+      const Vec3 w = step.angle() * step.axis();
+      Mat3 best_r = r;
+      Vec3 best_t = t;
+      double best_e = e;
+      for (double m = 2; m <= kMaxExtrapolation; m *= 2) {
+        const Mat3 rm = Eigen::AngleAxisd(m * w.norm(), w.normalized()).toRotationMatrix() * r_before;
+        const Vec3 tm = problem.translation(rm);
+        const double em = problem.objective(rm, tm).first;
+        if (!(em < best_e)) break;
+        if (options.rival_rotation &&
+            rotation_error_rad(*options.rival_rotation, rm) <
+                rotation_error_rad(initial_rotation, rm))
+          break;  // leaving the start's basin for the rival minimum's
+        best_r = rm;
+        best_t = tm;
+        best_e = em;
+      }
+      if (best_e < e) {
+        r = best_r;
+        t = best_t;
+        std::tie(e, e_plain) = problem.objective(r, t);  // q, V q of the accepted pose
+        if (options.history && it < options.history_capacity) options.history[it] = e_plain;
+        previous_decrease = kNaN;
+        previous_angle = 0;
+        after_jump = true;
+        continue;
+      }
+      problem.objective(r, t);  // the plain step's q, V q again
+    }
+    if (after_jump) {
+      // The first plain step after a jump is still large (the jump left the iteration's own
+      // path): the rate is measured from the two steps after it.
+      after_jump = false;
+      continue;
     }
     if (std::isfinite(previous_decrease)) {
       const double rho = std::clamp(decrease / previous_decrease, 0.0, 0.999);
-      if (decrease * rho / (1 - rho) <= options.relative_tolerance * e) {
+      // In a planar target's flat valley a small share of the objective can still be degrees of
+      // rotation: there the rotation still to come, estimated the same way from the ratio of
+      // the last two steps' angles, must be small too.
+      double rotation_left = 0;
+      if (accelerate) {
+        const double rho_angle =
+            previous_angle > 0 ? std::clamp(angle / previous_angle, 0.0, 0.999) : 0.999;
+        rotation_left = angle * rho_angle / (1 - rho_angle);
+      }
+      if (decrease * rho / (1 - rho) <= options.relative_tolerance * e &&
+          rotation_left <= kPlanarRotationTolerance) {
         converged = true;
         break;
       }
     }
     previous_decrease = decrease;
+    previous_angle = angle;
   }
   result.cam_from_object = Pose(r, t);
   result.iterations = it;
@@ -203,7 +305,7 @@ PoseResult oi_refine_projectors(std::span<const Vec3> object, std::span<const Ma
   }
   OiProblem problem(object, projectors);
   return run_oi(problem, initial_cam_from_object.rotation, &initial_cam_from_object.translation, {},
-                options);
+                options, false, false);
 }
 
 Vec3 oi_translation(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
@@ -225,7 +327,7 @@ PoseResult oi(std::span<const Vec3> object, std::span<const Vec2> image_normaliz
   result.method = Method::oi;
   result.status = check_correspondences(object, image_normalized, 3, &result.message);
   if (!result.ok()) return result;
-  return oi(CheckedPoints{object, image_normalized, {}}, options);
+  return oi(CheckedPoints{object, image_normalized, classify_points(object)}, options);
 }
 
 PoseResult oi(const CheckedPoints& points, const OiOptions& options) {
@@ -240,7 +342,8 @@ PoseResult oi(const CheckedPoints& points, const OiOptions& options) {
   }
   OiProblem problem(object, image_normalized);
   result = run_oi(problem, weak_perspective_rotation(problem, image_normalized), nullptr,
-                  image_normalized, options);
+                  image_normalized, options, options.accelerate && is_planar(points),
+                  options.accelerate && is_planar(points));
   result.method = Method::oi;
   return result;
 }
@@ -251,7 +354,7 @@ PoseResult oi_refine(std::span<const Vec3> object, std::span<const Vec2> image_n
   result.method = Method::oi;
   result.status = check_correspondences(object, image_normalized, 3, &result.message);
   if (!result.ok()) return result;
-  return oi_refine(CheckedPoints{object, image_normalized, {}}, initial_cam_from_object, options);
+  return oi_refine(CheckedPoints{object, image_normalized, classify_points(object)}, initial_cam_from_object, options);
 }
 
 PoseResult oi_refine(const CheckedPoints& points, const Pose& initial_cam_from_object,
@@ -269,7 +372,9 @@ PoseResult oi_refine(const CheckedPoints& points, const Pose& initial_cam_from_o
   // Only the rotation is used: t follows from eq. 20, as in sec. 3.4 ("compute t^(0)").
   // The initial translation sets the first depth weights when weighting is on.
   result = run_oi(problem, initial_cam_from_object.rotation,
-                  &initial_cam_from_object.translation, image_normalized, options);
+                  &initial_cam_from_object.translation, image_normalized, options,
+                  options.accelerate && is_planar(points),
+                  options.accelerate && is_planar(points));
   result.method = Method::oi;
   return result;
 }

@@ -14,6 +14,11 @@ namespace artrack {
 
 namespace {
 
+// Two refined solutions closer than this (radians, 0.11 degrees) are one minimum: OI stops on
+// planar targets when the rotation still to come is below 1e-4 rad, so two runs into the same
+// minimum end well within this.
+constexpr double kSameMinimumRad = 2e-3;
+
 // Points this far from a plane (relative to their spread) are still treated as coplanar:
 // measured boards are never exactly flat.
 constexpr double kPlanarAcceptTolerance = 1e-3;
@@ -161,8 +166,14 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
   }
   for (PoseResult& out : solutions) {
     if (options.refine_with_oi && out.cam_from_object.is_finite()) {
-      const PoseResult refined =
-          oi_refine(object, image_normalized, out.cam_from_object, options.oi);
+      // Each minimum is refined near its own start by plain OI: OI's acceleration for planar
+      // targets (OiOptions::accelerate) follows the valley between the two minima, and where the
+      // second start has no basin of its own it would carry it towards the first (measured: 3
+      // of 1000 noisy tag views then kept no minimum within 8.6 degrees of the truth, against
+      // none); the better one is then converged fully, below.
+      OiOptions within_basin = options.oi;
+      within_basin.accelerate = false;
+      const PoseResult refined = oi_refine(points, out.cam_from_object, within_basin);
       if (refined.cam_from_object.is_finite() &&
           (refined.ok() || refined.status == Status::not_converged)) {
         out.cam_from_object = refined.cam_from_object;
@@ -184,8 +195,30 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
     result.status = Status::not_converged;
     return result;
   }
+  if (options.refine_with_oi && options.oi.accelerate) {
+    // The better minimum converged fully (plain OI's objective rule can stop degrees short in
+    // the flat valley), without extrapolating towards the other one.
+    OiOptions polish = options.oi;
+    polish.rival_rotation = &solutions[1].cam_from_object.rotation;
+    const PoseResult refined = oi_refine(points, solutions[0].cam_from_object, polish);
+    if (refined.cam_from_object.is_finite() &&
+        (refined.ok() || refined.status == Status::not_converged)) {
+      PoseResult polished = solutions[0];
+      polished.cam_from_object = refined.cam_from_object;
+      polished.iterations += refined.iterations;
+      polished.objective = refined.objective;
+      finish_result(polished, object, image_normalized);
+      if (polished.ok()) solutions[0] = polished;
+    }
+  }
   result = solutions[0];
-  if (solutions[1].ok()) result.alternatives.push_back(solutions[1]);
+  // Near a fronto-parallel view the second start is no minimum of its own: refined, it reaches
+  // the first one (the plain steps follow the objective across the flat valley), and it is no
+  // alternative.
+  if (solutions[1].ok() && rotation_error_rad(solutions[0].cam_from_object.rotation,
+                                              solutions[1].cam_from_object.rotation) >
+                               kSameMinimumRad)
+    result.alternatives.push_back(solutions[1]);
   return result;
 }
 

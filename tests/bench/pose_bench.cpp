@@ -280,11 +280,13 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::printf("\n### Speed goals (object-like scenes; planar table for planar)\n\n");
+  std::printf("\n### Speed goals (object-like scenes unless said; planar table for planar)\n\n");
   std::printf(
       "| goal | ours (us) | peer (us) | speed-up | goal | status |\n|---|---|---|---|---|---|\n");
   ratio("posit vs EPnP, n = 8", times.at("posit@8"), times.at("cv EPnP@8"), 25);
-  ratio("oi vs ITERATIVE, n = 8", times.at("oi@8"), times.at("cv ITERATIVE@8"), 10);
+  ratio("oi vs ITERATIVE, n = 8 (object-like)", times.at("oi@8"), times.at("cv ITERATIVE@8"), 10);
+  ratio("oi vs ITERATIVE, n = 8 (point simulation: random 3D points)", sim_times.at("oi@8"),
+        sim_times.at("cv ITERATIVE@8"), 10);
   ratio("posit+oi vs SQPnP, n = 8", times.at("posit+oi@8"), times.at("cv SQPnP@8"), 3);
   ratio("npl vs EPnP, n = 6 (object-like)", times.at("npl@6"), times.at("cv EPnP@6"), 1);
   ratio("npl vs EPnP, n = 6 (point simulation)", sim_times.at("npl@6"), sim_times.at("cv EPnP@6"),

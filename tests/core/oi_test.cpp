@@ -3,9 +3,14 @@
 // depth weighting of sec. 3.5 (eq. 46).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <random>
 
+#include "artrack/core/metrics.hpp"
 #include "artrack/core/oi.hpp"
+#include "artrack/core/planar.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/core/synthetic.hpp"
 #include "matchers.hpp"
@@ -142,6 +147,65 @@ TEST(Oi, IsExactOnNoiseFreeData) {
     const PoseResult result = oi(p.object, exact, options);
     EXPECT_TRUE(PoseNear(p.truth, result.cam_from_object, 1e-7, 1e-7));
   }
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// A planar target seen from NPL's start (about 8 degrees off on a tag's four corners): plain OI
+// (paper 001 as written) crawls along the flat valley between the two minima of the planar
+// ambiguity, and its objective rule either hits the iteration cap or stops degrees short. With
+// the acceleration for planar targets (OiOptions::accelerate) npl+oi must reach the minimum the
+// planar solver's refinement finds, say ok, and take a few tens of iterations at most.
+constexpr double kSameMinimumDeg = 0.01;  // at 0.02 px; measured worst 0.004 (Python harness)
+constexpr int kMaxPlanarIterations = 60;  // measured: median 3 noise-free, 25 at 0.02 px, max 42
+
+struct PlanarRun {
+  int not_ok = 0, max_iterations = 0;
+  double worst_deg = 0;
+};
+
+PlanarRun npl_oi_on_tags(double noise_px, bool accelerate) {
+  synthetic::Rng rng(61);
+  std::uniform_real_distribution<double> distance(0.3, 1.0);
+  PlanarRun run;
+  for (int trial = 0; trial < 200; ++trial) {
+    const auto problem =
+        synthetic::planar_scene(rng, synthetic::tag_corners(0.05), distance(rng), 1.0, noise_px);
+    SolveOptions options;
+    options.oi.accelerate = accelerate;
+    const PoseResult r = solve(Method::npl_oi, problem.object, problem.image_normalized, options);
+    PlanarOptions reference;
+    reference.refine_with_oi = true;
+    reference.oi.relative_tolerance = 1e-12;
+    reference.oi.max_iterations = 5000;
+    const PoseResult p = planar_pose(problem.object, problem.image_normalized, reference);
+    run.not_ok += !r.ok();
+    run.max_iterations = std::max(run.max_iterations, r.iterations);
+    double d = rotation_error_rad(p.cam_from_object.rotation, r.cam_from_object.rotation);
+    for (const PoseResult& a : p.alternatives)
+      d = std::min(d, rotation_error_rad(a.cam_from_object.rotation, r.cam_from_object.rotation));
+    run.worst_deg = std::max(run.worst_deg, d * 180 / M_PI);
+  }
+  std::printf("[ measured ] %.2f px, accelerate %d: %d not ok, at most %d iterations, worst %.4f "
+              "deg from the planar minimum\n",
+              noise_px, accelerate, run.not_ok, run.max_iterations, run.worst_deg);
+  return run;
+}
+
+TEST(Oi, PlanarTargetsReachThePlanarMinimumFromNplsStart) {
+  for (double noise : {0.0, 0.02}) {
+    const PlanarRun run = npl_oi_on_tags(noise, true);
+    EXPECT_EQ(run.not_ok, 0) << noise;
+    EXPECT_LE(run.max_iterations, kMaxPlanarIterations) << noise;
+    EXPECT_LT(run.worst_deg, kSameMinimumDeg) << noise;
+  }
+  // Plain OI on the same problems: what the acceleration is for.
+  const PlanarRun plain = npl_oi_on_tags(0.02, false);
+  EXPECT_GT(plain.not_ok + (plain.worst_deg > 1.0 ? 1 : 0), 0);
 }
 
 }  // namespace

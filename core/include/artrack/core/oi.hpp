@@ -38,6 +38,18 @@ struct OiOptions {
   // object units: both are far above this for any real measurement.
   double absolute_tolerance = 1e-24;
   OiWeighting weighting = OiWeighting::depth;
+  // Planar targets (coplanar object points): where the objective decreases slowly (successive
+  // decreases shrinking by less than half), extrapolate the last rotation increment and keep
+  // the lowest objective found (E never increases, eq. 32); stop only when the rotation still
+  // to come is small too, the decrease measured under one set of weights. From a start inside
+  // the valley between the two minima of the planar ambiguity, plain OI crawls along it for
+  // hundreds of iterations, and its objective rule stopped it degrees short. false: plain OI
+  // (paper 001 as written). Not used on general points (oi.cpp says why).
+  bool accelerate = true;
+  // Another minimum's rotation (planar_pose refines each of its two minima inside its own
+  // basin): an extrapolation that would bring the rotation nearer to it than to the start is
+  // not taken.
+  const Mat3* rival_rotation = nullptr;
   // Record E after every iteration (unweighted objective, eq. 19) into `history`, for tests.
   double* history = nullptr;
   int history_capacity = 0;
