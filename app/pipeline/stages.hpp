@@ -221,11 +221,14 @@ class Drawer {
     w.times.render = ms_between(t0, t1);
     w.cpu.render = c1 - c0;
     if (drew) {
+      // Only the part of the frame the drawing can reach is warped and composited (at 720p
+      // with distortion the whole frame cost 4.4 ms a frame).
+      const cv::Rect region = warp_->output_region(renderer_->drawn_region());
       if (warp_->identity()) {
-        render::composite(w.frame, overlay);
+        render::composite(w.frame, overlay, region);
       } else {
-        warp_->apply(overlay, warped_);
-        render::composite(w.frame, warped_.ptr<std::uint8_t>(0));
+        warp_->apply(overlay, warped_, region);
+        render::composite(w.frame, warped_.ptr<std::uint8_t>(0), region);
       }
     }
     if (show_evidence_)

@@ -5,12 +5,18 @@
 namespace artrack::render {
 
 void composite(cv::Mat& frame_bgr, const std::uint8_t* overlay_rgba) {
+  composite(frame_bgr, overlay_rgba, cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows));
+}
+
+void composite(cv::Mat& frame_bgr, const std::uint8_t* overlay_rgba, const cv::Rect& region) {
   CV_Assert(frame_bgr.type() == CV_8UC3);
   const int w = frame_bgr.cols;
-  for (int y = 0; y < frame_bgr.rows; ++y) {
-    std::uint8_t* dst = frame_bgr.ptr<std::uint8_t>(y);
-    const std::uint8_t* src = overlay_rgba + static_cast<size_t>(y) * w * 4;
-    for (int x = 0; x < w; ++x, dst += 3, src += 4) {
+  const cv::Rect r = region & cv::Rect(0, 0, frame_bgr.cols, frame_bgr.rows);
+  for (int y = r.y; y < r.y + r.height; ++y) {
+    std::uint8_t* dst = frame_bgr.ptr<std::uint8_t>(y) + static_cast<size_t>(r.x) * 3;
+    const std::uint8_t* src =
+        overlay_rgba + (static_cast<size_t>(y) * w + static_cast<size_t>(r.x)) * 4;
+    for (int x = 0; x < r.width; ++x, dst += 3, src += 4) {
       const unsigned a = src[3];
       if (a == 0) continue;  // most of the frame: nothing drawn
       const unsigned keep = 255 - a;

@@ -6,6 +6,9 @@
 
 #include <glm/gtc/type_ptr.hpp>
 #include <opencv2/imgproc.hpp>
+#include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "artrack/render/projection.hpp"
 
@@ -13,7 +16,7 @@ namespace artrack::render {
 
 Renderer::Renderer(OffscreenContext& context, const Camera& camera, double near_plane,
                    double far_plane)
-    : context_(context) {
+    : context_(context), camera_(camera), near_plane_(near_plane) {
   context_.make_current();
   glViewport(0, 0, context_.width(), context_.height());
   glMatrixMode(GL_PROJECTION);
@@ -46,7 +49,34 @@ int Renderer::add_texture(const cv::Mat& image) {
   return static_cast<int>(textures_.size()) - 1;
 }
 
+void Renderer::note(const Pose& cam_from_object, const Vec3& point, double margin_px) {
+  const Vec3 q = cam_from_object * point;
+  if (!(q.z() > near_plane_)) {
+    everywhere_ = true;  // clipped by GL somewhere we cannot bound from the vertices
+    return;
+  }
+  const Vec2 px = camera_.project(q);
+  x0_ = std::min(x0_, px.x() - margin_px);
+  y0_ = std::min(y0_, px.y() - margin_px);
+  x1_ = std::max(x1_, px.x() + margin_px);
+  y1_ = std::max(y1_, px.y() + margin_px);
+}
+
+cv::Rect Renderer::drawn_region() const {
+  const int w = context_.width(), h = context_.height();
+  if (everywhere_) return {0, 0, w, h};
+  if (!(x1_ >= x0_)) return {};
+  const int left = std::clamp(static_cast<int>(std::floor(x0_)), 0, w);
+  const int top = std::clamp(static_cast<int>(std::floor(y0_)), 0, h);
+  const int right = std::clamp(static_cast<int>(std::ceil(x1_)) + 1, 0, w);
+  const int bottom = std::clamp(static_cast<int>(std::ceil(y1_)) + 1, 0, h);
+  return {left, top, std::max(0, right - left), std::max(0, bottom - top)};
+}
+
 void Renderer::begin_frame() {
+  x0_ = y0_ = std::numeric_limits<double>::infinity();
+  x1_ = y1_ = -std::numeric_limits<double>::infinity();
+  everywhere_ = false;
   context_.make_current();   // several renderers (contexts) may share a thread
   glClearColor(0, 0, 0, 0);  // transparent: composite() keeps the frame where nothing is drawn
   glClearDepth(1.0);
@@ -90,6 +120,8 @@ constexpr Face kFaces[6] = {
 }  // namespace
 
 void Renderer::draw_box(const Pose& cam_from_box, const BoxStyle& style) {
+  for (int k = 0; k < 8; ++k)
+    note(cam_from_box, box_corner(style.size, k), 1.0 + std::max(0.0f, style.edge_width_px));
   load_pose(cam_from_box);
   const bool translucent = style.face.a < 1.0f;
   // Faces first, pushed back a little so that the edges drawn after them win depth ties.
@@ -138,6 +170,7 @@ void Renderer::draw_box(const Pose& cam_from_box, const BoxStyle& style) {
 void Renderer::draw_textured_quad(const Pose& cam_from_quad, const std::array<Vec3, 4>& corners,
                                   int texture, float opacity) {
   if (texture < 0 || texture >= static_cast<int>(textures_.size())) return;
+  for (const Vec3& c : corners) note(cam_from_quad, c, 1.0);
   load_pose(cam_from_quad);
   glEnable(GL_TEXTURE_2D);
   glBindTexture(GL_TEXTURE_2D, textures_[texture]);
@@ -155,6 +188,7 @@ void Renderer::draw_textured_quad(const Pose& cam_from_quad, const std::array<Ve
 
 void Renderer::draw_points(const Pose& cam_from_object, const std::vector<Vec3>& points,
                            Rgba colour) {
+  for (const Vec3& p : points) note(cam_from_object, p, 1.0);
   load_pose(cam_from_object);
   glPointSize(1.0f);
   premultiplied(colour);
@@ -165,6 +199,7 @@ void Renderer::draw_points(const Pose& cam_from_object, const std::vector<Vec3>&
 
 void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>& points,
                             Rgba colour) {
+  for (const Vec3& p : points) note(cam_from_object, p, 1.0);
   load_pose(cam_from_object);
   glDisable(GL_BLEND);
   glDisable(GL_DEPTH_TEST);

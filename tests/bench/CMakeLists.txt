@@ -37,3 +37,9 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
 else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")
 endif()
+
+# The distortion warp and compositing beside cv::remap with float maps over the whole frame.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+add_executable(warp_bench warp_bench.cpp)
+target_link_libraries(warp_bench PRIVATE artrack::render opencv_imgproc artrack_warnings)
+add_test(NAME warp_bench_smoke COMMAND warp_bench --frames 2)

@@ -187,6 +187,7 @@ TEST(GlContext, ReportsLlvmpipe) {
 }  // namespace
 }  // namespace artrack::render
 
+#include "artrack/render/composite.hpp"
 #include "artrack/render/distortion_warp.hpp"
 
 namespace artrack::render {
@@ -255,6 +256,56 @@ TEST(DistortionWarp, IsTheIdentityWithoutDistortion) {
   EXPECT_TRUE(warp.identity());
   EXPECT_EQ(warp.render_width(), kW);
   EXPECT_EQ(warp.render_height(), kH);
+}
+
+}  // namespace
+}  // namespace artrack::render
+
+namespace artrack::render {
+namespace {
+
+// Warping and compositing only the drawn region gives the very frame the whole-frame path
+// gives (the region is conservative; outside it the overlay is transparent), with and without
+// distortion, for boxes near the centre, near a corner and partly outside the view.
+TEST(DistortionWarp, TheDrawnRegionAloneGivesTheWholeFramesResult) {
+  for (bool distorted : {true, false}) {
+    Camera camera;
+    camera.fx = 536;
+    camera.fy = 536;
+    camera.cx = 342.3;
+    camera.cy = 235.6;
+    if (distorted) camera.dist = {-0.266, -0.0386, 0.00178, -0.00028, 0.238};
+    const DistortionWarp warp(camera, kW, kH);
+    std::string error;
+    auto context = create_osmesa_context(warp.render_width(), warp.render_height(), &error);
+    ASSERT_TRUE(context) << error;
+    Renderer renderer(*context, warp.render_camera());
+    cv::Mat background(kH, kW, CV_8UC3);
+    cv::randu(background, 0, 255);
+    for (const Vec3& t : {Vec3(0, 0, 0.6), Vec3(0.26, 0.18, 0.6), Vec3(-0.36, -0.1, 0.55)}) {
+      const Pose cam_from_box(rotation_from_rodrigues(Vec3(2.5, 0.2, -0.3)), t);
+      BoxStyle style;
+      style.size = Vec3(0.12, 0.1, 0.08);
+      renderer.begin_frame();
+      renderer.draw_box(cam_from_box, style);
+      const std::uint8_t* overlay = renderer.finish();
+      const cv::Rect region = warp.output_region(renderer.drawn_region());
+      EXPECT_LT(region.area(), kW * kH / 2) << "the region should be the box's, not the frame";
+      cv::Mat whole = background.clone(), part = background.clone(), full, warped;
+      if (warp.identity()) {
+        composite(whole, overlay);
+        composite(part, overlay, region);
+      } else {
+        warp.apply(overlay, full);
+        composite(whole, full.ptr<std::uint8_t>(0));
+        warp.apply(overlay, warped, region);
+        composite(part, warped.ptr<std::uint8_t>(0), region);
+      }
+      EXPECT_EQ(cv::norm(whole, part, cv::NORM_INF), 0.0) << "distorted " << distorted << " at "
+                                                          << t.transpose();
+      EXPECT_GT(cv::norm(whole, background, cv::NORM_INF), 0.0);  // something was drawn
+    }
+  }
 }
 
 }  // namespace

@@ -26,12 +26,26 @@ class DistortionWarp {
 
   // Premultiplied RGBA of render_width x render_height in, W x H out (bilinear).
   void apply(const std::uint8_t* rendered_rgba, cv::Mat& warped_rgba) const;
+  // The same for the output pixels in `region` only (warped_rgba is W x H; outside the region
+  // it is left as it was).
+  void apply(const std::uint8_t* rendered_rgba, cv::Mat& warped_rgba,
+             const cv::Rect& region) const;
+  // The output pixels that sample a canvas region (conservative, clipped to W x H): the
+  // bounding box of the region's boundary mapped through the lens model, plus 2 px for the
+  // bilinear footprint. The lens model is invertible over the image (checked when the
+  // calibration is loaded), so the boundary's image bounds the region's.
+  cv::Rect output_region(const cv::Rect& canvas_region) const;
 
  private:
   bool identity_ = true;
+  Camera camera_;  // with its distortion
   Camera render_camera_;
+  int width_ = 0, height_ = 0;
   int render_width_ = 0, render_height_ = 0;
-  cv::Mat map_x_, map_y_;  // CV_32F, W x H: where each raw pixel samples the canvas
+  // Where each raw pixel samples the canvas, in OpenCV's fixed-point form (cv::convertMaps:
+  // integer pixel pairs and a 5-bit sub-pixel index): what cv::remap computes per call from
+  // float maps for bilinear interpolation, done once.
+  cv::Mat map_xy_, map_frac_;
 };
 
 }  // namespace artrack::render

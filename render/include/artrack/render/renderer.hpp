@@ -61,14 +61,24 @@ class Renderer {
   void draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>& points, Rgba colour);
   // Premultiplied RGBA, top-down rows, width*4 bytes per row.
   const std::uint8_t* finish();
+  // The part of the canvas this frame's drawing can cover (conservative: the projected
+  // vertices' bounding box, widened by the line width and a pixel; the whole canvas when a
+  // vertex is behind the near plane); empty when nothing was drawn. Outside it the canvas is
+  // transparent, so the warp and the compositing skip it.
+  cv::Rect drawn_region() const;
 
   int width() const { return context_.width(); }
   int height() const { return context_.height(); }
 
  private:
   void load_pose(const Pose& cam_from_object);
+  void note(const Pose& cam_from_object, const Vec3& point, double margin_px);
   OffscreenContext& context_;
+  Camera camera_;
+  double near_plane_;
   std::vector<unsigned> textures_;
+  double x0_ = 0, y0_ = 0, x1_ = -1, y1_ = -1;  // this frame's drawn bounds, canvas pixels
+  bool everywhere_ = false;   // a vertex was behind the near plane
 };
 
 }  // namespace artrack::render
