@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "artrack/core/metrics.hpp"
 #include "artrack/core/posit.hpp"
 
 namespace artrack {
@@ -14,10 +15,19 @@ namespace {
 
 // Residuals within this factor of the best are "equally good" (then the prior decides).
 constexpr double kSimilarResidual = 1.5;
+// The second search (match_points): every basis allowed, run when the first found nothing or
+// left a residual above this share of the matched points' image spread.
+constexpr double kRelaxedBasisDeformation = 1e9;
+constexpr double kRecheckResidualShare = 0.03;
+constexpr int kRelaxedConfirm = 20;  // assignments confirmed by OI in the second search
 
 struct Candidate {
   std::vector<int> assignment;
   double deformation = std::numeric_limits<double>::infinity();
+  // The image residual (normalized RMS) of the assignment at POSIT's pose on all its points
+  // (the four-point pose where that fails): the ranking key, and that pose, OI's start.
+  double residual = std::numeric_limits<double>::infinity();
+  Pose pose;
 };
 
 // POSIT on exactly four points (basis b[0] reference): the 3x3 A is inverted once per basis.
@@ -73,8 +83,10 @@ std::array<int, 4> best_basis(std::span<const Vec3> object) {
 
 }  // namespace
 
-MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image,
-                         const MatchOptions& options) {
+namespace {
+
+MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
+                   const MatchOptions& options) {
   MatchResult out;
   const int n = static_cast<int>(object.size()), m = static_cast<int>(image.size());
   if (!options.is_valid()) {
@@ -148,18 +160,63 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
   std::vector<int> assignment(n, -1);
   std::vector<int> taken;  // reused across bases: no allocation in the search loop
   taken.reserve(n);
-  auto consider = [&](const std::vector<int>& full) {
+  // Full assignments are ranked by their image residual at POSIT's pose on all n points, not
+  // by G alone: with spurious points inside the object's image many wrong assignments deform
+  // the object little (measured: G ranked the true one below the best five in 12 % of seeded
+  // problems, 5-8 points, 1-3 spurious, up to 1 px noise; by the residual, in none).
+  // Returns POSIT's pose (or the basis pose where POSIT fails) for the next prediction.
+  auto consider = [&](const std::vector<int>& full, const Pose& basis_pose) -> Pose {
     for (int i = 0; i < n; ++i) assigned[i] = image[full[i]];
     const double g = pos_deformation(model, assigned);
     ++out.assignments_scored;
-    if (!std::isfinite(g)) return;
-    if (static_cast<int>(best.size()) < options.confirm || g < best.back().deformation) {
-      best.push_back({full, g});
+    if (!std::isfinite(g)) return basis_pose;
+    const PoseResult whole = posit(model, assigned, PositOptions{});
+    const Pose pose = whole.cam_from_object.is_finite() && all_in_front(whole.cam_from_object, object)
+                          ? whole.cam_from_object
+                          : basis_pose;
+    const double residual = reprojection_rms_normalized(pose, object, assigned);
+    if (!std::isfinite(residual)) return pose;
+    if (static_cast<int>(best.size()) < options.confirm || residual < best.back().residual) {
+      best.push_back({full, g, residual, pose});
       std::sort(best.begin(), best.end(), [](const Candidate& x, const Candidate& y) {
-        return x.deformation < y.deformation;
+        return x.residual < y.residual;
       });
       if (static_cast<int>(best.size()) > options.confirm) best.pop_back();
     }
+    return pose;
+  };
+  // The non-basis model points, each to the nearest free allowed image point to its projection
+  // at `pose` (the basis points stay as they are, marked used); false if one finds none.
+  auto predict_others = [&](const Pose& pose) {
+    bool complete = true;
+    for (int i : others) {
+      const Vec3 q = pose * object[i];
+      if (!(q.z() > 0)) {
+        complete = false;
+        break;
+      }
+      const Vec2 predicted = q.head<2>() / q.z();
+      int nearest = -1;
+      double nearest_d = std::numeric_limits<double>::infinity();
+      for (int j : allowed[i]) {
+        if (used[j]) continue;
+        const double d = (image[j] - predicted).squaredNorm();
+        if (d < nearest_d) {
+          nearest_d = d;
+          nearest = j;
+        }
+      }
+      if (nearest < 0) {
+        complete = false;
+        break;
+      }
+      assignment[i] = nearest;
+      used[nearest] = 1;
+      taken.push_back(nearest);
+    }
+    for (int j : taken) used[j] = 0;
+    taken.clear();
+    return complete;
   };
   bool gave_up = false;
   for (int j0 : allowed[basis[0]]) {
@@ -180,42 +237,22 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
           const double g = four.solve({image[j0], image[j1], image[j2], image[j3]}, pose);
           if (!(g <= options.max_basis_deformation)) continue;
           // Predict the other model points; each takes the nearest free allowed image point.
+          // The four-point pose is only as good as four noisy points allow, so the prediction
+          // is made again from POSIT on the whole assignment, and a changed assignment is
+          // scored too (with noise and spurious points nearby, the basis pose alone sent the
+          // true assignment's other points to their neighbours in 5 % of seeded problems).
           used[j3] = 1;
           std::fill(assignment.begin(), assignment.end(), -1);
           assignment[basis[0]] = j0;
           assignment[basis[1]] = j1;
           assignment[basis[2]] = j2;
           assignment[basis[3]] = j3;
-          taken.clear();
-          bool complete = true;
-          for (int i : others) {
-            const Vec3 q = pose * object[i];
-            if (!(q.z() > 0)) {
-              complete = false;
-              break;
-            }
-            const Vec2 predicted = q.head<2>() / q.z();
-            int nearest = -1;
-            double nearest_d = std::numeric_limits<double>::infinity();
-            for (int j : allowed[i]) {
-              if (used[j]) continue;
-              const double d = (image[j] - predicted).squaredNorm();
-              if (d < nearest_d) {
-                nearest_d = d;
-                nearest = j;
-              }
-            }
-            if (nearest < 0) {
-              complete = false;
-              break;
-            }
-            assignment[i] = nearest;
-            used[nearest] = 1;
-            taken.push_back(nearest);
+          if (predict_others(pose)) {
+            const Pose whole = consider(assignment, pose);
+            const std::vector<int> first = assignment;
+            if (predict_others(whole) && assignment != first) consider(assignment, whole);
           }
-          for (int j : taken) used[j] = 0;
           used[j3] = 0;
-          if (complete) consider(assignment);
         }
         used[j2] = 0;
         if (gave_up) break;
@@ -246,9 +283,12 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
     for (int i = 0; i < n; ++i) assigned[i] = image[c.assignment[i]];
     PositOptions posit_options;
     if (options.prior) posit_options.warm_start = options.prior;
+    // POSIT on all n points; where it fails (it can on noisy, deep objects: paper 002 sec. 14),
+    // the four-point basis pose the assignment came from.
     const PoseResult start = posit(model, assigned, posit_options);
-    if (!start.cam_from_object.is_finite()) continue;
-    const PoseResult refined = oi_refine(object, assigned, start.cam_from_object, options.oi);
+    const Pose& from = start.ok() ? start.cam_from_object : c.pose;
+    if (!from.is_finite()) continue;
+    const PoseResult refined = oi_refine(object, assigned, from, options.oi);
     if (!refined.ok()) continue;
     double prior_cost = 0;
     if (options.prior)
@@ -275,6 +315,42 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
   if (out.assignment.empty()) {
     out.pose.status = Status::not_converged;
     out.pose.message = "no candidate assignment gave a valid pose";
+  }
+  return out;
+}
+
+}  // namespace
+
+MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image,
+                         const MatchOptions& options) {
+  MatchResult out = search(object, image, options);
+  // On a small object a pixel of noise can deform the true basis beyond the threshold; then the
+  // search confirms nothing, or a wrong assignment that leaves a residual no right one does
+  // at that noise (measured, 5-8 points with 1-3 spurious ones: wrong answers left 3-16 % of
+  // the points' image spread, right ones at most 3 %). In both cases the search runs once more
+  // with every basis allowed (costlier: about 10 ms for 8 points among 11) and the lower
+  // residual wins.
+  const bool nothing_fitted = out.pose.status == Status::not_converged ||
+                              out.pose.status == Status::degenerate;
+  bool suspicious = false;
+  if (out.pose.ok()) {
+    Vec2 mean = Vec2::Zero();
+    for (int j : out.assignment) mean += image[j] / static_cast<double>(out.assignment.size());
+    double spread = 0;
+    for (int j : out.assignment)
+      spread += (image[j] - mean).squaredNorm() / static_cast<double>(out.assignment.size());
+    suspicious = out.pose.residual_rms > kRecheckResidualShare * std::sqrt(spread);
+  }
+  if (((!out.pose.ok() && nothing_fitted) || suspicious) && out.bases_tried <= options.max_bases &&
+      options.max_basis_deformation < kRelaxedBasisDeformation && options.is_valid()) {
+    MatchOptions relaxed = options;
+    relaxed.max_basis_deformation = kRelaxedBasisDeformation;
+    relaxed.confirm = std::max(options.confirm, kRelaxedConfirm);
+    MatchResult again = search(object, image, relaxed);
+    again.bases_tried += out.bases_tried;
+    again.assignments_scored += out.assignments_scored;
+    if (again.pose.ok() && (!out.pose.ok() || again.pose.residual_rms < out.pose.residual_rms))
+      return again;
   }
   return out;
 }

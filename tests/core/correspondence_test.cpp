@@ -2,9 +2,13 @@
 // plus spurious ones at 1 px noise, with and without a prior pose.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <numeric>
+#include <random>
 
 #include "artrack/core/correspondence.hpp"
+#include "artrack/core/solve.hpp"
 #include "artrack/core/synthetic.hpp"
 #include "matchers.hpp"
 
@@ -83,6 +87,76 @@ TEST(Correspondence, ReportsWhatItCannotDo) {
   synthetic::Rng rng(106);
   const Trial t = make_trial(rng, 6, 0, 0);
   EXPECT_EQ(match_points(t.object, std::span(t.shuffled).first(5)).pose.status, Status::too_few);
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// The search itself (no prior): 5-8 model points in a 10 cm box at 0.3-0.6 m (f = 800), 1-3
+// spurious points inside the object's image, noise up to 1 px. The assignment returned must
+// be the true one or fit the image at least as well, in at least 99 % of seeded problems, and
+// a pose must come back whenever the true assignment fits (measured here: 992 of 1000, none
+// without a pose; a Python harness of 1200 problems in three seeds: 1194; before ranking by
+// residual and the second search, 176 of 200 and 10 without a pose). The misses are n = 5-8
+// with spurious points where a wrong assignment explains the image nearly as well.
+constexpr int kSearchTrials = 1000;
+constexpr double kMinNotWorseShare = 0.99;
+
+TEST(Correspondence, TheSearchFindsAnAssignmentAtLeastAsGoodAsTheTrueOne) {
+  synthetic::Rng rng(91);
+  std::uniform_int_distribution<int> model_points(5, 8), spurious(1, 3);
+  std::uniform_real_distribution<double> noise(0.0, 1.0), in_box(-0.05, 0.05),
+      depth(0.3, 0.6), unit(0.0, 1.0);
+  Camera camera;
+  camera.fx = camera.fy = 800;
+  camera.cx = 320;
+  camera.cy = 240;
+  int not_worse = 0, without_pose = 0;
+  for (int trial = 0; trial < kSearchTrials; ++trial) {
+    const int n = model_points(rng), s = spurious(rng);
+    const double sigma = noise(rng);
+    std::normal_distribution<double> jitter(0.0, sigma > 0 ? sigma : 1e-12);
+    std::vector<Vec3> object;
+    for (int i = 0; i < n; ++i) object.emplace_back(in_box(rng), in_box(rng), in_box(rng));
+    const Pose truth(synthetic::random_rotation(rng),
+                     Vec3(in_box(rng), in_box(rng), depth(rng)));
+    std::vector<Vec2> true_px;
+    Vec2 lo = Vec2::Constant(1e9), hi = Vec2::Constant(-1e9);
+    for (const Vec3& x : object) {
+      true_px.push_back(camera.project(truth * x) + Vec2(jitter(rng), jitter(rng)));
+      lo = lo.cwiseMin(true_px.back());
+      hi = hi.cwiseMax(true_px.back());
+    }
+    std::vector<Vec2> px = true_px;
+    for (int k = 0; k < s; ++k)
+      px.emplace_back(lo.x() + unit(rng) * (hi.x() - lo.x()), lo.y() + unit(rng) * (hi.y() - lo.y()));
+    std::vector<int> order(px.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), rng);
+    std::vector<Vec2> image(px.size());
+    std::vector<int> true_assignment(n);
+    for (size_t j = 0; j < order.size(); ++j) {
+      image[j] = camera.normalized_from_pixel(px[order[j]]);
+      if (order[j] < n) true_assignment[order[j]] = static_cast<int>(j);
+    }
+    std::vector<Vec2> true_image;
+    for (const Vec2& p : true_px) true_image.push_back(camera.normalized_from_pixel(p));
+    const PoseResult reference = solve(Method::automatic, object, true_image);
+    const MatchResult m = match_points(object, image);
+    if (!m.pose.ok()) {
+      without_pose += reference.ok();
+      continue;
+    }
+    not_worse += m.assignment == true_assignment ||
+                 m.pose.residual_rms <= reference.residual_rms * (1 + 1e-4);
+  }
+  std::printf("[ measured ] %d of %d at least as good as the true assignment, %d without a pose\n",
+              not_worse, kSearchTrials, without_pose);
+  EXPECT_GE(not_worse, kMinNotWorseShare * kSearchTrials);
+  EXPECT_EQ(without_pose, 0);
 }
 
 }  // namespace
