@@ -145,7 +145,6 @@ struct OiProblem {
 PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* initial_translation,
                   std::span<const Vec2> image_normalized, const OiOptions& options, bool planar,
                   bool extrapolate) {
-  const bool accelerate = planar;  // (the name the planar stopping rule goes by below)
   PoseResult result;
   const bool weighted = options.weighting == OiWeighting::depth;
   Mat3 r = initial_rotation;
@@ -174,7 +173,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     // Planar targets: the decrease is measured with one set of weights, the previous pose's
     // objective under the weights just re-estimated (eq. 46 moves them every iteration; across
     // two sets, in a flat valley, a decrease can look like an increase and stop OI early).
-    const double e_prev = accelerate && weighted ? problem.value(r_before, t_before) : e;
+    const double e_prev = planar && weighted ? problem.value(r_before, t_before) : e;
     std::tie(e, e_plain) = problem.objective(r, t);
     if (options.history && it < options.history_capacity) options.history[it] = e_plain;
     if (!std::isfinite(e)) break;
@@ -186,11 +185,11 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     // to come is about d rho / (1 - rho). Stopping on that estimate, rather than on d alone,
     // keeps slowly converging problems (planar targets, rho near 1) from stopping early.
     const double decrease = e_prev - e;
-    const double angle = accelerate ? Eigen::AngleAxisd(r * r_before.transpose()).angle() : 0;
+    const double angle = planar ? Eigen::AngleAxisd(r * r_before.transpose()).angle() : 0;
     if (decrease <= 0) {  // no more progress (round-off, or weights shifting the objective)
       // ... unless a planar target's rotation still moves: in its flat valley the weights'
       // shift can outweigh a real step.
-      if (!accelerate || angle <= kPlanarRotationTolerance) {
+      if (!planar || angle <= kPlanarRotationTolerance) {
         converged = true;
         break;
       }
@@ -248,7 +247,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
       // rotation: there the rotation still to come, estimated the same way from the ratio of
       // the last two steps' angles, must be small too.
       double rotation_left = 0;
-      if (accelerate) {
+      if (planar) {
         const double rho_angle =
             previous_angle > 0 ? std::clamp(angle / previous_angle, 0.0, 0.999) : 0.999;
         rotation_left = angle * rho_angle / (1 - rho_angle);
