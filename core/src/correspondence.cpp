@@ -332,8 +332,10 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
   // residual wins.
   const bool nothing_fitted = out.pose.status == Status::not_converged ||
                               out.pose.status == Status::degenerate;
+  // With a prior (tracking) the gates already keep the search local and the tracker judges the
+  // fit itself: only a search without one is repeated for a suspicious residual.
   bool suspicious = false;
-  if (out.pose.ok()) {
+  if (out.pose.ok() && options.prior == nullptr) {
     Vec2 mean = Vec2::Zero();
     for (int j : out.assignment) mean += image[j] / static_cast<double>(out.assignment.size());
     double spread = 0;
