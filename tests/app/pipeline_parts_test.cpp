@@ -102,6 +102,53 @@ TEST(OverlayParts, FrameSourceMarksUndecodableAndWrongSizeFramesAndKeepsTheRange
   EXPECT_EQ(skipped, (std::vector<bool>{true, false, false, true, true}));
 }
 
+// Outputs are staged: nothing appears under the final names until write_outputs commits, and
+// a run with no frame in its range commits nothing.
+TEST(OverlayParts, OutputsAppearOnlyWhenWrittenAndNotForAnEmptyRun) {
+  const fs::path dir = fresh_dir("parts_outputs");
+  for (bool with_frame : {true, false}) {
+    OverlayOptions o = sample_options(dir);
+    std::ostringstream err;
+    Inputs in;
+    ASSERT_EQ(open_inputs(o, err, &in), 0) << err.str();
+    const Scene& scene = *in.scene;
+    {
+      Outputs out;
+      ASSERT_EQ(open_outputs(o, 30, in.first.size(), err, &out), 0) << err.str();
+      EXPECT_FALSE(fs::exists(o.out));
+      EXPECT_FALSE(fs::exists(o.poses));
+      FrameSink sink(o, out, 1, 1, err);
+      if (with_frame) {
+        Work w;
+        w.frame = in.first.clone();
+        w.started = Clock::now();
+        sink(w);
+      }
+      out.writer.release();
+      out.pose_log.close();
+      RunFacts facts;
+      facts.wall_s = 0.1;
+      facts.width = in.first.cols;
+      facts.height = in.first.rows;
+      const int code = write_outputs(o, scene, out, sink, facts, err);
+      EXPECT_EQ(code, with_frame ? 0 : kExitBadInput) << err.str();
+    }
+    // Committed outputs are there; an empty run left nothing (its temporaries removed too).
+    EXPECT_EQ(fs::exists(o.out), with_frame);
+    EXPECT_EQ(fs::exists(o.poses), with_frame);
+    EXPECT_EQ(fs::exists(o.timing), with_frame);
+    if (!with_frame) {
+      EXPECT_NE(err.str().find("no frame in the requested range"), std::string::npos) << err.str();
+      for (const auto& entry : fs::directory_iterator(dir))
+        EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos)
+            << entry.path();
+    }
+    fs::remove(o.out);
+    fs::remove(o.poses);
+    fs::remove(o.timing);
+  }
+}
+
 track::TargetResult posed(const std::string& target, const Pose& pose, track::TrackState state) {
   track::TargetResult t;
   t.target = target;
