@@ -1,5 +1,7 @@
 #include "artrack/detect/calibration.hpp"
 
+#include "calibration_reader.hpp"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -56,86 +58,60 @@ std::optional<Calibration> read_calibration(const std::string& path, std::string
   };
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) return fail("", "no such file");
-  // A calibration is a small text file. Anything else is refused before OpenCV's parser sees
-  // it: under fuzzing that parser threw std::length_error on NUL bytes and allocated for
-  // garbage counts.
-  {
-    const auto size = std::filesystem::file_size(path, ec);
-    if (ec || size > (1u << 20)) return fail("", "not a calibration file (larger than 1 MiB)");
-    std::ifstream in(path, std::ios::binary);
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    for (unsigned char ch : text)
-      if (ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t')
-        return fail("", "not a text file (control or NUL bytes)");
-  }
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) return fail("", "not an OpenCV YAML/XML file");
-  } catch (const std::exception& e) {  // cv::Exception, and the std:: ones OpenCV lets through
-    return fail("", std::string("cannot parse: ") + e.what());
-  }
+  // A calibration is a small text file: anything else is refused before it is parsed.
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec || size > (1u << 20)) return fail("", "not a calibration file (larger than 1 MiB)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return fail("", "cannot be read");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (unsigned char ch : text)
+    if (ch < 0x20 && ch != '\n' && ch != '\r' && ch != '\t')
+      return fail("", "not a text file (control or NUL bytes)");
+  // Our own reader, not cv::FileStorage (calibration_reader.hpp says why).
+  std::string why;
+  const auto doc = calibration_text::parse(text, &why);
+  if (!doc) return fail("", "not an OpenCV YAML/XML calibration: " + why);
+  const auto find = [&](const char* name) -> const calibration_text::Entry* {
+    const auto it = doc->entries.find(name);
+    return it == doc->entries.end() ? nullptr : &it->second;
+  };
   Calibration c;
-  cv::Mat k, d;
-  // The matrices' headers are checked before OpenCV reads them: FileStorage takes "rows: s"
-  // for a huge count and allocates for it (48 GB, found by the calibration fuzzer).
-  for (const char* name : {"camera_matrix", "distortion_coefficients"}) {
-    const cv::FileNode node = fs[name];
-    if (node.empty()) continue;
-    const cv::FileNode rows = node["rows"], cols = node["cols"], data = node["data"];
-    if (!node.isMap() || !rows.isInt() || !cols.isInt() || !data.isSeq())
-      return fail(name, "must be an opencv-matrix (rows, cols, dt, data)");
-    const int r = static_cast<int>(rows), cl = static_cast<int>(cols);
-    if (r < 1 || r > 16 || cl < 1 || cl > 16 || data.size() != static_cast<size_t>(r) * cl)
-      return fail(name, "rows and cols must be 1..16 and data hold rows x cols numbers");
-  }
-  try {
-    fs["camera_matrix"] >> k;
-  } catch (const std::exception&) {
-    return fail("camera_matrix", "not a matrix");
-  }
-  try {
-    fs["distortion_coefficients"] >> d;
-  } catch (const std::exception&) {
-    return fail("distortion_coefficients", "not a matrix");
-  }
-  if (k.empty()) return fail("camera_matrix", "is missing");
-  if (k.rows != 3 || k.cols != 3) return fail("camera_matrix", "must be 3x3");
-  if (k.channels() != 1) return fail("camera_matrix", "must be a matrix of numbers");
-  k.convertTo(k, CV_64F);
-  for (int i = 0; i < 9; ++i)
-    if (!std::isfinite(k.at<double>(i / 3, i % 3)))
-      return fail("camera_matrix", "must hold finite numbers");
-  c.camera.fx = k.at<double>(0, 0);
-  c.camera.fy = k.at<double>(1, 1);
-  c.camera.cx = k.at<double>(0, 2);
-  c.camera.cy = k.at<double>(1, 2);
-  if (!d.empty()) {
-    if (d.channels() != 1) return fail("distortion_coefficients", "must be a matrix of numbers");
-    d.convertTo(d, CV_64F);
-    d = d.reshape(1, 1);
-    if (d.cols > 5 && cv::countNonZero(d.colRange(5, d.cols)) > 0)
-      return fail("distortion_coefficients",
-                  "only the 5-coefficient model (k1 k2 p1 p2 k3) is supported");
-    for (int i = 0; i < std::min(5, d.cols); ++i) {
-      c.camera.dist[i] = d.at<double>(0, i);
-      if (!std::isfinite(c.camera.dist[i]))
+  const auto* k_entry = find("camera_matrix");
+  if (!k_entry) return fail("camera_matrix", "is missing");
+  const auto k = calibration_text::matrix(*doc, *k_entry, 16, &why);
+  if (!k) return fail("camera_matrix", why);
+  if (k->rows != 3 || k->cols != 3) return fail("camera_matrix", "must be 3x3");
+  for (double v : k->data)
+    if (!std::isfinite(v)) return fail("camera_matrix", "must hold finite numbers");
+  c.camera.fx = k->data[0];
+  c.camera.fy = k->data[4];
+  c.camera.cx = k->data[2];
+  c.camera.cy = k->data[5];
+  if (const auto* d_entry = find("distortion_coefficients")) {
+    const auto d = calibration_text::matrix(*doc, *d_entry, 16, &why);
+    if (!d) return fail("distortion_coefficients", why);
+    if (d->rows != 1 && d->cols != 1)
+      return fail("distortion_coefficients", "must be a vector (1 x n or n x 1)");
+    for (size_t i = 0; i < d->data.size(); ++i) {
+      if (!std::isfinite(d->data[i]))
         return fail("distortion_coefficients", "must hold finite numbers");
+      if (i >= 5 && d->data[i] != 0)
+        return fail("distortion_coefficients",
+                    "only the 5-coefficient model (k1 k2 p1 p2 k3) is supported");
+      if (i < 5) c.camera.dist[i] = d->data[i];
     }
   }
-  std::string why;
   if (!(c.camera.fx > 0) || !(c.camera.fy > 0))
     return fail("camera_matrix", "fx and fy (entries (0,0) and (1,1)) must be > 0");
   if (!c.camera.is_valid(&why)) return fail("camera_matrix", why);
-  const cv::FileNode w = fs["image_width"], h = fs["image_height"];
-  if (w.empty() || !w.isInt()) return fail("image_width", "is missing or not an integer");
-  if (h.empty() || !h.isInt()) return fail("image_height", "is missing or not an integer");
-  c.image_width = static_cast<int>(w);
-  c.image_height = static_cast<int>(h);
-  if (c.image_width <= 0 || c.image_width > kMaxImageSide)
-    return fail("image_width", "must be in 1..16384");
-  if (c.image_height <= 0 || c.image_height > kMaxImageSide)
-    return fail("image_height", "must be in 1..16384");
-  if (c.camera.has_distortion() && !distortion_invertible(c)) 
+  for (const char* name : {"image_width", "image_height"}) {
+    const auto* entry = find(name);
+    const auto value = entry ? calibration_text::integer(*entry) : std::nullopt;
+    if (!value) return fail(name, "is missing or not an integer");
+    if (*value <= 0 || *value > kMaxImageSide) return fail(name, "must be in 1..16384");
+    (std::string(name) == "image_width" ? c.image_width : c.image_height) = static_cast<int>(*value);
+  }
+  if (c.camera.has_distortion() && !distortion_invertible(c))
     return fail("distortion_coefficients",
                 "the lens model folds back inside the image (its radial function stops "
                 "increasing before the image's corners), so it cannot be inverted: check k1 k2 k3");
@@ -147,8 +123,8 @@ std::optional<Calibration> read_calibration(const std::string& path, std::string
 std::optional<Calibration> load_calibration(const std::string& path, std::string* error) {
   try {
     return read_calibration(path, error);
-  } catch (const std::exception& e) {  // OpenCV's FileNode accessors on a malformed tree
-    if (error) *error = path + ": cannot parse: " + e.what();
+  } catch (const std::exception& e) {  // std::bad_alloc; the reader itself throws nothing
+    if (error) *error = path + ": cannot be read: " + e.what();
     return std::nullopt;
   }
 }

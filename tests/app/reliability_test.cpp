@@ -418,14 +418,23 @@ TEST(Reliability, MessagesNameTheRealCulprit) {
 }
 
 // What the calibration fuzzer found (tests/fuzz/corpus/calibration/found_*): OpenCV's parser
-// allocated 48 GB for "rows: s" and threw std::length_error through us on NUL bytes.
+// allocated 48 GB for "rows: s", threw std::length_error through us on NUL bytes, and never
+// returned on found_parser_hang.yml (11 minutes before it was stopped). Each is now refused
+// at once: the whole run, process start included, within kQuickRefusalS.
 TEST(Reliability, CalibrationFilesTheFuzzerFoundAreBadInput) {
+  constexpr double kQuickRefusalS = 10;  // generous for a loaded 2-core machine; it takes ~0.05 s
   const fs::path dir = fresh_dir("rel_calib_fuzz");
   const std::string corpus = std::string(ARTRACK_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/";
-  for (const std::string name : {"found_rows_not_a_number.yml", "found_nul_bytes.yml"}) {
+  for (const std::string name :
+       {"found_rows_not_a_number.yml", "found_nul_bytes.yml", "found_parser_hang.yml"}) {
+    const auto start = std::chrono::steady_clock::now();
     const CliRun r = run_in(dir, "overlay --no-progress --calib " + corpus + name + " --out o/o.mp4");
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_EQ(r.exit_code, 2) << name << ": " << r.output;
     EXPECT_NE(r.output.find(name), std::string::npos) << r.output;
+    EXPECT_LT(seconds, kQuickRefusalS) << name;
+    EXPECT_FALSE(fs::exists(dir / "o")) << name;
   }
 }
 

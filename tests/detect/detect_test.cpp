@@ -261,6 +261,104 @@ TEST(Calibration, NamesTheFieldAtFault) {
   EXPECT_NE(error.find("none.yml: no such file"), std::string::npos) << error;
 }
 
+// The reader is ours (calibration_reader.hpp): it must read whatever OpenCV's FileStorage
+// writes, in YAML and XML, with the fields calibrateCamera's samples add around ours
+// (strings, scalars, big matrices, nested maps and sequences), to the last bit (OpenCV writes
+// 17 significant digits).
+TEST(Calibration, ReadsWhatOpenCVsFileStorageWrites) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir());
+  std::mt19937 rng(11);
+  // Lenses that stay invertible over the 1280x960 image (the reader refuses the others).
+  std::uniform_real_distribution<double> f(800, 2000), c(-60, 60), k(-0.1, 0.1), p(-1e-3, 1e-3);
+  for (int trial = 0; trial < 20; ++trial) {
+    Camera cam;
+    cam.fx = f(rng);
+    cam.fy = cam.fx * (1 + p(rng));
+    cam.cx = 640 + c(rng);
+    cam.cy = 480 + c(rng);
+    cam.dist = {k(rng), k(rng) * 0.1, p(rng), p(rng), k(rng) * 0.01};
+    const int width = 1280, height = 960;
+    const bool column = trial % 2 == 0;  // 5x1 as calibrateCamera writes it, or 1x5
+    for (const char* ext : {".yml", ".xml", ".yaml"}) {
+      const std::string path = (dir / ("rt" + std::to_string(trial) + ext)).string();
+      {
+        cv::FileStorage out(path, cv::FileStorage::WRITE);
+        out << "calibration_time" << "Tue Dec 15 12:00:00 2026";
+        out << "nframes" << 13 << "image_width" << width << "image_height" << height;
+        out << "aspectRatio" << 1.0 << "flags" << 2;
+        out << "camera_matrix" << camera_matrix(cam);
+        const cv::Mat d = distortion_vector(cam);
+        out << "distortion_coefficients" << (column ? cv::Mat(d.t()) : d);
+        cv::Mat extrinsics(13, 6, CV_64F);
+        cv::randu(extrinsics, -1, 1);
+        out << "extrinsic_parameters" << extrinsics;
+        out << "image_points" << cv::Mat(54, 13, CV_32FC2, cv::Scalar(1.5f, 2.5f));
+        out << "board" << "{" << "width" << 9 << "height" << 6 << "squares" << "[" << 1 << 2 << "]"
+            << "}";
+      }
+      std::string error;
+      const auto calib = load_calibration(path, &error);
+      ASSERT_TRUE(calib) << path << ": " << error;
+      EXPECT_EQ(calib->image_width, width);
+      EXPECT_EQ(calib->image_height, height);
+      EXPECT_EQ(calib->camera.fx, cam.fx) << path;
+      EXPECT_EQ(calib->camera.fy, cam.fy) << path;
+      EXPECT_EQ(calib->camera.cx, cam.cx) << path;
+      EXPECT_EQ(calib->camera.cy, cam.cy) << path;
+      for (int i = 0; i < 5; ++i) EXPECT_EQ(calib->camera.dist[i], cam.dist[i]) << path << " " << i;
+    }
+  }
+}
+
+// Malformed text ends in an error that names the file, the line and what is wrong; none of
+// these reaches a parser that could loop (one like the last did, in OpenCV's).
+TEST(Calibration, MalformedTextIsRefusedWithItsLine) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir());
+  const std::string k = "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n";
+  const std::string size = "image_width: 640\nimage_height: 480\n";
+  const struct {
+    std::string text, expected;
+  } cases[] = {
+      {"%YAML:1.0\n---\n# c\n   rows: 3\n", "line 4: an indented line before any"},
+      {"%YAML:1.0\n" + k + "   data: [ 5e2, 0, 320, 0, 5e2, 240, 0, 0,\n" + size,
+       "line 6: a '[' or '{' that is never closed"},
+      {"%YAML:1.0\n" + k + "   data: [ 5e2, 0, 320, 0, 5e2, 240, 0, 0, 1 }\n" + size,
+       "line 6: unbalanced"},
+      {"%YAML:1.0\n" + k + "   data: [ 5e2, 0, 320, 0, five, 240, 0, 0, 1 ]\n" + size,
+       "camera_matrix: line 6: data: \"five\" is not a number"},
+      {"%YAML:1.0\n" + k + "   data: [ 5e2, 0, 320, 0, 5e2, 240, 0, 0 ]\n" + size,
+       "camera_matrix: line 6: data: holds 8 numbers, rows x cols is 9"},
+      {"%YAML:1.0\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: 3d\n"
+       "   data: [ 1, 2, 3 ]\n" + size,
+       "camera_matrix: line 5: dt: \"3d\" is not a single-channel"},
+      {"%YAML:1.0\n" + size + "image_width: 320\n", "line 4: image_width: given twice"},
+      {"%YAML:1.0\n" + k + "  data: [ 1 ]\n", "line 6: indentation does not match"},
+      {"%YAML:1.0\nthis is not yaml\n", "line 2: expected \"name: value\""},
+      {"%YAML:1.0\n\tcamera_matrix: 1\n", "line 2: a tab in the indentation"},
+      {"{\"camera_matrix\": 1}", "JSON calibration files are not read"},
+      {"<?xml version=\"1.0\"?>\n<opencv_storage>\n<image_width>640</image_height>\n",
+       "line 3: </image_height> closes <image_width>"},
+      {"<?xml version=\"1.0\"?>\n<opencv_storage>\n<image_width>640\n", "is never closed"},
+      {"<?xml version=\"1.0\"?>\n<storage></storage>\n", "line 2: the root element must be"},
+      {"<?xml version=\"1.0\"?>\n<opencv_storage>\n<camera_matrix type_id=\"opencv-matrix\">"
+       "<rows>3</rows><cols>3</cols><dt>d</dt>\n<data>1 2 3</data></camera_matrix>\n"
+       "</opencv_storage>\n",
+       "camera_matrix: line 4: data: holds 3 numbers"},
+      {"<?xml version=\"1.0\"?>\n<opencv_storage>\n<!-- never closed\n", "never closed"},
+  };
+  int n = 0;
+  for (const auto& test : cases) {
+    const std::string path = (dir / ("bad" + std::to_string(n++) + ".yml")).string();
+    std::ofstream(path) << test.text;
+    std::string error;
+    EXPECT_FALSE(load_calibration(path, &error)) << test.text;
+    EXPECT_NE(error.find(path + ": "), std::string::npos) << error;
+    EXPECT_NE(error.find(test.expected), std::string::npos) << test.text << "\n -> " << error;
+  }
+}
+
 }  // namespace
 }  // namespace artrack::detect
 
