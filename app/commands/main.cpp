@@ -86,6 +86,13 @@ int main(int argc, char** argv) try {
   overlay
       ->add_option("--refine-corners", det.refine_corners, "re-fit tag corners on the full image")
       ->capture_default_str();
+  overlay->add_flag("!--no-guided-detection", overlay_options.guide.enabled,
+                    "scan every frame whole for tags (default: around the last frames' tags, "
+                    "the whole frame every --full-scan-every frames)");
+  overlay
+      ->add_option("--full-scan-every", overlay_options.guide.full_scan_every,
+                   "guided detection scans the whole frame every K frames (1..1000)")
+      ->capture_default_str();
   overlay->add_flag("!--no-progress", overlay_options.progress, "no progress line on stderr");
   overlay
       ->add_option("--gl-backend", overlay_options.gl_backend,

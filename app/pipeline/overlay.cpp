@@ -88,6 +88,10 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
     err << "--gl-backend: must be osmesa or egl\n";
     return kExitBadInput;
   }
+  if (std::string why; !o.guide.is_valid(&why)) {
+    err << "--full-scan-every: " << why.substr(why.find(' ') + 1) << "\n";
+    return kExitBadInput;
+  }
   if (!o.tum.empty() && fs::is_directory(o.tum)) {
     err << "--tum: " << o.tum << " is a folder; give a file name\n";
     return kExitBadInput;
@@ -280,7 +284,11 @@ int run_overlay(const OverlayOptions& options_in) {
   Drawer draw(*in.scene, *in.calib, *render::gl_backend_from_string(o.gl_backend),
               o.draw_evidence);
   Stages stages{{}, track, draw};
-  for (auto& detector : in.detectors) stages.detect.emplace_back(*in.scene, std::move(detector));
+  // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
+  // run makes the pipelined run's plans (tag_guide.hpp).
+  detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers);
+  for (auto& detector : in.detectors)
+    stages.detect.emplace_back(*in.scene, std::move(detector), &guide);
   FrameSource frames(*in.source, in.first, std::move(in.undecodable_before), o.first_frame,
                      o.last_frame);
 
@@ -315,6 +323,9 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.width = in.first.cols;
   facts.height = in.first.rows;
   facts.detector = o.detector;
+  facts.guide = o.guide;
+  facts.guided_frames = guide.guided_frames();
+  facts.full_scans = guide.full_scans();
   if (const int code = write_outputs(o, *in.scene, out, sink, facts, err)) return code;
   if (sink.seen_frames == 0) {
     err << "overlay: no target was seen in any frame (check the scene's targets, the tag "

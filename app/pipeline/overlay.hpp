@@ -15,6 +15,7 @@
 
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
+#include "artrack/detect/tag_guide.hpp"
 #include "artrack/track/tracking.hpp"
 #include "pipeline/exit_codes.hpp"
 
@@ -53,6 +54,9 @@ struct OverlayOptions {
   long last_frame = -1;
   std::string codec = "mp4v";
   detect::AprilTagOptions detector;
+  // Tag detection around the last frames' tags, the whole frame every K frames and whenever an
+  // expected tag is missing (detect/tag_guide.hpp); enabled = false scans every frame whole.
+  detect::TagGuideOptions guide;
   bool progress = true;
   bool pipelined = true;  // false: every stage on one thread, one frame at a time
   int queue_capacity = 4;

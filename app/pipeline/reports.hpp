@@ -58,6 +58,8 @@ struct RunFacts {
   double fps = 0;
   int width = 0, height = 0;
   detect::AprilTagOptions detector;
+  detect::TagGuideOptions guide;
+  long guided_frames = 0, full_scans = 0;  // tag detection: frames searched in regions, whole
 };
 
 // timing.json: per frame, and a summary with the first frame apart from the steady state, the

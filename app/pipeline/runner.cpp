@@ -13,11 +13,15 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
   if (!control.pipelined) {
     if (!stages.draw.init(failure)) return false;
     Work w;
+    long seq = 0;
     while (frames.next(w, stop)) {
+      w.seq = seq++;
       if (!w.corrupt) {
         stages.detect[0].process(w);
         stages.track.process(w);
         stages.draw.process(w);
+      } else {
+        stages.detect[0].skip(w);
       }
       sink(w);
     }
@@ -41,6 +45,7 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     detect_threads.emplace_back([&, worker = &stage_worker] {
       while (auto w = decoded.pop()) {
         if (!w->corrupt) worker->process(*w);
+        else worker->skip(*w);
         const long seq = w->seq;
         if (!detected.push(seq, std::move(*w))) break;
       }

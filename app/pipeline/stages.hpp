@@ -16,6 +16,7 @@
 #include "artrack/detect/blobs.hpp"
 #include "artrack/detect/calibration.hpp"
 #include "artrack/detect/chessboard.hpp"
+#include "artrack/detect/tag_guide.hpp"
 #include "artrack/render/composite.hpp"
 #include "artrack/render/distortion_warp.hpp"
 #include "artrack/render/gl_context.hpp"
@@ -65,7 +66,7 @@ inline double stage(const StageTimes& t, int i) {
 }
 
 struct Work {
-  long seq = 0;  // position in the decoded stream (corrupt frames included)
+  long seq = 0;  // position in the decoded stream (corrupt frames included), from 0
   long index = 0;
   double time_s = 0;
   bool corrupt = false;
@@ -81,8 +82,10 @@ struct Work {
 // Detection: stateless per frame, so several workers can run it on different frames.
 class DetectStage {
  public:
-  DetectStage(const Scene& scene, std::unique_ptr<detect::AprilTagDetector> detector)
-      : scene_(scene), detector_(std::move(detector)) {
+  // guide: shared by the workers of a run (null: every frame scanned whole).
+  DetectStage(const Scene& scene, std::unique_ptr<detect::AprilTagDetector> detector,
+              detect::TagGuide* guide = nullptr)
+      : scene_(scene), detector_(std::move(detector)), guide_(guide) {
     for (size_t i = 0; i < scene.targets.size(); ++i) {
       const detect::TargetModel& t = scene.targets[i];
       has_tags_ = has_tags_ || t.kind == detect::TargetModel::Kind::tags ||
@@ -98,7 +101,16 @@ class DetectStage {
     // stage searches it); otherwise this worker's buffer, reused frame after frame.
     cv::Mat& gray = needs_gray_ ? d.gray : gray_;
     cv::cvtColor(w.frame, gray, cv::COLOR_BGR2GRAY);
-    if (has_tags_) d.found = detect::match_tags(scene_.targets, detector_->detect(gray));
+    if (has_tags_) {
+      if (guide_) {
+        const detect::DetectionPlan plan = guide_->plan(w.seq);
+        const auto tags = plan.full ? detector_->detect(gray) : detector_->detect(gray, plan.regions);
+        guide_->record(w.seq, plan, tags);
+        d.found = detect::match_tags(scene_.targets, tags);
+      } else {
+        d.found = detect::match_tags(scene_.targets, detector_->detect(gray));
+      }
+    }
     for (size_t i = 0; i < scene_.targets.size(); ++i) {
       const detect::TargetModel& t = scene_.targets[i];
       if (!track::needs_frame_blobs(t, scene_.tracking[i]) || d.points.count(t.detector)) continue;
@@ -120,10 +132,15 @@ class DetectStage {
     w.times.detect = ms_between(t0, Clock::now());
     w.cpu.detect = thread_cpu_ms() - c0;
   }
+  // An undecodable frame: the frames planned from it scan whole.
+  void skip(const Work& w) {
+    if (guide_ && has_tags_) guide_->skip(w.seq);
+  }
 
  private:
   const Scene& scene_;
   std::unique_ptr<detect::AprilTagDetector> detector_;
+  detect::TagGuide* guide_ = nullptr;
   cv::Mat gray_;
   bool has_tags_ = false, needs_gray_ = false;
 };

@@ -269,6 +269,8 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   num("decode_sharpening", o.detector.decode_sharpening);
   num("max_hamming", o.detector.max_hamming);
   num("refine_corners", o.detector.refine_corners);
+  num("guided_detection", o.guide.enabled);
+  num("full_scan_every", o.guide.full_scan_every);
   num("assumed_noise_px", o.assumed_noise_px);
   num("draw_evidence", o.draw_evidence);
   bool sequential = false;

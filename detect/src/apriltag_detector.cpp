@@ -212,28 +212,38 @@ std::unique_ptr<AprilTagDetector> AprilTagDetector::create(const AprilTagOptions
 AprilTagDetector::~AprilTagDetector() = default;
 
 std::vector<TagDetection> AprilTagDetector::detect(const cv::Mat& gray) const {
+  return detect(gray, {cv::Rect(0, 0, gray.cols, gray.rows)});
+}
+
+std::vector<TagDetection> AprilTagDetector::detect(const cv::Mat& gray,
+                                                   const std::vector<cv::Rect>& regions) const {
   CV_Assert(gray.type() == CV_8UC1);
-  // Wrap the OpenCV buffer: libapriltag only reads it.
-  image_u8_t image{gray.cols, gray.rows, static_cast<int32_t>(gray.step[0]),
-                   const_cast<uint8_t*>(gray.ptr<uint8_t>(0))};
-  zarray_t* found = apriltag_detector_detect(impl_->detector, &image);
   std::vector<TagDetection> out;
-  out.reserve(zarray_size(found));
-  for (int i = 0; i < zarray_size(found); ++i) {
-    apriltag_detection_t* det = nullptr;
-    zarray_get(found, i, &det);
-    if (det->hamming > options_.max_hamming) continue;
-    TagDetection t;
-    t.family = options_.family;
-    t.id = det->id;
-    t.hamming = det->hamming;
-    t.decision_margin = det->decision_margin;
-    for (int k = 0; k < 4; ++k)
-      t.corners[k] = {det->p[k][0] - kApriltagPixelCentre, det->p[k][1] - kApriltagPixelCentre};
-    t.centre = {det->c[0] - kApriltagPixelCentre, det->c[1] - kApriltagPixelCentre};
-    out.push_back(t);
+  for (cv::Rect region : regions) {
+    region &= cv::Rect(0, 0, gray.cols, gray.rows);
+    if (region.width < 8 || region.height < 8) continue;
+    // Wrap the OpenCV buffer (a view of the region: libapriltag reads it through its stride).
+    const cv::Mat view = gray(region);
+    image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
+                     const_cast<uint8_t*>(view.ptr<uint8_t>(0))};
+    zarray_t* found = apriltag_detector_detect(impl_->detector, &image);
+    for (int i = 0; i < zarray_size(found); ++i) {
+      apriltag_detection_t* det = nullptr;
+      zarray_get(found, i, &det);
+      if (det->hamming > options_.max_hamming) continue;
+      TagDetection t;
+      t.family = options_.family;
+      t.id = det->id;
+      t.hamming = det->hamming;
+      t.decision_margin = det->decision_margin;
+      const cv::Point2d offset(region.x - kApriltagPixelCentre, region.y - kApriltagPixelCentre);
+      for (int k = 0; k < 4; ++k) t.corners[k] = cv::Point2d(det->p[k][0], det->p[k][1]) + offset;
+      t.centre = cv::Point2d(det->c[0], det->c[1]) + offset;
+      out.push_back(t);
+    }
+    apriltag_detections_destroy(found);
   }
-  apriltag_detections_destroy(found);
+  // On the whole frame: an edge near a region's border keeps its full profile.
   if (options_.refine_corners)
     for (TagDetection& t : out) refine_tag_corners(gray, impl_->family->width_at_border, t);
   return out;

@@ -86,6 +86,10 @@ class AprilTagDetector {
 
   // `gray` is 8-bit single-channel; it is read in place (no copy).
   std::vector<TagDetection> detect(const cv::Mat& gray) const;
+  // Only inside `regions` (clipped to the image; they should not overlap, or a tag inside two
+  // is reported twice), corners in the whole image's pixels. A region's origin on a multiple
+  // of quad_decimate samples the same pixels as the whole-frame scan does.
+  std::vector<TagDetection> detect(const cv::Mat& gray, const std::vector<cv::Rect>& regions) const;
   const AprilTagOptions& options() const { return options_; }
 
  private:

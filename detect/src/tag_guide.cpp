@@ -1,0 +1,176 @@
+#include "artrack/detect/tag_guide.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace artrack::detect {
+
+namespace {
+
+double longest_side(const std::array<cv::Point2d, 4>& q) {
+  double side = 0;
+  for (int k = 0; k < 4; ++k) side = std::max(side, cv::norm(q[(k + 1) % 4] - q[k]));
+  return side;
+}
+
+// A plan that waits longer than this for frame f - lag scans whole instead: a safety net (the
+// wait is for a frame another worker holds, one detection long), never reached in a run.
+constexpr auto kLongestWait = std::chrono::seconds(30);
+
+}  // namespace
+
+bool TagGuideOptions::is_valid(std::string* why) const {
+  if (full_scan_every < 1 || full_scan_every > 1000) {
+    if (why) *why = "full_scan_every must be in 1..1000";
+    return false;
+  }
+  if (!(max_region_share > 0 && max_region_share <= 1)) {
+    if (why) *why = "max_region_share must be in (0, 1]";
+    return false;
+  }
+  return true;
+}
+
+TagGuide::TagGuide(const TagGuideOptions& options, cv::Size frame, int lag)
+    : options_(options), frame_(frame), lag_(std::max(1, lag)) {}
+
+cv::Rect TagGuide::region_around(const std::array<cv::Point2d, 4>& quad, double margin,
+                                 cv::Size frame) {
+  double x0 = quad[0].x, x1 = quad[0].x, y0 = quad[0].y, y1 = quad[0].y;
+  for (const auto& p : quad) {
+    x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
+    y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+  }
+  if (!(std::isfinite(x0) && std::isfinite(x1) && std::isfinite(y0) && std::isfinite(y1)))
+    return {};
+  const auto clamp = [](double v, int hi) {
+    return static_cast<int>(std::clamp(v, 0.0, static_cast<double>(hi)));
+  };
+  // libapriltag thresholds in 4x4 tiles of the decimated image: with the origin on a multiple
+  // of 16 the tiles fall where the whole-frame scan's do (decimate 1, 2 and 4).
+  const int left = clamp(std::floor(x0 - margin), frame.width) / 16 * 16;
+  const int top = clamp(std::floor(y0 - margin), frame.height) / 16 * 16;
+  const int right = clamp(std::ceil(x1 + margin) + 1, frame.width);
+  const int bottom = clamp(std::ceil(y1 + margin) + 1, frame.height);
+  if (right <= left || bottom <= top) return {};
+  return {left, top, right - left, bottom - top};
+}
+
+std::vector<cv::Rect> TagGuide::merge(std::vector<cv::Rect> regions) {
+  regions.erase(std::remove_if(regions.begin(), regions.end(),
+                               [](const cv::Rect& r) { return r.area() <= 0; }),
+                regions.end());
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t i = 0; i < regions.size() && !merged; ++i)
+      for (size_t j = i + 1; j < regions.size() && !merged; ++j) {
+        // Touching counts: a tag across the seam would be in neither.
+        const cv::Rect grown(regions[i].x - 1, regions[i].y - 1, regions[i].width + 2,
+                             regions[i].height + 2);
+        if ((grown & regions[j]).area() > 0) {
+          regions[i] |= regions[j];
+          regions.erase(regions.begin() + static_cast<long>(j));
+          merged = true;
+        }
+      }
+  }
+  return regions;
+}
+
+DetectionPlan TagGuide::make_plan(long seq, const Record& base, const Record* before) const {
+  DetectionPlan plan;
+  if (!options_.enabled || options_.full_scan_every == 1) return plan;
+  if (seq % options_.full_scan_every == 0 || base.skipped || base.missed || base.seen.empty())
+    return plan;
+  std::vector<cv::Rect> regions;
+  const cv::Rect image(0, 0, frame_.width, frame_.height);
+  for (const Seen& s : base.seen) {
+    // Constant image velocity of each corner over the lag (the last two records).
+    std::array<cv::Point2d, 4> predicted = s.corners;
+    double motion = -1;  // unknown
+    if (before)
+      for (const Seen& b : before->seen)
+        if (b.id == s.id && b.family == s.family) {
+          motion = 0;
+          for (int k = 0; k < 4; ++k) {
+            const cv::Point2d d = s.corners[k] - b.corners[k];
+            predicted[k] = s.corners[k] + d;
+            motion = std::max(motion, cv::norm(d));
+          }
+        }
+    const double side = longest_side(predicted);
+    // Half a side around the quad (the white border libapriltag needs, and the quad's own
+    // change of scale), half the motion again for acceleration; a whole side when the motion
+    // is not known (the tag was not in the record before).
+    const double margin = (motion < 0 ? side : 0.5 * side + 0.5 * motion) + 12;
+    const cv::Rect r = region_around(predicted, margin, frame_);
+    if (r.area() <= 0) continue;
+    regions.push_back(r);
+    bool inside = true;
+    for (const auto& p : predicted)
+      inside = inside && p.x >= 2 && p.y >= 2 && p.x <= frame_.width - 3 && p.y <= frame_.height - 3;
+    if (inside) plan.expected.emplace_back(s.family, s.id);
+  }
+  regions = merge(std::move(regions));
+  double area = 0;
+  for (const auto& r : regions) area += r.area();
+  if (regions.empty() || area > options_.max_region_share * image.area()) return DetectionPlan{};
+  plan.full = false;
+  plan.regions = std::move(regions);
+  return plan;
+}
+
+DetectionPlan TagGuide::plan(long seq) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  DetectionPlan plan;
+  if (options_.enabled && seq >= lag_) {
+    const long base_seq = seq - lag_;
+    const bool ready = recorded_.wait_for(lock, kLongestWait, [&] {
+      return records_.count(base_seq) > 0;
+    });
+    if (ready) {
+      const auto before = records_.find(base_seq - lag_);
+      plan = make_plan(seq, records_.at(base_seq),
+                       before == records_.end() ? nullptr : &before->second);
+    }
+  }
+  ++(plan.full ? full_ : guided_);
+  return plan;
+}
+
+void TagGuide::record(long seq, const DetectionPlan& plan, const std::vector<TagDetection>& found) {
+  Record r;
+  for (const auto& t : found) r.seen.push_back({t.family, t.id, t.corners});
+  for (const auto& [family, id] : plan.expected) {
+    const bool got = std::any_of(found.begin(), found.end(), [&](const TagDetection& t) {
+      return t.id == id && t.family == family;
+    });
+    r.missed = r.missed || !got;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  records_[seq] = std::move(r);
+  // Plans read the records lag and 2 lag back; in a pipeline frames finish a little out of
+  // order, so a few more are kept.
+  while (!records_.empty() && records_.begin()->first < seq - 4 * lag_ - 8)
+    records_.erase(records_.begin());
+  recorded_.notify_all();
+}
+
+void TagGuide::skip(long seq) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  records_[seq].skipped = true;
+  recorded_.notify_all();
+}
+
+long TagGuide::guided_frames() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return guided_;
+}
+
+long TagGuide::full_scans() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return full_;
+}
+
+}  // namespace artrack::detect
