@@ -121,6 +121,12 @@ int main(int argc, char** argv) try {
   synth->add_option("--codec", synth_options.codec, "fourcc (mp4v, avc1, MJPG)")
       ->capture_default_str();
   synth->add_option("--png-dir", synth_options.png_dir, "also write each frame as PNG here");
+  synth->add_option("--width", synth_options.width, "frame width")->capture_default_str();
+  synth->add_option("--height", synth_options.height, "frame height")->capture_default_str();
+  synth->add_option("--focal", synth_options.focal, "focal length, px (0: 600 x width / 640)")
+      ->capture_default_str();
+  synth->add_option("--k1", synth_options.k1, "radial distortion k1")->capture_default_str();
+  synth->add_option("--k2", synth_options.k2, "radial distortion k2")->capture_default_str();
 
   try {
     app.parse(argc, argv);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 #include <numbers>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -96,6 +97,11 @@ int run_synth(const SynthOptions& o) {
                  "frame\n";
     return kExitBadInput;
   }
+  if (o.width < 64 || o.width > 7680 || o.height < 64 || o.height > 4320 || o.focal < 0 ||
+      !(std::abs(o.k1) <= 1 && std::abs(o.k2) <= 1)) {
+    std::cerr << "synth: --width 64..7680, --height 64..4320, --focal >= 0, |--k1|, |--k2| <= 1\n";
+    return kExitBadInput;
+  }
   if (o.codec.size() != 4) {
     std::cerr << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
     return kExitBadInput;
@@ -142,9 +148,28 @@ int run_synth(const SynthOptions& o) {
   detect::Calibration calib;
   calib.image_width = o.width;
   calib.image_height = o.height;
-  calib.camera.fx = calib.camera.fy = 600.0;
+  calib.camera.fx = calib.camera.fy = o.focal > 0 ? o.focal : 600.0 * o.width / 640.0;
   calib.camera.cx = (o.width - 1) / 2.0;
   calib.camera.cy = (o.height - 1) / 2.0;
+  calib.camera.dist = {o.k1, o.k2, 0, 0, 0};
+  // With distortion, each output pixel takes the pinhole image at its undistorted position.
+  cv::Mat distort_x, distort_y;
+  if (o.k1 != 0 || o.k2 != 0) {
+    std::vector<cv::Point2f> pixels;
+    pixels.reserve(static_cast<size_t>(o.width) * o.height);
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    std::vector<cv::Point2f> ideal;
+    const cv::Mat k = detect::camera_matrix(calib.camera);
+    cv::undistortPoints(pixels, ideal, k, detect::distortion_vector(calib.camera), cv::noArray(), k);
+    distort_x.create(o.height, o.width, CV_32F);
+    distort_y.create(o.height, o.width, CV_32F);
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x) {
+        distort_x.at<float>(y, x) = ideal[static_cast<size_t>(y) * o.width + x].x;
+        distort_y.at<float>(y, x) = ideal[static_cast<size_t>(y) * o.width + x].y;
+      }
+  }
   std::string error;
   if (!detect::save_calibration((fs::path(o.out_dir) / "calib.yml").string(), calib, &error)) {
     std::cerr << error << "\n";
@@ -199,6 +224,11 @@ int run_synth(const SynthOptions& o) {
     cv::warpPerspective(plane, big, hm, cv::Size(o.width * ss, o.height * ss), cv::INTER_LINEAR,
                         cv::BORDER_CONSTANT, cv::Scalar(70, 70, 70));
     cv::resize(big, frame, cv::Size(o.width, o.height), 0, 0, cv::INTER_AREA);
+    if (!distort_x.empty()) {
+      cv::Mat pinhole = frame.clone();
+      cv::remap(pinhole, frame, distort_x, distort_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                cv::Scalar(70, 70, 70));
+    }
     cv::GaussianBlur(frame, frame, cv::Size(0, 0), o.blur_sigma);
     frame.convertTo(noisy, CV_32FC3);
     for (int y = 0; y < noisy.rows; ++y)

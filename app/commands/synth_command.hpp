@@ -9,6 +9,8 @@ namespace artrack::app {
 struct SynthOptions {
   std::string out_dir = "data/sample";
   int width = 640, height = 480;
+  double focal = 0;          // px; 0: 600 x width / 640 (the sample's field of view at any size)
+  double k1 = 0, k2 = 0;     // radial lens distortion of the clip (written to calib.yml)
   double fps = 30.0;
   double seconds = 10.0;
   unsigned seed = 7;

@@ -286,7 +286,8 @@ int run_overlay(const OverlayOptions& options_in) {
   Stages stages{{}, track, draw};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
   // run makes the pipelined run's plans (tag_guide.hpp).
-  detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers);
+  detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate,
+                         o.detector.refine_corners);
   for (auto& detector : in.detectors)
     stages.detect.emplace_back(*in.scene, std::move(detector), &guide);
   FrameSource frames(*in.source, in.first, std::move(in.undecodable_before), o.first_frame,
@@ -326,6 +327,7 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.guide = o.guide;
   facts.guided_frames = guide.guided_frames();
   facts.full_scans = guide.full_scans();
+  facts.full_scan_reasons = guide.full_scans_by_reason();
   if (const int code = write_outputs(o, *in.scene, out, sink, facts, err)) return code;
   if (sink.seen_frames == 0) {
     err << "overlay: no target was seen in any frame (check the scene's targets, the tag "

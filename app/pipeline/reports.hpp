@@ -60,6 +60,7 @@ struct RunFacts {
   detect::AprilTagOptions detector;
   detect::TagGuideOptions guide;
   long guided_frames = 0, full_scans = 0;  // tag detection: frames searched in regions, whole
+  std::map<std::string, long> full_scan_reasons;
 };
 
 // timing.json: per frame, and a summary with the first frame apart from the steady state, the

@@ -91,7 +91,10 @@ class DetectStage {
       has_tags_ = has_tags_ || t.kind == detect::TargetModel::Kind::tags ||
                   t.kind == detect::TargetModel::Kind::tag_family;
       needs_gray_ = needs_gray_ || track::needs_gray_frame(t, scene.tracking[i]);
+      whole_gray_ = whole_gray_ || t.kind == detect::TargetModel::Kind::chessboard ||
+                    track::needs_frame_blobs(t, scene.tracking[i]);
     }
+    whole_gray_ = whole_gray_ || needs_gray_;
   }
   void process(Work& w) {
     const auto t0 = Clock::now();
@@ -100,11 +103,21 @@ class DetectStage {
     // Targets that search around their prediction take the grey frame with them (the pose
     // stage searches it); otherwise this worker's buffer, reused frame after frame.
     cv::Mat& gray = needs_gray_ ? d.gray : gray_;
-    cv::cvtColor(w.frame, gray, cv::COLOR_BGR2GRAY);
+    const detect::DetectionPlan plan =
+        guide_ && has_tags_ ? guide_->plan(w.seq) : detect::DetectionPlan{};
+    if (plan.full || whole_gray_) {
+      cv::cvtColor(w.frame, gray, cv::COLOR_BGR2GRAY);
+    } else {  // only tags, searched in regions: only the regions are converted
+      gray.create(w.frame.size(), CV_8UC1);
+      for (const cv::Rect& r : plan.regions) {
+        cv::Mat view = gray(r);
+        cv::cvtColor(w.frame(r), view, cv::COLOR_BGR2GRAY);
+      }
+    }
     if (has_tags_) {
       if (guide_) {
-        const detect::DetectionPlan plan = guide_->plan(w.seq);
-        const auto tags = plan.full ? detector_->detect(gray) : detector_->detect(gray, plan.regions);
+        const auto tags = plan.full ? detector_->detect(gray)
+                                    : detector_->detect(gray, plan.regions, plan.decimate);
         guide_->record(w.seq, plan, tags);
         d.found = detect::match_tags(scene_.targets, tags);
       } else {
@@ -143,6 +156,7 @@ class DetectStage {
   detect::TagGuide* guide_ = nullptr;
   cv::Mat gray_;
   bool has_tags_ = false, needs_gray_ = false;
+  bool whole_gray_ = false;  // a target reads the whole grey frame (not tags alone)
 };
 
 // Pose: sequential, in frame order (the pose stage keeps each target's state). The evidence

@@ -216,10 +216,14 @@ std::vector<TagDetection> AprilTagDetector::detect(const cv::Mat& gray) const {
 }
 
 std::vector<TagDetection> AprilTagDetector::detect(const cv::Mat& gray,
-                                                   const std::vector<cv::Rect>& regions) const {
+                                                   const std::vector<cv::Rect>& regions,
+                                                   const std::vector<float>& decimate) const {
   CV_Assert(gray.type() == CV_8UC1);
   std::vector<TagDetection> out;
-  for (cv::Rect region : regions) {
+  for (size_t r = 0; r < regions.size(); ++r) {
+    cv::Rect region = regions[r];
+    impl_->detector->quad_decimate =
+        r < decimate.size() ? std::clamp(decimate[r], 1.0f, 16.0f) : options_.quad_decimate;
     region &= cv::Rect(0, 0, gray.cols, gray.rows);
     if (region.width < 8 || region.height < 8) continue;
     // Wrap the OpenCV buffer (a view of the region: libapriltag reads it through its stride).
@@ -243,6 +247,7 @@ std::vector<TagDetection> AprilTagDetector::detect(const cv::Mat& gray,
     }
     apriltag_detections_destroy(found);
   }
+  impl_->detector->quad_decimate = options_.quad_decimate;
   // On the whole frame: an edge near a region's border keeps its full profile.
   if (options_.refine_corners)
     for (TagDetection& t : out) refine_tag_corners(gray, impl_->family->width_at_border, t);

@@ -20,6 +20,19 @@ constexpr auto kLongestWait = std::chrono::seconds(30);
 
 }  // namespace
 
+const char* to_string(FullScanReason reason) {
+  switch (reason) {
+    case FullScanReason::guided_off: return "guided_off";
+    case FullScanReason::first_frames: return "first_frames";
+    case FullScanReason::scheduled: return "scheduled";
+    case FullScanReason::nothing_seen: return "nothing_seen";
+    case FullScanReason::tag_missed: return "tag_missed";
+    case FullScanReason::regions_too_large: return "regions_too_large";
+    case FullScanReason::not_guided: return "not_guided";
+  }
+  return "?";
+}
+
 bool TagGuideOptions::is_valid(std::string* why) const {
   if (full_scan_every < 1 || full_scan_every > 1000) {
     if (why) *why = "full_scan_every must be in 1..1000";
@@ -32,8 +45,13 @@ bool TagGuideOptions::is_valid(std::string* why) const {
   return true;
 }
 
-TagGuide::TagGuide(const TagGuideOptions& options, cv::Size frame, int lag)
-    : options_(options), frame_(frame), lag_(std::max(1, lag)) {}
+TagGuide::TagGuide(const TagGuideOptions& options, cv::Size frame, int lag, float base_decimate,
+                   bool coarsen)
+    : options_(options),
+      frame_(frame),
+      lag_(std::max(1, lag)),
+      base_decimate_(base_decimate),
+      coarsen_(coarsen) {}
 
 cv::Rect TagGuide::region_around(const std::array<cv::Point2d, 4>& quad, double margin,
                                  cv::Size frame) {
@@ -80,10 +98,16 @@ std::vector<cv::Rect> TagGuide::merge(std::vector<cv::Rect> regions) {
 
 DetectionPlan TagGuide::make_plan(long seq, const Record& base, const Record* before) const {
   DetectionPlan plan;
-  if (!options_.enabled || options_.full_scan_every == 1) return plan;
-  if (seq % options_.full_scan_every == 0 || base.skipped || base.missed || base.seen.empty())
+  const auto whole = [&](FullScanReason reason) {
+    plan.reason = reason;
     return plan;
+  };
+  if (!options_.enabled || options_.full_scan_every == 1) return whole(FullScanReason::guided_off);
+  if (seq % options_.full_scan_every == 0) return whole(FullScanReason::scheduled);
+  if (base.skipped || base.seen.empty()) return whole(FullScanReason::nothing_seen);
+  if (base.missed) return whole(FullScanReason::tag_missed);
   std::vector<cv::Rect> regions;
+  std::vector<double> sides;  // each region's tag side
   const cv::Rect image(0, 0, frame_.width, frame_.height);
   for (const Seen& s : base.seen) {
     // Constant image velocity of each corner over the lag (the last two records).
@@ -100,22 +124,40 @@ DetectionPlan TagGuide::make_plan(long seq, const Record& base, const Record* be
           }
         }
     const double side = longest_side(predicted);
-    // Half a side around the quad (the white border libapriltag needs, and the quad's own
-    // change of scale), half the motion again for acceleration; a whole side when the motion
-    // is not known (the tag was not in the record before).
-    const double margin = (motion < 0 ? side : 0.5 * side + 0.5 * motion) + 12;
+    // A third of a side around the quad (the one-cell white border libapriltag needs is an
+    // eighth to a tenth of it; the rest is for the quad's change of scale), three quarters of
+    // the motion again for acceleration; a whole side when the motion is not known (the tag
+    // was not in the record before).
+    const double margin = (motion < 0 ? side : 0.3 * side + 0.75 * motion) + 10;
     const cv::Rect r = region_around(predicted, margin, frame_);
     if (r.area() <= 0) continue;
     regions.push_back(r);
+    sides.push_back(side);
     bool inside = true;
     for (const auto& p : predicted)
       inside = inside && p.x >= 2 && p.y >= 2 && p.x <= frame_.width - 3 && p.y <= frame_.height - 3;
     if (inside) plan.expected.emplace_back(s.family, s.id);
   }
+  const std::vector<cv::Rect> separate = regions;
   regions = merge(std::move(regions));
+  // Each merged region's decimation: from the smallest tag whose region went into it. A cell
+  // of the tag stays >= 4 px wide after decimation (36h11 is 10 cells a side with its white
+  // border: d <= side / 40), at most 4.
+  for (const cv::Rect& m : regions) {
+    double smallest = 1e9;
+    for (size_t i = 0; i < separate.size(); ++i)
+      if ((separate[i] & m) == separate[i]) smallest = std::min(smallest, sides[i]);
+    float d = base_decimate_;
+    if (coarsen_)
+      d = std::max(base_decimate_, static_cast<float>(std::clamp(std::floor(smallest / 40), 1.0, 4.0)));
+    plan.decimate.push_back(d);
+  }
   double area = 0;
   for (const auto& r : regions) area += r.area();
-  if (regions.empty() || area > options_.max_region_share * image.area()) return DetectionPlan{};
+  if (regions.empty() || area > options_.max_region_share * image.area()) {
+    plan.expected.clear();
+    return whole(FullScanReason::regions_too_large);
+  }
   plan.full = false;
   plan.regions = std::move(regions);
   return plan;
@@ -124,6 +166,7 @@ DetectionPlan TagGuide::make_plan(long seq, const Record& base, const Record* be
 DetectionPlan TagGuide::plan(long seq) {
   std::unique_lock<std::mutex> lock(mutex_);
   DetectionPlan plan;
+  if (!options_.enabled) plan.reason = FullScanReason::guided_off;
   if (options_.enabled && seq >= lag_) {
     const long base_seq = seq - lag_;
     const bool ready = recorded_.wait_for(lock, kLongestWait, [&] {
@@ -133,9 +176,12 @@ DetectionPlan TagGuide::plan(long seq) {
       const auto before = records_.find(base_seq - lag_);
       plan = make_plan(seq, records_.at(base_seq),
                        before == records_.end() ? nullptr : &before->second);
+    } else {
+      plan.reason = FullScanReason::not_guided;
     }
   }
   ++(plan.full ? full_ : guided_);
+  if (plan.full) ++by_reason_[static_cast<int>(plan.reason)];
   return plan;
 }
 
@@ -166,6 +212,14 @@ void TagGuide::skip(long seq) {
 long TagGuide::guided_frames() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return guided_;
+}
+
+std::map<std::string, long> TagGuide::full_scans_by_reason() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::map<std::string, long> out;
+  for (int r = 0; r < kFullScanReasons; ++r)
+    if (by_reason_[r] > 0) out[to_string(static_cast<FullScanReason>(r))] = by_reason_[r];
+  return out;
 }
 
 long TagGuide::full_scans() const {

@@ -74,13 +74,26 @@ cv::Rect Renderer::drawn_region() const {
 }
 
 void Renderer::begin_frame() {
+  // Only what the last frame drew needs clearing: the rest of the canvas is still clear from
+  // before (the first frame clears it all). drawn_region() bounds every pixel a frame touches
+  // (composite() relies on that already); at 720p the whole-canvas clear was most of an
+  // almost empty frame's rendering time.
+  const cv::Rect dirty = first_frame_ ? cv::Rect(0, 0, context_.width(), context_.height())
+                                      : drawn_region();
+  first_frame_ = false;
   x0_ = y0_ = std::numeric_limits<double>::infinity();
   x1_ = y1_ = -std::numeric_limits<double>::infinity();
   everywhere_ = false;
   context_.make_current();   // several renderers (contexts) may share a thread
   glClearColor(0, 0, 0, 0);  // transparent: composite() keeps the frame where nothing is drawn
   glClearDepth(1.0);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  if (dirty.area() > 0) {
+    // GL's window y runs up from the bottom row; the canvas's rows run down from the top.
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(dirty.x, context_.height() - dirty.y - dirty.height, dirty.width, dirty.height);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glDisable(GL_SCISSOR_TEST);
+  }
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LEQUAL);
   glEnable(GL_BLEND);

@@ -89,7 +89,9 @@ class AprilTagDetector {
   // Only inside `regions` (clipped to the image; they should not overlap, or a tag inside two
   // is reported twice), corners in the whole image's pixels. A region's origin on a multiple
   // of quad_decimate samples the same pixels as the whole-frame scan does.
-  std::vector<TagDetection> detect(const cv::Mat& gray, const std::vector<cv::Rect>& regions) const;
+  // decimate: one quad decimation per region (empty: the options' own).
+  std::vector<TagDetection> detect(const cv::Mat& gray, const std::vector<cv::Rect>& regions,
+                                   const std::vector<float>& decimate = {}) const;
   const AprilTagOptions& options() const { return options_; }
 
  private:

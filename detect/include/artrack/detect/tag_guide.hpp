@@ -29,21 +29,36 @@ namespace artrack::detect {
 struct TagGuideOptions {
   bool enabled = true;
   int full_scan_every = 10;  // K, 1..1000 (1: every frame whole, i.e. no guidance)
-  // Regions covering more of the frame than this are not worth it: the whole frame is scanned.
-  double max_region_share = 0.5;
+  // Regions covering more of the frame than this are not worth it: the whole frame is scanned
+  // (detection time grows with the area searched; the per-call overhead is small).
+  double max_region_share = 0.8;
   bool is_valid(std::string* why) const;
 };
 
+// Why a frame is scanned whole (timing.json counts each).
+enum class FullScanReason { guided_off, first_frames, scheduled, nothing_seen, tag_missed,
+                            regions_too_large, not_guided };
+inline constexpr int kFullScanReasons = 7;
+const char* to_string(FullScanReason reason);
+
 struct DetectionPlan {
   bool full = true;
+  FullScanReason reason = FullScanReason::first_frames;  // when full
   std::vector<cv::Rect> regions;  // when not full; disjoint
+  // Quad decimation per region, chosen from the smallest tag predicted in it (at least the
+  // detector's own): a 150 px tag is segmented as reliably at 4 as a 40 px one at 2, in a
+  // quarter of the time, and its corners are re-fitted on the full image either way.
+  std::vector<float> decimate;
   // Tags predicted wholly inside the image: if one is not found, the next plan scans whole.
   std::vector<std::pair<std::string, int>> expected;  // family, id
 };
 
 class TagGuide {
  public:
-  TagGuide(const TagGuideOptions& options, cv::Size frame, int lag);
+  // base_decimate: the detector's quad_decimate; coarsen: regions of big tags may be segmented
+  // at a coarser decimation (only when corners are re-fitted on the full image afterwards).
+  TagGuide(const TagGuideOptions& options, cv::Size frame, int lag, float base_decimate = 2,
+           bool coarsen = false);
 
   // The plan for frame `seq` (0, 1, ... in decoding order). Blocks until frame seq - lag is
   // recorded or skipped (no wait when it already is, as in a sequential run).
@@ -56,6 +71,7 @@ class TagGuide {
   // Counters for the timing report.
   long guided_frames() const;
   long full_scans() const;
+  std::map<std::string, long> full_scans_by_reason() const;
 
   // The region around one predicted quad: its bounding box grown by `margin` px on each side,
   // its origin on a multiple of 16 (so decimation and libapriltag's threshold tiles sample the
@@ -82,10 +98,13 @@ class TagGuide {
   TagGuideOptions options_;
   cv::Size frame_;
   int lag_;
+  float base_decimate_;
+  bool coarsen_;
   mutable std::mutex mutex_;
   std::condition_variable recorded_;
   std::map<long, Record> records_;  // the last few frames
   long guided_ = 0, full_ = 0;
+  long by_reason_[kFullScanReasons] = {};
 };
 
 }  // namespace artrack::detect

@@ -79,6 +79,7 @@ class Renderer {
   std::vector<unsigned> textures_;
   double x0_ = 0, y0_ = 0, x1_ = -1, y1_ = -1;  // this frame's drawn bounds, canvas pixels
   bool everywhere_ = false;   // a vertex was behind the near plane
+  bool first_frame_ = true;   // the canvas has never been cleared
 };
 
 }  // namespace artrack::render
