@@ -273,3 +273,82 @@ TEST(Runner, SequentialAndPipelinedGiveTheSameRowsInFrameOrder) {
 
 }  // namespace
 }  // namespace artrack::app
+
+#include "artrack/core/metrics.hpp"
+#include "artrack/core/pose.hpp"
+#include "commands/synth_command.hpp"
+
+namespace artrack::app {
+namespace {
+
+// `artrack synth --k1 --k2` renders through the lens its calib.yml describes: tracked with that
+// calibration, every frame is posed close to the ground truth (kDistortedClipDeg); had the
+// rendering applied the model backwards, the board would be off by degrees at the corners.
+// Guided detection finds on the distorted clip what full-frame detection finds.
+TEST(Synth, ADistortedClipIsTrackedWithItsOwnCalibration) {
+  constexpr double kDistortedClipDeg = 0.15;
+  const fs::path dir = fresh_dir("synth_distorted");
+  SynthOptions s;
+  s.out_dir = (dir / "clip").string();
+  s.width = 480;
+  s.height = 320;
+  s.k1 = -0.3;
+  s.k2 = 0.1;
+  s.seconds = 1;
+  ASSERT_EQ(run_synth(s), 0);
+  std::map<long, Pose> truth;
+  {
+    std::ifstream f(dir / "clip" / "ground_truth.csv");
+    std::string line;
+    std::getline(f, line);
+    while (std::getline(f, line)) {
+      std::replace(line.begin(), line.end(), ',', ' ');
+      std::istringstream in(line);
+      long frame;
+      double t, r[3], p[3];
+      ASSERT_TRUE(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2]);
+      truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
+    }
+  }
+  ASSERT_EQ(truth.size(), 30u);
+  std::vector<PoseRow> rows[2];
+  for (bool guided : {true, false}) {
+    OverlayOptions o;
+    o.video = (dir / "clip" / "sample.mp4").string();
+    o.calib = (dir / "clip" / "calib.yml").string();
+    o.scene = (dir / "clip" / "scene.json").string();
+    o.out = (dir / "o.mp4").string();
+    o.poses = (dir / "p.csv").string();
+    o.timing = (dir / "t.json").string();
+    o.progress = false;
+    o.guide.enabled = guided;
+    std::ostringstream log;
+    o.log = &log;
+    OverlayReport report;
+    o.report = &report;
+    ASSERT_EQ(run_overlay(o), 0) << log.str();
+    rows[guided] = report.rows;
+  }
+  ASSERT_EQ(rows[1].size(), 30u);
+  ASSERT_EQ(rows[0].size(), 30u);
+  double worst = 0, worst_guided = 0, mean = 0, mean_guided = 0;
+  for (size_t i = 0; i < rows[1].size(); ++i) {
+    ASSERT_TRUE(rows[1][i].ok()) << "frame " << i;
+    ASSERT_TRUE(rows[0][i].ok()) << "frame " << i;
+    const Mat3& r = truth.at(rows[1][i].frame).rotation;
+    const double e = rotation_error_rad(r, rows[1][i].cam_from_target.rotation) * 180 / M_PI;
+    const double g = rotation_error_rad(r, rows[0][i].cam_from_target.rotation) * 180 / M_PI;
+    worst = std::max(worst, e);
+    worst_guided = std::max(worst_guided, g);
+    mean += e / 30;
+    mean_guided += g / 30;
+  }
+  RecordProperty("mean_deg_full_frame", std::to_string(mean));
+  RecordProperty("mean_deg_guided", std::to_string(mean_guided));
+  EXPECT_LT(worst_guided, kDistortedClipDeg);
+  EXPECT_LT(mean_guided, mean * 1.2 + 0.002) << "guidance costs no accuracy";
+  EXPECT_LT(worst, kDistortedClipDeg);
+}
+
+}  // namespace
+}  // namespace artrack::app
