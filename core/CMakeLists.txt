@@ -3,6 +3,7 @@
 add_library(artrack_core
   src/camera.cpp
   src/pose.cpp
+  src/pose_covariance.cpp
   src/absolute_orientation.cpp
   src/metrics.cpp
   src/pose_result.cpp

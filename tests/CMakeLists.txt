@@ -11,7 +11,8 @@ add_executable(core_tests
   core/nll_test.cpp
   core/npl_sensitivity_test.cpp
   core/correspondence_test.cpp
-  core/solve_test.cpp)
+  core/solve_test.cpp
+  core/pose_covariance_test.cpp)
 target_link_libraries(core_tests PRIVATE artrack::core GTest::gtest_main artrack_warnings)
 target_include_directories(core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
@@ -37,7 +38,8 @@ target_link_libraries(integration_tests PRIVATE artrack::detect artrack::render 
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60)
 
 # The tracking library: the object tracker on rendered sequences with known poses.
-add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp)
+add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp
+                           track/pose_filter_test.cpp)
 target_link_libraries(track_tests PRIVATE artrack::track artrack::render opencv_imgproc
                       GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

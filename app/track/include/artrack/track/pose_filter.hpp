@@ -1,0 +1,91 @@
+// Pose smoothing: a per-target filter over SE(3) (opt-in, `artrack overlay --smooth`).
+//
+// Model: constant velocity in rotation and translation, driven by white acceleration noise
+// (an error-state Kalman filter: nominal R, t, angular velocity w and velocity v, a 12-vector
+// of errors with covariance P; rotations perturbed on the left, R' = exp([dtheta]x) R, as in
+// core/pose_covariance.hpp). Each measurement is a frame's pose with its own covariance, from
+// that frame's evidence: the Gauss-Newton covariance of its points at the noise its residual
+// shows (pose_covariance.hpp), so a frame whose tag is small, oblique or blurred moves the
+// estimate less than a sharp head-on one.
+//
+// Outliers: a measurement whose innovation is improbable under the filter's own prediction
+// (Mahalanobis distance squared above the chi-square gate, 6 degrees of freedom) is not used:
+// a planar flip or a bad frame does not drag the track, and the filter reports its prediction
+// for that frame (`outlier`). If the measurements disagree with the prediction for
+// `reset_after` frames running, the target really moved that way: the filter restarts from
+// the measurement (`reset`). A gap longer than `max_gap_s` restarts it too.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string_view>
+
+#include "artrack/core/pose.hpp"
+#include "artrack/core/pose_covariance.hpp"
+
+namespace artrack::track {
+
+struct PoseFilterOptions {
+  // Process noise: the spectral density of the angular acceleration (rad/s^2 over sqrt(Hz),
+  // so the velocity drifts by about that much per second) and of the linear acceleration in
+  // units of the target's distance (a hand-held camera at 0.4 m shaking by 4 cm/s^2 is 0.1).
+  double angular_acceleration = 0.5;
+  double linear_acceleration = 0.1;
+  // Measurement covariances are scaled by this: corner errors of one tag are correlated
+  // (they share its edges), so the independent-noise covariance is optimistic.
+  double measurement_inflation = 2.0;
+  // Manoeuvres: the process noise is scaled by the recent normalized innovation (its running
+  // mean over about `adapt_frames` frames, relative to its expectation, capped at
+  // `max_adapt`), so a pan that starts opens the filter within a frame or two instead of
+  // lagging (or being taken for outliers), and a steady hand gets the full smoothing.
+  double adapt_frames = 3;
+  double max_adapt = 400;
+  // Image noise never taken below this (pixels), however small the residual.
+  double min_noise_px = 0.05;
+  double gate_chi2 = 22.46;  // chi-square, 6 dof, 99.9 %
+  int reset_after = 3;
+  double max_gap_s = 0.5;
+  bool is_valid(std::string_view* why) const;
+};
+
+enum class SmoothState {
+  none,      // not filtered (smoothing off, or no covariance for this target's pose)
+  filtered,  // the measurement was used
+  outlier,   // the measurement was rejected; the pose given is the filter's prediction
+  reset,     // the filter (re)started from this measurement
+};
+std::string_view to_string(SmoothState state);
+
+class PoseFilter {
+ public:
+  explicit PoseFilter(const PoseFilterOptions& options = {}) : options_(options) {}
+
+  struct Output {
+    Pose pose;
+    SmoothState state = SmoothState::none;
+    double mahalanobis2 = 0;  // the innovation's squared Mahalanobis distance (0 on reset)
+  };
+  // One measurement at time `time_s` (seconds, increasing) with its 6x6 covariance in
+  // (dtheta, dt) as pose_covariance.hpp defines them.
+  Output update(double time_s, const Pose& measured, const Mat6& covariance);
+  // A frame without a measurement: nothing is reported, the next update predicts across it.
+  void miss() {}
+  bool started() const { return started_; }
+
+ private:
+  using Vec12 = Eigen::Matrix<double, 12, 1>;
+  using Mat12 = Eigen::Matrix<double, 12, 12>;
+  void start(double time_s, const Pose& measured, const Mat6& covariance);
+  void predict(double dt);
+
+  PoseFilterOptions options_;
+  bool started_ = false;
+  double time_s_ = 0;
+  Mat3 rotation_ = Mat3::Identity();
+  Vec3 translation_ = Vec3::Zero(), angular_velocity_ = Vec3::Zero(), velocity_ = Vec3::Zero();
+  Mat12 p_ = Mat12::Zero();
+  int rejected_ = 0;  // consecutive outliers
+  double adapt_ = 1;  // the process noise's current scale
+};
+
+}  // namespace artrack::track

@@ -1,0 +1,125 @@
+#include "artrack/track/pose_filter.hpp"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+namespace artrack::track {
+
+bool PoseFilterOptions::is_valid(std::string_view* why) const {
+  const auto fail = [&](std::string_view text) {
+    if (why) *why = text;
+    return false;
+  };
+  const auto positive = [](double v) { return v > 0 && std::isfinite(v); };
+  if (!positive(angular_acceleration) || !positive(linear_acceleration))
+    return fail("process noise must be > 0");
+  if (!positive(measurement_inflation) || !positive(min_noise_px) || !positive(gate_chi2) ||
+      !positive(max_gap_s))
+    return fail("inflation, noise floor, gate and gap must be > 0");
+  if (reset_after < 1) return fail("reset_after must be >= 1");
+  return true;
+}
+
+std::string_view to_string(SmoothState state) {
+  switch (state) {
+    case SmoothState::none: return "none";
+    case SmoothState::filtered: return "filtered";
+    case SmoothState::outlier: return "outlier";
+    case SmoothState::reset: return "reset";
+  }
+  return "none";
+}
+
+void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covariance) {
+  started_ = true;
+  time_s_ = time_s;
+  rotation_ = measured.rotation;
+  translation_ = measured.translation;
+  angular_velocity_.setZero();
+  velocity_.setZero();
+  rejected_ = 0;
+  adapt_ = 1;
+  p_.setZero();
+  p_.topLeftCorner<6, 6>() = covariance * options_.measurement_inflation;
+  // Velocities unknown: a generous prior (a quarter turn a second; the target's distance a
+  // second), which the next few frames replace.
+  const double distance = std::max(measured.translation.norm(), 1e-6);
+  p_.block<3, 3>(6, 6) = Mat3::Identity() * (1.5 * 1.5);
+  p_.block<3, 3>(9, 9) = Mat3::Identity() * (distance * distance);
+}
+
+void PoseFilter::predict(double dt) {
+  rotation_ = rotation_from_rodrigues(angular_velocity_ * dt) * rotation_;
+  translation_ += velocity_ * dt;
+  Mat12 f = Mat12::Identity();
+  f.block<3, 3>(0, 6) = Mat3::Identity() * dt;
+  f.block<3, 3>(3, 9) = Mat3::Identity() * dt;
+  // White acceleration over dt: per axis [dt^3/3 dt^2/2; dt^2/2 dt] times the density.
+  const double distance = std::max(translation_.norm(), 1e-6);
+  const double qa = options_.angular_acceleration * options_.angular_acceleration * adapt_;
+  const double ql = std::pow(options_.linear_acceleration * distance, 2) * adapt_;
+  Mat12 q = Mat12::Zero();
+  for (int block = 0; block < 2; ++block) {
+    const double s = block == 0 ? qa : ql;
+    const int pos = block == 0 ? 0 : 3, vel = block == 0 ? 6 : 9;
+    q.block<3, 3>(pos, pos) = Mat3::Identity() * s * dt * dt * dt / 3;
+    q.block<3, 3>(pos, vel) = Mat3::Identity() * s * dt * dt / 2;
+    q.block<3, 3>(vel, pos) = Mat3::Identity() * s * dt * dt / 2;
+    q.block<3, 3>(vel, vel) = Mat3::Identity() * s * dt;
+  }
+  p_ = f * p_ * f.transpose() + q;
+}
+
+PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const Mat6& covariance) {
+  Output out;
+  const double dt = time_s - time_s_;
+  if (!started_ || !(dt > 0) || dt > options_.max_gap_s || !covariance.allFinite()) {
+    start(time_s, measured, covariance);
+    out.pose = measured;
+    out.state = SmoothState::reset;
+    return out;
+  }
+  predict(dt);
+  time_s_ = time_s;
+  Eigen::Matrix<double, 6, 1> innovation;
+  innovation.head<3>() = rodrigues_from_rotation(measured.rotation * rotation_.transpose());
+  innovation.tail<3>() = measured.translation - translation_;
+  const Mat6 s = p_.topLeftCorner<6, 6>() + covariance * options_.measurement_inflation;
+  const Eigen::LDLT<Mat6> ldlt(s);
+  out.mahalanobis2 = innovation.dot(ldlt.solve(innovation));
+  if (!(out.mahalanobis2 <= options_.gate_chi2)) {
+    if (++rejected_ >= options_.reset_after) {
+      start(time_s, measured, covariance);
+      out.pose = measured;
+      out.state = SmoothState::reset;
+      return out;
+    }
+    out.pose = Pose(rotation_, translation_);
+    out.state = SmoothState::outlier;
+    return out;
+  }
+  rejected_ = 0;
+  // The normalized innovation of an accepted frame, 1 on average when the model holds. A
+  // rejected one does not count: an isolated bad frame must not open the filter (a pan's
+  // innovations grow over a few frames, inside the gate, and open it in time).
+  const double nis = out.mahalanobis2 / 6;
+  const double a = 1 / std::max(1.0, options_.adapt_frames);
+  adapt_ = std::clamp((1 - a) * adapt_ + a * nis * nis * adapt_, 1.0, options_.max_adapt);
+  // K = P H^T S^-1 with H = [I6 0]; Joseph form keeps P symmetric and positive.
+  const Eigen::Matrix<double, 12, 6> k = ldlt.solve(p_.leftCols<6>().transpose()).transpose();
+  const Vec12 correction = k * innovation;
+  rotation_ = rotation_from_rodrigues(correction.head<3>()) * rotation_;
+  translation_ += correction.segment<3>(3);
+  angular_velocity_ += correction.segment<3>(6);
+  velocity_ += correction.tail<3>();
+  Mat12 ikh = Mat12::Identity();
+  ikh.leftCols<6>() -= k;
+  p_ = ikh * p_ * ikh.transpose() +
+       k * (covariance * options_.measurement_inflation) * k.transpose();
+  p_ = 0.5 * (p_ + p_.transpose());
+  out.pose = Pose(rotation_, translation_);
+  out.state = SmoothState::filtered;
+  return out;
+}
+
+}  // namespace artrack::track

@@ -1,0 +1,197 @@
+// track/pose_filter.hpp: on trajectories with known poses and measurements whose noise is drawn
+// from the covariance the filter is given, the filter halves the jitter without a worse mean
+// error, ignores a flip, follows a real jump after reset_after frames, and lags a fast pan by
+// at most one frame.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <optional>
+#include <random>
+
+#include "artrack/core/metrics.hpp"
+#include "artrack/core/pose_covariance.hpp"
+#include "artrack/core/synthetic.hpp"
+#include "artrack/track/pose_filter.hpp"
+
+namespace artrack::track {
+namespace {
+
+constexpr double kFps = 30;
+constexpr double kDeg = 180 / M_PI;
+
+// A hand-held camera over a 5 cm tag at about 0.4 m: angular velocity `spin(t)` (rad/s,
+// camera axes), a slow drift of the translation.
+std::vector<Pose> trajectory(int frames, const std::function<Vec3(double)>& spin) {
+  std::vector<Pose> poses;
+  Pose p = synthetic::look_at(Vec3(0.05, -0.12, 0.38), Vec3::Zero());
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / kFps;
+    poses.push_back(p);
+    p.rotation = rotation_from_rodrigues(spin(t) / kFps) * p.rotation;
+    p.translation += Vec3(0.02 * std::cos(t), 0.015 * std::sin(1.3 * t), 0.03 * std::cos(0.7 * t)) / kFps;
+  }
+  return poses;
+}
+
+// Measurements: the truth perturbed by noise drawn from the corners' covariance at sigma_px.
+struct Measured {
+  Pose pose;
+  Mat6 covariance;
+};
+Measured measure(const Pose& truth, double sigma_px, std::mt19937_64& rng) {
+  const Mat6 c = *pose_covariance(truth, synthetic::tag_corners(0.05), sigma_px / 700);
+  const Eigen::LLT<Mat6> llt(c);
+  std::normal_distribution<double> n(0, 1);
+  Eigen::Matrix<double, 6, 1> z;
+  for (int i = 0; i < 6; ++i) z(i) = n(rng);
+  const Eigen::Matrix<double, 6, 1> e = llt.matrixL() * z;
+  return {Pose(rotation_from_rodrigues(e.head<3>()) * truth.rotation, truth.translation + e.tail<3>()), c};
+}
+
+// Error statistics of an estimate sequence against the truth: the mean rotation error and the
+// jitter, the RMS of the frame-to-frame change of the rotation error (what makes an overlay
+// shake against the world).
+struct Errors {
+  double mean_deg = 0, jitter_deg = 0;
+};
+Errors errors(const std::vector<Pose>& truth, const std::vector<Pose>& estimate, int from) {
+  Errors e;
+  double jitter = 0;
+  int n = 0;
+  Vec3 last_error = Vec3::Zero();
+  for (size_t f = static_cast<size_t>(from); f < truth.size(); ++f) {
+    const Vec3 error = rodrigues_from_rotation(estimate[f].rotation * truth[f].rotation.transpose());
+    e.mean_deg += error.norm() * kDeg;
+    if (f > static_cast<size_t>(from)) jitter += (error - last_error).squaredNorm();
+    last_error = error;
+    ++n;
+  }
+  e.mean_deg /= n;
+  e.jitter_deg = std::sqrt(jitter / (n - 1)) * kDeg;
+  return e;
+}
+
+constexpr int kSettle = 15;  // frames before errors are counted (the filter starts cold)
+
+TEST(PoseFilter, HalvesTheJitterWithoutAWorseMeanError) {
+  for (double sigma_px : {0.1, 0.3, 1.0}) {
+    std::mt19937_64 rng(7);
+    const auto truth = trajectory(300, [](double t) {
+      return Vec3(0.3 * std::sin(2 * M_PI * 0.5 * t), 0.4 * std::cos(2 * M_PI * 0.3 * t), 0.2);
+    });
+    PoseFilter filter;
+    std::vector<Pose> raw, smoothed;
+    for (size_t f = 0; f < truth.size(); ++f) {
+      const Measured m = measure(truth[f], sigma_px, rng);
+      raw.push_back(m.pose);
+      smoothed.push_back(filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance).pose);
+    }
+    const Errors r = errors(truth, raw, kSettle), s = errors(truth, smoothed, kSettle);
+    RecordProperty("jitter_and_mean_deg_raw_smoothed_at_" + std::to_string(sigma_px) + "_px",
+                   std::to_string(r.jitter_deg) + " " + std::to_string(s.jitter_deg) + " " +
+                       std::to_string(r.mean_deg) + " " + std::to_string(s.mean_deg));
+    EXPECT_LT(s.jitter_deg, 0.5 * r.jitter_deg) << sigma_px << " px";
+    EXPECT_LE(s.mean_deg, r.mean_deg) << sigma_px << " px";
+  }
+}
+
+// The same measurements with two frames flipped, and with those two frames dropped: a flipped
+// frame is reported as an outlier and changes the track exactly as much as no frame at all
+// (kFlipTraceDeg, against ~1 degree of measurement noise).
+TEST(PoseFilter, AFlipOrABadFrameDoesNotDragTheTrack) {
+  constexpr double kFlipTraceDeg = 0.01;
+  std::mt19937_64 rng(9);
+  const auto truth = trajectory(90, [](double) { return Vec3(0.2, -0.1, 0.1); });
+  PoseFilter dropped, flipped;
+  double worst = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    Measured m = measure(truth[f], 0.3, rng);
+    const bool bad = f == 40 || f == 60;
+    std::optional<PoseFilter::Output> d;
+    if (!bad) d = dropped.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
+    if (bad)  // the planar flip: the tag's tilt mirrored, 25 degrees away
+      m.pose.rotation = rotation_from_rodrigues(Vec3(0.44, 0, 0)) * m.pose.rotation;
+    const auto out = flipped.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
+    if (bad) {
+      EXPECT_EQ(out.state, SmoothState::outlier) << f;
+    } else {
+      worst = std::max(worst, rotation_error_rad(d->pose.rotation, out.pose.rotation) * kDeg);
+    }
+  }
+  EXPECT_LT(worst, kFlipTraceDeg);
+}
+
+// The target is knocked 20 degrees for good at frame 30: reported as outliers, then followed
+// from a reset at frame 30 + reset_after - 1, and as accurate as before a few frames later.
+TEST(PoseFilter, ARealJumpIsFollowedAfterResetAfterFrames) {
+  std::mt19937_64 rng(11);
+  auto truth = trajectory(90, [](double) { return Vec3(0.1, 0.1, 0); });
+  for (size_t f = 30; f < truth.size(); ++f)
+    truth[f].rotation = rotation_from_rodrigues(Vec3(0, 0.35, 0)) * truth[f].rotation;
+  PoseFilterOptions options;
+  PoseFilter filter(options);
+  const size_t reset = 30 + static_cast<size_t>(options.reset_after) - 1;
+  double raw = 0, smoothed = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    const Measured m = measure(truth[f], 0.3, rng);
+    const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
+    if (f >= 30 && f < reset) {
+      EXPECT_EQ(out.state, SmoothState::outlier) << f;
+    }
+    if (f == reset) {
+      EXPECT_EQ(out.state, SmoothState::reset);
+    }
+    if (f >= reset + 10) {
+      raw += rotation_error_rad(truth[f].rotation, m.pose.rotation);
+      smoothed += rotation_error_rad(truth[f].rotation, out.pose.rotation);
+    }
+  }
+  EXPECT_LT(smoothed, raw);
+}
+
+// A fast pan: from still to 3 rad/s (170 deg/s) in a fifth of a second, with ~1 degree of
+// measurement noise. The lag, in frames: the smoothed rotation's error along the direction of
+// motion over that frame's motion, averaged over the pan (the noise averages out, the lag does
+// not). At most one frame; the pan is never taken for a jump (no reset).
+TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
+  std::mt19937_64 rng(13);
+  const auto spin = [](double t) {
+    const double ramp = std::clamp((t - 1.0) / 0.2, 0.0, 1.0);
+    return Vec3(0, 3.0 * ramp, 0.2 * ramp);
+  };
+  const auto truth = trajectory(75, spin);
+  PoseFilter filter;
+  double lag = 0;
+  int pan_frames = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    const Measured m = measure(truth[f], 0.3, rng);
+    const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
+    if (f < 1 + kSettle) continue;
+    EXPECT_NE(out.state, SmoothState::reset) << "frame " << f << ": the pan was taken for a jump";
+    const Vec3 motion = rodrigues_from_rotation(truth[f].rotation * truth[f - 1].rotation.transpose());
+    if (motion.norm() < 0.5 / kFps) continue;  // not panning yet
+    const Vec3 error = rodrigues_from_rotation(out.pose.rotation * truth[f].rotation.transpose());
+    lag += -error.dot(motion) / motion.squaredNorm();
+    ++pan_frames;
+  }
+  ASSERT_GT(pan_frames, 30);
+  lag /= pan_frames;
+  RecordProperty("lag_frames", std::to_string(lag));
+  EXPECT_LE(lag, 1.0);
+}
+
+TEST(PoseFilter, AGapRestartsTheFilter) {
+  std::mt19937_64 rng(15);
+  const auto truth = trajectory(40, [](double) { return Vec3(0.1, 0, 0); });
+  PoseFilter filter;
+  for (size_t f = 0; f < 20; ++f) {
+    const Measured m = measure(truth[f], 0.3, rng);
+    filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
+  }
+  const Measured m = measure(truth[39], 0.3, rng);  // 0.63 s later
+  EXPECT_EQ(filter.update(39.0 / kFps, m.pose, m.covariance).state, SmoothState::reset);
+}
+
+}  // namespace
+}  // namespace artrack::track
