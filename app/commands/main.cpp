@@ -65,6 +65,9 @@ int main(int argc, char** argv) try {
                    "image noise (px) for NPL's predicted error per point target (poses.csv "
                    "predicted_error; 0: off)")
       ->check(CLI::NonNegativeNumber);
+  overlay->add_flag("--smooth", overlay_options.smooth,
+                    "filter tag and chessboard poses over time (drawn smoothed; poses.csv adds "
+                    "smooth_* columns)");
   overlay->add_flag("--draw-evidence", overlay_options.draw_evidence,
                     "mark the image edge points each edge-tracked pose rests on (blue dots)");
   auto& det = overlay_options.detector;
@@ -127,6 +130,11 @@ int main(int argc, char** argv) try {
       ->capture_default_str();
   synth->add_option("--k1", synth_options.k1, "radial distortion k1")->capture_default_str();
   synth->add_option("--k2", synth_options.k2, "radial distortion k2")->capture_default_str();
+  synth->add_option("--shake", synth_options.shake_deg, "hand-held shake of the aim, degrees")
+      ->capture_default_str();
+  synth->add_option("--distance-scale", synth_options.distance_scale,
+                    "the camera's distance from the board, scaled")
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);

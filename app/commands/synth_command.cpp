@@ -97,6 +97,10 @@ int run_synth(const SynthOptions& o) {
                  "frame\n";
     return kExitBadInput;
   }
+  if (!(o.shake_deg >= 0 && o.shake_deg <= 10) || !(o.distance_scale >= 0.5 && o.distance_scale <= 5)) {
+    std::cerr << "synth: --shake in 0..10 degrees, --distance-scale in 0.5..5\n";
+    return kExitBadInput;
+  }
   if (o.width < 64 || o.width > 7680 || o.height < 64 || o.height > 4320 || o.focal < 0 ||
       !(std::abs(o.k1) <= 1 && std::abs(o.k2) <= 1)) {
     std::cerr << "synth: --width 64..7680, --height 64..4320, --focal >= 0, |--k1|, |--k2| <= 1\n";
@@ -205,13 +209,19 @@ int run_synth(const SynthOptions& o) {
     const double a = 2 * std::numbers::pi * t / o.seconds;
     // A smooth loop: the camera circles above the board, closing in and backing off, with a
     // little hand-held wobble of the aim point.
-    const double distance = 0.42 + 0.10 * std::sin(a * 2 + 0.4);
+    const double distance = (0.42 + 0.10 * std::sin(a * 2 + 0.4)) * o.distance_scale;
     const double azimuth = 0.55 * std::sin(a) - std::numbers::pi / 2;
     const double elevation = 0.95 + 0.22 * std::sin(a * 3 + 1.0);
     const Vec3 eye(distance * std::cos(elevation) * std::cos(azimuth),
                    distance * std::cos(elevation) * std::sin(azimuth),
                    distance * std::sin(elevation));
-    const Vec3 aim(0.012 * std::sin(a * 5), 0.010 * std::cos(a * 4), 0.0);
+    Vec3 aim(0.012 * std::sin(a * 5), 0.010 * std::cos(a * 4), 0.0);
+    if (o.shake_deg > 0) {  // a hand's tremor: a few incommensurate tones between 3 and 7 Hz
+      const double reach = distance * std::tan(o.shake_deg * std::numbers::pi / 180);
+      const double w = 2 * std::numbers::pi * t;
+      aim += reach * Vec3((std::sin(4.3 * w + 0.3) + 0.6 * std::sin(6.1 * w + 1.1)) / 1.6,
+                          (std::cos(3.7 * w) + 0.5 * std::sin(5.3 * w + 2.0)) / 1.5, 0.0);
+    }
     const Pose cam_from_board = look_at(eye, aim);
     Mat3 rt;
     rt.col(0) = cam_from_board.rotation.col(0);

@@ -11,6 +11,10 @@ struct SynthOptions {
   int width = 640, height = 480;
   double focal = 0;          // px; 0: 600 x width / 640 (the sample's field of view at any size)
   double k1 = 0, k2 = 0;     // radial lens distortion of the clip (written to calib.yml)
+  // Hand-held shake: the aim wobbles by about this many degrees at 3-7 Hz (0: the sample's
+  // smooth path); and the camera's distance from the board scaled (smaller tags, noisier poses).
+  double shake_deg = 0;
+  double distance_scale = 1;
   double fps = 30.0;
   double seconds = 10.0;
   unsigned seed = 7;

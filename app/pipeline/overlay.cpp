@@ -190,7 +190,7 @@ int open_outputs(const OverlayOptions& o, double fps, cv::Size size, std::ostrea
     err << "--poses " << o.poses << ": cannot open for writing\n";
     return kExitBadInput;
   }
-  out->pose_log << PoseLog::header();
+  out->pose_log << PoseLog::header(o.smooth);
   return 0;
 }
 
@@ -276,7 +276,8 @@ int run_overlay(const OverlayOptions& options_in) {
 
   Inputs in;
   if (const int code = open_inputs(o, err, &in)) return code;
-  TrackStage track(*in.scene, *in.calib, o.assumed_noise_px);
+  const track::PoseFilterOptions smoothing;
+  TrackStage track(*in.scene, *in.calib, o.assumed_noise_px, o.smooth ? &smoothing : nullptr);
   // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
   // (BENCHMARKS.md). A value the user set is kept.

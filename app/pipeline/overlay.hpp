@@ -33,6 +33,8 @@ struct PoseRow {
   int points = 0;
   track::TrackState track = track::TrackState::none;  // poses.csv `track`
   double predicted_error = 0;  // NaN when not computed
+  track::SmoothState smooth = track::SmoothState::none;  // with --smooth: what the filter did
+  Pose smoothed;                                          // and its pose (when smooth != none)
   bool ok() const { return status == track::TargetStatus::ok; }
 };
 
@@ -65,6 +67,9 @@ struct OverlayOptions {
   // paper 000 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
   double assumed_noise_px = 0;
   bool draw_evidence = false;  // mark the edge points each edge-tracked pose rests on
+  // Filter point targets' poses over time (track/pose_filter.hpp): drawn with the filtered
+  // pose; poses.csv keeps the measured one and adds the filtered one in `smooth_*` columns.
+  bool smooth = false;
 
   // Messages (errors, the progress line, the closing line); null: std::cerr.
   std::ostream* log = nullptr;

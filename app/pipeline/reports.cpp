@@ -56,12 +56,14 @@ std::string format_number(double v, const char* format) {
   return b;
 }
 
-const char* PoseLog::header() {
-  return "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,track,"
-         "predicted_error\n";
+std::string PoseLog::header(bool smooth) {
+  return std::string(
+             "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
+             "track,predicted_error") +
+         (smooth ? ",smooth,smooth_rx,smooth_ry,smooth_rz,smooth_tx,smooth_ty,smooth_tz\n" : "\n");
 }
 
-std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t) {
+std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t, bool smooth) {
   std::ostringstream out;
   out << frame << "," << format_number(time_s, "%.6f") << "," << t.target << ","
       << track::to_string(t.status) << "," << track::to_string(t.method);
@@ -77,13 +79,23 @@ std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t
   }
   out << "," << track::to_string(t.track) << ",";
   if (std::isfinite(t.predicted_error)) out << format_number(t.predicted_error, "%.5f");
+  if (smooth) {
+    out << "," << track::to_string(t.smooth);
+    if (t.smooth != track::SmoothState::none) {
+      const Vec3 r = rodrigues_from_rotation(t.smoothed.rotation);
+      const Vec3& tr = t.smoothed.translation;
+      for (double v : {r.x(), r.y(), r.z(), tr.x(), tr.y(), tr.z()}) out << "," << format_number(v);
+    } else {
+      out << ",,,,,,";
+    }
+  }
   out << "\n";
   return out.str();
 }
 
 PoseRow PoseLog::pose_row(long frame, double time_s, const track::TargetResult& t) {
-  return {frame,    time_s,   t.target, t.status,  t.method, t.cam_from_target,
-          t.rms_px, t.points, t.track,  t.predicted_error};
+  return {frame,    time_s,   t.target, t.status,          t.method, t.cam_from_target,
+          t.rms_px, t.points, t.track,  t.predicted_error, t.smooth, t.smoothed};
 }
 
 void TrackSummary::add(long frame, const track::TargetResult& t) {
@@ -92,36 +104,65 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
     ++r.acquisitions;
   if (t.track == track::TrackState::lost) ++r.losses;
   if (t.ok()) r.poses.push_back({frame, t.cam_from_target});
+  if (t.smooth != track::SmoothState::none) r.smoothed.push_back({frame, t.smoothed});
+  r.outliers += t.smooth == track::SmoothState::outlier;
+  r.resets += t.smooth == track::SmoothState::reset;
 }
+
+namespace {
+
+// Jitter (RMS of the second difference over consecutive frames, rotation in degrees and
+// translation) and flips of one pose sequence.
+struct Jitter {
+  double rotation_deg = 0, translation = 0;
+  int flips = 0;
+};
+Jitter jitter(const std::vector<std::pair<long, Pose>>& p) {
+  double rot_sq = 0, trans_sq = 0;
+  int count = 0;
+  Jitter j;
+  for (size_t i = 2; i < p.size(); ++i) {
+    if (p[i].first != p[i - 1].first + 1 || p[i - 1].first != p[i - 2].first + 1) continue;
+    const Pose& a = p[i - 2].second;
+    const Pose& b = p[i - 1].second;
+    const Pose& c = p[i].second;
+    // Second differences: (c - b) - (b - a), in translation and in rotation angle.
+    const Vec3 dt = (c.translation - b.translation) - (b.translation - a.translation);
+    const Mat3 rb = b.rotation * a.rotation.transpose(), rc = c.rotation * b.rotation.transpose();
+    const double dr = rotation_error_rad(rb, rc) * 180 / M_PI;
+    rot_sq += dr * dr;
+    trans_sq += dt.squaredNorm();
+    ++count;
+    const double jump_in = rotation_error_rad(a.rotation, b.rotation) * 180 / M_PI;
+    const double back = rotation_error_rad(a.rotation, c.rotation) * 180 / M_PI;
+    if (jump_in > kFlipDeg && back < kFlipDeg / 2) ++j.flips;
+  }
+  j.rotation_deg = count ? std::sqrt(rot_sq / count) : 0.0;
+  j.translation = count ? std::sqrt(trans_sq / count) : 0.0;
+  return j;
+}
+
+}  // namespace
 
 json TrackSummary::json() const {
   nlohmann::json out = nlohmann::json::object();
   for (const auto& [name, track] : targets_) {
-    double rot_sq = 0, trans_sq = 0;
-    int count = 0, flips = 0;
-    const auto& p = track.poses;
-    for (size_t i = 2; i < p.size(); ++i) {
-      if (p[i].first != p[i - 1].first + 1 || p[i - 1].first != p[i - 2].first + 1) continue;
-      const Pose& a = p[i - 2].second;
-      const Pose& b = p[i - 1].second;
-      const Pose& c = p[i].second;
-      // Second differences: (c - b) - (b - a), in translation and in rotation angle.
-      const Vec3 dt = (c.translation - b.translation) - (b.translation - a.translation);
-      const Mat3 rb = b.rotation * a.rotation.transpose(), rc = c.rotation * b.rotation.transpose();
-      const double dr = rotation_error_rad(rb, rc) * 180 / M_PI;
-      rot_sq += dr * dr;
-      trans_sq += dt.squaredNorm();
-      ++count;
-      const double jump_in = rotation_error_rad(a.rotation, b.rotation) * 180 / M_PI;
-      const double back = rotation_error_rad(a.rotation, c.rotation) * 180 / M_PI;
-      if (jump_in > kFlipDeg && back < kFlipDeg / 2) ++flips;
-    }
-    out[name] = {{"frames_with_pose", p.size()},
+    const Jitter raw = jitter(track.poses);
+    out[name] = {{"frames_with_pose", track.poses.size()},
                  {"acquisitions", track.acquisitions},
                  {"losses", track.losses},
-                 {"jitter_rotation_deg", count ? std::sqrt(rot_sq / count) : 0.0},
-                 {"jitter_translation", count ? std::sqrt(trans_sq / count) : 0.0},
-                 {"flips", flips}};
+                 {"jitter_rotation_deg", raw.rotation_deg},
+                 {"jitter_translation", raw.translation},
+                 {"flips", raw.flips}};
+    if (!track.smoothed.empty()) {
+      const Jitter s = jitter(track.smoothed);
+      out[name]["smoothed"] = {{"frames", track.smoothed.size()},
+                               {"outliers", track.outliers},
+                               {"resets", track.resets},
+                               {"jitter_rotation_deg", s.rotation_deg},
+                               {"jitter_translation", s.translation},
+                               {"flips", s.flips}};
+    }
   }
   return out;
 }

@@ -24,9 +24,11 @@ std::string format_number(double v, const char* format = "%.9g");
 // poses.csv: one row per target and frame (README "Outputs").
 class PoseLog {
  public:
-  static const char* header();  // the first line, with its newline
+  // The first line, with its newline; smooth: with the smoothed pose's columns.
+  static std::string header(bool smooth = false);
   // The CSV row of one target's result, with its newline.
-  static std::string row(long frame, double time_s, const track::TargetResult& t);
+  static std::string row(long frame, double time_s, const track::TargetResult& t,
+                         bool smooth = false);
   static PoseRow pose_row(long frame, double time_s, const track::TargetResult& t);
 };
 
@@ -44,6 +46,8 @@ class TrackSummary {
   struct Record {
     int acquisitions = 0, losses = 0;
     std::vector<std::pair<long, Pose>> poses;
+    std::vector<std::pair<long, Pose>> smoothed;  // with --smooth
+    int outliers = 0, resets = 0;
   };
   std::map<std::string, Record> targets_;
 };

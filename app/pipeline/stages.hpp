@@ -164,13 +164,15 @@ class DetectStage {
 // timed as detection.
 class TrackStage {
  public:
-  TrackStage(const Scene& scene, const detect::Calibration& calib, double assumed_noise_px = 0)
-      : pose_(scene.targets, scene.tracking, calib.camera, assumed_noise_px) {}
+  TrackStage(const Scene& scene, const detect::Calibration& calib, double assumed_noise_px = 0,
+             const track::PoseFilterOptions* smoothing = nullptr)
+      : pose_(scene.targets, scene.tracking, calib.camera, assumed_noise_px, smoothing) {}
 
   void process(Work& w) {
     const auto t1 = Clock::now();
     const double c1 = thread_cpu_ms();
     track::DetectionClock detection;
+    w.detections.time_s = w.time_s;
     w.targets = pose_.process(w.detections, &detection);
     w.detections.gray.release();  // not needed downstream
     w.times.detect_tracked = detection.wall_ms;
@@ -231,7 +233,7 @@ class Drawer {
         if (!t.ok()) continue;
         const bool match = t.target == o.target || t.target.rfind(o.target + "/", 0) == 0;
         if (!match) continue;
-        const Pose cam_from_object = t.cam_from_target * o.target_from_object;
+        const Pose cam_from_object = t.shown_pose() * o.target_from_object;
         if (o.kind == VirtualObject::Kind::box) {
           render::BoxStyle style = o.box;
           style.texture = object_textures_[i];

@@ -273,6 +273,7 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   num("full_scan_every", o.guide.full_scan_every);
   num("assumed_noise_px", o.assumed_noise_px);
   num("draw_evidence", o.draw_evidence);
+  num("smooth", o.smooth);
   bool sequential = false;
   num("sequential", sequential);
   o.pipelined = !sequential;

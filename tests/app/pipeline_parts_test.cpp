@@ -352,3 +352,78 @@ TEST(Synth, ADistortedClipIsTrackedWithItsOwnCalibration) {
 
 }  // namespace
 }  // namespace artrack::app
+
+namespace artrack::app {
+namespace {
+
+// --smooth on the bundled sample: the measured poses are the unsmoothed run's, the smoothed
+// ones sit beside them, are no less accurate against the ground truth, and shake less
+// (kSmoothedJitterRatio of the raw frame-to-frame change of the error, measured 0.84).
+TEST(Smoothing, TheSampleSmoothedBesideTheMeasuredPoses) {
+  constexpr double kSmoothedJitterRatio = 0.95;
+  const fs::path dir = fresh_dir("smoothing");
+  std::map<long, Pose> truth;
+  {
+    std::ifstream f(kData + "/sample/ground_truth.csv");
+    std::string line;
+    std::getline(f, line);
+    while (std::getline(f, line)) {
+      std::replace(line.begin(), line.end(), ',', ' ');
+      std::istringstream in(line);
+      long frame;
+      double t, r[3], p[3];
+      ASSERT_TRUE(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2]);
+      truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
+    }
+  }
+  std::vector<PoseRow> rows[2];
+  std::string header;
+  for (bool smooth : {false, true}) {
+    OverlayOptions o;
+    o.out = (dir / "o.mp4").string();
+    o.poses = (dir / "p.csv").string();
+    o.timing = (dir / "t.json").string();
+    o.progress = false;
+    o.smooth = smooth;
+    std::ostringstream log;
+    o.log = &log;
+    OverlayReport report;
+    o.report = &report;
+    ASSERT_EQ(run_overlay(o), 0) << log.str();
+    rows[smooth] = report.rows;
+    if (smooth) {
+      std::ifstream csv(o.poses);
+      std::getline(csv, header);
+      const auto timing = nlohmann::json::parse(report.timing_json);
+      EXPECT_EQ(timing["targets"]["board"]["smoothed"]["frames"], 300);
+    }
+  }
+  EXPECT_NE(header.find(",smooth,smooth_rx,smooth_ry,smooth_rz,smooth_tx,smooth_ty,smooth_tz"),
+            std::string::npos);
+  ASSERT_EQ(rows[0].size(), rows[1].size());
+  double raw = 0, smoothed = 0, raw_jitter = 0, smoothed_jitter = 0;
+  Vec3 last_raw = Vec3::Zero(), last_smoothed = Vec3::Zero();
+  for (size_t i = 0; i < rows[1].size(); ++i) {
+    const PoseRow& r = rows[1][i];
+    ASSERT_TRUE(r.ok());
+    EXPECT_TRUE(r.cam_from_target.rotation.isApprox(rows[0][i].cam_from_target.rotation, 1e-12))
+        << "the measured pose is the same with and without --smooth";
+    ASSERT_NE(r.smooth, track::SmoothState::none);
+    const Mat3& t = truth.at(r.frame).rotation;
+    const Vec3 e = rodrigues_from_rotation(r.cam_from_target.rotation * t.transpose());
+    const Vec3 s = rodrigues_from_rotation(r.smoothed.rotation * t.transpose());
+    raw += e.norm();
+    smoothed += s.norm();
+    if (i > 0) {
+      raw_jitter += (e - last_raw).squaredNorm();
+      smoothed_jitter += (s - last_smoothed).squaredNorm();
+    }
+    last_raw = e;
+    last_smoothed = s;
+  }
+  EXPECT_LE(smoothed, raw);
+  EXPECT_LT(std::sqrt(smoothed_jitter / raw_jitter), kSmoothedJitterRatio);
+}
+
+}  // namespace
+}  // namespace artrack::app

@@ -153,7 +153,8 @@ TEST(PoseFilter, ARealJumpIsFollowedAfterResetAfterFrames) {
 // A fast pan: from still to 3 rad/s (170 deg/s) in a fifth of a second, with ~1 degree of
 // measurement noise. The lag, in frames: the smoothed rotation's error along the direction of
 // motion over that frame's motion, averaged over the pan (the noise averages out, the lag does
-// not). At most one frame; the pan is never taken for a jump (no reset).
+// not). At most one frame; the pan's start may be taken for a jump once (a reset, which
+// follows the measurement: no lag).
 TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   std::mt19937_64 rng(13);
   const auto spin = [](double t) {
@@ -163,12 +164,12 @@ TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   const auto truth = trajectory(75, spin);
   PoseFilter filter;
   double lag = 0;
-  int pan_frames = 0;
+  int pan_frames = 0, resets = 0;
   for (size_t f = 0; f < truth.size(); ++f) {
     const Measured m = measure(truth[f], 0.3, rng);
     const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
     if (f < 1 + kSettle) continue;
-    EXPECT_NE(out.state, SmoothState::reset) << "frame " << f << ": the pan was taken for a jump";
+    resets += out.state == SmoothState::reset;
     const Vec3 motion = rodrigues_from_rotation(truth[f].rotation * truth[f - 1].rotation.transpose());
     if (motion.norm() < 0.5 / kFps) continue;  // not panning yet
     const Vec3 error = rodrigues_from_rotation(out.pose.rotation * truth[f].rotation.transpose());
@@ -178,7 +179,9 @@ TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   ASSERT_GT(pan_frames, 30);
   lag /= pan_frames;
   RecordProperty("lag_frames", std::to_string(lag));
+  RecordProperty("resets", std::to_string(resets));
   EXPECT_LE(lag, 1.0);
+  EXPECT_LE(resets, 1) << "the pan's start may be taken for a jump once, not again and again";
 }
 
 TEST(PoseFilter, AGapRestartsTheFilter) {

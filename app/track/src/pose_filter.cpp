@@ -30,7 +30,8 @@ std::string_view to_string(SmoothState state) {
   return "none";
 }
 
-void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covariance) {
+void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covariance,
+                       bool keep_adapt) {
   started_ = true;
   time_s_ = time_s;
   rotation_ = measured.rotation;
@@ -38,7 +39,7 @@ void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covarian
   angular_velocity_.setZero();
   velocity_.setZero();
   rejected_ = 0;
-  adapt_ = 1;
+  if (!keep_adapt) adapt_ = 1;
   p_.setZero();
   p_.topLeftCorner<6, 6>() = covariance * options_.measurement_inflation;
   // Velocities unknown: a generous prior (a quarter turn a second; the target's distance a
@@ -88,8 +89,11 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   const Eigen::LDLT<Mat6> ldlt(s);
   out.mahalanobis2 = innovation.dot(ldlt.solve(innovation));
   if (!(out.mahalanobis2 <= options_.gate_chi2)) {
+    // Two disagreeing frames running: the motion is rougher than the model (a shaking hand, a
+    // pan); the process noise opens up tenfold, and stays open through a reset.
+    if (rejected_ >= 1) adapt_ = std::min(options_.max_adapt, adapt_ * 10);
     if (++rejected_ >= options_.reset_after) {
-      start(time_s, measured, covariance);
+      start(time_s, measured, covariance, /*keep_adapt=*/true);
       out.pose = measured;
       out.state = SmoothState::reset;
       return out;

@@ -4,14 +4,17 @@
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/npl.hpp"
+#include "artrack/core/pose_covariance.hpp"
 #include "artrack/core/solve.hpp"
 
 namespace artrack::track {
 
 PoseStage::PoseStage(const std::vector<detect::TargetModel>& models,
                      const std::vector<TrackingOptions>& tracking, const Camera& camera,
-                     double assumed_noise_px)
-    : models_(models), tracking_(tracking), camera_(camera), assumed_noise_px_(assumed_noise_px) {}
+                     double assumed_noise_px, const PoseFilterOptions* smoothing)
+    : models_(models), tracking_(tracking), camera_(camera), assumed_noise_px_(assumed_noise_px) {
+  if (smoothing) smoothing_ = *smoothing;
+}
 
 const TargetState* PoseStage::state(const std::string& target) const {
   const auto it = states_.find(target);
@@ -23,7 +26,7 @@ std::vector<TargetResult> PoseStage::process(const FrameDetections& frame,
   std::vector<TargetResult> rows;
   std::map<std::string, bool> seen;
   for (const auto& c : frame.found) {
-    rows.push_back(solve_target(c, states_[c.target]));
+    rows.push_back(solve_target(c, states_[c.target], frame.time_s));
     seen[c.model->name] = true;
   }
   for (size_t i = 0; i < models_.size(); ++i)
@@ -76,7 +79,30 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
   return r;
 }
 
-TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetState& state) const {
+// The frame's pose through the target's filter. Its measurement covariance comes from this
+// frame's evidence: the points' geometry at the pose (pose_covariance.hpp) at the image noise
+// the residuals show. Four corners leave 2 degrees of freedom over the 6 of a pose, too few
+// for one frame's estimate, so the noise is a running mean over the target's frames.
+void PoseStage::smooth(const detect::Correspondences& c, TargetState& state, double time_s,
+                       TargetResult& r) const {
+  const double dof = 2.0 * static_cast<double>(c.object.size()) - 6;
+  if (dof > 0 && std::isfinite(r.rms_px)) {
+    const double s2 = r.rms_px * r.rms_px * 2 * static_cast<double>(c.object.size()) / dof;
+    state.noise_px2 = state.noise_px2 < 0 ? s2 : 0.9 * state.noise_px2 + 0.1 * s2;
+  }
+  if (state.noise_px2 < 0) return;
+  const double sigma_px = std::max(std::sqrt(state.noise_px2), smoothing_->min_noise_px);
+  const auto covariance =
+      pose_covariance(r.cam_from_target, c.object, camera_.normalized_length(sigma_px));
+  if (!covariance) return;
+  if (!state.filter) state.filter.emplace(*smoothing_);
+  const PoseFilter::Output out = state.filter->update(time_s, r.cam_from_target, *covariance);
+  r.smoothed = out.pose;
+  r.smooth = out.state;
+}
+
+TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetState& state,
+                                     double time_s) const {
   TargetResult r;
   r.target = c.target;
   r.points = static_cast<int>(c.object.size());
@@ -107,6 +133,7 @@ TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetSta
   r.cam_from_target = chosen.cam_from_object;
   r.rms_px = reprojection_rms_px(camera_, chosen.cam_from_object, c.object, pixels);
   state.accept(chosen.cam_from_object);
+  if (smoothing_) smooth(c, state, time_s, r);
   if (assumed_noise_px_ > 0 && c.object.size() >= 4) {
     // What NPL's linear solution on these points would be off by at this noise: the
     // geometry's conditioning, frame by frame (a few tens of microseconds for <= 8 points).

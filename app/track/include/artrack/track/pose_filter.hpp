@@ -38,8 +38,8 @@ struct PoseFilterOptions {
   // mean over about `adapt_frames` frames, relative to its expectation, capped at
   // `max_adapt`), so a pan that starts opens the filter within a frame or two instead of
   // lagging (or being taken for outliers), and a steady hand gets the full smoothing.
-  double adapt_frames = 3;
-  double max_adapt = 400;
+  double adapt_frames = 30;
+  double max_adapt = 1e4;
   // Image noise never taken below this (pixels), however small the residual.
   double min_noise_px = 0.05;
   double gate_chi2 = 22.46;  // chi-square, 6 dof, 99.9 %
@@ -75,7 +75,7 @@ class PoseFilter {
  private:
   using Vec12 = Eigen::Matrix<double, 12, 1>;
   using Mat12 = Eigen::Matrix<double, 12, 12>;
-  void start(double time_s, const Pose& measured, const Mat6& covariance);
+  void start(double time_s, const Pose& measured, const Mat6& covariance, bool keep_adapt = false);
   void predict(double dt);
 
   PoseFilterOptions options_;

@@ -35,6 +35,7 @@ struct FrameDetections {
   // The grey frame, for targets that search around their prediction (edges; corners); empty
   // when no target needs it.
   cv::Mat gray;
+  double time_s = 0;  // the frame's time (the pose filter's clock)
 };
 
 // One target's result in one frame (a row of poses.csv).
@@ -48,7 +49,12 @@ struct TargetResult {
   double predicted_error = kNaN;  // NPL's / NLL's bound at the assumed noise, or NaN
   TrackState track = TrackState::none;
   std::vector<cv::Point2d> evidence_px;  // edge points the pose rests on (edge-tracked targets)
+  // With smoothing: the filtered pose (pose_filter.hpp) and what the filter did this frame.
+  Pose smoothed;
+  SmoothState smooth = SmoothState::none;
   bool ok() const { return status == TargetStatus::ok; }
+  // The pose to draw with: the filtered one when there is one.
+  const Pose& shown_pose() const { return smooth != SmoothState::none ? smoothed : cam_from_target; }
 };
 
 class PoseStage {
@@ -56,9 +62,11 @@ class PoseStage {
   // models and tracking (one per model, same order) must outlive the stage. assumed_noise_px
   // > 0: NPL's error prediction (paper 000 sec. 3.2) per point target and frame, NLL's
   // (sec. 3.1) per edge-tracked target, at this image noise.
+  // smoothing: filter the poses of point targets (tags, boards, chessboards) over time; null:
+  // off. corner_object targets are not filtered (their tracker predicts on its own).
   PoseStage(const std::vector<detect::TargetModel>& models,
             const std::vector<TrackingOptions>& tracking, const Camera& camera,
-            double assumed_noise_px = 0);
+            double assumed_noise_px = 0, const PoseFilterOptions* smoothing = nullptr);
   PoseStage(const PoseStage&) = delete;
   PoseStage& operator=(const PoseStage&) = delete;
 
@@ -72,7 +80,10 @@ class PoseStage {
   const TargetState* state(const std::string& target) const;
 
  private:
-  TargetResult solve_target(const detect::Correspondences& c, TargetState& state) const;
+  TargetResult solve_target(const detect::Correspondences& c, TargetState& state,
+                            double time_s) const;
+  void smooth(const detect::Correspondences& c, TargetState& state, double time_s,
+              TargetResult& r) const;
   TargetResult track_object(size_t index, const FrameDetections& frame, TargetState& state,
                             DetectionClock* detection);
 
@@ -80,6 +91,7 @@ class PoseStage {
   const std::vector<TrackingOptions>& tracking_;
   Camera camera_;
   double assumed_noise_px_ = 0;
+  std::optional<PoseFilterOptions> smoothing_;
   std::map<std::string, TargetState> states_;
   std::map<std::string, std::unique_ptr<ObjectTracker>> objects_;  // corner_object targets
 };

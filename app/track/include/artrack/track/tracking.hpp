@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "artrack/core/pose.hpp"
+#include "artrack/track/pose_filter.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/detect/targets.hpp"
 
@@ -73,6 +74,10 @@ std::string_view to_string(TrackState state);  // poses.csv's `track` column (""
 // it (a constant-velocity prediction needs both, from consecutive accepted frames), and the
 // acquisition/loss bookkeeping.
 struct TargetState {
+  // Pose smoothing (when on): the target's filter, and its image noise estimate (pixels^2, a
+  // running mean of the residual over the points' degrees of freedom; -1 before any).
+  std::optional<PoseFilter> filter;
+  double noise_px2 = -1;
   std::optional<Pose> last;    // last accepted pose (objects: the initial pose before any)
   std::optional<Pose> before;  // the accepted pose before `last`, when the two are consecutive
   // corner_object targets: the faces seen at the last accepted pose (the visibility
