@@ -123,3 +123,18 @@ def test_corner_object_targets_from_python(tmp_path):
                           scene=os.path.join(DATA, "visp_cube/scene.json"),
                           out=tmp_path / "cube.mp4", frames="0:30")
     assert sum(p.ok for p in res.poses) == 30
+
+
+def test_guidance_and_smoothing_options_pass_through(tmp_path):
+    res = artrack.overlay(out=tmp_path / "o.mp4", frames="0:30", smooth=True,
+                          full_scan_every=5)
+    t = res.timing["tag_detection"]
+    assert t["guided"] is True and t["full_scan_every"] == 5
+    assert t["guided_frames"] + t["full_scans"] == 30 and t["guided_frames"] > 0
+    assert res.timing["targets"]["board"]["smoothed"]["frames"] == 30
+    with open(tmp_path / "poses.csv") as f:
+        assert "smooth_rx" in f.readline()
+    off = artrack.overlay(out=tmp_path / "p/o.mp4", frames="0:5", guided_detection=False)
+    assert off.timing["tag_detection"]["guided_frames"] == 0
+    with pytest.raises(artrack.BadInputError, match="full-scan-every"):
+        artrack.overlay(out=tmp_path / "x.mp4", frames="0:5", full_scan_every=0)
