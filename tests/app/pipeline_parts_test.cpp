@@ -356,6 +356,86 @@ TEST(Synth, ADistortedClipIsTrackedWithItsOwnCalibration) {
 namespace artrack::app {
 namespace {
 
+std::map<long, Pose> read_truth(const std::string& path) {
+  std::map<long, Pose> truth;
+  std::ifstream f(path);
+  std::string line;
+  std::getline(f, line);
+  while (std::getline(f, line)) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream in(line);
+    long frame;
+    double t, r[3], p[3];
+    if (!(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2])) continue;
+    truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
+  }
+  return truth;
+}
+
+// Raw and smoothed rotation errors of a --smooth run: mean, and jitter (RMS of the frame-to-
+// frame change of the error: the overlay's shake against the world).
+struct SmoothedErrors {
+  double raw = 0, smoothed = 0, raw_jitter = 0, smoothed_jitter = 0;
+};
+SmoothedErrors smoothed_errors(const std::vector<PoseRow>& rows, const std::map<long, Pose>& truth) {
+  SmoothedErrors e;
+  Vec3 last_raw = Vec3::Zero(), last_smoothed = Vec3::Zero();
+  int n = 0;
+  for (const PoseRow& r : rows) {
+    if (!r.ok() || r.smooth == track::SmoothState::none) continue;
+    const Mat3& t = truth.at(r.frame).rotation;
+    const Vec3 a = rodrigues_from_rotation(r.cam_from_target.rotation * t.transpose());
+    const Vec3 s = rodrigues_from_rotation(r.smoothed.rotation * t.transpose());
+    e.raw += a.norm();
+    e.smoothed += s.norm();
+    if (n > 0) {
+      e.raw_jitter += (a - last_raw).squaredNorm();
+      e.smoothed_jitter += (s - last_smoothed).squaredNorm();
+    }
+    last_raw = a;
+    last_smoothed = s;
+    ++n;
+  }
+  e.raw /= n;
+  e.smoothed /= n;
+  e.raw_jitter = std::sqrt(e.raw_jitter / (n - 1));
+  e.smoothed_jitter = std::sqrt(e.smoothed_jitter / (n - 1));
+  return e;
+}
+
+// A hand-held camera (0.3 degree shake at 3-7 Hz) three times farther than the sample's: the
+// 5 cm tags are ~20 px and the raw poses jitter by degrees (the planar ambiguity flips them);
+// smoothed, the jitter is at most half (measured: 6.8 -> 0.30 deg over 10 s) with a mean
+// error no worse (0.55 -> 0.23 deg).
+TEST(Smoothing, AFarShakyClipHasAtMostHalfTheJitter) {
+  const fs::path dir = fresh_dir("smoothing_far");
+  SynthOptions s;
+  s.out_dir = (dir / "clip").string();
+  s.seconds = 4;
+  s.shake_deg = 0.3;
+  s.distance_scale = 3;
+  ASSERT_EQ(run_synth(s), 0);
+  OverlayOptions o;
+  o.video = (dir / "clip" / "sample.mp4").string();
+  o.calib = (dir / "clip" / "calib.yml").string();
+  o.scene = (dir / "clip" / "scene.json").string();
+  o.out = (dir / "o.mp4").string();
+  o.poses = (dir / "p.csv").string();
+  o.timing = (dir / "t.json").string();
+  o.progress = false;
+  o.smooth = true;
+  std::ostringstream log;
+  o.log = &log;
+  OverlayReport report;
+  o.report = &report;
+  ASSERT_EQ(run_overlay(o), 0) << log.str();
+  const SmoothedErrors e = smoothed_errors(report.rows, read_truth((dir / "clip" / "ground_truth.csv").string()));
+  RecordProperty("raw_and_smoothed_jitter_deg", std::to_string(e.raw_jitter * 180 / M_PI) + " " +
+                                                    std::to_string(e.smoothed_jitter * 180 / M_PI));
+  EXPECT_LT(e.smoothed_jitter, 0.5 * e.raw_jitter);
+  EXPECT_LE(e.smoothed, e.raw);
+}
+
 // --smooth on the bundled sample: the measured poses are the unsmoothed run's, the smoothed
 // ones sit beside them, are no less accurate against the ground truth, and shake less
 // (kSmoothedJitterRatio of the raw frame-to-frame change of the error, measured 0.84).

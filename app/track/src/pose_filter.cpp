@@ -17,6 +17,7 @@ bool PoseFilterOptions::is_valid(std::string_view* why) const {
       !positive(max_gap_s))
     return fail("inflation, noise floor, gate and gap must be > 0");
   if (reset_after < 1) return fail("reset_after must be >= 1");
+  if (warmup < 0) return fail("warmup must be >= 0");
   return true;
 }
 
@@ -39,6 +40,7 @@ void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covarian
   angular_velocity_.setZero();
   velocity_.setZero();
   rejected_ = 0;
+  since_start_ = 0;
   if (!keep_adapt) adapt_ = 1;
   p_.setZero();
   p_.topLeftCorner<6, 6>() = covariance * options_.measurement_inflation;
@@ -88,7 +90,8 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   const Mat6 s = p_.topLeftCorner<6, 6>() + covariance * options_.measurement_inflation;
   const Eigen::LDLT<Mat6> ldlt(s);
   out.mahalanobis2 = innovation.dot(ldlt.solve(innovation));
-  if (!(out.mahalanobis2 <= options_.gate_chi2)) {
+  const bool gated = since_start_ >= options_.warmup;
+  if (gated && !(out.mahalanobis2 <= options_.gate_chi2)) {
     // Two disagreeing frames running: the motion is rougher than the model (a shaking hand, a
     // pan); the process noise opens up tenfold, and stays open through a reset.
     if (rejected_ >= 1) adapt_ = std::min(options_.max_adapt, adapt_ * 10);
@@ -103,10 +106,13 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
     return out;
   }
   rejected_ = 0;
+  ++since_start_;
   // The normalized innovation of an accepted frame, 1 on average when the model holds. A
   // rejected one does not count: an isolated bad frame must not open the filter (a pan's
   // innovations grow over a few frames, inside the gate, and open it in time).
-  const double nis = out.mahalanobis2 / 6;
+  // Not capped at the gate: in the warm-up frames (not gated) a large innovation is the
+  // quickest sign of motion rougher than the model, and opens the filter at once.
+  const double nis = (std::isfinite(out.mahalanobis2) ? out.mahalanobis2 : options_.gate_chi2) / 6;
   const double a = 1 / std::max(1.0, options_.adapt_frames);
   adapt_ = std::clamp((1 - a) * adapt_ + a * nis * nis * adapt_, 1.0, options_.max_adapt);
   // K = P H^T S^-1 with H = [I6 0]; Joseph form keeps P symmetric and positive.

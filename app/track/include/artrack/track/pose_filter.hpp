@@ -44,6 +44,9 @@ struct PoseFilterOptions {
   double min_noise_px = 0.05;
   double gate_chi2 = 22.46;  // chi-square, 6 dof, 99.9 %
   int reset_after = 3;
+  // After a (re)start the velocity comes from a frame or two and is not yet worth gating
+  // against: the first `warmup` measurements are always taken.
+  int warmup = 3;
   double max_gap_s = 0.5;
   bool is_valid(std::string_view* why) const;
 };
@@ -85,6 +88,7 @@ class PoseFilter {
   Vec3 translation_ = Vec3::Zero(), angular_velocity_ = Vec3::Zero(), velocity_ = Vec3::Zero();
   Mat12 p_ = Mat12::Zero();
   int rejected_ = 0;  // consecutive outliers
+  int since_start_ = 0;  // measurements taken since the last (re)start
   double adapt_ = 1;  // the process noise's current scale
 };
 
