@@ -58,7 +58,7 @@ def main():
         i = args.index("--clips")
         clips = args[i + 1]
         del args[i:i + 2]
-    artrack = args[0] if args else os.path.join(ROOT, "build/app/artrack")
+    artrack = os.path.abspath(args[0]) if args else os.path.join(ROOT, "build/app/artrack")
     cases = [("bundled sample (640x480, 0.3-0.5 m)", os.path.join(ROOT, "data/sample"), None),
              ("hand-held: 1 deg shake at 3-7 Hz, 0.7-1.1 m", os.path.join(clips, "shake1_x2.2"),
               ["--shake", "1.0", "--distance-scale", "2.2"]),
