@@ -63,7 +63,9 @@ double bilinear(const cv::Mat& gray, double x, double y) {
 // the white margin is located where the profile crosses the mid-level between its dark and
 // bright ends (unbiased for a symmetric blur); a line through those points per edge, and the
 // corners as intersections of adjacent lines. Keeps the old corners if any edge fails.
-void refine_tag_corners(const cv::Mat& gray, int width_at_border, TagDetection& t) {
+// reversed: the family's quad has white inside and black outside (tagStandard41h12,
+// tagStandard52h13, tagCircle21h7, tagCircle49h12, tagCustom48h12): the step runs the other way.
+void refine_tag_corners(const cv::Mat& gray, int width_at_border, bool reversed, TagDetection& t) {
   std::array<cv::Vec3d, 4> lines;  // a x + b y + c = 0, (a, b) unit outward normal
   const cv::Point2d centre = (t.corners[0] + t.corners[1] + t.corners[2] + t.corners[3]) / 4.0;
   for (int e = 0; e < 4; ++e) {
@@ -90,12 +92,16 @@ void refine_tag_corners(const cv::Mat& gray, int width_at_border, TagDetection& 
         if (profile[k] < 0) inside_image = false;
       }
       if (!inside_image) continue;
-      const double dark = std::min(profile[0], profile[1]);
-      const double bright = std::max(profile[kSteps - 1], profile[kSteps - 2]);
-      if (bright - dark < 20) continue;  // no clear step here
-      const double mid = (dark + bright) / 2;
+      // Inside end and outside end of the profile; the step must go the family's way.
+      const double in = reversed ? std::max(profile[0], profile[1]) : std::min(profile[0], profile[1]);
+      const double out = reversed ? std::min(profile[kSteps - 1], profile[kSteps - 2])
+                                  : std::max(profile[kSteps - 1], profile[kSteps - 2]);
+      if ((reversed ? in - out : out - in) < 20) continue;  // no clear step here
+      const double mid = (in + out) / 2;
       for (int k = 0; k + 1 < kSteps; ++k) {
-        if (profile[k] < mid && profile[k + 1] >= mid) {
+        const bool crosses = reversed ? profile[k] >= mid && profile[k + 1] < mid
+                                      : profile[k] < mid && profile[k + 1] >= mid;
+        if (crosses) {
           const double f = (mid - profile[k]) / (profile[k + 1] - profile[k]);
           const double off = -reach + 2 * reach * (k + f) / (kSteps - 1);
           points.push_back(p + n * off);
@@ -250,7 +256,8 @@ std::vector<TagDetection> AprilTagDetector::detect(const cv::Mat& gray,
   impl_->detector->quad_decimate = options_.quad_decimate;
   // On the whole frame: an edge near a region's border keeps its full profile.
   if (options_.refine_corners)
-    for (TagDetection& t : out) refine_tag_corners(gray, impl_->family->width_at_border, t);
+    for (TagDetection& t : out)
+      refine_tag_corners(gray, impl_->family->width_at_border, impl_->family->reversed_border, t);
   return out;
 }
 

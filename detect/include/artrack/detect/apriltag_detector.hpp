@@ -37,7 +37,9 @@ struct AprilTagOptions {
   // Re-fit the four edges of each tag on the full-resolution image (the mid-level crossing of
   // the black-white step along each edge's normal, then lines intersected): removes the
   // corner bias of libapriltag 3.3 (measured in tests/detect: about half a pixel on the bottom
-  // and right edges of blurred tags, at decimate 1 and 2 alike).
+  // and right edges of blurred tags, at decimate 1 and 2 alike; 1/8 px up and left from its
+  // refine_edges on sharp ones). Families whose quad has white inside (tagStandard*,
+  // tagCircle*, tagCustom48h12) are re-fitted with the step the other way.
   bool refine_corners = true;
 
   bool is_valid(std::string* why) const;
