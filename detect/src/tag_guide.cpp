@@ -188,9 +188,9 @@ DetectionPlan TagGuide::plan(long seq) {
 void TagGuide::record(long seq, const DetectionPlan& plan, const std::vector<TagDetection>& found) {
   Record r;
   for (const auto& t : found) r.seen.push_back({t.family, t.id, t.corners});
-  for (const auto& [family, id] : plan.expected) {
+  for (const auto& expected : plan.expected) {
     const bool got = std::any_of(found.begin(), found.end(), [&](const TagDetection& t) {
-      return t.id == id && t.family == family;
+      return t.id == expected.second && t.family == expected.first;
     });
     r.missed = r.missed || !got;
   }
