@@ -281,81 +281,7 @@ TEST(Runner, SequentialAndPipelinedGiveTheSameRowsInFrameOrder) {
 namespace artrack::app {
 namespace {
 
-// `artrack synth --k1 --k2` renders through the lens its calib.yml describes: tracked with that
-// calibration, every frame is posed close to the ground truth (kDistortedClipDeg); had the
-// rendering applied the model backwards, the board would be off by degrees at the corners.
-// Guided detection finds on the distorted clip what full-frame detection finds.
-TEST(Synth, ADistortedClipIsTrackedWithItsOwnCalibration) {
-  constexpr double kDistortedClipDeg = 0.15;
-  const fs::path dir = fresh_dir("synth_distorted");
-  SynthOptions s;
-  s.out_dir = (dir / "clip").string();
-  s.width = 480;
-  s.height = 320;
-  s.k1 = -0.3;
-  s.k2 = 0.1;
-  s.seconds = 1;
-  ASSERT_EQ(run_synth(s), 0);
-  std::map<long, Pose> truth;
-  {
-    std::ifstream f(dir / "clip" / "ground_truth.csv");
-    std::string line;
-    std::getline(f, line);
-    while (std::getline(f, line)) {
-      std::replace(line.begin(), line.end(), ',', ' ');
-      std::istringstream in(line);
-      long frame;
-      double t, r[3], p[3];
-      ASSERT_TRUE(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2]);
-      truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
-    }
-  }
-  ASSERT_EQ(truth.size(), 30u);
-  std::vector<PoseRow> rows[2];
-  for (bool guided : {true, false}) {
-    OverlayOptions o;
-    o.video = (dir / "clip" / "sample.mp4").string();
-    o.calib = (dir / "clip" / "calib.yml").string();
-    o.scene = (dir / "clip" / "scene.json").string();
-    o.out = (dir / "o.mp4").string();
-    o.poses = (dir / "p.csv").string();
-    o.timing = (dir / "t.json").string();
-    o.progress = false;
-    o.guide.enabled = guided;
-    std::ostringstream log;
-    o.log = &log;
-    OverlayReport report;
-    o.report = &report;
-    ASSERT_EQ(run_overlay(o), 0) << log.str();
-    rows[guided] = report.rows;
-  }
-  ASSERT_EQ(rows[1].size(), 30u);
-  ASSERT_EQ(rows[0].size(), 30u);
-  double worst = 0, worst_guided = 0, mean = 0, mean_guided = 0;
-  for (size_t i = 0; i < rows[1].size(); ++i) {
-    ASSERT_TRUE(rows[1][i].ok()) << "frame " << i;
-    ASSERT_TRUE(rows[0][i].ok()) << "frame " << i;
-    const Mat3& r = truth.at(rows[1][i].frame).rotation;
-    const double e = rotation_error_rad(r, rows[1][i].cam_from_target.rotation) * 180 / M_PI;
-    const double g = rotation_error_rad(r, rows[0][i].cam_from_target.rotation) * 180 / M_PI;
-    worst = std::max(worst, e);
-    worst_guided = std::max(worst_guided, g);
-    mean += e / 30;
-    mean_guided += g / 30;
-  }
-  RecordProperty("mean_deg_full_frame", std::to_string(mean));
-  RecordProperty("mean_deg_guided", std::to_string(mean_guided));
-  EXPECT_LT(worst_guided, kDistortedClipDeg);
-  EXPECT_LT(mean_guided, mean * 1.2 + 0.002) << "guidance costs no accuracy";
-  EXPECT_LT(worst, kDistortedClipDeg);
-}
-
-}  // namespace
-}  // namespace artrack::app
-
-namespace artrack::app {
-namespace {
-
+// A clip's ground_truth.csv (as `artrack synth` writes it): cam_from_board per frame.
 std::map<long, Pose> read_truth(const std::string& path) {
   std::map<long, Pose> truth;
   std::ifstream f(path);
@@ -370,6 +296,79 @@ std::map<long, Pose> read_truth(const std::string& path) {
     truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
   }
   return truth;
+}
+
+// `artrack overlay` on a clip folder (sample.mp4, calib.yml, scene.json), outputs into `out`;
+// the report's rows and timing, or a failure with the run's log.
+struct ClipRun {
+  int code = -1;
+  std::string log;
+  OverlayReport report;
+};
+ClipRun run_clip(const fs::path& clip, const fs::path& out, bool smooth, bool guided = true) {
+  OverlayOptions o;
+  o.video = (clip / "sample.mp4").string();
+  o.calib = (clip / "calib.yml").string();
+  o.scene = (clip / "scene.json").string();
+  o.out = (out / "o.mp4").string();
+  o.poses = (out / "p.csv").string();
+  o.timing = (out / "t.json").string();
+  o.progress = false;
+  o.smooth = smooth;
+  o.guide.enabled = guided;
+  std::ostringstream log;
+  o.log = &log;
+  ClipRun run;
+  o.report = &run.report;
+  run.code = run_overlay(o);
+  run.log = log.str();
+  return run;
+}
+
+double rotation_deg(const Mat3& a, const Mat3& b) { return rotation_error_rad(a, b) * 180 / M_PI; }
+
+// `artrack synth --k1 --k2` renders through the lens its calib.yml describes: tracked with that
+// calibration, every frame is posed close to the ground truth (kDistortedClipDeg); had the
+// rendering applied the model backwards, the board would be off by degrees at the corners.
+// Guided detection is as accurate on it as full-frame detection.
+TEST(Synth, ADistortedClipIsTrackedWithItsOwnCalibration) {
+  constexpr double kDistortedClipDeg = 0.15;
+  const fs::path dir = fresh_dir("synth_distorted");
+  SynthOptions s;
+  s.out_dir = (dir / "clip").string();
+  s.width = 480;
+  s.height = 320;
+  s.k1 = -0.3;
+  s.k2 = 0.1;
+  s.seconds = 1;
+  ASSERT_EQ(run_synth(s), 0);
+  const auto truth = read_truth((dir / "clip" / "ground_truth.csv").string());
+  ASSERT_EQ(truth.size(), 30u);
+  const ClipRun guided = run_clip(dir / "clip", dir, false, true);
+  const ClipRun full = run_clip(dir / "clip", dir, false, false);
+  ASSERT_EQ(guided.code, 0) << guided.log;
+  ASSERT_EQ(full.code, 0) << full.log;
+  const auto& g = guided.report.rows;
+  const auto& f = full.report.rows;
+  ASSERT_EQ(g.size(), 30u);
+  ASSERT_EQ(f.size(), 30u);
+  double worst = 0, worst_guided = 0, mean = 0, mean_guided = 0;
+  for (size_t i = 0; i < f.size(); ++i) {
+    ASSERT_TRUE(f[i].ok()) << "frame " << i;
+    ASSERT_TRUE(g[i].ok()) << "frame " << i;
+    const Mat3& r = truth.at(f[i].frame).rotation;
+    const double e = rotation_deg(r, f[i].cam_from_target.rotation);
+    const double ge = rotation_deg(r, g[i].cam_from_target.rotation);
+    worst = std::max(worst, e);
+    worst_guided = std::max(worst_guided, ge);
+    mean += e / 30;
+    mean_guided += ge / 30;
+  }
+  RecordProperty("mean_deg_full_frame", std::to_string(mean));
+  RecordProperty("mean_deg_guided", std::to_string(mean_guided));
+  EXPECT_LT(worst, kDistortedClipDeg);
+  EXPECT_LT(worst_guided, kDistortedClipDeg);
+  EXPECT_LT(mean_guided, mean * 1.2 + 0.002) << "guidance costs no accuracy";
 }
 
 // Raw and smoothed rotation errors of a --smooth run: mean, and jitter (RMS of the frame-to-
@@ -405,8 +404,8 @@ SmoothedErrors smoothed_errors(const std::vector<PoseRow>& rows, const std::map<
 
 // A hand-held camera (0.3 degree shake at 3-7 Hz) three times farther than the sample's: the
 // 5 cm tags are ~20 px and the raw poses jitter by degrees (the planar ambiguity flips them);
-// smoothed, the jitter is at most half (measured: 6.8 -> 0.30 deg over 10 s) with a mean
-// error no worse (0.55 -> 0.23 deg).
+// smoothed, the jitter is at most half (measured over these 4 s: 20.9 -> 0.52 deg) with a mean
+// error no worse.
 TEST(Smoothing, AFarShakyClipHasAtMostHalfTheJitter) {
   const fs::path dir = fresh_dir("smoothing_far");
   SynthOptions s;
@@ -415,21 +414,10 @@ TEST(Smoothing, AFarShakyClipHasAtMostHalfTheJitter) {
   s.shake_deg = 0.3;
   s.distance_scale = 3;
   ASSERT_EQ(run_synth(s), 0);
-  OverlayOptions o;
-  o.video = (dir / "clip" / "sample.mp4").string();
-  o.calib = (dir / "clip" / "calib.yml").string();
-  o.scene = (dir / "clip" / "scene.json").string();
-  o.out = (dir / "o.mp4").string();
-  o.poses = (dir / "p.csv").string();
-  o.timing = (dir / "t.json").string();
-  o.progress = false;
-  o.smooth = true;
-  std::ostringstream log;
-  o.log = &log;
-  OverlayReport report;
-  o.report = &report;
-  ASSERT_EQ(run_overlay(o), 0) << log.str();
-  const SmoothedErrors e = smoothed_errors(report.rows, read_truth((dir / "clip" / "ground_truth.csv").string()));
+  const ClipRun run = run_clip(dir / "clip", dir, true);
+  ASSERT_EQ(run.code, 0) << run.log;
+  const SmoothedErrors e =
+      smoothed_errors(run.report.rows, read_truth((dir / "clip" / "ground_truth.csv").string()));
   RecordProperty("raw_and_smoothed_jitter_deg", std::to_string(e.raw_jitter * 180 / M_PI) + " " +
                                                     std::to_string(e.smoothed_jitter * 180 / M_PI));
   EXPECT_LT(e.smoothed_jitter, 0.5 * e.raw_jitter);
@@ -442,67 +430,28 @@ TEST(Smoothing, AFarShakyClipHasAtMostHalfTheJitter) {
 TEST(Smoothing, TheSampleSmoothedBesideTheMeasuredPoses) {
   constexpr double kSmoothedJitterRatio = 0.95;
   const fs::path dir = fresh_dir("smoothing");
-  std::map<long, Pose> truth;
-  {
-    std::ifstream f(kData + "/sample/ground_truth.csv");
-    std::string line;
-    std::getline(f, line);
-    while (std::getline(f, line)) {
-      std::replace(line.begin(), line.end(), ',', ' ');
-      std::istringstream in(line);
-      long frame;
-      double t, r[3], p[3];
-      ASSERT_TRUE(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2]);
-      truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
-    }
-  }
-  std::vector<PoseRow> rows[2];
+  const fs::path sample = kData + "/sample";
+  const ClipRun plain = run_clip(sample, dir, false);
+  ASSERT_EQ(plain.code, 0) << plain.log;
+  const ClipRun smoothed = run_clip(sample, dir, true);
+  ASSERT_EQ(smoothed.code, 0) << smoothed.log;
   std::string header;
-  for (bool smooth : {false, true}) {
-    OverlayOptions o;
-    o.out = (dir / "o.mp4").string();
-    o.poses = (dir / "p.csv").string();
-    o.timing = (dir / "t.json").string();
-    o.progress = false;
-    o.smooth = smooth;
-    std::ostringstream log;
-    o.log = &log;
-    OverlayReport report;
-    o.report = &report;
-    ASSERT_EQ(run_overlay(o), 0) << log.str();
-    rows[smooth] = report.rows;
-    if (smooth) {
-      std::ifstream csv(o.poses);
-      std::getline(csv, header);
-      const auto timing = nlohmann::json::parse(report.timing_json);
-      EXPECT_EQ(timing["targets"]["board"]["smoothed"]["frames"], 300);
-    }
-  }
+  std::getline(std::ifstream(dir / "p.csv") >> std::ws, header);
   EXPECT_NE(header.find(",smooth,smooth_rx,smooth_ry,smooth_rz,smooth_tx,smooth_ty,smooth_tz"),
             std::string::npos);
-  ASSERT_EQ(rows[0].size(), rows[1].size());
-  double raw = 0, smoothed = 0, raw_jitter = 0, smoothed_jitter = 0;
-  Vec3 last_raw = Vec3::Zero(), last_smoothed = Vec3::Zero();
-  for (size_t i = 0; i < rows[1].size(); ++i) {
-    const PoseRow& r = rows[1][i];
-    ASSERT_TRUE(r.ok());
-    EXPECT_TRUE(r.cam_from_target.rotation.isApprox(rows[0][i].cam_from_target.rotation, 1e-12))
+  EXPECT_EQ(nlohmann::json::parse(smoothed.report.timing_json)["targets"]["board"]["smoothed"]["frames"], 300);
+  const auto& a = plain.report.rows;
+  const auto& b = smoothed.report.rows;
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < b.size(); ++i) {
+    ASSERT_TRUE(b[i].ok());
+    ASSERT_NE(b[i].smooth, track::SmoothState::none);
+    EXPECT_TRUE(b[i].cam_from_target.rotation.isApprox(a[i].cam_from_target.rotation, 1e-12))
         << "the measured pose is the same with and without --smooth";
-    ASSERT_NE(r.smooth, track::SmoothState::none);
-    const Mat3& t = truth.at(r.frame).rotation;
-    const Vec3 e = rodrigues_from_rotation(r.cam_from_target.rotation * t.transpose());
-    const Vec3 s = rodrigues_from_rotation(r.smoothed.rotation * t.transpose());
-    raw += e.norm();
-    smoothed += s.norm();
-    if (i > 0) {
-      raw_jitter += (e - last_raw).squaredNorm();
-      smoothed_jitter += (s - last_smoothed).squaredNorm();
-    }
-    last_raw = e;
-    last_smoothed = s;
   }
-  EXPECT_LE(smoothed, raw);
-  EXPECT_LT(std::sqrt(smoothed_jitter / raw_jitter), kSmoothedJitterRatio);
+  const SmoothedErrors e = smoothed_errors(b, read_truth(kData + "/sample/ground_truth.csv"));
+  EXPECT_LE(e.smoothed, e.raw);
+  EXPECT_LT(e.smoothed_jitter / e.raw_jitter, kSmoothedJitterRatio);
 }
 
 }  // namespace
