@@ -323,7 +323,10 @@ std::optional<double> number(const std::string& token) {
 
 }  // namespace
 
-std::optional<Document> parse(const std::string& text, std::string* error) {
+std::optional<Document> parse(const std::string& with_bom, std::string* error) {
+  // A UTF-8 byte order mark (editors on Windows write one) is not part of the text.
+  const std::string text =
+      with_bom.rfind("\xEF\xBB\xBF", 0) == 0 ? with_bom.substr(3) : with_bom;
   const auto first = text.find_first_not_of(" \t\r\n");
   if (first != std::string::npos && text[first] == '<') return parse_xml(text, error);
   if (first != std::string::npos && text[first] == '{') {

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -264,7 +265,7 @@ TEST(Calibration, NamesTheFieldAtFault) {
 // The reader is ours (calibration_reader.hpp): it must read whatever OpenCV's FileStorage
 // writes, in YAML and XML, with the fields calibrateCamera's samples add around ours
 // (strings, scalars, big matrices, nested maps and sequences), to the last bit (OpenCV writes
-// 17 significant digits).
+// 17 significant digits); also with CRLF line ends and a byte order mark.
 TEST(Calibration, ReadsWhatOpenCVsFileStorageWrites) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::path(::testing::TempDir());
@@ -296,6 +297,13 @@ TEST(Calibration, ReadsWhatOpenCVsFileStorageWrites) {
         out << "image_points" << cv::Mat(54, 13, CV_32FC2, cv::Scalar(1.5f, 2.5f));
         out << "board" << "{" << "width" << 9 << "height" << 6 << "squares" << "[" << 1 << 2 << "]"
             << "}";
+      }
+      if (trial == 0 && std::string(ext) == ".yaml") {  // as a Windows editor saves it
+        std::ifstream in(path, std::ios::binary);
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        size_t at = 0;
+        while ((at = text.find('\n', at)) != std::string::npos) text.replace(at, 1, "\r\n"), at += 2;
+        std::ofstream(path, std::ios::binary) << "\xEF\xBB\xBF" << text;
       }
       std::string error;
       const auto calib = load_calibration(path, &error);
