@@ -42,8 +42,11 @@ Camera test_camera() {
   return camera;
 }
 
-const Sequence& sequence() {
-  static const Sequence s = [] {
+// pan_out: the camera also pans about its own y axis, up to 0.55 rad at frame 30 and back,
+// so that the cube slides out of the image by its left edge (its centre 50 px outside at frame
+// 30) and comes back into full view.
+Sequence make_sequence(bool pan_out) {
+  {
     Sequence seq;
     seq.camera = test_camera();
     std::string error;
@@ -83,7 +86,12 @@ const Sequence& sequence() {
       const double r = 0.50 - 0.002 * f;
       const Vec3 eye(r * std::cos(a), r * std::sin(a), 0.34 - 0.0015 * f);
       const Pose roll(rotation_from_rodrigues(Vec3(0, 0, 0.0087 * f)), Vec3::Zero());
-      const Pose cam_from_cube = roll * look_at(eye, Vec3(0, 0, kCube / 2));
+      Pose cam_from_cube = roll * look_at(eye, Vec3(0, 0, kCube / 2));
+      if (pan_out) {
+        const double t = f < 30 ? f / 30.0 : (60 - f) / 30.0;
+        cam_from_cube =
+            Pose(rotation_from_rodrigues(Vec3(0, -0.55 * t, 0)), Vec3::Zero()) * cam_from_cube;
+      }
       renderer.begin_frame();
       for (int q = 0; q < 6; ++q)
         renderer.draw_textured_quad(
@@ -98,7 +106,15 @@ const Sequence& sequence() {
       seq.truth.push_back(cam_from_cube);
     }
     return seq;
-  }();
+  }
+}
+
+const Sequence& sequence() {
+  static const Sequence s = make_sequence(false);
+  return s;
+}
+const Sequence& panned_sequence() {
+  static const Sequence s = make_sequence(true);
   return s;
 }
 
@@ -127,8 +143,16 @@ struct Errors {
   double p90_deg = 0;  // over the frames with a pose
 };
 
-Errors track(const Target& target) {
-  const Sequence& s = sequence();
+// Per frame of the last track(): posed, and the true model corners' mean image error (px) and
+// the true centre's x (px).
+struct FrameOutcome {
+  bool ok = false;
+  double error_px = 0, centre_x = 0;
+};
+std::vector<FrameOutcome> last_outcomes;
+
+Errors track(const Target& target, const Sequence& s = sequence()) {
+  last_outcomes.clear();
   track::ObjectTracker tracker(target.model, target.tracking, s.camera);
   track::TargetState state = tracker.initial_state();
   Errors e;
@@ -137,6 +161,16 @@ Errors track(const Target& target) {
     std::vector<cv::Point2d> corners;
     if (target.tracking.use_points) corners = detect::detect_corners(s.gray[f]);
     const track::ObjectTrack t = tracker.track(state, corners, &s.gray[f]);
+    FrameOutcome outcome;
+    outcome.ok = t.status == track::TargetStatus::ok;
+    for (const Vec3& p : target.model.points) {
+      const Vec2 truth = s.camera.project(s.truth[f] * p);
+      outcome.centre_x += truth.x() / static_cast<double>(target.model.points.size());
+      if (outcome.ok)
+        outcome.error_px += (truth - s.camera.project(t.cam_from_target * p)).norm() /
+                            static_cast<double>(target.model.points.size());
+    }
+    last_outcomes.push_back(outcome);
     if (t.status != track::TargetStatus::ok) continue;
     ++e.ok;
     const double deg = rotation_error_rad(s.truth[f].rotation, t.cam_from_target.rotation) * 180 / M_PI;
@@ -180,6 +214,36 @@ void expect_tracked_by_edges(track::TrackingOptions::Edges edges, double worst_d
   EXPECT_EQ(e.ok, kFrames);
   EXPECT_LT(e.worst_deg, worst_deg);
   EXPECT_LT(e.worst_mm, worst_mm);
+}
+
+// Partial visibility (issue: unlabeled objects, item 2): the cube slides out by the image's
+// left edge and back. Outline edges alone: tracked while its centre is inside the image and
+// until it is 20 px outside (half the cube and more out: the creases between the faces still
+// in view carry the pose when fewer than four outline edges are left), within kBorderPx; not
+// posed when most of it is out; never a pose more than kWrongPx off. Measured: posed through
+// frame 28 (centre 21 px outside), 0.1-0.2 px; frames 29-31 not posed. Not yet: finding it
+// again when it comes back (frames 33-59 are lost: the search stays around the last pose).
+TEST(ObjectTracker, StaysTrackedPartlyOutsideTheImageAndIsLostWhenMostlyOut) {
+  constexpr double kBorderPx = 1.0, kWrongPx = 5.0;
+  ASSERT_EQ(panned_sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  Target target = cube_model(perturbed_first_pose());
+  target.tracking.use_points = false;
+  target.tracking.edges = track::TrackingOptions::Edges::outline;
+  track(target, panned_sequence());
+  ASSERT_EQ(last_outcomes.size(), static_cast<size_t>(kFrames));
+  for (int f = 0; f < kFrames; ++f) {
+    const FrameOutcome& o = last_outcomes[static_cast<size_t>(f)];
+    if (o.ok) {
+      EXPECT_LT(o.error_px, kWrongPx) << "frame " << f << ": a wrong pose";
+    }
+    if (f < 30 && o.centre_x > -15) {
+      EXPECT_TRUE(o.ok) << "frame " << f << " (centre x " << o.centre_x << ")";
+      EXPECT_LT(o.error_px, kBorderPx) << "frame " << f;
+    }
+    if (o.centre_x < -45) {
+      EXPECT_FALSE(o.ok) << "frame " << f << ": mostly outside, posed";
+    }
+  }
 }
 
 TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {

@@ -419,6 +419,12 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
     const bool creases = tracking_.edges == TrackingOptions::Edges::all;
     detection.run([&] {
       observed = observe(image, pose, range, &ids, &samples, creases, state.faces_seen);
+      // Partial visibility: with part of the object outside the image, too few outline edges
+      // are left inside it; the creases between the faces still in view (searched close, as
+      // with "all") carry the pose until the visible evidence runs out (issue: unlabeled
+      // objects, item 2). A frame that has its outline is unchanged.
+      if (!creases && static_cast<int>(observed.size()) < kMinEdges)
+        observed = observe(image, pose, range, &ids, &samples, true, state.faces_seen);
     });
     auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
       std::vector<ObjectLine> object;
