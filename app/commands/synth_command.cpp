@@ -1,5 +1,6 @@
 #include "commands/synth_command.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <random>
+#include <sstream>
 
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
@@ -88,6 +90,22 @@ Pose look_at(const Vec3& eye_in_board, const Vec3& target_in_board) {
 }
 
 }  // namespace
+
+std::map<long, Pose> read_ground_truth(const std::string& path) {
+  std::map<long, Pose> truth;
+  std::ifstream f(path);
+  std::string line;
+  std::getline(f, line);  // the header
+  while (std::getline(f, line)) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream in(line);
+    long frame;
+    double t, r[3], p[3];
+    if (!(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2])) continue;
+    truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
+  }
+  return truth;
+}
 
 int run_synth(const SynthOptions& o) {
   namespace fs = std::filesystem;

@@ -2,7 +2,10 @@
 // textured table along a smooth camera path, with its ground truth.
 #pragma once
 
+#include <map>
 #include <string>
+
+#include "artrack/core/pose.hpp"
 
 namespace artrack::app {
 
@@ -26,5 +29,9 @@ struct SynthOptions {
 
 // Writes sample.mp4, calib.yml, scene.json, texture.png and ground_truth.csv into out_dir.
 int run_synth(const SynthOptions& options);
+
+// ground_truth.csv as run_synth writes it (frame,time_s,rx,ry,rz,tx,ty,tz): cam_from_board by
+// frame; rows that do not parse are skipped.
+std::map<long, Pose> read_ground_truth(const std::string& path);
 
 }  // namespace artrack::app

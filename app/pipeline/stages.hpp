@@ -115,14 +115,10 @@ class DetectStage {
       }
     }
     if (has_tags_) {
-      if (guide_) {
-        const auto tags = plan.full ? detector_->detect(gray)
-                                    : detector_->detect(gray, plan.regions, plan.decimate);
-        guide_->record(w.seq, plan, tags);
-        d.found = detect::match_tags(scene_.targets, tags);
-      } else {
-        d.found = detect::match_tags(scene_.targets, detector_->detect(gray));
-      }
+      const auto tags = plan.full ? detector_->detect(gray)
+                                  : detector_->detect(gray, plan.regions, plan.decimate);
+      if (guide_) guide_->record(w.seq, plan, tags);
+      d.found = detect::match_tags(scene_.targets, tags);
     }
     for (size_t i = 0; i < scene_.targets.size(); ++i) {
       const detect::TargetModel& t = scene_.targets[i];

@@ -305,8 +305,18 @@ std::optional<Document> parse_xml(const std::string& text, std::string* error) {
   return doc;
 }
 
-std::optional<double> number(const std::string& token) {
-  const std::string t = token;
+std::optional<long long> parse_integer(const std::string& text) {
+  const std::string t = trim(text);
+  const char* b = t.data();
+  const char* e = t.data() + t.size();
+  if (b != e && *b == '+') ++b;
+  long long value = 0;
+  const auto [end, ec] = std::from_chars(b, e, value);
+  if (ec != std::errc() || end != e || b == e) return std::nullopt;
+  return value;
+}
+
+std::optional<double> number(const std::string& t) {
   std::string lower;
   for (char c : t) lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
   if (lower == ".nan" || lower == "nan") return std::numeric_limits<double>::quiet_NaN();
@@ -338,14 +348,7 @@ std::optional<Document> parse(const std::string& with_bom, std::string* error) {
 
 std::optional<long long> integer(const Entry& entry) {
   if (entry.is_block) return std::nullopt;
-  const std::string t = trim(entry.scalar);
-  const char* b = t.data();
-  const char* e = t.data() + t.size();
-  if (b != e && *b == '+') ++b;
-  long long value = 0;
-  const auto [end, ec] = std::from_chars(b, e, value);
-  if (ec != std::errc() || end != e || b == e) return std::nullopt;
-  return value;
+  return parse_integer(entry.scalar);
 }
 
 std::optional<Matrix> matrix(const Document& doc, const Entry& entry, int max_side,
@@ -362,9 +365,7 @@ std::optional<Matrix> matrix(const Document& doc, const Entry& entry, int max_si
   Matrix m;
   for (const char* field : {"rows", "cols"}) {
     const auto& child = entry.children.at(field);
-    Entry scalar;
-    scalar.scalar = child.text;
-    const auto value = integer(scalar);
+    const auto value = parse_integer(child.text);
     if (!value || *value < 1 || *value > max_side)
       return bad(child.line, std::string(field) + ": must be an integer in 1.." +
                                  std::to_string(max_side));

@@ -281,23 +281,6 @@ TEST(Runner, SequentialAndPipelinedGiveTheSameRowsInFrameOrder) {
 namespace artrack::app {
 namespace {
 
-// A clip's ground_truth.csv (as `artrack synth` writes it): cam_from_board per frame.
-std::map<long, Pose> read_truth(const std::string& path) {
-  std::map<long, Pose> truth;
-  std::ifstream f(path);
-  std::string line;
-  std::getline(f, line);
-  while (std::getline(f, line)) {
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream in(line);
-    long frame;
-    double t, r[3], p[3];
-    if (!(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2])) continue;
-    truth[frame] = Pose(rotation_from_rodrigues({r[0], r[1], r[2]}), Vec3(p[0], p[1], p[2]));
-  }
-  return truth;
-}
-
 // `artrack overlay` on a clip folder (sample.mp4, calib.yml, scene.json), outputs into `out`;
 // the report's rows and timing, or a failure with the run's log.
 struct ClipRun {
@@ -342,7 +325,7 @@ TEST(Synth, ADistortedClipIsTrackedWithItsOwnCalibration) {
   s.k2 = 0.1;
   s.seconds = 1;
   ASSERT_EQ(run_synth(s), 0);
-  const auto truth = read_truth((dir / "clip" / "ground_truth.csv").string());
+  const auto truth = read_ground_truth((dir / "clip" / "ground_truth.csv").string());
   ASSERT_EQ(truth.size(), 30u);
   const ClipRun guided = run_clip(dir / "clip", dir, false, true);
   const ClipRun full = run_clip(dir / "clip", dir, false, false);
@@ -417,7 +400,7 @@ TEST(Smoothing, AFarShakyClipHasAtMostHalfTheJitter) {
   const ClipRun run = run_clip(dir / "clip", dir, true);
   ASSERT_EQ(run.code, 0) << run.log;
   const SmoothedErrors e =
-      smoothed_errors(run.report.rows, read_truth((dir / "clip" / "ground_truth.csv").string()));
+      smoothed_errors(run.report.rows, read_ground_truth((dir / "clip" / "ground_truth.csv").string()));
   RecordProperty("raw_and_smoothed_jitter_deg", std::to_string(e.raw_jitter * 180 / M_PI) + " " +
                                                     std::to_string(e.smoothed_jitter * 180 / M_PI));
   EXPECT_LT(e.smoothed_jitter, 0.5 * e.raw_jitter);
@@ -449,7 +432,7 @@ TEST(Smoothing, TheSampleSmoothedBesideTheMeasuredPoses) {
     EXPECT_TRUE(b[i].cam_from_target.rotation.isApprox(a[i].cam_from_target.rotation, 1e-12))
         << "the measured pose is the same with and without --smooth";
   }
-  const SmoothedErrors e = smoothed_errors(b, read_truth(kData + "/sample/ground_truth.csv"));
+  const SmoothedErrors e = smoothed_errors(b, read_ground_truth(kData + "/sample/ground_truth.csv"));
   EXPECT_LE(e.smoothed, e.raw);
   EXPECT_LT(e.smoothed_jitter / e.raw_jitter, kSmoothedJitterRatio);
 }

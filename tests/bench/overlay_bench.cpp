@@ -94,23 +94,6 @@ struct Run {
   long posed = 0;
 };
 
-std::map<long, artrack::Pose> ground_truth(const Clip& clip) {
-  std::map<long, artrack::Pose> truth;
-  std::ifstream f(clip.dir / "ground_truth.csv");
-  std::string line;
-  std::getline(f, line);
-  while (std::getline(f, line)) {
-    std::replace(line.begin(), line.end(), ',', ' ');
-    std::istringstream in(line);
-    long frame;
-    double t, r[3], p[3];
-    if (!(in >> frame >> t >> r[0] >> r[1] >> r[2] >> p[0] >> p[1] >> p[2])) continue;
-    truth[frame] = artrack::Pose(artrack::rotation_from_rodrigues({r[0], r[1], r[2]}),
-                                 artrack::Vec3(p[0], p[1], p[2]));
-  }
-  return truth;
-}
-
 Run artrack_run(const Clip& clip, bool pipelined, bool guided, const fs::path& dir) {
   artrack::app::OverlayOptions o;
   o.video = (clip.dir / "sample.mp4").string();
@@ -129,7 +112,7 @@ Run artrack_run(const Clip& clip, bool pipelined, bool guided, const fs::path& d
   Run run;
   if (artrack::app::run_overlay(o) != 0) return run;
   run.timing = nlohmann::json::parse(report.timing_json);
-  const auto truth = ground_truth(clip);
+  const auto truth = artrack::app::read_ground_truth((clip.dir / "ground_truth.csv").string());
   double sum = 0;
   for (const auto& row : report.rows) {
     const auto t = truth.find(row.frame);

@@ -69,10 +69,9 @@ class PoseFilter {
     double mahalanobis2 = 0;  // the innovation's squared Mahalanobis distance (0 on reset)
   };
   // One measurement at time `time_s` (seconds, increasing) with its 6x6 covariance in
-  // (dtheta, dt) as pose_covariance.hpp defines them.
+  // (dtheta, dt) as pose_covariance.hpp defines them. Frames without a measurement need no
+  // call: the next update predicts across them.
   Output update(double time_s, const Pose& measured, const Mat6& covariance);
-  // A frame without a measurement: nothing is reported, the next update predicts across it.
-  void miss() {}
   bool started() const { return started_; }
 
  private:
