@@ -107,6 +107,13 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
   if (t.smooth != track::SmoothState::none) r.smoothed.push_back({frame, t.smoothed});
   r.outliers += t.smooth == track::SmoothState::outlier;
   r.resets += t.smooth == track::SmoothState::reset;
+  if (t.searched) {
+    ++r.searches;
+    r.found_by_search += t.found_by_search && t.ok();
+    r.exhausted += t.search_exhausted;
+    r.search_ms += t.search_ms;
+    r.search_max_ms = std::max(r.search_max_ms, t.search_ms);
+  }
 }
 
 namespace {
@@ -154,6 +161,12 @@ json TrackSummary::json() const {
                  {"jitter_rotation_deg", raw.rotation_deg},
                  {"jitter_translation", raw.translation},
                  {"flips", raw.flips}};
+    if (track.searches > 0)
+      out[name]["search"] = {{"frames", track.searches},
+                             {"found", track.found_by_search},
+                             {"budget_exhausted", track.exhausted},
+                             {"mean_ms", track.search_ms / track.searches},
+                             {"max_ms", track.search_max_ms}};
     if (!track.smoothed.empty()) {
       const Jitter s = jitter(track.smoothed);
       out[name]["smoothed"] = {{"frames", track.smoothed.size()},

@@ -48,6 +48,10 @@ class TrackSummary {
     std::vector<std::pair<long, Pose>> poses;
     std::vector<std::pair<long, Pose>> smoothed;  // with --smooth
     int outliers = 0, resets = 0;
+    // corner_object targets: frames the whole frame was searched, poses found so, frames the
+    // search's budget ran out, and its time.
+    int searches = 0, found_by_search = 0, exhausted = 0;
+    double search_ms = 0, search_max_ms = 0;
   };
   std::map<std::string, Record> targets_;
 };

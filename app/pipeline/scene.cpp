@@ -178,7 +178,7 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       node,
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
        "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
-       "face_disappear_deg", "model"},
+       "face_disappear_deg", "model", "acquire"},
       prefix);
   if (node.contains("detector")) {
     const json& d = node.at("detector");
@@ -258,9 +258,20 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
 // How a corner_object is tracked (track::TrackingOptions).
 void parse_tracking(const json& node, const std::string& prefix, const detect::TargetModel& t,
                     track::TrackingOptions& tr) {
-  const json& initial = required(node, "initial_pose", prefix);
-  if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
-  tr.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
+  // Without an initial pose the object is searched for in the whole frame.
+  if (node.contains("initial_pose")) {
+    const json& initial = node.at("initial_pose");
+    if (initial.is_object()) check_keys(initial, {"position", "rotation"}, prefix + ".initial_pose");
+    tr.initial_cam_from_target = placement(initial, prefix + ".initial_pose");
+  }
+  if (node.contains("acquire")) {
+    if (!node.at("acquire").is_boolean())
+      throw FieldError{prefix + ".acquire", "must be true or false"};
+    tr.acquire = node.at("acquire").get<bool>();
+  }
+  if (!tr.initial_cam_from_target && !tr.acquire)
+    throw FieldError{prefix + ".initial_pose",
+                     "is needed with \"acquire\": false (nothing to start from)"};
   if (node.contains("gate_px")) tr.gate_px = positive(node.at("gate_px"), prefix + ".gate_px");
   if (node.contains("max_rms_px"))
     tr.max_rms_px = positive(node.at("max_rms_px"), prefix + ".max_rms_px");

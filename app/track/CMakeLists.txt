@@ -4,7 +4,7 @@
 # tracking options. Depends on core and detect; the pipeline and the commands depend on it.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 
-add_library(artrack_track src/tracking.cpp src/pose_stage.cpp src/object_tracker.cpp
+add_library(artrack_track src/tracking.cpp src/pose_stage.cpp src/object_tracker.cpp src/object_acquisition.cpp
                           src/pose_filter.cpp)
 add_library(artrack::track ALIAS artrack_track)
 target_include_directories(artrack_track PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

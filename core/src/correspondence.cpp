@@ -11,6 +11,43 @@
 
 namespace artrack {
 
+BasisPosit::BasisPosit(const std::array<Vec3, 4>& object) : m0_(object[0]) {
+  Mat3 a;
+  for (int i = 0; i < 3; ++i) {
+    vectors_[i] = object[i + 1] - object[0];
+    a.row(i) = vectors_[i].transpose();
+  }
+  valid_ = std::abs(a.determinant()) > 1e-12 * std::pow(a.norm(), 3);
+  b_inverse_ = valid_ ? Mat3(a.inverse()) : Mat3::Zero();
+}
+
+// A few POSIT iterations (sec. 10) so that the prediction of the other points is
+// perspective-accurate, not just scaled orthographic; G (sec. 12) of the last one.
+double BasisPosit::solve(const std::array<Vec2, 4>& image, Pose* pose, double give_up_above) const {
+  if (!valid_) return std::numeric_limits<double>::infinity();
+  std::array<double, 3> eps{0, 0, 0};
+  double g = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < 8; ++it) {
+    Vec3 xs, ys;
+    for (int i = 0; i < 3; ++i) {
+      xs(i) = image[i + 1].x() * (1 + eps[i]) - image[0].x();
+      ys(i) = image[i + 1].y() * (1 + eps[i]) - image[0].y();
+    }
+    const Vec3 iv = b_inverse_ * xs, jv = b_inverse_ * ys;
+    const double s1 = iv.norm(), s2 = jv.norm();
+    if (!(s1 > 0) || !(s2 > 0)) return std::numeric_limits<double>::infinity();
+    const double s = (s1 + s2) / 2;
+    g = detail::pos_deformation(iv, jv);  // sec. 12
+    if (it == 0 && g > give_up_above) return g;
+    const Vec3 i_unit = iv / s1, j_unit = jv / s2, k = i_unit.cross(j_unit);
+    const double z0 = 1.0 / s;
+    for (int i = 0; i < 3; ++i) eps[i] = vectors_[i].dot(k) / z0;
+    const Mat3 r = detail::rotation_from_rows(i_unit, j_unit);
+    *pose = Pose(r, Vec3(image[0].x(), image[0].y(), 1.0) * z0 - r * m0_);
+  }
+  return g;
+}
+
 namespace {
 
 // Residuals within this factor of the best are "equally good" (then the prior decides).
@@ -28,38 +65,6 @@ struct Candidate {
   // (the four-point pose where that fails): the ranking key, and that pose, OI's start.
   double residual = std::numeric_limits<double>::infinity();
   Pose pose;
-};
-
-// POSIT on exactly four points (basis b[0] reference): the 3x3 A is inverted once per basis.
-struct FourPointPosit {
-  Mat3 b_inverse;  // inverse of A (rows M0Mi)
-  Vec3 m0;
-  std::array<Vec3, 3> vectors;
-
-  // Returns G and fills the pose; a few POSIT iterations (sec. 10) so that the prediction of
-  // the other points is perspective-accurate, not just scaled orthographic.
-  double solve(const std::array<Vec2, 4>& image, Pose& pose) const {
-    std::array<double, 3> eps{0, 0, 0};
-    double g = std::numeric_limits<double>::infinity();
-    for (int it = 0; it < 8; ++it) {
-      Vec3 xs, ys;
-      for (int i = 0; i < 3; ++i) {
-        xs(i) = image[i + 1].x() * (1 + eps[i]) - image[0].x();
-        ys(i) = image[i + 1].y() * (1 + eps[i]) - image[0].y();
-      }
-      const Vec3 iv = b_inverse * xs, jv = b_inverse * ys;
-      const double s1 = iv.norm(), s2 = jv.norm();
-      if (!(s1 > 0) || !(s2 > 0)) return std::numeric_limits<double>::infinity();
-      const double s = (s1 + s2) / 2;
-      g = detail::pos_deformation(iv, jv);  // sec. 12
-      const Vec3 i_unit = iv / s1, j_unit = jv / s2, k = i_unit.cross(j_unit);
-      const double z0 = 1.0 / s;
-      for (int i = 0; i < 3; ++i) eps[i] = vectors[i].dot(k) / z0;
-      const Mat3 r = detail::rotation_from_rows(i_unit, j_unit);
-      pose = Pose(r, Vec3(image[0].x(), image[0].y(), 1.0) * z0 - r * m0);
-    }
-    return g;
-  }
 };
 
 // The four model points spanning the largest volume.
@@ -142,14 +147,8 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
   }
 
   const std::array<int, 4> basis = best_basis(object);
-  FourPointPosit four;
-  four.m0 = object[basis[0]];
-  Mat3 a;
-  for (int i = 0; i < 3; ++i) {
-    four.vectors[i] = object[basis[i + 1]] - object[basis[0]];
-    a.row(i) = four.vectors[i].transpose();
-  }
-  four.b_inverse = a.inverse();
+  const BasisPosit four(
+      {object[basis[0]], object[basis[1]], object[basis[2]], object[basis[3]]});
   std::vector<int> others;
   for (int i = 0; i < n; ++i)
     if (std::find(basis.begin(), basis.end(), i) == basis.end()) others.push_back(i);
@@ -234,7 +233,7 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
             break;
           }
           Pose pose;
-          const double g = four.solve({image[j0], image[j1], image[j2], image[j3]}, pose);
+          const double g = four.solve({image[j0], image[j1], image[j2], image[j3]}, &pose);
           if (!(g <= options.max_basis_deformation)) continue;
           // Predict the other model points; each takes the nearest free allowed image point.
           // The four-point pose is only as good as four noisy points allow, so the prediction

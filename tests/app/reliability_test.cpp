@@ -453,10 +453,22 @@ TEST(Reliability, OutOfRangeValuesAreRefused) {
   }
   const std::string cube = R"({"name": "c", "type": "corner_object", "points": [[0,0,0],[1,0,0],
       [0,1,0],[0,0,1]], "faces": [[0,1,2]], "initial_pose": )";
-  for (const std::string pose : {"5", R"({"position": [0,0,1], "rotaton": [0,0,0]})"}) {
+  for (const std::string pose : {"5", R"({"position": [0,0,1], "rotaton": [0,0,0]})",
+                                 R"({"position": [0,0,1]}, "acquire": 1)"}) {
     const CliRun r = scene_run(cube + pose + "}");
     EXPECT_EQ(r.exit_code, 2) << pose << ": " << r.output;
-    EXPECT_NE(r.output.find("initial_pose"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(pose.find("acquire") != std::string::npos ? "acquire" : "initial_pose"),
+              std::string::npos)
+        << r.output;
+  }
+  {
+    // Without an initial pose the object is searched for; with the search off too, there is
+    // nothing to start from.
+    const std::string no_start = R"({"name": "c", "type": "corner_object", "points": [[0,0,0],
+        [1,0,0], [0,1,0], [0,0,1]], "faces": [[0,1,2]], "acquire": false})";
+    const CliRun r = scene_run(no_start);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("targets[0].initial_pose"), std::string::npos) << r.output;
   }
   std::ofstream(dir / "scene.json")
       << R"({"targets": [{"name": "t", "type": "tag", "id": 0, "size": 0.05}],

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -42,10 +43,16 @@ Camera test_camera() {
   return camera;
 }
 
-// pan_out: the camera also pans about its own y axis, up to 0.55 rad at frame 30 and back,
-// so that the cube slides out of the image by its left edge (its centre 50 px outside at frame
-// 30) and comes back into full view.
-Sequence make_sequence(bool pan_out) {
+// The sequences' variants. pan_out: the camera also pans about its own y axis, up to 0.55 rad
+// at frame 30 and back, so that the cube slides out of the image by its left edge (its centre
+// 50 px outside at frame 30) and comes back into full view. occluded: from frame 15 to 44 a
+// board in front of the camera hides the cube (kOccludedFrom, kOccludedTo), and meanwhile the
+// cube is moved (8 cm right, 3 cm down, turned 25 degrees about its vertical axis): it
+// reappears elsewhere.
+enum class Variant { orbit, pan_out, occluded };
+constexpr int kOccludedFrom = 15, kOccludedTo = 44;
+Sequence make_sequence(Variant variant) {
+  const bool pan_out = variant == Variant::pan_out;
   {
     Sequence seq;
     seq.camera = test_camera();
@@ -92,11 +99,19 @@ Sequence make_sequence(bool pan_out) {
         cam_from_cube =
             Pose(rotation_from_rodrigues(Vec3(0, -0.55 * t, 0)), Vec3::Zero()) * cam_from_cube;
       }
+      if (variant == Variant::occluded && f > kOccludedTo)
+        cam_from_cube = Pose(Mat3::Identity(), Vec3(0.08, 0.03, 0)) * cam_from_cube *
+                        Pose(rotation_from_rodrigues(Vec3(0, 0, 0.44)), Vec3::Zero());
       renderer.begin_frame();
-      for (int q = 0; q < 6; ++q)
+      const bool hidden = variant == Variant::occluded && f >= kOccludedFrom && f <= kOccludedTo;
+      for (int q = 0; q < 6 && !hidden; ++q)
         renderer.draw_textured_quad(
             cam_from_cube, {c[quads[q][0]], c[quads[q][1]], c[quads[q][2]], c[quads[q][3]]},
             textures[q], 1.0f);
+      if (hidden)  // the board: a flat grey panel 20 cm in front of the camera
+        renderer.draw_polygon(Pose{}, {{-0.09, -0.07, 0.2}, {0.09, -0.07, 0.2}, {0.09, 0.07, 0.2},
+                                       {-0.09, 0.07, 0.2}},
+                              {0.45f, 0.42f, 0.40f, 1.0f});
       cv::Mat frame = background.clone();
       render::composite(frame, renderer.finish());
       cv::Mat gray;
@@ -110,11 +125,15 @@ Sequence make_sequence(bool pan_out) {
 }
 
 const Sequence& sequence() {
-  static const Sequence s = make_sequence(false);
+  static const Sequence s = make_sequence(Variant::orbit);
   return s;
 }
 const Sequence& panned_sequence() {
-  static const Sequence s = make_sequence(true);
+  static const Sequence s = make_sequence(Variant::pan_out);
+  return s;
+}
+const Sequence& occluded_sequence() {
+  static const Sequence s = make_sequence(Variant::occluded);
   return s;
 }
 
@@ -145,9 +164,13 @@ struct Errors {
 
 // Per frame of the last track(): posed, and the true model corners' mean image error (px) and
 // the true centre's x (px).
+// set_error_px: the same up to the model's symmetry (each true corner to the nearest estimated
+// one: a cube found without a prior may be any of its symmetric poses).
 struct FrameOutcome {
   bool ok = false;
-  double error_px = 0, centre_x = 0;
+  double error_px = 0, centre_x = 0, set_error_px = 0;
+  bool searched = false, found_by_search = false;
+  double search_ms = 0;
 };
 std::vector<FrameOutcome> last_outcomes;
 
@@ -163,13 +186,29 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
     const track::ObjectTrack t = tracker.track(state, corners, &s.gray[f]);
     FrameOutcome outcome;
     outcome.ok = t.status == track::TargetStatus::ok;
+    outcome.searched = t.searched;
+    outcome.found_by_search = t.found_by_search;
+    outcome.search_ms = t.search_ms;
+    const double n_points = static_cast<double>(target.model.points.size());
     for (const Vec3& p : target.model.points) {
       const Vec2 truth = s.camera.project(s.truth[f] * p);
-      outcome.centre_x += truth.x() / static_cast<double>(target.model.points.size());
-      if (outcome.ok)
-        outcome.error_px += (truth - s.camera.project(t.cam_from_target * p)).norm() /
-                            static_cast<double>(target.model.points.size());
+      outcome.centre_x += truth.x() / n_points;
+      if (outcome.ok) {
+        outcome.error_px += (truth - s.camera.project(t.cam_from_target * p)).norm() / n_points;
+        double nearest = 1e300;
+        for (const Vec3& q : target.model.points)
+          nearest = std::min(nearest, (truth - s.camera.project(t.cam_from_target * q)).norm());
+        outcome.set_error_px += nearest / n_points;
+      }
     }
+    if (std::getenv("ARTRACK_TEST_VERBOSE"))
+      std::printf("frame %d ok %d err %.2f set %.2f centre %.0f searched %d found %d %.1f ms "
+                  "(corners %d junctions %d bases %ld G %ld hyps %d%s) st %d pts %d rms %.2f cov %.2f\n",
+                  f, outcome.ok, outcome.error_px, outcome.set_error_px, outcome.centre_x,
+                  t.searched, t.found_by_search, t.search_ms, t.search.corners,
+                  t.search.junctions, t.search.bases, t.search.deformed_little, t.search.hypotheses,
+                  t.search.exhausted ? " exhausted" : "", static_cast<int>(t.status), t.points,
+                  t.rms_px, t.coverage);
     last_outcomes.push_back(outcome);
     if (t.status != track::TargetStatus::ok) continue;
     ++e.ok;
@@ -216,27 +255,34 @@ void expect_tracked_by_edges(track::TrackingOptions::Edges edges, double worst_d
   EXPECT_LT(e.worst_mm, worst_mm);
 }
 
-// Partial visibility (issue: unlabeled objects, item 2): the cube slides out by the image's
-// left edge and back. Outline edges alone: tracked while its centre is inside the image and
-// until it is 20 px outside (half the cube and more out: the creases between the faces still
-// in view carry the pose when fewer than four outline edges are left), within kBorderPx; not
-// posed when most of it is out; never a pose more than kWrongPx off. Measured: posed through
-// frame 28 (centre 21 px outside), 0.1-0.2 px; frames 29-31 not posed. Not yet: finding it
-// again when it comes back (frames 33-59 are lost: the search stays around the last pose).
-TEST(ObjectTracker, StaysTrackedPartlyOutsideTheImageAndIsLostWhenMostlyOut) {
+// Partial visibility and the return (issue: unlabeled objects, items 1 and 2): the cube slides
+// out by the image's left edge and back. Outline edges alone: tracked while its centre is
+// inside the image and until it is 20 px outside (half the cube and more out: the creases
+// between the faces still in view carry the pose when fewer than four outline edges are left),
+// within kBorderPx; not posed when most of it is out; never a pose more than kWrongPx off; found
+// again by the whole-frame search when it is back in view (by frame kBackBy: its last corner
+// re-enters the image at frame 40) and tracked to the end, as the same pose (of the cube's 24
+// symmetric poses, the one closest to the last pose before the loss). Measured: posed through
+// frame 28 (centre 21 px outside), 0.1-0.2 px; 29-31 not posed; 32 found again around the last
+// pose, 33 lost (it moves 14 px a frame, with no velocity known); searched from 34, found at 40
+// (0.03 px), tracked 0.03-0.25 px to 59; each search 10-22 ms.
+TEST(ObjectTracker, StaysTrackedPartlyOutsideTheImageAndIsFoundAgainWhenBack) {
   constexpr double kBorderPx = 1.0, kWrongPx = 5.0;
+  constexpr int kBackBy = 42;
   ASSERT_EQ(panned_sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
   Target target = cube_model(perturbed_first_pose());
   target.tracking.use_points = false;
   target.tracking.edges = track::TrackingOptions::Edges::outline;
   track(target, panned_sequence());
   ASSERT_EQ(last_outcomes.size(), static_cast<size_t>(kFrames));
+  int searches = 0;
   for (int f = 0; f < kFrames; ++f) {
     const FrameOutcome& o = last_outcomes[static_cast<size_t>(f)];
+    searches += o.searched;
     if (o.ok) {
       EXPECT_LT(o.error_px, kWrongPx) << "frame " << f << ": a wrong pose";
     }
-    if (f < 30 && o.centre_x > -15) {
+    if ((f < 30 && o.centre_x > -15) || f >= kBackBy) {
       EXPECT_TRUE(o.ok) << "frame " << f << " (centre x " << o.centre_x << ")";
       EXPECT_LT(o.error_px, kBorderPx) << "frame " << f;
     }
@@ -244,6 +290,64 @@ TEST(ObjectTracker, StaysTrackedPartlyOutsideTheImageAndIsLostWhenMostlyOut) {
       EXPECT_FALSE(o.ok) << "frame " << f << ": mostly outside, posed";
     }
   }
+  EXPECT_GT(searches, 0);
+}
+
+// Acquisition without a prior (item 1): no initial pose; the whole first frame is searched and
+// the cube found, tracked from then on. A cube's pose is known only up to its 24 symmetries
+// from the image (nothing tells its faces apart), so the error is measured to the nearest
+// corner (set_error_px). Measured: found in frame 0 (0.02 px, 20 ms), all 60 frames within
+// 0.33 px.
+TEST(ObjectTracker, FindsTheCubeWithoutAnInitialPose) {
+  constexpr double kSetErrorPx = 1.0;
+  ASSERT_EQ(sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  Target target = cube_model(perturbed_first_pose());
+  target.tracking.initial_cam_from_target.reset();
+  target.tracking.use_points = false;
+  target.tracking.edges = track::TrackingOptions::Edges::outline;
+  track(target);
+  ASSERT_EQ(last_outcomes.size(), static_cast<size_t>(kFrames));
+  EXPECT_TRUE(last_outcomes[0].found_by_search);
+  for (int f = 0; f < kFrames; ++f) {
+    const FrameOutcome& o = last_outcomes[static_cast<size_t>(f)];
+    EXPECT_TRUE(o.ok) << "frame " << f;
+    if (o.ok) {
+      EXPECT_LT(o.set_error_px, kSetErrorPx) << "frame " << f;
+    }
+  }
+}
+
+// Occlusion (items 1 and 6): a board hides the cube for 30 frames (15-44) while it is moved
+// 8 cm and turned 25 degrees; it reappears elsewhere. Not posed while hidden (the board's
+// corners and edges give no confirmed hypothesis); found again by the search within
+// kFoundWithin frames of reappearing and tracked to the end within kErrorPx, as the same pose
+// up to the symmetry (the one closest to the pose before the loss: 25 degrees from the truth,
+// while a cube's symmetric poses are 90 or more apart).
+TEST(ObjectTracker, FindsAnOccludedCubeWhereItReappears) {
+  constexpr int kFoundWithin = 2;
+  constexpr double kErrorPx = 1.0, kWrongPx = 5.0;
+  ASSERT_EQ(occluded_sequence().gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  Target target = cube_model(perturbed_first_pose());
+  target.tracking.use_points = false;
+  target.tracking.edges = track::TrackingOptions::Edges::outline;
+  track(target, occluded_sequence());
+  ASSERT_EQ(last_outcomes.size(), static_cast<size_t>(kFrames));
+  double worst_search_ms = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    const FrameOutcome& o = last_outcomes[static_cast<size_t>(f)];
+    worst_search_ms = std::max(worst_search_ms, o.search_ms);
+    if (o.ok) {
+      EXPECT_LT(o.error_px, kWrongPx) << "frame " << f << ": a wrong pose";
+    }
+    if (f >= kOccludedFrom && f <= kOccludedTo) {
+      EXPECT_FALSE(o.ok) << "frame " << f << ": posed while hidden";
+    }
+    if (f < kOccludedFrom || f > kOccludedTo + kFoundWithin) {
+      EXPECT_TRUE(o.ok) << "frame " << f;
+      EXPECT_LT(o.error_px, kErrorPx) << "frame " << f;
+    }
+  }
+  std::printf("[ measured ] worst search %.1f ms a frame\n", worst_search_ms);
 }
 
 TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {

@@ -47,6 +47,20 @@ constexpr double kCreaseRangePx = 3.5;
 // Beyond the search range, around the projected object, in the smoothed region (pixels).
 constexpr double kRegionMarginPx = 12;
 
+// The whole-frame search: corners taken from the frame, hypotheses refined on the image, the
+// share of the refined pose's visible edge samples that must lie on image edges for it to be
+// taken, and "about as well supported" (of the best's supported samples).
+constexpr int kSearchCorners = 250;
+constexpr int kRefinedHypotheses = 4;
+constexpr double kConfirmSupport = 0.75;
+constexpr double kConfirmInView = 0.7;
+constexpr double kMaxOverrun = 0.15;
+// The edge range without a velocity, as a multiple of edge_range_px.
+constexpr double kNoVelocityRange = 2.0;
+constexpr double kNearBestSupport = 0.9;
+// Blob models: the frame's points searched by the correspondence search when at most this many.
+constexpr size_t kMaxSearchPoints = 14;
+
 cv::Point2d to_cv(const Vec2& v) { return {v.x(), v.y()}; }
 
 double point_line_distance(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
@@ -95,11 +109,33 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOpt
       edges_.push_back({key.first, key.second, {}});
     }
   }
+  // The whole-frame search looks for every edge of the model, whichever are tracked.
+  geometry_.points = model.points;
+  geometry_.faces = model.faces;
+  geometry_.normals = face_normals_;
+  std::map<std::pair<int, int>, int> all;
+  for (size_t f = 0; f < model.faces.size(); ++f)
+    for (size_t k = 0; k < model.faces[f].size(); ++k) {
+      const auto key = std::minmax(model.faces[f][k], model.faces[f][(k + 1) % model.faces[f].size()]);
+      auto it = all.find(key);
+      if (it == all.end()) {
+        it = all.emplace(key, static_cast<int>(geometry_.edges.size())).first;
+        geometry_.edges.push_back({key.first, key.second, {}});
+      }
+      geometry_.edges[it->second].faces.push_back(static_cast<int>(f));
+    }
+  for (const auto& line : model.lines) {
+    const auto key = std::minmax(line[0], line[1]);
+    if (all.emplace(key, static_cast<int>(geometry_.edges.size())).second)
+      geometry_.edges.push_back({key.first, key.second, {}});
+  }
+  acquirer_.emplace(geometry_, camera_, disappear_cos_);
 }
 
 TargetState ObjectTracker::initial_state() const {
   TargetState state;
   state.last = tracking_.initial_cam_from_target;
+  state.started = true;
   return state;
 }
 
@@ -111,15 +147,72 @@ bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) {
 
 ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point2d>& points_px,
                                  const cv::Mat* gray) {
-  if (!state.last) state = initial_state();
+  if (!state.started) {
+    state.last = tracking_.initial_cam_from_target;
+    state.started = true;
+  }
+  // Time spent finding image evidence (corners, the edge image, the moving-edge search):
+  // detection, although it runs here, around the prediction.
+  DetectionClock detection;
+  ObjectTrack result;
+  if (state.last) result = follow(state, points_px, gray, detection);
+  // The whole frame is searched when there is nothing to follow (no initial pose, or the
+  // object has not been found yet), and after a loss: from the second frame missed in a row
+  // (the first is left to the search around the last pose, which finds a briefly lost object
+  // again at no cost, when the track has a velocity).
+  // A track just started (no velocity yet) is searched for at once when it is not followed:
+  // the object may move further in a frame than the search around the last pose reaches.
+  if (result.status != TargetStatus::ok && tracking_.acquire &&
+      (!state.last || state.missed >= 1 || !state.before)) {
+    const auto t0 = std::chrono::steady_clock::now();
+    ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
+    found.search_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (found.status == TargetStatus::ok || found.searched) result = std::move(found);
+  }
+  if (result.status == TargetStatus::ok && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
+    std::vector<ObjectLine> object;
+    std::vector<ImageLine> lines;
+    for (size_t k = 0; k < result.edges.size(); ++k) {
+      const Edge& e = edges_[result.edge_ids[k]];
+      object.push_back({model_.points[e.a], model_.points[e.b]});
+      lines.push_back({camera_.normalized_from_pixel(Vec2(result.edges[k].a.x, result.edges[k].a.y)),
+                       camera_.normalized_from_pixel(Vec2(result.edges[k].b.x, result.edges[k].b.y))});
+    }
+    const NllSensitivity s =
+        nll_sensitivity(object, lines, camera_.normalized_length(assumed_noise_px_), 2.0);
+    if (s.ok) result.predicted_error = s.predicted;
+  }
+  if (result.status == TargetStatus::ok) {
+    // A pose found by the search starts a new track: no velocity from before the loss (it
+    // continues the last frame's only when that frame had a pose close to it).
+    if (result.found_by_search &&
+        (state.missed > 0 || !state.last || !within_motion_gate(*state.last, result.cam_from_target))) {
+      state.last.reset();
+      state.before.reset();
+      state.faces_seen.clear();
+    }
+    state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
+    state.accept(result.cam_from_target);
+    state.missed = 0;
+  } else {
+    state.miss();  // after a lost frame: predict from the last pose alone
+    ++state.missed;
+  }
+  result.detect_ms = detection.wall_ms;
+  result.detect_cpu_ms = detection.cpu_ms;
+  return result;
+}
+
+// Tracking from the last pose: the prediction places the points and edges searched.
+ObjectTrack ObjectTracker::follow(const TargetState& state,
+                                  const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
+                                  DetectionClock& detection) const {
   const Pose last = *state.last;
   const bool have_velocity = state.before.has_value();
   // Constant velocity between accepted frames (the camera of a recording moves smoothly).
   const Pose prediction = state.predict();
   ObjectTrack result;
-  // Time spent finding image evidence (corners, the edge image, the moving-edge search):
-  // detection, although it runs here, around the prediction.
-  DetectionClock detection;
   if (tracking_.use_points) {
     // Corners are found around the object only (a tenth of the frame's cost) when the frame is
     // given and no points were detected for it.
@@ -141,6 +234,10 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     std::vector<std::pair<Pose, bool>> starts;
     if (result.status == TargetStatus::ok) starts.emplace_back(result.cam_from_target, true);
     starts.emplace_back(prediction, false);
+    // Without a velocity (the first frame after an initial pose or a search found the object)
+    // the object may have moved further than a tracked frame's range: the first pass searches
+    // twice as far.
+    const double range_px = tracking_.edge_range_px * (have_velocity ? 1.0 : kNoVelocityRange);
     std::vector<Pose> around = {prediction, last};
     if (result.status == TargetStatus::ok) around.push_back(result.cam_from_target);
     std::optional<detect::EdgeImage> edge_image;
@@ -151,7 +248,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     bool fell_back = false;
     for (size_t k = 0; k < starts.size(); ++k) {
       ObjectTrack t =
-          track_edges(*edge_image, state, starts[k].first, tracking_.edge_range_px, detection);
+          track_edges(*edge_image, state, starts[k].first, range_px, detection);
       if (t.status == TargetStatus::ok) {
         if (starts[k].second) t.method = TrackMethod::match_oi_edges;
         if (best.status != TargetStatus::ok || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
@@ -166,28 +263,126 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
     result.status = TargetStatus::not_converged;  // an accepted pose cannot jump
   }
-  if (result.status == TargetStatus::ok && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
-    std::vector<ObjectLine> object;
-    std::vector<ImageLine> lines;
-    for (size_t k = 0; k < result.edges.size(); ++k) {
-      const Edge& e = edges_[result.edge_ids[k]];
-      object.push_back({model_.points[e.a], model_.points[e.b]});
-      lines.push_back({camera_.normalized_from_pixel(Vec2(result.edges[k].a.x, result.edges[k].a.y)),
-                       camera_.normalized_from_pixel(Vec2(result.edges[k].b.x, result.edges[k].b.y))});
-    }
-    const NllSensitivity s =
-        nll_sensitivity(object, lines, camera_.normalized_length(assumed_noise_px_), 2.0);
-    if (s.ok) result.predicted_error = s.predicted;
-  }
-  if (result.status == TargetStatus::ok) {
-    state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
-    state.accept(result.cam_from_target);
-  } else {
-    state.miss();  // after a lost frame: predict from the last pose alone
-  }
-  result.detect_ms = detection.wall_ms;
-  result.detect_cpu_ms = detection.cpu_ms;
   return result;
+}
+
+// The whole-frame search (object_acquisition.hpp): hypotheses from the frame's corner
+// junctions, the best few followed on the image as a tracked frame would be (points and edges
+// from the hypothesis as the prediction), and confirmed only when the refined pose's visible
+// edges are kConfirmSupport on image edges. Of the confirmed, the most supported wins; after a
+// loss, among those about as well supported (kNearBestSupport), the one closest to the last
+// pose: a symmetric object (a cube) offers its symmetric poses equally, and the motion so far
+// says which one it is.
+ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
+                                   const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
+                                   DetectionClock& detection) const {
+  if (gray == nullptr || gray->empty() || !acquirer_->possible()) {
+    // A bare point set (blobs): the correspondence search over the frame's points alone.
+    if (model_.detector != detect::TargetModel::PointDetector::corners && !points_px.empty())
+      return acquire_points(points_px);
+    return {};
+  }
+  ObjectTrack out;
+  out.searched = true;
+  std::vector<cv::Point2d> corners;
+  std::optional<GradientImage> gradient;
+  std::vector<Hypothesis> hypotheses;
+  detection.run([&] {
+    corners = detect::detect_corners(*gray, kSearchCorners);
+    gradient.emplace(*gray);
+    hypotheses = acquirer_->search(*gradient, corners, cursor, &out.search);
+  });
+  std::vector<size_t> order(hypotheses.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  const Pose* prior = state.last ? &*state.last : nullptr;
+  auto near_best = [&](const Hypothesis& h, int best) {
+    return h.supported >= kNearBestSupport * best;
+  };
+  if (prior && !hypotheses.empty()) {
+    const int best = hypotheses.front().supported;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      const bool na = near_best(hypotheses[a], best), nb = near_best(hypotheses[b], best);
+      if (na != nb) return na;
+      if (!na) return false;
+      return rotation_error_rad(prior->rotation, hypotheses[a].pose.rotation) <
+             rotation_error_rad(prior->rotation, hypotheses[b].pose.rotation);
+    });
+  }
+  struct Confirmed {
+    ObjectTrack track;
+    Hypothesis support;
+  };
+  std::vector<Confirmed> confirmed;
+  for (size_t k = 0; k < order.size() && k < static_cast<size_t>(kRefinedHypotheses); ++k) {
+    TargetState trial;
+    trial.started = true;
+    trial.last = hypotheses[order[k]].pose;
+    ObjectTrack t = follow(trial, points_px, gray, detection);
+    if (t.status != TargetStatus::ok) continue;
+    const Hypothesis check = acquirer_->support(*gradient, t.cam_from_target);
+    // Confirmed: the refined pose's edges on image edges, and most of them in view (a pose
+    // that puts most of the object outside the image rests on too little to be taken).
+    // And its corners end its silhouette: the image shows no larger object around it.
+    if (check.share() < kConfirmSupport || check.in_view() < kConfirmInView ||
+        acquirer_->overrun(*gradient, t.cam_from_target) > kMaxOverrun)
+      continue;
+    confirmed.push_back({std::move(t), check});
+  }
+  if (confirmed.empty()) return out;
+  int best = 0;
+  for (const Confirmed& c : confirmed) best = std::max(best, c.support.supported);
+  const Confirmed* chosen = nullptr;
+  for (const Confirmed& c : confirmed) {
+    if (!near_best(c.support, best)) continue;
+    if (!chosen) {
+      chosen = &c;
+    } else if (prior) {
+      if (rotation_error_rad(prior->rotation, c.track.cam_from_target.rotation) <
+          rotation_error_rad(prior->rotation, chosen->track.cam_from_target.rotation))
+        chosen = &c;
+    } else if (c.support.supported > chosen->support.supported) {
+      chosen = &c;
+    }
+  }
+  const AcquisitionStats stats = out.search;
+  out = chosen->track;
+  // Of the poses the image cannot tell apart (the model's symmetries), the one closest to the
+  // last pose, after a loss; the search's own otherwise.
+  if (prior) {
+    Pose best_variant = out.cam_from_target;
+    for (const Pose& s : acquirer_->symmetries()) {
+      const Pose variant = out.cam_from_target * s;
+      if (rotation_error_rad(prior->rotation, variant.rotation) <
+          rotation_error_rad(prior->rotation, best_variant.rotation))
+        best_variant = variant;
+    }
+    out.cam_from_target = best_variant;
+  }
+  out.searched = out.found_by_search = true;
+  out.search = stats;
+  return out;
+}
+
+// Blobs without faces: paper 002 sec. 12's search over the frame's points alone, when they are
+// few enough for it (kMaxSearchPoints); the pose must fit every model point within max_rms_px.
+ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points_px) const {
+  ObjectTrack out;
+  out.method = TrackMethod::match_oi;
+  if (points_px.size() < model_.points.size() || points_px.size() > kMaxSearchPoints) return out;
+  out.searched = true;
+  std::vector<Vec2> image;
+  for (const auto& p : points_px) image.push_back(camera_.normalized_from_pixel(Vec2(p.x, p.y)));
+  const MatchResult m = match_points(model_.points, image, MatchOptions{});
+  if (!m.pose.ok()) return out;
+  std::vector<Vec2> matched;
+  for (int j : m.assignment) matched.emplace_back(points_px[j].x, points_px[j].y);
+  out.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, model_.points, matched);
+  out.points = static_cast<int>(matched.size());
+  if (!(out.rms_px <= tracking_.max_rms_px)) return out;
+  out.status = TargetStatus::ok;
+  out.cam_from_target = m.pose.cam_from_object;
+  out.found_by_search = true;
+  return out;
 }
 
 // The part of the frame the edge search can reach from these poses: the projected model's
@@ -205,8 +400,8 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
       x1 = std::max(x1, px.x());
       y1 = std::max(y1, px.y());
     }
-  const double margin =
-      std::max(2 * tracking_.edge_range_px, tracking_.gate_px) + kRegionMarginPx;  // edges, corners
+  const double margin = std::max((kNoVelocityRange + 1) * tracking_.edge_range_px, tracking_.gate_px) +
+                        kRegionMarginPx;  // edges (the widest first pass, its drift), corners
   const cv::Rect r(static_cast<int>(std::floor(std::max(0.0, x0 - margin))),
                    static_cast<int>(std::floor(std::max(0.0, y0 - margin))), 0, 0);
   const int right = static_cast<int>(std::ceil(std::min<double>(width, x1 + margin)));

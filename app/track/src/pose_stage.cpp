@@ -69,6 +69,10 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
   r.status = o.status;
   r.method = o.method;
   r.points = o.points;
+  r.searched = o.searched;
+  r.found_by_search = o.found_by_search;
+  r.search_exhausted = o.search.exhausted;
+  r.search_ms = o.search_ms;
   if (o.status == TargetStatus::ok) {
     r.cam_from_target = o.cam_from_target;
     r.rms_px = o.rms_px;

@@ -12,6 +12,8 @@
 // gate around its predicted position, which keeps the search small.
 #pragma once
 
+#include <array>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -19,6 +21,27 @@
 #include "artrack/core/pose_result.hpp"
 
 namespace artrack {
+
+// POSIT on exactly four non-coplanar points (the first is the reference): A is square, so POS
+// is exact and its deformation G (sec. 12) alone says how far the four image points are from
+// any view of the four object points. A is inverted once; each solve is a few microseconds.
+// Used by the correspondence search below and by the tracker's acquisition.
+class BasisPosit {
+ public:
+  explicit BasisPosit(const std::array<Vec3, 4>& object);
+  bool valid() const { return valid_; }  // false for coplanar points
+  // G of the four image points (normalized), and the pose; infinity where POS fails.
+  // give_up_above: return after the first (scaled orthographic) iteration when its G exceeds
+  // this, without the pose (perspective corrections move G little next to a wrong basis's).
+  double solve(const std::array<Vec2, 4>& image_normalized, Pose* pose,
+               double give_up_above = std::numeric_limits<double>::infinity()) const;
+
+ private:
+  Mat3 b_inverse_;
+  Vec3 m0_;
+  std::array<Vec3, 3> vectors_;
+  bool valid_ = false;
+};
 
 struct MatchOptions {
   // Prior pose (cam_from_object) and gate radius, normalized image units, for tracking.

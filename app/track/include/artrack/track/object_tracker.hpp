@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <vector>
 
 #include "artrack/core/camera.hpp"
@@ -15,6 +16,7 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/edges.hpp"
 #include "artrack/detect/targets.hpp"
+#include "artrack/track/object_acquisition.hpp"
 #include "artrack/track/tracking.hpp"
 
 namespace artrack::track {
@@ -31,6 +33,11 @@ struct ObjectTrack {
   std::vector<detect::EdgeObservation> edges;  // observed edges of the accepted pose
   std::vector<int> edge_ids;                    // their model edges
   double predicted_error = kNaN;  // NLL's sec. 3.1 prediction at the assumed noise, or NaN
+  // The whole frame was searched for the object this frame (object_acquisition.hpp), and the
+  // pose came from that search; its figures and time (within detect_ms).
+  bool searched = false, found_by_search = false;
+  AcquisitionStats search;
+  double search_ms = 0;
   // Of the frame's time in track(): finding the image evidence (corners, the edge image, the
   // moving-edge search), which the pipeline reports as detection.
   double detect_ms = 0, detect_cpu_ms = 0;
@@ -62,17 +69,27 @@ class ObjectTracker {
   // sec. 3.1) at this noise on their endpoints (lines in general directions only).
   ObjectTracker(const detect::TargetModel& model, const TrackingOptions& tracking,
                 const Camera& camera, double assumed_noise_px = 0);
-  // The state before the first frame: the tracking options' initial pose, no velocity.
+  // The state before the first frame: the tracking options' initial pose (if any), no velocity.
   TargetState initial_state() const;
   // One frame: the target's state (the pose stage's; an empty state is the initial one),
   // predicted from, then updated with the accepted pose or the miss; the unlabeled points its
   // detector found (pixels) and, for edges, the grey frame (only the part around the
   // predicted object is smoothed and searched). With the frame and no points, a corners target
-  // finds its corners itself, around the predicted object.
+  // finds its corners itself, around the predicted object. Without a pose to start from (no
+  // initial pose, or a frame missed before this one), the whole frame is searched
+  // (object_acquisition.hpp) and a hypothesis is taken only when it is confirmed on the edges.
   ObjectTrack track(TargetState& state, const std::vector<cv::Point2d>& points_px,
                     const cv::Mat* gray);
 
  private:
+  // Tracking from the state's last pose (and its velocity).
+  ObjectTrack follow(const TargetState& state, const std::vector<cv::Point2d>& points_px,
+                     const cv::Mat* gray, DetectionClock& detection) const;
+  // The whole-frame search and its confirmation.
+  ObjectTrack acquire(const TargetState& state, long* cursor,
+                      const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
+                      DetectionClock& detection) const;
+  ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px) const;
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px,
                            const Pose& prediction) const;
   ObjectTrack track_edges(const detect::EdgeImage& image, const TargetState& state,
@@ -107,9 +124,11 @@ class ObjectTracker {
     int a, b;
     std::vector<int> faces;  // adjacent faces
   };
-  std::vector<Edge> edges_;
+  std::vector<Edge> edges_;  // the edges tracked (none with Edges::none, apart from lines)
   std::vector<Vec3> face_normals_;  // outward, object frame
   Vec3 centre_ = Vec3::Zero();
+  ObjectGeometry geometry_;  // every face edge and line, for the whole-frame search
+  std::optional<ObjectAcquirer> acquirer_;  // built from geometry_
 };
 
 }  // namespace artrack::track

@@ -49,6 +49,10 @@ struct TargetResult {
   double predicted_error = kNaN;  // NPL's / NLL's bound at the assumed noise, or NaN
   TrackState track = TrackState::none;
   std::vector<cv::Point2d> evidence_px;  // edge points the pose rests on (edge-tracked targets)
+  // corner_object targets: the whole frame was searched for the target this frame
+  // (object_acquisition.hpp), the pose came from that search, and the search's time.
+  bool searched = false, found_by_search = false, search_exhausted = false;
+  double search_ms = 0;
   // With smoothing: the filtered pose (pose_filter.hpp) and what the filter did this frame.
   Pose smoothed;
   SmoothState smooth = SmoothState::none;

@@ -18,8 +18,11 @@ namespace artrack::track {
 // How a corner_object target is followed from frame to frame. The model (points, faces, lines,
 // which point detector finds its points) is detect::TargetModel's; these are the tracker's.
 struct TrackingOptions {
-  // The pose of the first frame (the tracker searches near it).
-  Pose initial_cam_from_target;
+  // The pose of the first frame (the tracker searches near it); none: the object is searched
+  // for in the whole frame (object_acquisition.hpp) until it is found.
+  std::optional<Pose> initial_cam_from_target;
+  // After a loss (and without an initial pose), search the whole frame for the object.
+  bool acquire = true;
   // The gate around each predicted point, and the largest reprojection RMS accepted before
   // the frame counts as lost (pixels).
   double gate_px = 14;
@@ -83,6 +86,11 @@ struct TargetState {
   // corner_object targets: the faces seen at the last accepted pose (the visibility
   // hysteresis of ObjectTracker; empty before the first).
   std::vector<bool> faces_seen;
+  // corner_object targets: the initial pose was taken; frames missed in a row; where the
+  // whole-frame search stopped when its budget ran out (object_acquisition.hpp).
+  bool started = false;
+  int missed = 0;
+  long search_cursor = 0;
   bool had_pose = false;       // the previous frame with a row for this target had a pose
   bool ever = false;           // some frame had a pose
   int acquisitions = 0, losses = 0;

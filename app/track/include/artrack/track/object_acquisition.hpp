@@ -1,0 +1,142 @@
+// Finding a corner_object in a whole frame without a prior: at the start of a clip without an
+// `initial_pose`, and after every loss.
+//
+// Paper 002 sec. 12's search, made affordable on a frame's worth of corners: a basis of four
+// model points is matched to four image points, POSIT on the four (A square, POS exact) gives a
+// pose and the deformation G that says whether the four can be a view of the basis at all, and
+// the basis's pose predicts the rest of the model, which is then checked against the image.
+// Trying every ordered four of the frame's m corners (m^4: 10^8 for 100 corners) is out of
+// reach, so the bases are the model's junctions, a vertex and three of its edge neighbours (not
+// coplanar), and their image candidates are image junctions: a corner and three corners it is
+// joined to by straight intensity edges (the junction's legs are the model edges, which are
+// edges in the image wherever the object is seen). A hypothesis is kept when its G is small,
+// the junction's edges face the camera at its pose, and the visible model edges it projects
+// run along image edges (their support: the share of samples along them with an image
+// gradient across them). The tracker (ObjectTracker) refines the best on the edges and takes
+// one only when it is confirmed there.
+//
+// Cost is bounded per frame by AcquisitionOptions::max_bases four-point solves; where a frame
+// has more junction candidates, the next frame starts where this one stopped (the search is
+// spread over frames).
+#pragma once
+
+#include <array>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/pose.hpp"
+
+namespace artrack::track {
+
+// The model as seen by the acquisition (and the tracker): points, faces with their outward
+// normals, and the edges of the faces (with the faces beside them) and the model's own lines
+// (no faces).
+struct ObjectGeometry {
+  std::vector<Vec3> points;
+  std::vector<std::vector<int>> faces;
+  std::vector<Vec3> normals;
+  struct Edge {
+    int a, b;
+    std::vector<int> faces;
+  };
+  std::vector<Edge> edges;
+};
+
+struct AcquisitionOptions {
+  int max_corners = 250;      // the frame's strongest corners taken
+  long max_bases = 20000;     // four-point POSITs per frame (the budget)
+  double max_deformation = 0.3;  // G of the junction (MatchOptions' default)
+  double min_support = 0.6;   // share of the visible edges' samples on image edges
+  double min_size_px = 24;    // the hypothesis's image, bounding-box diagonal
+  double min_leg_px = 12;     // shortest image edge between two corners
+  int max_legs = 10;          // edge neighbours kept per corner
+  double min_step = 5;        // grey levels per pixel across an edge
+};
+
+// A candidate pose and how much of what it predicts the image shows.
+struct Hypothesis {
+  Pose pose;
+  int supported = 0, samples = 0;  // edge samples with image support, of those predicted
+  int outside = 0;                 // predicted samples outside the image (not counted above)
+  double share() const { return samples > 0 ? static_cast<double>(supported) / samples : 0.0; }
+  double in_view() const {
+    return samples + outside > 0 ? static_cast<double>(samples) / (samples + outside) : 0.0;
+  }
+};
+
+struct AcquisitionStats {
+  int corners = 0;       // taken from the frame
+  int junctions = 0;     // corners with three or more edge neighbours
+  long bases = 0;        // four-point POSITs solved
+  long deformed_little = 0;  // of those, with G within max_deformation
+  int hypotheses = 0;    // passed G, visibility and support
+  bool exhausted = false;  // the budget ran out before every junction was tried
+};
+
+// The frame's intensity gradient (Sobel on a sigma-1 smoothing, grey levels per pixel), and
+// whether an edge crosses a point along a given normal.
+class GradientImage {
+ public:
+  explicit GradientImage(const cv::Mat& gray);
+  // An image edge runs through p (within `reach` pixels along the unit normal n): a gradient
+  // of at least min_step, mostly along n.
+  bool supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
+  int width() const { return gx_.cols; }
+  int height() const { return gx_.rows; }
+
+ private:
+  cv::Mat gx_, gy_;  // CV_32F
+};
+
+class ObjectAcquirer {
+ public:
+  // seen_cos: a face is taken as seen when the cosine between its normal and the line of
+  // sight exceeds this.
+  ObjectAcquirer(const ObjectGeometry& geometry, const Camera& camera, double seen_cos,
+                 AcquisitionOptions options = {});
+  // The model has a junction of three non-coplanar edges (a polyhedron does; a flat model or a
+  // bare point set does not, and cannot be acquired this way).
+  bool possible() const { return !junctions_.empty(); }
+  // The frame's hypotheses, most supported first, near-duplicates merged. corners: the frame's
+  // corners (pixels, strongest first). *cursor: where the last frame's search stopped (0 at
+  // the start), updated.
+  std::vector<Hypothesis> search(const GradientImage& gradient,
+                                 const std::vector<cv::Point2d>& corners, long* cursor,
+                                 AcquisitionStats* stats) const;
+  // The visible model edges at `pose`, sampled, against the image.
+  Hypothesis support(const GradientImage& gradient, const Pose& pose) const;
+  // How much of the image edges run on past the ends of the silhouette edges at `pose`: the
+  // share of samples just beyond each end (the outer 30 % of the edge's length, extended) that
+  // lie on an image edge in the same direction. An object's own corner ends its silhouette
+  // edges; where they run on, the image shows a larger object (a print whose seams draw a
+  // smaller copy of its outline: a cube printed in quadrants holds a half-size cube at every
+  // visible corner, which explains the edges inside it as well as the cube does). 0 with no
+  // samples.
+  double overrun(const GradientImage& gradient, const Pose& pose) const;
+  // The model's rotational symmetries (object_from_object, the identity first): rigid motions
+  // that map its points onto its points and its edges onto its edges (a cube has 24). The
+  // image cannot tell pose P from P * S; the tracker takes the one closest to the motion so far.
+  // Found from the junctions (one mapped onto each other, every leg order); models with more
+  // than kMaxSymmetryPoints points are taken as having none.
+  const std::vector<Pose>& symmetries() const { return symmetries_; }
+  static constexpr size_t kMaxSymmetryPoints = 200;
+
+ private:
+  struct Junction {
+    int vertex;
+    std::array<int, 3> legs;  // model points joined to vertex by edges
+    std::array<int, 3> edges;  // those edges
+  };
+  std::vector<bool> faces_seen(const Pose& pose) const;  // within seen_cos
+  std::vector<bool> faces_seen(const Pose& pose, double min_cos) const;
+  void find_symmetries();
+  const ObjectGeometry& geometry_;
+  const Camera& camera_;
+  double seen_cos_;
+  AcquisitionOptions options_;
+  std::vector<Junction> junctions_;
+  std::vector<Pose> symmetries_;
+};
+
+}  // namespace artrack::track

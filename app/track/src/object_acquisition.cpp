@@ -1,0 +1,394 @@
+#include "artrack/track/object_acquisition.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <set>
+#include <utility>
+
+#include "artrack/core/absolute_orientation.hpp"
+
+#include "artrack/core/correspondence.hpp"
+#include "artrack/core/metrics.hpp"
+
+namespace artrack::track {
+
+namespace {
+
+// Two corners are joined by an edge when this share of the samples between them (their middle
+// 70 %: the ends are the corners themselves) lie on an image edge across the segment, within
+// kLegReach pixels (a corner detector places an obtuse corner a pixel or two off).
+constexpr double kLegSupport = 0.8;
+constexpr int kLegReach = 2;
+constexpr double kSameLegCos = 0.9986;  // 3 degrees
+// A face turned towards the camera, for the junction's edges (88 degrees).
+constexpr double kFacingCos = 0.035;
+constexpr long kLegsPerDirection = 2;
+constexpr double kLegEndShare = 0.15;
+// Image legs at a junction closer than this in direction are one line, not two edges.
+constexpr double kMinLegSine = 0.17;  // 10 degrees
+// Support is looked for within this many pixels of a hypothesis's projected edges (its pose
+// rests on four corners alone).
+constexpr int kHypothesisReach = 2;
+constexpr double kSampleSpacingPx = 5;
+constexpr double kEdgeEndShare = 0.12;
+constexpr int kMinSamples = 12;
+// The overrun is sampled over this share of each silhouette edge's length past each end.
+constexpr double kOverrunShare = 0.3;
+// Two hypotheses are one when they differ by less than this.
+// A junction whose scaled orthographic G exceeds this many times the limit is not iterated on.
+constexpr double kGiveUpShare = 3;
+constexpr double kSameRotationRad = 0.12;
+constexpr double kSameTranslationShare = 0.05;
+
+// The k sample positions in [0, 1] of a k-point grid in bit-reversed order: 0.5, 0.25, 0.75,
+// ... (every position once, spread out from the first ones), for k up to kMaxLegSamples.
+constexpr int kMaxLegSamples = 32;
+const std::vector<double>& bit_reversed(int k) {
+  static const std::array<std::vector<double>, kMaxLegSamples + 1> table = [] {
+    std::array<std::vector<double>, kMaxLegSamples + 1> t;
+    for (int n = 1; n <= kMaxLegSamples; ++n) {
+      int bits = 0;
+      while ((1 << bits) < n) ++bits;
+      for (int code = 0; code < (1 << bits); ++code) {
+        int r = 0;
+        for (int b = 0; b < bits; ++b)
+          if (code & (1 << b)) r |= 1 << (bits - 1 - b);
+        if (r < n) t[n].push_back(n > 1 ? r / (n - 1.0) : 0.5);
+      }
+    }
+    return t;
+  }();
+  return table[std::clamp(k, 1, kMaxLegSamples)];
+}
+
+cv::Point2d perpendicular(cv::Point2d d) {
+  const double len = std::hypot(d.x, d.y);
+  return len > 0 ? cv::Point2d(-d.y / len, d.x / len) : cv::Point2d(0, 0);
+}
+
+}  // namespace
+
+GradientImage::GradientImage(const cv::Mat& gray) {
+  cv::Mat g;
+  if (gray.channels() == 3)
+    cv::cvtColor(gray, g, cv::COLOR_BGR2GRAY);
+  else
+    g = gray;
+  cv::Mat smooth;
+  cv::GaussianBlur(g, smooth, cv::Size(0, 0), 1.0);
+  // Sobel's 3x3 kernel gives 8 times the derivative on a ramp: scaled to grey levels per pixel.
+  cv::Sobel(smooth, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(smooth, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
+}
+
+bool GradientImage::supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const {
+  for (int k = -reach; k <= reach; ++k) {
+    const int x = static_cast<int>(std::lround(p.x + k * n.x));
+    const int y = static_cast<int>(std::lround(p.y + k * n.y));
+    if (x < 0 || y < 0 || x >= gx_.cols || y >= gx_.rows) continue;
+    const double gx = gx_.at<float>(y, x), gy = gy_.at<float>(y, x);
+    const double across = std::abs(gx * n.x + gy * n.y);
+    // Mostly across the edge: within about 40 degrees of its normal.
+    if (across >= min_step && across * across >= 0.6 * (gx * gx + gy * gy)) return true;
+  }
+  return false;
+}
+
+ObjectAcquirer::ObjectAcquirer(const ObjectGeometry& geometry, const Camera& camera,
+                               double seen_cos, AcquisitionOptions options)
+    : geometry_(geometry), camera_(camera), seen_cos_(seen_cos), options_(options) {
+  // Junctions: a vertex and three of its edge neighbours spanning a volume (a twentieth of the
+  // legs' box at least: a vertex of a box qualifies, three edges of one face do not).
+  const int n = static_cast<int>(geometry.points.size());
+  std::vector<std::vector<std::pair<int, int>>> neighbours(n);  // (point, edge)
+  for (size_t e = 0; e < geometry.edges.size(); ++e) {
+    const auto& edge = geometry.edges[e];
+    neighbours[edge.a].push_back({edge.b, static_cast<int>(e)});
+    neighbours[edge.b].push_back({edge.a, static_cast<int>(e)});
+  }
+  for (int v = 0; v < n; ++v) {
+    const auto& nb = neighbours[v];
+    for (size_t i = 0; i < nb.size(); ++i)
+      for (size_t j = i + 1; j < nb.size(); ++j)
+        for (size_t k = j + 1; k < nb.size(); ++k) {
+          const Vec3 a = geometry.points[nb[i].first] - geometry.points[v];
+          const Vec3 b = geometry.points[nb[j].first] - geometry.points[v];
+          const Vec3 c = geometry.points[nb[k].first] - geometry.points[v];
+          const double volume = std::abs(a.cross(b).dot(c));
+          if (!(volume > 0.05 * a.norm() * b.norm() * c.norm())) continue;
+          junctions_.push_back({v,
+                                {nb[i].first, nb[j].first, nb[k].first},
+                                {nb[i].second, nb[j].second, nb[k].second}});
+        }
+  }
+  find_symmetries();
+}
+
+void ObjectAcquirer::find_symmetries() {
+  symmetries_ = {Pose{}};
+  const auto& pts = geometry_.points;
+  if (junctions_.empty() || pts.size() > kMaxSymmetryPoints) return;
+  double size = 0;
+  for (const Vec3& p : pts) size = std::max(size, (p - pts[0]).norm());
+  const double tol = 1e-6 * std::max(size, 1e-12);
+  std::set<std::pair<int, int>> edges;
+  for (const auto& e : geometry_.edges) edges.insert(std::minmax(e.a, e.b));
+  const Junction& j0 = junctions_[0];
+  const std::array<Vec3, 4> source{pts[j0.vertex], pts[j0.legs[0]], pts[j0.legs[1]], pts[j0.legs[2]]};
+  std::array<int, 3> order{0, 1, 2};
+  for (const Junction& j : junctions_) {
+    order = {0, 1, 2};
+    do {
+      const std::array<Vec3, 4> target{pts[j.vertex], pts[j.legs[order[0]]], pts[j.legs[order[1]]],
+                                       pts[j.legs[order[2]]]};
+      const AbsoluteOrientationResult a = absolute_orientation(source, target);
+      if (a.status != Status::ok) continue;
+      const Pose& s = a.target_from_source;
+      bool maps = true;
+      std::vector<int> image(pts.size(), -1);
+      for (size_t i = 0; i < pts.size() && maps; ++i) {
+        const Vec3 q = s * pts[i];
+        for (size_t k = 0; k < pts.size(); ++k)
+          if ((pts[k] - q).norm() < tol) {
+            image[i] = static_cast<int>(k);
+            break;
+          }
+        maps = image[i] >= 0;
+      }
+      for (auto it = edges.begin(); it != edges.end() && maps; ++it)
+        maps = edges.count(std::minmax(image[it->first], image[it->second])) > 0;
+      if (!maps) continue;
+      const bool known = std::any_of(symmetries_.begin(), symmetries_.end(), [&](const Pose& k) {
+        return (k.rotation - s.rotation).norm() < 1e-6 && (k.translation - s.translation).norm() < tol;
+      });
+      if (!known) symmetries_.push_back(s);
+    } while (std::next_permutation(order.begin(), order.end()));
+  }
+}
+
+std::vector<bool> ObjectAcquirer::faces_seen(const Pose& pose) const {
+  return faces_seen(pose, seen_cos_);
+}
+
+std::vector<bool> ObjectAcquirer::faces_seen(const Pose& pose, double min_cos) const {
+  std::vector<bool> seen(geometry_.faces.size(), false);
+  for (size_t f = 0; f < geometry_.faces.size(); ++f) {
+    const Vec3 a = pose * geometry_.points[geometry_.faces[f][0]];
+    seen[f] = -(pose.rotation * geometry_.normals[f]).dot(a.normalized()) > min_cos;
+  }
+  return seen;
+}
+
+Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& pose) const {
+  Hypothesis h;
+  h.pose = pose;
+  const std::vector<bool> seen = faces_seen(pose);
+  for (const auto& edge : geometry_.edges) {
+    const bool bare = edge.faces.empty();
+    if (!bare && std::none_of(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; }))
+      continue;
+    const Vec3 qa = pose * geometry_.points[edge.a], qb = pose * geometry_.points[edge.b];
+    if (!(qa.z() > 0 && qb.z() > 0)) continue;
+    const Vec2 pa = camera_.project(qa), pb = camera_.project(qb);
+    const double length = (pa - pb).norm();
+    if (!(length >= 2 * kSampleSpacingPx)) continue;
+    const int k = static_cast<int>(length * (1 - 2 * kEdgeEndShare) / kSampleSpacingPx) + 1;
+    for (int s = 0; s < k; ++s) {
+      // Sampled along the 3D edge and projected point by point: with lens distortion the edge's
+      // image is curved.
+      const double t = kEdgeEndShare + (1 - 2 * kEdgeEndShare) * (k > 1 ? s / (k - 1.0) : 0.5);
+      const Vec2 p = camera_.project(qa + t * (qb - qa));
+      const Vec2 q = camera_.project(qa + (t + 0.01) * (qb - qa));
+      if (p.x() < 1 || p.y() < 1 || p.x() > gradient.width() - 2 ||
+          p.y() > gradient.height() - 2) {
+        ++h.outside;  // outside the image: neither evidence nor its absence
+        continue;
+      }
+      ++h.samples;
+      if (gradient.supports({p.x(), p.y()}, perpendicular({q.x() - p.x(), q.y() - p.y()}),
+                            kHypothesisReach, options_.min_step))
+        ++h.supported;
+    }
+  }
+  return h;
+}
+
+double ObjectAcquirer::overrun(const GradientImage& gradient, const Pose& pose) const {
+  const std::vector<bool> seen = faces_seen(pose);
+  int samples = 0, supported = 0;
+  for (const auto& edge : geometry_.edges) {
+    const long n_seen = std::count_if(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; });
+    if (n_seen != 1) continue;  // silhouette edges only (a seen face beside one not seen)
+    const Vec3 qa = pose * geometry_.points[edge.a], qb = pose * geometry_.points[edge.b];
+    if (!(qa.z() > 0 && qb.z() > 0)) continue;
+    const double length = (camera_.project(qa) - camera_.project(qb)).norm();
+    if (!(length >= 2 * kSampleSpacingPx)) continue;
+    const int k = std::max(2, static_cast<int>(kOverrunShare * length / kSampleSpacingPx));
+    for (int end = 0; end < 2; ++end) {
+      const Vec3& from = end == 0 ? qa : qb;
+      const Vec3 along = end == 0 ? Vec3(qa - qb) : Vec3(qb - qa);  // outwards
+      for (int s = 1; s <= k; ++s) {
+        const Vec3 x = from + (kOverrunShare * s / k) * along;
+        if (!(x.z() > 0)) continue;
+        const Vec2 p = camera_.project(x), q = camera_.project(x + 0.01 * along);
+        if (p.x() < 1 || p.y() < 1 || p.x() > gradient.width() - 2 ||
+            p.y() > gradient.height() - 2)
+          continue;
+        ++samples;
+        supported += gradient.supports({p.x(), p.y()}, perpendicular({q.x() - p.x(), q.y() - p.y()}),
+                                       kHypothesisReach, options_.min_step);
+      }
+    }
+  }
+  return samples > 0 ? static_cast<double>(supported) / samples : 0.0;
+}
+
+std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
+                                               const std::vector<cv::Point2d>& all_corners,
+                                               long* cursor, AcquisitionStats* stats) const {
+  AcquisitionStats local;
+  AcquisitionStats& st = stats ? *stats : local;
+  st = {};
+  std::vector<Hypothesis> out;
+  if (junctions_.empty()) return out;
+  const int m = std::min<int>(static_cast<int>(all_corners.size()), options_.max_corners);
+  st.corners = m;
+  const std::vector<cv::Point2d> corners(all_corners.begin(), all_corners.begin() + m);
+  // Legs: pairs of corners joined by an image edge.
+  const double max_leg = 0.75 * std::hypot(gradient.width(), gradient.height());
+  struct Leg {
+    int to;
+    double share, length;
+    cv::Point2d direction;
+  };
+  std::vector<std::vector<Leg>> legs(m);
+  for (int i = 0; i < m; ++i)
+    for (int j = i + 1; j < m; ++j) {
+      const cv::Point2d d = corners[j] - corners[i];
+      const double length = std::hypot(d.x, d.y);
+      if (length < options_.min_leg_px || length > max_leg) continue;
+      const int k = std::clamp(static_cast<int>(length / kSampleSpacingPx), 6, kMaxLegSamples);
+      const std::vector<double>& order = bit_reversed(k);
+      const cv::Point2d n = perpendicular(d);
+      // Samples in bit-reversed order (the middle, the quarters, ...), given up as soon as more
+      // are missed than the share allows: most pairs of corners are not joined, and show it
+      // within a few samples (m^2 / 2 pairs: 31000 for 250 corners).
+      const int allowed_misses = static_cast<int>((1 - kLegSupport) * k);
+      int supported = 0, missed = 0;
+      for (int s = 0; s < k && missed <= allowed_misses; ++s) {
+        const double t = kLegEndShare + (1 - 2 * kLegEndShare) * order[s];
+        if (gradient.supports(corners[i] + t * d, n, kLegReach, options_.min_step))
+          ++supported;
+        else
+          ++missed;
+      }
+      if (missed > allowed_misses) continue;
+      const double share = static_cast<double>(supported) / k;
+      legs[i].push_back({j, share, length, d / length});
+      legs[j].push_back({i, share, length, -d / length});
+    }
+  // Per corner, the best supported legs (to a tenth), the longest of those first, and at most
+  // two in one direction: a printed seam or a
+  // texture corner half-way along an edge joins the corner to points on the same line, and a
+  // cap that kept the strongest short legs would leave out the object's own far corner.
+  for (auto& l : legs) {
+    std::sort(l.begin(), l.end(), [](const Leg& a, const Leg& b) {
+      const long qa = std::lround(10 * a.share), qb = std::lround(10 * b.share);
+      return qa != qb ? qa > qb : a.length > b.length;
+    });
+    std::vector<Leg> kept;
+    for (const Leg& leg : l) {
+      if (static_cast<int>(kept.size()) >= options_.max_legs) break;
+      const long same = std::count_if(kept.begin(), kept.end(), [&](const Leg& k) {
+        return k.direction.dot(leg.direction) > kSameLegCos;
+      });
+      if (same < kLegsPerDirection) kept.push_back(leg);
+    }
+    l = std::move(kept);
+  }
+  std::vector<Vec2> normalized(m);
+  for (int i = 0; i < m; ++i)
+    normalized[i] = camera_.normalized_from_pixel(Vec2(corners[i].x, corners[i].y));
+  std::vector<BasisPosit> bases;
+  for (const Junction& j : junctions_)
+    bases.emplace_back(std::array<Vec3, 4>{geometry_.points[j.vertex], geometry_.points[j.legs[0]],
+                                           geometry_.points[j.legs[1]],
+                                           geometry_.points[j.legs[2]]});
+  auto distinct = [](cv::Point2d a, cv::Point2d b) {
+    return std::abs(a.x * b.y - a.y * b.x) > kMinLegSine || a.dot(b) < 0;
+  };
+  const long start = m > 0 ? *cursor % m : 0;
+  *cursor = 0;
+  for (int step = 0; step < m && !st.exhausted; ++step) {
+    const int c0 = static_cast<int>((start + step) % m);
+    const auto& l = legs[c0];
+    if (l.size() < 3) continue;
+    ++st.junctions;
+    for (size_t a = 0; a < l.size() && !st.exhausted; ++a)
+      for (size_t b = 0; b < l.size() && !st.exhausted; ++b) {
+        if (b == a || !distinct(l[a].direction, l[b].direction)) continue;
+        for (size_t c = 0; c < l.size() && !st.exhausted; ++c) {
+          if (c == a || c == b || !distinct(l[a].direction, l[c].direction) ||
+              !distinct(l[b].direction, l[c].direction))
+            continue;
+          const std::array<Vec2, 4> image{normalized[c0], normalized[l[a].to],
+                                          normalized[l[b].to], normalized[l[c].to]};
+          for (size_t jn = 0; jn < junctions_.size(); ++jn) {
+            if (++st.bases > options_.max_bases) {
+              st.exhausted = true;
+              *cursor = c0;  // the next frame starts at this corner
+              break;
+            }
+            Pose pose;
+            const double g = bases[jn].solve(image, &pose, kGiveUpShare * options_.max_deformation);
+            if (!(g <= options_.max_deformation) || !pose.is_finite()) continue;
+            ++st.deformed_little;
+            if (!all_in_front(pose, geometry_.points)) continue;
+            // The junction's edges must face the camera at its pose (a face beside each turned
+            // towards it, however obliquely): they were seen.
+            const std::vector<bool> seen = faces_seen(pose, kFacingCos);
+            bool legs_seen = true;
+            for (int e : junctions_[jn].edges) {
+              const auto& f = geometry_.edges[e].faces;
+              legs_seen = legs_seen && (f.empty() || std::any_of(f.begin(), f.end(),
+                                                                 [&](int x) { return seen[x]; }));
+            }
+            if (!legs_seen) continue;
+            double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+            for (const Vec3& p : geometry_.points) {
+              const Vec2 q = camera_.project(pose * p);
+              x0 = std::min(x0, q.x());
+              y0 = std::min(y0, q.y());
+              x1 = std::max(x1, q.x());
+              y1 = std::max(y1, q.y());
+            }
+            if (!(std::hypot(x1 - x0, y1 - y0) >= options_.min_size_px)) continue;
+            Hypothesis h = support(gradient, pose);
+            if (h.samples < kMinSamples || h.share() < options_.min_support) continue;
+            out.push_back(h);
+          }
+        }
+      }
+  }
+  std::sort(out.begin(), out.end(),
+            [](const Hypothesis& a, const Hypothesis& b) { return a.supported > b.supported; });
+  // Near-duplicates merged, also across the model's symmetries (P and P * S put the same model
+  // in the same place: one explanation of the image, refined once).
+  std::vector<Hypothesis> kept;
+  for (const Hypothesis& h : out) {
+    const bool same = std::any_of(kept.begin(), kept.end(), [&](const Hypothesis& k) {
+      return std::any_of(symmetries_.begin(), symmetries_.end(), [&](const Pose& sym) {
+        const Pose variant = h.pose * sym;
+        return rotation_error_rad(k.pose.rotation, variant.rotation) < kSameRotationRad &&
+               (k.pose.translation - variant.translation).norm() <
+                   kSameTranslationShare * k.pose.translation.norm();
+      });
+    });
+    if (!same) kept.push_back(h);
+  }
+  st.hypotheses = static_cast<int>(kept.size());
+  return kept;
+}
+
+}  // namespace artrack::track
