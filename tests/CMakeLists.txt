@@ -38,11 +38,18 @@ target_link_libraries(integration_tests PRIVATE artrack::detect artrack::render 
                       GTest::gtest_main artrack_warnings)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60)
 
+# Rendered sequences with known poses of unlabeled objects (tests/common/rendered_objects.hpp),
+# for the tracker's tests and benchmark.
+add_library(artrack_rendered_objects STATIC common/rendered_objects.cpp)
+target_link_libraries(artrack_rendered_objects PUBLIC artrack::detect artrack::render opencv_imgproc
+                      PRIVATE artrack_warnings)
+target_include_directories(artrack_rendered_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # The tracking library: the object tracker on rendered sequences with known poses.
 add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp
                            track/pose_filter_test.cpp)
-target_link_libraries(track_tests PRIVATE artrack::track artrack::render opencv_imgproc
-                      GTest::gtest_main artrack_warnings)
+target_link_libraries(track_tests PRIVATE artrack::track artrack::render artrack_rendered_objects
+                      opencv_imgproc GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60)
 

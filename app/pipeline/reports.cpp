@@ -103,6 +103,7 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
   if (t.track == track::TrackState::acquired || t.track == track::TrackState::reacquired)
     ++r.acquisitions;
   if (t.track == track::TrackState::lost) ++r.losses;
+  r.uncertain += t.track == track::TrackState::uncertain;
   if (t.ok()) r.poses.push_back({frame, t.cam_from_target});
   if (t.smooth != track::SmoothState::none) r.smoothed.push_back({frame, t.smoothed});
   r.outliers += t.smooth == track::SmoothState::outlier;
@@ -158,6 +159,7 @@ json TrackSummary::json() const {
     out[name] = {{"frames_with_pose", track.poses.size()},
                  {"acquisitions", track.acquisitions},
                  {"losses", track.losses},
+                 {"uncertain_frames", track.uncertain},
                  {"jitter_rotation_deg", raw.rotation_deg},
                  {"jitter_translation", raw.translation},
                  {"flips", raw.flips}};

@@ -226,7 +226,7 @@ class Drawer {
     for (size_t i = 0; i < scene_.objects.size(); ++i) {
       const VirtualObject& o = scene_.objects[i];
       for (const track::TargetResult& t : w.targets) {
-        if (!t.ok()) continue;
+        if (!t.ok() || t.track == track::TrackState::uncertain) continue;  // not vouched for
         const bool match = t.target == o.target || t.target.rfind(o.target + "/", 0) == 0;
         if (!match) continue;
         const Pose cam_from_object = t.shown_pose() * o.target_from_object;

@@ -1,8 +1,8 @@
-// The corner_object tracker (app/object_tracker.hpp) on a rendered sequence with known poses: a
-// cube printed like ViSP's puzzle cube (each face split in four shades, so the faces carry
-// straight seams parallel to the edges, half a cube away), over a cluttered background,
-// rendered by our GL renderer (real OSMesa) and composited. The camera circles and approaches
-// the cube; the tracker starts from a perturbed first pose.
+// The corner_object tracker (track/object_tracker.hpp) on rendered sequences with known poses
+// (tests/common/rendered_objects.hpp: a cube printed like ViSP's puzzle cube, each face split in
+// four shades, so the faces carry straight seams parallel to the edges, half a cube away, over
+// a cluttered background, rendered by our GL renderer on real OSMesa and composited). The
+// tracker starts from a perturbed first pose, or from none.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -19,121 +19,38 @@
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
 #include "artrack/track/object_tracker.hpp"
+#include "common/rendered_objects.hpp"
 
 namespace artrack {
 namespace {
 
-constexpr double kCube = 0.08;
-constexpr int kFrames = 60;
-
-struct Sequence {
-  Camera camera;
-  std::vector<cv::Mat> gray;
-  std::vector<Pose> truth;  // cam_from_cube
-};
-
+constexpr int kFrames = testing::kSceneFrames;
+using testing::kOccludedFrom;
+using testing::kOccludedTo;
+using testing::Scene;
+using Sequence = testing::RenderedSequence;
 using synthetic::look_at;
 
-// The camera of both rendered sequences.
-Camera test_camera() {
-  Camera camera;
-  camera.fx = camera.fy = 600;
-  camera.cx = 319.5;
-  camera.cy = 239.5;
-  return camera;
-}
-
-// The sequences' variants. pan_out: the camera also pans about its own y axis, up to 0.55 rad
-// at frame 30 and back, so that the cube slides out of the image by its left edge (its centre
-// 50 px outside at frame 30) and comes back into full view. occluded: from frame 15 to 44 a
-// board in front of the camera hides the cube (kOccludedFrom, kOccludedTo), and meanwhile the
-// cube is moved (8 cm right, 3 cm down, turned 25 degrees about its vertical axis): it
-// reappears elsewhere.
-enum class Variant { orbit, pan_out, occluded };
-constexpr int kOccludedFrom = 15, kOccludedTo = 44;
-Sequence make_sequence(Variant variant) {
-  const bool pan_out = variant == Variant::pan_out;
-  {
-    Sequence seq;
-    seq.camera = test_camera();
-    std::string error;
-    auto context = render::create_osmesa_context(640, 480, &error);
-    if (!context) return seq;
-    render::Renderer renderer(*context, seq.camera);
-    // Each face: four shades and a disc, dimmed by its own factor (the light falls on the
-    // faces unequally, so creases show, as on a lit object).
-    const double light[6] = {1.0, 0.62, 0.85, 0.74, 0.93, 0.55};
-    std::vector<int> textures;
-    for (double l : light) {
-      cv::Mat face(256, 256, CV_8UC3);
-      const int shades[4] = {150, 95, 120, 75};
-      for (int q = 0; q < 4; ++q)
-        face(cv::Rect((q % 2) * 128, (q / 2) * 128, 128, 128)).setTo(cv::Scalar::all(shades[q] * l));
-      cv::circle(face, {90, 170}, 40, cv::Scalar::all(200 * l), -1);  // printed texture
-      textures.push_back(renderer.add_texture(face));
-    }
-    const double h = kCube / 2;
-    const Vec3 c[8] = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0},
-                       {-h, -h, kCube}, {h, -h, kCube}, {h, h, kCube}, {-h, h, kCube}};
-    const int quads[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4},
-                             {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
-    std::mt19937 rng(5);
-    cv::Mat background(480, 640, CV_8UC3, cv::Scalar::all(205));
-    for (int k = 0; k < 12; ++k) {  // clutter: rectangles of other greys, off the cube's path
-      std::uniform_int_distribution<int> x(0, 600), y(0, 440), g(140, 240);
-      const cv::Rect r(x(rng), y(rng), 40, 30);
-      if ((r & cv::Rect(170, 90, 300, 300)).empty())
-        cv::rectangle(background, r, cv::Scalar::all(g(rng)), -1);
-    }
-    for (int f = 0; f < kFrames; ++f) {
-      // Around the cube (0.35 degrees a frame), lower and closer, rolling (0.5 degrees a frame):
-      // the same three faces stay in view, each within 65 degrees of the line of sight (see
-      // the README for what happens when a face turns edge-on).
-      const double a = 0.6 + 0.006 * f;
-      const double r = 0.50 - 0.002 * f;
-      const Vec3 eye(r * std::cos(a), r * std::sin(a), 0.34 - 0.0015 * f);
-      const Pose roll(rotation_from_rodrigues(Vec3(0, 0, 0.0087 * f)), Vec3::Zero());
-      Pose cam_from_cube = roll * look_at(eye, Vec3(0, 0, kCube / 2));
-      if (pan_out) {
-        const double t = f < 30 ? f / 30.0 : (60 - f) / 30.0;
-        cam_from_cube =
-            Pose(rotation_from_rodrigues(Vec3(0, -0.55 * t, 0)), Vec3::Zero()) * cam_from_cube;
-      }
-      if (variant == Variant::occluded && f > kOccludedTo)
-        cam_from_cube = Pose(Mat3::Identity(), Vec3(0.08, 0.03, 0)) * cam_from_cube *
-                        Pose(rotation_from_rodrigues(Vec3(0, 0, 0.44)), Vec3::Zero());
-      renderer.begin_frame();
-      const bool hidden = variant == Variant::occluded && f >= kOccludedFrom && f <= kOccludedTo;
-      for (int q = 0; q < 6 && !hidden; ++q)
-        renderer.draw_textured_quad(
-            cam_from_cube, {c[quads[q][0]], c[quads[q][1]], c[quads[q][2]], c[quads[q][3]]},
-            textures[q], 1.0f);
-      if (hidden)  // the board: a flat grey panel 20 cm in front of the camera
-        renderer.draw_polygon(Pose{}, {{-0.09, -0.07, 0.2}, {0.09, -0.07, 0.2}, {0.09, 0.07, 0.2},
-                                       {-0.09, 0.07, 0.2}},
-                              {0.45f, 0.42f, 0.40f, 1.0f});
-      cv::Mat frame = background.clone();
-      render::composite(frame, renderer.finish());
-      cv::Mat gray;
-      cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
-      cv::GaussianBlur(gray, gray, cv::Size(0, 0), 0.7);  // a lens
-      seq.gray.push_back(gray);
-      seq.truth.push_back(cam_from_cube);
-    }
-    return seq;
-  }
-}
+Camera test_camera() { return testing::rendered_camera(); }
 
 const Sequence& sequence() {
-  static const Sequence s = make_sequence(Variant::orbit);
+  static const Sequence s = testing::render_sequence(Scene::orbit);
   return s;
 }
 const Sequence& panned_sequence() {
-  static const Sequence s = make_sequence(Variant::pan_out);
+  static const Sequence s = testing::render_sequence(Scene::pan_out);
   return s;
 }
 const Sequence& occluded_sequence() {
-  static const Sequence s = make_sequence(Variant::occluded);
+  static const Sequence s = testing::render_sequence(Scene::occluded);
+  return s;
+}
+const Sequence& plate_sequence() {
+  static const Sequence s = testing::render_sequence(Scene::on_plate);
+  return s;
+}
+const Sequence& l_block_sequence() {
+  static const Sequence s = testing::render_sequence(Scene::l_block);
   return s;
 }
 
@@ -143,15 +60,10 @@ struct Target {
   track::TrackingOptions tracking;
 };
 
-Target cube_model(const Pose& initial) {
+// The sequence's object (the cube unless given), tracked from `initial`.
+Target cube_model(const Pose& initial, const Sequence& s = sequence()) {
   Target target;
-  detect::TargetModel& m = target.model;
-  m.name = "cube";
-  m.kind = detect::TargetModel::Kind::corner_object;
-  const double h = kCube / 2;
-  m.points = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0},
-              {-h, -h, kCube}, {h, -h, kCube}, {h, h, kCube}, {-h, h, kCube}};
-  m.faces = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  target.model = s.model;
   target.tracking.initial_cam_from_target = initial;
   return target;
 }
@@ -169,7 +81,8 @@ struct Errors {
 struct FrameOutcome {
   bool ok = false;
   double error_px = 0, centre_x = 0, set_error_px = 0;
-  bool searched = false, found_by_search = false;
+  bool searched = false, found_by_search = false, uncertain = false;
+  int ambiguous = 0, corrected = 0;
   double search_ms = 0;
 };
 std::vector<FrameOutcome> last_outcomes;
@@ -187,6 +100,9 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
     FrameOutcome outcome;
     outcome.ok = t.status == track::TargetStatus::ok;
     outcome.searched = t.searched;
+    outcome.uncertain = t.uncertain;
+    outcome.ambiguous = t.ambiguous_edges;
+    outcome.corrected = t.corrected_edges;
     outcome.found_by_search = t.found_by_search;
     outcome.search_ms = t.search_ms;
     const double n_points = static_cast<double>(target.model.points.size());
@@ -203,12 +119,13 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
     }
     if (std::getenv("ARTRACK_TEST_VERBOSE"))
       std::printf("frame %d ok %d err %.2f set %.2f centre %.0f searched %d found %d %.1f ms "
-                  "(corners %d junctions %d bases %ld G %ld hyps %d%s) st %d pts %d rms %.2f cov %.2f\n",
+                  "(corners %d junctions %d bases %ld G %ld hyps %d%s) st %d pts %d rms %.2f cov %.2f "
+                  "ambiguous %d corrected %d uncertain %d\n",
                   f, outcome.ok, outcome.error_px, outcome.set_error_px, outcome.centre_x,
                   t.searched, t.found_by_search, t.search_ms, t.search.corners,
                   t.search.junctions, t.search.bases, t.search.deformed_little, t.search.hypotheses,
                   t.search.exhausted ? " exhausted" : "", static_cast<int>(t.status), t.points,
-                  t.rms_px, t.coverage);
+                  t.rms_px, t.coverage, t.ambiguous_edges, t.corrected_edges, t.uncertain);
     last_outcomes.push_back(outcome);
     if (t.status != track::TargetStatus::ok) continue;
     ++e.ok;
@@ -231,11 +148,7 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
 }
 
 // The first pose is off by 2 degrees and 4 mm (a hand-made initialisation).
-Pose perturbed_first_pose() {
-  const Pose& t = sequence().truth[0];
-  return Pose(rotation_from_rodrigues(Vec3(0.02, -0.025, 0.01)) * t.rotation,
-              t.translation + Vec3(0.003, -0.002, 0.002));
-}
+Pose perturbed_first_pose() { return testing::perturbed_first_pose(sequence()); }
 
 // Named tolerances. Measured over the 60 frames: outline edges mean 0.11, worst 0.44 deg and
 // 0.4 mm; every visible edge mean 0.06, worst 0.15 deg and 0.6 mm.
@@ -361,10 +274,10 @@ TEST(ObjectTracker, FollowsTheRenderedCubeFromAllItsVisibleEdges) {
   expect_tracked_by_edges(track::TrackingOptions::Edges::all, kAllEdgesWorstDeg, kAllEdgesWorstMm);
 }
 
-// Corners alone (Shi-Tomasi + the POS-deformation match + OI) are far less accurate than the
-// outline (measured: 47 of 60 frames accepted, mean 13 deg): the print's seams meet the
-// outline half-way along each edge, adding corners the deformation measure cannot tell from
-// the cube's own.
+// Corners alone (Shi-Tomasi + the POS-deformation match + OI) are less accurate than the
+// outline: the print's seams meet the outline half-way along each edge, adding corners the
+// deformation measure cannot tell from the cube's own. Measured: corners 60 of 60 frames posed
+// (before the whole-frame search, 47: each loss was final), mean 0.33 deg; outline 0.11 deg.
 TEST(ObjectTracker, OutlineEdgesBeatCornersAlone) {
   Target corners = cube_model(perturbed_first_pose());
   corners.tracking.gate_px = 14;
@@ -452,6 +365,111 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
   EXPECT_EQ(predicted, 40);  // the six lines run in six directions: sec. 3.1 applies
   EXPECT_LT(worst_deg, kWorstDeg);
   EXPECT_LT(worst_mm, kWorstMm);
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// How one tracking mode did on one sequence.
+struct Tally {
+  int posed = 0, uncertain = 0, wrong = 0, wrong_tracked = 0, good_tracked = 0;
+  double worst_px = 0;
+};
+constexpr double kWrongPx = 5.0, kGoodPx = 2.0;
+
+// Modes: outline edges, every visible edge, corners refined on the outline; each from the
+// perturbed first pose, and outline edges without an initial pose (found by the search; the
+// error then up to the model's symmetry).
+enum class Mode { outline, all_edges, corners_outline, outline_no_prior };
+const char* mode_name(Mode m) {
+  switch (m) {
+    case Mode::outline:
+      return "outline";
+    case Mode::all_edges:
+      return "all edges";
+    case Mode::corners_outline:
+      return "corners+outline";
+    case Mode::outline_no_prior:
+      return "outline, no prior";
+  }
+  return "";
+}
+
+Tally tally(const Sequence& s, Mode mode) {
+  Target target = cube_model(testing::perturbed_first_pose(s), s);
+  target.tracking.use_points = mode == Mode::corners_outline;
+  target.tracking.edges =
+      mode == Mode::all_edges ? track::TrackingOptions::Edges::all : track::TrackingOptions::Edges::outline;
+  if (mode == Mode::outline_no_prior) target.tracking.initial_cam_from_target.reset();
+  track(target, s);
+  Tally t;
+  for (const FrameOutcome& o : last_outcomes) {
+    if (!o.ok) continue;
+    const double e = mode == Mode::outline_no_prior ? o.set_error_px : o.error_px;
+    ++t.posed;
+    t.uncertain += o.uncertain;
+    t.wrong += e > kWrongPx;
+    t.wrong_tracked += e > kWrongPx && !o.uncertain;
+    t.good_tracked += e < kGoodPx && !o.uncertain;
+    t.worst_px = std::max(t.worst_px, e);
+  }
+  std::printf("[ measured ] %-9s %-18s posed %2d uncertain %2d wrong %2d wrong-tracked %d "
+              "good-tracked %2d worst %.2f px\n",
+              s.name.c_str(), mode_name(mode), t.posed, t.uncertain, t.wrong, t.wrong_tracked,
+              t.good_tracked, t.worst_px);
+  return t;
+}
+
+// No silent wrong poses (issue: unlabeled objects, item 3): on every rendered sequence, in
+// every mode, no frame whose true mean corner error exceeds kWrongPx is reported tracked (it is
+// lost, or posed as uncertain). The sequence with a parallel distractor (the cube on a plate 6 mm
+// wider: each bottom edge has a plate edge 6-10 px beside it) is where it matters: the outline
+// locks onto the plate in most frames, and those frames are marked uncertain (the edges there
+// have rivals that no choice of lines resolves). Measured (outline / all / corners+outline /
+// no prior): on_plate wrong 23 / 26 / 2 / 25, every one of them uncertain, good-tracked
+// 6 / 10 / 37 / 3; orbit, pan_out, occluded and l_block: nothing uncertain, nothing wrong.
+TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
+  for (const Sequence* s : {&sequence(), &panned_sequence(), &occluded_sequence(),
+                            &plate_sequence(), &l_block_sequence()}) {
+    ASSERT_EQ(s->gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+    for (Mode mode : {Mode::outline, Mode::all_edges, Mode::corners_outline, Mode::outline_no_prior}) {
+      const Tally t = tally(*s, mode);
+      EXPECT_EQ(t.wrong_tracked, 0) << s->name << ", " << mode_name(mode);
+      if (s != &plate_sequence()) {
+        EXPECT_EQ(t.uncertain, 0) << s->name << ", " << mode_name(mode) << ": false alarms";
+      }
+    }
+  }
+  // The distractor is noticed, and corners with the outline still track most of it.
+  EXPECT_GT(tally(plate_sequence(), Mode::outline).uncertain, 30);
+  EXPECT_GE(tally(plate_sequence(), Mode::corners_outline).good_tracked, 30);
+}
+
+// A concave object (item 6): the L-shaped block (a 12 cm plate with a 9 cm tower at one end)
+// from a model with wound faces. From the perturbed first pose and without any (it has no
+// rotational symmetry, so the search finds its one true pose): every frame tracked within
+// kErrorPx. Measured: worst 0.21 px either way.
+TEST(ObjectTracker, TracksAndFindsAnLShapedBlock) {
+  constexpr double kErrorPx = 1.0;
+  const Sequence& s = l_block_sequence();
+  ASSERT_EQ(s.gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  for (bool prior : {true, false}) {
+    Target target = cube_model(testing::perturbed_first_pose(s), s);
+    target.tracking.use_points = false;
+    target.tracking.edges = track::TrackingOptions::Edges::outline;
+    if (!prior) target.tracking.initial_cam_from_target.reset();
+    track(target, s);
+    for (int f = 0; f < kFrames; ++f) {
+      const FrameOutcome& o = last_outcomes[static_cast<size_t>(f)];
+      EXPECT_TRUE(o.ok && !o.uncertain) << "frame " << f << (prior ? "" : " (no prior)");
+      if (o.ok) {
+        EXPECT_LT(o.error_px, kErrorPx) << "frame " << f << (prior ? "" : " (no prior)");
+      }
+    }
+  }
 }
 
 }  // namespace

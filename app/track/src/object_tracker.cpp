@@ -55,6 +55,16 @@ constexpr int kRefinedHypotheses = 4;
 constexpr double kConfirmSupport = 0.75;
 constexpr double kConfirmInView = 0.7;
 constexpr double kMaxOverrun = 0.15;
+// Rival edges: at least this far (pixels) from an observed edge's line, with this share of its
+// inliers.
+constexpr double kRivalGapPx = 2.0;
+constexpr double kRivalShare = 0.6;
+// At most this many choices of lines are refitted (3^n for n ambiguous edges with a rival either
+// side); the second-best choice of lines
+// must leave kRivalResidualRatio times the best's residual (not below kRivalFloorPx).
+constexpr size_t kMaxRivalChoices = 81;
+constexpr double kRivalResidualRatio = 2.0;
+constexpr double kRivalFloorPx = 0.3;
 // The edge range without a velocity, as a multiple of edge_range_px.
 constexpr double kNoVelocityRange = 2.0;
 constexpr double kNearBestSupport = 0.9;
@@ -258,12 +268,109 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
         fell_back = true;
       }
     }
+    if (best.status == TargetStatus::ok)
+      detection.run([&] { disambiguate(*edge_image, state.faces_seen, best); });
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
     result.status = TargetStatus::not_converged;  // an accepted pose cannot jump
   }
   return result;
+}
+
+// Edges with a rival (issue: no silent wrong poses). An image edge parallel to an observed one,
+// a few pixels beside it and about as well supported (a plate under the object, a block beside
+// it, a printed border), can take the model edge's place: the moving-edge search keeps the
+// strongest step, which need not be the object's. Each observed edge is searched again on
+// either side of its line (kRivalGapPx to kRivalGapPx + edge_range_px away); an edge with a
+// rival is ambiguous, and the choice between its lines is made by the whole model below. Where
+// no choice fits, or two fit about as well, the pose is marked uncertain: it may be right, but
+// the image does not vouch for it.
+void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vector<bool>& before,
+                                 ObjectTrack& r) const {
+  if (r.edges.empty()) return;
+  // Creases are searched only close to where the pose puts them (kCreaseRangePx): a printed
+  // seam beside one is not taken for it, and is no rival.
+  const std::vector<bool> seen = faces_seen(r.cam_from_target, before);
+  detect::EdgeSearchOptions options;
+  options.range_px = tracking_.edge_range_px / 2;
+  // Each edge's candidate lines: its own, and a rival on either side.
+  std::vector<std::vector<detect::EdgeObservation>> rivals(r.edges.size());
+  int ambiguous = 0;
+  for (size_t k = 0; k < r.edges.size(); ++k) {
+    const detect::EdgeObservation& o = r.edges[k];
+    const cv::Point2d d = o.b - o.a;
+    const double len = std::hypot(d.x, d.y);
+    if (!(len > 0) || is_crease(r.edge_ids[k], seen)) continue;
+    const cv::Point2d n(-d.y / len, d.x / len);
+    for (double side : {-1.0, 1.0}) {
+      const cv::Point2d shift = side * (kRivalGapPx + options.range_px) * n;
+      detect::EdgeObservation other = image.search(o.a + shift, o.b + shift, options);
+      if (!other.found || other.inliers < kRivalShare * o.inliers) continue;
+      const double apart = (point_line_distance(other.a, o.a, o.b) + point_line_distance(other.b, o.a, o.b)) / 2;
+      if (apart < kRivalGapPx) continue;
+      rivals[k].push_back(std::move(other));
+    }
+    ambiguous += !rivals[k].empty();
+  }
+  r.ambiguous_edges = ambiguous;
+  if (ambiguous == 0) return;
+  // Every choice of line for the ambiguous edges (their own, or a rival), the pose refitted to
+  // each: the rigid model fits the right choice and leaves the others a residual (the object's
+  // far edges cannot be where its near edges say and on the rival too). The best is taken when
+  // it fits within max_rms_px and no other choice fits nearly as well (kRivalResidualRatio);
+  // otherwise the pose is uncertain.
+  std::vector<size_t> ambiguous_at;
+  size_t combinations = 1;
+  for (size_t k = 0; k < r.edges.size(); ++k)
+    if (!rivals[k].empty()) {
+      ambiguous_at.push_back(k);
+      combinations *= rivals[k].size() + 1;
+    }
+  if (combinations > kMaxRivalChoices) {
+    r.uncertain = true;
+    return;
+  }
+  struct Choice {
+    std::vector<int> pick;  // per ambiguous edge: 0 its own line, i > 0 rival i - 1
+    PoseResult fit;
+  };
+  std::vector<Choice> choices;
+  for (size_t c = 0; c < combinations; ++c) {
+    std::vector<int> pick(ambiguous_at.size());
+    size_t rest = c;
+    std::vector<detect::EdgeObservation> obs = r.edges;
+    for (size_t a = 0; a < ambiguous_at.size(); ++a) {
+      const size_t options_here = rivals[ambiguous_at[a]].size() + 1;
+      pick[a] = static_cast<int>(rest % options_here);
+      rest /= options_here;
+      if (pick[a] > 0) obs[ambiguous_at[a]] = rivals[ambiguous_at[a]][static_cast<size_t>(pick[a] - 1)];
+    }
+    std::vector<ImageLine> lines;
+    for (const auto& o : obs)
+      lines.push_back({camera_.normalized_from_pixel(Vec2(o.a.x, o.a.y)),
+                       camera_.normalized_from_pixel(Vec2(o.b.x, o.b.y))});
+    PoseResult fit = refine_on_edges(r.cam_from_target, obs, r.edge_ids, lines);
+    if (fit.ok() && std::isfinite(fit.residual_rms)) choices.push_back({std::move(pick), std::move(fit)});
+  }
+  std::sort(choices.begin(), choices.end(), [](const Choice& a, const Choice& b) {
+    return a.fit.residual_rms < b.fit.residual_rms;
+  });
+  if (choices.empty() || !(choices[0].fit.residual_rms <= tracking_.max_rms_px)) {
+    r.uncertain = true;
+    return;
+  }
+  const Choice& best = choices[0];
+  if (choices.size() > 1 &&
+      choices[1].fit.residual_rms < kRivalResidualRatio * std::max(best.fit.residual_rms, kRivalFloorPx))
+    r.uncertain = true;  // two choices explain the image about as well
+  for (size_t a = 0; a < ambiguous_at.size(); ++a)
+    if (best.pick[a] > 0) {
+      r.edges[ambiguous_at[a]] = rivals[ambiguous_at[a]][static_cast<size_t>(best.pick[a] - 1)];
+      ++r.corrected_edges;
+    }
+  r.cam_from_target = best.fit.cam_from_object;
+  r.rms_px = best.fit.residual_rms;
 }
 
 // The whole-frame search (object_acquisition.hpp): hypotheses from the frame's corner

@@ -43,7 +43,7 @@ std::vector<TargetResult> PoseStage::process(const FrameDetections& frame,
       if (t.kind != detect::TargetModel::Kind::tag_family) state.last.reset();
       rows.push_back(r);
     }
-  for (TargetResult& r : rows) r.track = states_[r.target].record(r.ok());
+  for (TargetResult& r : rows) r.track = states_[r.target].record(r.ok(), r.uncertain);
   return rows;
 }
 
@@ -73,6 +73,7 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
   r.found_by_search = o.found_by_search;
   r.search_exhausted = o.search.exhausted;
   r.search_ms = o.search_ms;
+  r.uncertain = o.status == TargetStatus::ok && o.uncertain;
   if (o.status == TargetStatus::ok) {
     r.cam_from_target = o.cam_from_target;
     r.rms_px = o.rms_px;

@@ -117,6 +117,8 @@ std::string_view to_string(TrackState state) {
       return "lost";
     case TrackState::reacquired:
       return "reacquired";
+    case TrackState::uncertain:
+      return "uncertain";
   }
   return "";
 }
@@ -133,10 +135,11 @@ void TargetState::accept(const Pose& pose) {
 
 void TargetState::miss() { before.reset(); }
 
-TrackState TargetState::record(bool posed) {
+TrackState TargetState::record(bool posed, bool uncertain) {
   TrackState state = TrackState::none;
   if (posed) {
     state = had_pose ? TrackState::tracked : (ever ? TrackState::reacquired : TrackState::acquired);
+    if (uncertain) state = TrackState::uncertain;
     if (!had_pose) ++acquisitions;
     had_pose = ever = true;
   } else {

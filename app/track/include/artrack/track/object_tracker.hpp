@@ -33,6 +33,11 @@ struct ObjectTrack {
   std::vector<detect::EdgeObservation> edges;  // observed edges of the accepted pose
   std::vector<int> edge_ids;                    // their model edges
   double predicted_error = kNaN;  // NLL's sec. 3.1 prediction at the assumed noise, or NaN
+  // Edges with a rival line beside them, of those the ones whose rival was the object's edge
+  // (the pose was corrected), and whether the pose is uncertain: posed, but the image does not
+  // vouch for it (too few unambiguous edges, or a rival the pose cannot tell from its edge).
+  int ambiguous_edges = 0, corrected_edges = 0;
+  bool uncertain = false;
   // The whole frame was searched for the object this frame (object_acquisition.hpp), and the
   // pose came from that search; its figures and time (within detect_ms).
   bool searched = false, found_by_search = false;
@@ -90,6 +95,8 @@ class ObjectTracker {
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
                       DetectionClock& detection) const;
   ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px) const;
+  void disambiguate(const detect::EdgeImage& image, const std::vector<bool>& before,
+                    ObjectTrack& r) const;
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px,
                            const Pose& prediction) const;
   ObjectTrack track_edges(const detect::EdgeImage& image, const TargetState& state,

@@ -52,6 +52,7 @@ struct TargetResult {
   // corner_object targets: the whole frame was searched for the target this frame
   // (object_acquisition.hpp), the pose came from that search, and the search's time.
   bool searched = false, found_by_search = false, search_exhausted = false;
+  bool uncertain = false;  // posed, but not vouched for (track "uncertain"; not drawn)
   double search_ms = 0;
   // With smoothing: the filtered pose (pose_filter.hpp) and what the filter did this frame.
   Pose smoothed;

@@ -69,8 +69,10 @@ TrackMethod track_method(Method solver_method);
 std::string_view to_string(TrackMethod method);  // poses.csv's `method` column
 
 // The target's track across frames: acquired (first pose after none), tracked, lost (first
-// frame without a pose after one), reacquired (a pose again after a loss); none otherwise.
-enum class TrackState { none, acquired, tracked, lost, reacquired };
+// frame without a pose after one), reacquired (a pose again after a loss), uncertain (a pose
+// the image does not vouch for: corner_object edges with rivals the model cannot decide
+// between; written, not drawn); none otherwise.
+enum class TrackState { none, acquired, tracked, lost, reacquired, uncertain };
 std::string_view to_string(TrackState state);  // poses.csv's `track` column ("" for none)
 
 // The per-target history kept by the pose stage: the last accepted pose and the one before
@@ -99,8 +101,9 @@ struct TargetState {
   Pose predict() const;
   void accept(const Pose& pose);  // `last` becomes `before`
   void miss();                    // the velocity is no longer known
-  // The track state of this frame's row, with the counts updated.
-  TrackState record(bool posed);
+  // The track state of this frame's row, with the counts updated. An uncertain pose counts as
+  // a pose for the acquisitions and losses.
+  TrackState record(bool posed, bool uncertain = false);
 };
 
 }  // namespace artrack::track

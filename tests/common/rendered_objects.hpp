@@ -1,0 +1,54 @@
+// Rendered sequences with known poses for the corner_object tracker's tests and benchmark: each
+// shows one way an unlabeled object is hard to follow. Rendered by artrack's own Renderer (a real
+// OSMesa context), composited on a cluttered background, blurred like a lens.
+//
+// The objects are printed like ViSP's puzzle cube: each face split in four shades with a disc,
+// dimmed by its own light factor (creases show; the faces carry straight seams parallel to the
+// edges, half a face away, that a tracker must not take for edges).
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/targets.hpp"
+
+namespace artrack::testing {
+
+enum class Scene {
+  orbit,     // the camera circles and approaches an 8 cm cube, rolling
+  pan_out,   // the same, panning so that the cube slides out by the left edge (frame 30) and back
+  occluded,  // a board hides the cube over frames kOccludedFrom..kOccludedTo while it moves
+             // 8 cm and turns 25 degrees: it reappears elsewhere
+  on_plate,  // the cube stands on a dark plate 6 mm wider on every side: each bottom edge has
+             // a parallel plate edge 6-10 px away (a distractor)
+  l_block,   // a concave L-shaped block (a plate with a tower at one end), orbited
+};
+inline constexpr int kSceneFrames = 60;
+inline constexpr int kOccludedFrom = 15, kOccludedTo = 44;
+
+struct RenderedSequence {
+  std::string name;
+  Camera camera;
+  std::vector<cv::Mat> gray;  // empty when no OSMesa context could be made
+  std::vector<Pose> truth;    // cam_from_object per frame
+  // The tracked object: points and faces wound counter-clockwise seen from outside
+  // (faces_wound), as a model file gives them.
+  detect::TargetModel model;
+};
+
+// 640x480, fx = fy = 600, principal point at the centre (pixel-centre convention).
+Camera rendered_camera();
+RenderedSequence render_sequence(Scene scene);
+const char* scene_name(Scene scene);
+
+// The hand-made first pose of every sequence: the truth of frame 0 off by about 2 degrees and
+// 4 mm.
+Pose perturbed_first_pose(const RenderedSequence& s);
+
+// The model in ViSP's .cao format (V1: points, then faces by point index), for ViSP's tracker.
+std::string to_cao(const detect::TargetModel& model);
+
+}  // namespace artrack::testing
