@@ -33,6 +33,12 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
                         opencv_imgproc opencv_imgcodecs)
   target_compile_definitions(cube_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   target_include_directories(cube_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  # The rendered sequences (tests/common/rendered_objects.hpp): our tracker and ViSP's generic
+  # (moving-edge) tracker from the same first pose.
+  add_executable(object_bench object_bench.cpp visp_peer.cpp)
+  target_include_directories(object_bench SYSTEM PRIVATE ${VISP_MBT_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(object_bench PRIVATE artrack::track artrack_rendered_objects ${VISP_LIBRARIES})
+  target_include_directories(object_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   message(STATUS "cube_bench: ViSP found (${VISP_mbt_LIBRARY})")
 else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")

@@ -3,9 +3,15 @@
 #include <visp3/core/vpHomogeneousMatrix.h>
 #include <visp3/core/vpImageConvert.h>
 #include <visp3/core/vpThetaUVector.h>
+#include <visp3/core/vpException.h>
 #include <visp3/mbt/vpMbEdgeTracker.h>
+#include <visp3/mbt/vpMbGenericTracker.h>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <fstream>
 
 namespace artrack::bench {
@@ -39,6 +45,69 @@ PeerRun run_visp_edge_tracker(const std::string& mbt_dir, const std::vector<cv::
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 4; ++j) m[4 * i + j] = cMo[i][j];
     run.poses.push_back(m);
+  }
+  run.ms_per_frame = gray.empty() ? 0 : ms / static_cast<double>(gray.size());
+  return run;
+}
+
+GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray) {
+  GenericRun run;
+  vpMbGenericTracker tracker(1, vpMbGenericTracker::EDGE_TRACKER);
+  vpMe me;
+  me.setMaskSize(5);
+  me.setMaskNumber(180);
+  me.setRange(7);
+  me.setThreshold(5000);
+  me.setMu1(0.5);
+  me.setMu2(0.5);
+  me.setSampleStep(4);
+  tracker.setMovingEdge(me);
+  tracker.setCameraParameters(vpCameraParameters(setup.fx, setup.fy, setup.cx, setup.cy));
+  tracker.setAngleAppear(vpMath::rad(65));
+  tracker.setAngleDisappear(vpMath::rad(75));
+  tracker.setNearClippingDistance(0.05);
+  tracker.setFarClippingDistance(2.0);
+  tracker.setClipping(tracker.getClipping() | vpPolygon3D::FOV_CLIPPING);
+  // loadModel prints the model's counts on stdout: kept out of the benchmark's table.
+  std::fflush(stdout);
+  const int saved = dup(1);
+  const int null = open("/dev/null", O_WRONLY);
+  if (null >= 0) dup2(null, 1);
+  try {
+    tracker.loadModel(setup.cao_file);
+  } catch (const vpException& e) {
+    run.error = setup.cao_file + ": " + e.getMessage();
+  }
+  std::fflush(stdout);
+  if (saved >= 0) dup2(saved, 1);
+  if (saved >= 0) close(saved);
+  if (null >= 0) close(null);
+  if (!run.error.empty()) return run;
+  vpHomogeneousMatrix c_m_o;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) c_m_o[i][j] = setup.initial[static_cast<size_t>(4 * i + j)];
+  vpImage<unsigned char> image;
+  double ms = 0;
+  for (size_t f = 0; f < gray.size(); ++f) {
+    vpImageConvert::convert(gray[f], image);
+    const auto t0 = std::chrono::steady_clock::now();
+    bool failed = false;
+    try {
+      if (f == 0)
+        tracker.initFromPose(image, c_m_o);
+      else
+        tracker.track(image);
+    } catch (const vpException&) {
+      failed = true;
+    }
+    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    vpHomogeneousMatrix pose;
+    tracker.getPose(pose);
+    std::array<double, 12> m;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j) m[static_cast<size_t>(4 * i + j)] = pose[i][j];
+    run.poses.push_back(m);
+    run.failed.push_back(failed);
   }
   run.ms_per_frame = gray.empty() ? 0 : ms / static_cast<double>(gray.size());
   return run;

@@ -18,4 +18,19 @@ struct PeerRun {
 // mbt_dir holds cube.xml, cube.cao and cube.0.pos (tx ty tz theta-u), as ViSP ships them.
 PeerRun run_visp_edge_tracker(const std::string& mbt_dir, const std::vector<cv::Mat>& gray);
 
+// ViSP's vpMbGenericTracker with moving edges only (EDGE_TRACKER), set up in code with the
+// moving-edge settings of ViSP's own cube.xml (mask 5 x 180, range 7, threshold 5000, mu 0.5,
+// sample step 4; faces appear at 65 and disappear at 75 degrees), a .cao model, a pinhole camera
+// and the first frame's pose. A frame where track() throws (too few moving edges) counts as not
+// posed (failed[f]); the tracker goes on from its last pose.
+struct GenericSetup {
+  std::string cao_file;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::array<double, 12> initial{};  // cam_from_object, row-major 3x4
+};
+struct GenericRun : PeerRun {
+  std::vector<bool> failed;
+};
+GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
+
 }  // namespace artrack::bench
