@@ -426,11 +426,12 @@ Tally tally(const Sequence& s, Mode mode) {
 // No silent wrong poses (issue: unlabeled objects, item 3): on every rendered sequence, in
 // every mode, no frame whose true mean corner error exceeds kWrongPx is reported tracked (it is
 // lost, or posed as uncertain). The sequence with a parallel distractor (the cube on a plate 6 mm
-// wider: each bottom edge has a plate edge 6-10 px beside it) is where it matters: the outline
-// locks onto the plate in most frames, and those frames are marked uncertain (the edges there
-// have rivals that no choice of lines resolves). Measured (outline / all / corners+outline /
-// no prior): on_plate wrong 23 / 26 / 2 / 25, every one of them uncertain, good-tracked
-// 6 / 10 / 37 / 3; orbit, pan_out, occluded and l_block: nothing uncertain, nothing wrong.
+// wider: each bottom edge has a plate edge 5-6 px beside it, a stronger step than the cube's
+// own) is where it matters: the search locks the bottom edges onto the plate, the rival lines
+// are found and the choice the rigid model fits is taken; where none fits, or two do, the pose
+// is uncertain. Measured (outline / all edges / corners+outline / outline without a prior):
+// on_plate good-tracked 40 / 56 / 57 / 32 of 60, uncertain 20 / 4 / 3 / 11, wrong 17 / 0 / 0 / 6,
+// every wrong one uncertain; the other four sequences: nothing uncertain, nothing wrong.
 TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
   for (const Sequence* s : {&sequence(), &panned_sequence(), &occluded_sequence(),
                             &plate_sequence(), &l_block_sequence()}) {
@@ -443,9 +444,11 @@ TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
       }
     }
   }
-  // The distractor is noticed, and corners with the outline still track most of it.
-  EXPECT_GT(tally(plate_sequence(), Mode::outline).uncertain, 30);
-  EXPECT_GE(tally(plate_sequence(), Mode::corners_outline).good_tracked, 30);
+  // The distractor is noticed, and the rivals resolved: with every edge (or corners and the
+  // outline) nearly every frame is tracked right.
+  EXPECT_GT(tally(plate_sequence(), Mode::outline).uncertain, 10);
+  EXPECT_GE(tally(plate_sequence(), Mode::all_edges).good_tracked, 50);
+  EXPECT_GE(tally(plate_sequence(), Mode::corners_outline).good_tracked, 50);
 }
 
 // A concave object (item 6): the L-shaped block (a 12 cm plate with a 9 cm tower at one end)

@@ -61,10 +61,15 @@ constexpr double kRivalGapPx = 2.0;
 constexpr double kRivalShare = 0.6;
 // At most this many choices of lines are refitted (3^n for n ambiguous edges with a rival either
 // side); the second-best choice of lines
-// must leave kRivalResidualRatio times the best's residual (not below kRivalFloorPx).
+// must leave its worst edge kRivalResidualRatio times as far from its line as the best's (not
+// below kRivalFloorPx).
 constexpr size_t kMaxRivalChoices = 81;
 constexpr double kRivalResidualRatio = 2.0;
 constexpr double kRivalFloorPx = 0.3;
+// A choice of lines fits when its residual is within this (pixels); at most kMaxLeftOut
+// ambiguous edges are left out of a choice.
+constexpr double kConsistentFitPx = 0.6;
+constexpr int kMaxLeftOut = 2;
 // The edge range without a velocity, as a multiple of edge_range_px.
 constexpr double kNoVelocityRange = 2.0;
 constexpr double kNearBestSupport = 0.9;
@@ -331,29 +336,60 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vect
     r.uncertain = true;
     return;
   }
+  // A choice may also leave an ambiguous edge out: its own line may be the rival's, and the
+  // object's edge weaker than the search's threshold (a dark face against a dark plate). Leaving
+  // out always lowers the residual, so a choice that keeps every edge is preferred whenever one
+  // fits within kConsistentFitPx; otherwise the fewest edges are left out (at most
+  // kMaxLeftOut, and kMinEdges must stay).
   struct Choice {
-    std::vector<int> pick;  // per ambiguous edge: 0 its own line, i > 0 rival i - 1
+    std::vector<int> pick;  // per ambiguous edge: 0 its own line, i > 0 rival i - 1, -1 left out
+    int left_out = 0;
     PoseResult fit;
+    double worst_px = 0;  // the edge furthest from its line at the fitted pose
+    std::vector<detect::EdgeObservation> obs;
+    std::vector<int> ids;
   };
   std::vector<Choice> choices;
-  for (size_t c = 0; c < combinations; ++c) {
-    std::vector<int> pick(ambiguous_at.size());
+  size_t with_leaving_out = 1;
+  for (size_t a : ambiguous_at) with_leaving_out *= rivals[a].size() + 2;
+  if (with_leaving_out > kMaxRivalChoices) with_leaving_out = combinations;  // keep every edge
+  const bool may_leave_out = with_leaving_out != combinations;
+  for (size_t c = 0; c < with_leaving_out; ++c) {
+    Choice choice;
+    choice.pick.resize(ambiguous_at.size());
     size_t rest = c;
-    std::vector<detect::EdgeObservation> obs = r.edges;
     for (size_t a = 0; a < ambiguous_at.size(); ++a) {
-      const size_t options_here = rivals[ambiguous_at[a]].size() + 1;
-      pick[a] = static_cast<int>(rest % options_here);
-      rest /= options_here;
-      if (pick[a] > 0) obs[ambiguous_at[a]] = rivals[ambiguous_at[a]][static_cast<size_t>(pick[a] - 1)];
+      const size_t here = rivals[ambiguous_at[a]].size() + (may_leave_out ? 2 : 1);
+      const int v = static_cast<int>(rest % here);
+      rest /= here;
+      choice.pick[a] = v == static_cast<int>(here) - 1 && may_leave_out ? -1 : v;
+      choice.left_out += choice.pick[a] < 0;
     }
+    if (choice.left_out > kMaxLeftOut) continue;
+    for (size_t k = 0; k < r.edges.size(); ++k) {
+      const auto at = std::find(ambiguous_at.begin(), ambiguous_at.end(), k);
+      const int p = at == ambiguous_at.end() ? 0 : choice.pick[static_cast<size_t>(at - ambiguous_at.begin())];
+      if (p < 0) continue;
+      choice.obs.push_back(p == 0 ? r.edges[k] : rivals[k][static_cast<size_t>(p - 1)]);
+      choice.ids.push_back(r.edge_ids[k]);
+    }
+    if (static_cast<int>(choice.obs.size()) < kMinEdges) continue;
     std::vector<ImageLine> lines;
-    for (const auto& o : obs)
+    for (const auto& o : choice.obs)
       lines.push_back({camera_.normalized_from_pixel(Vec2(o.a.x, o.a.y)),
                        camera_.normalized_from_pixel(Vec2(o.b.x, o.b.y))});
-    PoseResult fit = refine_on_edges(r.cam_from_target, obs, r.edge_ids, lines);
-    if (fit.ok() && std::isfinite(fit.residual_rms)) choices.push_back({std::move(pick), std::move(fit)});
+    choice.fit = refine_on_edges(r.cam_from_target, choice.obs, choice.ids, lines);
+    if (!choice.fit.ok() || !std::isfinite(choice.fit.residual_rms)) continue;
+    for (size_t k = 0; k < choice.obs.size(); ++k)
+      choice.worst_px = std::max(
+          choice.worst_px, edge_residual_px(choice.fit.cam_from_object, choice.obs[k], choice.ids[k]));
+    choices.push_back(std::move(choice));
   }
-  std::sort(choices.begin(), choices.end(), [](const Choice& a, const Choice& b) {
+  // Fewest edges left out among those that fit; by residual within that.
+  std::sort(choices.begin(), choices.end(), [&](const Choice& a, const Choice& b) {
+    const bool fa = a.fit.residual_rms <= kConsistentFitPx, fb = b.fit.residual_rms <= kConsistentFitPx;
+    if (fa != fb) return fa;
+    if (fa && a.left_out != b.left_out) return a.left_out < b.left_out;
     return a.fit.residual_rms < b.fit.residual_rms;
   });
   if (choices.empty() || !(choices[0].fit.residual_rms <= tracking_.max_rms_px)) {
@@ -361,14 +397,19 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vect
     return;
   }
   const Choice& best = choices[0];
-  if (choices.size() > 1 &&
-      choices[1].fit.residual_rms < kRivalResidualRatio * std::max(best.fit.residual_rms, kRivalFloorPx))
-    r.uncertain = true;  // two choices explain the image about as well
-  for (size_t a = 0; a < ambiguous_at.size(); ++a)
-    if (best.pick[a] > 0) {
-      r.edges[ambiguous_at[a]] = rivals[ambiguous_at[a]][static_cast<size_t>(best.pick[a] - 1)];
-      ++r.corrected_edges;
+  // Two choices about as good (as many edges kept, their worst edges about as close to their
+  // lines: a wrong line shows in its own edge's residual, diluted in the RMS of all) leave the
+  // pose undecided.
+  for (size_t i = 1; i < choices.size(); ++i)
+    if (choices[i].left_out == best.left_out &&
+        choices[i].worst_px < kRivalResidualRatio * std::max(best.worst_px, kRivalFloorPx)) {
+      r.uncertain = true;
+      break;
     }
+  if (!(best.fit.residual_rms <= kConsistentFitPx)) r.uncertain = true;
+  for (int p : best.pick) r.corrected_edges += p != 0;
+  r.edges = best.obs;
+  r.edge_ids = best.ids;
   r.cam_from_target = best.fit.cam_from_object;
   r.rms_px = best.fit.residual_rms;
 }
