@@ -146,8 +146,11 @@ int main(int argc, char** argv) {
   for (size_t f = 0; f < n; ++f)
     peer_silhouette[f] =
         artrack::testing::silhouette_px(calib->camera, peer.pose[f], cube.points, distance[f]);
+  // ViSP's own track is taken as the reference over frames 0-186 (after them it drifts: its
+  // silhouette leaves the cube's edges).
+  constexpr size_t kReferenceFrames = 187;
   auto report = [&](const char* name, const Track& t, bool is_peer) {
-    int ok = 0, agree = 0, disagree = 0, closer = 0;
+    int ok = 0, agree = 0, disagree = 0, closer = 0, agree_early = 0;
     double silhouette = 0;
     for (size_t f = 0; f < n; ++f) {
       if (!t.ok[f]) continue;
@@ -157,6 +160,7 @@ int main(int argc, char** argv) {
       silhouette += s;
       if (corner_distance_px(calib->camera, t.pose[f], peer.pose[f], cube.points) <= 3.0) {
         ++agree;
+        agree_early += f < kReferenceFrames;
       } else {
         ++disagree;
         closer += s < peer_silhouette[f];
@@ -164,17 +168,19 @@ int main(int argc, char** argv) {
     }
     char split[32] = "-";
     if (!is_peer) std::snprintf(split, sizeof split, "%d of %d", closer, disagree);
-    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f   %s\n", name, ok, n,
+    char early[32] = "-";
+    if (!is_peer) std::snprintf(early, sizeof early, "%d/%zu", agree_early, std::min(n, kReferenceFrames));
+    std::printf("%-28s %4d/%zu %12s %10.2f %10.3f   %-9s %s\n", name, ok, n,
                 is_peer ? "-" : std::to_string(agree).c_str(), ok ? silhouette / ok : 10.0,
-                t.ms_per_frame, split);
+                t.ms_per_frame, split, early);
   };
   std::printf("ViSP mbt/cube, %zu frames, 640x480; silhouette: mean distance of the projected\n"
               "outline to the frame's Canny edges (px, capped at 10; lower is closer to the\n"
               "image); agree: frames within 3 px (mean corner distance) of ViSP's pose;\n"
               "closer: of the other frames, those where our silhouette is the closer one\n\n",
               n);
-  std::printf("%-28s %9s %12s %10s %10s   %s\n", "tracker", "accepted", "agree(ViSP)",
-              "silhouette", "ms/frame", "closer");
+  std::printf("%-28s %9s %12s %10s %10s   %-9s %s\n", "tracker", "accepted", "agree(ViSP)",
+              "silhouette", "ms/frame", "closer", "agree 0-186");
   for (const Config& c : configs) {
     artrack::track::TrackingOptions tracking = scene->tracking.at(0);
     tracking.use_points = c.points;

@@ -7,7 +7,7 @@
 // ViSP has no such state: every pose it gives is its answer); within 2 px (the mean distance of
 // the model's projected corners to the truth's); the mean of that distance over the posed
 // frames; wrong frames reported as tracked (more than 5 px off); ms per frame (track() only,
-// best of the repeats). "outline, no prior" starts without a pose (the whole-frame search); its
+// best of the repeats) and the worst frame's (ours: where the whole frame is searched). "outline, no prior" starts without a pose (the whole-frame search); its
 // error is to the nearest true corner (a cube is found up to its symmetry).
 //
 //   object_bench [--repeats N] [--scene NAME]
@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -30,11 +31,12 @@ using artrack::Pose;
 using artrack::Vec3;
 using Clock = std::chrono::steady_clock;
 constexpr double kWithinPx = 2.0, kWrongPx = 5.0;
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct Row {
   std::vector<bool> posed, tracked;
   std::vector<Pose> pose;
-  double ms_per_frame = 0;
+  double ms_per_frame = 0, worst_ms = 0;  // mean and worst track() time per frame
   bool up_to_symmetry = false;
 };
 
@@ -67,9 +69,9 @@ void report(const char* name, const artrack::testing::RenderedSequence& s, const
     within += e <= kWithinPx;
     wrong_tracked += r.tracked[f] && e > kWrongPx;
   }
-  std::printf("%-10s %-26s %3d/%zu %8d %8d %10.2f %8d %9.3f\n", s.name.c_str(), name, posed,
+  std::printf("%-10s %-26s %3d/%zu %8d %8d %10.2f %8d %9.3f %9.1f\n", s.name.c_str(), name, posed,
               s.truth.size(), tracked, within, posed ? sum / posed : 0.0, wrong_tracked,
-              r.ms_per_frame);
+              r.ms_per_frame, r.worst_ms);
 }
 
 Row run_ours(const artrack::testing::RenderedSequence& s, bool points,
@@ -88,7 +90,9 @@ Row run_ours(const artrack::testing::RenderedSequence& s, bool points,
     for (const cv::Mat& gray : s.gray) {
       const auto t0 = Clock::now();
       const artrack::track::ObjectTrack t = tracker.track(state, {}, &gray);
-      ms += std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      const double frame_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      ms += frame_ms;
+      row.worst_ms = std::max(row.worst_ms, frame_ms);
       const bool ok = t.status == artrack::track::TargetStatus::ok;
       row.posed.push_back(ok);
       row.tracked.push_back(ok && !t.uncertain);
@@ -124,8 +128,8 @@ int main(int argc, char** argv) {
               "error: mean distance of the model's projected corners to the truth's (px);\n"
               "tracked: posed and reported tracked; wrong: tracked and more than %.0f px off\n\n",
               kWrongPx);
-  std::printf("%-10s %-26s %7s %8s %8s %10s %8s %9s\n", "sequence", "tracker", "posed", "tracked",
-              "<=2px", "mean px", "wrong", "ms/frame");
+  std::printf("%-10s %-26s %7s %8s %8s %10s %8s %9s %9s\n", "sequence", "tracker", "posed",
+              "tracked", "<=2px", "mean px", "wrong", "ms/frame", "worst ms");
   int ran = 0;
   for (Scene scene : {Scene::orbit, Scene::pan_out, Scene::occluded, Scene::on_plate, Scene::l_block}) {
     if (!only.empty() && only != artrack::testing::scene_name(scene)) continue;
@@ -162,6 +166,7 @@ int main(int argc, char** argv) {
     }
     Row peer;
     peer.ms_per_frame = visp.ms_per_frame;
+    peer.worst_ms = kNaN;
     for (size_t f = 0; f < visp.poses.size(); ++f) {
       const auto& m = visp.poses[f];
       artrack::Mat3 r;
