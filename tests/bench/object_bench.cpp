@@ -5,7 +5,7 @@
 //
 // Per tracker and sequence: frames posed; of those, reported tracked (ours: not "uncertain";
 // ViSP has no such state: every pose it gives is its answer); within 2 px (the mean distance of
-// the model's projected corners to the truth's); the mean of that distance over the posed
+// the model's projected corners to the truth's, over the corners in the image); the mean of that distance over the posed
 // frames; wrong frames reported as tracked (more than 5 px off); ms per frame (track() only,
 // best of the repeats) and the worst frame's (ours: where the whole frame is searched). "outline, no prior" starts without a pose (the whole-frame search); its
 // error is to the nearest true corner (a cube is found up to its symmetry).
@@ -40,11 +40,22 @@ struct Row {
   bool up_to_symmetry = false;
 };
 
+// Over the model's corners that lie in the image at the true pose (all of them where none do:
+// a corner behind the camera, or thousands of pixels outside, says nothing of the fit).
 double corner_error_px(const artrack::testing::RenderedSequence& s, const Pose& truth,
                        const Pose& pose, bool up_to_symmetry) {
   const auto& pts = s.model.points;
-  double sum = 0;
+  const cv::Size size = s.gray.at(0).size();
+  std::vector<Vec3> seen;
   for (const Vec3& p : pts) {
+    const Vec3 q = truth * p;
+    const artrack::Vec2 t = s.camera.project(q);
+    if (q.z() > 0 && t.x() >= 0 && t.y() >= 0 && t.x() < size.width && t.y() < size.height)
+      seen.push_back(p);
+  }
+  if (seen.empty()) seen = pts;
+  double sum = 0;
+  for (const Vec3& p : seen) {
     const artrack::Vec2 t = s.camera.project(truth * p);
     if (!up_to_symmetry) {
       sum += (t - s.camera.project(pose * p)).norm();
@@ -54,7 +65,7 @@ double corner_error_px(const artrack::testing::RenderedSequence& s, const Pose& 
     for (const Vec3& q : pts) nearest = std::min(nearest, (t - s.camera.project(pose * q)).norm());
     sum += nearest;
   }
-  return sum / static_cast<double>(pts.size());
+  return sum / static_cast<double>(seen.size());
 }
 
 void report(const char* name, const artrack::testing::RenderedSequence& s, const Row& r) {
@@ -131,7 +142,8 @@ int main(int argc, char** argv) {
   std::printf("%-10s %-26s %7s %8s %8s %10s %8s %9s %9s\n", "sequence", "tracker", "posed",
               "tracked", "<=2px", "mean px", "wrong", "ms/frame", "worst ms");
   int ran = 0;
-  for (Scene scene : {Scene::orbit, Scene::pan_out, Scene::occluded, Scene::on_plate, Scene::l_block}) {
+  for (Scene scene : {Scene::orbit, Scene::pan_out, Scene::occluded, Scene::on_plate,
+                      Scene::l_block, Scene::beam}) {
     if (!only.empty() && only != artrack::testing::scene_name(scene)) continue;
     const artrack::testing::RenderedSequence s = artrack::testing::render_sequence(scene);
     if (s.gray.empty()) {

@@ -36,18 +36,29 @@ struct Quad {
   int texture;
 };
 
-// The cube: 8 cm, its base centred on the origin, z up. Faces wound counter-clockwise seen
-// from outside.
-detect::TargetModel cube_model() {
+// A box x0..x1, y0..y1, 0..z1. Faces wound counter-clockwise seen from outside.
+detect::TargetModel box_model(const std::string& name, double x0, double x1, double y0, double y1,
+                              double z1) {
   detect::TargetModel m;
-  m.name = "cube";
+  m.name = name;
   m.kind = detect::TargetModel::Kind::corner_object;
-  const double h = kCube / 2;
-  m.points = {{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0},
-              {-h, -h, kCube}, {h, -h, kCube}, {h, h, kCube}, {-h, h, kCube}};
+  m.points = {{x0, y0, 0},  {x1, y0, 0},  {x1, y1, 0},  {x0, y1, 0},
+              {x0, y0, z1}, {x1, y0, z1}, {x1, y1, z1}, {x0, y1, z1}};
   m.faces = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
   m.faces_wound = true;
   return m;
+}
+
+// The cube: 8 cm, its base centred on the origin, z up.
+detect::TargetModel cube_model() {
+  const double h = kCube / 2;
+  return box_model("cube", -h, h, -h, h, kCube);
+}
+
+// The beam: 60 cm along x, 8 cm wide and high.
+constexpr double kBeam = 0.6, kBeamSide = 0.08;
+detect::TargetModel beam_model() {
+  return box_model("beam", 0, kBeam, -kBeamSide / 2, kBeamSide / 2, kBeamSide);
 }
 
 // The L-block: an L profile in the xz plane, 12 cm long, a 3 cm plate with a 4 cm wide tower
@@ -93,21 +104,28 @@ const char* scene_name(Scene scene) {
       return "on_plate";
     case Scene::l_block:
       return "l_block";
+    case Scene::beam:
+      return "beam";
   }
   return "";
 }
 
 Pose perturbed_first_pose(const RenderedSequence& s) {
   const Pose& t = s.truth.at(0);
-  return Pose(rotation_from_rodrigues(Vec3(0.02, -0.025, 0.01)) * t.rotation,
-              t.translation + Vec3(0.003, -0.002, 0.002));
+  // The beam reaches to 4 cm from the camera, where 2 degrees are 20 px and more: its start is
+  // off by a fifth as much.
+  const double share = s.name == "beam" ? 0.2 : 1.0;
+  return Pose(rotation_from_rodrigues(share * Vec3(0.02, -0.025, 0.01)) * t.rotation,
+              t.translation + share * Vec3(0.003, -0.002, 0.002));
 }
 
 RenderedSequence render_sequence(Scene scene) {
   RenderedSequence seq;
   seq.name = scene_name(scene);
   seq.camera = rendered_camera();
-  seq.model = scene == Scene::l_block ? l_block_model() : cube_model();
+  seq.model = scene == Scene::l_block ? l_block_model()
+              : scene == Scene::beam  ? beam_model()
+                                      : cube_model();
   std::string error;
   auto context = render::create_osmesa_context(640, 480, &error);
   if (!context) return seq;
@@ -167,6 +185,12 @@ RenderedSequence render_sequence(Scene scene) {
     const Vec3 eye = centre + Vec3(r * std::cos(a), r * std::sin(a), 0.34 - kCube / 2 - 0.0015 * f);
     const Pose roll(rotation_from_rodrigues(Vec3(0, 0, 0.0087 * f)), Vec3::Zero());
     Pose cam_from_object = roll * synthetic::look_at(eye, centre);
+    if (scene == Scene::beam) {
+      // Beside and above the beam, moving along it (5 mm a frame), looking ahead and down at
+      // it: the near end stays behind the camera, the far end in view.
+      const Vec3 beam_eye(0.12 + 0.005 * f, -0.16, 0.2);
+      cam_from_object = synthetic::look_at(beam_eye, Vec3(beam_eye.x() + 0.32, 0.0, 0.02));
+    }
     if (scene == Scene::pan_out) {
       const double t = f < 30 ? f / 30.0 : (60 - f) / 30.0;
       cam_from_object =

@@ -25,6 +25,8 @@ enum class Scene {
   on_plate,  // the cube stands on a dark plate 6 mm wider on every side: each bottom edge has
              // a parallel plate edge 6-10 px away (a distractor)
   l_block,   // a concave L-shaped block (a plate with a tower at one end), orbited
+  beam,      // a 60 cm beam the camera moves along, close: its near end is behind the camera
+             // (its long edges cross the near plane) and out of the image
 };
 inline constexpr int kSceneFrames = 60;
 inline constexpr int kOccludedFrom = 15, kOccludedTo = 44;
@@ -45,7 +47,7 @@ RenderedSequence render_sequence(Scene scene);
 const char* scene_name(Scene scene);
 
 // The hand-made first pose of every sequence: the truth of frame 0 off by about 2 degrees and
-// 4 mm.
+// 4 mm (the beam, seen from 4 cm to 60 cm: a fifth of that).
 Pose perturbed_first_pose(const RenderedSequence& s);
 
 // The model in ViSP's .cao format (V1: points, then faces by point index), for ViSP's tracker.

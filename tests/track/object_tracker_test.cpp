@@ -53,6 +53,10 @@ const Sequence& l_block_sequence() {
   static const Sequence s = testing::render_sequence(Scene::l_block);
   return s;
 }
+const Sequence& beam_sequence() {
+  static const Sequence s = testing::render_sequence(Scene::beam);
+  return s;
+}
 
 // A tracked object: its model and how it is tracked.
 struct Target {
@@ -105,16 +109,28 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
     outcome.corrected = t.corrected_edges;
     outcome.found_by_search = t.found_by_search;
     outcome.search_ms = t.search_ms;
-    const double n_points = static_cast<double>(target.model.points.size());
+    // The errors over the model's corners in front of the camera, and in the image where any
+    // are (a corner behind the camera, or thousands of pixels outside, says nothing of the fit).
+    std::vector<Vec3> scored;
     for (const Vec3& p : target.model.points) {
+      const Vec3 q = s.truth[f] * p;
+      const Vec2 px = s.camera.project(q);
+      if (q.z() > 0.01 && px.x() >= 0 && px.y() >= 0 && px.x() < 640 && px.y() < 480)
+        scored.push_back(p);
+    }
+    if (scored.empty()) scored = target.model.points;
+    const double n_points = static_cast<double>(target.model.points.size());
+    for (const Vec3& p : target.model.points)
+      outcome.centre_x += s.camera.project(s.truth[f] * p).x() / n_points;
+    for (const Vec3& p : scored) {
       const Vec2 truth = s.camera.project(s.truth[f] * p);
-      outcome.centre_x += truth.x() / n_points;
       if (outcome.ok) {
-        outcome.error_px += (truth - s.camera.project(t.cam_from_target * p)).norm() / n_points;
+        const double n = static_cast<double>(scored.size());
+        outcome.error_px += (truth - s.camera.project(t.cam_from_target * p)).norm() / n;
         double nearest = 1e300;
         for (const Vec3& q : target.model.points)
           nearest = std::min(nearest, (truth - s.camera.project(t.cam_from_target * q)).norm());
-        outcome.set_error_px += nearest / n_points;
+        outcome.set_error_px += nearest / n;
       }
     }
     if (std::getenv("ARTRACK_TEST_VERBOSE"))
@@ -431,10 +447,10 @@ Tally tally(const Sequence& s, Mode mode) {
 // are found and the choice the rigid model fits is taken; where none fits, or two do, the pose
 // is uncertain. Measured (outline / all edges / corners+outline / outline without a prior):
 // on_plate good-tracked 40 / 56 / 57 / 32 of 60, uncertain 20 / 4 / 3 / 11, wrong 17 / 0 / 0 / 6,
-// every wrong one uncertain; the other four sequences: nothing uncertain, nothing wrong.
+// every wrong one uncertain; the other five sequences: nothing uncertain, nothing wrong.
 TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
   for (const Sequence* s : {&sequence(), &panned_sequence(), &occluded_sequence(),
-                            &plate_sequence(), &l_block_sequence()}) {
+                            &plate_sequence(), &l_block_sequence(), &beam_sequence()}) {
     ASSERT_EQ(s->gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
     for (Mode mode : {Mode::outline, Mode::all_edges, Mode::corners_outline, Mode::outline_no_prior}) {
       const Tally t = tally(*s, mode);
@@ -473,6 +489,41 @@ TEST(ObjectTracker, TracksAndFindsAnLShapedBlock) {
       }
     }
   }
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// The view frustum (item 2): a 60 cm beam the camera moves along, close beside it, its near end
+// behind the camera: its long edges cross the near plane and run thousands of pixels out of the
+// image. Their parts in front of the camera and in the image are searched and fitted (cut at
+// the near plane, then at the image's border). From the first pose (a fifth of the others'
+// perturbation: the beam is 4 cm from the camera there): tracked within kErrorPx on at least
+// kTrackedFrames frames, never wrong. Measured: 57 of 60 (mean 0.06 px); frames 7-9 are lost,
+// as the near end sweeps past the camera and fewer than four edges are found (the crease
+// between the two dark faces is weak), and found again around the last pose at frame 10. Not
+// found without a prior: no junction of it has its four corners in view.
+TEST(ObjectTracker, FollowsABeamAcrossTheNearPlane) {
+  constexpr double kErrorPx = 1.0;
+  constexpr int kTrackedFrames = 55;
+  const Sequence& s = beam_sequence();
+  ASSERT_EQ(s.gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  Target target = cube_model(testing::perturbed_first_pose(s), s);
+  target.tracking.use_points = false;
+  target.tracking.edges = track::TrackingOptions::Edges::outline;
+  track(target, s);
+  int good = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    const FrameOutcome& o = last_outcomes[static_cast<size_t>(f)];
+    good += o.ok && !o.uncertain && o.error_px < kErrorPx;
+    if (o.ok) {
+      EXPECT_LT(o.error_px, kWrongPx) << "frame " << f;
+    }
+  }
+  EXPECT_GE(good, kTrackedFrames);
 }
 
 }  // namespace

@@ -70,11 +70,41 @@ constexpr double kRivalFloorPx = 0.3;
 // ambiguous edges are left out of a choice.
 constexpr double kConsistentFitPx = 0.6;
 constexpr int kMaxLeftOut = 2;
+// The near plane (metres in front of the camera) that model edges are cut at.
+constexpr double kNearZ = 0.01;
+// The residual of an observed edge that is wholly behind the near plane at a pose (dropped).
+constexpr double kBehindPx = 1e6;
 // The edge range without a velocity, as a multiple of edge_range_px.
 constexpr double kNoVelocityRange = 2.0;
 constexpr double kNearBestSupport = 0.9;
 // Blob models: the frame's points searched by the correspondence search when at most this many.
 constexpr size_t kMaxSearchPoints = 14;
+
+// Liang-Barsky: the segment a-b cut to the image (less a pixel at each side); false when none
+// of it is inside.
+bool clip_to_image(cv::Size size, Vec2* a, Vec2* b) {
+  const double lo_x = 1, lo_y = 1, hi_x = size.width - 2.0, hi_y = size.height - 2.0;
+  const Vec2 d = *b - *a;
+  double t0 = 0, t1 = 1;
+  const double p[4] = {-d.x(), d.x(), -d.y(), d.y()};
+  const double q[4] = {a->x() - lo_x, hi_x - a->x(), a->y() - lo_y, hi_y - a->y()};
+  for (int i = 0; i < 4; ++i) {
+    if (p[i] == 0) {
+      if (q[i] < 0) return false;
+      continue;
+    }
+    const double t = q[i] / p[i];
+    if (p[i] < 0)
+      t0 = std::max(t0, t);
+    else
+      t1 = std::min(t1, t);
+    if (t0 > t1) return false;
+  }
+  const Vec2 start = *a;
+  *a = start + t0 * d;
+  *b = start + t1 * d;
+  return true;
+}
 
 cv::Point2d to_cv(const Vec2& v) { return {v.x(), v.y()}; }
 
@@ -154,10 +184,13 @@ TargetState ObjectTracker::initial_state() const {
   return state;
 }
 
-bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) {
+// Measured at the model's centre, not its origin: an object's origin may lie at a corner, and
+// that corner right by the camera (a beam the camera moves along), where a share of its tiny
+// distance is no motion at all.
+bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) const {
+  const Vec3 before = last * centre_, now = pose * centre_;
   return rotation_error_rad(last.rotation, pose.rotation) <= kMaxFrameRotationRad &&
-         (last.translation - pose.translation).norm() <=
-             kMaxFrameTranslationShare * last.translation.norm();
+         (before - now).norm() <= kMaxFrameTranslationShare * before.norm();
 }
 
 ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point2d>& points_px,
@@ -632,8 +665,15 @@ std::vector<bool> ObjectTracker::faces_seen(const Pose& pose,
                                              const std::vector<bool>& before) const {
   std::vector<bool> seen(face_normals_.size(), false);
   for (size_t f = 0; f < face_normals_.size(); ++f) {
-    const Vec3 a = pose * model_.points[model_.faces[f][0]];
-    const double c = -(pose.rotation * face_normals_[f]).dot(a.normalized());
+    // The angle to the line of sight at the face's corner seen most squarely (of those in front
+    // of the camera): one number for a small face, and for a large one (a beam the camera moves
+    // along) the part of it in view rather than a far corner seen edge-on.
+    const Vec3 normal = pose.rotation * face_normals_[f];
+    double c = -1;
+    for (int k : model_.faces[f]) {
+      const Vec3 a = pose * model_.points[k];
+      if (a.z() > kNearZ) c = std::max(c, -normal.dot(a.normalized()));
+    }
     seen[f] = c > (before.empty() || before[f] ? disappear_cos_ : appear_cos_);
   }
   return seen;
@@ -657,9 +697,13 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
     if (n_seen == 0 && !bare) continue;
     if (n_seen > 1 && !creases) continue;
     options.range_px = n_seen > 1 ? std::min(range_px, kCreaseRangePx) : range_px;
-    const Vec3 qa = pose * model_.points[edge.a], qb = pose * model_.points[edge.b];
-    if (!(qa.z() > 0 && qb.z() > 0)) continue;
-    const Vec2 pa = camera_.project(qa), pb = camera_.project(qb);
+    Vec3 ma, mb;
+    if (!in_front(pose, static_cast<int>(e), &ma, &mb)) continue;
+    Vec2 pa = camera_.project(pose * ma), pb = camera_.project(pose * mb);
+    // The part inside the image is searched (its ends, not the projected edge's, leave out the
+    // end margin: an edge running off the image, or from behind the camera, has thousands of
+    // pixels outside it).
+    if (!clip_to_image(image.size(), &pa, &pb)) continue;
     if ((pa - pb).norm() < kMinEdgeLengthPx) continue;
     detect::EdgeObservation o = image.search(to_cv(pa), to_cv(pb), options);
     *samples += o.samples;
@@ -670,11 +714,27 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
   return out;
 }
 
+// The part of a model edge in front of the camera's near plane (kNearZ) at a pose, in object
+// coordinates (issue: unlabeled objects, item 2: the view frustum). An edge that crosses the
+// plane is cut there, so that its visible part is projected, searched and fitted; one wholly
+// behind it is not seen.
+bool ObjectTracker::in_front(const Pose& pose, int edge, Vec3* a, Vec3* b) const {
+  const Edge& e = edges_[static_cast<size_t>(edge)];
+  *a = model_.points[e.a];
+  *b = model_.points[e.b];
+  const double za = (pose * *a).z(), zb = (pose * *b).z();
+  if (!(za >= kNearZ) && !(zb >= kNearZ)) return false;
+  if (za < kNearZ) *a = *a + (*b - *a) * ((kNearZ - za) / (zb - za));
+  if (zb < kNearZ) *b = *b + (*a - *b) * ((kNearZ - zb) / (za - zb));
+  return true;
+}
+
 double ObjectTracker::edge_residual_px(const Pose& pose, const detect::EdgeObservation& o,
                                        int edge) const {
-  const Edge& e = edges_[edge];
-  const cv::Point2d a = to_cv(camera_.project(pose * model_.points[e.a]));
-  const cv::Point2d b = to_cv(camera_.project(pose * model_.points[e.b]));
+  Vec3 ma, mb;
+  if (!in_front(pose, edge, &ma, &mb)) return kBehindPx;  // an observation of nothing seen
+  const cv::Point2d a = to_cv(camera_.project(pose * ma));
+  const cv::Point2d b = to_cv(camera_.project(pose * mb));
   double ss = 0;
   for (const auto& p : o.points) ss += std::pow(point_line_distance(p, a, b), 2);
   return o.points.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(o.points.size()));
@@ -691,8 +751,8 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
   std::vector<Vec3> points;
   std::vector<Mat3> projectors;
   for (size_t k = 0; k < observed.size(); ++k) {
-    const Edge& e = edges_[ids[k]];
-    const Vec3 &a = model_.points[e.a], &b = model_.points[e.b];
+    Vec3 a, b;  // the part of the edge in front of the camera
+    if (!in_front(from, ids[k], &a, &b)) continue;
     const Vec3 nrm = Vec3(lines[k].a.x(), lines[k].a.y(), 1)
                          .cross(Vec3(lines[k].b.x(), lines[k].b.y(), 1))
                          .normalized();

@@ -49,6 +49,7 @@ class EdgeImage {
   // Searches along the projected edge a -> b (pixels). polarity 0: chosen from the image.
   EdgeObservation search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
                          int polarity = 0) const;
+  cv::Size size() const { return image_.size(); }  // the frame's
 
  private:
   double at(double x, double y) const;  // bilinear

@@ -107,7 +107,7 @@ class ObjectTracker {
                                                int* samples, bool creases,
                                                const std::vector<bool>& before) const;
   bool is_crease(int edge, const std::vector<bool>& seen) const;
-  static bool within_motion_gate(const Pose& last, const Pose& pose);
+  bool within_motion_gate(const Pose& last, const Pose& pose) const;
   cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
   // Faces seen at a pose, with hysteresis against those seen before (empty: none known).
   std::vector<bool> faces_seen(const Pose& pose, const std::vector<bool>& before) const;
@@ -117,6 +117,7 @@ class ObjectTracker {
   double edges_rms_px(const Pose& pose, const std::vector<detect::EdgeObservation>& observed,
                       const std::vector<int>& ids) const;
   double edge_residual_px(const Pose& pose, const detect::EdgeObservation& o, int edge) const;
+  bool in_front(const Pose& pose, int edge, Vec3* a, Vec3* b) const;
 
   const detect::TargetModel& model_;
   const TrackingOptions& tracking_;
