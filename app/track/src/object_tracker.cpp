@@ -70,6 +70,10 @@ constexpr double kRivalFloorPx = 0.3;
 // ambiguous edges are left out of a choice.
 constexpr double kConsistentFitPx = 0.6;
 constexpr int kMaxLeftOut = 2;
+// An edge pose is uncertain when fewer than this share of the searched edges' samples are found
+// on their lines (measured: 0.68 at the least on ViSP's cube, 0.44-0.6 in a few rendered frames
+// at the image border).
+constexpr double kMinCoverage = 0.5;
 // The near plane (metres in front of the camera) that model edges are cut at.
 constexpr double kNearZ = 0.01;
 // The residual of an observed edge that is wholly behind the near plane at a pose (dropped).
@@ -308,6 +312,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     }
     if (best.status == TargetStatus::ok)
       detection.run([&] { disambiguate(*edge_image, state.faces_seen, best); });
+    // Evidence that covers too little of what the pose predicts (the share of the searched
+    // edges' samples found on their lines) does not vouch for it.
+    if (best.status == TargetStatus::ok && best.coverage < kMinCoverage) best.uncertain = true;
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
