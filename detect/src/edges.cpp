@@ -210,4 +210,77 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
   return out;
 }
 
+std::vector<double> EdgeImage::parallel_steps(const EdgeObservation& o, double gap_px,
+                                              double reach_px, double share,
+                                              const EdgeSearchOptions& options) const {
+  std::vector<double> out;
+  const cv::Point2d ab = o.b - o.a;
+  const double length = std::hypot(ab.x, ab.y);
+  if (!(length > 2 * options.spacing_px)) return out;
+  const cv::Point2d u = ab * (1.0 / length);
+  const cv::Point2d n(-u.y, u.x);
+  const int far = static_cast<int>(std::ceil(gap_px + reach_px));
+  const int near = static_cast<int>(std::ceil(gap_px));
+  const double lo = options.end_margin * length, hi = (1 - options.end_margin) * length;
+  // Per side, a histogram of the strongest maximum's offset (1 px bins).
+  std::vector<int> bins[2] = {std::vector<int>(static_cast<size_t>(far + 2), 0),
+                              std::vector<int>(static_cast<size_t>(far + 2), 0)};
+  std::vector<double> sums[2] = {std::vector<double>(static_cast<size_t>(far + 2), 0.0),
+                                 std::vector<double>(static_cast<size_t>(far + 2), 0.0)};
+  std::vector<double> profile(static_cast<size_t>(2 * far + 3));
+  int samples = 0;
+  for (double s = lo; s <= hi; s += options.spacing_px) {
+    const cv::Point2d base = o.a + u * s;
+    const cv::Point2d f1 = base + n * (far + 1.0), f2 = base - n * (far + 1.0);
+    if (std::min(f1.x, f2.x) < region_.x + 1 || std::min(f1.y, f2.y) < region_.y + 1 ||
+        std::max(f1.x, f2.x) > region_.x + region_.width - 2 ||
+        std::max(f1.y, f2.y) > region_.y + region_.height - 2)
+      continue;
+    ++samples;
+    for (int k = -far - 1; k <= far + 1; ++k) {
+      const cv::Point2d p = base + n * static_cast<double>(k);
+      profile[static_cast<size_t>(k + far + 1)] = at(p.x, p.y);
+    }
+    auto step = [&](int k) {
+      return std::abs(profile[static_cast<size_t>(k + far + 2)] - profile[static_cast<size_t>(k + far)]) / 2;
+    };
+    for (int side = 0; side < 2; ++side) {
+      const int sign = side == 0 ? 1 : -1;
+      int best_k = 0;
+      double best = options.min_step;
+      for (int d = near; d < far; ++d) {
+        const int k = sign * d;
+        const double c = step(k);
+        if (c > best && c >= step(k - 1) && c >= step(k + 1)) {
+          best = c;
+          best_k = d;
+        }
+      }
+      if (best_k > 0) {
+        ++bins[side][static_cast<size_t>(best_k)];
+        sums[side][static_cast<size_t>(best_k)] += best_k;
+      }
+    }
+  }
+  if (samples == 0) return out;
+  for (int side = 0; side < 2; ++side) {
+    int best_count = 0;
+    double best_offset = 0;
+    for (int d = near; d < far; ++d) {  // a bin and its neighbours (within a pixel)
+      int count = 0;
+      double sum = 0;
+      for (int e = std::max(near, d - 1); e <= std::min(far, d + 1); ++e) {
+        count += bins[side][static_cast<size_t>(e)];
+        sum += sums[side][static_cast<size_t>(e)];
+      }
+      if (count > best_count) {
+        best_count = count;
+        best_offset = sum / count;
+      }
+    }
+    if (best_count >= share * samples) out.push_back(side == 0 ? best_offset : -best_offset);
+  }
+  return out;
+}
+
 }  // namespace artrack::detect

@@ -446,7 +446,7 @@ Tally tally(const Sequence& s, Mode mode) {
 // own) is where it matters: the search locks the bottom edges onto the plate, the rival lines
 // are found and the choice the rigid model fits is taken; where none fits, or two do, the pose
 // is uncertain. Measured (outline / all edges / corners+outline / outline without a prior):
-// on_plate good-tracked 40 / 56 / 57 / 32 of 60, uncertain 20 / 4 / 3 / 11, wrong 17 / 0 / 0 / 6,
+// on_plate good-tracked 40 / 52 / 57 / 32 of 60, uncertain 20 / 8 / 3 / 11, wrong 17 / 0 / 0 / 6,
 // every wrong one uncertain; the other five sequences: nothing uncertain, nothing wrong.
 TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
   for (const Sequence* s : {&sequence(), &panned_sequence(), &occluded_sequence(),

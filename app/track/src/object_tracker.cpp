@@ -59,6 +59,8 @@ constexpr double kMaxOverrun = 0.15;
 // inliers.
 constexpr double kRivalGapPx = 2.0;
 constexpr double kRivalShare = 0.6;
+// A rival's line is fitted within this of the offset the scan found.
+constexpr double kRivalFitRangePx = 2;
 // At most this many choices of lines are refitted (3^n for n ambiguous edges with a rival either
 // side); the second-best choice of lines
 // must leave its worst edge kRivalResidualRatio times as far from its line as the best's (not
@@ -348,9 +350,13 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vect
     const double len = std::hypot(d.x, d.y);
     if (!(len > 0) || is_crease(r.edge_ids[k], seen)) continue;
     const cv::Point2d n(-d.y / len, d.x / len);
-    for (double side : {-1.0, 1.0}) {
-      const cv::Point2d shift = side * (kRivalGapPx + options.range_px) * n;
-      detect::EdgeObservation other = image.search(o.a + shift, o.b + shift, options);
+    // A cheap scan first (most edges have no rival); a line is fitted where one shows.
+    for (double offset : image.parallel_steps(o, kRivalGapPx, tracking_.edge_range_px, kRivalShare,
+                                              options)) {
+      const cv::Point2d shift = offset * n;
+      detect::EdgeSearchOptions near = options;
+      near.range_px = kRivalFitRangePx;
+      detect::EdgeObservation other = image.search(o.a + shift, o.b + shift, near);
       if (!other.found || other.inliers < kRivalShare * o.inliers) continue;
       const double apart = (point_line_distance(other.a, o.a, o.b) + point_line_distance(other.b, o.a, o.b)) / 2;
       if (apart < kRivalGapPx) continue;

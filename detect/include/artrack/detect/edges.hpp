@@ -49,6 +49,13 @@ class EdgeImage {
   // Searches along the projected edge a -> b (pixels). polarity 0: chosen from the image.
   EdgeObservation search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
                          int polarity = 0) const;
+  // Steps parallel to an observed edge, from gap_px to gap_px + reach_px beside its line on
+  // either side (either polarity): per sample, the strongest gradient maximum there; the
+  // offsets (along the normal to the left of a -> b, pixels) that at least `share` of the
+  // samples agree on to within a pixel, one per side at most. A cheap scan: the caller fits a
+  // line at an offset found (search) only where there is one.
+  std::vector<double> parallel_steps(const EdgeObservation& o, double gap_px, double reach_px,
+                                     double share, const EdgeSearchOptions& options) const;
   cv::Size size() const { return image_.size(); }  // the frame's
 
  private:
