@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdio>
 #include <numeric>
 #include <random>
@@ -62,6 +64,48 @@ int right_assignments(int n, int extra, bool prior, unsigned seed, int trials) {
     right += r.pose.ok() && r.assignment == t.truth;
   }
   return right;
+}
+
+// Four-point POSIT (BasisPosit, the bases of the search and of the tracker's acquisition), on
+// exact projections of four points spanning a volume (a twentieth of their legs' box at least,
+// as the acquisition's junctions) at 10-20 times their size: G is near zero (below kExactG)
+// and the pose within kPoseShare of the distance (its eight perspective iterations); with two
+// image points swapped G is large (above kWrongG) in nearly all views; coplanar points are
+// refused. Measured: worst G 0.0004 and pose error 0.02 % exact; swapped, 7 of 200 below 0.3.
+TEST(Correspondence, FourPointPositGivesThePoseAndTheDeformationOfABasis) {
+  constexpr double kExactG = 0.02, kWrongG = 0.3, kPoseShare = 0.01;
+  synthetic::Rng rng(11);
+  int tried = 0, wrong_low = 0;
+  double worst_g = 0, worst_share = 0;
+  for (int k = 0; tried < 200 && k < 5000; ++k) {
+    const auto p = synthetic::object_scene(rng, 4, 10 + k % 11, 0);
+    const Vec3 a = p.object[1] - p.object[0], b = p.object[2] - p.object[0], c = p.object[3] - p.object[0];
+    if (std::abs(a.cross(b).dot(c)) < 0.05 * a.norm() * b.norm() * c.norm()) continue;
+    ++tried;
+    const BasisPosit basis({p.object[0], p.object[1], p.object[2], p.object[3]});
+    ASSERT_TRUE(basis.valid());
+    std::array<Vec2, 4> image;
+    for (int i = 0; i < 4; ++i) {
+      const Vec3 q = p.cam_from_object * p.object[i];
+      image[i] = q.head<2>() / q.z();
+    }
+    Pose pose;
+    worst_g = std::max(worst_g, basis.solve(image, &pose));
+    worst_share = std::max(worst_share, (pose.translation - p.cam_from_object.translation).norm() /
+                                            p.cam_from_object.translation.norm());
+    std::swap(image[1], image[2]);
+    wrong_low += !(basis.solve(image, &pose) > kWrongG);
+  }
+  std::printf("[ measured ] %d bases: worst G %.4f, pose %.4f of the distance; swapped below "
+              "%.2f: %d\n", tried, worst_g, worst_share, kWrongG, wrong_low);
+  EXPECT_EQ(tried, 200);
+  EXPECT_LT(worst_g, kExactG);
+  EXPECT_LT(worst_share, kPoseShare);
+  EXPECT_LE(wrong_low, 10);
+  const BasisPosit flat({Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(1, 1, 0)});
+  EXPECT_FALSE(flat.valid());
+  Pose pose;
+  EXPECT_FALSE(std::isfinite(flat.solve({Vec2(0, 0), Vec2(1, 0), Vec2(0, 1), Vec2(1, 1)}, &pose)));
 }
 
 // Measured (100 trials each): 94-97 % without a prior and no spurious points, 77-91 % with 3

@@ -94,6 +94,36 @@ TEST(Edges, PrefersTheLineMostSamplesSupportOverTheStrongestStep) {
   EXPECT_NEAR((o.a.y + o.b.y) / 2, 119.5, 0.3);  // the step between rows 119 and 120
 }
 
+// Parallel steps beside an observed edge (the tracker's rival check): a plate edge 5 px below
+// the object's edge is found at that offset, on that side, to within kOffsetPx; a lone edge has
+// none.
+TEST(Edges, FindsAParallelStepBesideAnEdgeAndNoneBesideALoneOne) {
+  constexpr double kOffsetPx = 0.7;
+  cv::Mat image(240, 320, CV_32F, cv::Scalar(200));
+  image(cv::Rect(0, 0, 320, 120)).setTo(130);     // the object, above y = 120
+  image(cv::Rect(0, 120, 320, 5)).setTo(70);      // a dark plate strip 5 px high
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+  cv::Mat gray;
+  image.convertTo(gray, CV_8U);
+  const EdgeImage edges(gray);
+  EdgeSearchOptions options;
+  const EdgeObservation o = edges.search({20, 121}, {300, 121}, options);
+  ASSERT_TRUE(o.found);
+  const auto steps = edges.parallel_steps(o, 2.0, 7.0, 0.6, options);
+  ASSERT_EQ(steps.size(), 1u);
+  // The other step lies 5 px from the found one, on the side away from it along +y or -y.
+  const double found_y = (o.a.y + o.b.y) / 2;
+  const double other_y = found_y + steps[0] * ((o.b.x > o.a.x) ? 1.0 : -1.0);
+  EXPECT_TRUE(std::abs(other_y - 119.5) < kOffsetPx || std::abs(other_y - 124.5) < kOffsetPx)
+      << "found at " << found_y << ", other at " << other_y;
+  EXPECT_GT(std::abs(steps[0]), 4.0);
+  const cv::Mat lone = step_image(120, 0.0, 60, 180, 5);
+  const EdgeImage lone_edges(lone);
+  const EdgeObservation l = lone_edges.search({20, 121}, {300, 121}, options);
+  ASSERT_TRUE(l.found);
+  EXPECT_TRUE(lone_edges.parallel_steps(l, 2.0, 7.0, 0.6, options).empty());
+}
+
 TEST(Edges, OptionsAreChecked) {
   EdgeSearchOptions o;
   EXPECT_TRUE(o.is_valid());

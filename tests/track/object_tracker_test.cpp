@@ -10,11 +10,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
+#include <map>
 #include <random>
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/synthetic.hpp"
 #include "artrack/detect/chessboard.hpp"
+#include "artrack/detect/model_file.hpp"
 #include "artrack/render/composite.hpp"
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
@@ -524,6 +526,51 @@ TEST(ObjectTracker, FollowsABeamAcrossTheNearPlane) {
     }
   }
   EXPECT_GE(good, kTrackedFrames);
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// The model's rotational symmetries, found from its junctions (object_acquisition.hpp): a cube
+// has 24, a box with three different sides 4 (the half-turns about its axes, and none other),
+// the L-shaped block 1 (the identity: its mirror image is not a rotation); each maps the model's
+// points onto its points.
+TEST(ObjectAcquirer, FindsTheRotationalSymmetriesOfAModel) {
+  auto symmetries = [](const detect::TargetModel& m) {
+    track::ObjectGeometry g;
+    g.points = m.points;
+    g.faces = m.faces;
+    for (const auto& f : m.faces) g.normals.push_back(detect::newell_normal(m.points, f).normalized());
+    std::map<std::pair<int, int>, int> index;
+    for (size_t f = 0; f < m.faces.size(); ++f)
+      for (size_t k = 0; k < m.faces[f].size(); ++k) {
+        const auto key = std::minmax(m.faces[f][k], m.faces[f][(k + 1) % m.faces[f].size()]);
+        auto it = index.find(key);
+        if (it == index.end()) {
+          it = index.emplace(key, static_cast<int>(g.edges.size())).first;
+          g.edges.push_back({key.first, key.second, {}});
+        }
+        g.edges[static_cast<size_t>(it->second)].faces.push_back(static_cast<int>(f));
+      }
+    const Camera camera = test_camera();
+    const track::ObjectAcquirer acquirer(g, camera, 0.26);
+    for (const Pose& s : acquirer.symmetries())
+      for (const Vec3& p : m.points) {
+        const Vec3 q = s * p;
+        double nearest = 1e300;
+        for (const Vec3& r : m.points) nearest = std::min(nearest, (q - r).norm());
+        EXPECT_LT(nearest, 1e-9);
+      }
+    return acquirer.symmetries().size();
+  };
+  EXPECT_EQ(symmetries(sequence().model), 24u);
+  detect::TargetModel box = sequence().model;
+  for (Vec3& p : box.points) p = Vec3(p.x() * 1.5, p.y() * 0.75, p.z());
+  EXPECT_EQ(symmetries(box), 4u);
+  EXPECT_EQ(symmetries(l_block_sequence().model), 1u);
 }
 
 }  // namespace
