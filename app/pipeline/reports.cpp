@@ -102,6 +102,7 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
   Record& r = targets_[t.target];
   if (t.track == track::TrackState::acquired || t.track == track::TrackState::reacquired)
     ++r.acquisitions;
+  r.reacquisitions += t.track == track::TrackState::reacquired;
   if (t.track == track::TrackState::lost) ++r.losses;
   r.uncertain += t.track == track::TrackState::uncertain;
   if (t.ok()) r.poses.push_back({frame, t.cam_from_target});
@@ -158,6 +159,7 @@ json TrackSummary::json() const {
     const Jitter raw = jitter(track.poses);
     out[name] = {{"frames_with_pose", track.poses.size()},
                  {"acquisitions", track.acquisitions},
+                 {"reacquisitions", track.reacquisitions},
                  {"losses", track.losses},
                  {"uncertain_frames", track.uncertain},
                  {"jitter_rotation_deg", raw.rotation_deg},

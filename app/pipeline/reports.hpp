@@ -44,7 +44,7 @@ class TrackSummary {
 
  private:
   struct Record {
-    int acquisitions = 0, losses = 0, uncertain = 0;
+    int acquisitions = 0, reacquisitions = 0, losses = 0, uncertain = 0;
     std::vector<std::pair<long, Pose>> poses;
     std::vector<std::pair<long, Pose>> smoothed;  // with --smooth
     int outliers = 0, resets = 0;

@@ -327,6 +327,7 @@ TEST(OverlayCli, LostAndReacquiredTargetsAreMarked) {
   std::ifstream timing(dir / "out/timing.json");
   const auto board = nlohmann::json::parse(timing).at("targets").at("board");
   EXPECT_EQ(board.at("acquisitions"), 2);
+  EXPECT_EQ(board.at("reacquisitions"), 1);
   EXPECT_EQ(board.at("losses"), 1);
   EXPECT_EQ(board.at("flips"), 0);
   EXPECT_GE(board.at("jitter_rotation_deg").get<double>(), 0.0);

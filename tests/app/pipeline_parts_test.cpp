@@ -188,6 +188,7 @@ TEST(Reports, TrackSummaryCountsAcquisitionsLossesAndAFlip) {
   const auto j = summary.json().at("tag");
   EXPECT_EQ(j.at("frames_with_pose"), 7);
   EXPECT_EQ(j.at("acquisitions"), 2);
+  EXPECT_EQ(j.at("reacquisitions"), 1);
   EXPECT_EQ(j.at("losses"), 1);
   EXPECT_EQ(j.at("flips"), 1);
   EXPECT_GT(j.at("jitter_rotation_deg").get<double>(), 10.0);
