@@ -328,9 +328,10 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
 // Edges with a rival (issue: no silent wrong poses). An image edge parallel to an observed one,
 // a few pixels beside it and about as well supported (a plate under the object, a block beside
 // it, a printed border), can take the model edge's place: the moving-edge search keeps the
-// strongest step, which need not be the object's. Each observed edge is searched again on
-// either side of its line (kRivalGapPx to kRivalGapPx + edge_range_px away); an edge with a
-// rival is ambiguous, and the choice between its lines is made by the whole model below. Where
+// strongest step, which need not be the object's. Beside each observed outline edge (from
+// kRivalGapPx to kRivalGapPx + edge_range_px away, either side) the image is scanned for a
+// parallel step most samples agree on, and a line is fitted there; an edge with such a rival
+// is ambiguous, and the choice between its lines is made by the whole model below. Where
 // no choice fits, or two fit about as well, the pose is marked uncertain: it may be right, but
 // the image does not vouch for it.
 void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vector<bool>& before,
@@ -339,8 +340,7 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vect
   // Creases are searched only close to where the pose puts them (kCreaseRangePx): a printed
   // seam beside one is not taken for it, and is no rival.
   const std::vector<bool> seen = faces_seen(r.cam_from_target, before);
-  detect::EdgeSearchOptions options;
-  options.range_px = tracking_.edge_range_px / 2;
+  const detect::EdgeSearchOptions options;
   // Each edge's candidate lines: its own, and a rival on either side.
   std::vector<std::vector<detect::EdgeObservation>> rivals(r.edges.size());
   int ambiguous = 0;
