@@ -138,7 +138,8 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
     Line line;
     int pol = 0;
   } best;
-  auto support = [&](const Line& line, int pol, std::vector<cv::Point2d>* points) {
+  auto support = [&](const Line& line, int pol, std::vector<cv::Point2d>* points,
+                     double* strength_sum = nullptr) {
     Hypothesis h;
     h.line = line;
     h.pol = pol;
@@ -156,6 +157,7 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
       ++h.count;
       h.strength += nearest->strength;
       if (points) points->push_back(nearest->point);
+      if (strength_sum) *strength_sum += nearest->strength;
     }
     return h;
   };
@@ -192,8 +194,10 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
   support(best.line, best.pol, &kept);
   Line line = fit_line(kept);
   kept.clear();
-  support(line, best.pol, &kept);
+  double strength_sum = 0;
+  support(line, best.pol, &kept, &strength_sum);
   if (static_cast<int>(kept.size()) < need) return out;
+  out.strength = strength_sum / static_cast<double>(kept.size());
   line = fit_line(kept);
   double ss = 0;
   for (const auto& p : kept) ss += line.distance(p) * line.distance(p);

@@ -394,6 +394,7 @@ namespace {
 // How one tracking mode did on one sequence.
 struct Tally {
   int posed = 0, uncertain = 0, wrong = 0, wrong_tracked = 0, good_tracked = 0;
+  int ambiguous = 0;  // frames with an edge that had a rival line
   double worst_px = 0;
 };
 constexpr double kWrongPx = 5.0, kGoodPx = 2.0;
@@ -429,6 +430,7 @@ Tally tally(const Sequence& s, Mode mode) {
     const double e = mode == Mode::outline_no_prior ? o.set_error_px : o.error_px;
     ++t.posed;
     t.uncertain += o.uncertain;
+    t.ambiguous += o.ambiguous > 0;
     t.wrong += e > kWrongPx;
     t.wrong_tracked += e > kWrongPx && !o.uncertain;
     t.good_tracked += e < kGoodPx && !o.uncertain;
@@ -446,10 +448,12 @@ Tally tally(const Sequence& s, Mode mode) {
 // lost, or posed as uncertain). The sequence with a parallel distractor (the cube on a plate 6 mm
 // wider: each bottom edge has a plate edge 5-6 px beside it, a stronger step than the cube's
 // own) is where it matters: the search locks the bottom edges onto the plate, the rival lines
-// are found and the choice the rigid model fits is taken; where none fits, or two do, the pose
-// is uncertain. Measured (outline / all edges / corners+outline / outline without a prior):
-// on_plate good-tracked 40 / 52 / 57 / 32 of 60, uncertain 20 / 8 / 3 / 11, wrong 17 / 0 / 0 / 6,
-// every wrong one uncertain; the other five sequences: nothing uncertain, nothing wrong.
+// are found, and the choice of lines the rigid model fits is taken (between two it fits alike,
+// the one whose polarity and contrast match the edges' last vouched-for look); where none fits,
+// or nothing tells two apart, the pose is uncertain. Measured (outline / all edges /
+// corners+outline / outline without a prior): on_plate good-tracked 53 / 56 / 57 / 36 of 60,
+// uncertain 0 / 4 / 0 / 7, wrong 0 / 0 / 0 / 6 (every one uncertain), rivals found in most
+// frames; the other five sequences: nothing uncertain, nothing wrong.
 TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
   for (const Sequence* s : {&sequence(), &panned_sequence(), &occluded_sequence(),
                             &plate_sequence(), &l_block_sequence(), &beam_sequence()}) {
@@ -462,11 +466,16 @@ TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
       }
     }
   }
-  // The distractor is noticed, and the rivals resolved: with every edge (or corners and the
-  // outline) nearly every frame is tracked right.
-  EXPECT_GT(tally(plate_sequence(), Mode::outline).uncertain, 10);
-  EXPECT_GE(tally(plate_sequence(), Mode::all_edges).good_tracked, 50);
-  EXPECT_GE(tally(plate_sequence(), Mode::corners_outline).good_tracked, 50);
+  // The distractor is noticed (rivals in most frames) and resolved: nearly every frame tracked
+  // within kGoodPx in each mode from the first pose.
+  constexpr int kPlateGood = 50, kPlateAmbiguous = 30;
+  for (Mode mode : {Mode::outline, Mode::all_edges, Mode::corners_outline}) {
+    const Tally t = tally(plate_sequence(), mode);
+    EXPECT_GE(t.good_tracked, kPlateGood) << mode_name(mode);
+    if (mode == Mode::outline) {
+      EXPECT_GE(t.ambiguous, kPlateAmbiguous);
+    }
+  }
 }
 
 // A concave object (item 6): the L-shaped block (a 12 cm plate with a 9 cm tower at one end)

@@ -72,6 +72,9 @@ constexpr double kRivalFloorPx = 0.3;
 // ambiguous edges are left out of a choice.
 constexpr double kConsistentFitPx = 0.6;
 constexpr int kMaxLeftOut = 2;
+// Of two choices the model fits equally, the edges' remembered look must favour one by this
+// much (a polarity mismatch counts 1, a contrast ratio r counts |ln r|).
+constexpr double kMemoryMargin = 0.5;
 // An edge pose is uncertain when fewer than this share of the searched edges' samples are found
 // on their lines (measured: 0.68 at the least on ViSP's cube, 0.44-0.6 in a few rendered frames
 // at the image border).
@@ -249,6 +252,20 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
     state.accept(result.cam_from_target);
     state.missed = 0;
+    // The edges' look, from frames the image vouches for (a new track starts with none).
+    if (result.found_by_search) {
+      state.edge_polarity.clear();
+      state.edge_strength.clear();
+    }
+    if (!result.uncertain) {
+      state.edge_polarity.resize(edges_.size(), 0);
+      state.edge_strength.resize(edges_.size(), 0.0);
+      for (size_t k = 0; k < result.edges.size(); ++k) {
+        const size_t id = static_cast<size_t>(result.edge_ids[k]);
+        state.edge_polarity[id] = result.edges[k].polarity;
+        state.edge_strength[id] = result.edges[k].strength;
+      }
+    }
   } else {
     state.miss();  // after a lost frame: predict from the last pose alone
     ++state.missed;
@@ -313,7 +330,7 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       }
     }
     if (best.status == TargetStatus::ok)
-      detection.run([&] { disambiguate(*edge_image, state.faces_seen, best); });
+      detection.run([&] { disambiguate(*edge_image, state, best); });
     // Evidence that covers too little of what the pose predicts (the share of the searched
     // edges' samples found on their lines) does not vouch for it.
     if (best.status == TargetStatus::ok && best.coverage < kMinCoverage) best.uncertain = true;
@@ -334,12 +351,12 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
 // is ambiguous, and the choice between its lines is made by the whole model below. Where
 // no choice fits, or two fit about as well, the pose is marked uncertain: it may be right, but
 // the image does not vouch for it.
-void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vector<bool>& before,
+void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetState& state,
                                  ObjectTrack& r) const {
   if (r.edges.empty()) return;
   // Creases are searched only close to where the pose puts them (kCreaseRangePx): a printed
   // seam beside one is not taken for it, and is no rival.
-  const std::vector<bool> seen = faces_seen(r.cam_from_target, before);
+  const std::vector<bool> seen = faces_seen(r.cam_from_target, state.faces_seen);
   const detect::EdgeSearchOptions options;
   // Each edge's candidate lines: its own, and a rival on either side.
   std::vector<std::vector<detect::EdgeObservation>> rivals(r.edges.size());
@@ -442,16 +459,57 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const std::vect
     r.uncertain = true;
     return;
   }
-  const Choice& best = choices[0];
   // Two choices about as good (as many edges kept, their worst edges about as close to their
   // lines: a wrong line shows in its own edge's residual, diluted in the RMS of all) leave the
-  // pose undecided.
+  // pose undecided, unless the edges' look in the last vouched-for frame tells them apart: the
+  // same polarity and about the same contrast (ViSP's moving edges keep each site's contrast
+  // the same way). Without that memory, or where it does not separate them by
+  // kMemoryMargin, the pose is uncertain.
+  std::vector<const Choice*> contenders = {&choices[0]};
   for (size_t i = 1; i < choices.size(); ++i)
-    if (choices[i].left_out == best.left_out &&
-        choices[i].worst_px < kRivalResidualRatio * std::max(best.worst_px, kRivalFloorPx)) {
-      r.uncertain = true;
-      break;
+    if (choices[i].left_out == choices[0].left_out &&
+        choices[i].worst_px < kRivalResidualRatio * std::max(choices[0].worst_px, kRivalFloorPx))
+      contenders.push_back(&choices[i]);
+  const Choice* chosen = contenders[0];
+  if (contenders.size() > 1) {
+    auto memory_cost = [&](const Choice& c, bool* known) {
+      double cost = 0;
+      *known = true;
+      for (size_t k = 0; k < c.obs.size(); ++k) {
+        const auto at = std::find(r.edge_ids.begin(), r.edge_ids.end(), c.ids[k]);
+        const size_t pos = static_cast<size_t>(at - r.edge_ids.begin());
+        if (at == r.edge_ids.end() || std::find(ambiguous_at.begin(), ambiguous_at.end(), pos) == ambiguous_at.end())
+          continue;  // not an ambiguous edge
+        const size_t id = static_cast<size_t>(c.ids[k]);
+        if (id >= state.edge_strength.size() || !(state.edge_strength[id] > 0) ||
+            !(c.obs[k].strength > 0)) {
+          *known = false;
+          return 0.0;
+        }
+        cost += (c.obs[k].polarity != state.edge_polarity[id]) +
+                std::abs(std::log(c.obs[k].strength / state.edge_strength[id]));
+      }
+      return cost;
+    };
+    std::vector<double> costs;
+    bool all_known = true;
+    for (const Choice* c : contenders) {
+      bool known = false;
+      costs.push_back(memory_cost(*c, &known));
+      all_known = all_known && known;
     }
+    size_t lowest = 0;
+    for (size_t i = 1; i < costs.size(); ++i)
+      if (costs[i] < costs[lowest]) lowest = i;
+    bool separated = all_known;
+    for (size_t i = 0; i < costs.size() && separated; ++i)
+      if (i != lowest && costs[i] < costs[lowest] + kMemoryMargin) separated = false;
+    if (separated)
+      chosen = contenders[lowest];
+    else
+      r.uncertain = true;
+  }
+  const Choice& best = *chosen;
   if (!(best.fit.residual_rms <= kConsistentFitPx)) r.uncertain = true;
   for (int p : best.pick) r.corrected_edges += p != 0;
   r.edges = best.obs;

@@ -35,6 +35,7 @@ struct EdgeObservation {
   int samples = 0;   // along the edge, inside the image
   int inliers = 0;
   double rms_px = 0;  // of the inliers about the fitted line
+  double strength = 0;  // mean gradient across the line at the inliers (grey levels per pixel)
   int polarity = 0;   // +1: brighter on the left of a -> b, -1: darker
   std::vector<cv::Point2d> points;  // the inliers (for drawing and tests)
 };

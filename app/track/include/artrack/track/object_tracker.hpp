@@ -95,7 +95,7 @@ class ObjectTracker {
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
                       DetectionClock& detection) const;
   ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px) const;
-  void disambiguate(const detect::EdgeImage& image, const std::vector<bool>& before,
+  void disambiguate(const detect::EdgeImage& image, const TargetState& state,
                     ObjectTrack& r) const;
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px,
                            const Pose& prediction) const;

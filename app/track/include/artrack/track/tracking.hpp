@@ -91,6 +91,11 @@ struct TargetState {
   // corner_object targets: the initial pose was taken; frames missed in a row; where the
   // whole-frame search stopped when its budget ran out (object_acquisition.hpp).
   bool started = false;
+  // corner_object targets: each model edge's polarity (+1, -1) and contrast (grey levels per
+  // pixel) when last observed in a frame the image vouched for (0 where unknown): what decides
+  // between two lines the rigid model fits equally well (ObjectTracker's rival edges).
+  std::vector<int> edge_polarity;
+  std::vector<double> edge_strength;
   int missed = 0;
   long search_cursor = 0;
   bool had_pose = false;       // the previous frame with a row for this target had a pose
