@@ -399,8 +399,8 @@ TEST(OverlayCli, TracksTheVispCubeFromItsOutlineEdges) {
 }
 
 // Without an initial pose (scene_search.json): the whole first frame is searched and the cube
-// found there (measured: in frame 0, 28 ms; then tracked through all 218 frames, within 3 px of
-// the run from the initial pose on 215, up to the cube's symmetry: its pose is one of the 24
+// found there (measured: in frame 0, 26-28 ms; then tracked through all 218 frames, within 3 px
+// of the run from the initial pose on 217, up to the cube's symmetry: its pose is one of the 24
 // that look alike). The silhouette check does not depend on which of them it is.
 TEST(OverlayCli, FindsTheVispCubeWithoutAnInitialPose) {
   expect_the_visp_cube_tracked("scene_search", "edges+oi");
