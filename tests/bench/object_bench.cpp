@@ -40,34 +40,6 @@ struct Row {
   bool up_to_symmetry = false;
 };
 
-// Over the model's corners that lie in the image at the true pose (all of them where none do:
-// a corner behind the camera, or thousands of pixels outside, says nothing of the fit).
-double corner_error_px(const artrack::testing::RenderedSequence& s, const Pose& truth,
-                       const Pose& pose, bool up_to_symmetry) {
-  const auto& pts = s.model.points;
-  const cv::Size size = s.gray.at(0).size();
-  std::vector<Vec3> seen;
-  for (const Vec3& p : pts) {
-    const Vec3 q = truth * p;
-    const artrack::Vec2 t = s.camera.project(q);
-    if (q.z() > 0 && t.x() >= 0 && t.y() >= 0 && t.x() < size.width && t.y() < size.height)
-      seen.push_back(p);
-  }
-  if (seen.empty()) seen = pts;
-  double sum = 0;
-  for (const Vec3& p : seen) {
-    const artrack::Vec2 t = s.camera.project(truth * p);
-    if (!up_to_symmetry) {
-      sum += (t - s.camera.project(pose * p)).norm();
-      continue;
-    }
-    double nearest = 1e300;
-    for (const Vec3& q : pts) nearest = std::min(nearest, (t - s.camera.project(pose * q)).norm());
-    sum += nearest;
-  }
-  return sum / static_cast<double>(seen.size());
-}
-
 void report(const char* name, const artrack::testing::RenderedSequence& s, const Row& r) {
   int posed = 0, tracked = 0, within = 0, wrong_tracked = 0;
   double sum = 0;
@@ -75,7 +47,8 @@ void report(const char* name, const artrack::testing::RenderedSequence& s, const
     if (!r.posed[f]) continue;
     ++posed;
     tracked += r.tracked[f];
-    const double e = corner_error_px(s, s.truth[f], r.pose[f], r.up_to_symmetry);
+    const double e =
+        artrack::testing::corner_error_px(s, static_cast<int>(f), r.pose[f], r.up_to_symmetry);
     sum += e;
     within += e <= kWithinPx;
     wrong_tracked += r.tracked[f] && e > kWrongPx;

@@ -1,5 +1,6 @@
 #include "rendered_objects.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -218,6 +219,32 @@ RenderedSequence render_sequence(Scene scene) {
     seq.truth.push_back(cam_from_object);
   }
   return seq;
+}
+
+double corner_error_px(const RenderedSequence& s, int frame, const Pose& pose, bool up_to_symmetry) {
+  const Pose& truth = s.truth.at(static_cast<size_t>(frame));
+  const auto& pts = s.model.points;
+  const cv::Size size = s.gray.empty() ? cv::Size(640, 480) : s.gray.front().size();
+  std::vector<Vec3> scored;
+  for (const Vec3& p : pts) {
+    const Vec3 q = truth * p;
+    const Vec2 px = s.camera.project(q);
+    if (q.z() > 0.01 && px.x() >= 0 && px.y() >= 0 && px.x() < size.width && px.y() < size.height)
+      scored.push_back(p);
+  }
+  if (scored.empty()) scored = pts;
+  double sum = 0;
+  for (const Vec3& p : scored) {
+    const Vec2 t = s.camera.project(truth * p);
+    if (!up_to_symmetry) {
+      sum += (t - s.camera.project(pose * p)).norm();
+      continue;
+    }
+    double nearest = 1e300;
+    for (const Vec3& q : pts) nearest = std::min(nearest, (t - s.camera.project(pose * q)).norm());
+    sum += nearest;
+  }
+  return sum / static_cast<double>(scored.size());
 }
 
 std::string to_cao(const detect::TargetModel& model) {

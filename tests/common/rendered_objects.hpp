@@ -50,6 +50,14 @@ const char* scene_name(Scene scene);
 // 4 mm (the beam, seen from 4 cm to 60 cm: a fifth of that).
 Pose perturbed_first_pose(const RenderedSequence& s);
 
+// How far a pose is from frame f's truth: the mean distance (pixels) of the model's projected
+// corners to the true ones, over the corners in front of the camera and inside the image at the
+// true pose (all of them where none are: a corner behind the camera, or thousands of pixels
+// outside, says nothing of the fit). up_to_symmetry: each true corner to the nearest projected
+// one (a symmetric object found without a prior may be any of its symmetric poses).
+double corner_error_px(const RenderedSequence& s, int frame, const Pose& pose,
+                       bool up_to_symmetry = false);
+
 // The model in ViSP's .cao format (V1: points, then faces by point index), for ViSP's tracker.
 std::string to_cao(const detect::TargetModel& model);
 

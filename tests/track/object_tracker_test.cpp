@@ -111,29 +111,12 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
     outcome.corrected = t.corrected_edges;
     outcome.found_by_search = t.found_by_search;
     outcome.search_ms = t.search_ms;
-    // The errors over the model's corners in front of the camera, and in the image where any
-    // are (a corner behind the camera, or thousands of pixels outside, says nothing of the fit).
-    std::vector<Vec3> scored;
-    for (const Vec3& p : target.model.points) {
-      const Vec3 q = s.truth[f] * p;
-      const Vec2 px = s.camera.project(q);
-      if (q.z() > 0.01 && px.x() >= 0 && px.y() >= 0 && px.x() < 640 && px.y() < 480)
-        scored.push_back(p);
-    }
-    if (scored.empty()) scored = target.model.points;
     const double n_points = static_cast<double>(target.model.points.size());
     for (const Vec3& p : target.model.points)
       outcome.centre_x += s.camera.project(s.truth[f] * p).x() / n_points;
-    for (const Vec3& p : scored) {
-      const Vec2 truth = s.camera.project(s.truth[f] * p);
-      if (outcome.ok) {
-        const double n = static_cast<double>(scored.size());
-        outcome.error_px += (truth - s.camera.project(t.cam_from_target * p)).norm() / n;
-        double nearest = 1e300;
-        for (const Vec3& q : target.model.points)
-          nearest = std::min(nearest, (truth - s.camera.project(t.cam_from_target * q)).norm());
-        outcome.set_error_px += nearest / n;
-      }
+    if (outcome.ok) {
+      outcome.error_px = testing::corner_error_px(s, f, t.cam_from_target);
+      outcome.set_error_px = testing::corner_error_px(s, f, t.cam_from_target, true);
     }
     if (std::getenv("ARTRACK_TEST_VERBOSE"))
       std::printf("frame %d ok %d err %.2f set %.2f centre %.0f searched %d found %d %.1f ms "
@@ -549,21 +532,9 @@ namespace {
 // points onto its points.
 TEST(ObjectAcquirer, FindsTheRotationalSymmetriesOfAModel) {
   auto symmetries = [](const detect::TargetModel& m) {
-    track::ObjectGeometry g;
-    g.points = m.points;
-    g.faces = m.faces;
-    for (const auto& f : m.faces) g.normals.push_back(detect::newell_normal(m.points, f).normalized());
-    std::map<std::pair<int, int>, int> index;
-    for (size_t f = 0; f < m.faces.size(); ++f)
-      for (size_t k = 0; k < m.faces[f].size(); ++k) {
-        const auto key = std::minmax(m.faces[f][k], m.faces[f][(k + 1) % m.faces[f].size()]);
-        auto it = index.find(key);
-        if (it == index.end()) {
-          it = index.emplace(key, static_cast<int>(g.edges.size())).first;
-          g.edges.push_back({key.first, key.second, {}});
-        }
-        g.edges[static_cast<size_t>(it->second)].faces.push_back(static_cast<int>(f));
-      }
+    std::vector<Vec3> normals;
+    for (const auto& f : m.faces) normals.push_back(detect::newell_normal(m.points, f).normalized());
+    const track::ObjectGeometry g = track::object_geometry(m, normals);
     const Camera camera = test_camera();
     const track::ObjectAcquirer acquirer(g, camera, 0.26);
     for (const Pose& s : acquirer.symmetries())

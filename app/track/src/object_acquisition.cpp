@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <map>
 #include <set>
 #include <utility>
 
@@ -68,6 +69,30 @@ cv::Point2d perpendicular(cv::Point2d d) {
 }
 
 }  // namespace
+
+ObjectGeometry object_geometry(const detect::TargetModel& model, std::vector<Vec3> normals) {
+  ObjectGeometry g;
+  g.points = model.points;
+  g.faces = model.faces;
+  g.normals = std::move(normals);
+  std::map<std::pair<int, int>, int> index;
+  for (size_t f = 0; f < model.faces.size(); ++f)
+    for (size_t k = 0; k < model.faces[f].size(); ++k) {
+      const auto key = std::minmax(model.faces[f][k], model.faces[f][(k + 1) % model.faces[f].size()]);
+      auto it = index.find(key);
+      if (it == index.end()) {
+        it = index.emplace(key, static_cast<int>(g.edges.size())).first;
+        g.edges.push_back({key.first, key.second, {}});
+      }
+      g.edges[static_cast<size_t>(it->second)].faces.push_back(static_cast<int>(f));
+    }
+  for (const auto& line : model.lines) {
+    const auto key = std::minmax(line[0], line[1]);
+    if (index.emplace(key, static_cast<int>(g.edges.size())).second)
+      g.edges.push_back({key.first, key.second, {}});
+  }
+  return g;
+}
 
 GradientImage::GradientImage(const cv::Mat& gray) {
   cv::Mat g;

@@ -164,25 +164,7 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOpt
     }
   }
   // The whole-frame search looks for every edge of the model, whichever are tracked.
-  geometry_.points = model.points;
-  geometry_.faces = model.faces;
-  geometry_.normals = face_normals_;
-  std::map<std::pair<int, int>, int> all;
-  for (size_t f = 0; f < model.faces.size(); ++f)
-    for (size_t k = 0; k < model.faces[f].size(); ++k) {
-      const auto key = std::minmax(model.faces[f][k], model.faces[f][(k + 1) % model.faces[f].size()]);
-      auto it = all.find(key);
-      if (it == all.end()) {
-        it = all.emplace(key, static_cast<int>(geometry_.edges.size())).first;
-        geometry_.edges.push_back({key.first, key.second, {}});
-      }
-      geometry_.edges[it->second].faces.push_back(static_cast<int>(f));
-    }
-  for (const auto& line : model.lines) {
-    const auto key = std::minmax(line[0], line[1]);
-    if (all.emplace(key, static_cast<int>(geometry_.edges.size())).second)
-      geometry_.edges.push_back({key.first, key.second, {}});
-  }
+  geometry_ = object_geometry(model, face_normals_);
   acquirer_.emplace(geometry_, camera_, disappear_cos_);
 }
 

@@ -26,6 +26,7 @@
 
 #include "artrack/core/camera.hpp"
 #include "artrack/core/pose.hpp"
+#include "artrack/detect/targets.hpp"
 
 namespace artrack::track {
 
@@ -42,6 +43,10 @@ struct ObjectGeometry {
   };
   std::vector<Edge> edges;
 };
+
+// A model's geometry: its points and faces, the faces' outward normals (as the tracker orients
+// them), and every edge of the faces (with the faces beside it) and of its lines.
+ObjectGeometry object_geometry(const detect::TargetModel& model, std::vector<Vec3> normals);
 
 struct AcquisitionOptions {
   int max_corners = 250;      // the frame's strongest corners taken
