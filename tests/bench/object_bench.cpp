@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
               "tracked", "<=2px", "mean px", "wrong", "ms/frame", "worst ms");
   int ran = 0;
   for (Scene scene : {Scene::orbit, Scene::pan_out, Scene::occluded, Scene::on_plate,
-                      Scene::l_block, Scene::beam}) {
+                      Scene::l_block, Scene::beam, Scene::edge_on}) {
     if (!only.empty() && only != artrack::testing::scene_name(scene)) continue;
     const artrack::testing::RenderedSequence s = artrack::testing::render_sequence(scene);
     if (s.gray.empty()) {

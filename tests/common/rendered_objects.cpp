@@ -107,6 +107,8 @@ const char* scene_name(Scene scene) {
       return "l_block";
     case Scene::beam:
       return "beam";
+    case Scene::edge_on:
+      return "edge_on";
   }
   return "";
 }
@@ -181,7 +183,7 @@ RenderedSequence render_sequence(Scene scene) {
   const Vec3 centre = scene == Scene::l_block ? Vec3(kLength / 2, 0, kTower / 3) : Vec3(0, 0, kCube / 2);
   for (int f = 0; f < kSceneFrames; ++f) {
     // Around the object (0.35 degrees a frame), lower and closer, rolling (0.5 degrees a frame).
-    const double a = (scene == Scene::l_block ? -0.9 : 0.6) + 0.006 * f;
+    const double a = (scene == Scene::l_block ? -0.9 : 0.6) + (scene == Scene::edge_on ? 0.0244 : 0.006) * f;
     const double r = (scene == Scene::l_block ? 0.55 : 0.50) - 0.002 * f;
     const Vec3 eye = centre + Vec3(r * std::cos(a), r * std::sin(a), 0.34 - kCube / 2 - 0.0015 * f);
     const Pose roll(rotation_from_rodrigues(Vec3(0, 0, 0.0087 * f)), Vec3::Zero());

@@ -27,6 +27,8 @@ enum class Scene {
   l_block,   // a concave L-shaped block (a plate with a tower at one end), orbited
   beam,      // a 60 cm beam the camera moves along, close: its near end is behind the camera
              // (its long edges cross the near plane) and out of the image
+  edge_on,   // the cube orbited fast (1.4 degrees a frame) through the view where a side face
+             // is edge-on: a face leaves the view and another enters
 };
 inline constexpr int kSceneFrames = 60;
 inline constexpr int kOccludedFrom = 15, kOccludedTo = 44;

@@ -94,14 +94,19 @@ ObjectGeometry object_geometry(const detect::TargetModel& model, std::vector<Vec
   return g;
 }
 
-GradientImage::GradientImage(const cv::Mat& gray) {
+GradientImage::GradientImage(const cv::Mat& gray) : GradientImage(gray, cv::Rect(0, 0, gray.cols, gray.rows)) {}
+
+GradientImage::GradientImage(const cv::Mat& gray, cv::Rect region) : size_(gray.size()) {
   cv::Mat g;
   if (gray.channels() == 3)
     cv::cvtColor(gray, g, cv::COLOR_BGR2GRAY);
   else
     g = gray;
+  region &= cv::Rect(0, 0, g.cols, g.rows);
+  origin_ = region.tl();
+  if (region.empty()) return;
   cv::Mat smooth;
-  cv::GaussianBlur(g, smooth, cv::Size(0, 0), 1.0);
+  cv::GaussianBlur(g(region), smooth, cv::Size(0, 0), 1.0);
   // Sobel's 3x3 kernel gives 8 times the derivative on a ramp: scaled to grey levels per pixel.
   cv::Sobel(smooth, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
   cv::Sobel(smooth, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
@@ -109,8 +114,8 @@ GradientImage::GradientImage(const cv::Mat& gray) {
 
 bool GradientImage::supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const {
   for (int k = -reach; k <= reach; ++k) {
-    const int x = static_cast<int>(std::lround(p.x + k * n.x));
-    const int y = static_cast<int>(std::lround(p.y + k * n.y));
+    const int x = static_cast<int>(std::lround(p.x + k * n.x)) - origin_.x;
+    const int y = static_cast<int>(std::lround(p.y + k * n.y)) - origin_.y;
     if (x < 0 || y < 0 || x >= gx_.cols || y >= gx_.rows) continue;
     const double gx = gx_.at<float>(y, x), gy = gy_.at<float>(y, x);
     const double across = std::abs(gx * n.x + gy * n.y);

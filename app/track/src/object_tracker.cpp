@@ -79,6 +79,10 @@ constexpr double kMemoryMargin = 0.5;
 // on their lines (measured: 0.68 at the least on ViSP's cube, 0.44-0.6 in a few rendered frames
 // at the image border).
 constexpr double kMinCoverage = 0.5;
+// An edge pose is uncertain when less than this share of its visible edges' samples (creases
+// too) lie on image edges (object_acquisition.hpp's support), of at least this many samples.
+constexpr double kMinEdgeSupport = 0.7;
+constexpr int kMinSupportSamples = 20;
 // The near plane (metres in front of the camera) that model edges are cut at.
 constexpr double kNearZ = 0.01;
 // The residual of an observed edge that is wholly behind the near plane at a pose (dropped).
@@ -314,8 +318,18 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     if (best.status == TargetStatus::ok)
       detection.run([&] { disambiguate(*edge_image, state, best); });
     // Evidence that covers too little of what the pose predicts (the share of the searched
-    // edges' samples found on their lines) does not vouch for it.
+    // edges' samples found on their lines) does not vouch for it; nor does a pose whose every
+    // visible edge, creases included, is not mostly on an image edge (a track that slid off
+    // after a face turned edge-on fits the few edges it still finds, and predicts the others
+    // where the image has none).
     if (best.status == TargetStatus::ok && best.coverage < kMinCoverage) best.uncertain = true;
+    if (best.status == TargetStatus::ok && !best.uncertain) {
+      detection.run([&] {
+        const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
+        const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
+        if (h.samples >= kMinSupportSamples && h.share() < kMinEdgeSupport) best.uncertain = true;
+      });
+    }
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {

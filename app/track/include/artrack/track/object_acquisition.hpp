@@ -84,14 +84,19 @@ struct AcquisitionStats {
 class GradientImage {
  public:
   explicit GradientImage(const cv::Mat& gray);
+  // Only within `region` of the frame (coordinates stay the frame's; outside it nothing is an
+  // edge).
+  GradientImage(const cv::Mat& gray, cv::Rect region);
   // An image edge runs through p (within `reach` pixels along the unit normal n): a gradient
   // of at least min_step, mostly along n.
   bool supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
-  int width() const { return gx_.cols; }
-  int height() const { return gx_.rows; }
+  int width() const { return size_.width; }   // the frame's
+  int height() const { return size_.height; }
 
  private:
-  cv::Mat gx_, gy_;  // CV_32F
+  cv::Mat gx_, gy_;  // CV_32F, of the region
+  cv::Point origin_;
+  cv::Size size_;
 };
 
 class ObjectAcquirer {
