@@ -35,30 +35,19 @@ using synthetic::look_at;
 
 Camera test_camera() { return testing::rendered_camera(); }
 
-const Sequence& sequence() {
-  static const Sequence s = testing::render_sequence(Scene::orbit);
-  return s;
+// Each scene rendered once, on first use, for every test that needs it.
+const Sequence& rendered(Scene scene) {
+  static std::map<Scene, Sequence> cache;
+  auto it = cache.find(scene);
+  if (it == cache.end()) it = cache.emplace(scene, testing::render_sequence(scene)).first;
+  return it->second;
 }
-const Sequence& panned_sequence() {
-  static const Sequence s = testing::render_sequence(Scene::pan_out);
-  return s;
-}
-const Sequence& occluded_sequence() {
-  static const Sequence s = testing::render_sequence(Scene::occluded);
-  return s;
-}
-const Sequence& plate_sequence() {
-  static const Sequence s = testing::render_sequence(Scene::on_plate);
-  return s;
-}
-const Sequence& l_block_sequence() {
-  static const Sequence s = testing::render_sequence(Scene::l_block);
-  return s;
-}
-const Sequence& beam_sequence() {
-  static const Sequence s = testing::render_sequence(Scene::beam);
-  return s;
-}
+const Sequence& sequence() { return rendered(Scene::orbit); }
+const Sequence& panned_sequence() { return rendered(Scene::pan_out); }
+const Sequence& occluded_sequence() { return rendered(Scene::occluded); }
+const Sequence& plate_sequence() { return rendered(Scene::on_plate); }
+const Sequence& l_block_sequence() { return rendered(Scene::l_block); }
+const Sequence& beam_sequence() { return rendered(Scene::beam); }
 
 // A tracked object: its model and how it is tracked.
 struct Target {
@@ -572,7 +561,7 @@ namespace {
 // ViSP's tracker 11 wrong (object_bench).
 TEST(ObjectTracker, AFaceTurningEdgeOnIsMostlyMarkedUncertain) {
   constexpr int kKnownWrongOutline = 1;
-  static const Sequence s = testing::render_sequence(Scene::edge_on);
+  const Sequence& s = rendered(Scene::edge_on);
   ASSERT_EQ(s.gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
   EXPECT_LE(tally(s, Mode::outline).wrong_tracked, kKnownWrongOutline);
   const Tally corners = tally(s, Mode::corners_outline);

@@ -468,15 +468,14 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetSta
       contenders.push_back(&choices[i]);
   const Choice* chosen = contenders[0];
   if (contenders.size() > 1) {
+    std::vector<bool> ambiguous_id(edges_.size(), false);  // by model edge
+    for (size_t a : ambiguous_at) ambiguous_id[static_cast<size_t>(r.edge_ids[a])] = true;
     auto memory_cost = [&](const Choice& c, bool* known) {
       double cost = 0;
       *known = true;
       for (size_t k = 0; k < c.obs.size(); ++k) {
-        const auto at = std::find(r.edge_ids.begin(), r.edge_ids.end(), c.ids[k]);
-        const size_t pos = static_cast<size_t>(at - r.edge_ids.begin());
-        if (at == r.edge_ids.end() || std::find(ambiguous_at.begin(), ambiguous_at.end(), pos) == ambiguous_at.end())
-          continue;  // not an ambiguous edge
         const size_t id = static_cast<size_t>(c.ids[k]);
+        if (!ambiguous_id[id]) continue;
         if (id >= state.edge_strength.size() || !(state.edge_strength[id] > 0) ||
             !(c.obs[k].strength > 0)) {
           *known = false;
