@@ -366,6 +366,7 @@ namespace {
 // How one tracking mode did on one sequence.
 struct Tally {
   int posed = 0, uncertain = 0, wrong = 0, wrong_tracked = 0, good_tracked = 0;
+  int false_alarms = 0;  // right poses (within kWrongPx) marked uncertain
   int ambiguous = 0;  // frames with an edge that had a rival line
   double worst_px = 0;
 };
@@ -405,13 +406,14 @@ Tally tally(const Sequence& s, Mode mode) {
     t.ambiguous += o.ambiguous > 0;
     t.wrong += e > kWrongPx;
     t.wrong_tracked += e > kWrongPx && !o.uncertain;
+    t.false_alarms += e <= kWrongPx && o.uncertain;
     t.good_tracked += e < kGoodPx && !o.uncertain;
     t.worst_px = std::max(t.worst_px, e);
   }
-  std::printf("[ measured ] %-9s %-18s posed %2d uncertain %2d wrong %2d wrong-tracked %d "
-              "good-tracked %2d worst %.2f px\n",
-              s.name.c_str(), mode_name(mode), t.posed, t.uncertain, t.wrong, t.wrong_tracked,
-              t.good_tracked, t.worst_px);
+  std::printf("[ measured ] %-9s %-18s posed %2d uncertain %2d (right %d) wrong %2d "
+              "wrong-tracked %d good-tracked %2d worst %.2f px\n",
+              s.name.c_str(), mode_name(mode), t.posed, t.uncertain, t.false_alarms, t.wrong,
+              t.wrong_tracked, t.good_tracked, t.worst_px);
   return t;
 }
 
@@ -425,21 +427,20 @@ Tally tally(const Sequence& s, Mode mode) {
 // or nothing tells two apart, the pose is uncertain. Measured (outline / all edges /
 // corners+outline / outline without a prior): on_plate good-tracked 53 / 56 / 57 / 36 of 60,
 // uncertain 0 / 4 / 0 / 7, wrong 0 / 0 / 0 / 6 (every one uncertain), rivals found in most
-// frames; the other five sequences: nothing wrong, and at most 2 right frames uncertain (the
-// beam). A seventh sequence, a face turning edge-on, still has one wrong frame reported tracked
-// (AFaceTurningEdgeOnIsMostlyMarkedUncertain).
+// frames; the other six sequences (the seventh a face turning edge-on): nothing wrong, and at
+// most 2 right frames uncertain (the beam, where the near end passes the camera; edge_on).
 TEST(ObjectTracker, NeverReportsAWrongPoseAsTracked) {
-  // Right poses marked uncertain, on the sequences without a distractor (measured: the beam 2,
-  // where the near end passes the camera; the others 0).
+  // Right poses (within kWrongPx) marked uncertain, on the sequences without a distractor.
   constexpr int kFalseAlarms = 2;
   for (const Sequence* s : {&sequence(), &panned_sequence(), &occluded_sequence(),
-                            &plate_sequence(), &l_block_sequence(), &beam_sequence()}) {
+                            &plate_sequence(), &l_block_sequence(), &beam_sequence(),
+                            &rendered(Scene::edge_on)}) {
     ASSERT_EQ(s->gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
     for (Mode mode : {Mode::outline, Mode::all_edges, Mode::corners_outline, Mode::outline_no_prior}) {
       const Tally t = tally(*s, mode);
       EXPECT_EQ(t.wrong_tracked, 0) << s->name << ", " << mode_name(mode);
       if (s != &plate_sequence()) {
-        EXPECT_LE(t.uncertain, kFalseAlarms) << s->name << ", " << mode_name(mode);
+        EXPECT_LE(t.false_alarms, kFalseAlarms) << s->name << ", " << mode_name(mode);
       }
     }
   }
@@ -553,20 +554,22 @@ namespace artrack {
 namespace {
 
 // A face turning edge-on (the weakness FINDINGS names): the cube orbited at 1.4 degrees a frame
-// through the view where a side face is edge-on. With edges alone the track slides off after
-// the turn (frames 50-59, 11-25 px); the check that every visible edge, creases included, lies
-// mostly on image edges marks all but one of those frames uncertain (frame 50, 11 px, is still
-// reported tracked: NOT yet what item 3 asks); corners with the outline hold on (0 wrong).
-// Measured: outline 1 wrong-tracked, 46 within 2 px; corners+outline 0 wrong, 56 within 2 px;
-// ViSP's tracker 11 wrong (object_bench).
-TEST(ObjectTracker, AFaceTurningEdgeOnIsMostlyMarkedUncertain) {
-  constexpr int kKnownWrongOutline = 1;
+// through the view where one side face turns away and the opposite one towards the camera. The
+// face turning towards it shows first as a sliver whose far edge is the image's outline; with
+// only the near edge searched (the outline of the faces seen) the track locked onto the far
+// edge and slid off with the sliver (frames 45-59, up to 25 px; one of them reported tracked).
+// Now a narrow sliver's far edge is the outline (object_acquisition.hpp, edge_role): followed
+// through the turn. Measured: good-tracked 56 of 60 in both modes, worst 3.7 px (all edges:
+// 56, two frames 5-8 px off, both uncertain); ViSP's tracker: 11 frames wrong (object_bench).
+TEST(ObjectTracker, FollowsAFaceTurningEdgeOn) {
+  constexpr int kGood = 54;
   const Sequence& s = rendered(Scene::edge_on);
   ASSERT_EQ(s.gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
-  EXPECT_LE(tally(s, Mode::outline).wrong_tracked, kKnownWrongOutline);
-  const Tally corners = tally(s, Mode::corners_outline);
-  EXPECT_EQ(corners.wrong_tracked, 0);
-  EXPECT_GE(corners.good_tracked, 50);
+  for (Mode mode : {Mode::outline, Mode::corners_outline}) {
+    const Tally t = tally(s, mode);
+    EXPECT_EQ(t.wrong_tracked, 0) << mode_name(mode);
+    EXPECT_GE(t.good_tracked, kGood) << mode_name(mode);
+  }
 }
 
 }  // namespace

@@ -94,6 +94,62 @@ ObjectGeometry object_geometry(const detect::TargetModel& model, std::vector<Vec
   return g;
 }
 
+std::vector<double> face_cosines(const ObjectGeometry& geometry, const Pose& pose, double near_z) {
+  std::vector<double> cosines(geometry.faces.size(), -1.0);
+  for (size_t f = 0; f < geometry.faces.size(); ++f) {
+    const Vec3 normal = pose.rotation * geometry.normals[f];
+    for (int k : geometry.faces[f]) {
+      const Vec3 a = pose * geometry.points[static_cast<size_t>(k)];
+      if (a.z() > near_z) cosines[f] = std::max(cosines[f], -normal.dot(a.normalized()));
+    }
+  }
+  return cosines;
+}
+
+std::vector<bool> narrow_slivers(const ObjectGeometry& geometry, const Pose& pose,
+                                 const Camera& camera, const std::vector<double>& cosines,
+                                 const std::vector<bool>& seen, double max_width_px) {
+  std::vector<bool> narrow(geometry.faces.size(), false);
+  for (size_t f = 0; f < geometry.faces.size(); ++f) {
+    if (!(cosines[f] > 0) || seen[f]) continue;
+    std::vector<Vec2> p;
+    for (int k : geometry.faces[f]) {
+      const Vec3 a = pose * geometry.points[static_cast<size_t>(k)];
+      if (!(a.z() > kNearPlaneZ)) break;
+      p.push_back(camera.project(a));
+    }
+    if (p.size() != geometry.faces[f].size()) continue;
+    // Width of a thin polygon: twice its area over its perimeter (a w x L strip: wL/(w+L)).
+    double area2 = 0, perimeter = 0;
+    for (size_t k = 0; k < p.size(); ++k) {
+      const Vec2& a = p[k];
+      const Vec2& b = p[(k + 1) % p.size()];
+      area2 += a.x() * b.y() - b.x() * a.y();
+      perimeter += (b - a).norm();
+    }
+    narrow[f] = perimeter > 0 && std::abs(area2) / perimeter <= max_width_px;
+  }
+  return narrow;
+}
+
+EdgeRole edge_role(const std::vector<int>& edge_faces, const std::vector<double>& cosines,
+                   const std::vector<bool>& seen, const std::vector<bool>& narrow) {
+  if (edge_faces.empty()) return EdgeRole::outline;
+  int front = 0, n_seen = 0, sliver = -1;
+  for (int f : edge_faces) {
+    const size_t i = static_cast<size_t>(f);
+    front += cosines[i] > 0;
+    n_seen += seen[i];
+    if (cosines[i] > 0 && !seen[i]) sliver = f;
+  }
+  if (n_seen >= 2) return EdgeRole::crease;
+  if (front == 1 && n_seen == 1) return EdgeRole::outline;
+  if (front == 1 && edge_faces.size() >= 2 && narrow[static_cast<size_t>(sliver)])
+    return EdgeRole::outline;  // a narrow sliver's far edge
+  if (front == 2 && n_seen == 1) return EdgeRole::sliver;
+  return EdgeRole::hidden;
+}
+
 GradientImage::GradientImage(const cv::Mat& gray) : GradientImage(gray, cv::Rect(0, 0, gray.cols, gray.rows)) {}
 
 GradientImage::GradientImage(const cv::Mat& gray, cv::Rect region) : size_(gray.size()) {
@@ -197,27 +253,22 @@ void ObjectAcquirer::find_symmetries() {
   }
 }
 
-std::vector<bool> ObjectAcquirer::faces_seen(const Pose& pose) const {
-  return faces_seen(pose, seen_cos_);
-}
-
-std::vector<bool> ObjectAcquirer::faces_seen(const Pose& pose, double min_cos) const {
-  std::vector<bool> seen(geometry_.faces.size(), false);
-  for (size_t f = 0; f < geometry_.faces.size(); ++f) {
-    const Vec3 a = pose * geometry_.points[geometry_.faces[f][0]];
-    seen[f] = -(pose.rotation * geometry_.normals[f]).dot(a.normalized()) > min_cos;
-  }
+std::vector<bool> ObjectAcquirer::faces_seen(const std::vector<double>& cosines,
+                                             double min_cos) const {
+  std::vector<bool> seen(cosines.size(), false);
+  for (size_t f = 0; f < cosines.size(); ++f) seen[f] = cosines[f] > min_cos;
   return seen;
 }
 
 Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& pose) const {
   Hypothesis h;
   h.pose = pose;
-  const std::vector<bool> seen = faces_seen(pose);
+  const std::vector<double> cosines = face_cosines(geometry_, pose, kNearPlaneZ);
+  const std::vector<bool> seen = faces_seen(cosines, seen_cos_);
+  const std::vector<bool> narrow =
+      narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
   for (const auto& edge : geometry_.edges) {
-    const bool bare = edge.faces.empty();
-    if (!bare && std::none_of(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; }))
-      continue;
+    if (edge_role(edge.faces, cosines, seen, narrow) == EdgeRole::hidden) continue;
     const Vec3 qa = pose * geometry_.points[edge.a], qb = pose * geometry_.points[edge.b];
     if (!(qa.z() > 0 && qb.z() > 0)) continue;
     const Vec2 pa = camera_.project(qa), pb = camera_.project(qb);
@@ -245,11 +296,19 @@ Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& po
 }
 
 double ObjectAcquirer::overrun(const GradientImage& gradient, const Pose& pose) const {
-  const std::vector<bool> seen = faces_seen(pose);
+  const std::vector<double> cosines = face_cosines(geometry_, pose, kNearPlaneZ);
+  const std::vector<bool> seen = faces_seen(cosines, seen_cos_);
+  const std::vector<bool> narrow =
+      narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
   int samples = 0, supported = 0;
   for (const auto& edge : geometry_.edges) {
-    const long n_seen = std::count_if(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; });
-    if (n_seen != 1) continue;  // silhouette edges only (a seen face beside one not seen)
+    // The edges of faces seen that end where a face seen does: silhouette edges and a sliver's
+    // near side (not the model's lines, nor a sliver's own edges: a face seen nearly edge-on has
+    // edges too short and too foreshortened to say where its corners are).
+    const EdgeRole role = edge_role(edge.faces, cosines, seen, narrow);
+    if (role == EdgeRole::crease || role == EdgeRole::hidden ||
+        std::none_of(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; }))
+      continue;
     const Vec3 qa = pose * geometry_.points[edge.a], qb = pose * geometry_.points[edge.b];
     if (!(qa.z() > 0 && qb.z() > 0)) continue;
     const double length = (camera_.project(qa) - camera_.project(qb)).norm();
@@ -377,7 +436,7 @@ std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
             if (!all_in_front(pose, geometry_.points)) continue;
             // The junction's edges must face the camera at its pose (a face beside each turned
             // towards it, however obliquely): they were seen.
-            const std::vector<bool> seen = faces_seen(pose, kFacingCos);
+            const std::vector<bool> seen = faces_seen(face_cosines(geometry_, pose, kNearPlaneZ), kFacingCos);
             bool legs_seen = true;
             for (int e : junctions_[jn].edges) {
               const auto& f = geometry_.edges[e].faces;

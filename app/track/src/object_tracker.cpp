@@ -83,8 +83,7 @@ constexpr double kMinCoverage = 0.5;
 // too) lie on image edges (object_acquisition.hpp's support), of at least this many samples.
 constexpr double kMinEdgeSupport = 0.7;
 constexpr int kMinSupportSamples = 20;
-// The near plane (metres in front of the camera) that model edges are cut at.
-constexpr double kNearZ = 0.01;
+constexpr double kNearZ = kNearPlaneZ;
 // The residual of an observed edge that is wholly behind the near plane at a pose (dropped).
 constexpr double kBehindPx = 1e6;
 // The edge range without a velocity, as a multiple of edge_range_px.
@@ -567,6 +566,7 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
     ObjectTrack t = follow(trial, points_px, gray, detection);
     if (t.status != TargetStatus::ok) continue;
     const Hypothesis check = acquirer_->support(*gradient, t.cam_from_target);
+
     // Confirmed: the refined pose's edges on image edges, and most of them in view (a pose
     // that puts most of the object outside the image rests on too little to be taken).
     // And its corners end its silhouette: the image shows no larger object around it.
@@ -729,19 +729,14 @@ bool ObjectTracker::is_crease(int edge, const std::vector<bool>& seen) const {
 // Faces seen at a pose, with the hysteresis above relative to the last accepted frame.
 std::vector<bool> ObjectTracker::faces_seen(const Pose& pose,
                                              const std::vector<bool>& before) const {
-  std::vector<bool> seen(face_normals_.size(), false);
-  for (size_t f = 0; f < face_normals_.size(); ++f) {
-    // The angle to the line of sight at the face's corner seen most squarely (of those in front
-    // of the camera): one number for a small face, and for a large one (a beam the camera moves
-    // along) the part of it in view rather than a far corner seen edge-on.
-    const Vec3 normal = pose.rotation * face_normals_[f];
-    double c = -1;
-    for (int k : model_.faces[f]) {
-      const Vec3 a = pose * model_.points[k];
-      if (a.z() > kNearZ) c = std::max(c, -normal.dot(a.normalized()));
-    }
-    seen[f] = c > (before.empty() || before[f] ? disappear_cos_ : appear_cos_);
-  }
+  return faces_seen(face_cosines(geometry_, pose, kNearZ), before);
+}
+
+std::vector<bool> ObjectTracker::faces_seen(const std::vector<double>& cosines,
+                                             const std::vector<bool>& before) const {
+  std::vector<bool> seen(cosines.size(), false);
+  for (size_t f = 0; f < cosines.size(); ++f)
+    seen[f] = cosines[f] > (before.empty() || before[f] ? disappear_cos_ : appear_cos_);
   return seen;
 }
 
@@ -750,7 +745,10 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
                                                             std::vector<int>* edge_ids,
                                                             int* samples, bool creases,
                                                             const std::vector<bool>& before) const {
-  const std::vector<bool> seen = faces_seen(pose, before);
+  const std::vector<double> cosines = face_cosines(geometry_, pose, kNearZ);
+  const std::vector<bool> seen = faces_seen(cosines, before);
+  const std::vector<bool> narrow =
+      narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
   detect::EdgeSearchOptions options;
   options.range_px = range_px;
   std::vector<detect::EdgeObservation> out;
@@ -758,11 +756,9 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
   *samples = 0;
   for (size_t e = 0; e < edges_.size(); ++e) {
     const Edge& edge = edges_[e];
-    const long n_seen = std::count_if(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; });
-    const bool bare = edge.faces.empty();  // a model line: no face to hide it
-    if (n_seen == 0 && !bare) continue;
-    if (n_seen > 1 && !creases) continue;
-    options.range_px = n_seen > 1 ? std::min(range_px, kCreaseRangePx) : range_px;
+    const EdgeRole role = edge_role(edge.faces, cosines, seen, narrow);
+    if (role == EdgeRole::hidden || (role == EdgeRole::crease && !creases)) continue;
+    options.range_px = role == EdgeRole::outline ? range_px : std::min(range_px, kCreaseRangePx);
     Vec3 ma, mb;
     if (!in_front(pose, static_cast<int>(e), &ma, &mb)) continue;
     Vec2 pa = camera_.project(pose * ma), pb = camera_.project(pose * mb);

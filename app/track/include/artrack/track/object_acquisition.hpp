@@ -48,6 +48,47 @@ struct ObjectGeometry {
 // them), and every edge of the faces (with the faces beside it) and of its lines.
 ObjectGeometry object_geometry(const detect::TargetModel& model, std::vector<Vec3> normals);
 
+// The near plane (metres in front of the camera): model edges are cut at it, and faces are
+// judged by their corners in front of it.
+constexpr double kNearPlaneZ = 0.01;
+
+// How squarely each face is seen at a pose: the cosine between its outward normal and the line
+// of sight at its corner seen most squarely, of those at least near_z in front of the camera
+// (-1 when none is). One number for a small face, and for a large one (a beam the camera moves
+// along) the part of it in view rather than a far corner seen edge-on. Positive: the face's
+// plane faces the camera (the sign is the same at every point of a plane).
+std::vector<double> face_cosines(const ObjectGeometry& geometry, const Pose& pose, double near_z);
+
+// Slivers: faces turned towards the camera but not seen (beyond the face angles of
+// tracking.hpp), nearly edge-on. True for those whose image is at most max_width_px wide (twice
+// its area over its perimeter).
+std::vector<bool> narrow_slivers(const ObjectGeometry& geometry, const Pose& pose,
+                                 const Camera& camera, const std::vector<double>& cosines,
+                                 const std::vector<bool>& seen, double max_width_px);
+// A sliver is narrow up to this width (pixels): about the search range of a crease.
+constexpr double kNarrowSliverPx = 4.0;
+
+// What a model edge is at a pose, given its faces' cosines (face_cosines), which faces count as
+// seen (cosine above an appear/disappear angle: tracking.hpp's face angles) and which slivers
+// are narrow (narrow_slivers):
+//  - outline: a line of the model (no faces); a silhouette edge of a face seen (one face seen,
+//    the other turned away); and the far edge of a narrow sliver. A face turning towards the
+//    camera shows first as a sliver whose far edge, not the near one, is the image's outline:
+//    a few pixels from the near edge, within reach of its search, and the stronger step where
+//    the face is unlike the background. Searching only the near edge then locks it onto the far
+//    one and the pose slides with the sliver as it widens (a rendered cube turning through
+//    edge-on: 6 frames 11-25 px off). A wider sliver's own edges are left out, as ViSP leaves
+//    out faces beyond its angles: short, foreshortened, and on ViSP's real cube as light as the
+//    paper behind them (with them, 16 frames there are posed with the sliver on the wrong side).
+//  - sliver: between a face seen and a sliver: not the outline, but the sliver's near side,
+//    searched as close as a crease (too close to reach a wide sliver's far edge).
+//  - crease: between two faces seen.
+//  - hidden: anything else (behind the object, or a wide sliver's own edges).
+// An edge of a single face (an open model) is an outline edge only while that face is seen.
+enum class EdgeRole { hidden, outline, crease, sliver };
+EdgeRole edge_role(const std::vector<int>& edge_faces, const std::vector<double>& cosines,
+                   const std::vector<bool>& seen, const std::vector<bool>& narrow);
+
 struct AcquisitionOptions {
   int max_corners = 250;      // the frame's strongest corners taken
   long max_bases = 20000;     // four-point POSITs per frame (the budget)
@@ -138,8 +179,7 @@ class ObjectAcquirer {
     std::array<int, 3> legs;  // model points joined to vertex by edges
     std::array<int, 3> edges;  // those edges
   };
-  std::vector<bool> faces_seen(const Pose& pose) const;  // within seen_cos
-  std::vector<bool> faces_seen(const Pose& pose, double min_cos) const;
+  std::vector<bool> faces_seen(const std::vector<double>& cosines, double min_cos) const;
   void find_symmetries();
   const ObjectGeometry& geometry_;
   const Camera& camera_;

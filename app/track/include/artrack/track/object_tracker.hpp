@@ -111,6 +111,8 @@ class ObjectTracker {
   cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
   // Faces seen at a pose, with hysteresis against those seen before (empty: none known).
   std::vector<bool> faces_seen(const Pose& pose, const std::vector<bool>& before) const;
+  std::vector<bool> faces_seen(const std::vector<double>& cosines,
+                               const std::vector<bool>& before) const;
   PoseResult refine_on_edges(const Pose& from, const std::vector<detect::EdgeObservation>& observed,
                              const std::vector<int>& ids,
                              const std::vector<ImageLine>& lines) const;
