@@ -91,7 +91,7 @@ EdgeRole edge_role(const std::vector<int>& edge_faces, const std::vector<double>
 
 struct AcquisitionOptions {
   int max_corners = 250;      // the frame's strongest corners taken
-  long max_bases = 20000;     // four-point POSITs per frame (the budget)
+  long max_bases = 15000;     // four-point POSITs per frame (the budget)
   double max_deformation = 0.3;  // G of the junction (MatchOptions' default)
   double min_support = 0.6;   // share of the visible edges' samples on image edges
   double min_size_px = 24;    // the hypothesis's image, bounding-box diagonal
