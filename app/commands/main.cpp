@@ -68,6 +68,11 @@ int main(int argc, char** argv) try {
   overlay->add_flag("--smooth", overlay_options.smooth,
                     "filter tag and chessboard poses over time (drawn smoothed; poses.csv adds "
                     "smooth_* columns)");
+  overlay
+      ->add_option("--smooth-lag", overlay_options.smooth_lag,
+                   "with --smooth: frames looked ahead (each pose smoothed with the frames up to "
+                   "N after it; 0: from the frames before it only)")
+      ->capture_default_str();
   overlay->add_flag("--draw-evidence", overlay_options.draw_evidence,
                     "mark the image edge points each edge-tracked pose rests on (blue dots)");
   auto& det = overlay_options.detector;

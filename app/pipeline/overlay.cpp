@@ -92,6 +92,10 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
     err << "--full-scan-every: " << why.substr(why.find(' ') + 1) << "\n";
     return kExitBadInput;
   }
+  if (o.smooth_lag < 0 || o.smooth_lag > 30) {
+    err << "--smooth-lag: must be 0..30 frames\n";
+    return kExitBadInput;
+  }
   if (!o.tum.empty() && fs::is_directory(o.tum)) {
     err << "--tum: " << o.tum << " is a folder; give a file name\n";
     return kExitBadInput;
@@ -276,7 +280,8 @@ int run_overlay(const OverlayOptions& options_in) {
 
   Inputs in;
   if (const int code = open_inputs(o, err, &in)) return code;
-  const track::PoseFilterOptions smoothing;
+  track::PoseFilterOptions smoothing;
+  smoothing.lag = o.smooth_lag;
   TrackStage track(*in.scene, *in.calib, o.assumed_noise_px, o.smooth ? &smoothing : nullptr);
   // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
   // none (rendering on the render stage's thread) the whole pipeline ran faster here

@@ -70,6 +70,9 @@ struct OverlayOptions {
   // Filter point targets' poses over time (track/pose_filter.hpp): drawn with the filtered
   // pose; poses.csv keeps the measured one and adds the filtered one in `smooth_*` columns.
   bool smooth = false;
+  // With smooth: frames looked ahead (fixed-lag smoothing: frame f's pose from frames up to
+  // f + smooth_lag; each frame is drawn that many frames late); 0: the causal filter alone.
+  int smooth_lag = 3;
 
   // Messages (errors, the progress line, the closing line); null: std::cerr.
   std::ostream* log = nullptr;

@@ -14,17 +14,20 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     if (!stages.draw.init(failure)) return false;
     Work w;
     long seq = 0;
+    const auto draw_and_sink = [&](Work& x) {
+      if (!x.corrupt) stages.draw.process(x);
+      sink(x);
+    };
     while (frames.next(w, stop)) {
       w.seq = seq++;
-      if (!w.corrupt) {
+      if (!w.corrupt)
         stages.detect[0].process(w);
-        stages.track.process(w);
-        stages.draw.process(w);
-      } else {
+      else
         stages.detect[0].skip(w);
-      }
-      sink(w);
+      stages.track.push(std::move(w), draw_and_sink);
+      w = Work{};
     }
+    stages.track.flush(draw_and_sink);
     return true;
   }
   BoundedQueue<Work> decoded(control.queue_capacity), drawn(control.queue_capacity);
@@ -60,13 +63,18 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
       drawn.close();
       return;
     }
-    while (auto w = detected.pop()) {
-      if (!w->corrupt) {
-        stages.track.process(*w);
-        stages.draw.process(*w);
-      }
-      if (!drawn.push(std::move(*w))) break;
+    bool open = true;
+    const auto draw_and_pass = [&](Work& x) {
+      if (!open) return;
+      if (!x.corrupt) stages.draw.process(x);
+      open = drawn.push(std::move(x));
+    };
+    while (open) {
+      auto w = detected.pop();
+      if (!w) break;
+      stages.track.push(std::move(*w), draw_and_pass);
     }
+    stages.track.flush(draw_and_pass);
     drawn.close();
   });
   while (auto w = drawn.pop()) sink(*w);

@@ -3,6 +3,8 @@
 // compositing, and the per-frame record that travels between them.
 #pragma once
 
+#include <deque>
+
 #include <time.h>
 
 #include <chrono>
@@ -164,6 +166,21 @@ class TrackStage {
              const track::PoseFilterOptions* smoothing = nullptr)
       : pose_(scene.targets, scene.tracking, calib.camera, assumed_noise_px, smoothing) {}
 
+  // Smoothing that looks ahead (`--smooth-lag`) needs the frames after a frame before that
+  // frame's smoothed pose is known: frames are poses in order, held `lag` frames (skipped ones
+  // keep their place), and handed to `emit` in order with their final smoothed poses. Call
+  // flush() after the last frame. Without look-ahead every frame is emitted at once.
+  template <typename Emit>
+  void push(Work&& w, Emit&& emit) {
+    if (!w.corrupt) process(w);
+    held_.push_back(std::move(w));
+    while (static_cast<int>(held_.size()) > pose_.lag()) release(emit);
+  }
+  template <typename Emit>
+  void flush(Emit&& emit) {
+    while (!held_.empty()) release(emit);
+  }
+
   void process(Work& w) {
     const auto t1 = Clock::now();
     const double c1 = thread_cpu_ms();
@@ -178,7 +195,15 @@ class TrackStage {
   }
 
  private:
+  template <typename Emit>
+  void release(Emit& emit) {
+    Work w = std::move(held_.front());
+    held_.pop_front();
+    if (!w.corrupt) pose_.smooth_late(w.time_s, w.targets);
+    emit(w);
+  }
   track::PoseStage pose_;
+  std::deque<Work> held_;
 };
 
 // Rendering and compositing: owns the GL context, so it lives on one thread.

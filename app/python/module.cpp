@@ -274,6 +274,7 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   num("assumed_noise_px", o.assumed_noise_px);
   num("draw_evidence", o.draw_evidence);
   num("smooth", o.smooth);
+  num("smooth_lag", o.smooth_lag);
   bool sequential = false;
   num("sequential", sequential);
   o.pipelined = !sequential;

@@ -289,7 +289,8 @@ struct ClipRun {
   std::string log;
   OverlayReport report;
 };
-ClipRun run_clip(const fs::path& clip, const fs::path& out, bool smooth, bool guided = true) {
+ClipRun run_clip(const fs::path& clip, const fs::path& out, bool smooth, bool guided = true,
+                 bool pipelined = true, int smooth_lag = 3) {
   OverlayOptions o;
   o.video = (clip / "sample.mp4").string();
   o.calib = (clip / "calib.yml").string();
@@ -299,6 +300,8 @@ ClipRun run_clip(const fs::path& clip, const fs::path& out, bool smooth, bool gu
   o.timing = (out / "t.json").string();
   o.progress = false;
   o.smooth = smooth;
+  o.smooth_lag = smooth_lag;
+  o.pipelined = pipelined;
   o.guide.enabled = guided;
   std::ostringstream log;
   o.log = &log;
@@ -409,10 +412,11 @@ TEST(Smoothing, AFarShakyClipHasAtMostHalfTheJitter) {
 }
 
 // --smooth on the bundled sample: the measured poses are the unsmoothed run's, the smoothed
-// ones sit beside them, are no less accurate against the ground truth, and shake less
-// (kSmoothedJitterRatio of the raw frame-to-frame change of the error, measured 0.84).
+// ones sit beside them, are no less accurate against the ground truth, and shake at most half
+// as much (kSmoothedJitterRatio of the raw frame-to-frame change of the error; measured 0.49
+// with the default 3 frames of look-ahead, 0.84 with the causal filter alone).
 TEST(Smoothing, TheSampleSmoothedBesideTheMeasuredPoses) {
-  constexpr double kSmoothedJitterRatio = 0.95;
+  constexpr double kSmoothedJitterRatio = 0.5;
   const fs::path dir = fresh_dir("smoothing");
   const fs::path sample = kData + "/sample";
   const ClipRun plain = run_clip(sample, dir, false);
@@ -434,8 +438,43 @@ TEST(Smoothing, TheSampleSmoothedBesideTheMeasuredPoses) {
         << "the measured pose is the same with and without --smooth";
   }
   const SmoothedErrors e = smoothed_errors(b, read_ground_truth(kData + "/sample/ground_truth.csv"));
+  std::printf("[ measured ] sample: rotation jitter raw %.4f smoothed %.4f deg (ratio %.3f), mean "
+              "%.4f -> %.4f deg\n", e.raw_jitter * 180 / M_PI, e.smoothed_jitter * 180 / M_PI,
+              e.smoothed_jitter / e.raw_jitter, e.raw * 180 / M_PI, e.smoothed * 180 / M_PI);
   EXPECT_LE(e.smoothed, e.raw);
   EXPECT_LT(e.smoothed_jitter / e.raw_jitter, kSmoothedJitterRatio);
+}
+
+// Look-ahead holds frames back in the pose stage (TrackStage::push): the pipelined run gives
+// exactly the sequential one's rows, the causal filter (lag 0) the same measured poses and
+// other smoothed ones, and every frame comes out once, in order.
+TEST(Smoothing, LookAheadIsTheSameSequentialAndPipelined) {
+  const fs::path dir = fresh_dir("smoothing_lag");
+  const fs::path sample = kData + "/sample";
+  const ClipRun pipelined = run_clip(sample, dir, true, true, true, 3);
+  const ClipRun sequential = run_clip(sample, dir, true, true, false, 3);
+  const ClipRun causal = run_clip(sample, dir, true, true, true, 0);
+  ASSERT_EQ(pipelined.code, 0) << pipelined.log;
+  ASSERT_EQ(sequential.code, 0) << sequential.log;
+  ASSERT_EQ(causal.code, 0) << causal.log;
+  const auto& p = pipelined.report.rows;
+  const auto& q = sequential.report.rows;
+  const auto& c = causal.report.rows;
+  ASSERT_EQ(p.size(), 300u);
+  ASSERT_EQ(q.size(), p.size());
+  ASSERT_EQ(c.size(), p.size());
+  int differ = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    EXPECT_EQ(p[i].frame, static_cast<long>(i));
+    EXPECT_EQ(q[i].frame, p[i].frame);
+    EXPECT_EQ(q[i].smooth, p[i].smooth);
+    EXPECT_EQ(q[i].cam_from_target.rotation, p[i].cam_from_target.rotation);
+    EXPECT_EQ(q[i].smoothed.rotation, p[i].smoothed.rotation) << "frame " << i;
+    EXPECT_EQ(q[i].smoothed.translation, p[i].smoothed.translation) << "frame " << i;
+    EXPECT_TRUE(c[i].cam_from_target.rotation.isApprox(p[i].cam_from_target.rotation, 1e-12));
+    differ += !c[i].smoothed.rotation.isApprox(p[i].smoothed.rotation, 1e-9);
+  }
+  EXPECT_GT(differ, 250) << "look-ahead changes the smoothed poses";
 }
 
 }  // namespace

@@ -3,7 +3,8 @@
 on clips `artrack synth` renders with hand-held shake and from farther away (small tags: the
 noisy, flip-prone poses users see jitter on).
 
-For each clip: raw (poses.csv's measured pose) and smoothed (its smooth_* columns) mean
+For each clip, with the causal filter alone (--smooth-lag 0) and with the default three frames
+of look-ahead: raw (poses.csv's measured pose) and smoothed (its smooth_* columns) mean
 rotation and translation error, and jitter: the RMS of the frame-to-frame change of the error
 (how much the overlay shakes against the world; the camera's own motion does not count).
 
@@ -66,15 +67,17 @@ def main():
               ["--shake", "0.3", "--distance-scale", "3"]),
              ("steady, 1-1.6 m (small tags)", os.path.join(clips, "shake0_x3"),
               ["--distance-scale", "3"])]
-    print("| clip | frames | rotation error mean, raw -> smoothed (deg) | rotation jitter | "
-          "translation error mean (mm) | translation jitter (mm) | outliers | resets |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name, folder, synth in cases:
+    print("| clip | look-ahead | frames | rotation error mean, raw -> smoothed (deg) | "
+          "rotation jitter | translation error mean (mm) | translation jitter (mm) | outliers | "
+          "resets |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for (name, folder, synth), lag in [(c, lag) for c in cases for lag in (0, 3)]:
         if synth and not os.path.exists(os.path.join(folder, "ground_truth.csv")):
             subprocess.run([artrack, "synth", "--out-dir", folder] + synth, check=True,
                            stderr=subprocess.DEVNULL)
         with tempfile.TemporaryDirectory() as out:
             subprocess.run([artrack, "overlay", "--no-progress", "--smooth",
+                            "--smooth-lag", str(lag),
                             "--video", os.path.join(folder, "sample.mp4"),
                             "--calib", os.path.join(folder, "calib.yml"),
                             "--scene", os.path.join(folder, "scene.json"),
@@ -86,7 +89,7 @@ def main():
                                os.path.join(out, "poses.csv"))
             s = json.load(open(os.path.join(out, "timing.json")))["targets"]["board"]["smoothed"]
         raw, sm = r["raw"], r["smooth_"]
-        print(f"| {name} | {frames} | {raw[0]:.4f} -> {sm[0]:.4f} | {raw[1]:.4f} -> {sm[1]:.4f} | "
+        print(f"| {name} | {lag} | {frames} | {raw[0]:.4f} -> {sm[0]:.4f} | {raw[1]:.4f} -> {sm[1]:.4f} | "
               f"{raw[2]:.3f} -> {sm[2]:.3f} | {raw[3]:.3f} -> {sm[3]:.3f} | {s['outliers']} | "
               f"{s['resets']} |")
 

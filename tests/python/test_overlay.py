@@ -138,3 +138,7 @@ def test_guidance_and_smoothing_options_pass_through(tmp_path):
     assert off.timing["tag_detection"]["guided_frames"] == 0
     with pytest.raises(artrack.BadInputError, match="full-scan-every"):
         artrack.overlay(out=tmp_path / "x.mp4", frames="0:5", full_scan_every=0)
+    causal = artrack.overlay(out=tmp_path / "c/o.mp4", frames="0:30", smooth=True, smooth_lag=0)
+    assert causal.timing["targets"]["board"]["smoothed"]["frames"] == 30
+    with pytest.raises(artrack.BadInputError, match="smooth-lag"):
+        artrack.overlay(out=tmp_path / "y.mp4", frames="0:5", smooth=True, smooth_lag=31)

@@ -6,6 +6,8 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <optional>
 #include <random>
 
@@ -96,6 +98,77 @@ TEST(PoseFilter, HalvesTheJitterWithoutAWorseMeanError) {
   }
 }
 
+// Every frame's pose as the pipeline gets it with look-ahead: frame f's smoothed pose is read
+// once frame f + lag is in (the last `lag` frames at the end, from what there is).
+std::vector<Pose> fixed_lag(const std::vector<Pose>& truth, double sigma_px, int lag,
+                            std::mt19937_64& rng) {
+  PoseFilterOptions options;
+  options.lag = lag;
+  PoseFilter filter(options);
+  std::vector<Pose> out(truth.size());
+  for (size_t f = 0; f < truth.size(); ++f) {
+    const Measured m = measure(truth[f], sigma_px, rng);
+    out[f] = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance).pose;
+    if (lag > 0 && f >= static_cast<size_t>(lag)) {
+      const size_t back = f - static_cast<size_t>(lag);
+      out[back] = filter.smoothed(static_cast<double>(back) / kFps).value();
+    }
+  }
+  for (size_t back = truth.size() - std::min(truth.size(), static_cast<size_t>(lag));
+       lag > 0 && back < truth.size(); ++back)
+    out[back] = filter.smoothed(static_cast<double>(back) / kFps).value();
+  return out;
+}
+
+// Fixed-lag smoothing (PoseFilterOptions::lag, the RTS backward pass over the frames after):
+// on the trajectory above, three frames of look-ahead take the jitter well below the causal
+// filter's (kLagJitterShare of it at most) with a lower mean error. Measured: see the test's
+// properties. Measured: jitter 0.27 / 0.39 / 0.60 of the causal filter's at 0.1 / 0.3 / 1 px,
+// mean error 0.59 / 0.60 / 0.68 of it.
+TEST(PoseFilter, LookingAheadThreeFramesSmoothsFurtherThanTheCausalFilter) {
+  constexpr double kLagJitterShare = 0.75;
+  for (double sigma_px : {0.1, 0.3, 1.0}) {
+    const auto truth = trajectory(300, [](double t) {
+      return Vec3(0.3 * std::sin(2 * M_PI * 0.5 * t), 0.4 * std::cos(2 * M_PI * 0.3 * t), 0.2);
+    });
+    std::mt19937_64 rng_causal(7), rng_lag(7);  // the same measurements for both
+    const Errors causal = errors(truth, fixed_lag(truth, sigma_px, 0, rng_causal), kSettle);
+    const Errors lagged = errors(truth, fixed_lag(truth, sigma_px, 3, rng_lag), kSettle);
+    RecordProperty("jitter_and_mean_deg_causal_lag3_at_" + std::to_string(sigma_px) + "_px",
+                   std::to_string(causal.jitter_deg) + " " + std::to_string(lagged.jitter_deg) +
+                       " " + std::to_string(causal.mean_deg) + " " +
+                       std::to_string(lagged.mean_deg));
+    std::printf("[ measured ] %.1f px: jitter causal %.4f lag-3 %.4f deg, mean %.4f %.4f deg\n",
+                sigma_px, causal.jitter_deg, lagged.jitter_deg, causal.mean_deg, lagged.mean_deg);
+    EXPECT_LT(lagged.jitter_deg, kLagJitterShare * causal.jitter_deg) << sigma_px << " px";
+    EXPECT_LT(lagged.mean_deg, causal.mean_deg) << sigma_px << " px";
+  }
+}
+
+// The backward pass stays within one run of the filter: a restart (a gap) ends it, so the
+// smoothed pose of the last frame before the gap is that frame's own filtered pose, and a time
+// with no update, or one no longer kept, has none.
+TEST(PoseFilter, SmoothingStopsAtARestart) {
+  std::mt19937_64 rng(17);
+  const auto truth = trajectory(60, [](double) { return Vec3(0.1, 0, 0); });
+  PoseFilterOptions options;
+  options.lag = 3;
+  PoseFilter filter(options);
+  Pose before_gap;
+  for (size_t f = 0; f < 20; ++f) {
+    const Measured m = measure(truth[f], 0.3, rng);
+    before_gap = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance).pose;
+  }
+  const Measured m = measure(truth[39], 0.3, rng);  // 0.63 s later: a restart
+  ASSERT_EQ(filter.update(39.0 / kFps, m.pose, m.covariance).state, SmoothState::reset);
+  const auto last = filter.smoothed(19.0 / kFps);
+  ASSERT_TRUE(last.has_value());
+  EXPECT_LT(rotation_error_rad(last->rotation, before_gap.rotation), 1e-12);
+  EXPECT_LT((last->translation - before_gap.translation).norm(), 1e-12);
+  EXPECT_FALSE(filter.smoothed(25.0 / kFps).has_value());  // no update then
+  EXPECT_FALSE(filter.smoothed(5.0 / kFps).has_value());   // no longer kept (lag 3)
+}
+
 // The same measurements with two frames flipped, and with those two frames dropped: a flipped
 // frame is reported as an outlier and changes the track exactly as much as no frame at all
 // (kFlipTraceDeg, against ~1 degree of measurement noise).
@@ -182,6 +255,23 @@ TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   RecordProperty("resets", std::to_string(resets));
   EXPECT_LE(lag, 1.0);
   EXPECT_LE(resets, 1) << "the pan's start may be taken for a jump once, not again and again";
+  // With three frames of look-ahead (the same measurements): the smoothed track trails the pan
+  // by at most a frame too.
+  std::mt19937_64 again(13);
+  const std::vector<Pose> smoothed = fixed_lag(truth, 0.3, 3, again);
+  double lag3 = 0;
+  int frames3 = 0;
+  for (size_t f = 1 + kSettle; f < truth.size(); ++f) {
+    const Vec3 motion = rodrigues_from_rotation(truth[f].rotation * truth[f - 1].rotation.transpose());
+    if (motion.norm() < 0.5 / kFps) continue;
+    const Vec3 error = rodrigues_from_rotation(smoothed[f].rotation * truth[f].rotation.transpose());
+    lag3 += -error.dot(motion) / motion.squaredNorm();
+    ++frames3;
+  }
+  lag3 /= frames3;
+  RecordProperty("lag_frames_with_look_ahead_3", std::to_string(lag3));
+  std::printf("[ measured ] pan lag %.2f frames causal, %.2f with 3 frames of look-ahead\n", lag, lag3);
+  EXPECT_LE(std::abs(lag3), 1.0);
 }
 
 TEST(PoseFilter, AGapRestartsTheFilter) {

@@ -5,6 +5,10 @@
 
 namespace artrack::track {
 
+namespace {
+constexpr int kMaxLag = 30;
+}  // namespace
+
 bool PoseFilterOptions::is_valid(std::string_view* why) const {
   const auto fail = [&](std::string_view text) {
     if (why) *why = text;
@@ -18,6 +22,7 @@ bool PoseFilterOptions::is_valid(std::string_view* why) const {
     return fail("inflation, noise floor, gate and gap must be > 0");
   if (reset_after < 1) return fail("reset_after must be >= 1");
   if (warmup < 0) return fail("warmup must be >= 0");
+  if (lag < 0 || lag > kMaxLag) return fail("lag must be 0..30 frames");
   return true;
 }
 
@@ -49,9 +54,49 @@ void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covarian
   const double distance = std::max(measured.translation.norm(), 1e-6);
   p_.block<3, 3>(6, 6) = Mat3::Identity() * (1.5 * 1.5);
   p_.block<3, 3>(9, 9) = Mat3::Identity() * (distance * distance);
+  record(time_s, /*start=*/true, nominal(), p_, Mat12::Identity());
 }
 
-void PoseFilter::predict(double dt) {
+PoseFilter::Nominal PoseFilter::nominal() const {
+  return {rotation_, translation_, angular_velocity_, velocity_};
+}
+
+void PoseFilter::record(double time_s, bool start, const Nominal& predicted,
+                        const Mat12& p_predicted, const Mat12& transition) {
+  if (options_.lag <= 0) return;
+  history_.push_back({time_s, start, predicted, nominal(), p_predicted, p_, transition});
+  while (history_.size() > static_cast<size_t>(options_.lag) + 1) history_.pop_front();
+}
+
+std::optional<Pose> PoseFilter::smoothed(double time_s) const {
+  size_t k = history_.size();
+  for (size_t i = 0; i < history_.size(); ++i)
+    if (history_[i].time_s == time_s) k = i;
+  if (k == history_.size()) return std::nullopt;
+  // The newest update of the same run: the chain stops before a restart.
+  size_t newest = k;
+  while (newest + 1 < history_.size() && !history_[newest + 1].start) ++newest;
+  Nominal x = history_[newest].filtered;
+  for (size_t j = newest; j > k; --j) {
+    const Step& next = history_[j];
+    const Step& here = history_[j - 1];
+    // C = P_j|j F^T P_j+1|j^-1 (P symmetric: C^T = P_j+1|j^-1 F P_j|j).
+    const Mat12 c = next.p_predicted.ldlt().solve(next.transition * here.p_filtered).transpose();
+    Vec12 d;
+    d.head<3>() = rodrigues_from_rotation(x.rotation * next.predicted.rotation.transpose());
+    d.segment<3>(3) = x.translation - next.predicted.translation;
+    d.segment<3>(6) = x.angular_velocity - next.predicted.angular_velocity;
+    d.tail<3>() = x.velocity - next.predicted.velocity;
+    const Vec12 e = c * d;
+    x.rotation = rotation_from_rodrigues(e.head<3>()) * here.filtered.rotation;
+    x.translation = here.filtered.translation + e.segment<3>(3);
+    x.angular_velocity = here.filtered.angular_velocity + e.segment<3>(6);
+    x.velocity = here.filtered.velocity + e.tail<3>();
+  }
+  return Pose(x.rotation, x.translation);
+}
+
+PoseFilter::Mat12 PoseFilter::predict(double dt) {
   rotation_ = rotation_from_rodrigues(angular_velocity_ * dt) * rotation_;
   translation_ += velocity_ * dt;
   Mat12 f = Mat12::Identity();
@@ -71,6 +116,7 @@ void PoseFilter::predict(double dt) {
     q.block<3, 3>(vel, vel) = Mat3::Identity() * s * dt;
   }
   p_ = f * p_ * f.transpose() + q;
+  return f;
 }
 
 PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const Mat6& covariance) {
@@ -82,7 +128,9 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
     out.state = SmoothState::reset;
     return out;
   }
-  predict(dt);
+  const Mat12 transition = predict(dt);
+  const Nominal predicted = nominal();
+  const Mat12 p_predicted = p_;
   time_s_ = time_s;
   Eigen::Matrix<double, 6, 1> innovation;
   innovation.head<3>() = rodrigues_from_rotation(measured.rotation * rotation_.transpose());
@@ -103,6 +151,7 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
     }
     out.pose = Pose(rotation_, translation_);
     out.state = SmoothState::outlier;
+    record(time_s, false, predicted, p_predicted, transition);
     return out;
   }
   rejected_ = 0;
@@ -129,6 +178,7 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   p_ = 0.5 * (p_ + p_.transpose());
   out.pose = Pose(rotation_, translation_);
   out.state = SmoothState::filtered;
+  record(time_s, false, predicted, p_predicted, transition);
   return out;
 }
 

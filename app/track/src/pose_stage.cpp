@@ -106,6 +106,16 @@ void PoseStage::smooth(const detect::Correspondences& c, TargetState& state, dou
   r.smooth = out.state;
 }
 
+void PoseStage::smooth_late(double time_s, std::vector<TargetResult>& rows) const {
+  if (lag() <= 0) return;
+  for (TargetResult& r : rows) {
+    if (r.smooth == SmoothState::none) continue;
+    const TargetState* s = state(r.target);
+    if (!s || !s->filter) continue;
+    if (const auto pose = s->filter->smoothed(time_s)) r.smoothed = *pose;
+  }
+}
+
 TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetState& state,
                                      double time_s) const {
   TargetResult r;

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <deque>
 #include <optional>
 #include <string_view>
 
@@ -48,6 +49,12 @@ struct PoseFilterOptions {
   // against: the first `warmup` measurements are always taken.
   int warmup = 3;
   double max_gap_s = 0.5;
+  // Fixed-lag smoothing (Rauch-Tung-Striebel over the last `lag` updates): a recorded clip's
+  // pose at frame f is estimated from the frames after it too, up to f + lag, so it neither
+  // lags a manoeuvre nor follows each measurement's noise (measured on the bundled sample:
+  // rotation jitter 0.0315 -> 0.0264 deg causal, see BENCHMARKS.md for the smoothed). 0: the
+  // causal filter alone (each pose from the frames before it).
+  int lag = 3;
   bool is_valid(std::string_view* why) const;
 };
 
@@ -73,12 +80,34 @@ class PoseFilter {
   // call: the next update predicts across them.
   Output update(double time_s, const Pose& measured, const Mat6& covariance);
   bool started() const { return started_; }
+  // The smoothed pose at the update made at `time_s` (one of the last `lag` + 1), from every
+  // update since within the same run of the filter (none across a restart): the RTS backward
+  // pass from the newest filtered state, x_k^s = x_k|k + C_k (x_k+1^s - x_k+1|k) with
+  // C_k = P_k|k F_k^T P_k+1|k^-1, on the error state (rotations differenced on the left).
+  // Nothing when no update was made at that time or it is no longer kept.
+  std::optional<Pose> smoothed(double time_s) const;
 
  private:
   using Vec12 = Eigen::Matrix<double, 12, 1>;
   using Mat12 = Eigen::Matrix<double, 12, 12>;
+  // One update as the backward pass needs it: the state before it (predicted) and after it
+  // (filtered), and the transition that led from the last one.
+  struct Nominal {
+    Mat3 rotation = Mat3::Identity();
+    Vec3 translation = Vec3::Zero(), angular_velocity = Vec3::Zero(), velocity = Vec3::Zero();
+  };
+  struct Step {
+    double time_s = 0;
+    bool start = false;  // a (re)start: nothing before it is smoothed with it
+    Nominal predicted, filtered;
+    Mat12 p_predicted, p_filtered, transition;
+  };
   void start(double time_s, const Pose& measured, const Mat6& covariance, bool keep_adapt = false);
-  void predict(double dt);
+  Mat12 predict(double dt);  // returns the transition
+  Nominal nominal() const;
+  void record(double time_s, bool start, const Nominal& predicted, const Mat12& p_predicted,
+              const Mat12& transition);
+  std::deque<Step> history_;
 
   PoseFilterOptions options_;
   bool started_ = false;

@@ -81,6 +81,12 @@ class PoseStage {
   std::vector<TargetResult> process(const FrameDetections& frame,
                                     DetectionClock* detection = nullptr);
 
+  // With smoothing that looks ahead (PoseFilterOptions::lag > 0): replaces the smoothed poses
+  // of an earlier frame's rows (that frame's time) by the fixed-lag estimates, once the frames
+  // after it have been processed. The pipeline holds each frame back `lag()` frames for this.
+  void smooth_late(double time_s, std::vector<TargetResult>& rows) const;
+  int lag() const { return smoothing_ ? smoothing_->lag : 0; }
+
   // The state of a target (by row name), or null before its first row.
   const TargetState* state(const std::string& target) const;
 
