@@ -63,6 +63,11 @@ const std::vector<double>& bit_reversed(int k) {
   return table[std::clamp(k, 1, kMaxLegSamples)];
 }
 
+// std::lround without the library call (it was most of the leg search's time: ten a sample).
+inline int round_half_away(double v) {
+  return v >= 0 ? static_cast<int>(v + 0.5) : -static_cast<int>(0.5 - v);
+}
+
 cv::Point2d perpendicular(cv::Point2d d) {
   const double len = std::hypot(d.x, d.y);
   return len > 0 ? cv::Point2d(-d.y / len, d.x / len) : cv::Point2d(0, 0);
@@ -163,17 +168,23 @@ GradientImage::GradientImage(const cv::Mat& gray, cv::Rect region) : size_(gray.
   if (region.empty()) return;
   cv::Mat smooth;
   cv::GaussianBlur(g(region), smooth, cv::Size(0, 0), 1.0);
-  // Sobel's 3x3 kernel gives 8 times the derivative on a ramp: scaled to grey levels per pixel.
-  cv::Sobel(smooth, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
-  cv::Sobel(smooth, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
+  // Sobel's 3x3 kernel gives 8 times the derivative on a ramp (exact in 16 bits on 8-bit
+  // input); the two kept interleaved, so that a lookup is one cache line: the leg search reads
+  // some 10^5 scattered pixels a frame, and with two float planes (2.4 MB at 640x480) it waited
+  // on memory.
+  cv::Mat gx, gy;
+  cv::Sobel(smooth, gx, CV_16S, 1, 0, 3);
+  cv::Sobel(smooth, gy, CV_16S, 0, 1, 3);
+  cv::merge(std::vector<cv::Mat>{gx, gy}, g_);
 }
 
 bool GradientImage::supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const {
   for (int k = -reach; k <= reach; ++k) {
-    const int x = static_cast<int>(std::lround(p.x + k * n.x)) - origin_.x;
-    const int y = static_cast<int>(std::lround(p.y + k * n.y)) - origin_.y;
-    if (x < 0 || y < 0 || x >= gx_.cols || y >= gx_.rows) continue;
-    const double gx = gx_.at<float>(y, x), gy = gy_.at<float>(y, x);
+    const int x = round_half_away(p.x + k * n.x) - origin_.x;
+    const int y = round_half_away(p.y + k * n.y) - origin_.y;
+    if (x < 0 || y < 0 || x >= g_.cols || y >= g_.rows) continue;
+    const cv::Vec2s& v = g_.at<cv::Vec2s>(y, x);
+    const double gx = v[0] / 8.0, gy = v[1] / 8.0;  // grey levels per pixel
     const double across = std::abs(gx * n.x + gy * n.y);
     // Mostly across the edge: within about 40 degrees of its normal.
     if (across >= min_step && across * across >= 0.6 * (gx * gx + gy * gy)) return true;

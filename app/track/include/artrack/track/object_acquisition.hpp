@@ -135,7 +135,7 @@ class GradientImage {
   int height() const { return size_.height; }
 
  private:
-  cv::Mat gx_, gy_;  // CV_32F, of the region
+  cv::Mat g_;  // CV_16SC2: 8 x (d/dx, d/dy), of the region
   cv::Point origin_;
   cv::Size size_;
 };
