@@ -228,6 +228,23 @@ TEST(PoseFilter, ARealJumpIsFollowedAfterResetAfterFrames) {
 // motion over that frame's motion, averaged over the pan (the noise averages out, the lag does
 // not). At most one frame; the pan's start may be taken for a jump once (a reset, which
 // follows the measurement: no lag).
+// How far estimates trail a pan, in frames: the error along the frame's motion over the motion,
+// averaged over the frames after kSettle that move by at least 0.5 rad/s.
+double pan_lag_frames(const std::vector<Pose>& truth, const std::vector<Pose>& estimate,
+                      int* pan_frames) {
+  double lag = 0;
+  int frames = 0;
+  for (size_t f = 1 + kSettle; f < truth.size(); ++f) {
+    const Vec3 motion = rodrigues_from_rotation(truth[f].rotation * truth[f - 1].rotation.transpose());
+    if (motion.norm() < 0.5 / kFps) continue;  // not panning yet
+    const Vec3 error = rodrigues_from_rotation(estimate[f].rotation * truth[f].rotation.transpose());
+    lag += -error.dot(motion) / motion.squaredNorm();
+    ++frames;
+  }
+  if (pan_frames) *pan_frames = frames;
+  return frames > 0 ? lag / frames : 0.0;
+}
+
 TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   std::mt19937_64 rng(13);
   const auto spin = [](double t) {
@@ -236,21 +253,17 @@ TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   };
   const auto truth = trajectory(75, spin);
   PoseFilter filter;
-  double lag = 0;
-  int pan_frames = 0, resets = 0;
+  std::vector<Pose> causal;
+  int resets = 0;
   for (size_t f = 0; f < truth.size(); ++f) {
     const Measured m = measure(truth[f], 0.3, rng);
     const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
-    if (f < 1 + kSettle) continue;
-    resets += out.state == SmoothState::reset;
-    const Vec3 motion = rodrigues_from_rotation(truth[f].rotation * truth[f - 1].rotation.transpose());
-    if (motion.norm() < 0.5 / kFps) continue;  // not panning yet
-    const Vec3 error = rodrigues_from_rotation(out.pose.rotation * truth[f].rotation.transpose());
-    lag += -error.dot(motion) / motion.squaredNorm();
-    ++pan_frames;
+    causal.push_back(out.pose);
+    if (f >= 1 + kSettle) resets += out.state == SmoothState::reset;
   }
+  int pan_frames = 0;
+  const double lag = pan_lag_frames(truth, causal, &pan_frames);
   ASSERT_GT(pan_frames, 30);
-  lag /= pan_frames;
   RecordProperty("lag_frames", std::to_string(lag));
   RecordProperty("resets", std::to_string(resets));
   EXPECT_LE(lag, 1.0);
@@ -258,17 +271,7 @@ TEST(PoseFilter, LagsAFastPanByAtMostOneFrame) {
   // With three frames of look-ahead (the same measurements): the smoothed track trails the pan
   // by at most a frame too.
   std::mt19937_64 again(13);
-  const std::vector<Pose> smoothed = fixed_lag(truth, 0.3, 3, again);
-  double lag3 = 0;
-  int frames3 = 0;
-  for (size_t f = 1 + kSettle; f < truth.size(); ++f) {
-    const Vec3 motion = rodrigues_from_rotation(truth[f].rotation * truth[f - 1].rotation.transpose());
-    if (motion.norm() < 0.5 / kFps) continue;
-    const Vec3 error = rodrigues_from_rotation(smoothed[f].rotation * truth[f].rotation.transpose());
-    lag3 += -error.dot(motion) / motion.squaredNorm();
-    ++frames3;
-  }
-  lag3 /= frames3;
+  const double lag3 = pan_lag_frames(truth, fixed_lag(truth, 0.3, 3, again), nullptr);
   RecordProperty("lag_frames_with_look_ahead_3", std::to_string(lag3));
   std::printf("[ measured ] pan lag %.2f frames causal, %.2f with 3 frames of look-ahead\n", lag, lag3);
   EXPECT_LE(std::abs(lag3), 1.0);

@@ -264,6 +264,17 @@ void ObjectAcquirer::find_symmetries() {
   }
 }
 
+std::vector<EdgeRole> ObjectAcquirer::edge_roles(const Pose& pose, std::vector<bool>* seen) const {
+  const std::vector<double> cosines = face_cosines(geometry_, pose, kNearPlaneZ);
+  *seen = faces_seen(cosines, seen_cos_);
+  const std::vector<bool> narrow =
+      narrow_slivers(geometry_, pose, camera_, cosines, *seen, kNarrowSliverPx);
+  std::vector<EdgeRole> roles;
+  roles.reserve(geometry_.edges.size());
+  for (const auto& edge : geometry_.edges) roles.push_back(edge_role(edge.faces, cosines, *seen, narrow));
+  return roles;
+}
+
 std::vector<bool> ObjectAcquirer::faces_seen(const std::vector<double>& cosines,
                                              double min_cos) const {
   std::vector<bool> seen(cosines.size(), false);
@@ -274,12 +285,11 @@ std::vector<bool> ObjectAcquirer::faces_seen(const std::vector<double>& cosines,
 Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& pose) const {
   Hypothesis h;
   h.pose = pose;
-  const std::vector<double> cosines = face_cosines(geometry_, pose, kNearPlaneZ);
-  const std::vector<bool> seen = faces_seen(cosines, seen_cos_);
-  const std::vector<bool> narrow =
-      narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
-  for (const auto& edge : geometry_.edges) {
-    if (edge_role(edge.faces, cosines, seen, narrow) == EdgeRole::hidden) continue;
+  std::vector<bool> seen;
+  const std::vector<EdgeRole> roles = edge_roles(pose, &seen);
+  for (size_t e = 0; e < geometry_.edges.size(); ++e) {
+    const auto& edge = geometry_.edges[e];
+    if (roles[e] == EdgeRole::hidden) continue;
     const Vec3 qa = pose * geometry_.points[edge.a], qb = pose * geometry_.points[edge.b];
     if (!(qa.z() > 0 && qb.z() > 0)) continue;
     const Vec2 pa = camera_.project(qa), pb = camera_.project(qb);
@@ -307,16 +317,15 @@ Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& po
 }
 
 double ObjectAcquirer::overrun(const GradientImage& gradient, const Pose& pose) const {
-  const std::vector<double> cosines = face_cosines(geometry_, pose, kNearPlaneZ);
-  const std::vector<bool> seen = faces_seen(cosines, seen_cos_);
-  const std::vector<bool> narrow =
-      narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
+  std::vector<bool> seen;
+  const std::vector<EdgeRole> roles = edge_roles(pose, &seen);
   int samples = 0, supported = 0;
-  for (const auto& edge : geometry_.edges) {
+  for (size_t e = 0; e < geometry_.edges.size(); ++e) {
+    const auto& edge = geometry_.edges[e];
     // The edges of faces seen that end where a face seen does: silhouette edges and a sliver's
     // near side (not the model's lines, nor a sliver's own edges: a face seen nearly edge-on has
     // edges too short and too foreshortened to say where its corners are).
-    const EdgeRole role = edge_role(edge.faces, cosines, seen, narrow);
+    const EdgeRole role = roles[e];
     if (role == EdgeRole::crease || role == EdgeRole::hidden ||
         std::none_of(edge.faces.begin(), edge.faces.end(), [&](int f) { return seen[f]; }))
       continue;

@@ -180,6 +180,8 @@ class ObjectAcquirer {
     std::array<int, 3> edges;  // those edges
   };
   std::vector<bool> faces_seen(const std::vector<double>& cosines, double min_cos) const;
+  // Every edge's role at a pose (edge_role), with the faces seen within seen_cos.
+  std::vector<EdgeRole> edge_roles(const Pose& pose, std::vector<bool>* seen) const;
   void find_symmetries();
   const ObjectGeometry& geometry_;
   const Camera& camera_;
