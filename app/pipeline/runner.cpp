@@ -10,8 +10,10 @@ namespace artrack::app {
 bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
                 const std::function<void(Work&)>& sink, std::string* failure) {
   const auto stop = [&] { return control.stop && control.stop(); };
+  const cv::Size frame_size = frames.size();  // before any frame is handed out
   if (!control.pipelined) {
     if (!stages.draw.init(failure)) return false;
+    stages.track.prepare(frame_size);
     Work w;
     long seq = 0;
     const auto draw_and_sink = [&](Work& x) {
@@ -63,6 +65,7 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
       drawn.close();
       return;
     }
+    stages.track.prepare(frame_size);
     bool open = true;
     const auto draw_and_pass = [&](Work& x) {
       if (!open) return;

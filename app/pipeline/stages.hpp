@@ -181,6 +181,9 @@ class TrackStage {
     while (!held_.empty()) release(emit);
   }
 
+  // Set-up on the thread that will call push(), for frames of `frame` size (PoseStage::prepare).
+  void prepare(cv::Size frame) { pose_.prepare(frame); }
+
   void process(Work& w) {
     const auto t1 = Clock::now();
     const double c1 = thread_cpu_ms();

@@ -548,6 +548,50 @@ TEST(ObjectAcquirer, FindsTheRotationalSymmetriesOfAModel) {
   EXPECT_EQ(symmetries(l_block_sequence().model), 1u);
 }
 
+// The leg search reads a one-byte-a-pixel direction mask before the exact edge test
+// (GradientImage::direction_mask): its clear bits must never hide a point the exact test
+// supports, or the search would find fewer legs than it did without it. Checked at seeded
+// random points (pixel and sub-pixel) and normals of every direction over a rendered frame and
+// its blank border; and the mask must pay for itself: most random samples are ruled out by it.
+TEST(GradientImage, DirectionMaskNeverHidesAnEdgeTheExactTestFinds) {
+  const Sequence& s = sequence();
+  if (s.gray.empty()) GTEST_SKIP() << "no OSMesa context";
+  const cv::Mat& frame = s.gray[10];
+  for (const cv::Rect region : {cv::Rect(0, 0, frame.cols, frame.rows), cv::Rect(100, 80, 300, 200)}) {
+    const track::GradientImage g(frame, region);
+    constexpr double kMinStep = 5;
+    const track::GradientImage::DirectionMask mask = g.direction_mask(kMinStep);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> x(-3, frame.cols + 3), y(-3, frame.rows + 3), a(0, 2 * M_PI);
+    int supported = 0, hidden = 0, ruled_out = 0;
+    constexpr int kTrials = 200000;
+    for (int k = 0; k < kTrials; ++k) {
+      const cv::Point2d p(x(rng), y(rng));
+      const double angle = a(rng);
+      const cv::Point2d n(std::cos(angle), std::sin(angle));
+      const bool may = mask.may_support(p, track::GradientImage::direction_bin(n));
+      ruled_out += !may;
+      for (int reach = 0; reach <= track::GradientImage::kMaskReach; ++reach)
+        if (g.supports(p, n, reach, kMinStep)) {
+          ++supported;
+          hidden += !may;
+        }
+    }
+    EXPECT_GT(supported, 1000);  // the frame has edges enough for the check to mean something
+    EXPECT_EQ(hidden, 0);
+    if (region.width == frame.cols) EXPECT_GT(ruled_out, kTrials / 2);
+  }
+  // Every direction lands in a bin, opposite normals in the same one.
+  for (int d = 0; d < 360; ++d) {
+    const double angle = d * M_PI / 180;
+    const cv::Point2d n(std::cos(angle), std::sin(angle));
+    const int bin = track::GradientImage::direction_bin(n);
+    EXPECT_GE(bin, 0);
+    EXPECT_LT(bin, track::GradientImage::kMaskBins);
+    EXPECT_EQ(bin, track::GradientImage::direction_bin(-n)) << d;
+  }
+}
+
 }  // namespace
 }  // namespace artrack
 namespace artrack {

@@ -192,6 +192,91 @@ bool GradientImage::supports(cv::Point2d p, cv::Point2d n, int reach, double min
   return false;
 }
 
+int GradientImage::direction_bin(cv::Point2d n) {
+  // Folded onto the upper half-plane, the angle in [0, 180) decreases with its cosine: the bin
+  // is how many bin boundaries (22.5, 45, ... degrees) have a larger cosine than n's.
+  if (n.y < 0 || (n.y == 0 && n.x < 0)) n = -n;
+  static const std::array<double, kMaskBins - 1> boundary_cos = [] {
+    std::array<double, kMaskBins - 1> c{};
+    for (int b = 1; b < kMaskBins; ++b) c[static_cast<size_t>(b - 1)] = std::cos(b * M_PI / kMaskBins);
+    return c;
+  }();
+  int bin = 0;
+  for (double c : boundary_cos) bin += n.x < c;
+  return bin;
+}
+
+GradientImage::DirectionMask GradientImage::direction_mask(double min_step) const {
+  DirectionMask mask;
+  mask.origin_ = origin_;
+  if (g_.empty()) return mask;
+  // A pixel can pass supports() for a normal n in bin b only when its gradient is at least
+  // min_step and within 39.2 degrees (cos^2 0.6) of n's line, so within 39.2 + 11.25 (half a
+  // bin) of the bin's centre line: cos^2 50.5 = 0.405, taken as cos^2 51 deg = 0.396 (margin).
+  constexpr double kBinCos2 = 0.396;
+  std::array<cv::Point2d, kMaskBins> centre;
+  for (int b = 0; b < kMaskBins; ++b) {
+    const double a = (b + 0.5) * M_PI / kMaskBins;
+    centre[static_cast<size_t>(b)] = {std::cos(a), std::sin(a)};
+  }
+  const float min_sobel2 = static_cast<float>(64.0 * min_step * min_step);  // Sobel: 8 x the step
+  const int w = g_.cols, h = g_.rows, r = kMaskReach;
+  // Row by row, in float lanes the compiler vectorizes: each bin's test over the whole row.
+  std::vector<float> gx(static_cast<size_t>(w)), gy(gx.size()), g2(gx.size());
+  std::vector<int> bits(gx.size());  // int lanes, as wide as the floats (vectorizes)
+  std::vector<uchar> own(gx.size()), wide(static_cast<size_t>(w) * static_cast<size_t>(h));
+  for (int y = 0; y < h; ++y) {
+    const short* row = g_.ptr<short>(y);
+    for (int x = 0; x < w; ++x) {
+      gx[static_cast<size_t>(x)] = row[2 * x];
+      gy[static_cast<size_t>(x)] = row[2 * x + 1];
+    }
+    for (int x = 0; x < w; ++x) {
+      const float a = gx[static_cast<size_t>(x)], b = gy[static_cast<size_t>(x)];
+      g2[static_cast<size_t>(x)] = a * a + b * b;
+      bits[static_cast<size_t>(x)] = 0;
+    }
+    for (int b = 0; b < kMaskBins; ++b) {
+      const float cx = static_cast<float>(centre[static_cast<size_t>(b)].x);
+      const float cy = static_cast<float>(centre[static_cast<size_t>(b)].y);
+      const int bit = 1 << b;
+      const float cos2 = static_cast<float>(kBinCos2);
+      for (int x = 0; x < w; ++x) {
+        const size_t i = static_cast<size_t>(x);
+        const float along = gx[i] * cx + gy[i] * cy;
+        bits[i] |= (along * along >= cos2 * g2[i]) ? bit : 0;
+      }
+    }
+    for (int x = 0; x < w; ++x) {
+      const size_t i = static_cast<size_t>(x);
+      own[i] = static_cast<uchar>(g2[i] >= min_sobel2 ? bits[i] : 0);
+    }
+    // OR over the row's 5 neighbours.
+    uchar* out = &wide[static_cast<size_t>(y) * static_cast<size_t>(w)];
+    auto row_or = [&](int x) {
+      uchar v = 0;
+      for (int k = std::max(0, x - r); k <= std::min(w - 1, x + r); ++k) v |= own[static_cast<size_t>(k)];
+      return v;
+    };
+    for (int x = 0; x < std::min(r, w); ++x) out[x] = row_or(x);
+    const uchar* o = own.data();
+    for (int x = r; x < w - r; ++x) out[x] = o[x - 2] | o[x - 1] | o[x] | o[x + 1] | o[x + 2];
+    for (int x = std::max(r, w - r); x < w; ++x) out[x] = row_or(x);
+  }
+  // And over the column's: supports() looks at floor(p + k n + 0.5), k in [-reach, reach],
+  // each within `reach` pixels of floor(p + 0.5) in x and in y (|k n| <= reach).
+  mask.bits_.create(h, w, CV_8U);
+  for (int y = 0; y < h; ++y) {
+    uchar* out = mask.bits_.ptr<uchar>(y);
+    std::fill(out, out + w, uchar{0});
+    for (int k = std::max(0, y - r); k <= std::min(h - 1, y + r); ++k) {
+      const uchar* in = &wide[static_cast<size_t>(k) * static_cast<size_t>(w)];
+      for (int x = 0; x < w; ++x) out[x] |= in[x];
+    }
+  }
+  return mask;
+}
+
 ObjectAcquirer::ObjectAcquirer(const ObjectGeometry& geometry, const Camera& camera,
                                double seen_cos, AcquisitionOptions options)
     : geometry_(geometry), camera_(camera), seen_cos_(seen_cos), options_(options) {
@@ -372,14 +457,18 @@ std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
     cv::Point2d direction;
   };
   std::vector<std::vector<Leg>> legs(m);
+  static_assert(kLegReach <= GradientImage::kMaskReach);
+  static_assert(GradientImage::kMaskReach == 2);  // the mask's unrolled box
+  const GradientImage::DirectionMask mask = gradient.direction_mask(options_.min_step);
   for (int i = 0; i < m; ++i)
     for (int j = i + 1; j < m; ++j) {
       const cv::Point2d d = corners[j] - corners[i];
-      const double length = std::hypot(d.x, d.y);
+      const double length = std::sqrt(d.x * d.x + d.y * d.y);  // std::hypot: a sixth of the scan
       if (length < options_.min_leg_px || length > max_leg) continue;
       const int k = std::clamp(static_cast<int>(length / kSampleSpacingPx), 6, kMaxLegSamples);
       const std::vector<double>& order = bit_reversed(k);
-      const cv::Point2d n = perpendicular(d);
+      const cv::Point2d n(-d.y / length, d.x / length);
+      const int bin = GradientImage::direction_bin(n);
       // Samples in bit-reversed order (the middle, the quarters, ...), given up as soon as more
       // are missed than the share allows: most pairs of corners are not joined, and show it
       // within a few samples (m^2 / 2 pairs: 31000 for 250 corners).
@@ -387,7 +476,8 @@ std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
       int supported = 0, missed = 0;
       for (int s = 0; s < k && missed <= allowed_misses; ++s) {
         const double t = kLegEndShare + (1 - 2 * kLegEndShare) * order[s];
-        if (gradient.supports(corners[i] + t * d, n, kLegReach, options_.min_step))
+        const cv::Point2d p = corners[i] + t * d;
+        if (mask.may_support(p, bin) && gradient.supports(p, n, kLegReach, options_.min_step))
           ++supported;
         else
           ++missed;

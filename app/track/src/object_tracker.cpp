@@ -512,6 +512,14 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetSta
   r.rms_px = best.fit.residual_rms;
 }
 
+void ObjectTracker::prepare(cv::Size frame) const {
+  if (!tracking_.acquire || !acquirer_ || !acquirer_->possible() || frame.area() <= 0) return;
+  const cv::Mat blank = cv::Mat::zeros(frame, CV_8U);
+  detect::detect_corners(blank, kSearchCorners);
+  long cursor = 0;
+  acquirer_->search(GradientImage(blank), {}, &cursor, nullptr);
+}
+
 // The whole-frame search (object_acquisition.hpp): hypotheses from the frame's corner
 // junctions, the best few followed on the image as a tracked frame would be (points and edges
 // from the hypothesis as the prediction), and confirmed only when the refined pose's visible

@@ -47,8 +47,7 @@ std::vector<TargetResult> PoseStage::process(const FrameDetections& frame,
   return rows;
 }
 
-TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
-                                     TargetState& state, DetectionClock* detection) {
+ObjectTracker& PoseStage::object_tracker(size_t index) {
   const detect::TargetModel& t = models_[index];
   auto it = objects_.find(t.name);
   if (it == objects_.end())
@@ -56,10 +55,23 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
              .emplace(t.name, std::make_unique<ObjectTracker>(t, tracking_.at(index), camera_,
                                                               assumed_noise_px_))
              .first;
+  return *it->second;
+}
+
+void PoseStage::prepare(cv::Size frame) {
+  for (size_t k = 0; k < models_.size(); ++k)
+    if (models_[k].kind == detect::TargetModel::Kind::corner_object)
+      object_tracker(k).prepare(frame);
+}
+
+TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
+                                     TargetState& state, DetectionClock* detection) {
+  const detect::TargetModel& t = models_[index];
+  ObjectTracker& tracker = object_tracker(index);
   const auto points = frame.points.find(t.detector);
   static const std::vector<cv::Point2d> none;
-  const ObjectTrack o = it->second->track(state, points != frame.points.end() ? points->second : none,
-                                          frame.gray.empty() ? nullptr : &frame.gray);
+  const ObjectTrack o = tracker.track(state, points != frame.points.end() ? points->second : none,
+                                      frame.gray.empty() ? nullptr : &frame.gray);
   if (detection) {
     detection->wall_ms += o.detect_ms;
     detection->cpu_ms += o.detect_cpu_ms;

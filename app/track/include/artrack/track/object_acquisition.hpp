@@ -21,6 +21,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -131,6 +132,32 @@ class GradientImage {
   // An image edge runs through p (within `reach` pixels along the unit normal n): a gradient
   // of at least min_step, mostly along n.
   bool supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
+  // A bound on supports() with reach <= kMaskReach, one byte a pixel: bit b of a pixel is set
+  // when some pixel within kMaskReach of it (a 5x5 box) has a gradient of at least min_step
+  // within 39 degrees (supports()'s angle) of some normal in direction bin b (kMaskBins bins
+  // over the half-turn; direction_bin()). A clear bit means supports() is false there: the
+  // leg search reads the mask first and the exact test only where it may pass, so it finds
+  // the same legs.
+  static constexpr int kMaskBins = 8;
+  static constexpr int kMaskReach = 2;
+  class DirectionMask {
+   public:
+    // false: supports(p, n, reach <= kMaskReach, min_step) is false for every n in `bin`.
+    bool may_support(cv::Point2d p, int bin) const {
+      const int x = static_cast<int>(std::floor(p.x + 0.5)) - origin_.x;
+      const int y = static_cast<int>(std::floor(p.y + 0.5)) - origin_.y;
+      if (x < 0 || y < 0 || x >= bits_.cols || y >= bits_.rows) return true;  // not bounded
+      return (bits_.at<uchar>(y, x) >> bin) & 1;
+    }
+
+   private:
+    friend class GradientImage;
+    cv::Mat bits_;  // CV_8U, of the gradient's region
+    cv::Point origin_;
+  };
+  DirectionMask direction_mask(double min_step) const;
+  // The bin of a unit normal's direction (taken over the half-turn).
+  static int direction_bin(cv::Point2d n);
   int width() const { return size_.width; }   // the frame's
   int height() const { return size_.height; }
 

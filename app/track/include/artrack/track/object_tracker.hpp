@@ -85,6 +85,13 @@ class ObjectTracker {
   // (object_acquisition.hpp) and a hypothesis is taken only when it is confirmed on the edges.
   ObjectTrack track(TargetState& state, const std::vector<cv::Point2d>& points_px,
                     const cv::Mat* gray);
+  // Set-up, on the thread that will track, for frames of `frame` size: runs the whole-frame
+  // search's image steps once on a blank frame. The first run of OpenCV's corner detector and
+  // of the gradient image in a thread costs 4-5 ms more than later runs (first touch of their
+  // ~8 MB of working memory: the allocator keeps it for the thread's later frames); prepared,
+  // the first searched frame costs what any other does. Optional: without it, that frame is
+  // slower, nothing else changes.
+  void prepare(cv::Size frame) const;
 
  private:
   // Tracking from the state's last pose (and its velocity).

@@ -87,6 +87,10 @@ class PoseStage {
   void smooth_late(double time_s, std::vector<TargetResult>& rows) const;
   int lag() const { return smoothing_ ? smoothing_->lag : 0; }
 
+  // Set-up on the tracking thread, for frames of `frame` size (ObjectTracker::prepare): the
+  // corner_object trackers are made now rather than at their first frame.
+  void prepare(cv::Size frame);
+
   // The state of a target (by row name), or null before its first row.
   const TargetState* state(const std::string& target) const;
 
@@ -95,6 +99,7 @@ class PoseStage {
                             double time_s) const;
   void smooth(const detect::Correspondences& c, TargetState& state, double time_s,
               TargetResult& r) const;
+  ObjectTracker& object_tracker(size_t index);  // made at its first use
   TargetResult track_object(size_t index, const FrameDetections& frame, TargetState& state,
                             DetectionClock* detection);
 
