@@ -6,6 +6,38 @@
 
 namespace artrack::render {
 
+namespace {
+
+// The normalized point that the lens (OpenCV's k1 k2 p1 p2 k3 model, Camera::dist) maps to
+// `pixel`, by Newton's method on distort(p) = the pixel's normalized position, from `start`;
+// Camera::normalized_from_pixel where Newton does not settle.
+Vec2 undistorted_from(const Camera& c, const Vec2& pixel, Vec2 p) {
+  const double tx = (pixel.x() - c.cx) / c.fx, ty = (pixel.y() - c.cy) / c.fy;
+  const double k1 = c.dist[0], k2 = c.dist[1], p1 = c.dist[2], p2 = c.dist[3], k3 = c.dist[4];
+  double x = p.x(), y = p.y();
+  for (int it = 0; it < 8; ++it) {
+    const double r2 = x * x + y * y;
+    const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    const double dradial = k1 + r2 * (2 * k2 + 3 * r2 * k3);  // d radial / d r2
+    const double fx = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x) - tx;
+    const double fy = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y - ty;
+    const double a = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x;
+    const double b = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;  // both off-diagonals
+    const double e = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+    const double det = a * e - b * b;
+    if (!(std::abs(det) > 1e-12)) break;
+    const double inv = 1 / det;
+    const double sx = (e * fx - b * fy) * inv, sy = (a * fy - b * fx) * inv;
+    x -= sx;
+    y -= sy;
+    // Newton's error after a step of s is about s^2 (the lens's second derivative is O(1)).
+    if (sx * sx + sy * sy < 1e-18) return Vec2(x, y);
+  }
+  return c.normalized_from_pixel(pixel);
+}
+
+}  // namespace
+
 DistortionWarp::DistortionWarp(const Camera& camera, int width, int height)
     : camera_(camera), width_(width), height_(height) {
   render_camera_ = camera;
@@ -16,9 +48,21 @@ DistortionWarp::DistortionWarp(const Camera& camera, int width, int height)
   if (identity_) return;
   cv::Mat map_x(height, width, CV_32F), map_y(height, width, CV_32F);
   double min_x = 0, min_y = 0, max_x = width - 1, max_y = height - 1;
-  for (int v = 0; v < height; ++v)
+  // Each pixel undistorted by Newton's method, started from the two rows above it extrapolated
+  // (off by their second difference, ~1e-6: one step lands, the next confirms), the first two
+  // rows from Camera::normalized_from_pixel. Where that fixed-point iteration from the
+  // distorted point takes up to 20 steps near a strong lens's corners (the maps took 150-190 ms
+  // at 720p, on the draw thread before its first frame), this takes two; and the pixels of a
+  // row do not wait on each other (the start comes from above, not from the left), so the
+  // processor overlaps them.
+  std::vector<Vec2> up1(static_cast<size_t>(width)), up2(static_cast<size_t>(width));
+  for (int v = 0; v < height; ++v) {
     for (int u = 0; u < width; ++u) {
-      const Vec2 n = camera.normalized_from_pixel(Vec2(u, v));
+      const size_t i = static_cast<size_t>(u);
+      const Vec2 n = v < 2 ? camera.normalized_from_pixel(Vec2(u, v))
+                           : undistorted_from(camera, Vec2(u, v), 2 * up1[i] - up2[i]);
+      up2[i] = up1[i];
+      up1[i] = n;
       const double px = camera.fx * n.x() + camera.cx, py = camera.fy * n.y() + camera.cy;
       map_x.at<float>(v, u) = static_cast<float>(px);
       map_y.at<float>(v, u) = static_cast<float>(py);
@@ -27,6 +71,7 @@ DistortionWarp::DistortionWarp(const Camera& camera, int width, int height)
       max_x = std::max(max_x, px);
       max_y = std::max(max_y, py);
     }
+  }
   // Canvas covering every sampled pinhole pixel, plus one for bilinear interpolation.
   const int left = static_cast<int>(std::ceil(-min_x)) + 1,
             top = static_cast<int>(std::ceil(-min_y)) + 1;

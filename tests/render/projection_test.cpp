@@ -3,7 +3,9 @@
 // terms), and boxes land where their projected corners say.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
@@ -256,6 +258,45 @@ TEST(DistortionWarp, IsTheIdentityWithoutDistortion) {
   EXPECT_TRUE(warp.identity());
   EXPECT_EQ(warp.render_width(), kW);
   EXPECT_EQ(warp.render_height(), kH);
+}
+
+// The warp's maps are built by Newton's method from the rows above (fast); they must be the
+// maps that the camera model's own inverse (Camera::normalized_from_pixel, per pixel) gives:
+// the same warped frame to the bit, for a strong barrel lens, a strong lens with tangential
+// terms and k3 (OpenCV's left_intrinsics.yml), and a pincushion one.
+TEST(DistortionWarp, MapsAreTheCameraModelsOwnInverse) {
+  struct Lens {
+    double f, cx, cy;
+    std::array<double, 5> dist;
+  };
+  for (const Lens& lens : {Lens{500, 320, 240, {-0.25, 0.08, 0, 0, 0}},
+                           Lens{536, 342.3, 235.6, {-0.266, -0.0386, 0.00178, -0.00028, 0.238}},
+                           Lens{700, 300, 250, {0.1, -0.05, 0.001, 0.002, 0.01}}}) {
+    Camera camera;
+    camera.fx = camera.fy = lens.f;
+    camera.cx = lens.cx;
+    camera.cy = lens.cy;
+    camera.dist = lens.dist;
+    const DistortionWarp warp(camera, kW, kH);
+    const Camera& pinhole = warp.render_camera();
+    cv::Mat map_x(kH, kW, CV_32F), map_y(kH, kW, CV_32F);
+    for (int v = 0; v < kH; ++v)
+      for (int u = 0; u < kW; ++u) {
+        const Vec2 n = camera.normalized_from_pixel(Vec2(u, v));
+        map_x.at<float>(v, u) = static_cast<float>(camera.fx * n.x() + camera.cx) +
+                                static_cast<float>(pinhole.cx - camera.cx);
+        map_y.at<float>(v, u) = static_cast<float>(camera.fy * n.y() + camera.cy) +
+                                static_cast<float>(pinhole.cy - camera.cy);
+      }
+    cv::Mat xy, frac;
+    cv::convertMaps(map_x, map_y, xy, frac, CV_16SC2);
+    cv::Mat canvas(warp.render_height(), warp.render_width(), CV_8UC4);
+    cv::randu(canvas, 0, 256);
+    cv::Mat expected, warped;
+    cv::remap(canvas, expected, xy, frac, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+    warp.apply(canvas.data, warped);
+    EXPECT_EQ(cv::norm(expected, warped, cv::NORM_INF), 0) << lens.dist[0];
+  }
 }
 
 }  // namespace
