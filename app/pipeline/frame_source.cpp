@@ -33,6 +33,13 @@ int FrameSource::read(Work& w) {
     s = detect::ReadStatus::frame;
     w.frame = first_;
   } else {
+    {
+      std::lock_guard<std::mutex> lock(spare_mutex_);
+      if (!spare_.empty()) {
+        w.frame = std::move(spare_.back());
+        spare_.pop_back();
+      }
+    }
     s = source_.read(w.frame);
   }
   if (s == detect::ReadStatus::end) return -1;
@@ -56,6 +63,15 @@ int FrameSource::read(Work& w) {
     w.frame.release();
   }
   return w.index < first_frame_ ? 0 : 1;
+}
+
+void FrameSource::recycle(cv::Mat&& frame) {
+  // Not the first frame's buffer (first_ shares it), nor one a caller still holds.
+  if (frame.empty() || frame.u == nullptr || frame.u->refcount != 1 || frame.size() != first_.size() ||
+      frame.type() != first_.type() || !frame.isContinuous())
+    return;
+  std::lock_guard<std::mutex> lock(spare_mutex_);
+  if (spare_.size() < kSpareFrames) spare_.push_back(std::move(frame));
 }
 
 }  // namespace artrack::app

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -34,6 +35,11 @@ class FrameSource {
   }
   double fps() const { return source_.fps(); }
   cv::Size size() const { return first_.size(); }
+  // A frame's buffer handed back once its frame is written (from any thread): the next frames
+  // are decoded into it instead of into fresh memory. A frame is a few MB, which the allocator
+  // maps and unmaps: at 720p half of the run's page faults were the decoder's copy into new
+  // frames. Only a buffer nobody else holds is kept (no more buffers exist than frames were in flight at once: the decoder takes a spare before it allocates).
+  void recycle(cv::Mat&& frame);
 
  private:
   int read(Work& w);  // 1: a frame in range, 0: one before the range, -1: the end
@@ -44,6 +50,9 @@ class FrameSource {
   long first_frame_, last_frame_;
   long index_ = 0;
   bool first_pending_ = true;
+  static constexpr size_t kSpareFrames = 64;
+  std::mutex spare_mutex_;
+  std::vector<cv::Mat> spare_;
 };
 
 }  // namespace artrack::app

@@ -19,6 +19,7 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     const auto draw_and_sink = [&](Work& x) {
       if (!x.corrupt) stages.draw.process(x);
       sink(x);
+      frames.recycle(std::move(x.frame));
     };
     while (frames.next(w, stop)) {
       w.seq = seq++;
@@ -80,7 +81,10 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     stages.track.flush(draw_and_pass);
     drawn.close();
   });
-  while (auto w = drawn.pop()) sink(*w);
+  while (auto w = drawn.pop()) {
+    sink(*w);
+    frames.recycle(std::move(w->frame));
+  }
   decode_thread.join();
   for (auto& t : detect_threads) t.join();
   draw_thread.join();
