@@ -61,7 +61,8 @@ class EglContext final : public OffscreenContext {
         width_(width),
         height_(height),
         bottom_up_(static_cast<size_t>(width) * height * 4),
-        buffer_(static_cast<size_t>(width) * height * 4) {}
+        buffer_(static_cast<size_t>(width) * height * 4),
+        region_(width, height) {}
   ~EglContext() override {
     if (fbo_) {
       eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_);
@@ -119,6 +120,9 @@ class EglContext final : public OffscreenContext {
       std::copy_n(bottom_up_.data() + (height_ - 1 - y) * row, row, buffer_.data() + y * row);
     return buffer_.data();
   }
+  const std::uint8_t* pixels_within(int x, int y, int w, int h) override {
+    return region_.read(x, y, w, h);
+  }
   int width() const override { return width_; }
   int height() const override { return height_; }
   std::string renderer() const override { return detail::current_renderer(); }
@@ -130,6 +134,7 @@ class EglContext final : public OffscreenContext {
   FboFunctions fn_;
   GLuint fbo_ = 0, colour_ = 0, depth_ = 0;
   mutable std::vector<std::uint8_t> bottom_up_, buffer_;
+  detail::RegionReadback region_;
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <GL/gl.h>
 // clang-format on
 
+#include <algorithm>
 #include <vector>
 
 namespace artrack::render {
@@ -19,7 +20,8 @@ class OsmesaContext final : public OffscreenContext {
       : context_(context),
         width_(width),
         height_(height),
-        buffer_(static_cast<size_t>(width) * height * 4) {}
+        buffer_(static_cast<size_t>(width) * height * 4),
+        region_(width, height) {}
   ~OsmesaContext() override { OSMesaDestroyContext(context_); }
 
   bool make_current() override {
@@ -33,6 +35,11 @@ class OsmesaContext final : public OffscreenContext {
     glFinish();
     return buffer_.data();
   }
+  // glReadPixels waits for the drawing; no glFinish, so OSMesa's whole-canvas copy into
+  // buffer_ does not run.
+  const std::uint8_t* pixels_within(int x, int y, int w, int h) override {
+    return region_.read(x, y, w, h);
+  }
   int width() const override { return width_; }
   int height() const override { return height_; }
   std::string renderer() const override { return detail::current_renderer(); }
@@ -41,6 +48,7 @@ class OsmesaContext final : public OffscreenContext {
   OSMesaContext context_;
   int width_, height_;
   std::vector<std::uint8_t> buffer_;
+  detail::RegionReadback region_;
 };
 
 }  // namespace
@@ -50,6 +58,34 @@ namespace detail {
 std::string current_renderer() {
   const auto* text = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
   return text ? text : "unknown";
+}
+
+RegionReadback::RegionReadback(int width, int height)
+    : width_(width), height_(height), canvas_(static_cast<size_t>(width) * height * 4, 0) {}
+
+const std::uint8_t* RegionReadback::read(int x, int y, int w, int h) {
+  const size_t row = static_cast<size_t>(width_) * 4;
+  for (int k = 0; k < last_h_; ++k)
+    std::fill_n(canvas_.data() + static_cast<size_t>(last_y_ + k) * row + static_cast<size_t>(last_x_) * 4,
+                static_cast<size_t>(last_w_) * 4, std::uint8_t{0});
+  const int x0 = std::clamp(x, 0, width_), y0 = std::clamp(y, 0, height_);
+  const int x1 = std::clamp(x + std::max(w, 0), 0, width_), y1 = std::clamp(y + std::max(h, 0), 0, height_);
+  last_x_ = x0;
+  last_y_ = y0;
+  last_w_ = x1 - x0;
+  last_h_ = y1 - y0;
+  if (last_w_ <= 0 || last_h_ <= 0) {
+    last_w_ = last_h_ = 0;
+    return canvas_.data();
+  }
+  const size_t span = static_cast<size_t>(last_w_) * 4;
+  rows_.resize(span * static_cast<size_t>(last_h_));
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(x0, height_ - y1, last_w_, last_h_, GL_RGBA, GL_UNSIGNED_BYTE, rows_.data());
+  for (int k = 0; k < last_h_; ++k)
+    std::copy_n(rows_.data() + static_cast<size_t>(last_h_ - 1 - k) * span, span,
+                canvas_.data() + static_cast<size_t>(y0 + k) * row + static_cast<size_t>(x0) * 4);
+  return canvas_.data();
 }
 
 bool valid_render_size(int width, int height, std::string* error) {

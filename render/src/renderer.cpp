@@ -225,7 +225,10 @@ void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>
 }
 
 const std::uint8_t* Renderer::finish() {
-  return context_.pixels();
+  // Outside drawn_region() the canvas is transparent (cleared by begin_frame, nothing drawn
+  // there): only the region is read back.
+  const cv::Rect r = drawn_region();
+  return context_.pixels_within(r.x, r.y, r.width, r.height);
 }
 
 }  // namespace artrack::render

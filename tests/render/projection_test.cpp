@@ -3,8 +3,10 @@
 // terms), and boxes land where their projected corners say.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 #include <opencv2/imgproc.hpp>
 
 #include "artrack/render/gl_context.hpp"
@@ -304,6 +306,37 @@ TEST(DistortionWarp, MapsAreTheCameraModelsOwnInverse) {
 
 namespace artrack::render {
 namespace {
+
+// Renderer::finish reads back only the drawn region (OffscreenContext::pixels_within); the
+// canvas it returns must be the whole canvas that OSMesa's own full copy gives, every pixel,
+// frame after frame while a box moves across the view (its edges 1-3 px wide), leave it
+// partly and come back (what an earlier frame read outside the new region must be cleared).
+TEST(Renderer, TheDrawnRegionsReadbackIsTheWholeCanvas) {
+  Camera camera;
+  camera.fx = camera.fy = 536;
+  camera.cx = 342.3;
+  camera.cy = 235.6;
+  std::string error;
+  auto context = create_osmesa_context(kW, kH, &error);
+  ASSERT_TRUE(context) << error;
+  Renderer renderer(*context, camera);
+  int compared = 0;
+  for (int f = 0; f < 12; ++f) {
+    const Vec3 t(-0.5 + 0.1 * f, 0.2 * std::sin(f), 0.6 + 0.02 * f);
+    BoxStyle style;
+    style.size = Vec3(0.12, 0.1, 0.08);
+    style.edge_width_px = static_cast<float>(1 + f % 3);
+    renderer.begin_frame();
+    if (f != 5) renderer.draw_box(Pose(rotation_from_rodrigues(Vec3(2.5, 0.2 * f, -0.3)), t), style);
+    const std::uint8_t* region = renderer.finish();
+    const std::vector<std::uint8_t> part(region, region + static_cast<size_t>(kW) * kH * 4);
+    const std::uint8_t* whole = context->pixels();
+    EXPECT_TRUE(std::equal(part.begin(), part.end(), whole)) << "frame " << f;
+    if (f != 5) EXPECT_LT(renderer.drawn_region().area(), kW * kH / 2) << "frame " << f;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 12);
+}
 
 // Warping and compositing only the drawn region gives the very frame the whole-frame path
 // gives (the region is conservative; outside it the overlay is transparent), with and without
