@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <random>
 #include <vector>
 #include <opencv2/imgproc.hpp>
 
@@ -379,6 +380,47 @@ TEST(DistortionWarp, TheDrawnRegionAloneGivesTheWholeFramesResult) {
                                                           << t.transpose();
       EXPECT_GT(cv::norm(whole, background, cv::NORM_INF), 0.0);  // something was drawn
     }
+  }
+}
+
+}  // namespace
+}  // namespace artrack::render
+
+namespace artrack::render {
+namespace {
+
+// composite() blends sixteen pixels at a time where the processor allows; every pixel must
+// come out as the per-pixel rule gives it: out = min(255, src + round(dst * (255 - a) / 255))
+// on premultiplied RGBA over BGR, a transparent pixel leaving the frame as it was. Seeded
+// random frames and overlays (alpha 0 and 255 over-represented), regions of every alignment
+// and width, including ones narrower than sixteen pixels.
+TEST(Composite, EveryPixelFollowsThePremultipliedRule) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int w = 37 + trial * 7, h = 9 + trial % 5;
+    cv::Mat frame(h, w, CV_8UC3), overlay(h, w, CV_8UC4);
+    cv::randu(frame, 0, 256);
+    cv::randu(overlay, 0, 256);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int pick = static_cast<int>(rng() % 4);
+        if (pick == 0) overlay.at<cv::Vec4b>(y, x)[3] = 0;
+        if (pick == 1) overlay.at<cv::Vec4b>(y, x)[3] = 255;
+      }
+    const cv::Rect region(static_cast<int>(rng() % 9), static_cast<int>(rng() % 3),
+                          w - 9 - static_cast<int>(rng() % 20), h - 3);
+    cv::Mat expected = frame.clone();
+    for (int y = region.y; y < region.y + region.height; ++y)
+      for (int x = region.x; x < region.x + region.width; ++x) {
+        const cv::Vec4b s = overlay.at<cv::Vec4b>(y, x);
+        if (s[3] == 0) continue;
+        cv::Vec3b& d = expected.at<cv::Vec3b>(y, x);
+        const unsigned keep = 255u - s[3];
+        for (int c = 0; c < 3; ++c)
+          d[c] = static_cast<uchar>(std::min(255u, s[2 - c] + (d[c] * keep + 127) / 255));
+      }
+    composite(frame, overlay.ptr<std::uint8_t>(0), region);
+    EXPECT_EQ(cv::norm(expected, frame, cv::NORM_INF), 0) << "trial " << trial;
   }
 }
 
