@@ -34,6 +34,18 @@
 
 namespace artrack::app {
 
+namespace {
+
+// OverlayOptions::queue_capacity: as given, or (0) about 32 MB of BGR frames a queue.
+int queue_capacity(int requested, cv::Size frame) {
+  if (requested > 0) return requested;
+  constexpr double kQueueBytes = 32.0 * 1024 * 1024;
+  const double frame_bytes = 3.0 * std::max(1, frame.area());
+  return std::clamp(static_cast<int>(kQueueBytes / frame_bytes), 4, 16);
+}
+
+}  // namespace
+
 namespace fs = std::filesystem;
 
 bool parse_frame_range(const std::string& text, long* first, long* last, std::string* error) {
@@ -306,7 +318,8 @@ int run_overlay(const OverlayOptions& options_in) {
       hint > 0 ? std::min(hint, o.last_frame < 0 ? hint : o.last_frame) - o.first_frame : -1;
   FrameSink sink(o, out, expected, hint, err);
   const double run_cpu_start = process_cpu_ms();
-  const RunControl control{o.pipelined, o.queue_capacity, [&] { return sink.stop_requested(); }};
+  const RunControl control{o.pipelined, queue_capacity(o.queue_capacity, frames.size()),
+                           [&] { return sink.stop_requested(); }};
   std::string failure;
   const bool ran = run_stages(stages, frames, control, [&](Work& w) { sink(w); }, &failure);
   out.writer.release();

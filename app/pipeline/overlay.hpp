@@ -61,7 +61,12 @@ struct OverlayOptions {
   detect::TagGuideOptions guide;
   bool progress = true;
   bool pipelined = true;  // false: every stage on one thread, one frame at a time
-  int queue_capacity = 4;
+  // Frames each queue between the stages holds; 0: by the frame's size, about 32 MB a queue
+  // (16 frames at 640x480, 12 at 1280x720, 5 at 1920x1080; 4 at least): more frames queued let
+  // decoding and detection run ahead while the draw thread starts (its GL context and the
+  // distortion maps) and absorb one stage's hiccups. Measured at 720p against 4: 3.6 % more
+  // frames a second (median of 8 alternating runs), 96 % of the two-core bound instead of 94.
+  int queue_capacity = 0;
   std::string gl_backend = "osmesa";  // or "egl" (surfaceless)
   // > 0: each point target's row carries NPL's predicted error at this image noise (pixels,
   // paper 000 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
