@@ -280,12 +280,18 @@ class Drawer {
     if (drew) {
       // Only the part of the frame the drawing can reach is warped and composited (at 720p
       // with distortion the whole frame cost 4.4 ms a frame).
-      const cv::Rect region = warp_->output_region(renderer_->drawn_region());
-      if (warp_->identity()) {
-        render::composite(w.frame, overlay, region);
-      } else {
-        warp_->apply(overlay, warped_, region);
-        render::composite(w.frame, warped_.ptr<std::uint8_t>(0), region);
+      // Each object's region on its own (the space between objects left out); their images
+      // through the lens merged where they overlap, so that no pixel is composited twice.
+      std::vector<cv::Rect> regions;
+      for (const cv::Rect& r : renderer_->drawn_regions())
+        regions.push_back(warp_->output_region(r));
+      for (const cv::Rect& region : render::merge_overlapping(std::move(regions))) {
+        if (warp_->identity()) {
+          render::composite(w.frame, overlay, region);
+        } else {
+          warp_->apply(overlay, warped_, region);
+          render::composite(w.frame, warped_.ptr<std::uint8_t>(0), region);
+        }
       }
     }
     if (show_evidence_)

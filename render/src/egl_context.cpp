@@ -120,8 +120,8 @@ class EglContext final : public OffscreenContext {
       std::copy_n(bottom_up_.data() + (height_ - 1 - y) * row, row, buffer_.data() + y * row);
     return buffer_.data();
   }
-  const std::uint8_t* pixels_within(int x, int y, int w, int h) override {
-    return region_.read(x, y, w, h);
+  const std::uint8_t* pixels_within(const std::vector<cv::Rect>& regions) override {
+    return region_.read(regions);
   }
   int width() const override { return width_; }
   int height() const override { return height_; }

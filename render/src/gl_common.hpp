@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <opencv2/core/types.hpp>
 #include <string>
 #include <vector>
 
@@ -18,12 +19,12 @@ bool valid_render_size(int width, int height, std::string* error);
 class RegionReadback {
  public:
   RegionReadback(int width, int height);
-  const std::uint8_t* read(int x, int y, int w, int h);
+  const std::uint8_t* read(const std::vector<cv::Rect>& regions);
 
  private:
   int width_, height_;
   std::vector<std::uint8_t> canvas_, rows_;
-  int last_x_ = 0, last_y_ = 0, last_w_ = 0, last_h_ = 0;
+  std::vector<cv::Rect> last_;  // what the last call read (cleared by the next)
 };
 
 }  // namespace artrack::render::detail

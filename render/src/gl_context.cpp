@@ -37,8 +37,8 @@ class OsmesaContext final : public OffscreenContext {
   }
   // glReadPixels waits for the drawing; no glFinish, so OSMesa's whole-canvas copy into
   // buffer_ does not run.
-  const std::uint8_t* pixels_within(int x, int y, int w, int h) override {
-    return region_.read(x, y, w, h);
+  const std::uint8_t* pixels_within(const std::vector<cv::Rect>& regions) override {
+    return region_.read(regions);
   }
   int width() const override { return width_; }
   int height() const override { return height_; }
@@ -63,28 +63,26 @@ std::string current_renderer() {
 RegionReadback::RegionReadback(int width, int height)
     : width_(width), height_(height), canvas_(static_cast<size_t>(width) * height * 4, 0) {}
 
-const std::uint8_t* RegionReadback::read(int x, int y, int w, int h) {
+const std::uint8_t* RegionReadback::read(const std::vector<cv::Rect>& regions) {
   const size_t row = static_cast<size_t>(width_) * 4;
-  for (int k = 0; k < last_h_; ++k)
-    std::fill_n(canvas_.data() + static_cast<size_t>(last_y_ + k) * row + static_cast<size_t>(last_x_) * 4,
-                static_cast<size_t>(last_w_) * 4, std::uint8_t{0});
-  const int x0 = std::clamp(x, 0, width_), y0 = std::clamp(y, 0, height_);
-  const int x1 = std::clamp(x + std::max(w, 0), 0, width_), y1 = std::clamp(y + std::max(h, 0), 0, height_);
-  last_x_ = x0;
-  last_y_ = y0;
-  last_w_ = x1 - x0;
-  last_h_ = y1 - y0;
-  if (last_w_ <= 0 || last_h_ <= 0) {
-    last_w_ = last_h_ = 0;
-    return canvas_.data();
-  }
-  const size_t span = static_cast<size_t>(last_w_) * 4;
-  rows_.resize(span * static_cast<size_t>(last_h_));
+  for (const cv::Rect& r : last_)
+    for (int k = 0; k < r.height; ++k)
+      std::fill_n(canvas_.data() + static_cast<size_t>(r.y + k) * row + static_cast<size_t>(r.x) * 4,
+                  static_cast<size_t>(r.width) * 4, std::uint8_t{0});
+  last_.clear();
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  glReadPixels(x0, height_ - y1, last_w_, last_h_, GL_RGBA, GL_UNSIGNED_BYTE, rows_.data());
-  for (int k = 0; k < last_h_; ++k)
-    std::copy_n(rows_.data() + static_cast<size_t>(last_h_ - 1 - k) * span, span,
-                canvas_.data() + static_cast<size_t>(y0 + k) * row + static_cast<size_t>(x0) * 4);
+  for (const cv::Rect& region : regions) {
+    const cv::Rect r = region & cv::Rect(0, 0, width_, height_);
+    if (r.empty()) continue;
+    last_.push_back(r);
+    const size_t span = static_cast<size_t>(r.width) * 4;
+    rows_.resize(span * static_cast<size_t>(r.height));
+    glReadPixels(r.x, height_ - r.y - r.height, r.width, r.height, GL_RGBA, GL_UNSIGNED_BYTE,
+                 rows_.data());
+    for (int k = 0; k < r.height; ++k)
+      std::copy_n(rows_.data() + static_cast<size_t>(r.height - 1 - k) * span, span,
+                  canvas_.data() + static_cast<size_t>(r.y + k) * row + static_cast<size_t>(r.x) * 4);
+  }
   return canvas_.data();
 }
 

@@ -14,6 +14,20 @@
 
 namespace artrack::render {
 
+std::vector<cv::Rect> merge_overlapping(std::vector<cv::Rect> rects) {
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t a = 0; a < rects.size() && !merged; ++a)
+      for (size_t b = a + 1; b < rects.size() && !merged; ++b)
+        if ((rects[a] & rects[b]).area() > 0) {
+          rects[a] |= rects[b];
+          rects.erase(rects.begin() + static_cast<long>(b));
+          merged = true;
+        }
+  }
+  return rects;
+}
+
 Renderer::Renderer(OffscreenContext& context, const Camera& camera, double near_plane,
                    double far_plane)
     : context_(context), camera_(camera), near_plane_(near_plane) {
@@ -56,21 +70,38 @@ void Renderer::note(const Pose& cam_from_object, const Vec3& point, double margi
     return;
   }
   const Vec2 px = camera_.project(q);
-  x0_ = std::min(x0_, px.x() - margin_px);
-  y0_ = std::min(y0_, px.y() - margin_px);
-  x1_ = std::max(x1_, px.x() + margin_px);
-  y1_ = std::max(y1_, px.y() + margin_px);
+  if (parts_.empty()) begin_part();
+  Bounds& b = parts_.back();
+  b.x0 = std::min(b.x0, px.x() - margin_px);
+  b.y0 = std::min(b.y0, px.y() - margin_px);
+  b.x1 = std::max(b.x1, px.x() + margin_px);
+  b.y1 = std::max(b.y1, px.y() + margin_px);
+}
+
+void Renderer::begin_part() {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  parts_.push_back({inf, inf, -inf, -inf});
 }
 
 cv::Rect Renderer::drawn_region() const {
+  cv::Rect all;
+  for (const cv::Rect& r : drawn_regions()) all = all.empty() ? r : (all | r);
+  return all;
+}
+
+std::vector<cv::Rect> Renderer::drawn_regions() const {
   const int w = context_.width(), h = context_.height();
-  if (everywhere_) return {0, 0, w, h};
-  if (!(x1_ >= x0_)) return {};
-  const int left = std::clamp(static_cast<int>(std::floor(x0_)), 0, w);
-  const int top = std::clamp(static_cast<int>(std::floor(y0_)), 0, h);
-  const int right = std::clamp(static_cast<int>(std::ceil(x1_)) + 1, 0, w);
-  const int bottom = std::clamp(static_cast<int>(std::ceil(y1_)) + 1, 0, h);
-  return {left, top, std::max(0, right - left), std::max(0, bottom - top)};
+  if (everywhere_) return {cv::Rect(0, 0, w, h)};
+  std::vector<cv::Rect> rects;
+  for (const Bounds& b : parts_) {
+    if (!(b.x1 >= b.x0)) continue;
+    const int left = std::clamp(static_cast<int>(std::floor(b.x0)), 0, w);
+    const int top = std::clamp(static_cast<int>(std::floor(b.y0)), 0, h);
+    const int right = std::clamp(static_cast<int>(std::ceil(b.x1)) + 1, 0, w);
+    const int bottom = std::clamp(static_cast<int>(std::ceil(b.y1)) + 1, 0, h);
+    if (right > left && bottom > top) rects.emplace_back(left, top, right - left, bottom - top);
+  }
+  return merge_overlapping(std::move(rects));
 }
 
 void Renderer::begin_frame() {
@@ -78,19 +109,19 @@ void Renderer::begin_frame() {
   // before (the first frame clears it all). drawn_region() bounds every pixel a frame touches
   // (composite() relies on that already); at 720p the whole-canvas clear was most of an
   // almost empty frame's rendering time.
-  const cv::Rect dirty = first_frame_ ? cv::Rect(0, 0, context_.width(), context_.height())
-                                      : drawn_region();
+  const std::vector<cv::Rect> dirty =
+      first_frame_ ? std::vector<cv::Rect>{cv::Rect(0, 0, context_.width(), context_.height())}
+                   : drawn_regions();
   first_frame_ = false;
-  x0_ = y0_ = std::numeric_limits<double>::infinity();
-  x1_ = y1_ = -std::numeric_limits<double>::infinity();
+  parts_.clear();
   everywhere_ = false;
   context_.make_current();   // several renderers (contexts) may share a thread
   glClearColor(0, 0, 0, 0);  // transparent: composite() keeps the frame where nothing is drawn
   glClearDepth(1.0);
-  if (dirty.area() > 0) {
+  for (const cv::Rect& r : dirty) {
     // GL's window y runs up from the bottom row; the canvas's rows run down from the top.
     glEnable(GL_SCISSOR_TEST);
-    glScissor(dirty.x, context_.height() - dirty.y - dirty.height, dirty.width, dirty.height);
+    glScissor(r.x, context_.height() - r.y - r.height, r.width, r.height);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
     glDisable(GL_SCISSOR_TEST);
   }
@@ -133,6 +164,7 @@ constexpr Face kFaces[6] = {
 }  // namespace
 
 void Renderer::draw_box(const Pose& cam_from_box, const BoxStyle& style) {
+  begin_part();
   for (int k = 0; k < 8; ++k)
     note(cam_from_box, box_corner(style.size, k), 1.0 + std::max(0.0f, style.edge_width_px));
   load_pose(cam_from_box);
@@ -183,6 +215,7 @@ void Renderer::draw_box(const Pose& cam_from_box, const BoxStyle& style) {
 void Renderer::draw_textured_quad(const Pose& cam_from_quad, const std::array<Vec3, 4>& corners,
                                   int texture, float opacity) {
   if (texture < 0 || texture >= static_cast<int>(textures_.size())) return;
+  begin_part();
   for (const Vec3& c : corners) note(cam_from_quad, c, 1.0);
   load_pose(cam_from_quad);
   glEnable(GL_TEXTURE_2D);
@@ -201,6 +234,7 @@ void Renderer::draw_textured_quad(const Pose& cam_from_quad, const std::array<Ve
 
 void Renderer::draw_points(const Pose& cam_from_object, const std::vector<Vec3>& points,
                            Rgba colour) {
+  begin_part();
   for (const Vec3& p : points) note(cam_from_object, p, 1.0);
   load_pose(cam_from_object);
   glPointSize(1.0f);
@@ -212,6 +246,7 @@ void Renderer::draw_points(const Pose& cam_from_object, const std::vector<Vec3>&
 
 void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>& points,
                             Rgba colour) {
+  begin_part();
   for (const Vec3& p : points) note(cam_from_object, p, 1.0);
   load_pose(cam_from_object);
   glDisable(GL_BLEND);
@@ -227,8 +262,7 @@ void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>
 const std::uint8_t* Renderer::finish() {
   // Outside drawn_region() the canvas is transparent (cleared by begin_frame, nothing drawn
   // there): only the region is read back.
-  const cv::Rect r = drawn_region();
-  return context_.pixels_within(r.x, r.y, r.width, r.height);
+  return context_.pixels_within(drawn_regions());
 }
 
 }  // namespace artrack::render

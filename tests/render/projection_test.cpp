@@ -310,7 +310,7 @@ namespace {
 
 // Renderer::finish reads back only the drawn region (OffscreenContext::pixels_within); the
 // canvas it returns must be the whole canvas that OSMesa's own full copy gives, every pixel,
-// frame after frame while a box moves across the view (its edges 1-3 px wide), leave it
+// frame after frame while two boxes move across the view (their edges 1-3 px wide), leave it
 // partly and come back (what an earlier frame read outside the new region must be cleared).
 TEST(Renderer, TheDrawnRegionsReadbackIsTheWholeCanvas) {
   Camera camera;
@@ -329,11 +329,23 @@ TEST(Renderer, TheDrawnRegionsReadbackIsTheWholeCanvas) {
     style.edge_width_px = static_cast<float>(1 + f % 3);
     renderer.begin_frame();
     if (f != 5) renderer.draw_box(Pose(rotation_from_rodrigues(Vec3(2.5, 0.2 * f, -0.3)), t), style);
+    // A second box, apart from the first on some frames and overlapping it on others (their
+    // regions then merge), absent on one.
+    if (f != 8)
+      renderer.draw_box(Pose(rotation_from_rodrigues(Vec3(0.3, 2.0, 0.1 * f)),
+                             Vec3(0.25 - 0.06 * f, -0.1, 0.7)),
+                        style);
+    const std::vector<cv::Rect> parts = renderer.drawn_regions();
+    for (size_t a = 0; a < parts.size(); ++a)
+      for (size_t b = a + 1; b < parts.size(); ++b)
+        EXPECT_EQ((parts[a] & parts[b]).area(), 0) << "frame " << f << ": regions overlap";
     const std::uint8_t* region = renderer.finish();
     const std::vector<std::uint8_t> part(region, region + static_cast<size_t>(kW) * kH * 4);
     const std::uint8_t* whole = context->pixels();
     EXPECT_TRUE(std::equal(part.begin(), part.end(), whole)) << "frame " << f;
-    if (f != 5) EXPECT_LT(renderer.drawn_region().area(), kW * kH / 2) << "frame " << f;
+    int area = 0;
+    for (const cv::Rect& r : parts) area += r.area();
+    EXPECT_LT(area, kW * kH / 2) << "frame " << f << ": the regions should be the boxes'";
     ++compared;
   }
   EXPECT_EQ(compared, 12);

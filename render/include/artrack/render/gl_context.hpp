@@ -4,8 +4,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <opencv2/core/types.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace artrack::render {
 
@@ -17,13 +19,13 @@ class OffscreenContext {
   // RGBA8 pixels of the last frame, rows top-down (row 0 is the image's top row), width*4 bytes
   // per row. Valid until the next draw.
   virtual const std::uint8_t* pixels() const = 0;
-  // The same canvas, read back only within the rectangle [x, x + w) x [y, y + h) (top-down
-  // rows, clipped to the canvas): the caller vouches that the rest of the canvas is
-  // transparent (cleared, nothing drawn there since), and the buffer is transparent there too
-  // (what earlier calls read outside the rectangle is cleared). OSMesa copies its whole canvas
+  // The same canvas, read back only within the rectangles (canvas pixels, rows top-down,
+  // clipped to the canvas): the caller vouches that the rest of the canvas is transparent
+  // (cleared, nothing drawn there since), and the buffer is transparent there too (what
+  // earlier calls read outside the rectangles is cleared). OSMesa copies its whole canvas
   // at glFinish (0.7 ms a frame at 720p with a distorting lens's margins); an overlay covers a
   // fraction of it. Valid until the next call.
-  virtual const std::uint8_t* pixels_within(int x, int y, int w, int h) = 0;
+  virtual const std::uint8_t* pixels_within(const std::vector<cv::Rect>& regions) = 0;
   virtual int width() const = 0;
   virtual int height() const = 0;
   // GL_RENDERER, for timing reports ("llvmpipe (LLVM 15.0.6, 256 bits)").

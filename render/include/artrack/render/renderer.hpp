@@ -40,6 +40,9 @@ struct BoxStyle {
   unsigned textured_faces = 0;  // BoxFace bits that show the texture
 };
 
+// Rectangles that overlap replaced by their bounding box, until none do.
+std::vector<cv::Rect> merge_overlapping(std::vector<cv::Rect> rects);
+
 class Renderer {
  public:
   // The context must stay alive and be used only through this renderer on one thread.
@@ -66,6 +69,11 @@ class Renderer {
   // vertex is behind the near plane); empty when nothing was drawn. Outside it the canvas is
   // transparent, so the warp and the compositing skip it.
   cv::Rect drawn_region() const;
+  // The same, per drawing call (a box, a quad, ...), those that overlap merged: disjoint
+  // rectangles whose union holds every pixel drawn. Two objects apart (a box on a board and a
+  // quad beside it) leave the space between them out of the readback, the warp and the
+  // compositing. The whole canvas, one rectangle, when a vertex is behind the near plane.
+  std::vector<cv::Rect> drawn_regions() const;
 
   int width() const { return context_.width(); }
   int height() const { return context_.height(); }
@@ -77,7 +85,11 @@ class Renderer {
   Camera camera_;
   double near_plane_;
   std::vector<unsigned> textures_;
-  double x0_ = 0, y0_ = 0, x1_ = -1, y1_ = -1;  // this frame's drawn bounds, canvas pixels
+  struct Bounds {
+    double x0, y0, x1, y1;  // canvas pixels
+  };
+  void begin_part();
+  std::vector<Bounds> parts_;  // this frame's drawn bounds, one per drawing call
   bool everywhere_ = false;   // a vertex was behind the near plane
   bool first_frame_ = true;   // the canvas has never been cleared
 };
