@@ -38,7 +38,8 @@ class FrameSource {
   // A frame's buffer handed back once its frame is written (from any thread): the next frames
   // are decoded into it instead of into fresh memory. A frame is a few MB, which the allocator
   // maps and unmaps: at 720p half of the run's page faults were the decoder's copy into new
-  // frames. Only a buffer nobody else holds is kept (no more buffers exist than frames were in flight at once: the decoder takes a spare before it allocates).
+  // frames. Only a buffer nobody else holds is kept. No more buffers exist than frames were in
+  // flight at once (the decoder takes a spare before it allocates); kSpareFrames only bounds it.
   void recycle(cv::Mat&& frame);
 
  private:

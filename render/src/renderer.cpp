@@ -106,7 +106,7 @@ std::vector<cv::Rect> Renderer::drawn_regions() const {
 
 void Renderer::begin_frame() {
   // Only what the last frame drew needs clearing: the rest of the canvas is still clear from
-  // before (the first frame clears it all). drawn_region() bounds every pixel a frame touches
+  // before (the first frame clears it all). drawn_regions() hold every pixel a frame touches
   // (composite() relies on that already); at 720p the whole-canvas clear was most of an
   // almost empty frame's rendering time.
   const std::vector<cv::Rect> dirty =
@@ -260,8 +260,8 @@ void Renderer::draw_polygon(const Pose& cam_from_object, const std::vector<Vec3>
 }
 
 const std::uint8_t* Renderer::finish() {
-  // Outside drawn_region() the canvas is transparent (cleared by begin_frame, nothing drawn
-  // there): only the region is read back.
+  // Outside drawn_regions() the canvas is transparent (cleared by begin_frame, nothing drawn
+  // there): only the regions are read back.
   return context_.pixels_within(drawn_regions());
 }
 
