@@ -13,6 +13,7 @@ add_library(artrack_core
   src/npl_sensitivity.cpp
   src/nll.cpp
   src/correspondence.cpp
+  src/planar_correspondence.cpp
   src/oi.cpp
   src/solve.cpp
   src/synthetic.cpp)

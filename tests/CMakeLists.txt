@@ -11,6 +11,7 @@ add_executable(core_tests
   core/nll_test.cpp
   core/npl_sensitivity_test.cpp
   core/correspondence_test.cpp
+  core/planar_correspondence_test.cpp
   core/solve_test.cpp
   core/pose_covariance_test.cpp)
 target_link_libraries(core_tests PRIVATE artrack::core GTest::gtest_main artrack_warnings)
@@ -45,11 +46,17 @@ target_link_libraries(artrack_rendered_objects PUBLIC artrack::detect artrack::r
                       PRIVATE artrack_warnings)
 target_include_directories(artrack_rendered_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
+# Rendered dot targets with exact ground truth (tests/common/dot_scenes.hpp), tracked from their
+# blobs: for the tracker's tests and dots_bench.
+add_library(artrack_dot_scenes STATIC common/dot_scenes.cpp)
+target_link_libraries(artrack_dot_scenes PUBLIC artrack::track opencv_imgproc PRIVATE artrack_warnings)
+target_include_directories(artrack_dot_scenes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # The tracking library: the object tracker on rendered sequences with known poses.
 add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp
-                           track/pose_filter_test.cpp)
+                           track/pose_filter_test.cpp track/dot_target_test.cpp)
 target_link_libraries(track_tests PRIVATE artrack::track artrack::render artrack_rendered_objects
-                      opencv_imgproc GTest::gtest_main artrack_warnings)
+                      artrack_dot_scenes opencv_imgproc GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60)
 

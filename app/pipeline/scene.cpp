@@ -178,7 +178,7 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       node,
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
        "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
-       "face_disappear_deg", "model", "acquire"},
+       "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms"},
       prefix);
   if (node.contains("detector")) {
     const json& d = node.at("detector");
@@ -235,8 +235,12 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       tr.edges = track::TrackingOptions::Edges::all;  // lines are searched; "edges" may override
     }
     static const json kNoFaces = json::array();
-    const json& faces = t.lines.empty() ? required(node, "faces", prefix)
-                                        : (node.contains("faces") ? node.at("faces") : kNoFaces);
+    // Faces say which points are seen; a constellation of spots (blobs) may have none, and
+    // every spot is then looked for in every frame.
+    const bool spots = t.detector != detect::TargetModel::PointDetector::corners;
+    const json& faces = t.lines.empty() && !spots
+                            ? required(node, "faces", prefix)
+                            : (node.contains("faces") ? node.at("faces") : kNoFaces);
     if (!faces.is_array())
       throw FieldError{prefix + ".faces", "must be an array of point-index lists"};
     for (size_t i = 0; i < faces.size(); ++i) {
@@ -309,6 +313,17 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
     throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
   if (node.contains("edge_range_px"))
     tr.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
+  if (node.contains("facing")) {
+    const Vec3 facing = vec3(node.at("facing"), prefix + ".facing");
+    if (!(facing.norm() > 0)) throw FieldError{prefix + ".facing", "must not be [0, 0, 0]"};
+    if (classify_points(t.points).geometry != PointGeometry::coplanar)
+      throw FieldError{prefix + ".facing", "is for coplanar points (a flat target) only"};
+    tr.facing = facing.normalized();
+  }
+  if (node.contains("point_noise_px"))
+    tr.point_noise_px = positive(node.at("point_noise_px"), prefix + ".point_noise_px");
+  if (node.contains("search_budget_ms"))
+    tr.search_budget_ms = positive(node.at("search_budget_ms"), prefix + ".search_budget_ms");
   if (node.contains("face_appear_deg"))
     tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
   if (node.contains("face_disappear_deg"))

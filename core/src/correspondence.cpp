@@ -3,11 +3,13 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/posit.hpp"
+#include "planar_correspondence.hpp"
 
 namespace artrack {
 
@@ -92,6 +94,11 @@ namespace {
 
 MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
                    const MatchOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed_ms = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+        .count();
+  };
   MatchResult out;
   const int n = static_cast<int>(object.size()), m = static_cast<int>(image.size());
   if (!options.is_valid()) {
@@ -104,7 +111,7 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
     return out;
   }
   if (n > kMaxMatchModelPoints || m > kMaxMatchImagePoints) {
-    out.pose.message = "matching takes at most 64 model points and 256 image points";
+    out.pose.message = "matching takes at most 64 model points and 1024 image points";
     return out;
   }
   if (m < n) {
@@ -123,10 +130,10 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
       return out;
     }
   const GeometryInfo info = classify_points(object);
+  if (info.geometry == PointGeometry::coplanar) return detail::match_coplanar(object, image, options, info);
   if (info.geometry != PointGeometry::general) {
     out.pose.status = Status::degenerate;
-    out.pose.message =
-        "matching by POS deformation needs non-coplanar model points (sec. 12 uses POS)";
+    out.pose.message = "matching needs model points that are not all on one line";
     return out;
   }
   const PositModel model = PositModel::build(object);
@@ -228,7 +235,9 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
         used[j2] = 1;
         for (int j3 : allowed[basis[3]]) {
           if (used[j3]) continue;
-          if (++out.bases_tried > options.max_bases) {
+          if (++out.bases_tried > options.max_bases ||
+              (options.budget_ms > 0 && out.bases_tried % 256 == 0 &&
+               elapsed_ms() > options.budget_ms)) {
             gave_up = true;
             break;
           }
@@ -262,7 +271,9 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
     used[j0] = 0;
     if (gave_up) break;
   }
+  out.exhausted = gave_up;
   if (best.empty()) {
+    out.search_ms = elapsed_ms();
     out.pose.status = gave_up ? Status::not_converged : Status::degenerate;
     out.pose.message = gave_up ? "correspondence search exceeded max_bases"
                                : "no assignment of the image points fits the model";
@@ -315,6 +326,7 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
     out.pose.status = Status::not_converged;
     out.pose.message = "no candidate assignment gave a valid pose";
   }
+  out.search_ms = elapsed_ms();
   return out;
 }
 
@@ -342,14 +354,16 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
       spread += (image[j] - mean).squaredNorm() / static_cast<double>(out.assignment.size());
     suspicious = out.pose.residual_rms > kRecheckResidualShare * std::sqrt(spread);
   }
-  if (((!out.pose.ok() && nothing_fitted) || suspicious) && out.bases_tried <= options.max_bases &&
+  if (((!out.pose.ok() && nothing_fitted) || suspicious) && !out.exhausted &&
       options.max_basis_deformation < kRelaxedBasisDeformation && options.is_valid()) {
     MatchOptions relaxed = options;
     relaxed.max_basis_deformation = kRelaxedBasisDeformation;
     relaxed.confirm = std::max(options.confirm, kRelaxedConfirm);
+    if (relaxed.budget_ms > 0) relaxed.budget_ms = std::max(1e-3, options.budget_ms - out.search_ms);
     MatchResult again = search(object, image, relaxed);
     again.bases_tried += out.bases_tried;
     again.assignments_scored += out.assignments_scored;
+    again.search_ms += out.search_ms;
     if (again.pose.ok() && (!out.pose.ok() || again.pose.residual_rms < out.pose.residual_rms))
       return again;
   }

@@ -44,6 +44,11 @@ else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")
 endif()
 
+# Rendered dot targets among spurious spots (tests/common/dot_scenes.hpp), with exact truth.
+add_executable(dots_bench dots_bench.cpp)
+target_link_libraries(dots_bench PRIVATE artrack_dot_scenes artrack_warnings)
+add_test(NAME dots_bench_smoke COMMAND dots_bench --seed 7 --count 4)
+
 # The distortion warp and compositing beside cv::remap with float maps over the whole frame.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 add_executable(warp_bench warp_bench.cpp)

@@ -125,9 +125,17 @@ TEST(Correspondence, APriorPoseGatesTheSearchAndResolvesSymmetry) {
 }
 
 TEST(Correspondence, ReportsWhatItCannotDo) {
-  const std::vector<Vec3> square{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0.5, 0.5, 0}};
+  const std::vector<Vec3> line{{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}, {4, 0, 0}};
   const std::vector<Vec2> image{{0, 0}, {0.1, 0}, {0.1, 0.1}, {0, 0.1}, {0.05, 0.05}};
-  EXPECT_EQ(match_points(square, image).pose.status, Status::degenerate);
+  EXPECT_EQ(match_points(line, image).pose.status, Status::degenerate);
+  // A square with its centre, seen face on: matched (the planar search), and its symmetric
+  // readings reported, since the image cannot tell which corner is which.
+  const std::vector<Vec3> square{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0.5, 0.5, 0}};
+  std::vector<Vec2> seen;
+  for (const Vec3& p : square) seen.emplace_back((p.x() - 0.5) * 0.1, (p.y() - 0.5) * 0.1);
+  const MatchResult m = match_points(square, seen);
+  EXPECT_TRUE(m.pose.ok());
+  EXPECT_TRUE(m.ambiguous);
   synthetic::Rng rng(106);
   const Trial t = make_trial(rng, 6, 0, 0);
   EXPECT_EQ(match_points(t.object, std::span(t.shuffled).first(5)).pose.status, Status::too_few);

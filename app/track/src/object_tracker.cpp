@@ -89,8 +89,11 @@ constexpr double kBehindPx = 1e6;
 // The edge range without a velocity, as a multiple of edge_range_px.
 constexpr double kNoVelocityRange = 2.0;
 constexpr double kNearBestSupport = 0.9;
-// Blob models: the frame's points searched by the correspondence search when at most this many.
-constexpr size_t kMaxSearchPoints = 14;
+// Blob models: the frame's points searched by the correspondence search (its time is the
+// budget's, TrackingOptions::search_budget_ms): at most core's limit, the strongest first.
+constexpr size_t kMaxSearchPoints = kMaxMatchImagePoints;
+// The frame size the search budget is stated for.
+constexpr double kBudgetPixels = 640.0 * 480.0;
 
 // Liang-Barsky: the segment a-b cut to the image (less a pixel at each side); false when none
 // of it is inside.
@@ -191,6 +194,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
                                  const cv::Mat* gray) {
   if (!state.started) {
     state.last = tracking_.initial_cam_from_target;
+    state.vouched = state.last.has_value();
     state.started = true;
   }
   // Time spent finding image evidence (corners, the edge image, the moving-edge search):
@@ -236,6 +240,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     }
     state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
     state.accept(result.cam_from_target);
+    state.vouched = !result.uncertain;
     state.missed = 0;
     // The edges' look, from frames the image vouches for (a new track starts with none).
     if (result.found_by_search) {
@@ -277,9 +282,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       const cv::Rect region = search_region({prediction, last}, gray->cols, gray->rows);
       std::vector<cv::Point2d> corners;
       detection.run([&] { corners = detect::detect_corners(*gray, region); });
-      result = track_points(corners, prediction);
+      result = track_points(corners, prediction, state.vouched);
     } else {
-      result = track_points(points_px, prediction);
+      result = track_points(points_px, prediction, state.vouched);
     }
   }
   if (!edges_.empty() && gray != nullptr && !gray->empty()) {
@@ -533,7 +538,7 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   if (gray == nullptr || gray->empty() || !acquirer_->possible()) {
     // A bare point set (blobs): the correspondence search over the frame's points alone.
     if (model_.detector != detect::TargetModel::PointDetector::corners && !points_px.empty())
-      return acquire_points(points_px);
+      return acquire_points(points_px, gray != nullptr ? gray->size() : cv::Size());
     return {};
   }
   ObjectTrack out;
@@ -620,15 +625,24 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
 
 // Blobs without faces: paper 002 sec. 12's search over the frame's points alone, when they are
 // few enough for it (kMaxSearchPoints); the pose must fit every model point within max_rms_px.
-ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points_px) const {
+ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points_px,
+                                          cv::Size frame) const {
   ObjectTrack out;
   out.method = TrackMethod::match_oi;
-  if (points_px.size() < model_.points.size() || points_px.size() > kMaxSearchPoints) return out;
+  if (points_px.size() < model_.points.size()) return out;
   out.searched = true;
   std::vector<Vec2> image;
-  for (const auto& p : points_px) image.push_back(camera_.normalized_from_pixel(Vec2(p.x, p.y)));
-  const MatchResult m = match_points(model_.points, image, MatchOptions{});
+  for (size_t k = 0; k < points_px.size() && k < kMaxSearchPoints; ++k)
+    image.push_back(camera_.normalized_from_pixel(Vec2(points_px[k].x, points_px[k].y)));
+  MatchOptions options = point_match_options();
+  options.budget_ms = tracking_.search_budget_ms *
+                      (frame.area() > 0 ? static_cast<double>(frame.area()) / kBudgetPixels : 1.0);
+  const MatchResult m = match_points(model_.points, image, options);
+  out.search.exhausted = m.exhausted;
   if (!m.pose.ok()) return out;
+  // Without a prior nothing chooses between readings that fit alike (a symmetric target, the
+  // planar pose's two minima): posed, but not vouched for.
+  out.uncertain = m.ambiguous;
   std::vector<Vec2> matched;
   for (int j : m.assignment) matched.emplace_back(points_px[j].x, points_px[j].y);
   out.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, model_.points, matched);
@@ -667,8 +681,15 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
 // The last good pose predicts where each visible point projects; detected points within the
 // gate are the candidates, and the assignment is found by the minimum POS deformation with that
 // prior (paper 002 sec. 12, 17), then refined by OI. A fit worse than max_rms_px counts as lost.
+MatchOptions ObjectTracker::point_match_options() const {
+  MatchOptions options;
+  options.noise = camera_.normalized_length(tracking_.point_noise_px);
+  if (tracking_.facing) options.facing = &*tracking_.facing;
+  return options;
+}
+
 ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_px,
-                                        const Pose& prediction) const {
+                                        const Pose& prediction, bool vouched) const {
   ObjectTrack r;
   r.method = TrackMethod::match_oi;
   // Visible points: those of a face turned towards the camera.
@@ -713,12 +734,17 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   if (object.size() < 4 || candidates_px.size() < object.size()) return r;
   std::vector<Vec2> candidates;
   for (const auto& p : candidates_px) candidates.push_back(camera_.normalized_from_pixel(Vec2(p.x, p.y)));
-  MatchOptions options;
+  MatchOptions options = point_match_options();
   options.prior = &prediction;
   options.gate = tracking_.gate_px / camera_.fx;
   options.confirm = 8;
   const MatchResult m = match_points(object, candidates, options);
   if (!m.pose.ok()) return r;
+  // Readings the image cannot tell apart: the prediction decides only when it came from a pose
+  // that was vouched for and the rivals lie outside the motion gate around it (DeMenthon &
+  // Davis 1995 sec. 17: the deformation "and the difference from the previous pose").
+  for (const MatchRival& rival : m.rivals)
+    if (!vouched || within_motion_gate(prediction, rival.cam_from_object)) r.uncertain = true;
   std::vector<Vec2> matched_px;
   for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
   r.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, object, matched_px);

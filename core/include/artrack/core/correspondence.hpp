@@ -10,6 +10,17 @@
 // and the best few are confirmed by the image residual of POSIT refined by OI. With a prior
 // pose (the previous frame, sec. 17), each model point only considers image points within a
 // gate around its predicted position, which keeps the search small.
+//
+// Coplanar model points (a flat dot target) have no POSIT basis: four of them are related to
+// their images by a homography, which always exists, so a wrong choice of four image points
+// shows itself not in the fit but in the homography's columns: h1 and h2 are the images of the
+// plane's two axes, lambda r1 and lambda r2, and sec. 12's measure G = |I.J| + |I.I - J.J| applies
+// to them as it does to POS's I and J (BasisPlanar). The planar pose (planar.hpp, both minima of
+// the two-fold ambiguity) takes POSIT's place in the confirmation. Without a prior, the four
+// image points of a basis are drawn from each image point's nearest neighbours, the model's
+// basis being a point and its nearest model neighbours: the search then grows with m K^3 (K
+// neighbours, widened in rounds) rather than m^4, which is what lets a five-dot plate be found
+// among a hundred spurious spots within a frame's budget.
 #pragma once
 
 #include <array>
@@ -43,6 +54,39 @@ class BasisPosit {
   bool valid_ = false;
 };
 
+// A homography on exactly four coplanar points: the planar counterpart of BasisPosit. The map
+// from the unit square to each quadrilateral is closed form (Heckbert 1989, "Fundamentals of
+// texture mapping and image warping", sec. 2.2.3), so the model's side is inverted once and each
+// solve is a few dozen multiplications. G is sec. 12's measure on the homography's first two
+// columns, zero for any true view; infinity when the four image points cannot be a view of the
+// four model points from in front of the camera (the homography puts some of them behind it).
+//
+// Unlike POSIT's, this G is no gate for the search: four points always fit a homography, and
+// its two orthonormality conditions rest on its perspective terms, which a small or distant
+// quadrilateral hardly determines (the planar pose's two-fold ambiguity; measured on true
+// bases of 30-120 px at 0.5 px noise: G up to 3.6). A planar basis is judged by what it
+// predicts for the other points instead. Which side of the plane faces the camera, though, is
+// well determined (the sign of det H: the signed distance to the plane).
+class BasisPlanar {
+ public:
+  explicit BasisPlanar(const std::array<Vec3, 4>& object);
+  bool valid() const { return valid_; }  // false unless coplanar with no three collinear
+  double solve(const std::array<Vec2, 4>& image_normalized, Pose* pose,
+               double give_up_above = std::numeric_limits<double>::infinity()) const;
+  // The homography from plane_from_object()'s plane coordinates (x, y) to the image, scaled so
+  // that w > 0 at the four points; false where there is none (see above).
+  bool homography(const std::array<Vec2, 4>& image_normalized, Mat3* h) const;
+  // +1 when the plane frame's +z side faces the camera in the view `h`, -1 when its back does.
+  static int side(const Mat3& h) { return h.determinant() < 0 ? 1 : -1; }
+  const Pose& plane_from_object() const { return plane_from_object_; }
+
+ private:
+  Mat3 square_from_plane_;   // model plane coordinates -> unit square
+  Pose plane_from_object_;   // object frame -> plane frame (origin at the first point, z normal)
+  std::array<Vec2, 4> plane_points_;
+  bool valid_ = false;
+};
+
 struct MatchOptions {
   // Prior pose (cam_from_object) and gate radius, normalized image units, for tracking.
   const Pose* prior = nullptr;
@@ -55,7 +99,30 @@ struct MatchOptions {
   // The search gives up (status not_converged) beyond this many bases.
   long max_bases = 2'000'000;
   OiOptions oi;
-  bool is_valid() const { return gate > 0 && confirm >= 1 && max_basis_deformation > 0; }
+  // Wall-clock budget of the search in milliseconds (0: none); the search stops when it runs
+  // out and says so (MatchResult::exhausted). Checked every few hundred bases.
+  double budget_ms = 0;
+  // The image noise (normalized units, one coordinate's standard deviation; 0: unknown). Two
+  // poses are told apart when the worse one's summed squared residual exceeds the better one's
+  // by distinct_sigmas^2 noise variances (a likelihood ratio of exp(distinct_sigmas^2 / 2) for
+  // Gaussian noise); with the noise unknown, by a ratio of residuals of 1.5.
+  double noise = 0;
+  double distinct_sigmas = 3;
+  // Coplanar points seen from one side only (dots printed on a plate): the model-frame
+  // direction of that side. Poses from behind are not taken. Null: either side.
+  const Vec3* facing = nullptr;
+  bool is_valid() const {
+    return gate > 0 && confirm >= 1 && max_basis_deformation > 0 && budget_ms >= 0 &&
+           noise >= 0 && distinct_sigmas > 0 && (facing == nullptr || facing->allFinite());
+  }
+};
+
+// Another reading of the image that fits it as well as the chosen one, within the noise
+// (MatchOptions::noise): a symmetric assignment, or the planar pose's second minimum.
+struct MatchRival {
+  std::vector<int> assignment;
+  Pose cam_from_object;
+  double residual_rms = kNaN;
 };
 
 struct MatchResult {
@@ -64,13 +131,22 @@ struct MatchResult {
   double deformation = kNaN;    // POS deformation G of the chosen assignment (all n points)
   long bases_tried = 0;         // four-point bases examined
   long assignments_scored = 0;  // full assignments ranked by G
+  // The image does not decide: other readings fit it as well (rivals, best first). With a
+  // prior the chosen one is the closest to it; without one it is only the best fitting.
+  bool ambiguous = false;
+  std::vector<MatchRival> rivals;
+  bool exhausted = false;  // the budget or max_bases ran out before the search was complete
+  double search_ms = 0;
 };
 
-// The search grows with n m^4 (bases of four image points): larger problems are refused
-// (invalid_input) rather than left to run for minutes (1000 points did).
+// POSIT's search grows with n m^4 (bases of four image points) and the planar one's with
+// n m K^3; both stop at max_bases and at the budget, and the problem's size is bounded too:
+// larger ones are refused (invalid_input).
 inline constexpr int kMaxMatchModelPoints = 64;
-inline constexpr int kMaxMatchImagePoints = 256;
+inline constexpr int kMaxMatchImagePoints = 1024;
 
+// Model points coplanar (classify_points) go to the planar search, others to POSIT's; with 4
+// to 64 model points either way.
 MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                          const MatchOptions& options = {});
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "artrack/core/camera.hpp"
+#include "artrack/core/correspondence.hpp"
 #include "artrack/core/nll.hpp"
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/edges.hpp"
@@ -101,11 +102,12 @@ class ObjectTracker {
   ObjectTrack acquire(const TargetState& state, long* cursor,
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
                       DetectionClock& detection) const;
-  ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px) const;
+  ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px, cv::Size frame) const;
+  MatchOptions point_match_options() const;
   void disambiguate(const detect::EdgeImage& image, const TargetState& state,
                     ObjectTrack& r) const;
-  ObjectTrack track_points(const std::vector<cv::Point2d>& points_px,
-                           const Pose& prediction) const;
+  ObjectTrack track_points(const std::vector<cv::Point2d>& points_px, const Pose& prediction,
+                           bool vouched) const;
   ObjectTrack track_edges(const detect::EdgeImage& image, const TargetState& state,
                           const Pose& start,
                           double range_px, DetectionClock& detection) const;

@@ -43,6 +43,16 @@ struct TrackingOptions {
   // A face counts as seen when its normal is within face_appear_deg of the line of sight, and
   // stays seen up to face_disappear_deg (ViSP's cube settings: 65 and 75).
   double face_appear_deg = 65, face_disappear_deg = 75;
+  // Coplanar points printed on one side of a plate (dots): the model-frame direction that side
+  // faces; poses from behind are then never taken. None: seen from either side.
+  std::optional<Vec3> facing;
+  // The point detector's centroid noise (pixels, one coordinate's deviation): two readings of
+  // the points (a symmetric assignment, the planar pose's second minimum) whose residuals
+  // differ by less than 3 of it are not told apart, and the pose is uncertain.
+  double point_noise_px = 0.5;
+  // The whole-frame point search's budget (milliseconds, at 640 x 480; scaled by the frame's
+  // pixels where the frame is known).
+  double search_budget_ms = 30;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
@@ -91,6 +101,9 @@ struct TargetState {
   // corner_object targets: the initial pose was taken; frames missed in a row; where the
   // whole-frame search stopped when its budget ran out (object_acquisition.hpp).
   bool started = false;
+  // The last accepted pose was one the image (or the user's initial pose) vouched for: only
+  // then does closeness to it decide between readings the image cannot tell apart.
+  bool vouched = false;
   // corner_object targets: each model edge's polarity (+1, -1) and contrast (grey levels per
   // pixel) when last observed in a frame the image vouched for (0 where unknown): what decides
   // between two lines the rigid model fits equally well (ObjectTracker's rival edges).

@@ -1,0 +1,17 @@
+// The coplanar branch of match_points (planar_correspondence.cpp), called by it after the
+// shared input checks.
+#pragma once
+
+#include <span>
+
+#include "artrack/core/correspondence.hpp"
+
+namespace artrack::detail {
+
+// probe: after the search, look for the model's symmetric readings among the chosen image
+// points alone (the probe itself does not probe again, and does not stop early).
+MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                           const MatchOptions& options, const GeometryInfo& info,
+                           bool probe = true);
+
+}  // namespace artrack::detail

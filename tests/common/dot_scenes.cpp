@@ -1,0 +1,243 @@
+#include "common/dot_scenes.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "artrack/core/synthetic.hpp"
+
+namespace artrack::testing {
+
+namespace {
+
+constexpr double kFocal = 700;
+constexpr int kShift = 4;  // fillPoly's fractional bits: vertices to 1/16 px
+constexpr double kSub = 1 << kShift;
+
+std::vector<Vec3> model_points(DotTarget target) {
+  switch (target) {
+    case DotTarget::plate4:
+      return {{-0.05, -0.04, 0}, {0.05, -0.04, 0}, {0.05, 0.04, 0}, {-0.05, 0.04, 0}};
+    case DotTarget::plate5:
+      return {{-0.05, -0.04, 0}, {0.05, -0.04, 0}, {0.05, 0.04, 0}, {-0.05, 0.04, 0},
+              {0.012, -0.008, 0}};
+    case DotTarget::plate_grid: {
+      std::vector<Vec3> grid;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c)
+          if (!(r == 2 && c == 3)) grid.emplace_back(-0.045 + 0.03 * c, -0.03 + 0.03 * r, 0);
+      return grid;
+    }
+    case DotTarget::constellation:
+      return {{0, 0, 0},       {0.1, 0, 0.01},     {0.02, 0.09, 0},
+              {0, 0.01, 0.08}, {0.07, 0.06, 0.05}, {0.05, -0.02, 0.1}};
+  }
+  return {};
+}
+
+cv::Point to_fixed(const Vec2& p) {
+  return {static_cast<int>(std::lround(p.x() * kSub)), static_cast<int>(std::lround(p.y() * kSub))};
+}
+
+// A disc of `radius` around `centre` in the plane spanned by u, v (target frame), as the
+// polygon of its perspective image; false when any of it is behind the camera.
+bool disc_polygon(const Camera& camera, const Pose& pose, const Vec3& centre, const Vec3& u,
+                  const Vec3& v, double radius, std::vector<cv::Point>* out) {
+  out->clear();
+  for (int k = 0; k < 48; ++k) {
+    const double a = 2 * M_PI * k / 48;
+    const Vec3 q = pose * (centre + radius * (std::cos(a) * u + std::sin(a) * v));
+    if (!(q.z() > 0.01)) return false;
+    out->push_back(to_fixed(camera.project(q)));
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string to_string(DotTarget target) {
+  switch (target) {
+    case DotTarget::plate4: return "plate4";
+    case DotTarget::plate5: return "plate5";
+    case DotTarget::plate_grid: return "plate_grid";
+    case DotTarget::constellation: return "constellation";
+  }
+  return "?";
+}
+
+DotSequence render_dots(const DotScene& scene) {
+  DotSequence s;
+  s.camera.fx = s.camera.fy = kFocal;
+  s.camera.cx = 319.5;
+  s.camera.cy = 239.5;
+  s.points = model_points(scene.target);
+  s.flat = scene.target != DotTarget::constellation;
+  std::mt19937 rng(scene.seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+
+  // The background: smooth random shading with bright and dark blocks (clutter a global
+  // threshold cannot separate from dots).
+  cv::Mat low(6, 8, CV_32F);
+  for (int y = 0; y < low.rows; ++y)
+    for (int x = 0; x < low.cols; ++x) low.at<float>(y, x) = static_cast<float>(60 + 120 * unit(rng));
+  cv::Mat smooth, background;
+  cv::resize(low, smooth, s.size, 0, 0, cv::INTER_CUBIC);
+  smooth.convertTo(background, CV_8U);  // antialiased drawing is 8-bit only
+  for (int k = 0; k < 5; ++k) {
+    const cv::Point a(static_cast<int>(unit(rng) * 600), static_cast<int>(unit(rng) * 440));
+    const cv::Point b = a + cv::Point(20 + static_cast<int>(unit(rng) * 160),
+                                      20 + static_cast<int>(unit(rng) * 120));
+    cv::rectangle(background, a, b, cv::Scalar(k % 2 ? 235 : 30), cv::FILLED);
+  }
+  // Spurious spots: fixed in the scene (lamps, reflections), each a few pixels across.
+  struct Spot {
+    Vec2 at;
+    double radius, level;
+  };
+  std::vector<Spot> spots;
+  for (int k = 0; k < scene.spurious; ++k)
+    spots.push_back({Vec2(5 + unit(rng) * 630, 5 + unit(rng) * 470), 1.5 + unit(rng) * 4.5,
+                     150 + unit(rng) * 100});
+
+  // The camera path: around the target at 0.35-0.7 m, tilted 10-55 degrees off its normal,
+  // turning and drifting so that the target crosses part of the image.
+  const double d0 = 0.35 + 0.2 * unit(rng), d1 = 0.45 + 0.25 * unit(rng);
+  const double tilt0 = (10 + 45 * unit(rng)) * M_PI / 180, tilt1 = (10 + 45 * unit(rng)) * M_PI / 180;
+  const double az0 = 2 * M_PI * unit(rng), az_speed = (unit(rng) - 0.5) * 0.06;
+  const double roll0 = 2 * M_PI * unit(rng), roll_speed = (unit(rng) - 0.5) * 0.05;
+  const Vec2 drift0(unit(rng) - 0.5, unit(rng) - 0.5), drift1(unit(rng) - 0.5, unit(rng) - 0.5);
+  Vec3 centre = Vec3::Zero();
+  for (const Vec3& p : s.points) centre += p / static_cast<double>(s.points.size());
+
+  std::normal_distribution<double> noise(0, scene.noise_grey);
+  for (int f = 0; f < scene.frames; ++f) {
+    const double t = scene.frames > 1 ? static_cast<double>(f) / (scene.frames - 1) : 0;
+    const double d = d0 + (d1 - d0) * t, tilt = tilt0 + (tilt1 - tilt0) * t;
+    const double az = az0 + az_speed * f;
+    const Vec3 eye = centre + d * Vec3(std::sin(tilt) * std::cos(az), std::sin(tilt) * std::sin(az),
+                                       std::cos(tilt));
+    Pose pose = synthetic::look_at(eye, centre);
+    const Mat3 roll = rotation_from_rodrigues(Vec3(0, 0, roll0 + roll_speed * f));
+    pose.rotation = roll * pose.rotation;
+    pose.translation = roll * pose.translation;
+    const Vec2 drift = drift0 + (drift1 - drift0) * t;
+    pose.translation += Vec3(drift.x() * 0.35 * d, drift.y() * 0.25 * d, 0);
+    s.truth.push_back(pose);
+
+    cv::Mat image = background.clone();
+    std::vector<cv::Point> polygon;
+    bool visible = true;
+    if (s.flat) {
+      // The dark plate, 2 cm around the dots.
+      double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+      for (const Vec3& p : s.points) {
+        x0 = std::min(x0, p.x());
+        x1 = std::max(x1, p.x());
+        y0 = std::min(y0, p.y());
+        y1 = std::max(y1, p.y());
+      }
+      std::vector<cv::Point> plate;
+      bool in_front = true;
+      for (const Vec3& c : {Vec3(x0 - 0.02, y0 - 0.02, 0), Vec3(x1 + 0.02, y0 - 0.02, 0),
+                            Vec3(x1 + 0.02, y1 + 0.02, 0), Vec3(x0 - 0.02, y1 + 0.02, 0)}) {
+        const Vec3 q = pose * c;
+        in_front &= q.z() > 0.01;
+        if (in_front) plate.push_back(to_fixed(s.camera.project(q)));
+      }
+      if (in_front) cv::fillPoly(image, std::vector<std::vector<cv::Point>>{plate}, cv::Scalar(25),
+                                 cv::LINE_AA, kShift);
+    }
+    for (const Spot& sp : spots)
+      cv::circle(image, to_fixed(sp.at), static_cast<int>(sp.radius * kSub), cv::Scalar(sp.level),
+                 cv::FILLED, cv::LINE_AA, kShift);
+    for (const Vec3& p : s.points) {
+      Vec3 u = Vec3::UnitX(), v = Vec3::UnitY();
+      if (!s.flat) {  // a light source looks the same from every side: a disc facing the camera
+        const Mat3 r = pose.rotation.transpose();
+        u = r.col(0);
+        v = r.col(1);
+      }
+      const Vec3 q = pose * p;
+      const Vec2 c = s.camera.project(q);
+      const double radius_px = kFocal * scene.dot_radius / q.z();
+      visible &= c.x() > radius_px + 2 && c.x() < s.size.width - radius_px - 2 &&
+                 c.y() > radius_px + 2 && c.y() < s.size.height - radius_px - 2 &&
+                 radius_px * std::abs((pose.rotation * Vec3::UnitZ()).z()) > (s.flat ? 1.0 : 0.0) &&
+                 radius_px >= 1.5;
+      if (disc_polygon(s.camera, pose, p, u, v, scene.dot_radius, &polygon))
+        cv::fillPoly(image, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(235),
+                     cv::LINE_AA, kShift);
+    }
+    s.all_visible.push_back(visible);
+    cv::Mat level;
+    image.convertTo(level, CV_32F);
+    if (scene.blur_px > 0) cv::GaussianBlur(level, level, cv::Size(), scene.blur_px);
+    for (int y = 0; y < level.rows; ++y) {
+      float* row = level.ptr<float>(y);
+      for (int x = 0; x < level.cols; ++x) row[x] += static_cast<float>(noise(rng));
+    }
+    cv::Mat gray;
+    level.convertTo(gray, CV_8U);
+    s.gray.push_back(gray);
+  }
+  return s;
+}
+
+}  // namespace artrack::testing
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+
+#include "artrack/detect/blobs.hpp"
+#include "artrack/track/object_tracker.hpp"
+
+namespace artrack::testing {
+
+DotFigures track_dots(const DotSequence& s, bool from_first_pose) {
+  detect::TargetModel model;
+  model.name = "dots";
+  model.kind = detect::TargetModel::Kind::corner_object;
+  model.detector = detect::TargetModel::PointDetector::bright_blobs;
+  model.points = s.points;
+  track::TrackingOptions options;
+  if (from_first_pose) options.initial_cam_from_target = s.truth.front();
+  if (s.flat) options.facing = s.facing;
+  track::ObjectTracker tracker(model, options, s.camera);
+  track::TargetState state;
+  DotFigures f;
+  double total_ms = 0;
+  for (size_t k = 0; k < s.gray.size(); ++k) {
+    const std::vector<cv::Point2d> blobs = detect::detect_blobs(s.gray[k]);
+    const auto t0 = std::chrono::steady_clock::now();
+    const track::ObjectTrack r = tracker.track(state, blobs, nullptr);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    total_ms += ms;
+    if (r.searched) f.worst_search_ms = std::max(f.worst_search_ms, ms);
+    ++f.frames;
+    f.in_view += s.all_visible[k];
+    if (r.status != track::TargetStatus::ok) continue;
+    double error = 0;
+    for (const Vec3& p : s.points)
+      error += (s.camera.project(r.cam_from_target * p) - s.camera.project(s.truth[k] * p)).norm() /
+               static_cast<double>(s.points.size());
+    if (getenv("DOTDBG")) std::printf("frame %zu: err %.2f px rms %.2f unc %d searched %d found %d pts %d blobs %zu\n", k, error, r.rms_px, r.uncertain, r.searched, r.found_by_search, r.points, blobs.size());
+    if (r.uncertain) {
+      ++f.uncertain;
+      continue;
+    }
+    ++f.drawn;
+    if (error <= kRightPx) {
+      ++f.right_drawn;
+      f.right_in_view += s.all_visible[k];
+      f.worst_right_px = std::max(f.worst_right_px, error);
+    }
+    if (error > kWrongPx) ++f.wrong_drawn;
+  }
+  f.mean_ms = f.frames > 0 ? total_ms / f.frames : 0;
+  return f;
+}
+
+}  // namespace artrack::testing

@@ -1,0 +1,68 @@
+// Rendered sequences of dot targets with exact ground truth, for the tests and dots_bench:
+// white dots (discs, drawn as their exact perspective images, supersampled) on a dark plate or
+// in free space, among spurious bright spots, over a cluttered background, with defocus blur
+// and sensor noise, along a seeded camera path. Everything a sequence shows is drawn from its
+// seed, so seeds can be kept apart for development and for checking.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/pose.hpp"
+
+namespace artrack::testing {
+
+enum class DotTarget {
+  plate4,         // four dots at a rectangle's corners (a half-turn symmetry)
+  plate5,         // four at the corners and one off the centre (no symmetry)
+  plate_grid,     // a 3 x 4 grid of dots, one removed (no symmetry)
+  constellation,  // six light sources in 3D (DeMenthon & Davis 1995 sec. 17's mouse)
+};
+std::string to_string(DotTarget target);
+
+struct DotScene {
+  DotTarget target = DotTarget::plate5;
+  int frames = 40;
+  int spurious = 0;          // bright spots besides the target's, anywhere in the frame
+  double blur_px = 0.8;      // Gaussian defocus, pixels
+  double noise_grey = 3;     // sensor noise, grey levels
+  double dot_radius = 0.006; // metres
+  unsigned seed = 1;
+};
+
+struct DotSequence {
+  Camera camera;  // 640 x 480, f = 700
+  cv::Size size{640, 480};
+  std::vector<Vec3> points;   // the model (dot centres), target frame
+  Vec3 facing = Vec3::UnitZ();  // flat targets: the side the dots are printed on
+  bool flat = true;
+  std::vector<cv::Mat> gray;
+  std::vector<Pose> truth;    // cam_from_target per frame
+  // Per frame: every dot inside the image and its disc at least 1.5 px in radius.
+  std::vector<bool> all_visible;
+};
+
+DotSequence render_dots(const DotScene& scene);
+
+}  // namespace artrack::testing
+
+namespace artrack::testing {
+
+// A sequence tracked as a corner_object of bright_blobs (the frame's blobs, no initial pose
+// unless `from_first_pose`), scored against the truth by the mean image distance of the
+// model's dots: right within kRightPx, wrong beyond kWrongPx (the objects' convention).
+struct DotFigures {
+  int frames = 0, in_view = 0;        // frames; frames with every dot in view
+  int drawn = 0, uncertain = 0;       // posed and vouched for; posed but uncertain
+  int right_drawn = 0, wrong_drawn = 0;
+  int right_in_view = 0;              // in-view frames drawn and right
+  double worst_search_ms = 0, mean_ms = 0;  // match time (search or tracking) per frame
+  double worst_right_px = 0;          // the worst error among drawn right frames
+};
+inline constexpr double kRightPx = 2, kWrongPx = 5;
+
+DotFigures track_dots(const DotSequence& sequence, bool from_first_pose);
+
+}  // namespace artrack::testing
