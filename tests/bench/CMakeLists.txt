@@ -44,6 +44,32 @@ else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")
 endif()
 
+# ViSP's mire-2 recording: our corner_object tracker on five bright blobs beside ViSP's vpDot2
+# tracking of the dots with vpPose (Debian libvisp-blob-dev, libvisp-vision-dev).
+find_path(VISP_BLOB_INCLUDE_DIR visp3/blob/vpDot2.h HINTS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE})
+find_path(VISP_VISION_INCLUDE_DIR visp3/vision/vpPose.h
+          HINTS /usr/include/${CMAKE_LIBRARY_ARCHITECTURE})
+find_library(VISP_blob_LIBRARY visp_blob)
+find_library(VISP_vision_LIBRARY visp_vision)
+find_library(VISP_core_LIBRARY visp_core)
+if(VISP_BLOB_INCLUDE_DIR AND VISP_VISION_INCLUDE_DIR AND VISP_blob_LIBRARY AND VISP_vision_LIBRARY
+   AND VISP_core_LIBRARY)
+  add_executable(mire2_bench mire2_bench.cpp visp_dots_peer.cpp)
+  # As visp_peer.cpp: ViSP 3.5's headers are C++17 only.
+  set_source_files_properties(visp_dots_peer.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
+  target_include_directories(mire2_bench SYSTEM PRIVATE ${VISP_BLOB_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(mire2_bench PRIVATE artrack_app artrack::detect ${VISP_blob_LIBRARY}
+                        ${VISP_vision_LIBRARY} ${VISP_core_LIBRARY} opencv_imgproc opencv_imgcodecs)
+  target_compile_definitions(mire2_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  # The first 40 frames, once: keeps the benchmark building and running (exit 77, skipped, where
+  # the recording is not installed).
+  add_test(NAME mire2_bench_smoke COMMAND mire2_bench --count 40 --repeats 1)
+  set_tests_properties(mire2_bench_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+  message(STATUS "mire2_bench: ViSP found (${VISP_blob_LIBRARY})")
+else()
+  message(STATUS "mire2_bench: ViSP (libvisp-blob-dev, libvisp-vision-dev) not found, not built")
+endif()
+
 # The distortion warp and compositing beside cv::remap with float maps over the whole frame.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 add_executable(warp_bench warp_bench.cpp)
