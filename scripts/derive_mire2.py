@@ -85,6 +85,8 @@ def detect_sequence(frames_dir):
     tracks, prev, velocity = [], None, np.zeros((5, 2))
     for i in range(1, 100000):
         path = os.path.join(frames_dir, "image.%04d.pgm" % i)
+        if not os.path.exists(path):
+            break
         gray = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
         if gray is None:
             break
@@ -203,6 +205,8 @@ def main():
 
     obs = detect_sequence(args.frames)
     n = len(obs)
+    if n == 0:
+        sys.exit("no frames %s/image.NNNN.pgm (Debian visp-images-data)" % args.frames)
     print("frames: %d, five dots found and followed in each" % n, flush=True)
 
     # The start: f and the ratio scanned on every 10th frame with the centre dot at the

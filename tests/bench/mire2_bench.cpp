@@ -275,6 +275,7 @@ int main(int argc, char** argv) {
   // grey frame goes to the tracker only where the pipeline would pass it.
   std::vector<Track> ours;
   std::vector<int> blob_counts(n, 0);
+  std::vector<int> dots_among_blobs(n, 0);  // ViSP's dots with one of our blobs within 1 px
   for (int config = 0; config < 2; ++config) {
     artrack::track::TrackingOptions tracking = scene->tracking.at(0);
     if (config == 1) {
@@ -300,6 +301,13 @@ int main(int argc, char** argv) {
             tracker.track(state, points, gray ? &frames[f] : nullptr);
         ms += ms_since(t0);
         blob_counts[f] = static_cast<int>(points.size());
+        if (visp.posed[f]) {
+          dots_among_blobs[f] = 0;
+          for (const auto& d : visp.dots_px[f])
+            dots_among_blobs[f] += std::any_of(points.begin(), points.end(), [&](const cv::Point2d& p) {
+              return std::hypot(p.x - d[0], p.y - d[1]) <= 1.0;
+            });
+        }
         run.ok.push_back(r.status == artrack::track::TargetStatus::ok);
         run.uncertain += r.status == artrack::track::TargetStatus::ok && r.uncertain;
         run.pose.push_back(r.cam_from_target);
@@ -315,10 +323,13 @@ int main(int argc, char** argv) {
   double mean_blobs = 0;
   for (int c : blob_counts) mean_blobs += c;
   mean_blobs /= static_cast<double>(n);
+  const int all_dots = static_cast<int>(std::count(dots_among_blobs.begin(), dots_among_blobs.end(),
+                                                   static_cast<int>(mire.points.size())));
   std::printf("ViSP mire-2, %zu frames, %dx%d; camera and layout from data/visp_mire2 (fitted to\n"
-              "the images, long side 0.1 m by convention); artrack's blobs per frame: %d-%d, mean "
-              "%.1f\n\n",
-              n, frames[0].cols, frames[0].rows, *fewest, *most, mean_blobs);
+              "the images, long side 0.1 m by convention)\n"
+              "artrack's bright blobs per frame: %d-%d, mean %.1f; frames where all five of ViSP's\n"
+              "dots are among them (within 1 px): %d/%zu\n\n",
+              n, frames[0].cols, frames[0].rows, *fewest, *most, mean_blobs, all_dots, n);
   std::printf("peer: ViSP posed %d/%zu; its fit to its own dots: per-frame RMS mean %.3f px, "
               "worst %.3f px; worst single dot %.3f px (frame %zu)\n",
               static_cast<int>(std::count(peer.ok.begin(), peer.ok.end(), true)), n,
