@@ -227,7 +227,8 @@ def main():
     err = np.hypot(r[..., 0], r[..., 1])
     rms = math.sqrt((r ** 2).sum() / (n * 5))
     print("joint fit: f %.2f px (+-%.2f), side ratio TL-BL / TL-TR %.4f (+-%.4f), centre dot at "
-          "(%.4f, %.4f) TL-TR sides (+-%.4f, %.4f)" % (f, se[0], ratio, se[1], cx, cy, se[2], se[3]))
+          "(%.4f, %.4f) TL-TR sides (+-%.4f, %.4f)"
+          % (f, se[0], ratio, se[1], cx, cy, se[2], se[3]))
     print("residuals: rms %.3f px, mean %.3f, p99 %.3f, worst %.3f px (frame %d); per dot rms %s"
           % (rms, err.mean(), np.percentile(err, 99), err.max(),
              1 + int(np.argmax(err.max(axis=1))),

@@ -57,7 +57,8 @@ if(VISP_BLOB_INCLUDE_DIR AND VISP_VISION_INCLUDE_DIR AND VISP_blob_LIBRARY AND V
   add_executable(mire2_bench mire2_bench.cpp visp_dots_peer.cpp)
   # As visp_peer.cpp: ViSP 3.5's headers are C++17 only.
   set_source_files_properties(visp_dots_peer.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
-  target_include_directories(mire2_bench SYSTEM PRIVATE ${VISP_BLOB_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_include_directories(mire2_bench SYSTEM PRIVATE ${VISP_BLOB_INCLUDE_DIR}
+                             ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(mire2_bench PRIVATE artrack_app artrack::detect ${VISP_blob_LIBRARY}
                         ${VISP_vision_LIBRARY} ${VISP_core_LIBRARY} opencv_imgproc opencv_imgcodecs)
   target_compile_definitions(mire2_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

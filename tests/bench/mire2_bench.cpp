@@ -97,7 +97,8 @@ std::vector<std::array<double, 2>> first_frame_dots(const cv::Mat& gray) {
                      static_cast<double>(area)});
   }
   if (spots.size() < 5) return {};
-  std::sort(spots.begin(), spots.end(), [](const Spot& a, const Spot& b) { return a.area > b.area; });
+  std::sort(spots.begin(), spots.end(),
+            [](const Spot& a, const Spot& b) { return a.area > b.area; });
   const Spot centre = spots[0];
   auto distance = [&](const Spot& s) { return std::hypot(s.x - centre.x, s.y - centre.y); };
   std::sort(spots.begin() + 1, spots.end(),
@@ -285,7 +286,8 @@ int main(int argc, char** argv) {
     const bool blobs = artrack::track::needs_frame_blobs(mire, tracking);
     const bool gray = artrack::track::needs_gray_frame(mire, tracking);
     artrack::detect::BlobOptions blob_options;
-    blob_options.bright = mire.detector == artrack::detect::TargetModel::PointDetector::bright_blobs;
+    blob_options.bright =
+        mire.detector == artrack::detect::TargetModel::PointDetector::bright_blobs;
     Track best;
     for (int rep = 0; rep < repeats; ++rep) {  // the same track each time; the best time kept
       artrack::track::ObjectTracker tracker(mire, tracking, camera);
@@ -304,9 +306,10 @@ int main(int argc, char** argv) {
         if (visp.posed[f]) {
           dots_among_blobs[f] = 0;
           for (const auto& d : visp.dots_px[f])
-            dots_among_blobs[f] += std::any_of(points.begin(), points.end(), [&](const cv::Point2d& p) {
-              return std::hypot(p.x - d[0], p.y - d[1]) <= 1.0;
-            });
+            dots_among_blobs[f] +=
+                std::any_of(points.begin(), points.end(), [&](const cv::Point2d& p) {
+                  return std::hypot(p.x - d[0], p.y - d[1]) <= 1.0;
+                });
         }
         run.ok.push_back(r.status == artrack::track::TargetStatus::ok);
         run.uncertain += r.status == artrack::track::TargetStatus::ok && r.uncertain;
@@ -327,8 +330,8 @@ int main(int argc, char** argv) {
                                                    static_cast<int>(mire.points.size())));
   std::printf("ViSP mire-2, %zu frames, %dx%d; camera and layout from data/visp_mire2 (fitted to\n"
               "the images, long side 0.1 m by convention)\n"
-              "artrack's bright blobs per frame: %d-%d, mean %.1f; frames where all five of ViSP's\n"
-              "dots are among them (within 1 px): %d/%zu\n\n",
+              "artrack's bright blobs per frame: %d-%d, mean %.1f; frames where all five of "
+              "ViSP's\ndots are among them (within 1 px): %d/%zu\n\n",
               n, frames[0].cols, frames[0].rows, *fewest, *most, mean_blobs, all_dots, n);
   std::printf("peer: ViSP posed %d/%zu; its fit to its own dots: per-frame RMS mean %.3f px, "
               "worst %.3f px; worst single dot %.3f px (frame %zu)\n",
@@ -349,16 +352,17 @@ int main(int argc, char** argv) {
     for (size_t f = 0; f < std::min(n, rows.size()); ++f) {
       if (!visp.posed[f]) continue;
       ++compared;
-      for (size_t k = 0; k < 5; ++k)
+      for (size_t k = 0; k < std::min(mire.points.size(), rows[f].size() / 2); ++k)
         worst = std::max(worst, std::hypot(visp.dots_px[f][k][0] - rows[f][2 * k],
                                            visp.dots_px[f][k][1] - rows[f][2 * k + 1]));
     }
     std::printf("      vpDot2 centroids against the derivation's (%s): %zu frames, worst %.3f px\n",
                 centroids_file.c_str(), compared, worst);
   }
-  std::printf("\nrotation difference to ViSP's pose (deg) and the model points' projected\n"
-              "distance to ViSP's (px), over frames both posed; jitter: the rotation's\n"
-              "frame-to-frame second difference (deg, mean / RMS over consecutive posed frames)\n\n");
+  std::printf(
+      "\nrotation difference to ViSP's pose (deg) and the model points' projected\n"
+      "distance to ViSP's (px), over frames both posed; jitter: the rotation's\n"
+      "frame-to-frame second difference (deg, mean / RMS over consecutive posed frames)\n\n");
   std::printf("%-30s %9s %8s %8s %8s %8s %17s %9s\n", "tracker", "posed", "rot mean", "rot p99",
               "<=0.3deg", "px mean", "jitter mean/rms", "ms/frame");
   auto row = [&](const Track& t, bool is_peer) {
@@ -383,7 +387,8 @@ int main(int argc, char** argv) {
       }
       std::snprintf(mean, sizeof mean, "%.3f", s / static_cast<double>(rot.size()));
       std::snprintf(p99, sizeof p99, "%.3f", percentile(rot, 99));
-      std::snprintf(within, sizeof within, "%.1f%%", 100.0 * close / static_cast<double>(rot.size()));
+      std::snprintf(within, sizeof within, "%.1f%%",
+                    100.0 * close / static_cast<double>(rot.size()));
       std::snprintf(pxm, sizeof pxm, "%.3f", sp / static_cast<double>(px.size()));
     }
     const Jitter j = rotation_jitter(t);
