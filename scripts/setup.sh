@@ -16,6 +16,7 @@ packages=(
   python3-matplotlib python3-numpy  # scripts/report.py (run with /usr/bin/python3)
   visp-images-data         # ViSP's mbt/cube recording (GPL-2, read in place, not copied)
   libvisp-mbt-dev          # tests/bench/cube_bench: ViSP's own tracker as the peer
+  libvisp-blob-dev libvisp-vision-dev  # tests/bench/mire2_bench: vpDot2 + vpPose as the peer
   python3-opencv           # scripts/compare_cube.py
   pybind11-dev python3-dev python3-pytest   # app/python (the Python module) and its tests
   python3-distributed      # scripts/batch.py (Dask distributed)

@@ -745,6 +745,32 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
     if (r != chosen)
       out.rivals.push_back({r->assignment, r->pose.cam_from_object, r->pose.residual_rms});
   out.ambiguous = !out.rivals.empty();
+  // Could the chosen reading be chance? Without a prior, the search tried bases_tried bases;
+  // a basis of four unrelated image points predicts the other n - 4 model points somewhere,
+  // and each finds an image point within the reading's worst point residual rho (at least the
+  // noise) with probability about pi rho^2 times the points' density. The expected number of
+  // such chance readings (the "number of false alarms" of a contrario detection: Desolneux,
+  // Moisan & Morel 2000; Moisan & Stival 2004 for point matches) must be below one for the
+  // reading to stand; otherwise the image does not decide, however well the reading fits.
+  // The rigidity a basis imposes is left out of the count (it is weak for small quadrilaterals,
+  // BasisPlanar), which errs towards calling a reading uncertain.
+  if (!options.prior) {
+    Vec2 lo = image[0], hi = image[0];
+    for (const Vec2& p : image) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const double area = std::max((hi - lo).prod(), 1e-12);
+    double rho = options.noise;
+    for (int i = 0; i < n; ++i) {
+      const Vec3 q = chosen->pose.cam_from_object * object[i];
+      rho = std::max(rho, (q.head<2>() / q.z() - image[chosen->assignment[i]]).norm());
+    }
+    const double per_point = std::min(1.0, M_PI * rho * rho * m / area);
+    out.false_alarms =
+        std::max<double>(1, out.bases_tried) * std::pow(per_point, std::max(0, n - 4));
+    if (!(out.false_alarms < 1)) out.ambiguous = true;
+  }
   return out;
 }
 

@@ -187,6 +187,7 @@ DotSequence render_dots(const DotScene& scene) {
 }  // namespace artrack::testing
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -218,6 +219,7 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose) {
     if (r.searched) f.worst_search_ms = std::max(f.worst_search_ms, ms);
     ++f.frames;
     f.in_view += s.all_visible[k];
+    if (getenv("DOTDBG")) { int near = 0; for (const Vec3& p : s.points) { const Vec2 c = s.camera.project(s.truth[k] * p); for (const auto& b : blobs) if (std::hypot(b.x - c.x(), b.y - c.y()) < 1.5) { ++near; break; } } std::printf("frame %zu status %d near %d/%zu rms %.2f\n", k, static_cast<int>(r.status), near, s.points.size(), r.rms_px); }
     if (r.status != track::TargetStatus::ok) continue;
     double error = 0;
     for (const Vec3& p : s.points)

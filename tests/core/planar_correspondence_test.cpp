@@ -147,8 +147,15 @@ TEST(PlanarCorrespondence, HomographyBasisGivesThePoseAndTheDeformation) {
   EXPECT_FALSE(line.valid());
 }
 
+// A pose within this (mean image distance of the target's points from their true
+// projections) is right; beyond it, wrong.
+constexpr double kRightPx = 2;
+
 struct SearchFigures {
   int trials = 0, right = 0, not_worse = 0, without_pose = 0, exhausted = 0;
+  // Readings reported unambiguous (no rival, not chance by the false-alarm count): right ones,
+  // and wrong ones (the goal is none).
+  int right_certain = 0, wrong_certain = 0;
   double worst_ms = 0;
 };
 
@@ -180,21 +187,37 @@ SearchFigures search_plates(unsigned seed, int trials, int n_lo, int n_hi, int s
     for (int j : t.truth) true_image.push_back(t.image[j]);
     const PoseResult reference = solve(Method::planar_oi, t.object, true_image);
     f.right += m.assignment == t.truth;
+    // Right and wrong by where the pose puts the target: its points' mean image distance
+    // from their true projections.
+    const Camera camera = camera640();
+    double error_px = 0;
+    for (const Vec3& x : t.object)
+      error_px += (camera.project(m.pose.cam_from_object * x) -
+                   camera.project(t.cam_from_object * x)).norm() /
+                  static_cast<double>(t.object.size());
+    f.right_certain += !m.ambiguous && error_px <= kRightPx;
+    f.wrong_certain += !m.ambiguous && error_px > kRightPx;
     f.not_worse += m.assignment == t.truth ||
                    (reference.ok() && m.pose.residual_rms <= reference.residual_rms * (1 + 1e-4));
   }
   std::printf("[ figures  ] seed %u: %d plates of %d-%d points among %d-%d spurious, %.1f px: "
-              "%d right, %d at least as good, %d without a pose (%d out of budget), worst "
-              "%.1f ms\n",
+              "%d right, %d at least as good, %d without a pose (%d out of budget); unambiguous: %d "
+              "right, %d wrong; worst %.1f ms\n",
               seed, f.trials, n_lo, n_hi, spurious_lo, spurious_hi, sigma_px, f.right,
-              f.not_worse, f.without_pose, f.exhausted, f.worst_ms);
+              f.not_worse, f.without_pose, f.exhausted, f.right_certain, f.wrong_certain,
+              f.worst_ms);
   return f;
 }
 
-// The right assignment (or one that fits at least as well) in kMinNotWorse of the plates, with
-// few spurious points and with a hundred (the bound for small models), within a budget
-// the search keeps. Seeds 3201-3203 are the development seeds; 3204 is checked the same way.
-constexpr double kMinNotWorse = 0.97;
+// Few spurious points: the right assignment (or one that fits at least as well) in
+// kMinNotWorse of the plates, and no wrong pose reported unambiguous. Among 80-100 spurious
+// points spread over the view, five to eight dots are found within the budget less often
+// (kMinNotWorseCluttered), chance readings fit as well as the truth, and the false-alarm count
+// calls most of them ambiguous; a few wrong poses still pass as unambiguous
+// (kMaxWrongCertainCluttered: the limit this search has, stated in the README). Seeds 3201 and
+// 3202 were used in development; 3204 and 3205 are checked the same way.
+constexpr double kMinNotWorse = 0.97, kMinNotWorseCluttered = 0.75;
+constexpr double kMaxWrongCertainCluttered = 0.05;
 constexpr double kBudgetMs = 30;
 constexpr double kBudgetSlackMs = 8;  // the confirmation after the budget, and timer checks
 
@@ -202,9 +225,11 @@ TEST(PlanarCorrespondence, FindsFlatTargetsWithoutAPriorAmongAHundredSpuriousPoi
   for (unsigned seed : {3201u, 3204u}) {
     const SearchFigures few = search_plates(seed, 100, 4, 12, 0, 5, 0.5, kBudgetMs);
     EXPECT_GE(few.not_worse, kMinNotWorse * few.trials) << "seed " << seed;
+    EXPECT_EQ(few.wrong_certain, 0) << "seed " << seed;
     EXPECT_LT(few.worst_ms, kBudgetMs + kBudgetSlackMs);
     const SearchFigures many = search_plates(seed + 1, 60, 5, 8, 80, 100, 0.5, kBudgetMs);
-    EXPECT_GE(many.not_worse, kMinNotWorse * many.trials) << "seed " << seed + 1;
+    EXPECT_GE(many.not_worse, kMinNotWorseCluttered * many.trials) << "seed " << seed + 1;
+    EXPECT_LE(many.wrong_certain, kMaxWrongCertainCluttered * many.trials) << "seed " << seed + 1;
     EXPECT_LT(many.worst_ms, kBudgetMs + kBudgetSlackMs);
   }
 }

@@ -216,6 +216,21 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (found.status == TargetStatus::ok || found.searched) result = std::move(found);
   }
+  // A constellation of spots followed from a pose nothing vouched for (a search that could not
+  // tell its readings apart) may follow the wrong reading, and the gates then keep it: until the
+  // whole-frame search gives a reading it can vouch for, the track stays uncertain.
+  const bool spots = model_.detector != detect::TargetModel::PointDetector::corners;
+  if (spots && tracking_.acquire && result.status == TargetStatus::ok && !result.found_by_search &&
+      !state.vouched) {
+    const auto t0 = std::chrono::steady_clock::now();
+    ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
+    found.search_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (found.status == TargetStatus::ok && !found.uncertain)
+      result = std::move(found);
+    else
+      result.uncertain = true;
+  }
   if (result.status == TargetStatus::ok && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
     std::vector<ObjectLine> object;
     std::vector<ImageLine> lines;

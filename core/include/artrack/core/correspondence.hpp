@@ -135,6 +135,9 @@ struct MatchResult {
   // prior the chosen one is the closest to it; without one it is only the best fitting.
   bool ambiguous = false;
   std::vector<MatchRival> rivals;
+  // Coplanar search without a prior: the expected number of readings as good as the chosen
+  // one that chance alone would give (planar_correspondence.cpp); 1 or more is ambiguous.
+  double false_alarms = kNaN;
   bool exhausted = false;  // the budget or max_bases ran out before the search was complete
   double search_ms = 0;
 };
