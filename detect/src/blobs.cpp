@@ -1,54 +1,433 @@
 #include "artrack/detect/blobs.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <opencv2/imgproc.hpp>
 
 namespace artrack::detect {
+namespace {
+
+// Zeroth, first and second moments of a pixel set (pixel centres at integer coordinates), exact
+// in integers whatever the order pixels and sets are added in.
+struct Moments {
+  int64_t n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+  void add(int64_t x, int64_t y) {
+    ++n;
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+    syy += y * y;
+  }
+  void add(const Moments& o) {
+    n += o.n;
+    sx += o.sx;
+    sy += o.sy;
+    sxx += o.sxx;
+    sxy += o.sxy;
+    syy += o.syy;
+  }
+};
+
+// The ellipse with a pixel set's first and second moments. Each pixel is a unit square, so 1/12
+// is added to each variance: a single row of k pixels then measures k wide, not k - 1.
+struct Ellipse {
+  double cx = 0, cy = 0;
+  double major = 0, minor = 0;  // semi-axes: 2 sqrt(eigenvalue), the boundary of a uniform ellipse
+  double angle = 0;
+  double ratio = 0, fill = 0;
+};
+
+Ellipse ellipse_of(const Moments& m, bool with_angle) {
+  Ellipse e;
+  const double n = static_cast<double>(m.n);
+  e.cx = m.sx / n;
+  e.cy = m.sy / n;
+  const double cxx = m.sxx / n - e.cx * e.cx + 1.0 / 12;
+  const double cyy = m.syy / n - e.cy * e.cy + 1.0 / 12;
+  const double cxy = m.sxy / n - e.cx * e.cy;
+  const double half = 0.5 * (cxx + cyy);
+  const double d = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
+  const double l1 = half + d, l2 = std::max(half - d, 1.0 / 12);
+  e.major = 2 * std::sqrt(l1);
+  e.minor = 2 * std::sqrt(l2);
+  e.ratio = e.minor / e.major;
+  e.fill = n / (CV_PI * e.major * e.minor);
+  if (with_angle) e.angle = 0.5 * std::atan2(2 * cxy, cxx - cyy);
+  return e;
+}
+
+// A branch of the component tree while it is being built: the current region (all pixels at or
+// above `level` connected to the branch's peak), and the last state of it that passed the size
+// and shape tests.
+struct Node {
+  Moments region;
+  Moments snap;
+  int snap_level = -1;  // -1: no passing state kept
+  int peak = 0;
+  int level = 0;
+};
+
+// A region taken as a candidate dot: its moments at the level it was taken.
+struct Candidate {
+  Moments region;
+};
+
+constexpr int32_t kUnseen = -1;
+
+// Reused between calls on the same thread: every frame would otherwise allocate (and fault in)
+// two ints a pixel.
+struct Scratch {
+  std::vector<int32_t> parent;  // >= 0: a pixel's parent; <= -2: a root, -2 - its node
+  std::vector<uint32_t> order;  // pixels by decreasing grey level, as y << 16 | x
+  std::vector<Node> nodes;
+  std::vector<Candidate> candidates;
+  std::vector<float> ring_dx, ring_dy, ring_v, residual, values;
+};
+
+class TreeBuilder {
+ public:
+  TreeBuilder(const BlobOptions& o, double dynamics, Scratch& s)
+      : o_(o), dynamics_(dynamics), s_(s) {}
+
+  // Union-find over the pixels from the brightest down (Najman & Couprie 2006), 4-connected.
+  // When two branches meet, the one with the lower peak ends (the elder rule): its height above
+  // the meeting level is its dynamics (Grimaud 1992), which a dot must have and noise seldom has.
+  void build(const cv::Mat& img) {
+    const int W = img.cols, H = img.rows, N = W * H;
+    s_.parent.assign(N, kUnseen);
+    s_.order.resize(N);
+    s_.nodes.clear();
+    s_.candidates.clear();
+    // Counting sort, brightest first.
+    int hist[256] = {0};
+    for (int y = 0; y < H; ++y) {
+      const uint8_t* row = img.ptr<uint8_t>(y);
+      for (int x = 0; x < W; ++x) ++hist[row[x]];
+    }
+    int start[256];
+    int acc = 0;
+    for (int v = 255; v >= 0; --v) {
+      start[v] = acc;
+      acc += hist[v];
+    }
+    for (int y = 0; y < H; ++y) {
+      const uint8_t* row = img.ptr<uint8_t>(y);
+      for (int x = 0; x < W; ++x)
+        s_.order[start[row[x]]++] = static_cast<uint32_t>(y) << 16 | static_cast<uint32_t>(x);
+    }
+    int32_t* parent = s_.parent.data();
+    const uint8_t* data = img.data;
+    const size_t step = img.step;
+    for (int i = 0; i < N; ++i) {
+      const int y = static_cast<int>(s_.order[i] >> 16), x = static_cast<int>(s_.order[i] & 0xffff);
+      const int p = y * W + x;
+      const int v = data[y * step + x];
+      int roots[4];
+      int nr = 0;
+      auto visit = [&](int q) {
+        if (parent[q] == kUnseen) return;
+        const int r = find(parent, q);
+        for (int k = 0; k < nr; ++k)
+          if (roots[k] == r) return;
+        roots[nr++] = r;
+      };
+      if (x > 0) visit(p - 1);
+      if (x + 1 < W) visit(p + 1);
+      if (y > 0) visit(p - W);
+      if (y + 1 < H) visit(p + W);
+      if (nr == 0) {
+        parent[p] = -2 - static_cast<int32_t>(s_.nodes.size());
+        Node node;
+        node.peak = node.level = v;
+        node.region.add(x, y);
+        s_.nodes.push_back(node);
+        continue;
+      }
+      int survivor = roots[0];
+      for (int k = 1; k < nr; ++k) {
+        const Node& a = node_of(parent, roots[k]);
+        const Node& b = node_of(parent, survivor);
+        if (a.peak > b.peak || (a.peak == b.peak && a.region.n > b.region.n)) survivor = roots[k];
+      }
+      Node& s = node_of(parent, survivor);
+      if (s.level > v) complete(s);
+      s.level = v;
+      for (int k = 0; k < nr; ++k) {
+        if (roots[k] == survivor) continue;
+        Node& a = node_of(parent, roots[k]);
+        if (a.level > v) complete(a);
+        if (a.snap_level >= 0 && a.peak - v >= dynamics_) emit(a);
+        a.snap_level = -1;  // an ended branch that does not stand out: noise on a larger one
+        s.region.add(a.region);
+        parent[roots[k]] = survivor;
+      }
+      s.region.add(x, y);
+      parent[p] = survivor;
+    }
+    // The branches still open at the darkest level (one per 4-connected image).
+    for (Node& node : s_.nodes) {
+      if (node.snap_level < 0) continue;
+      complete(node);
+      if (node.snap_level >= 0 && node.peak - node.level >= dynamics_) emit(node);
+    }
+  }
+
+ private:
+  static int find(int32_t* parent, int p) {
+    while (parent[p] >= 0) {  // path halving
+      const int q = parent[p];
+      if (parent[q] < 0) return q;
+      parent[p] = parent[q];
+      p = parent[q];
+    }
+    return p;
+  }
+  Node& node_of(const int32_t* parent, int root) { return s_.nodes[-2 - parent[root]]; }
+
+  // The node's region at its level is complete (the next pixel is darker): test it.
+  void complete(Node& node) {
+    if (node.region.n < o_.min_area) return;  // too small to judge: neither kept nor a failure
+    if (node.region.n > o_.max_area && node.snap_level < 0) return;
+    bool pass = node.region.n <= o_.max_area;
+    if (pass) {
+      const Ellipse e = ellipse_of(node.region, false);
+      pass = e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill;
+    }
+    if (pass) {
+      node.snap = node.region;
+      node.snap_level = node.level;
+      return;
+    }
+    // The branch has grown into something that is not a dot: the last dot-like state is
+    // taken if it already stands out (a dot that has reached its background), else dropped (a
+    // fragment near a peak, which later, larger states replace).
+    if (node.snap_level >= 0 && node.peak - node.level >= dynamics_) emit(node);
+    node.snap_level = -1;
+  }
+  void emit(Node& node) {
+    s_.candidates.push_back({node.snap});
+    node.snap_level = -1;
+  }
+
+  const BlobOptions& o_;
+  const double dynamics_;
+  Scratch& s_;
+};
+
+// A least-squares plane v = b0 + b1 dx + b2 dy over the selected ring pixels.
+bool fit_plane(const Scratch& s, const std::vector<uint8_t>& use, cv::Vec3d& plane) {
+  cv::Matx33d a = cv::Matx33d::zeros();
+  cv::Vec3d b(0, 0, 0);
+  int count = 0;
+  for (size_t i = 0; i < s.ring_v.size(); ++i) {
+    if (!use[i]) continue;
+    const double f[3] = {1.0, s.ring_dx[i], s.ring_dy[i]};
+    for (int r = 0; r < 3; ++r) {
+      b[r] += f[r] * s.ring_v[i];
+      for (int c = 0; c < 3; ++c) a(r, c) += f[r] * f[c];
+    }
+    ++count;
+  }
+  if (count < 8) return false;
+  cv::Vec3d x;
+  if (!cv::solve(a, b, x, cv::DECOMP_CHOLESKY)) return false;
+  plane = x;
+  return true;
+}
+
+double median_of(std::vector<float>& v) {
+  if (v.empty()) return 0;
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+double estimate_noise_sigma(const cv::Mat& gray) {
+  CV_Assert(gray.type() == CV_8UC1);
+  // Immerkaer 1996: the mask [1 -2 1; -2 4 -2; 1 -2 1] cancels planes and, nearly, smooth
+  // shading; on white noise its response has sigma 6 sigma. The median of |response| (0.6745
+  // of its sigma for Gaussian noise) rather than the mean keeps edges and texture, which give
+  // large responses on a minority of pixels, out. Every other row is enough.
+  static constexpr int kBins = 4081;
+  std::vector<int> hist(kBins, 0);
+  int64_t count = 0;
+  for (int y = 1; y + 1 < gray.rows; y += 2) {
+    const uint8_t* a = gray.ptr<uint8_t>(y - 1);
+    const uint8_t* b = gray.ptr<uint8_t>(y);
+    const uint8_t* c = gray.ptr<uint8_t>(y + 1);
+    for (int x = 1; x + 1 < gray.cols; ++x) {
+      const int r = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] + b[x + 1]) + 4 * b[x] +
+                    c[x - 1] - 2 * c[x] + c[x + 1];
+      ++hist[r < 0 ? -r : r];
+      ++count;
+    }
+  }
+  if (count == 0) return 0;
+  int64_t seen = 0;
+  for (int r = 0; r < kBins; ++r) {
+    seen += hist[r];
+    if (2 * seen >= count) {
+      // The response is an integer: centre the median within its bin.
+      const double below = static_cast<double>(seen - hist[r]);
+      const double within = hist[r] > 0 ? (0.5 * count - below) / hist[r] : 0.5;
+      const double median = std::max(0.0, r - 0.5 + within);
+      return median / (0.6745 * 6);
+    }
+  }
+  return 0;
+}
+
+std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& options) {
+  CV_Assert(gray.type() == CV_8UC1);
+  thread_local Scratch scratch;
+  Scratch& s = scratch;
+  cv::Mat img;  // dark spots are the bright ones of the negative
+  if (options.bright)
+    img = gray;
+  else
+    cv::bitwise_not(gray, img);
+  const double sigma =
+      std::max(1.0, options.noise_sigma > 0 ? options.noise_sigma : estimate_noise_sigma(img));
+
+  TreeBuilder(options, options.min_contrast * sigma, s).build(img);
+
+  // Each candidate against its surroundings: a ring a little outside its moment ellipse, clear
+  // of the blurred rim (2 px) and at least 3 px wide, gives the local background as a plane
+  // (shading and gradients), fitted robustly (clutter, such as the edge of a bright area, may
+  // cover part of the ring).
+  std::vector<Blob> found;
+  std::vector<uint8_t> use;
+  for (const Candidate& c : s.candidates) {
+    const Ellipse e = ellipse_of(c.region, true);
+    const double gap = 2, width = std::max(3.0, 0.25 * e.minor);
+    const double ai = e.major + gap, bi = e.minor + gap;
+    const double ao = ai + width, bo = bi + width;
+    const double ca = std::cos(e.angle), sa = std::sin(e.angle);
+    const double hx = std::sqrt(ao * ao * ca * ca + bo * bo * sa * sa);
+    const double hy = std::sqrt(ao * ao * sa * sa + bo * bo * ca * ca);
+    const int x0 = std::max(0, static_cast<int>(std::floor(e.cx - hx)));
+    const int x1 = std::min(img.cols - 1, static_cast<int>(std::ceil(e.cx + hx)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(e.cy - hy)));
+    const int y1 = std::min(img.rows - 1, static_cast<int>(std::ceil(e.cy + hy)));
+    s.ring_dx.clear();
+    s.ring_dy.clear();
+    s.ring_v.clear();
+    for (int y = y0; y <= y1; ++y) {
+      const uint8_t* row = img.ptr<uint8_t>(y);
+      const double dy = y - e.cy;
+      for (int x = x0; x <= x1; ++x) {
+        const double dx = x - e.cx;
+        const double u = dx * ca + dy * sa, w = -dx * sa + dy * ca;
+        if ((u * u) / (ai * ai) + (w * w) / (bi * bi) <= 1) continue;
+        if ((u * u) / (ao * ao) + (w * w) / (bo * bo) > 1) continue;
+        s.ring_dx.push_back(static_cast<float>(dx));
+        s.ring_dy.push_back(static_cast<float>(dy));
+        s.ring_v.push_back(row[x]);
+      }
+    }
+    const size_t m = s.ring_v.size();
+    if (m < 8) continue;
+    // Start from the median level, keep the pixels within 3 sigma of it (sigma: the image noise
+    // or the ring's own spread, whichever is larger), fit a plane, and select once more.
+    s.values.assign(s.ring_v.begin(), s.ring_v.end());
+    const double level = median_of(s.values);
+    for (size_t i = 0; i < m; ++i) s.values[i] = std::abs(s.ring_v[i] - static_cast<float>(level));
+    const double spread = 1.4826 * median_of(s.values);
+    use.assign(m, 0);
+    double cut = 3 * std::max(sigma, spread);
+    for (size_t i = 0; i < m; ++i) use[i] = std::abs(s.ring_v[i] - level) <= cut;
+    cv::Vec3d plane(level, 0, 0);
+    double ring_sigma = spread;
+    if (fit_plane(s, use, plane)) {
+      s.residual.resize(m);
+      for (size_t i = 0; i < m; ++i)
+        s.residual[i] = std::abs(s.ring_v[i] - static_cast<float>(plane[0] + plane[1] * s.ring_dx[i] +
+                                                                   plane[2] * s.ring_dy[i]));
+      s.values.assign(s.residual.begin(), s.residual.end());
+      cut = 3 * std::max(sigma, 1.4826 * median_of(s.values));
+      s.values.clear();
+      for (size_t i = 0; i < m; ++i) {
+        use[i] = s.residual[i] <= cut;
+        if (use[i]) s.values.push_back(s.residual[i]);
+      }
+      // The spread of the pixels that fit the plane: the ring's own noise and texture.
+      ring_sigma = 1.4826 * median_of(s.values);
+      fit_plane(s, use, plane);
+    }
+    const double noise = std::max(sigma, ring_sigma);
+    // Inside the ring: weights above the plane, less 2 sigma so that the background's noise
+    // adds (nearly) nothing; a symmetric spot loses a symmetric rim, so the centroid of a
+    // blurred dot stays unbiased. The contrast is the mean over the moment ellipse itself.
+    const double t = 2 * noise;
+    double sw = 0, swx = 0, swy = 0, sum_in = 0;
+    int count_in = 0;
+    for (int y = y0; y <= y1; ++y) {
+      const uint8_t* row = img.ptr<uint8_t>(y);
+      const double dy = y - e.cy;
+      for (int x = x0; x <= x1; ++x) {
+        const double dx = x - e.cx;
+        const double u = dx * ca + dy * sa, w = -dx * sa + dy * ca;
+        const double q = (u * u) / (ai * ai) + (w * w) / (bi * bi);
+        if (q > 1) continue;
+        const double above = row[x] - (plane[0] + plane[1] * dx + plane[2] * dy);
+        if ((u * u) / (e.major * e.major) + (w * w) / (e.minor * e.minor) <= 1) {
+          sum_in += above;
+          ++count_in;
+        }
+        const double wt = above - t;
+        if (wt <= 0) continue;
+        sw += wt;
+        swx += wt * dx;
+        swy += wt * dy;
+      }
+    }
+    if (count_in == 0 || sw <= 0) continue;
+    const double contrast = sum_in / count_in;
+    if (contrast < options.min_contrast * noise) continue;
+    Blob b;
+    b.centre = {e.cx + swx / sw, e.cy + swy / sw};
+    b.area = static_cast<double>(c.region.n);
+    b.axis_ratio = e.ratio;
+    b.fill = e.fill;
+    b.major = e.major;
+    b.minor = e.minor;
+    b.angle = e.angle;
+    b.contrast = contrast;
+    b.background = options.bright ? plane[0] : 255 - plane[0];
+    b.noise = noise;
+    found.push_back(b);
+  }
+
+  // One blob per dot: a branch may pass, fail and pass again as it grows (the same dot taken
+  // twice), and a dot may lie inside a larger one. The stronger one is kept.
+  std::sort(found.begin(), found.end(),
+            [](const Blob& a, const Blob& b) { return a.contrast / a.noise > b.contrast / b.noise; });
+  std::vector<Blob> out;
+  auto inside = [](const Blob& b, const cv::Point2d& p) {
+    const double dx = p.x - b.centre.x, dy = p.y - b.centre.y;
+    const double ca = std::cos(b.angle), sa = std::sin(b.angle);
+    const double u = dx * ca + dy * sa, w = -dx * sa + dy * ca;
+    return (u * u) / (b.major * b.major) + (w * w) / (b.minor * b.minor) <= 1;
+  };
+  for (const Blob& b : found) {
+    bool duplicate = false;
+    for (const Blob& k : out)
+      if (inside(k, b.centre) || inside(b, k.centre)) {
+        duplicate = true;
+        break;
+      }
+    if (!duplicate) out.push_back(b);
+  }
+  return out;
+}
 
 std::vector<cv::Point2d> detect_blobs(const cv::Mat& gray, const BlobOptions& options) {
-  CV_Assert(gray.type() == CV_8UC1);
-  cv::Mat mask;
-  const int type = options.bright ? cv::THRESH_BINARY : cv::THRESH_BINARY_INV;
-  if (options.threshold < 0)
-    cv::threshold(gray, mask, 0, 255, type | cv::THRESH_OTSU);
-  else
-    cv::threshold(gray, mask, options.threshold, 255, type);
-  cv::Mat labels, stats, centroids;
-  const int count = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
-  // The background level, for weights that vanish at the spot's edge.
-  const double background = cv::mean(gray, ~mask)[0];
   std::vector<cv::Point2d> out;
-  for (int c = 1; c < count; ++c) {
-    const int area = stats.at<int>(c, cv::CC_STAT_AREA);
-    if (area < options.min_area || area > options.max_area) continue;
-    // Weighted centroid over the component grown by two pixels (the spot's soft rim counts).
-    const cv::Rect box(
-        stats.at<int>(c, cv::CC_STAT_LEFT) - 2, stats.at<int>(c, cv::CC_STAT_TOP) - 2,
-        stats.at<int>(c, cv::CC_STAT_WIDTH) + 4, stats.at<int>(c, cv::CC_STAT_HEIGHT) + 4);
-    const cv::Rect roi = box & cv::Rect(0, 0, gray.cols, gray.rows);
-    // Weights above the background; those under a tenth of the spot's peak are dropped, or the
-    // background noise around the spot would pull the centroid towards the box's centre.
-    auto weight = [&](int x, int y) {
-      const double value = gray.at<uint8_t>(y, x);
-      return options.bright ? value - background : background - value;
-    };
-    double peak = 0;
-    for (int y = roi.y; y < roi.y + roi.height; ++y)
-      for (int x = roi.x; x < roi.x + roi.width; ++x)
-        if (labels.at<int>(y, x) == c) peak = std::max(peak, weight(x, y));
-    double sw = 0, sx = 0, sy = 0;
-    for (int y = roi.y; y < roi.y + roi.height; ++y)
-      for (int x = roi.x; x < roi.x + roi.width; ++x) {
-        const int l = labels.at<int>(y, x);
-        if (l != c && l != 0) continue;  // another spot's pixels
-        const double w = weight(x, y) - 0.1 * peak;
-        if (w <= 0) continue;
-        sw += w;
-        sx += w * x;
-        sy += w * y;
-      }
-    if (sw > 0) out.emplace_back(sx / sw, sy / sw);
-  }
+  for (const Blob& b : detect_blob_details(gray, options)) out.push_back(b.centre);
   return out;
 }
 

@@ -1,6 +1,20 @@
-// Bright or dark spots (DeMenthon's light sources, paper 002 sec. 17) as unlabeled points:
-// thresholding, connected components, and an intensity-weighted centroid per spot (sub-pixel;
-// pixel centres at integer coordinates).
+// Bright or dark spots (DeMenthon's light sources, paper 002 sec. 17) as unlabeled points.
+//
+// A dot is an extremal region (Matas et al. 2002): a connected set of pixels brighter than every
+// pixel around it, at some grey level. All of them, at every level, form the image's component
+// tree, built in one pass by union-find over the pixels in decreasing order (Najman & Couprie
+// 2006). There is no global threshold: each dot is taken at its own level, the lowest one at
+// which it is still a compact ellipse of bounded size and stands apart from its neighbours. A
+// dot next to a large bright area is a separate branch of the tree until the two meet at the
+// dark level between them; the large area itself fails the size test at every level.
+//
+// Tests per candidate: area (min/max), the moment ellipse's axis ratio (elongation; dots seen
+// at 70 degrees of tilt have ratio ~0.34) and fill (area over the moment ellipse's area: 1 for
+// an ellipse, lower for rings, arcs, crosses, merged pairs), and contrast: the branch's height
+// above the level where it meets a brighter one (its dynamics, Grimaud 1992), then the mean
+// contrast inside the ellipse over a ring of background around it, both in units of the image
+// noise. The centroid is intensity-weighted above that ring's fitted plane (sub-pixel; pixel
+// centres at integer coordinates).
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -9,12 +23,48 @@
 namespace artrack::detect {
 
 struct BlobOptions {
-  bool bright = true;      // bright spots on a dark background (false: dark on bright)
-  int threshold = -1;      // grey level; -1: Otsu's threshold
-  double min_area = 3;     // pixels
-  double max_area = 5000;  // pixels
+  bool bright = true;  // bright spots on a dark background (false: dark on bright)
+  // Area at the dot's own level, in pixels. 3: below that a spot's shape and centroid are noise.
+  // 5000: a disc 80 px across (the near dot of ViSP's mire-2 at 40 cm covers ~2600).
+  double min_area = 3;
+  double max_area = 5000;
+  // Minor over major axis of the moment ellipse. A circle tilted by t has ratio cos t: 0.25 admits
+  // ~75 degrees (blur rounds small dots, so thin ellipses measure rounder than they are).
+  double min_axis_ratio = 0.25;
+  // Area over the moment ellipse's area (pi * 4 * sqrt(det C)). A digitised ellipse measures
+  // 0.95..1.05, a square 0.95, a ring ~0.6, two touching discs 0.89, an L or a cross < 0.8.
+  double min_fill = 0.8;
+  // Contrast, in units of the image noise's standard deviation: both the dynamics and the mean
+  // contrast over the ring. 3: pure noise seldom gives a compact region of >= 3 pixels whose mean
+  // is 3 sigma above its ring (measured: tests/detect/blobs_test.cpp), while a dot of 5 sigma
+  // peak contrast, blurred, still keeps a mean of ~3 sigma inside its ellipse.
+  double min_contrast = 3;
+  // The image noise's standard deviation in grey levels; <= 0: estimated from the frame (the
+  // median absolute response of Immerkaer's 1996 Laplacian-difference mask, robust to edges and
+  // texture), not under 1 (8-bit quantisation and a clean render still leave ~0.3..1).
+  double noise_sigma = -1;
 };
 
+// One detected spot.
+struct Blob {
+  cv::Point2d centre;     // intensity-weighted above the ring's background plane
+  double area = 0;        // pixels, at the level the dot was taken
+  double axis_ratio = 0;  // minor over major axis of the moment ellipse
+  double fill = 0;        // area over the moment ellipse's area
+  double major = 0;       // semi-axes of the moment ellipse (2 sqrt of the eigenvalues), pixels
+  double minor = 0;
+  double angle = 0;        // of the major axis from +x, radians
+  double contrast = 0;     // mean grey level inside the ellipse above the background plane
+  double background = 0;   // the background plane at the centre
+  double noise = 0;        // the noise sigma the contrast was tested against (image or ring)
+};
+
+std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& options = {});
+
+// The centres of detect_blob_details.
 std::vector<cv::Point2d> detect_blobs(const cv::Mat& gray, const BlobOptions& options = {});
+
+// The noise estimate used when BlobOptions::noise_sigma <= 0 (grey levels, not floored).
+double estimate_noise_sigma(const cv::Mat& gray);
 
 }  // namespace artrack::detect
