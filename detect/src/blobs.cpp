@@ -4,6 +4,11 @@
 #include <cmath>
 #include <cstdint>
 #include <opencv2/imgproc.hpp>
+#ifdef BLOB_DEBUG
+#include <cstdio>
+#include <cstdlib>
+#include "/tmp/blobs_dbg/cpu.h"
+#endif
 
 namespace artrack::detect {
 namespace {
@@ -117,6 +122,9 @@ class TreeBuilder {
       for (int x = 0; x < W; ++x)
         s_.order[start[row[x]]++] = static_cast<uint32_t>(y) << 16 | static_cast<uint32_t>(x);
     }
+#ifdef BLOB_DEBUG
+    auto tq = cpu_now();
+#endif
     int32_t* parent = s_.parent.data();
     const uint8_t* data = img.data;
     const size_t step = img.step;
@@ -166,6 +174,9 @@ class TreeBuilder {
       s.region.add(x, y);
       parent[p] = survivor;
     }
+#ifdef BLOB_DEBUG
+    std::fprintf(stderr, "main loop %.2f ms ", std::chrono::duration<double, std::milli>(cpu_now() - tq).count());
+#endif
     // The branches still open at the darkest level (one per 4-connected image).
     for (Node& node : s_.nodes) {
       if (node.snap_level < 0) continue;
@@ -188,6 +199,9 @@ class TreeBuilder {
 
   // The node's region at its level is complete (the next pixel is darker): test it.
   void complete(Node& node) {
+#ifdef BLOB_DEBUG
+    ++completes;
+#endif
     if (node.region.n < o_.min_area) return;  // too small to judge: neither kept nor a failure
     if (node.region.n > o_.max_area && node.snap_level < 0) return;
     bool pass = node.region.n <= o_.max_area;
@@ -211,6 +225,11 @@ class TreeBuilder {
     node.snap_level = -1;
   }
 
+#ifdef BLOB_DEBUG
+ public:
+  long completes = 0;
+ private:
+#endif
   const BlobOptions& o_;
   const double dynamics_;
   Scratch& s_;
@@ -293,7 +312,26 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
   const double sigma =
       std::max(1.0, options.noise_sigma > 0 ? options.noise_sigma : estimate_noise_sigma(img));
 
-  TreeBuilder(options, options.min_contrast * sigma, s).build(img);
+#ifdef BLOB_DEBUG
+  auto t0 = cpu_now();
+#endif
+  TreeBuilder tree(options, options.min_contrast * sigma, s);
+  tree.build(img);
+#ifdef BLOB_DEBUG
+  std::fprintf(stderr, "completes %ld ", tree.completes);
+  {
+    long a3 = 0, a6 = 0, a20 = 0, a100 = 0, big = 0, sum = 0;
+    for (auto& c : s.candidates) {
+      long n = c.region.n;
+      sum += n;
+      if (n < 6) ++a3; else if (n < 20) ++a6; else if (n < 100) ++a20; else if (n < 1000) ++a100; else ++big;
+    }
+    std::fprintf(stderr, "cand areas <6 %ld <20 %ld <100 %ld <1000 %ld big %ld sum %ld\n", a3, a6, a20, a100, big, sum);
+  }
+  std::fprintf(stderr, "tree %.2f ms nodes %zu candidates %zu\n",
+               std::chrono::duration<double, std::milli>(cpu_now() - t0).count(),
+               s.nodes.size(), s.candidates.size());
+#endif
 
   // Each candidate against its surroundings: a ring a little outside its moment ellipse, clear
   // of the blurred rim (2 px) and at least 3 px wide, gives the local background as a plane
@@ -301,6 +339,10 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
   // cover part of the ring).
   std::vector<Blob> found;
   std::vector<uint8_t> use;
+#ifdef BLOB_DEBUG
+  long roi_sum = 0, ring_sum = 0;
+  auto tr = cpu_now();
+#endif
   for (const Candidate& c : s.candidates) {
     const Ellipse e = ellipse_of(c.region, true);
     const double gap = 2, width = std::max(3.0, 0.25 * e.minor);
@@ -330,6 +372,10 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
       }
     }
     const size_t m = s.ring_v.size();
+#ifdef BLOB_DEBUG
+    roi_sum += (x1 - x0 + 1) * (y1 - y0 + 1);
+    ring_sum += m;
+#endif
     if (m < 8) continue;
     // Start from the median level, keep the pixels within 3 sigma of it (sigma: the image noise
     // or the ring's own spread, whichever is larger), fit a plane, and select once more.
@@ -359,37 +405,67 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
       fit_plane(s, use, plane);
     }
     const double noise = std::max(sigma, ring_sigma);
-    // Inside the ring: weights above the plane, less 2 sigma so that the background's noise
-    // adds (nearly) nothing; a symmetric spot loses a symmetric rim, so the centroid of a
-    // blurred dot stays unbiased. The contrast is the mean over the moment ellipse itself.
+#ifdef BLOB_DEBUG
+    static const char* wx = std::getenv("WX");
+    static const char* wy = std::getenv("WY");
+    const bool watch = wx && std::hypot(e.cx - atof(wx), e.cy - atof(wy)) < 6;
+    if (watch) std::fprintf(stderr, "cand %.2f %.2f n %ld major %.2f minor %.2f fill %.2f plane %.1f %.2f %.2f ring_sigma %.2f m %zu\n", e.cx, e.cy, (long)c.region.n, e.major, e.minor, e.fill, plane[0], plane[1], plane[2], ring_sigma, m);
+#endif
+    // Inside the moment ellipse grown by 1 px: weights above the plane, less 2 sigma so that
+    // the background's noise adds (nearly) nothing; a symmetric spot loses a symmetric rim, so
+    // the centroid of a blurred dot stays unbiased. The region was taken near its background,
+    // so little weight lies beyond it, and a bright neighbour's slope stays mostly outside.
+    // The window is centred on the result once more (a region taken a little off-centre).
     const double t = 2 * noise;
-    double sw = 0, swx = 0, swy = 0, sum_in = 0;
-    int count_in = 0;
-    for (int y = y0; y <= y1; ++y) {
-      const uint8_t* row = img.ptr<uint8_t>(y);
-      const double dy = y - e.cy;
-      for (int x = x0; x <= x1; ++x) {
-        const double dx = x - e.cx;
-        const double u = dx * ca + dy * sa, w = -dx * sa + dy * ca;
-        const double q = (u * u) / (ai * ai) + (w * w) / (bi * bi);
-        if (q > 1) continue;
-        const double above = row[x] - (plane[0] + plane[1] * dx + plane[2] * dy);
-        if ((u * u) / (e.major * e.major) + (w * w) / (e.minor * e.minor) <= 1) {
-          sum_in += above;
-          ++count_in;
+    const double aw = e.major + 1, bw = e.minor + 1;
+    const double iaw2 = 1 / (aw * aw), ibw2 = 1 / (bw * bw);
+    cv::Point2d centre(e.cx, e.cy);
+    bool weighed = false;
+    for (int pass = 0; pass < 2; ++pass) {
+      double sw = 0, swx = 0, swy = 0;
+      for (int y = y0; y <= y1; ++y) {
+        const uint8_t* row = img.ptr<uint8_t>(y);
+        const double dy = y - e.cy, cy = y - centre.y;
+        for (int x = x0; x <= x1; ++x) {
+          const double cx = x - centre.x;
+          const double u = cx * ca + cy * sa, w = -cx * sa + cy * ca;
+          if (u * u * iaw2 + w * w * ibw2 > 1) continue;
+          const double dx = x - e.cx;
+          const double wt = row[x] - (plane[0] + plane[1] * dx + plane[2] * dy) - t;
+          if (wt <= 0) continue;
+          sw += wt;
+          swx += wt * x;
+          swy += wt * y;
         }
-        const double wt = above - t;
-        if (wt <= 0) continue;
-        sw += wt;
-        swx += wt * dx;
-        swy += wt * dy;
       }
+      if (sw <= 0) break;
+      const cv::Point2d next(swx / sw, swy / sw);
+      const double moved = cv::norm(next - centre);
+      centre = next;
+      weighed = true;
+      if (moved < 0.01) break;
     }
-    if (count_in == 0 || sw <= 0) continue;
-    const double contrast = sum_in / count_in;
+    if (!weighed) continue;
+    // The contrast: the mean above the plane over the 3 x 3 pixels at the centre (the spot's
+    // top, with a third of the noise of one pixel). The mean over the whole region would mostly
+    // measure its rim, which for a small blurred dot lies near the background.
+    const int ux = static_cast<int>(std::lround(centre.x)), uy = static_cast<int>(std::lround(centre.y));
+    double sum_top = 0;
+    int count_top = 0;
+    for (int y = std::max(0, uy - 1); y <= std::min(img.rows - 1, uy + 1); ++y)
+      for (int x = std::max(0, ux - 1); x <= std::min(img.cols - 1, ux + 1); ++x) {
+        sum_top += img.at<uint8_t>(y, x) -
+                   (plane[0] + plane[1] * (x - e.cx) + plane[2] * (y - e.cy));
+        ++count_top;
+      }
+    if (count_top == 0) continue;
+    const double contrast = sum_top / count_top;
+#ifdef BLOB_DEBUG
+    if (watch) std::fprintf(stderr, "  contrast %.2f noise %.2f\n", contrast, noise);
+#endif
     if (contrast < options.min_contrast * noise) continue;
     Blob b;
-    b.centre = {e.cx + swx / sw, e.cy + swy / sw};
+    b.centre = centre;
     b.area = static_cast<double>(c.region.n);
     b.axis_ratio = e.ratio;
     b.fill = e.fill;
@@ -402,10 +478,12 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
     found.push_back(b);
   }
 
-  // One blob per dot: a branch may pass, fail and pass again as it grows (the same dot taken
-  // twice), and a dot may lie inside a larger one. The stronger one is kept.
-  std::sort(found.begin(), found.end(),
-            [](const Blob& a, const Blob& b) { return a.contrast / a.noise > b.contrast / b.noise; });
+#ifdef BLOB_DEBUG
+  std::fprintf(stderr, "refine %.2f ms roi %ld ring %ld\n", std::chrono::duration<double, std::milli>(cpu_now() - tr).count(), roi_sum, ring_sum);
+#endif
+  // One blob per dot: a branch may pass, fail and pass again as it grows (a fragment of its
+  // noisy top, then the whole dot). The larger region, taken nearer the background, is kept.
+  std::sort(found.begin(), found.end(), [](const Blob& a, const Blob& b) { return a.area > b.area; });
   std::vector<Blob> out;
   auto inside = [](const Blob& b, const cv::Point2d& p) {
     const double dx = p.x - b.centre.x, dy = p.y - b.centre.y;
