@@ -273,7 +273,7 @@ const cv::Point2d kMireDots[5] = {
 TEST(Blobs, FindsTheFiveDotsOfMire2InEveryFrame) {
   if (!std::filesystem::exists(kMire + "image.0001.pgm"))
     GTEST_SKIP() << "visp-images-data not installed";
-  cv::Point2d pos[5], vel[5];
+  cv::Point2d pos[5], vel(0, 0);  // vel: the large dot's last step
   for (int k = 0; k < 5; ++k) pos[k] = kMireDots[k];
   int all_found = 0, frames = 0;
   size_t min_blobs = 1000000, max_blobs = 0, sum_blobs = 0;
@@ -287,27 +287,41 @@ TEST(Blobs, FindsTheFiveDotsOfMire2InEveryFrame) {
     min_blobs = std::min(min_blobs, found.size());
     max_blobs = std::max(max_blobs, found.size());
     sum_blobs += found.size();
-    // Each dot: the blob nearest to its constant-velocity prediction, within 5 px (the plate
-    // moves up to ~10 px a frame, with no jerk above ~4 px a frame).
-    int here = 0;
-    for (int k = 0; k < 5; ++k) {
-      const cv::Point2d predicted = pos[k] + vel[k];
-      double best = 5;
+    auto nearest = [&](const cv::Point2d& predicted, double gate) {
       int which = -1;
       for (size_t i = 0; i < found.size(); ++i) {
         const double d = cv::norm(found[i] - predicted);
-        if (d < best) {
-          best = d;
+        if (d < gate) {
+          gate = d;
           which = static_cast<int>(i);
         }
       }
+      return which;
+    };
+    // The large dot first: the blob nearest to its constant-velocity prediction, within 20 px
+    // (the plate moves up to ~10 px a frame, 8 px already from frame 1 to 2 where there is no
+    // velocity yet, and jumps ~15 px from frame 200 to 201). The small ones then move with it:
+    // the blob nearest to their last position moved by the large dot's step, within 6 px (the
+    // dots lie 50 px apart or more; what the plate's rotation adds is a few pixels a frame).
+    int here = 0;
+    cv::Point2d step(0, 0);
+    const int big = nearest(pos[2] + vel, 20);
+    if (big >= 0) {
+      step = found[big] - pos[2];
+      vel = step;
+      pos[2] = found[big];
+      ++here;
+    } else {
+      ADD_FAILURE() << "frame " << f << ": the large dot not found near " << pos[2] + vel;
+      vel = {0, 0};
+    }
+    for (int k : {0, 1, 3, 4}) {
+      const int which = nearest(pos[k] + step, 6);
       if (which < 0) {
-        ADD_FAILURE() << "frame " << f << ": dot " << k << " not found near " << predicted;
-        vel[k] = {0, 0};  // searched again around its last position
+        ADD_FAILURE() << "frame " << f << ": dot " << k << " not found near " << pos[k] + step;
         continue;
       }
       ++here;
-      vel[k] = found[which] - pos[k];
       pos[k] = found[which];
     }
     if (here == 5) ++all_found;
