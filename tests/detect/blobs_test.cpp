@@ -138,10 +138,12 @@ struct Match {
   std::string report;  // the missed dots and stray blobs
 };
 
-// Dots required to be found: peak contrast after the blur at least this many noise sigmas (Rose's
-// 1948 criterion for seeing a spot in noise is about 5). Small dots under a wide blur fall below
-// it (a 2 px disc of contrast 60 blurred by 2.5 px peaks at ~16 grey levels) and are not counted.
-constexpr double kRequiredPeakSnr = 5;
+// Dots required to be found: peak contrast after the blur at least this many noise sigmas. The
+// detector asks for 5 (BlobOptions::min_contrast) on the mean of the 3 x 3 pixels at the centre,
+// which for a small blurred dot is ~0.9 of its peak, less the noise of that mean (sigma / 3): 7
+// leaves that margin. Small dots under a wide blur fall below it (a 2 px disc of contrast 60
+// blurred by 2.5 px peaks at ~16 grey levels) and are not counted, found or not.
+constexpr double kRequiredPeakSnr = 7;
 
 Match match(const Scene& s, const std::vector<Blob>& found, double noise) {
   Match m;

@@ -24,9 +24,11 @@ namespace artrack::detect {
 
 struct BlobOptions {
   bool bright = true;  // bright spots on a dark background (false: dark on bright)
-  // Area at the dot's own level, in pixels. 3: below that a spot's shape and centroid are noise.
-  // 5000: a disc 80 px across (the near dot of ViSP's mire-2 at 40 cm covers ~2600).
-  double min_area = 3;
+  // Area at the dot's own level (near its background), in pixels. 5: a spot narrower than ~2.5 px
+  // at its base is under-sampled, and its centroid is pulled towards pixel centres (peak locking,
+  // Westerweel 1997) whatever the weighting. 5000: a disc 80 px across (the near dot of ViSP's
+  // mire-2 covers ~2600).
+  double min_area = 5;
   double max_area = 5000;
   // Minor over major axis of the moment ellipse. A circle tilted by t has ratio cos t: 0.25 admits
   // ~75 degrees (blur rounds small dots, so thin ellipses measure rounder than they are).
@@ -34,11 +36,11 @@ struct BlobOptions {
   // Area over the moment ellipse's area (pi * 4 * sqrt(det C)). A digitised ellipse measures
   // 0.95..1.05, a square 0.95, a ring ~0.6, two touching discs 0.89, an L or a cross < 0.8.
   double min_fill = 0.8;
-  // Contrast, in units of the image noise's standard deviation: both the dynamics and the mean
-  // contrast over the ring. 3: pure noise seldom gives a compact region of >= 3 pixels whose mean
-  // is 3 sigma above its ring (measured: tests/detect/blobs_test.cpp), while a dot of 5 sigma
-  // peak contrast, blurred, still keeps a mean of ~3 sigma inside its ellipse.
-  double min_contrast = 3;
+  // Contrast, in units of the noise's standard deviation: the branch's dynamics, and the mean
+  // over the 3 x 3 pixels at the centroid above the ring's background plane (noise: the image's,
+  // or the ring's own spread where that is larger: texture). 5: Rose's (1948) criterion for
+  // seeing a spot in noise; at 5 no pure-noise frame of the tests gives a blob.
+  double min_contrast = 5;
   // The image noise's standard deviation in grey levels; <= 0: estimated from the frame (the
   // median absolute response of Immerkaer's 1996 Laplacian-difference mask, robust to edges and
   // texture), not under 1 (8-bit quantisation and a clean render still leave ~0.3..1).
