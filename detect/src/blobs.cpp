@@ -89,6 +89,16 @@ struct Scratch {
   std::vector<Node> nodes;
   std::vector<Candidate> candidates;
   std::vector<float> ring_dx, ring_dy, ring_v, residual, values;
+  // The seeded floods: per pixel, the flood that queued it and the flood that took it in (ids
+  // increase across calls, so nothing is cleared per frame), the water level when it was taken
+  // in, and where steepest ascent from it ends (with the call that found it).
+  std::vector<int32_t> queued, taken, climbed, climbed_in;
+  std::vector<uint8_t> reached;
+  int32_t next_id = 1;
+  int32_t call = 0;
+  std::vector<int32_t> buckets[256];
+  std::vector<int32_t> maxima, path;
+  cv::Mat smooth, block_min;
 };
 
 class TreeBuilder {
@@ -235,6 +245,249 @@ class TreeBuilder {
   Scratch& s_;
 };
 
+// Seeded floods (the component tree's branches one at a time). Seeds: pixels whose 3 x 3 mean
+// stands (min_contrast - 1) sigma above the darkest 3 x 3 mean within 8..16 px (a dot's core,
+// or, for a large dot, its inner rim); from each, steepest ascent to a local maximum of the raw
+// image. From each maximum, brightest first, a flood in decreasing grey level (a priority queue
+// of 256 buckets) grows the branch's region level by level, as the component tree would, until
+// it reaches a pixel as bright as its own peak (another branch, at least as high, meets it: the
+// saddle) or grows past max_area or fails as a dot once it stands out. The work is then that of
+// the dots and their surroundings, not of every pixel of the frame.
+class Flooder {
+ public:
+  Flooder(const cv::Mat& img, const BlobOptions& o, double sigma, Scratch& s)
+      : img_(img), o_(o), dynamics_(o.min_contrast * sigma), s_(s), W_(img.cols), H_(img.rows) {}
+
+  void run(double sigma) {
+    const int N = W_ * H_;
+    if (static_cast<int>(s_.queued.size()) != N || s_.next_id > (1 << 30)) {
+      s_.queued.assign(N, 0);
+      s_.taken.assign(N, 0);
+      s_.climbed.assign(N, 0);
+      s_.climbed_in.assign(N, 0);
+      s_.reached.assign(N, 0);
+      s_.next_id = 1;
+      s_.call = 0;
+    }
+    ++s_.call;
+    first_id_ = s_.next_id;
+    s_.candidates.clear();
+    s_.maxima.clear();
+#ifdef BLOB_DEBUG
+    auto t0 = cpu_now();
+#endif
+    // The 3 x 3 means, and their minimum over 8 x 8 blocks, then over each block's neighbours.
+    cv::blur(img_, s_.smooth, cv::Size(3, 3), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+    const int bw = (W_ + 7) / 8, bh = (H_ + 7) / 8;
+    s_.block_min.create(bh, bw, CV_8UC1);
+    s_.block_min.setTo(255);
+    for (int y = 0; y < H_; ++y) {
+      const uint8_t* row = s_.smooth.ptr<uint8_t>(y);
+      uint8_t* b = s_.block_min.ptr<uint8_t>(y >> 3);
+      for (int x = 0; x < W_; ++x) b[x >> 3] = std::min(b[x >> 3], row[x]);
+    }
+    cv::erode(s_.block_min, s_.block_min, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+#ifdef BLOB_DEBUG
+    auto t1 = cpu_now();
+#endif
+    const int seed_step = static_cast<int>(std::ceil((o_.min_contrast - 1) * sigma));
+    for (int y = 0; y < H_; ++y) {
+      const uint8_t* row = s_.smooth.ptr<uint8_t>(y);
+      const uint8_t* b = s_.block_min.ptr<uint8_t>(y >> 3);
+      for (int x = 0; x < W_; ++x)
+        if (row[x] >= b[x >> 3] + seed_step) add_maximum(climb(y * W_ + x));
+    }
+#ifdef BLOB_DEBUG
+    auto t2 = cpu_now();
+#endif
+    std::sort(s_.maxima.begin(), s_.maxima.end(), [&](int a, int b) {
+      return img_.data[a] > img_.data[b] || (img_.data[a] == img_.data[b] && a < b);
+    });
+    for (int m : s_.maxima) {
+      // Taken in by a brighter branch's flood at a water level within the dynamics of this
+      // peak: its own branch meets that one (at the saddle, no lower than that level) before it
+      // could stand out.
+      if (s_.taken[m] >= first_id_ && img_.data[m] - s_.reached[m] < dynamics_) continue;
+      flood(m);
+#ifdef BLOB_DEBUG
+      ++floods_;
+#endif
+    }
+#ifdef BLOB_DEBUG
+    auto t3 = cpu_now();
+    std::fprintf(stderr, "smooth %.2f seeds %.2f floods %.2f ms ", std::chrono::duration<double, std::milli>(t1 - t0).count(), std::chrono::duration<double, std::milli>(t2 - t1).count(), std::chrono::duration<double, std::milli>(t3 - t2).count());
+    std::fprintf(stderr, "floods %ld popped %ld ", floods_, popped_);
+#endif
+  }
+
+ private:
+  int value(int p) const { return img_.data[p]; }  // img_ is continuous
+
+  // Steepest ascent (8 neighbours) to a local maximum, remembered for every pixel on the way.
+  int climb(int p) {
+    s_.path.clear();
+    while (true) {
+      if (s_.climbed_in[p] == s_.call) {
+        p = s_.climbed[p];
+        break;
+      }
+      s_.path.push_back(p);
+      const int x = p % W_, y = p / W_;
+      int best = p;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          if (xx < 0 || yy < 0 || xx >= W_ || yy >= H_) continue;
+          const int q = yy * W_ + xx;
+          if (value(q) > value(best)) best = q;
+        }
+      if (best == p) break;
+      p = best;
+    }
+    for (int q : s_.path) {
+      s_.climbed[q] = p;
+      s_.climbed_in[q] = s_.call;
+    }
+    return p;
+  }
+  void add_maximum(int m) {
+    // A maximum reached for the first time in this call: its own entry points to itself.
+    if (s_.climbed_in[m] == s_.call && s_.climbed[m] == m && s_.queued[m] != -s_.call) {
+      s_.queued[m] = -s_.call;  // listed (no flood id is negative)
+      s_.maxima.push_back(m);
+    }
+  }
+
+  void push(int p) {
+    const int v = value(p);
+    s_.buckets[v].push_back(p);
+    top_ = std::max(top_, v);
+    hi_ = std::max(hi_, v);
+    lo_ = std::min(lo_, v);
+  }
+
+  void flood(int start) {
+    int m = start;
+    for (int attempt = 0; attempt < 4; ++attempt) {
+      const int higher = flood_from(m);
+      if (higher < 0) return;
+      m = climb(higher);  // a plateau beside a brighter pixel: the peak lies further up
+    }
+  }
+
+  // Returns -1, or a pixel brighter than the start met before the water left the start's level.
+  int flood_from(int m) {
+    const int id = s_.next_id++;
+    const int peak = value(m);
+    int level = peak;
+    Moments region, snap;
+    bool has_snap = false;
+    top_ = hi_ = -1;
+    lo_ = 256;
+    s_.queued[m] = id;
+    push(m);
+    int result = -1;
+    enum class Step { go, stop };
+    int64_t emitted = 0;  // the area of the last candidate taken from this branch
+    // The region at `level` is complete: test it.
+#ifdef BLOB_DEBUG
+    static const char* wxs = std::getenv("WX");
+    static const char* wys = std::getenv("WY");
+    const bool watch = wxs && std::hypot(m % W_ - atof(wxs), m / W_ - atof(wys)) < 10;
+    if (watch) std::fprintf(stderr, "flood from %d,%d peak %d\n", m % W_, m / W_, peak);
+#endif
+    auto complete = [&]() {
+#ifdef BLOB_DEBUG
+      if (watch && region.n >= o_.min_area) {
+        const Ellipse e = ellipse_of(region, false);
+        std::fprintf(stderr, "  level %d n %ld ratio %.2f fill %.2f snap %d\n", level, (long)region.n, e.ratio, e.fill, has_snap);
+      }
+#endif
+      // A dot taken, and the region now several times its size: it has merged with its
+      // surroundings, and nothing further down is that dot.
+      if (emitted > 0 && region.n > 4 * emitted) return Step::stop;
+      if (region.n < o_.min_area) return Step::go;
+      if (region.n <= o_.max_area) {
+        const Ellipse e = ellipse_of(region, false);
+        if (e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill) {
+          snap = region;
+          has_snap = true;
+          return Step::go;
+        }
+      }
+      if (region.n > o_.max_area) {
+        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap});
+        return Step::stop;
+      }
+      // Not a dot (any more). Once the branch stands out this is a dot's base: the last
+      // dot-like state is a candidate (a later, larger one may replace it: a noisy top with
+      // holes fails, then fills in). Before that, it was a fragment near the peak.
+      if (has_snap && peak - level >= dynamics_) {
+        s_.candidates.push_back({snap});
+        emitted = snap.n;
+      }
+      has_snap = false;
+      return Step::go;
+    };
+    while (true) {
+      while (top_ >= 0 && s_.buckets[top_].empty()) --top_;
+      if (top_ < 0) {  // the whole image
+        if (complete() == Step::go && has_snap && peak - level >= dynamics_)
+          s_.candidates.push_back({snap});
+        break;
+      }
+      const int v = top_;
+      const int q = s_.buckets[v].back();
+      s_.buckets[v].pop_back();
+      if (v > peak && level == peak) {
+        result = q;
+        break;
+      }
+      if (v < level) {
+        if (complete() == Step::stop) break;
+        level = v;
+      }
+      // Another branch, higher (the elder rule; among equal peaks the one flooded first):
+      // a pixel brighter than the peak, or one an earlier flood took in at a water level no
+      // lower than this one. The saddle is here. An equal peak not yet flooded is taken in.
+      if (v > peak || (s_.taken[q] >= first_id_ && s_.reached[q] >= level)) {
+#ifdef BLOB_DEBUG
+        if (watch) std::fprintf(stderr, "  saddle at %d (v %d, taken %d)\n", level, v, s_.taken[q] >= first_id_);
+#endif
+        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap});
+        break;
+      }
+      const int x = q % W_, y = q / W_;
+      region.add(x, y);
+#ifdef BLOB_DEBUG
+      ++popped_;
+#endif
+      s_.taken[q] = id;
+      s_.reached[q] = static_cast<uint8_t>(level);
+      if (region.n > o_.max_area) {
+        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap});
+        break;
+      }
+      if (x > 0 && s_.queued[q - 1] != id) s_.queued[q - 1] = id, push(q - 1);
+      if (x + 1 < W_ && s_.queued[q + 1] != id) s_.queued[q + 1] = id, push(q + 1);
+      if (y > 0 && s_.queued[q - W_] != id) s_.queued[q - W_] = id, push(q - W_);
+      if (y + 1 < H_ && s_.queued[q + W_] != id) s_.queued[q + W_] = id, push(q + W_);
+    }
+    for (int v = std::max(lo_, 0); v <= hi_; ++v) s_.buckets[v].clear();
+    return result;
+  }
+
+  const cv::Mat& img_;
+  const BlobOptions& o_;
+  const double dynamics_;
+  Scratch& s_;
+  const int W_, H_;
+  int32_t first_id_ = 0;
+  int top_ = -1, hi_ = -1, lo_ = 256;
+ public:
+  long popped_ = 0, floods_ = 0;
+};
+
 // A least-squares plane v = b0 + b1 dx + b2 dy over the selected ring pixels.
 bool fit_plane(const Scratch& s, const std::vector<uint8_t>& use, cv::Vec3d& plane) {
   cv::Matx33d a = cv::Matx33d::zeros();
@@ -306,7 +559,7 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
   Scratch& s = scratch;
   cv::Mat img;  // dark spots are the bright ones of the negative
   if (options.bright)
-    img = gray;
+    img = gray.isContinuous() ? gray : gray.clone();
   else
     cv::bitwise_not(gray, img);
   const double sigma =
@@ -315,10 +568,13 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
 #ifdef BLOB_DEBUG
   auto t0 = cpu_now();
 #endif
+#ifdef USE_TREE
   TreeBuilder tree(options, options.min_contrast * sigma, s);
   tree.build(img);
+#else
+  Flooder(img, options, sigma, s).run(sigma);
+#endif
 #ifdef BLOB_DEBUG
-  std::fprintf(stderr, "completes %ld ", tree.completes);
   {
     long a3 = 0, a6 = 0, a20 = 0, a100 = 0, big = 0, sum = 0;
     for (auto& c : s.candidates) {
@@ -330,7 +586,7 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
   }
   std::fprintf(stderr, "tree %.2f ms nodes %zu candidates %zu\n",
                std::chrono::duration<double, std::milli>(cpu_now() - t0).count(),
-               s.nodes.size(), s.candidates.size());
+               s.maxima.size(), s.candidates.size());
 #endif
 
   // Each candidate against its surroundings: a ring a little outside its moment ellipse, clear
