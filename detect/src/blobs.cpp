@@ -77,6 +77,7 @@ struct Node {
 // A region taken as a candidate dot: its moments at the level it was taken.
 struct Candidate {
   Moments region;
+  int level = 0;  // the water level when it was taken (the saddle, or where it stopped being a dot)
 };
 
 constexpr int32_t kUnseen = -1;
@@ -276,26 +277,44 @@ class Flooder {
 #ifdef BLOB_DEBUG
     auto t0 = cpu_now();
 #endif
-    // The 3 x 3 means, and their minimum over 8 x 8 blocks, then over each block's neighbours.
-    cv::blur(img_, s_.smooth, cv::Size(3, 3), cv::Point(-1, -1), cv::BORDER_REPLICATE);
-    const int bw = (W_ + 7) / 8, bh = (H_ + 7) / 8;
+    // The 3 x 3 means at every other pixel of every other row (a dot that can pass the contrast
+    // test, 5 sigma on the 3 x 3 mean at its centre, keeps 4 sigma over at least the 3 x 3
+    // pixels there, so this grid still meets it), their minimum over 8 x 8 px blocks, then over
+    // each block's neighbours.
+    const int gw = (W_ + 1) / 2, gh = (H_ + 1) / 2;
+    s_.smooth.create(gh, gw, CV_8UC1);
+    for (int gy = 0; gy < gh; ++gy) {
+      const int y = std::clamp(2 * gy, 1, H_ - 2);
+      const uint8_t* r0 = img_.ptr<uint8_t>(y - 1);
+      const uint8_t* r1 = img_.ptr<uint8_t>(y);
+      const uint8_t* r2 = img_.ptr<uint8_t>(y + 1);
+      uint8_t* out = s_.smooth.ptr<uint8_t>(gy);
+      for (int gx = 0; gx < gw; ++gx) {
+        const int x = std::clamp(2 * gx, 1, W_ - 2);
+        const int sum = r0[x - 1] + r0[x] + r0[x + 1] + r1[x - 1] + r1[x] + r1[x + 1] + r2[x - 1] +
+                        r2[x] + r2[x + 1];
+        out[gx] = static_cast<uint8_t>((sum + 4) / 9);
+      }
+    }
+    const int bw = (gw + 3) / 4, bh = (gh + 3) / 4;
     s_.block_min.create(bh, bw, CV_8UC1);
     s_.block_min.setTo(255);
-    for (int y = 0; y < H_; ++y) {
-      const uint8_t* row = s_.smooth.ptr<uint8_t>(y);
-      uint8_t* b = s_.block_min.ptr<uint8_t>(y >> 3);
-      for (int x = 0; x < W_; ++x) b[x >> 3] = std::min(b[x >> 3], row[x]);
+    for (int gy = 0; gy < gh; ++gy) {
+      const uint8_t* row = s_.smooth.ptr<uint8_t>(gy);
+      uint8_t* b = s_.block_min.ptr<uint8_t>(gy >> 2);
+      for (int gx = 0; gx < gw; ++gx) b[gx >> 2] = std::min(b[gx >> 2], row[gx]);
     }
     cv::erode(s_.block_min, s_.block_min, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
 #ifdef BLOB_DEBUG
     auto t1 = cpu_now();
 #endif
     const int seed_step = static_cast<int>(std::ceil((o_.min_contrast - 1) * sigma));
-    for (int y = 0; y < H_; ++y) {
-      const uint8_t* row = s_.smooth.ptr<uint8_t>(y);
-      const uint8_t* b = s_.block_min.ptr<uint8_t>(y >> 3);
-      for (int x = 0; x < W_; ++x)
-        if (row[x] >= b[x >> 3] + seed_step) add_maximum(climb(y * W_ + x));
+    for (int gy = 0; gy < gh; ++gy) {
+      const uint8_t* row = s_.smooth.ptr<uint8_t>(gy);
+      const uint8_t* b = s_.block_min.ptr<uint8_t>(gy >> 2);
+      const int y = std::min(2 * gy, H_ - 1);
+      for (int gx = 0; gx < gw; ++gx)
+        if (row[gx] >= b[gx >> 2] + seed_step) add_maximum(climb(y * W_ + std::min(2 * gx, W_ - 1)));
     }
 #ifdef BLOB_DEBUG
     auto t2 = cpu_now();
@@ -389,6 +408,7 @@ class Flooder {
     int result = -1;
     enum class Step { go, stop };
     int64_t emitted = 0;  // the area of the last candidate taken from this branch
+    int sized_at = -1;    // the level where the region first had min_area
     // The region at `level` is complete: test it.
 #ifdef BLOB_DEBUG
     static const char* wxs = std::getenv("WX");
@@ -403,10 +423,15 @@ class Flooder {
         std::fprintf(stderr, "  level %d n %ld ratio %.2f fill %.2f snap %d\n", level, (long)region.n, e.ratio, e.fill, has_snap);
       }
 #endif
-      // A dot taken, and the region now several times its size: it has merged with its
+      // A dot taken, and the region now twice its size: it has merged with its
       // surroundings, and nothing further down is that dot.
-      if (emitted > 0 && region.n > 4 * emitted) return Step::stop;
+      if (emitted > 0 && region.n > 2 * emitted + 64) return Step::stop;
       if (region.n < o_.min_area) return Step::go;
+      if (sized_at < 0) sized_at = level;
+      // Never dot-like over twice the dynamics a dot needs, from the level where it had the
+      // area to be judged: texture or a ridge (a noisy flat top with holes fills in within a
+      // few sigma of its peak).
+      if (!has_snap && emitted == 0 && sized_at - level >= 2 * dynamics_) return Step::stop;
       if (region.n <= o_.max_area) {
         const Ellipse e = ellipse_of(region, false);
         if (e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill) {
@@ -416,14 +441,14 @@ class Flooder {
         }
       }
       if (region.n > o_.max_area) {
-        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap});
+        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         return Step::stop;
       }
       // Not a dot (any more). Once the branch stands out this is a dot's base: the last
       // dot-like state is a candidate (a later, larger one may replace it: a noisy top with
       // holes fails, then fills in). Before that, it was a fragment near the peak.
       if (has_snap && peak - level >= dynamics_) {
-        s_.candidates.push_back({snap});
+        s_.candidates.push_back({snap, level});
         emitted = snap.n;
       }
       has_snap = false;
@@ -433,7 +458,7 @@ class Flooder {
       while (top_ >= 0 && s_.buckets[top_].empty()) --top_;
       if (top_ < 0) {  // the whole image
         if (complete() == Step::go && has_snap && peak - level >= dynamics_)
-          s_.candidates.push_back({snap});
+          s_.candidates.push_back({snap, level});
         break;
       }
       const int v = top_;
@@ -454,7 +479,7 @@ class Flooder {
 #ifdef BLOB_DEBUG
         if (watch) std::fprintf(stderr, "  saddle at %d (v %d, taken %d)\n", level, v, s_.taken[q] >= first_id_);
 #endif
-        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap});
+        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         break;
       }
       const int x = q % W_, y = q / W_;
@@ -465,14 +490,28 @@ class Flooder {
       s_.taken[q] = id;
       s_.reached[q] = static_cast<uint8_t>(level);
       if (region.n > o_.max_area) {
-        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap});
+        if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         break;
       }
+      // Within one grey level the region may spread over a whole background (a level of a
+      // noisy or flat one is connected): past twice the last dot-like state (and 64 px) it is
+      // no longer that dot, which is taken if it stands out, as on a failed test.
+      if (has_snap && region.n > 2 * snap.n + 64) {
+        if (peak - level >= dynamics_) {
+          s_.candidates.push_back({snap, level});
+          break;
+        }
+        has_snap = false;
+      }
+      if (emitted > 0 && region.n > 2 * emitted + 64) break;
       if (x > 0 && s_.queued[q - 1] != id) s_.queued[q - 1] = id, push(q - 1);
       if (x + 1 < W_ && s_.queued[q + 1] != id) s_.queued[q + 1] = id, push(q + 1);
       if (y > 0 && s_.queued[q - W_] != id) s_.queued[q - W_] = id, push(q - W_);
       if (y + 1 < H_ && s_.queued[q + W_] != id) s_.queued[q + W_] = id, push(q + W_);
     }
+#ifdef BLOB_DEBUG
+    if (region.n > 1000) std::fprintf(stderr, "big flood %d,%d peak %d n %ld level %d\n", m % W_, m / W_, peak, (long)region.n, level);
+#endif
     for (int v = std::max(lo_, 0); v <= hi_; ++v) s_.buckets[v].clear();
     return result;
   }
@@ -523,11 +562,11 @@ double estimate_noise_sigma(const cv::Mat& gray) {
   // Immerkaer 1996: the mask [1 -2 1; -2 4 -2; 1 -2 1] cancels planes and, nearly, smooth
   // shading; on white noise its response has sigma 6 sigma. The median of |response| (0.6745
   // of its sigma for Gaussian noise) rather than the mean keeps edges and texture, which give
-  // large responses on a minority of pixels, out. Every other row is enough.
+  // large responses on a minority of pixels, out. Every fourth row is enough.
   static constexpr int kBins = 4081;
   std::vector<int> hist(kBins, 0);
   int64_t count = 0;
-  for (int y = 1; y + 1 < gray.rows; y += 2) {
+  for (int y = 1; y + 1 < gray.rows; y += 4) {
     const uint8_t* a = gray.ptr<uint8_t>(y - 1);
     const uint8_t* b = gray.ptr<uint8_t>(y);
     const uint8_t* c = gray.ptr<uint8_t>(y + 1);
@@ -601,6 +640,17 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
 #endif
   for (const Candidate& c : s.candidates) {
     const Ellipse e = ellipse_of(c.region, true);
+    {
+      // A first, cheap contrast test: the 3 x 3 mean at the region's centroid over the level
+      // where the branch was taken (which lies a sigma or two over a flat background, so 2
+      // sigma are allowed for; the ring's test below is the real one).
+      const int ux = std::clamp(static_cast<int>(std::lround(e.cx)), 1, img.cols - 2);
+      const int uy = std::clamp(static_cast<int>(std::lround(e.cy)), 1, img.rows - 2);
+      int sum = 0;
+      for (int y = uy - 1; y <= uy + 1; ++y)
+        for (int x = ux - 1; x <= ux + 1; ++x) sum += img.at<uint8_t>(y, x);
+      if (sum / 9.0 - c.level < (options.min_contrast - 2) * sigma) continue;
+    }
     const double gap = 2, width = std::max(3.0, 0.25 * e.minor);
     const double ai = e.major + gap, bi = e.minor + gap;
     const double ao = ai + width, bo = bi + width;
