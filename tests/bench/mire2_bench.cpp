@@ -311,7 +311,8 @@ int main(int argc, char** argv) {
                   return std::hypot(p.x - d[0], p.y - d[1]) <= 1.0;
                 });
         }
-        run.ok.push_back(r.status == artrack::track::TargetStatus::ok);
+        // Posed: a pose artrack vouches for (drawn); uncertain ones are counted apart.
+        run.ok.push_back(r.status == artrack::track::TargetStatus::ok && !r.uncertain);
         run.uncertain += r.status == artrack::track::TargetStatus::ok && r.uncertain;
         run.pose.push_back(r.cam_from_target);
       }
@@ -402,8 +403,9 @@ int main(int argc, char** argv) {
   for (const Track& t : ours) row(t, false);
   row(peer, true);
   for (const Track& t : ours)
-    if (t.uncertain > 0) std::printf("(%s: %d posed frames marked uncertain)\n", t.name.c_str(),
-                                     t.uncertain);
+    if (t.uncertain > 0)
+      std::printf("(%s: %d more frames posed but marked uncertain, not drawn)\n", t.name.c_str(),
+                  t.uncertain);
 
   if (!csv.empty()) {
     std::ofstream out(csv);

@@ -187,9 +187,6 @@ DotSequence render_dots(const DotScene& scene) {
 }  // namespace artrack::testing
 
 #include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include "artrack/detect/blobs.hpp"
 #include "artrack/track/object_tracker.hpp"
@@ -219,13 +216,11 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose) {
     if (r.searched) f.worst_search_ms = std::max(f.worst_search_ms, ms);
     ++f.frames;
     f.in_view += s.all_visible[k];
-    if (getenv("DOTDBG")) { int near = 0; for (const Vec3& p : s.points) { const Vec2 c = s.camera.project(s.truth[k] * p); for (const auto& b : blobs) if (std::hypot(b.x - c.x(), b.y - c.y()) < 1.5) { ++near; break; } } std::printf("frame %zu status %d near %d/%zu rms %.2f\n", k, static_cast<int>(r.status), near, s.points.size(), r.rms_px); }
     if (r.status != track::TargetStatus::ok) continue;
     double error = 0;
     for (const Vec3& p : s.points)
       error += (s.camera.project(r.cam_from_target * p) - s.camera.project(s.truth[k] * p)).norm() /
                static_cast<double>(s.points.size());
-    if (getenv("DOTDBG")) std::printf("frame %zu: err %.2f px rms %.2f unc %d searched %d found %d pts %d blobs %zu\n", k, error, r.rms_px, r.uncertain, r.searched, r.found_by_search, r.points, blobs.size());
     if (r.uncertain) {
       ++f.uncertain;
       continue;

@@ -92,6 +92,9 @@ constexpr double kNearBestSupport = 0.9;
 // Blob models: the frame's points searched by the correspondence search (its time is the
 // budget's, TrackingOptions::search_budget_ms): at most core's limit, the strongest first.
 constexpr size_t kMaxSearchPoints = kMaxMatchImagePoints;
+// A track whose spots were told apart at most this many frames ago still chooses among the
+// readings of the whole-frame search by that frame's pose.
+constexpr int kVouchedMisses = 5;
 // The frame size the search budget is stated for.
 constexpr double kBudgetPixels = 640.0 * 480.0;
 
@@ -177,6 +180,8 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOpt
 TargetState ObjectTracker::initial_state() const {
   TargetState state;
   state.last = tracking_.initial_cam_from_target;
+  state.vouched = state.last.has_value();
+  state.vouched_pose = state.last;
   state.started = true;
   return state;
 }
@@ -195,6 +200,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   if (!state.started) {
     state.last = tracking_.initial_cam_from_target;
     state.vouched = state.last.has_value();
+    state.vouched_pose = state.last;
     state.started = true;
   }
   // Time spent finding image evidence (corners, the edge image, the moving-edge search):
@@ -229,7 +235,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     if (found.status == TargetStatus::ok && !found.uncertain)
       result = std::move(found);
     else
-      result.uncertain = true;
+      result.uncertain = result.assignment_open = true;
   }
   if (result.status == TargetStatus::ok && assumed_noise_px_ > 0 && result.edges.size() >= 5) {
     std::vector<ObjectLine> object;
@@ -255,7 +261,11 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     }
     state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
     state.accept(result.cam_from_target);
-    state.vouched = !result.uncertain;
+    state.vouched = spots ? !result.assignment_open : !result.uncertain;
+    if (spots && !result.assignment_open) {
+      state.vouched_pose = result.cam_from_target;
+      state.since_vouched = 0;
+    }
     state.missed = 0;
     // The edges' look, from frames the image vouches for (a new track starts with none).
     if (result.found_by_search) {
@@ -275,6 +285,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     state.miss();  // after a lost frame: predict from the last pose alone
     ++state.missed;
   }
+  if (!(result.status == TargetStatus::ok && !result.assignment_open)) ++state.since_vouched;
   result.detect_ms = detection.wall_ms;
   result.detect_cpu_ms = detection.cpu_ms;
   return result;
@@ -553,7 +564,7 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   if (gray == nullptr || gray->empty() || !acquirer_->possible()) {
     // A bare point set (blobs): the correspondence search over the frame's points alone.
     if (model_.detector != detect::TargetModel::PointDetector::corners && !points_px.empty())
-      return acquire_points(points_px, gray != nullptr ? gray->size() : cv::Size());
+      return acquire_points(points_px, gray != nullptr ? gray->size() : cv::Size(), state);
     return {};
   }
   ObjectTrack out;
@@ -641,7 +652,7 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
 // Blobs without faces: paper 002 sec. 12's search over the frame's points alone, when they are
 // few enough for it (kMaxSearchPoints); the pose must fit every model point within max_rms_px.
 ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points_px,
-                                          cv::Size frame) const {
+                                          cv::Size frame, const TargetState& state) const {
   ObjectTrack out;
   out.method = TrackMethod::match_oi;
   if (points_px.size() < model_.points.size()) return out;
@@ -656,15 +667,40 @@ ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points
   out.search.exhausted = m.exhausted;
   if (!m.pose.ok()) return out;
   // Without a prior nothing chooses between readings that fit alike (a symmetric target, the
-  // planar pose's two minima): posed, but not vouched for.
-  out.uncertain = m.ambiguous;
+  // planar pose's two minima, chance readings in clutter): posed, but not vouched for. After a
+  // short loss of a track that was vouched for, its last pose chooses (DeMenthon & Davis 1995
+  // sec. 17: the deformation "and the difference from the previous pose") when exactly one of
+  // the readings lies within the motion gate of it.
+  out.uncertain = out.assignment_open = m.ambiguous;
+  std::vector<int> assignment = m.assignment;
+  Pose pose = m.pose.cam_from_object;
+  if (m.ambiguous && state.vouched_pose && state.since_vouched <= kVouchedMisses) {
+    const Pose& last = *state.vouched_pose;
+    // The readings near the last pose (the chosen one first: rivals come best first); one
+    // assignment among them decides which spot is which, and one reading decides the pose.
+    std::vector<std::pair<std::vector<int>, Pose>> near;
+    if (within_motion_gate(last, pose)) near.emplace_back(assignment, pose);
+    for (const MatchRival& rival : m.rivals)
+      if (within_motion_gate(last, rival.cam_from_object))
+        near.emplace_back(rival.assignment, rival.cam_from_object);
+    const bool one_assignment =
+        !near.empty() && std::all_of(near.begin(), near.end(), [&](const auto& r) {
+          return r.first == near.front().first;
+        });
+    if (one_assignment) {
+      assignment = near.front().first;
+      pose = near.front().second;
+      out.assignment_open = false;
+      out.uncertain = near.size() > 1;
+    }
+  }
   std::vector<Vec2> matched;
-  for (int j : m.assignment) matched.emplace_back(points_px[j].x, points_px[j].y);
-  out.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, model_.points, matched);
+  for (int j : assignment) matched.emplace_back(points_px[j].x, points_px[j].y);
+  out.rms_px = reprojection_rms_px(camera_, pose, model_.points, matched);
   out.points = static_cast<int>(matched.size());
   if (!(out.rms_px <= tracking_.max_rms_px)) return out;
   out.status = TargetStatus::ok;
-  out.cam_from_target = m.pose.cam_from_object;
+  out.cam_from_target = pose;
   out.found_by_search = true;
   return out;
 }
@@ -758,8 +794,14 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   // Readings the image cannot tell apart: the prediction decides only when it came from a pose
   // that was vouched for and the rivals lie outside the motion gate around it (DeMenthon &
   // Davis 1995 sec. 17: the deformation "and the difference from the previous pose").
+  // A rival with the same assignment (the planar pose's other minimum) leaves the pose open but
+  // not which spot is which; one with another assignment leaves that open too.
   for (const MatchRival& rival : m.rivals)
-    if (!vouched || within_motion_gate(prediction, rival.cam_from_object)) r.uncertain = true;
+    if (!vouched || within_motion_gate(prediction, rival.cam_from_object)) {
+      r.uncertain = true;
+      r.assignment_open |= rival.assignment != m.assignment;
+    }
+  if (!vouched) r.assignment_open = true;
   std::vector<Vec2> matched_px;
   for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
   r.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, object, matched_px);

@@ -39,6 +39,9 @@ struct ObjectTrack {
   // vouch for it (too few unambiguous edges, or a rival the pose cannot tell from its edge).
   int ambiguous_edges = 0, corrected_edges = 0;
   bool uncertain = false;
+  // Spots: which spot is which model point is not decided either (a symmetric or chance
+  // reading), so the next frames cannot lean on this one's assignment.
+  bool assignment_open = false;
   // The whole frame was searched for the object this frame (object_acquisition.hpp), and the
   // pose came from that search; its figures and time (within detect_ms).
   bool searched = false, found_by_search = false;
@@ -102,7 +105,8 @@ class ObjectTracker {
   ObjectTrack acquire(const TargetState& state, long* cursor,
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
                       DetectionClock& detection) const;
-  ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px, cv::Size frame) const;
+  ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px, cv::Size frame,
+                             const TargetState& state) const;
   MatchOptions point_match_options() const;
   void disambiguate(const detect::EdgeImage& image, const TargetState& state,
                     ObjectTrack& r) const;

@@ -104,6 +104,10 @@ struct TargetState {
   // The last accepted pose was one the image (or the user's initial pose) vouched for: only
   // then does closeness to it decide between readings the image cannot tell apart.
   bool vouched = false;
+  // Spots: the last pose whose assignment was decided, and frames since (a re-acquisition after
+  // a few frames of lost or undecided spots chooses among its readings by it).
+  std::optional<Pose> vouched_pose;
+  int since_vouched = 0;
   // corner_object targets: each model edge's polarity (+1, -1) and contrast (grey levels per
   // pixel) when last observed in a frame the image vouched for (0 where unknown): what decides
   // between two lines the rigid model fits equally well (ObjectTracker's rival edges).
