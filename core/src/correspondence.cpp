@@ -332,9 +332,26 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
 
 }  // namespace
 
+namespace {
+
+// The search, and for the general (POSIT) search without a prior the same chance count as the
+// coplanar one's: a reading that chance explains as well is ambiguous, not vouched for.
+MatchResult search_and_count(std::span<const Vec3> object, std::span<const Vec2> image,
+                             const MatchOptions& options) {
+  MatchResult out = search(object, image, options);
+  if (out.pose.ok() && !options.prior && !std::isfinite(out.false_alarms)) {
+    out.false_alarms = detail::false_alarms(object, image, out.pose.cam_from_object,
+                                            out.assignment, options.noise, out.bases_tried);
+    if (!(out.false_alarms < 1)) out.ambiguous = true;
+  }
+  return out;
+}
+
+}  // namespace
+
 MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image,
                          const MatchOptions& options) {
-  MatchResult out = search(object, image, options);
+  MatchResult out = search_and_count(object, image, options);
   // On a small object a pixel of noise can deform the true basis beyond the threshold; then the
   // search confirms nothing, or a wrong assignment that leaves a residual no right one does
   // at that noise (measured, 5-8 points with 1-3 spurious ones: wrong answers left 3-16 % of
@@ -360,7 +377,7 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
     relaxed.max_basis_deformation = kRelaxedBasisDeformation;
     relaxed.confirm = std::max(options.confirm, kRelaxedConfirm);
     if (relaxed.budget_ms > 0) relaxed.budget_ms = std::max(1e-3, options.budget_ms - out.search_ms);
-    MatchResult again = search(object, image, relaxed);
+    MatchResult again = search_and_count(object, image, relaxed);
     again.bases_tried += out.bases_tried;
     again.assignments_scored += out.assignments_scored;
     again.search_ms += out.search_ms;

@@ -282,6 +282,26 @@ struct Reading {
 
 namespace detail {
 
+double false_alarms(std::span<const Vec3> object, std::span<const Vec2> image, const Pose& pose,
+                    const std::vector<int>& assignment, double noise, long bases) {
+  const int n = static_cast<int>(object.size());
+  Vec2 lo = image[0], hi = image[0];
+  for (const Vec2& p : image) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double area = std::max((hi - lo).prod(), 1e-12);
+  double rho = noise;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 q = pose * object[i];
+    if (!(q.z() > 0)) return kInf;
+    rho = std::max(rho, (q.head<2>() / q.z() - image[assignment[i]]).norm());
+  }
+  const double per_point =
+      std::min(1.0, M_PI * rho * rho * static_cast<double>(image.size()) / area);
+  return std::max<double>(1, static_cast<double>(bases)) * std::pow(per_point, std::max(0, n - 4));
+}
+
 MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> image,
                            const MatchOptions& options, const GeometryInfo& info, bool probe) {
   const Clock::time_point t0 = Clock::now();
@@ -558,10 +578,14 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
   };
 
   bool stopped = false;
+  // The search leaves the symmetry probe its share of the budget.
+  const double search_budget_ms =
+      probe ? std::max(0.75 * options.budget_ms, options.budget_ms - kProbeBudgetMs)
+            : options.budget_ms;
   auto out_of_budget = [&] {
     if (options.max_bases > 0 && out.bases_tried > options.max_bases) return true;
     return options.budget_ms > 0 && out.bases_tried % kClockEvery == 0 &&
-           elapsed_ms() > options.budget_ms;
+           elapsed_ms() > search_budget_ms;
   };
   if (options.prior) {
     for (int j0 : allowed[basis[0]])
@@ -755,20 +779,8 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
   // The rigidity a basis imposes is left out of the count (it is weak for small quadrilaterals,
   // BasisPlanar), which errs towards calling a reading uncertain.
   if (!options.prior) {
-    Vec2 lo = image[0], hi = image[0];
-    for (const Vec2& p : image) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-    const double area = std::max((hi - lo).prod(), 1e-12);
-    double rho = options.noise;
-    for (int i = 0; i < n; ++i) {
-      const Vec3 q = chosen->pose.cam_from_object * object[i];
-      rho = std::max(rho, (q.head<2>() / q.z() - image[chosen->assignment[i]]).norm());
-    }
-    const double per_point = std::min(1.0, M_PI * rho * rho * m / area);
-    out.false_alarms =
-        std::max<double>(1, out.bases_tried) * std::pow(per_point, std::max(0, n - 4));
+    out.false_alarms = false_alarms(object, image, out.pose.cam_from_object, out.assignment,
+                                    options.noise, out.bases_tried);
     if (!(out.false_alarms < 1)) out.ambiguous = true;
   }
   return out;

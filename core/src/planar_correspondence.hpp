@@ -8,6 +8,13 @@
 
 namespace artrack::detail {
 
+// The a contrario count of chance readings as good as `pose` with `assignment` after `bases`
+// four-point bases were tried (planar_correspondence.cpp, where it is explained); for either
+// search without a prior.
+double false_alarms(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
+                    const Pose& pose, const std::vector<int>& assignment, double noise,
+                    long bases);
+
 // probe: after the search, look for the model's symmetric readings among the chosen image
 // points alone (the probe itself does not probe again, and does not stop early).
 MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
