@@ -4,11 +4,6 @@
 #include <cmath>
 #include <cstdint>
 #include <opencv2/imgproc.hpp>
-#ifdef BLOB_DEBUG
-#include <cstdio>
-#include <cstdlib>
-#include "/tmp/blobs_dbg/cpu.h"
-#endif
 
 namespace artrack::detect {
 namespace {
@@ -47,11 +42,11 @@ struct Ellipse {
 Ellipse ellipse_of(const Moments& m, bool with_angle) {
   Ellipse e;
   const double n = static_cast<double>(m.n);
-  e.cx = m.sx / n;
-  e.cy = m.sy / n;
-  const double cxx = m.sxx / n - e.cx * e.cx + 1.0 / 12;
-  const double cyy = m.syy / n - e.cy * e.cy + 1.0 / 12;
-  const double cxy = m.sxy / n - e.cx * e.cy;
+  e.cx = static_cast<double>(m.sx) / n;
+  e.cy = static_cast<double>(m.sy) / n;
+  const double cxx = static_cast<double>(m.sxx) / n - e.cx * e.cx + 1.0 / 12;
+  const double cyy = static_cast<double>(m.syy) / n - e.cy * e.cy + 1.0 / 12;
+  const double cxy = static_cast<double>(m.sxy) / n - e.cx * e.cy;
   const double half = 0.5 * (cxx + cyy);
   const double d = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
   const double l1 = half + d, l2 = std::max(half - d, 1.0 / 12);
@@ -63,31 +58,15 @@ Ellipse ellipse_of(const Moments& m, bool with_angle) {
   return e;
 }
 
-// A branch of the component tree while it is being built: the current region (all pixels at or
-// above `level` connected to the branch's peak), and the last state of it that passed the size
-// and shape tests.
-struct Node {
-  Moments region;
-  Moments snap;
-  int snap_level = -1;  // -1: no passing state kept
-  int peak = 0;
-  int level = 0;
-};
-
 // A region taken as a candidate dot: its moments at the level it was taken.
 struct Candidate {
   Moments region;
   int level = 0;  // the water level when it was taken (the saddle, or where it stopped being a dot)
 };
 
-constexpr int32_t kUnseen = -1;
-
 // Reused between calls on the same thread: every frame would otherwise allocate (and fault in)
-// two ints a pixel.
+// four ints and a byte a pixel.
 struct Scratch {
-  std::vector<int32_t> parent;  // >= 0: a pixel's parent; <= -2: a root, -2 - its node
-  std::vector<uint32_t> order;  // pixels by decreasing grey level, as y << 16 | x
-  std::vector<Node> nodes;
   std::vector<Candidate> candidates;
   std::vector<float> ring_dx, ring_dy, ring_v, residual, values;
   // The seeded floods: per pixel, the flood that queued it and the flood that took it in (ids
@@ -102,158 +81,15 @@ struct Scratch {
   cv::Mat smooth, block_min;
 };
 
-class TreeBuilder {
- public:
-  TreeBuilder(const BlobOptions& o, double dynamics, Scratch& s)
-      : o_(o), dynamics_(dynamics), s_(s) {}
-
-  // Union-find over the pixels from the brightest down (Najman & Couprie 2006), 4-connected.
-  // When two branches meet, the one with the lower peak ends (the elder rule): its height above
-  // the meeting level is its dynamics (Grimaud 1992), which a dot must have and noise seldom has.
-  void build(const cv::Mat& img) {
-    const int W = img.cols, H = img.rows, N = W * H;
-    s_.parent.assign(N, kUnseen);
-    s_.order.resize(N);
-    s_.nodes.clear();
-    s_.candidates.clear();
-    // Counting sort, brightest first.
-    int hist[256] = {0};
-    for (int y = 0; y < H; ++y) {
-      const uint8_t* row = img.ptr<uint8_t>(y);
-      for (int x = 0; x < W; ++x) ++hist[row[x]];
-    }
-    int start[256];
-    int acc = 0;
-    for (int v = 255; v >= 0; --v) {
-      start[v] = acc;
-      acc += hist[v];
-    }
-    for (int y = 0; y < H; ++y) {
-      const uint8_t* row = img.ptr<uint8_t>(y);
-      for (int x = 0; x < W; ++x)
-        s_.order[start[row[x]]++] = static_cast<uint32_t>(y) << 16 | static_cast<uint32_t>(x);
-    }
-#ifdef BLOB_DEBUG
-    auto tq = cpu_now();
-#endif
-    int32_t* parent = s_.parent.data();
-    const uint8_t* data = img.data;
-    const size_t step = img.step;
-    for (int i = 0; i < N; ++i) {
-      const int y = static_cast<int>(s_.order[i] >> 16), x = static_cast<int>(s_.order[i] & 0xffff);
-      const int p = y * W + x;
-      const int v = data[y * step + x];
-      int roots[4];
-      int nr = 0;
-      auto visit = [&](int q) {
-        if (parent[q] == kUnseen) return;
-        const int r = find(parent, q);
-        for (int k = 0; k < nr; ++k)
-          if (roots[k] == r) return;
-        roots[nr++] = r;
-      };
-      if (x > 0) visit(p - 1);
-      if (x + 1 < W) visit(p + 1);
-      if (y > 0) visit(p - W);
-      if (y + 1 < H) visit(p + W);
-      if (nr == 0) {
-        parent[p] = -2 - static_cast<int32_t>(s_.nodes.size());
-        Node node;
-        node.peak = node.level = v;
-        node.region.add(x, y);
-        s_.nodes.push_back(node);
-        continue;
-      }
-      int survivor = roots[0];
-      for (int k = 1; k < nr; ++k) {
-        const Node& a = node_of(parent, roots[k]);
-        const Node& b = node_of(parent, survivor);
-        if (a.peak > b.peak || (a.peak == b.peak && a.region.n > b.region.n)) survivor = roots[k];
-      }
-      Node& s = node_of(parent, survivor);
-      if (s.level > v) complete(s);
-      s.level = v;
-      for (int k = 0; k < nr; ++k) {
-        if (roots[k] == survivor) continue;
-        Node& a = node_of(parent, roots[k]);
-        if (a.level > v) complete(a);
-        if (a.snap_level >= 0 && a.peak - v >= dynamics_) emit(a);
-        a.snap_level = -1;  // an ended branch that does not stand out: noise on a larger one
-        s.region.add(a.region);
-        parent[roots[k]] = survivor;
-      }
-      s.region.add(x, y);
-      parent[p] = survivor;
-    }
-#ifdef BLOB_DEBUG
-    std::fprintf(stderr, "main loop %.2f ms ", std::chrono::duration<double, std::milli>(cpu_now() - tq).count());
-#endif
-    // The branches still open at the darkest level (one per 4-connected image).
-    for (Node& node : s_.nodes) {
-      if (node.snap_level < 0) continue;
-      complete(node);
-      if (node.snap_level >= 0 && node.peak - node.level >= dynamics_) emit(node);
-    }
-  }
-
- private:
-  static int find(int32_t* parent, int p) {
-    while (parent[p] >= 0) {  // path halving
-      const int q = parent[p];
-      if (parent[q] < 0) return q;
-      parent[p] = parent[q];
-      p = parent[q];
-    }
-    return p;
-  }
-  Node& node_of(const int32_t* parent, int root) { return s_.nodes[-2 - parent[root]]; }
-
-  // The node's region at its level is complete (the next pixel is darker): test it.
-  void complete(Node& node) {
-#ifdef BLOB_DEBUG
-    ++completes;
-#endif
-    if (node.region.n < o_.min_area) return;  // too small to judge: neither kept nor a failure
-    if (node.region.n > o_.max_area && node.snap_level < 0) return;
-    bool pass = node.region.n <= o_.max_area;
-    if (pass) {
-      const Ellipse e = ellipse_of(node.region, false);
-      pass = e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill;
-    }
-    if (pass) {
-      node.snap = node.region;
-      node.snap_level = node.level;
-      return;
-    }
-    // The branch has grown into something that is not a dot: the last dot-like state is
-    // taken if it already stands out (a dot that has reached its background), else dropped (a
-    // fragment near a peak, which later, larger states replace).
-    if (node.snap_level >= 0 && node.peak - node.level >= dynamics_) emit(node);
-    node.snap_level = -1;
-  }
-  void emit(Node& node) {
-    s_.candidates.push_back({node.snap});
-    node.snap_level = -1;
-  }
-
-#ifdef BLOB_DEBUG
- public:
-  long completes = 0;
- private:
-#endif
-  const BlobOptions& o_;
-  const double dynamics_;
-  Scratch& s_;
-};
-
 // Seeded floods (the component tree's branches one at a time). Seeds: pixels whose 3 x 3 mean
 // stands (min_contrast - 1) sigma above the darkest 3 x 3 mean within 8..16 px (a dot's core,
 // or, for a large dot, its inner rim); from each, steepest ascent to a local maximum of the raw
 // image. From each maximum, brightest first, a flood in decreasing grey level (a priority queue
 // of 256 buckets) grows the branch's region level by level, as the component tree would, until
-// it reaches a pixel as bright as its own peak (another branch, at least as high, meets it: the
-// saddle) or grows past max_area or fails as a dot once it stands out. The work is then that of
-// the dots and their surroundings, not of every pixel of the frame.
+// it meets a higher branch (a pixel brighter than its peak, or one an earlier flood took in: the
+// saddle), grows past max_area, or has stopped being a dot. The work is that of the dots and
+// their surroundings, not of every pixel of the frame (a whole-frame union-find tree, Najman &
+// Couprie 2006, cost ~5x more here).
 class Flooder {
  public:
   Flooder(const cv::Mat& img, const BlobOptions& o, double sigma, Scratch& s)
@@ -274,9 +110,6 @@ class Flooder {
     first_id_ = s_.next_id;
     s_.candidates.clear();
     s_.maxima.clear();
-#ifdef BLOB_DEBUG
-    auto t0 = cpu_now();
-#endif
     // The 3 x 3 means at every other pixel of every other row (a dot that can pass the contrast
     // test, 5 sigma on the 3 x 3 mean at its centre, keeps 4 sigma over at least the 3 x 3
     // pixels there, so this grid still meets it), their minimum over 8 x 8 px blocks, then over
@@ -305,9 +138,6 @@ class Flooder {
       for (int gx = 0; gx < gw; ++gx) b[gx >> 2] = std::min(b[gx >> 2], row[gx]);
     }
     cv::erode(s_.block_min, s_.block_min, cv::Mat(), cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
-#ifdef BLOB_DEBUG
-    auto t1 = cpu_now();
-#endif
     const int seed_step = static_cast<int>(std::ceil((o_.min_contrast - 1) * sigma));
     for (int gy = 0; gy < gh; ++gy) {
       const uint8_t* row = s_.smooth.ptr<uint8_t>(gy);
@@ -316,9 +146,6 @@ class Flooder {
       for (int gx = 0; gx < gw; ++gx)
         if (row[gx] >= b[gx >> 2] + seed_step) add_maximum(climb(y * W_ + std::min(2 * gx, W_ - 1)));
     }
-#ifdef BLOB_DEBUG
-    auto t2 = cpu_now();
-#endif
     std::sort(s_.maxima.begin(), s_.maxima.end(), [&](int a, int b) {
       return img_.data[a] > img_.data[b] || (img_.data[a] == img_.data[b] && a < b);
     });
@@ -328,15 +155,7 @@ class Flooder {
       // could stand out.
       if (s_.taken[m] >= first_id_ && img_.data[m] - s_.reached[m] < dynamics_) continue;
       flood(m);
-#ifdef BLOB_DEBUG
-      ++floods_;
-#endif
     }
-#ifdef BLOB_DEBUG
-    auto t3 = cpu_now();
-    std::fprintf(stderr, "smooth %.2f seeds %.2f floods %.2f ms ", std::chrono::duration<double, std::milli>(t1 - t0).count(), std::chrono::duration<double, std::milli>(t2 - t1).count(), std::chrono::duration<double, std::milli>(t3 - t2).count());
-    std::fprintf(stderr, "floods %ld popped %ld ", floods_, popped_);
-#endif
   }
 
  private:
@@ -410,29 +229,17 @@ class Flooder {
     int64_t emitted = 0;  // the area of the last candidate taken from this branch
     int sized_at = -1;    // the level where the region first had min_area
     // The region at `level` is complete: test it.
-#ifdef BLOB_DEBUG
-    static const char* wxs = std::getenv("WX");
-    static const char* wys = std::getenv("WY");
-    const bool watch = wxs && std::hypot(m % W_ - atof(wxs), m / W_ - atof(wys)) < 10;
-    if (watch) std::fprintf(stderr, "flood from %d,%d peak %d\n", m % W_, m / W_, peak);
-#endif
     auto complete = [&]() {
-#ifdef BLOB_DEBUG
-      if (watch && region.n >= o_.min_area) {
-        const Ellipse e = ellipse_of(region, false);
-        std::fprintf(stderr, "  level %d n %ld ratio %.2f fill %.2f snap %d\n", level, (long)region.n, e.ratio, e.fill, has_snap);
-      }
-#endif
       // A dot taken, and the region now twice its size: it has merged with its
       // surroundings, and nothing further down is that dot.
       if (emitted > 0 && region.n > 2 * emitted + 64) return Step::stop;
-      if (region.n < o_.min_area) return Step::go;
+      if (static_cast<double>(region.n) < o_.min_area) return Step::go;
       if (sized_at < 0) sized_at = level;
       // Never dot-like over twice the dynamics a dot needs, from the level where it had the
       // area to be judged: texture or a ridge (a noisy flat top with holes fills in within a
       // few sigma of its peak).
       if (!has_snap && emitted == 0 && sized_at - level >= 2 * dynamics_) return Step::stop;
-      if (region.n <= o_.max_area) {
+      if (static_cast<double>(region.n) <= o_.max_area) {
         const Ellipse e = ellipse_of(region, false);
         if (e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill) {
           snap = region;
@@ -440,7 +247,7 @@ class Flooder {
           return Step::go;
         }
       }
-      if (region.n > o_.max_area) {
+      if (static_cast<double>(region.n) > o_.max_area) {
         if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         return Step::stop;
       }
@@ -476,20 +283,14 @@ class Flooder {
       // a pixel brighter than the peak, or one an earlier flood took in at a water level no
       // lower than this one. The saddle is here. An equal peak not yet flooded is taken in.
       if (v > peak || (s_.taken[q] >= first_id_ && s_.reached[q] >= level)) {
-#ifdef BLOB_DEBUG
-        if (watch) std::fprintf(stderr, "  saddle at %d (v %d, taken %d)\n", level, v, s_.taken[q] >= first_id_);
-#endif
         if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         break;
       }
       const int x = q % W_, y = q / W_;
       region.add(x, y);
-#ifdef BLOB_DEBUG
-      ++popped_;
-#endif
       s_.taken[q] = id;
       s_.reached[q] = static_cast<uint8_t>(level);
-      if (region.n > o_.max_area) {
+      if (static_cast<double>(region.n) > o_.max_area) {
         if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         break;
       }
@@ -509,9 +310,6 @@ class Flooder {
       if (y > 0 && s_.queued[q - W_] != id) s_.queued[q - W_] = id, push(q - W_);
       if (y + 1 < H_ && s_.queued[q + W_] != id) s_.queued[q + W_] = id, push(q + W_);
     }
-#ifdef BLOB_DEBUG
-    if (region.n > 1000) std::fprintf(stderr, "big flood %d,%d peak %d n %ld level %d\n", m % W_, m / W_, peak, (long)region.n, level);
-#endif
     for (int v = std::max(lo_, 0); v <= hi_; ++v) s_.buckets[v].clear();
     return result;
   }
@@ -584,7 +382,8 @@ double estimate_noise_sigma(const cv::Mat& gray) {
     if (2 * seen >= count) {
       // The response is an integer: centre the median within its bin.
       const double below = static_cast<double>(seen - hist[r]);
-      const double within = hist[r] > 0 ? (0.5 * count - below) / hist[r] : 0.5;
+      const double within =
+          hist[r] > 0 ? (0.5 * static_cast<double>(count) - below) / hist[r] : 0.5;
       const double median = std::max(0.0, r - 0.5 + within);
       return median / (0.6745 * 6);
     }
@@ -604,29 +403,7 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
   const double sigma =
       std::max(1.0, options.noise_sigma > 0 ? options.noise_sigma : estimate_noise_sigma(img));
 
-#ifdef BLOB_DEBUG
-  auto t0 = cpu_now();
-#endif
-#ifdef USE_TREE
-  TreeBuilder tree(options, options.min_contrast * sigma, s);
-  tree.build(img);
-#else
   Flooder(img, options, sigma, s).run(sigma);
-#endif
-#ifdef BLOB_DEBUG
-  {
-    long a3 = 0, a6 = 0, a20 = 0, a100 = 0, big = 0, sum = 0;
-    for (auto& c : s.candidates) {
-      long n = c.region.n;
-      sum += n;
-      if (n < 6) ++a3; else if (n < 20) ++a6; else if (n < 100) ++a20; else if (n < 1000) ++a100; else ++big;
-    }
-    std::fprintf(stderr, "cand areas <6 %ld <20 %ld <100 %ld <1000 %ld big %ld sum %ld\n", a3, a6, a20, a100, big, sum);
-  }
-  std::fprintf(stderr, "tree %.2f ms nodes %zu candidates %zu\n",
-               std::chrono::duration<double, std::milli>(cpu_now() - t0).count(),
-               s.maxima.size(), s.candidates.size());
-#endif
 
   // Each candidate against its surroundings: a ring a little outside its moment ellipse, clear
   // of the blurred rim (2 px) and at least 3 px wide, gives the local background as a plane
@@ -634,10 +411,6 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
   // cover part of the ring).
   std::vector<Blob> found;
   std::vector<uint8_t> use;
-#ifdef BLOB_DEBUG
-  long roi_sum = 0, ring_sum = 0;
-  auto tr = cpu_now();
-#endif
   for (const Candidate& c : s.candidates) {
     const Ellipse e = ellipse_of(c.region, true);
     {
@@ -678,10 +451,6 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
       }
     }
     const size_t m = s.ring_v.size();
-#ifdef BLOB_DEBUG
-    roi_sum += (x1 - x0 + 1) * (y1 - y0 + 1);
-    ring_sum += m;
-#endif
     if (m < 8) continue;
     // Start from the median level, keep the pixels within 3 sigma of it (sigma: the image noise
     // or the ring's own spread, whichever is larger), fit a plane, and select once more.
@@ -711,12 +480,6 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
       fit_plane(s, use, plane);
     }
     const double noise = std::max(sigma, ring_sigma);
-#ifdef BLOB_DEBUG
-    static const char* wx = std::getenv("WX");
-    static const char* wy = std::getenv("WY");
-    const bool watch = wx && std::hypot(e.cx - atof(wx), e.cy - atof(wy)) < 6;
-    if (watch) std::fprintf(stderr, "cand %.2f %.2f n %ld major %.2f minor %.2f fill %.2f plane %.1f %.2f %.2f ring_sigma %.2f m %zu\n", e.cx, e.cy, (long)c.region.n, e.major, e.minor, e.fill, plane[0], plane[1], plane[2], ring_sigma, m);
-#endif
     // Inside the moment ellipse grown by 1 px: weights above the plane, less 2 sigma so that
     // the background's noise adds (nearly) nothing; a symmetric spot loses a symmetric rim, so
     // the centroid of a blurred dot stays unbiased. The region was taken near its background,
@@ -766,9 +529,6 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
       }
     if (count_top == 0) continue;
     const double contrast = sum_top / count_top;
-#ifdef BLOB_DEBUG
-    if (watch) std::fprintf(stderr, "  contrast %.2f noise %.2f\n", contrast, noise);
-#endif
     if (contrast < options.min_contrast * noise) continue;
     Blob b;
     b.centre = centre;
@@ -784,9 +544,6 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
     found.push_back(b);
   }
 
-#ifdef BLOB_DEBUG
-  std::fprintf(stderr, "refine %.2f ms roi %ld ring %ld\n", std::chrono::duration<double, std::milli>(cpu_now() - tr).count(), roi_sum, ring_sum);
-#endif
   // One blob per dot: a branch may pass, fail and pass again as it grows (a fragment of its
   // noisy top, then the whole dot). The larger region, taken nearer the background, is kept.
   std::sort(found.begin(), found.end(), [](const Blob& a, const Blob& b) { return a.area > b.area; });

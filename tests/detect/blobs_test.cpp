@@ -115,7 +115,7 @@ Scene render(uint32_t seed, double blur, double noise, bool bright) {
   if (blur > 0) cv::GaussianBlur(image, image, cv::Size(0, 0), blur);
   // The ramp after the blur (blurring a plane leaves it as it is, away from the borders).
   for (int y = 0; y < image.rows; ++y)
-    for (int x = 0; x < image.cols; ++x) image.at<float>(y, x) += 30 + 0.08 * x + 0.05 * y;
+    for (int x = 0; x < image.cols; ++x) image.at<float>(y, x) += static_cast<float>(30 + 0.08 * x + 0.05 * y);
   cv::Mat n(image.size(), CV_32F);
   cv::theRNG().state = seed;
   cv::randn(n, 0, noise);
@@ -206,8 +206,6 @@ TEST(Blobs, RenderedDotsAreAllFoundWithSubPixelCentroids) {
           options.bright = bright;
           const auto found = detect_blob_details(s.gray, options);
           const Match m = match(s, found, noise);
-          if (std::getenv("BLOB_DUMP"))  // TEMP
-            cv::imwrite("/tmp/blobs_dbg/scene_" + std::to_string(bright) + "_" + std::to_string(int(noise)) + "_" + std::to_string(int(blur*10)) + "_" + std::to_string(seed) + ".png", s.gray);
           const std::string what = std::string(bright ? "bright" : "dark") +
                                    " noise " + std::to_string(noise) + " blur " +
                                    std::to_string(blur) + " seed " + std::to_string(seed);
@@ -237,7 +235,7 @@ TEST(Blobs, FewFalsePositivesOnPureNoise) {
         cv::Mat image(480, 640, CV_32F, cv::Scalar(100));
         if (ramp)
           for (int y = 0; y < image.rows; ++y)
-            for (int x = 0; x < image.cols; ++x) image.at<float>(y, x) += 0.1f * x - 0.05f * y;
+            for (int x = 0; x < image.cols; ++x) image.at<float>(y, x) += static_cast<float>(0.1 * x - 0.05 * y);
         cv::Mat n(image.size(), CV_32F);
         cv::theRNG().state = seed;
         cv::randn(n, 0, noise);

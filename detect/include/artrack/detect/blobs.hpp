@@ -1,19 +1,20 @@
 // Bright or dark spots (DeMenthon's light sources, paper 002 sec. 17) as unlabeled points.
 //
 // A dot is an extremal region (Matas et al. 2002): a connected set of pixels brighter than every
-// pixel around it, at some grey level. All of them, at every level, form the image's component
-// tree, built in one pass by union-find over the pixels in decreasing order (Najman & Couprie
-// 2006). There is no global threshold: each dot is taken at its own level, the lowest one at
-// which it is still a compact ellipse of bounded size and stands apart from its neighbours. A
-// dot next to a large bright area is a separate branch of the tree until the two meet at the
-// dark level between them; the large area itself fails the size test at every level.
+// pixel around it, at some grey level; all of them form the image's component tree. There is no
+// global threshold: each dot is taken at its own level, the lowest at which it is still a compact
+// ellipse of bounded size, before it meets a higher branch (the elder rule) or its surroundings.
+// The branches are grown one at a time by floods from seeded maxima, brightest first, so the work
+// is that of the dots and their surroundings. A dot next to a large bright area is a branch of
+// its own until the two meet at the dark level between them; the large area fails the size test
+// at every level.
 //
 // Tests per candidate: area (min/max), the moment ellipse's axis ratio (elongation; dots seen
-// at 70 degrees of tilt have ratio ~0.34) and fill (area over the moment ellipse's area: 1 for
-// an ellipse, lower for rings, arcs, crosses, merged pairs), and contrast: the branch's height
-// above the level where it meets a brighter one (its dynamics, Grimaud 1992), then the mean
-// contrast inside the ellipse over a ring of background around it, both in units of the image
-// noise. The centroid is intensity-weighted above that ring's fitted plane (sub-pixel; pixel
+// at 70 degrees of tilt have ratio ~0.34) and fill (area over the moment ellipse's area: ~1 for
+// an ellipse, lower for rings, arcs, crosses), and contrast in units of the image noise: the
+// branch's height above the level where it was taken (its dynamics, Grimaud 1992), then the
+// mean of the 3 x 3 pixels at the centroid over a ring of background around the ellipse. The
+// centroid is intensity-weighted above that ring's robustly fitted plane (sub-pixel; pixel
 // centres at integer coordinates).
 #pragma once
 
