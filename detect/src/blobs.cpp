@@ -77,7 +77,7 @@ struct Scratch {
   int32_t next_id = 1;
   int32_t call = 0;
   std::vector<int32_t> buckets[256];
-  std::vector<int32_t> maxima, path;
+  std::vector<int32_t> maxima, sorted, path;
   cv::Mat smooth, block_min;
 };
 
@@ -146,10 +146,13 @@ class Flooder {
       for (int gx = 0; gx < gw; ++gx)
         if (row[gx] >= b[gx >> 2] + seed_step) add_maximum(climb(y * W_ + std::min(2 * gx, W_ - 1)));
     }
-    std::sort(s_.maxima.begin(), s_.maxima.end(), [&](int a, int b) {
-      return img_.data[a] > img_.data[b] || (img_.data[a] == img_.data[b] && a < b);
-    });
-    for (int m : s_.maxima) {
+    // Brightest first (a counting sort; equal peaks in the order they were found).
+    int count[257] = {0};
+    for (int m : s_.maxima) ++count[255 - value(m) + 1];
+    for (int v = 1; v <= 256; ++v) count[v] += count[v - 1];
+    s_.sorted.resize(s_.maxima.size());
+    for (int m : s_.maxima) s_.sorted[static_cast<size_t>(count[255 - value(m)]++)] = m;
+    for (int m : s_.sorted) {
       // Taken in by a brighter branch's flood at a water level within the dynamics of this
       // peak: its own branch meets that one (at the saddle, no lower than that level) before it
       // could stand out.
@@ -172,13 +175,19 @@ class Flooder {
       s_.path.push_back(p);
       const int x = p % W_, y = p / W_;
       int best = p;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int xx = x + dx, yy = y + dy;
-          if (xx < 0 || yy < 0 || xx >= W_ || yy >= H_) continue;
-          const int q = yy * W_ + xx;
+      if (x > 0 && y > 0 && x + 1 < W_ && y + 1 < H_) {
+        for (const int q : {p - W_ - 1, p - W_, p - W_ + 1, p - 1, p + 1, p + W_ - 1, p + W_,
+                            p + W_ + 1})
           if (value(q) > value(best)) best = q;
-        }
+      } else {
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = x + dx, yy = y + dy;
+            if (xx < 0 || yy < 0 || xx >= W_ || yy >= H_) continue;
+            const int q = yy * W_ + xx;
+            if (value(q) > value(best)) best = q;
+          }
+      }
       if (best == p) break;
       p = best;
     }
@@ -427,6 +436,7 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
     const double gap = 2, width = std::max(3.0, 0.25 * e.minor);
     const double ai = e.major + gap, bi = e.minor + gap;
     const double ao = ai + width, bo = bi + width;
+    const double iai2 = 1 / (ai * ai), ibi2 = 1 / (bi * bi), iao2 = 1 / (ao * ao), ibo2 = 1 / (bo * bo);
     const double ca = std::cos(e.angle), sa = std::sin(e.angle);
     const double hx = std::sqrt(ao * ao * ca * ca + bo * bo * sa * sa);
     const double hy = std::sqrt(ao * ao * sa * sa + bo * bo * ca * ca);
@@ -443,8 +453,8 @@ std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& op
       for (int x = x0; x <= x1; ++x) {
         const double dx = x - e.cx;
         const double u = dx * ca + dy * sa, w = -dx * sa + dy * ca;
-        if ((u * u) / (ai * ai) + (w * w) / (bi * bi) <= 1) continue;
-        if ((u * u) / (ao * ao) + (w * w) / (bo * bo) > 1) continue;
+        if (u * u * iai2 + w * w * ibi2 <= 1) continue;
+        if (u * u * iao2 + w * w * ibo2 > 1) continue;
         s.ring_dx.push_back(static_cast<float>(dx));
         s.ring_dy.push_back(static_cast<float>(dy));
         s.ring_v.push_back(row[x]);
