@@ -215,14 +215,20 @@ class Flooder {
 
   void flood(int start) {
     int m = start;
-    for (int attempt = 0; attempt < 4; ++attempt) {
+    attempts_from_ = s_.next_id;
+    for (int attempt = 0; attempt < 16; ++attempt) {
       const int higher = flood_from(m);
       if (higher < 0) return;
-      m = climb(higher);  // a plateau beside a brighter pixel: the peak lies further up
+      // A brighter pixel no flood has taken, within the dynamics of the start: a higher peak
+      // of the same top that no seed climbed to (a noisy top has many maxima, each with a basin
+      // of a few pixels). The branch is flooded from that peak instead.
+      m = climb(higher);
+      if (s_.taken[m] >= first_id_ && s_.taken[m] < attempts_from_) return;
     }
   }
 
-  // Returns -1, or a pixel brighter than the start met before the water left the start's level.
+  // Returns -1, or a pixel brighter than the start, within its dynamics, that no earlier flood
+  // has taken.
   int flood_from(int m) {
     const int id = s_.next_id++;
     const int peak = value(m);
@@ -236,18 +242,12 @@ class Flooder {
     int result = -1;
     enum class Step { go, stop };
     int64_t emitted = 0;  // the area of the last candidate taken from this branch
-    int sized_at = -1;    // the level where the region first had min_area
     // The region at `level` is complete: test it.
     auto complete = [&]() {
-      // A dot taken, and the region now twice its size: it has merged with its
+      // A dot taken, none since, and the region now twice its size: it has merged with its
       // surroundings, and nothing further down is that dot.
-      if (emitted > 0 && region.n > 2 * emitted + 64) return Step::stop;
+      if (!has_snap && emitted > 0 && region.n > 2 * emitted + 64) return Step::stop;
       if (static_cast<double>(region.n) < o_.min_area) return Step::go;
-      if (sized_at < 0) sized_at = level;
-      // Never dot-like over twice the dynamics a dot needs, from the level where it had the
-      // area to be judged: texture or a ridge (a noisy flat top with holes fills in within a
-      // few sigma of its peak).
-      if (!has_snap && emitted == 0 && sized_at - level >= 2 * dynamics_) return Step::stop;
       if (static_cast<double>(region.n) <= o_.max_area) {
         const Ellipse e = ellipse_of(region, false);
         if (e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill) {
@@ -280,7 +280,8 @@ class Flooder {
       const int v = top_;
       const int q = s_.buckets[v].back();
       s_.buckets[v].pop_back();
-      if (v > peak && level == peak) {
+      const bool earlier = s_.taken[q] >= first_id_ && s_.taken[q] < attempts_from_;
+      if (v > peak && !earlier && peak - level < dynamics_) {  // still on this branch's top
         result = q;
         break;
       }
@@ -291,7 +292,7 @@ class Flooder {
       // Another branch, higher (the elder rule; among equal peaks the one flooded first):
       // a pixel brighter than the peak, or one an earlier flood took in at a water level no
       // lower than this one. The saddle is here. An equal peak not yet flooded is taken in.
-      if (v > peak || (s_.taken[q] >= first_id_ && s_.reached[q] >= level)) {
+      if (v > peak || (earlier && s_.reached[q] >= level)) {
         if (has_snap && peak - level >= dynamics_) s_.candidates.push_back({snap, level});
         break;
       }
@@ -313,7 +314,7 @@ class Flooder {
         }
         has_snap = false;
       }
-      if (emitted > 0 && region.n > 2 * emitted + 64) break;
+      if (!has_snap && emitted > 0 && region.n > 2 * emitted + 64) break;
       if (x > 0 && s_.queued[q - 1] != id) s_.queued[q - 1] = id, push(q - 1);
       if (x + 1 < W_ && s_.queued[q + 1] != id) s_.queued[q + 1] = id, push(q + 1);
       if (y > 0 && s_.queued[q - W_] != id) s_.queued[q - W_] = id, push(q - W_);
@@ -328,7 +329,8 @@ class Flooder {
   const double dynamics_;
   Scratch& s_;
   const int W_, H_;
-  int32_t first_id_ = 0;
+  int32_t first_id_ = 0;      // the first flood of this call
+  int32_t attempts_from_ = 0;  // the first flood of the current maximum's attempts
   int top_ = -1, hi_ = -1, lo_ = 256;
  public:
   long popped_ = 0, floods_ = 0;

@@ -83,14 +83,14 @@ Scene render(uint32_t seed, double blur, double noise, bool bright) {
       if (80 - 2 * margin < 0) d.centre = {cell.x + 40.0 + unit(rng), cell.y + 40.0 + unit(rng)};
       s.dots.push_back(d);
     }
-  // Beside the rectangle: the dot's edge 4..8 px from it, plus twice the blur (closer, the two
-// blurred edges merge into one slope), along each side.
+  // Beside the rectangle: the dot's edge 4..8 px from it, plus three times the blur (closer, the
+// rectangle's blurred edge runs into the dot's ring of background), along each side.
   for (int side = 0; side < 4; ++side)
     for (int k = 0; k < 2; ++k) {
       Dot d = random_dot({0, 0});
       d.major = std::min(d.major, 8.0);
       d.minor = std::min(d.minor, d.major);
-      const double gap = d.major + 4 + 2 * blur + 4 * unit(rng);
+      const double gap = d.major + 4 + 3 * blur + 4 * unit(rng);
       const double along = 0.15 + 0.4 * k + 0.25 * unit(rng);
       const cv::Rect& r = s.rect;
       if (side == 0) d.centre = {r.x + along * r.width, r.y - gap};
@@ -188,12 +188,15 @@ Match match(const Scene& s, const std::vector<Blob>& found, double noise) {
   return m;
 }
 
-// Centroid tolerances (px). At noise sigma <= 4, for dots whose minor semi-axis is >= 3 px: the
-// RMS error, and the largest (noise-limited: a dot of contrast 60 and axes 12 x 4.6 px at sigma 4
-// measures a bias of 0.02 px and a spread of 0.04 px over 30 noise draws). For every required
-// dot at any noise of the test (2..8 grey levels, contrast 60..160, down to 1.5 px semi-axes).
+// Centroid tolerances (px), measured over seeds 21, 22 and checked on 101..105. At noise sigma
+// <= 4, for dots whose minor semi-axis is >= 3 px: the RMS error at any blur, and the largest at
+// blur <= 1.5 px and at 2.5 px (noise-limited: a dot of contrast 60 and axes 12 x 4.6 px at
+// sigma 4, blur 0.8, measures a bias of 0.02 px and a spread of 0.04 px over 30 noise draws;
+// a wider blur spreads the same signal over more noisy pixels). For every required dot at any
+// noise of the test (2..8 grey levels, contrast 60..160, down to 1.5 px semi-axes).
 constexpr double kCentroidRms = 0.1;
 constexpr double kCentroidTolerance = 0.15;
+constexpr double kCentroidToleranceBlurred = 0.3;
 constexpr double kCentroidToleranceAll = 0.5;
 
 TEST(Blobs, RenderedDotsAreAllFoundWithSubPixelCentroids) {
@@ -215,7 +218,8 @@ TEST(Blobs, RenderedDotsAreAllFoundWithSubPixelCentroids) {
           const double rms3 = std::sqrt(m.sum_sq3 / std::max(1, m.counted3));
           if (noise <= 4) {
             EXPECT_LT(rms3, kCentroidRms) << what;
-            EXPECT_LT(m.max_error, kCentroidTolerance) << what;
+            EXPECT_LT(m.max_error, blur <= 1.5 ? kCentroidTolerance : kCentroidToleranceBlurred)
+                << what;
           }
           EXPECT_LT(m.max_error_all, kCentroidToleranceAll) << what;
           std::printf("%s: %zu dots (%d required), %zu blobs, rms %.3f px (all) %.3f (minor >= 3), max %.3f (minor >= 3) %.3f (all)\n%s",
@@ -225,10 +229,10 @@ TEST(Blobs, RenderedDotsAreAllFoundWithSubPixelCentroids) {
 }
 
 // Pure noise (flat and a ramp) at 640 x 480: blobs found, over all images.
-constexpr int kMaxFalsePositivesOnNoise = 2;  // over the 24 images below
+constexpr int kMaxFalsePositivesOnNoise = 2;  // over the 48 images below (none measured)
 
 TEST(Blobs, FewFalsePositivesOnPureNoise) {
-  int total = 0;
+  int total = 0, images = 0;
   for (double noise : {2.0, 4.0, 8.0})
     for (bool ramp : {false, true})
       for (uint32_t seed : {31u, 32u, 33u, 34u}) {
@@ -246,9 +250,10 @@ TEST(Blobs, FewFalsePositivesOnPureNoise) {
           BlobOptions options;
           options.bright = bright;
           total += static_cast<int>(detect_blob_details(gray, options).size());
+          ++images;
         }
       }
-  std::printf("false positives on 48 noise images: %d\n", total);
+  std::printf("false positives on %d noise images: %d\n", images, total);
   EXPECT_LE(total, kMaxFalsePositivesOnNoise);
 }
 
