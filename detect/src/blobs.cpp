@@ -242,12 +242,18 @@ class Flooder {
     int result = -1;
     enum class Step { go, stop };
     int64_t emitted = 0;  // the area of the last candidate taken from this branch
+    int sized_at = -1;    // the level where the region first had min_area
     // The region at `level` is complete: test it.
     auto complete = [&]() {
       // A dot taken, none since, and the region now twice its size: it has merged with its
       // surroundings, and nothing further down is that dot.
       if (!has_snap && emitted > 0 && region.n > 2 * emitted + 64) return Step::stop;
       if (static_cast<double>(region.n) < o_.min_area) return Step::go;
+      if (sized_at < 0) sized_at = level;
+      // Never dot-like over twice the dynamics a dot needs, from the level where it first had
+      // the area to be judged: texture or a ridge, not a dot (whose top, noisy or not, is a
+      // compact region within a few sigma of its peak).
+      if (!has_snap && emitted == 0 && sized_at - level >= 2 * dynamics_) return Step::stop;
       if (static_cast<double>(region.n) <= o_.max_area) {
         const Ellipse e = ellipse_of(region, false);
         if (e.ratio >= o_.min_axis_ratio && e.fill >= o_.min_fill) {
