@@ -57,7 +57,7 @@ struct Blob {
   double major = 0;       // semi-axes of the moment ellipse (2 sqrt of the eigenvalues), pixels
   double minor = 0;
   double angle = 0;        // of the major axis from +x, radians
-  double contrast = 0;     // mean grey level inside the ellipse above the background plane
+  double contrast = 0;     // mean of the 3 x 3 pixels at the centre above the background plane
   double background = 0;   // the background plane at the centre
   double noise = 0;        // the noise sigma the contrast was tested against (image or ring)
 };
