@@ -5,7 +5,7 @@ find_package(apriltag REQUIRED)
 
 add_library(artrack_detect src/video_source.cpp src/apriltag_detector.cpp src/chessboard.cpp
                            src/targets.cpp src/calibration.cpp src/calibration_reader.cpp src/tag_guide.cpp src/blobs.cpp
-                           src/edges.cpp src/model_file.cpp)
+                           src/edges.cpp src/model_file.cpp src/input_file.cpp)
 add_library(artrack::detect ALIAS artrack_detect)
 target_include_directories(artrack_detect PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                  $<INSTALL_INTERFACE:include>)

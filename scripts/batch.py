@@ -10,7 +10,8 @@ MANIFEST is JSON Lines, one video per line:
     {"id": "clip1", "video": "clips/1.mp4", "calib": "calib.yml", "scene": "scene.json",
      "options": ["--frames", "0:300", "--quad-decimate", "1"]}
 
-`id` names the entry's output folder DIR/<id>/ (letters, digits, '.', '_', '-'); relative
+`id` names the entry's output folder DIR/<id>/ (letters, digits, '.', '_', '-'; not one of the
+batch's own names, batch_summary.json and batch_summary.png); relative
 paths are relative to the manifest's folder; `options` (optional) are extra `artrack overlay`
 arguments (not --out, --poses or --timing, which the batch sets). Each entry runs as one
 `artrack overlay` on a worker, in a hidden staging folder DIR/.<id>.tmp-XXXX that is renamed
@@ -18,6 +19,10 @@ to DIR/<id>/ only when the run succeeded: DIR/<id>/ is either complete (overlay.
 poses.csv, timing.json, log.txt) or absent. A failure while running (exit 1, a crash, a lost
 worker, a timeout) is retried up to R times (default 2); bad input (exit 2) is not. Entries
 already complete in DIR are skipped, so an interrupted batch resumes where it stopped.
+
+One batch at a time writes into DIR: it holds a lock on DIR/.batch.lock, and a second batch
+into the same DIR exits 2 saying the folder is in use. Staging folders left by a batch that
+is gone are removed at start; at exit a batch removes only its own.
 
 Writes DIR/batch_summary.json (per entry: id, status ok / skipped / failed / bad_input, exit
 code, attempts, frames, fps, targets seen, frames without a pose, error message) and
@@ -36,6 +41,8 @@ manifest's files and DIR under the same paths (a shared file system) and run the
 
 import argparse
 import ctypes
+import errno
+import fcntl
 import json
 import os
 import re
@@ -50,6 +57,10 @@ EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
 OUTPUTS = ("overlay.mp4", "poses.csv", "timing.json")
 RESERVED = ("--out", "--poses", "--timing")
 ID_PATTERN = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}$")
+# The batch's own files in DIR: an entry of that id would collide with them (its folder
+# renamed to batch_summary.json made the summary's write fail).
+RESERVED_IDS = ("batch_summary.json", "batch_summary.png")
+LOCK_NAME = ".batch.lock"
 DEFAULT_ARTRACK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "build", "app",
                                "artrack")
 
@@ -86,6 +97,9 @@ def load_manifest(path):
         if not ID_PATTERN.match(entry["id"]):
             raise ManifestError(f"{where}: id: must be a plain name (letters, digits, '.', '_', "
                                 f"'-', not starting with '.'), got {entry['id']!r}")
+        if entry["id"] in RESERVED_IDS or entry["id"].startswith("batch_summary"):
+            raise ManifestError(f"{where}: id: {entry['id']!r} is reserved for the batch's own "
+                                "files (batch_summary.*)")
         if entry["id"] in seen:
             raise ManifestError(f"{where}: id: {entry['id']!r} appears twice")
         seen.add(entry["id"])
@@ -118,10 +132,11 @@ def _die_with_parent():
         pass
 
 
-def run_entry(entry, out_dir, artrack, timeout_s):
-    """On a worker: one `artrack overlay` into a staging folder, renamed into place on success."""
+def run_entry(entry, out_dir, artrack, timeout_s, batch_token="x"):
+    """On a worker: one `artrack overlay` into a staging folder, renamed into place on success.
+    The staging folder's name carries the batch's token: a batch removes only its own."""
     final = os.path.join(out_dir, entry["id"])
-    stage = os.path.join(out_dir, f".{entry['id']}.tmp-{uuid.uuid4().hex[:8]}")
+    stage = os.path.join(out_dir, f".{entry['id']}.tmp-{batch_token}-{uuid.uuid4().hex[:8]}")
     os.makedirs(stage)
     cmd = [artrack, "overlay", "--no-progress", "--video", entry["video"], "--calib",
            entry["calib"], "--scene", entry["scene"],
@@ -214,11 +229,42 @@ def make_client(args):
 
 
 def write_json_atomic(path, value):
+    """Writes through a temporary that is removed when the write fails (a full disk)."""
     tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "w") as f:
-        json.dump(value, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            json.dump(value, f, indent=1)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def lock_out_dir(out_dir):
+    """An exclusive lock on DIR/.batch.lock (held until the process ends), or None when
+    another batch holds it."""
+    fd = os.open(os.path.join(out_dir, LOCK_NAME), os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        os.close(fd)
+        if e.errno in (errno.EWOULDBLOCK, errno.EACCES):
+            return None
+        raise
+    return fd
+
+
+def remove_staging(out_dir, token=None):
+    """Removes the staging folders of batch `token`, or (None) every one: only while holding
+    the folder's lock, when no other batch can be running into it."""
+    for name in os.listdir(out_dir):
+        if name.startswith(".") and ".tmp-" in name and (
+                token is None or f".tmp-{token}-" in name):
+            shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
 
 
 def write_chart(path, rows):
@@ -248,12 +294,30 @@ def write_chart(path, rows):
     bottom.tick_params(axis="x", rotation=60, labelsize=8)
     fig.tight_layout()
     tmp = f"{path}.tmp-{os.getpid()}.png"
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        fig.savefig(tmp, dpi=90)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    finally:
+        plt.close(fig)
 
 
 def main(argv=None):
+    """Every failure is one line on stderr and an exit code, never a traceback."""
+    try:
+        return run_batch(argv)
+    except OSError as e:
+        where = f": {e.filename}" if getattr(e, "filename", None) else ""
+        print(f"batch: {e.strerror or e}{where}", file=sys.stderr)
+        return EXIT_FAILURE
+
+
+def run_batch(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("manifest")
     parser.add_argument("--out-dir", required=True)
@@ -280,11 +344,20 @@ def main(argv=None):
               file=sys.stderr)
         return EXIT_BAD_INPUT
     out_dir = os.path.abspath(args.out_dir)
-    os.makedirs(out_dir, exist_ok=True)
-    # Staging folders of an earlier, interrupted batch: never renamed, so never complete.
-    for name in os.listdir(out_dir):
-        if name.startswith(".") and ".tmp-" in name:
-            shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        print(f"--out-dir: {out_dir}: cannot create: {e.strerror}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    lock = lock_out_dir(out_dir)
+    if lock is None:
+        print(f"--out-dir: {out_dir} is in use by another batch (it holds {LOCK_NAME}); "
+              "wait for it to end or choose another folder", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    # Staging folders of an earlier batch that is gone (it no longer holds the lock): never
+    # renamed, so never complete.
+    remove_staging(out_dir)
+    token = uuid.uuid4().hex[:8]
 
     rows = {e["id"]: {"id": e["id"], "status": None, "exit_code": None, "attempts": 0,
                       "frames": None, "fps": None, "targets_seen": [],
@@ -314,7 +387,7 @@ def main(argv=None):
 
             def submit(entry):
                 rows[entry["id"]]["attempts"] += 1
-                f = client.submit(run_entry, entry, out_dir, artrack, args.timeout_s,
+                f = client.submit(run_entry, entry, out_dir, artrack, args.timeout_s, token,
                                   pure=False,
                                   key=f"{entry['id']}-{rows[entry['id']]['attempts']}"
                                       f"-{uuid.uuid4().hex[:6]}")
@@ -360,19 +433,23 @@ def main(argv=None):
             client.close()
         if cluster is not None:
             cluster.close()
-        for name in os.listdir(out_dir):
-            if name.startswith(".") and ".tmp-" in name:
-                shutil.rmtree(os.path.join(out_dir, name), ignore_errors=True)
+        remove_staging(out_dir, token)
     if interrupted:
         return 130
 
     table = [rows[e["id"]] for e in entries]
-    write_json_atomic(os.path.join(out_dir, "batch_summary.json"),
-                      {"entries": table,
-                       "ok": sum(r["status"] in ("ok", "skipped") for r in table),
-                       "failed": sum(r["status"] not in ("ok", "skipped") for r in table)})
-    if not args.no_chart:
-        write_chart(os.path.join(out_dir, "batch_summary.png"), table)
+    summary_path = os.path.join(out_dir, "batch_summary.json")
+    try:
+        write_json_atomic(summary_path,
+                          {"entries": table,
+                           "ok": sum(r["status"] in ("ok", "skipped") for r in table),
+                           "failed": sum(r["status"] not in ("ok", "skipped") for r in table)})
+        if not args.no_chart:
+            write_chart(os.path.join(out_dir, "batch_summary.png"), table)
+    except OSError as e:
+        print(f"batch: cannot write the summary in {out_dir}: {e.strerror or e} (disk full?); "
+              "the entries' folders are complete or absent", file=sys.stderr)
+        return EXIT_FAILURE
     bad = [r for r in table if r["status"] not in ("ok", "skipped")]
     print(f"batch: {len(table) - len(bad)} of {len(table)} entries done -> "
           f"{os.path.join(out_dir, 'batch_summary.json')}", file=sys.stderr)

@@ -8,7 +8,9 @@
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
+#include "artrack/detect/input_file.hpp"
 #include "pipeline/overlay.hpp"
 #include "commands/regress_command.hpp"
 #include "commands/solve_command.hpp"
@@ -149,18 +151,24 @@ int main(int argc, char** argv) try {
   }
 
   if (solve->parsed()) {
-    std::string text;
+    // The input is capped (/dev/urandom reached 4 GB in 16 s) and is a regular file or stdin:
+    // a device or a FIFO by name is refused, never read.
+    constexpr size_t kMaxSolveInputBytes = size_t{256} << 20;
+    std::string text, why;
     if (solve_input == "-") {
-      text.assign(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
-    } else {
-      std::ifstream file(solve_input, std::ios::binary);
-      if (!file) {
-        std::cerr << solve_input << ": cannot open file\n";
-        return artrack::app::kExitBadInput;
+      std::vector<char> buffer(1 << 16);
+      while (std::cin.read(buffer.data(), static_cast<std::streamsize>(buffer.size())) ||
+             std::cin.gcount() > 0) {
+        text.append(buffer.data(), static_cast<size_t>(std::cin.gcount()));
+        if (text.size() > kMaxSolveInputBytes) {
+          std::cerr << "standard input (-): larger than 256 MB; refused\n";
+          return artrack::app::kExitBadInput;
+        }
       }
-      std::ostringstream buffer;
-      buffer << file.rdbuf();
-      text = buffer.str();
+    } else if (!artrack::detect::read_regular_file(solve_input, kMaxSolveInputBytes, &text,
+                                                   &why)) {
+      std::cerr << solve_input << ": " << why << "\n";
+      return artrack::app::kExitBadInput;
     }
     return artrack::app::run_solve(text, solve_input, std::cout, std::cerr);
   }

@@ -1,6 +1,7 @@
 #include "pipeline/output_files.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -12,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <set>
 
@@ -38,13 +40,68 @@ std::string unique_suffix() {
   return b;
 }
 
+// The process id in a temporary of StagedFile's naming (`.<stem>.<pid>-<8 hex>.partial<ext>`),
+// or 0 when `name` is not one.
+long temporary_owner(const std::string& name) {
+  if (name.empty() || name[0] != '.') return 0;
+  const auto partial = name.rfind(".partial");
+  if (partial == std::string::npos || partial == 0) return 0;
+  const auto dot = name.rfind('.', partial - 1);
+  if (dot == std::string::npos) return 0;
+  const std::string id = name.substr(dot + 1, partial - dot - 1);  // "<pid>-<hex>"
+  const auto dash = id.find('-');
+  if (dash == std::string::npos || dash == 0 || dash > 9 || id.size() - dash - 1 != 8 ||
+      id.find_first_not_of("0123456789") != dash ||
+      id.find_first_not_of("0123456789abcdef", dash + 1) != std::string::npos)
+    return 0;
+  return std::stol(id.substr(0, dash));
+}
+
+// Removes, once per folder and process, the temporaries of StagedFile's naming whose process
+// is gone (a run killed by SIGKILL cannot remove its own). Only regular files of this user are
+// removed; a temporary of a live process, or of a process id now reused, is left.
+void remove_stale_temporaries(const fs::path& folder) {
+  static std::mutex mutex;
+  static std::set<std::string> swept;
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (!swept.insert(identity(folder.empty() ? "." : folder.string())).second) return;
+  }
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(folder.empty() ? "." : folder, ec);
+       !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const long pid = temporary_owner(name);
+    if (pid <= 0 || pid == static_cast<long>(getpid())) continue;
+    struct stat st {};
+    if (::lstat(it->path().c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_uid != geteuid())
+      continue;
+    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) ::unlink(it->path().c_str());
+  }
+}
+
 }  // namespace
 
 bool check_run_paths(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs,
                      std::string* error) {
-  std::vector<std::pair<std::string, const NamedPath*>> all;
+  // A path's identity, and (for an existing file) its device and inode: a hard link or a
+  // bind mount names the same file under another path.
+  struct Known {
+    std::string id;
+    dev_t dev = 0;
+    ino_t ino = 0;
+    bool exists = false;
+    const NamedPath* named = nullptr;
+  };
+  const auto known = [](const NamedPath& p) {
+    Known k{identity(p.path), 0, 0, false, &p};
+    struct stat st {};
+    if (::stat(p.path.c_str(), &st) == 0) k.dev = st.st_dev, k.ino = st.st_ino, k.exists = true;
+    return k;
+  };
+  std::vector<Known> all;
   for (const auto& p : inputs)
-    if (!p.path.empty()) all.emplace_back(identity(p.path), &p);
+    if (!p.path.empty()) all.push_back(known(p));
   for (const auto& p : outputs) {
     if (p.path.empty()) continue;
     struct stat st {};
@@ -52,14 +109,15 @@ bool check_run_paths(const std::vector<NamedPath>& inputs, const std::vector<Nam
       *error = p.label + " " + p.path + ": exists and is not a regular file; refusing to replace it";
       return false;
     }
-    const std::string id = identity(p.path);
-    for (const auto& [other_id, other] : all)
-      if (other_id == id) {
-        *error = p.label + " " + p.path + " and " + other->label + " " + other->path +
+    const Known k = known(p);
+    for (const Known& other : all)
+      if (other.id == k.id || (k.exists && other.exists && other.dev == k.dev &&
+                               other.ino == k.ino)) {
+        *error = p.label + " " + p.path + " and " + other.named->label + " " + other.named->path +
                  " name the same file";
         return false;
       }
-    all.emplace_back(id, &p);
+    all.push_back(k);
   }
   return true;
 }
@@ -75,6 +133,7 @@ bool StagedFile::create(const std::string& final_path, std::string* error) {
       return false;
     }
   }
+  remove_stale_temporaries(f.parent_path());
   for (int attempt = 0; attempt < 16; ++attempt) {
     // Built by append: GCC 12 warns (-Wrestrict, a false positive) on "." + std::string.
     std::string name = ".";

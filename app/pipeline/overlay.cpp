@@ -1,5 +1,6 @@
 #include "pipeline/overlay.hpp"
 
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -35,6 +36,10 @@
 namespace artrack::app {
 
 namespace {
+
+// Below this much free space in --out's folder, a video writer that will not open is put down
+// to the disk, not the codec (FFmpeg's muxer writes its header at once).
+constexpr double kMinFreeBytesToStart = 64 * 1024;
 
 // OverlayOptions::queue_capacity: as given, or (0) about 32 MB of BGR frames a queue.
 int queue_capacity(int requested, cv::Size frame) {
@@ -90,6 +95,15 @@ std::string tum_line(double time_s, const Pose& cam_from_target) {
   return line;
 }
 
+// The files a run reads: its video, calibration and scene, and (once the scene is loaded)
+// every file the scene reads, labelled by the scene's field.
+std::vector<NamedPath> run_inputs(const OverlayOptions& o, const Scene* scene) {
+  std::vector<NamedPath> in = {{"--video", o.video}, {"--calib", o.calib}, {"--scene", o.scene}};
+  if (scene)
+    for (const SceneFile& f : scene->files) in.push_back({o.scene + " " + f.field, f.path});
+  return in;
+}
+
 // 1. The options alone, before any file is read or written.
 int check_options(const OverlayOptions& o, std::ostream& err) {
   if (o.codec.size() != 4) {
@@ -113,7 +127,7 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
     return kExitBadInput;
   }
   std::string error;
-  if (!check_run_paths({{"--video", o.video}, {"--calib", o.calib}, {"--scene", o.scene}},
+  if (!check_run_paths(run_inputs(o, nullptr),
                        {{"--out", o.out}, {"--poses", o.poses}, {"--timing", o.timing},
                         {"--tum", o.tum}},
                        &error)) {
@@ -123,6 +137,17 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
   return 0;
 }
 
+// 128 + the signal, with one line, when SIGINT / SIGTERM came before the frames began; else 0.
+// Checked between the loading steps: a signal two seconds into a long load was ignored until
+// the load ended.
+int stopped_while_loading(const OverlayOptions& o, std::ostream& err) {
+  const int sig = o.stop_signal ? o.stop_signal->load() : 0;
+  if (sig == 0) return 0;
+  err << "overlay: stopped by " << (sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal")
+      << " while reading the inputs; no output written\n";
+  return 128 + sig;
+}
+
 int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
   std::string error;
   in->calib = detect::load_calibration(o.calib, &error);
@@ -130,8 +155,19 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
     err << error << "\n";
     return kExitBadInput;
   }
+  if (const int code = stopped_while_loading(o, err)) return code;
   in->scene = load_scene(o.scene, &error);
   if (!in->scene) {
+    err << error << "\n";
+    return kExitBadInput;
+  }
+  if (const int code = stopped_while_loading(o, err)) return code;
+  // The scene's own inputs (models, their includes, textures) are inputs of the run too: an
+  // output naming one would replace it (--poses m.cao left the model holding CSV).
+  if (!check_run_paths(run_inputs(o, &*in->scene),
+                       {{"--out", o.out}, {"--poses", o.poses}, {"--timing", o.timing},
+                        {"--tum", o.tum}},
+                       &error)) {
     err << error << "\n";
     return kExitBadInput;
   }
@@ -143,11 +179,13 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
       return kExitBadInput;
     }
   }
+  if (const int code = stopped_while_loading(o, err)) return code;
   in->source = detect::open_video_source(o.video, &error);
   if (!in->source) {
     err << error << "\n";
     return kExitBadInput;
   }
+  if (const int code = stopped_while_loading(o, err)) return code;
   // A range past the end, refused before decoding the whole video when the source can tell
   // its length (an image list exactly; a container from its header).
   const long hint = in->source->frame_count_hint();
@@ -158,6 +196,7 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
   }
   // The first decodable frame fixes the size; it must match the calibration.
   for (long index = 0;; ++index) {
+    if (const int code = stopped_while_loading(o, err)) return code;
     const detect::ReadStatus s = in->source->read(in->first);
     if (s == detect::ReadStatus::end) {
       err << o.video << ": no decodable frame\n";
@@ -197,6 +236,19 @@ int open_outputs(const OverlayOptions& o, double fps, cv::Size size, std::ostrea
                    cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]), fps,
                    size);
   if (!out->writer.isOpened()) {
+    // OpenCV says nothing of why; a folder with no space left is the likeliest failure that
+    // is not the codec's, and a failure of the machine (exit 1, worth a retry), not bad input.
+    struct statvfs fs_info {};
+    const std::string folder = fs::path(o.out).parent_path().empty()
+                                   ? std::string(".")
+                                   : fs::path(o.out).parent_path().string();
+    if (::statvfs(folder.c_str(), &fs_info) == 0 &&
+        static_cast<double>(fs_info.f_bavail) * static_cast<double>(fs_info.f_bsize) <
+            kMinFreeBytesToStart) {
+      err << "--out " << o.out << ": no space left on " << folder
+          << " (the video writer cannot start)\n";
+      return kExitFailure;
+    }
     err << "--out " << o.out << ": the video writer does not take codec " << o.codec
         << " for this container (try mp4v for .mp4, MJPG for .avi)\n";
     return kExitBadInput;
@@ -249,9 +301,11 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
   std::string error;
   for (const auto& [target, lines] : sink.tum.lines()) {
     const std::string path = tum_path(o.tum, target, single_target);
-    if (!check_run_paths({{"--video", o.video}, {"--calib", o.calib}, {"--scene", o.scene},
-                          {"--out", o.out}, {"--poses", o.poses}, {"--timing", o.timing}},
-                         {{"--tum", path}}, &error) ||
+    std::vector<NamedPath> taken = run_inputs(o, &scene);
+    for (const NamedPath& p : std::vector<NamedPath>{
+             {"--out", o.out}, {"--poses", o.poses}, {"--timing", o.timing}})
+      taken.push_back(p);
+    if (!check_run_paths(taken, {{"--tum", path}}, &error) ||
         !tum_staged[k].create(path, &error)) {
       err << error << "\n";
       return kExitBadInput;
@@ -311,6 +365,7 @@ int run_overlay(const OverlayOptions& options_in) {
   FrameSource frames(*in.source, in.first, std::move(in.undecodable_before), o.first_frame,
                      o.last_frame);
 
+  if (const int code = stopped_while_loading(o, err)) return code;
   Outputs out;
   if (const int code = open_outputs(o, frames.fps(), frames.size(), err, &out)) return code;
   const long hint = in.source->frame_count_hint();

@@ -188,9 +188,17 @@ void TimingReport::add_frame(const Work& w, double latency_ms) {
   times_.push_back(w.times);
   cpu_times_.push_back(w.cpu);
   latency_.push_back(latency_ms);
-  nlohmann::json f = {{"frame", w.index}, {"latency_ms", latency_ms}};
-  for (int s = 0; s < 6; ++s) f[std::string(kStages[s]) + "_ms"] = stage(w.times, s);
-  frames_.push_back(f);
+  index_.push_back(w.index);
+}
+
+nlohmann::json TimingReport::frames_json() const {
+  nlohmann::json frames = nlohmann::json::array();
+  for (size_t i = 0; i < times_.size(); ++i) {
+    nlohmann::json f = {{"frame", index_[i]}, {"latency_ms", latency_[i]}};
+    for (int s = 0; s < 6; ++s) f[std::string(kStages[s]) + "_ms"] = stage(times_[i], s);
+    frames.push_back(std::move(f));
+  }
+  return frames;
 }
 
 void TimingReport::add_skipped(const Work& w) {
@@ -284,7 +292,7 @@ json TimingReport::json(const RunFacts& facts) const {
           {"summary", summary(facts)},
           {"targets", targets_.json()},
           {"corrupt_frames", skipped_},
-          {"frames", frames_}};
+          {"frames", frames_json()}};
 }
 
 void TumLog::add(double time_s, const std::vector<track::TargetResult>& rows) {

@@ -86,12 +86,16 @@ class TimingReport {
 
  private:
   nlohmann::json summary(const RunFacts& facts) const;
+  nlohmann::json frames_json() const;
 
+  // Per written frame, 128 bytes here (and a pose per posed target in TrackSummary, about
+  // 100 bytes): timing.json's per-frame list is built from these at the end. It was kept as
+  // JSON objects while running, about 1 KB a frame.
   std::vector<StageTimes> times_, cpu_times_;
   std::vector<double> latency_;
+  std::vector<long> index_;
   std::vector<long> skipped_;
   long wrong_size_ = 0;
-  nlohmann::json frames_ = nlohmann::json::array();
   TrackSummary targets_;
 };
 

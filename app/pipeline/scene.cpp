@@ -1,5 +1,6 @@
 #include "pipeline/scene.hpp"
 
+#include "artrack/detect/input_file.hpp"
 #include "artrack/detect/model_file.hpp"
 
 #include <array>
@@ -21,6 +22,30 @@ namespace fs = std::filesystem;
 struct FieldError {
   std::string field, reason;
 };
+
+constexpr size_t kMaxSceneFileBytes = size_t{64} << 20;
+constexpr size_t kMaxTextureFileBytes = size_t{256} << 20;
+// At most this many points for one tracked object's model.
+constexpr size_t kMaxObjectPoints = 10000;
+
+// Why a target name cannot be written into the text outputs as it is, or "".
+std::string name_problem(const std::string& name) {
+  for (size_t i = 0; i < name.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(name[i]);
+    if (c < 0x20 || c == 0x7f) return "must not contain control characters (line breaks, NUL)";
+    if (c == ',' || c == '"') return "must not contain ',' or '\"' (it is a CSV field)";
+    // UTF-8 of U+200E, U+200F, U+202A..U+202E, U+2066..U+2069: text direction controls,
+    // which show a log's fields in another order than they are.
+    if (c == 0xE2 && i + 2 < name.size()) {
+      const unsigned char c1 = static_cast<unsigned char>(name[i + 1]),
+                          c2 = static_cast<unsigned char>(name[i + 2]);
+      if ((c1 == 0x80 && (c2 == 0x8E || c2 == 0x8F || (c2 >= 0xAA && c2 <= 0xAE))) ||
+          (c1 == 0x81 && c2 >= 0xA6 && c2 <= 0xA9))
+        return "must not contain text-direction control characters";
+    }
+  }
+  return "";
+}
 
 double number(const json& node, const std::string& field) {
   if (!node.is_number()) throw FieldError{field, "must be a number"};
@@ -173,7 +198,8 @@ void parse_chessboard(const json& node, const std::string& prefix, detect::Targe
 // A corner_object's model: its point detector, and points, faces and lines from a model file
 // or written in the scene. The tracking options keep `tr`'s edges default (lines are searched).
 void parse_object_model(const json& node, const std::string& prefix, const fs::path& base,
-                        detect::TargetModel& t, track::TrackingOptions& tr) {
+                        detect::TargetModel& t, track::TrackingOptions& tr,
+                        std::vector<SceneFile>* files) {
   check_keys(
       node,
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
@@ -203,10 +229,10 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
         throw FieldError{prefix + "." + key, "is given by the model file (remove one of them)"};
     const fs::path file = base / m.get<std::string>();
     std::string why;
-    auto loaded = detect::load_model_file(file.string(), &why);
+    // The point limit is checked while the model's includes are expanded, not after.
+    auto loaded = detect::load_model_file(file.string(), &why, kMaxObjectPoints);
     if (!loaded) throw FieldError{prefix + ".model", why};
-    if (loaded->points.size() > 10000)
-      throw FieldError{prefix + ".model", "more than 10000 points for one tracked object"};
+    for (const std::string& read : loaded->files) files->push_back({prefix + ".model", read});
     t.points = std::move(loaded->points);
     t.faces = std::move(loaded->faces);
     t.lines = std::move(loaded->lines);
@@ -321,7 +347,8 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
 
 // The target's model, and (corner_object) how it is tracked.
 detect::TargetModel parse_target(const json& node, const std::string& prefix,
-                                 const fs::path& base, track::TrackingOptions* tracking) {
+                                 const fs::path& base, track::TrackingOptions* tracking,
+                                 std::vector<SceneFile>* files) {
   if (!node.is_object()) throw FieldError{prefix, "must be an object"};
   detect::TargetModel t;
   track::TrackingOptions& tr = *tracking;
@@ -332,6 +359,10 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
   t.name = name.get<std::string>();
   if (t.name.find('/') != std::string::npos)
     throw FieldError{prefix + ".name", "must not contain '/'"};
+  // Names are written raw into the CSV pose log, the TUM files' comments and the summaries: a
+  // comma, a quote or a line break there made rows of 4, 13 and 15 fields under one header.
+  if (const std::string why = name_problem(t.name); !why.empty())
+    throw FieldError{prefix + ".name", why};
   const json& type_node = required(node, "type", prefix);
   const std::string type = type_node.is_string() ? type_node.get<std::string>() : "";
   if (type == "tag") {
@@ -343,7 +374,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
   } else if (type == "chessboard") {
     parse_chessboard(node, prefix, t);
   } else if (type == "corner_object") {
-    parse_object_model(node, prefix, base, t, tr);
+    parse_object_model(node, prefix, base, t, tr, files);
     parse_tracking(node, prefix, t, tr);
   } else {
     throw FieldError{prefix + ".type",
@@ -353,7 +384,8 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
 }
 
 VirtualObject parse_object(const json& node, const std::string& prefix, const fs::path& base,
-                           const std::vector<detect::TargetModel>& targets) {
+                           const std::vector<detect::TargetModel>& targets,
+                           std::vector<SceneFile>* files) {
   if (!node.is_object()) throw FieldError{prefix, "must be an object"};
   VirtualObject o;
   const json& target = required(node, "target", prefix);
@@ -369,12 +401,19 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
     if (!tex.is_string()) throw FieldError{prefix + ".texture", "must be a file name"};
     const fs::path p = base / tex.get<std::string>();
     std::error_code ec;
-    if (!fs::is_regular_file(p, ec))
-      throw FieldError{prefix + ".texture", "no such file: " + p.string()};
-    // Decoded now, so that a bad image is bad input (exit 2), not a renderer failure later.
-    if (cv::imread(p.string(), cv::IMREAD_UNCHANGED).empty())
-      throw FieldError{prefix + ".texture", "cannot decode the image " + p.string()};
+    if (!fs::exists(p, ec)) throw FieldError{prefix + ".texture", "no such file: " + p.string()};
+    // Decoded now, so that a bad image is bad input (exit 2), not a renderer failure later;
+    // its header's size first (a 69-byte PNG may declare 60000x60000 pixels).
+    std::string bytes, why;
+    if (!detect::read_regular_file(p.string(), kMaxTextureFileBytes, &bytes, &why))
+      throw FieldError{prefix + ".texture", p.string() + ": " + why};
+    if (detect::decode_image_checked(bytes, cv::IMREAD_UNCHANGED, detect::kMaxTextureSide, &why)
+            .empty())
+      throw FieldError{prefix + ".texture", why.rfind("cannot decode", 0) == 0
+                                               ? why + " " + p.string()
+                                               : p.string() + ": " + why};
     o.texture_path = p.string();
+    files->push_back({prefix + ".texture", o.texture_path});
   }
   const json& type_node = required(node, "type", prefix);
   const std::string type = type_node.is_string() ? type_node.get<std::string>() : "";
@@ -451,13 +490,12 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
     if (error) *error = path + ": " + (field.empty() ? "" : field + ": ") + why;
     return std::nullopt;
   };
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return fail("", "cannot open file");
-  std::stringstream text;
-  text << file.rdbuf();
+  // Only a regular file is opened (a FIFO named as the scene blocked in open()).
+  std::string text, why;
+  if (!detect::read_regular_file(path, kMaxSceneFileBytes, &text, &why)) return fail("", why);
   json root;
   try {
-    root = json::parse(text.str());
+    root = json::parse(text);
   } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
     return fail("", std::string("not valid JSON: ") + e.what());
   }
@@ -472,7 +510,8 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
     for (size_t i = 0; i < targets.size(); ++i) {
       track::TrackingOptions tracking;
       scene.targets.push_back(parse_target(targets[i], "targets[" + std::to_string(i) + "]",
-                                           fs::path(path).parent_path(), &tracking));
+                                           fs::path(path).parent_path(), &tracking,
+                                           &scene.files));
       scene.tracking.push_back(tracking);
       if (!names.insert(scene.targets.back().name).second)
         throw FieldError{"targets[" + std::to_string(i) + "].name", "appears twice"};
@@ -483,7 +522,8 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
       const fs::path base = fs::path(path).parent_path();
       for (size_t i = 0; i < objects.size(); ++i)
         scene.objects.push_back(
-            parse_object(objects[i], "objects[" + std::to_string(i) + "]", base, scene.targets));
+            parse_object(objects[i], "objects[" + std::to_string(i) + "]", base, scene.targets,
+                         &scene.files));
     }
     return scene;
   } catch (const FieldError& e) {

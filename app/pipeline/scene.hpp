@@ -26,10 +26,17 @@ struct VirtualObject {
   float opacity = 1.0f;
 };
 
+// A file the scene reads besides itself (a model, one of its includes, a texture), and the
+// field that names it: an input no output may replace.
+struct SceneFile {
+  std::string field, path;
+};
+
 struct Scene {
   std::vector<detect::TargetModel> targets;
   std::vector<track::TrackingOptions> tracking;  // one per target, in the same order
   std::vector<VirtualObject> objects;
+  std::vector<SceneFile> files;
 };
 
 // Nullopt and "path: field: reason" on failure. Texture paths are resolved against the scene

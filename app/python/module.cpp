@@ -37,9 +37,29 @@ namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-// An N x K array of finite numbers (a single point of K numbers is taken as N = 1).
+// An argument as an array of doubles: numbers (ints, floats, bools) are converted, complex
+// numbers are refused (numpy would drop their imaginary part with a warning), and so are
+// strings and objects, with the argument named.
+Array real_array(const py::object& value, const char* name) {
+  const py::array a = py::array::ensure(value);
+  if (!a) {
+    PyErr_Clear();
+    throw py::type_error(std::string(name) + ": must be an array of numbers");
+  }
+  const char kind = a.dtype().kind();
+  if (kind == 'c')
+    throw py::type_error(std::string(name) + ": complex numbers are not points (take .real)");
+  if (kind != 'f' && kind != 'i' && kind != 'u' && kind != 'b')
+    throw py::type_error(std::string(name) + ": must be an array of numbers, got dtype " +
+                         std::string(py::str(a.dtype())));
+  return Array::ensure(a);
+}
+
+// An N x K array of finite numbers. A single point of K numbers is taken as N = 1 where
+// `single_ok` (the camera's conversions); the solvers take point sets, N x K only, so that
+// every solver refuses a 1-D array alike (posit and oi returned a status where solve raised).
 Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows_of(
-    const Array& a, int k, const char* name) {
+    const Array& a, int k, const char* name, bool single_ok = false) {
   const auto shape_text = [&] {
     std::ostringstream s;
     s << "(";
@@ -47,7 +67,7 @@ Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows_of(
     s << (a.ndim() == 1 ? ",)" : ")");
     return s.str();
   };
-  if (!((a.ndim() == 2 && a.shape(1) == k) || (a.ndim() == 1 && a.shape(0) == k)))
+  if (!((a.ndim() == 2 && a.shape(1) == k) || (single_ok && a.ndim() == 1 && a.shape(0) == k)))
     throw py::value_error(std::string(name) + ": must be an N x " + std::to_string(k) +
                           " array, got shape " + shape_text());
   const py::ssize_t n = a.ndim() == 2 ? a.shape(0) : 1;
@@ -66,7 +86,7 @@ Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows_of(
 template <int K, typename F>
 Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> map_rows(const Array& a, const char* name,
                                                                    F f) {
-  const auto rows = rows_of(a, K, name);
+  const auto rows = rows_of(a, K, name, /*single_ok=*/true);
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> out(rows.rows(), 2);
   for (Eigen::Index i = 0; i < rows.rows(); ++i)
     out.row(i) = f(Eigen::Matrix<double, K, 1>(rows.row(i).transpose()), i).transpose();
@@ -258,9 +278,20 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
     if (!app::parse_frame_range(py::str(args["frames"]), &o.first_frame, &o.last_frame, &error))
       throw py::value_error(error.substr(2));  // "frames: ..." without the CLI's dashes
   }
+  // A value of the wrong type is a TypeError naming the option (pybind11's own cast_error
+  // surfaced as "RuntimeError: Unable to cast ...").
   const auto num = [&](const char* key, auto& field) {
-    if (args.contains(key) && !args[key].is_none())
-      field = args[key].cast<std::remove_reference_t<decltype(field)>>();
+    using T = std::remove_reference_t<decltype(field)>;
+    if (!args.contains(key) || args[key].is_none()) return;
+    try {
+      field = args[key].cast<T>();
+    } catch (const py::cast_error&) {
+      const char* expected = std::is_same_v<T, bool>       ? "True or False"
+                             : std::is_integral_v<T>       ? "an integer"
+                                                           : "a number";
+      throw py::type_error(std::string(key) + ": must be " + expected + ", got " +
+                           std::string(py::str(py::type::of(args[key]).attr("__name__"))));
+    }
   };
   num("quad_decimate", o.detector.quad_decimate);
   num("quad_sigma", o.detector.quad_sigma);
@@ -295,7 +326,15 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
       if (!progress.is_none()) {
         const py::object total = expected < 0 ? py::object(py::none()) : py::object(py::int_(expected));
         const py::object r = progress(written, total);
-        if (!r.is_none() && !r.cast<bool>()) return false;
+        if (r.is_none()) return true;
+        bool go_on = true;
+        try {
+          go_on = r.cast<bool>();
+        } catch (const py::cast_error&) {
+          throw py::type_error("progress: must return True, False or None, got " +
+                               std::string(py::str(py::type::of(r).attr("__name__"))));
+        }
+        if (!go_on) return false;
       }
       return true;
     } catch (...) {
@@ -379,7 +418,8 @@ PYBIND11_MODULE(_artrack, m) {
       .def_property_readonly("has_distortion", &Camera::has_distortion)
       .def(
           "normalized_from_pixel",
-          [](const Camera& c, const Array& px) {
+          [](const Camera& c, const py::object& px_in) {
+        const Array px = real_array(px_in, "pixels");
             return map_rows<2>(px, "pixels", [&](const Vec2& p, Eigen::Index) {
               return c.normalized_from_pixel(p);
             });
@@ -387,7 +427,8 @@ PYBIND11_MODULE(_artrack, m) {
           py::arg("pixels"), "Undistorted normalized coordinates (N x 2) of pixels (N x 2)")
       .def(
           "pixel_from_normalized",
-          [](const Camera& c, const Array& xy) {
+          [](const Camera& c, const py::object& xy_in) {
+        const Array xy = real_array(xy_in, "normalized");
             return map_rows<2>(xy, "normalized", [&](const Vec2& x, Eigen::Index) {
               return c.pixel_from_normalized(x);
             });
@@ -395,7 +436,8 @@ PYBIND11_MODULE(_artrack, m) {
           py::arg("normalized"), "Pixels (distortion applied) of normalized coordinates")
       .def(
           "project",
-          [](const Camera& c, const Array& points) {
+          [](const Camera& c, const py::object& points_in) {
+        const Array points = real_array(points_in, "points");
             return map_rows<3>(points, "points", [&](const Vec3& q, Eigen::Index i) {
               if (!(q.z() > 0))
                 throw py::value_error("points[" + std::to_string(i) + "]: z must be > 0");
@@ -452,8 +494,10 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "solve",
-      [](const Array& object, const Array& image, const py::object& camera,
+      [](const py::object& object_in, const py::object& image_in, const py::object& camera,
          const std::string& method, const py::kwargs& options) {
+        const Array object = real_array(object_in, "object");
+        const Array image = real_array(image_in, "image");
         return solve_any(object, image, camera_arg(camera), method, options);
       },
       py::arg("object"), py::arg("image"), py::arg("camera") = py::none(),
@@ -465,9 +509,11 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "posit",
-      [](const Array& object, const Array& image, const py::object& camera,
+      [](const py::object& object_in, const py::object& image_in, const py::object& camera,
          const py::object& warm_start, int max_iterations, const std::string& stop,
          double epsilon) {
+        const Array object = real_array(object_in, "object");
+        const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
         const auto obj = points3(object, "object");
         const auto px = pixels_of(image, "image");
@@ -497,8 +543,10 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "npl",
-      [](const Array& object, const Array& image, const py::object& camera,
+      [](const py::object& object_in, const py::object& image_in, const py::object& camera,
          double assumed_noise_px, int max_linear_points) {
+        const Array object = real_array(object_in, "object");
+        const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
         const auto obj = points3(object, "object");
         const auto px = pixels_of(image, "image");
@@ -519,9 +567,11 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "oi",
-      [](const Array& object, const Array& image, const py::object& camera,
+      [](const py::object& object_in, const py::object& image_in, const py::object& camera,
          const py::object& initial, const std::string& weighting, int max_iterations,
          double tolerance) {
+        const Array object = real_array(object_in, "object");
+        const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
         const auto obj = points3(object, "object");
         const auto px = pixels_of(image, "image");
@@ -549,7 +599,9 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "planar",
-      [](const Array& object, const Array& image, const py::object& camera, bool refine) {
+      [](const py::object& object_in, const py::object& image_in, const py::object& camera, bool refine) {
+        const Array object = real_array(object_in, "object");
+        const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
         const auto obj = points3(object, "object");
         const auto px = pixels_of(image, "image");
@@ -573,8 +625,10 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "nll",
-      [](const Array& object_lines, const Array& image_lines, const py::object& camera,
+      [](const py::object& object_lines_in, const py::object& image_lines_in, const py::object& camera,
          bool refine) {
+        const Array object_lines = real_array(object_lines_in, "object_lines");
+        const Array image_lines = real_array(image_lines_in, "image_lines");
         return solve_any(object_lines, image_lines, camera_arg(camera),
                          refine ? "nll+oi" : "nll", py::dict());
       },
@@ -585,8 +639,10 @@ PYBIND11_MODULE(_artrack, m) {
 
   m.def(
       "match_points",
-      [](const Array& object, const Array& image, const py::object& camera,
+      [](const py::object& object_in, const py::object& image_in, const py::object& camera,
          const py::object& prior, double gate_px, int confirm) {
+        const Array object = real_array(object_in, "object");
+        const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
         const auto obj = points3(object, "object");
         const auto px = pixels_of(image, "image");

@@ -9,12 +9,15 @@
 #include <sstream>
 
 #include "artrack/core/pose.hpp"
+#include "artrack/detect/input_file.hpp"
 
 namespace artrack::detect {
 
 namespace {
 
 namespace fs = std::filesystem;
+
+constexpr size_t kMaxModelFileBytes = size_t{64} << 20;
 
 struct ModelError {
   std::string text;  // "file:line: reason"
@@ -47,9 +50,15 @@ struct CaoText {
   std::vector<std::pair<std::string, int>> loads;  // the text inside load( ... ), its line
 };
 
+// A model file's text, read only when it is a regular file (a FIFO would block) of a sane size.
+std::istringstream read_text(const std::string& path) {
+  std::string bytes, why;
+  if (!read_regular_file(path, kMaxModelFileBytes, &bytes, &why)) fail(path, 0, why);
+  return std::istringstream(std::move(bytes));
+}
+
 CaoText read_cao(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) fail(path, 0, "cannot open");
+  std::istringstream in = read_text(path);
   CaoText out;
   std::string line;
   int number = 0;
@@ -134,34 +143,76 @@ Pose load_placement(const std::string& args, const std::string& file, int line) 
   return pose;
 }
 
-void read_cao_sections(const CaoText& text, const std::string& path, const Pose& placement,
-                       Builder& b);
+void read_cao_sections(const CaoText& text, const std::string& path, Builder& b);
 
-void load_cao(const std::string& path, const Pose& placement, Builder& b,
-              std::vector<std::string>& stack) {
+// Every .cao file is read and expanded once, in its own frame, however often it is included:
+// a copy is its expanded model placed (a diamond of 8 files each including the next 10 times
+// was loaded 10^8 times before). The limits are checked while expanding, after each copy.
+struct CaoLoader {
+  size_t max_points = kMaxModelElements;
+  std::map<std::string, Builder> expanded;  // canonical path -> the file with its includes
+  std::vector<std::string> stack;           // the includes being expanded, for cycles
+  std::vector<std::string> files;           // every file read, once each, in reading order
+};
+
+// Fails unless a model of b's elements plus `extra`'s stays within the limits.
+void check_size(const Builder& b, const Builder* extra, size_t max_points,
+                const std::string& file, int line) {
+  const auto sum = [&](auto member) {
+    return (b.model.*member).size() + (extra ? (extra->model.*member).size() : 0);
+  };
+  if (sum(&ModelFile::points) > max_points)
+    fail(file, line, "the model holds more than " + std::to_string(max_points) +
+                         " points with its load( ) includes");
+  if (sum(&ModelFile::faces) > kMaxModelElements || sum(&ModelFile::lines) > kMaxModelElements)
+    fail(file, line, "the model holds more than 100000 faces or lines with its load( ) includes");
+}
+
+// Appends `part` placed by `placement` to `b`, its indices shifted past b's points.
+void append_placed(const Builder& part, const Pose& placement, Builder& b) {
+  const int base = static_cast<int>(b.model.points.size());
+  for (const Vec3& p : part.model.points) b.model.points.push_back(placement * p);
+  for (auto face : part.model.faces) {
+    for (int& k : face) k += base;
+    b.model.faces.push_back(std::move(face));
+  }
+  for (const auto& l : part.model.lines) b.model.lines.push_back({l[0] + base, l[1] + base});
+  b.sources.insert(b.sources.end(), part.sources.begin(), part.sources.end());
+}
+
+const Builder& load_cao(const std::string& path, CaoLoader& loader) {
   const std::string canonical = fs::weakly_canonical(path).string();
-  if (std::find(stack.begin(), stack.end(), canonical) != stack.end())
+  if (std::find(loader.stack.begin(), loader.stack.end(), canonical) != loader.stack.end())
     fail(path, 0, "load( ) cycle: this file includes itself");
-  if (stack.size() >= 8) fail(path, 0, "load( ) nested more than 8 deep");
-  stack.push_back(canonical);
+  if (const auto it = loader.expanded.find(canonical); it != loader.expanded.end())
+    return it->second;
+  if (loader.stack.size() >= 8) fail(path, 0, "load( ) nested more than 8 deep");
+  loader.stack.push_back(canonical);
+  loader.files.push_back(path);
   const CaoText text = read_cao(path);
+  Builder b;
   for (const auto& [args, line] : text.loads) {
     const auto q1 = args.find('"'), q2 = args.find('"', q1 + 1);
     if (q1 == std::string::npos || q2 == std::string::npos)
       fail(path, line, "load( ) needs a quoted file name");
     const fs::path inner = fs::path(path).parent_path() / args.substr(q1 + 1, q2 - q1 - 1);
-    if (!fs::is_regular_file(inner)) fail(path, line, "load( ): no such file " + inner.string());
-    load_cao(inner.string(), placement * load_placement(args.substr(q2 + 1), path, line), b,
-             stack);
+    std::error_code ec;
+    if (!fs::is_regular_file(inner, ec))
+      fail(path, line, "load( ): no such file (or not a regular file) " + inner.string());
+    const Pose placement = load_placement(args.substr(q2 + 1), path, line);
+    const Builder& part = load_cao(inner.string(), loader);
+    check_size(b, &part, loader.max_points, path, line);  // before the copy is made
+    append_placed(part, placement, b);
   }
-  read_cao_sections(text, path, placement, b);
-  stack.pop_back();
+  read_cao_sections(text, path, b);
+  check_size(b, nullptr, loader.max_points, path, 0);
+  loader.stack.pop_back();
+  return loader.expanded.emplace(canonical, std::move(b)).first->second;
 }
 
 // The sections after the includes: V1, points, lines, faces, then cylinders and circles.
 // A file may end after any section's entries (older files stop before the cylinders).
-void read_cao_sections(const CaoText& text, const std::string& path, const Pose& placement,
-                       Builder& b) {
+void read_cao_sections(const CaoText& text, const std::string& path, Builder& b) {
   Cursor c{text.tokens, path};
   if (c.done()) return;  // a file of load( ) lines only
   const Token& version = c.next("V1");
@@ -173,7 +224,7 @@ void read_cao_sections(const CaoText& text, const std::string& path, const Pose&
     p.x() = c.number("a point's x");
     p.y() = c.number("a point's y");
     p.z() = c.number("a point's z");
-    b.model.points.push_back(placement * p);
+    b.model.points.push_back(p);
   }
   auto index = [&](int line) {
     const long k = c.count("a point index");
@@ -200,6 +251,9 @@ void read_cao_sections(const CaoText& text, const std::string& path, const Pose&
   for (long f = 0; f < n_faces; ++f) {
     const int line = c.line();
     const long n = c.count("a face's number of points");
+    if (n > static_cast<long>(kMaxFacePoints))
+      fail(path, line, "face " + std::to_string(f) + ": more than " +
+                           std::to_string(kMaxFacePoints) + " points");
     std::vector<int> face;
     for (long k = 0; k < n; ++k) face.push_back(index(line));
     c.skip_parameters(line);
@@ -217,8 +271,7 @@ void read_cao_sections(const CaoText& text, const std::string& path, const Pose&
 }
 
 void load_obj(const std::string& path, Builder& b) {
-  std::ifstream in(path);
-  if (!in) fail(path, 0, "cannot open");
+  std::istringstream in = read_text(path);
   std::string line;
   int number = 0;
   auto vertex = [&](const std::string& word) {
@@ -256,6 +309,8 @@ void load_obj(const std::string& path, Builder& b) {
       std::string w;
       while (words >> w) indices.push_back(vertex(w));
       if (kind == "f") {
+        if (indices.size() > kMaxFacePoints)
+          fail(path, number, "a face of more than " + std::to_string(kMaxFacePoints) + " points");
         b.model.faces.push_back(indices);
         b.sources.push_back({path, number, faces++});
       } else {
@@ -290,12 +345,16 @@ void check(const Builder& b) {
     if (std::set<int>(face.begin(), face.end()).size() != face.size())
       throw ModelError{where(f) + "repeats a point"};
     const Vec3 normal = newell_normal(pts, face);
-    Vec3 c = Vec3::Zero();
-    double size = 0;
+    // The face's size: its bounding box's diagonal (linear in its points; the largest
+    // distance between two of them, used before, took 24-50 s on a face of 100000 points).
+    // It is within a factor sqrt(3) of that distance, which the thresholds below allow.
+    Vec3 c = Vec3::Zero(), low = pts[face[0]], high = pts[face[0]];
     for (int k : face) {
       c += pts[k] / static_cast<double>(face.size());
-      for (int m : face) size = std::max(size, (pts[m] - pts[k]).norm());
+      low = low.cwiseMin(pts[k]);
+      high = high.cwiseMax(pts[k]);
     }
+    const double size = (high - low).norm();
     if (!(normal.norm() > 1e-12 * size * size) || !(size > 0))
       throw ModelError{where(f) + "has no area (its points are collinear)"};
     const Vec3 n = normal.normalized();
@@ -342,19 +401,27 @@ Vec3 newell_normal(const std::vector<Vec3>& points, const std::vector<int>& face
   return n;
 }
 
-std::optional<ModelFile> load_model_file(const std::string& path, std::string* error) {
+std::optional<ModelFile> load_model_file(const std::string& path, std::string* error,
+                                         size_t max_points) {
   try {
     std::error_code ec;
-    if (!fs::is_regular_file(path, ec)) throw ModelError{path + ": no such file"};
+    if (!fs::exists(path, ec)) throw ModelError{path + ": no such file"};
+    if (!fs::is_regular_file(path, ec))
+      throw ModelError{path + ": not a regular file; only files are read"};
     std::string ext = fs::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(),
                    [](unsigned char ch) { return std::tolower(ch); });
     Builder b;
+    std::vector<std::string> files{path};
     if (ext == ".cao") {
-      std::vector<std::string> stack;
-      load_cao(path, Pose(), b, stack);
+      CaoLoader loader;
+      loader.max_points = std::min(max_points, kMaxModelElements);
+      b = load_cao(path, loader);
+      files = std::move(loader.files);
     } else if (ext == ".obj") {
       load_obj(path, b);
+      if (b.model.points.size() > max_points)
+        throw ModelError{path + ": more than " + std::to_string(max_points) + " points"};
     } else {
       throw ModelError{path + ": a model is a .cao (ViSP) or .obj (Wavefront) file"};
     }
@@ -362,6 +429,7 @@ std::optional<ModelFile> load_model_file(const std::string& path, std::string* e
     if (b.model.faces.empty() && b.model.lines.empty())
       throw ModelError{path + ": the model has neither faces nor lines"};
     check(b);
+    b.model.files = std::move(files);
     return b.model;
   } catch (const ModelError& e) {
     if (error) *error = e.text;

@@ -1,5 +1,7 @@
 #include "artrack/detect/video_source.hpp"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <cctype>
@@ -10,11 +12,23 @@
 #include <opencv2/videoio.hpp>
 #include <vector>
 
+#include "artrack/detect/input_file.hpp"
+
 namespace artrack::detect {
 
 namespace {
 
 namespace fs = std::filesystem;
+
+// An image file (a frame or a still) is read whole; none of a sane size comes near this.
+constexpr size_t kMaxImageFileBytes = size_t{256} << 20;
+
+// Whether an existing path is anything but a regular file (after symlinks): a FIFO, a device,
+// a socket. Such a path is never opened (it would block, or never end).
+bool is_special(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode);
+}
 
 bool is_image_file(const fs::path& p) {
   std::string ext = p.extension().string();
@@ -36,7 +50,11 @@ class ImageListSource final : public VideoSource {
   ReadStatus read(cv::Mat& frame) override {
     if (next_ >= files_.size()) return ReadStatus::end;
     current_ = files_[next_++];
-    frame = cv::imread(current_, cv::IMREAD_COLOR);
+    // Read through the checked path: a file replaced by a FIFO since the listing is skipped,
+    // not waited on, and a header declaring more than kMaxFrameSide a side is not decoded.
+    std::string bytes, why;
+    if (!read_regular_file(current_, kMaxImageFileBytes, &bytes, &why)) return ReadStatus::corrupt;
+    frame = decode_image_checked(bytes, cv::IMREAD_COLOR, kMaxFrameSide, &why);
     if (frame.empty()) return ReadStatus::corrupt;
     to_bgr(frame);
     return ReadStatus::frame;
@@ -161,6 +179,7 @@ std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::str
       for (long i = start; i < kMaxSequenceFrames; ++i) {
         std::string name = pattern->at(i);
         if (!fs::exists(name, ec)) break;
+        if (is_special(name)) return fail(name + ": not a regular file; only files are read");
         files.push_back(std::move(name));
       }
       if (!files.empty()) break;
@@ -169,6 +188,7 @@ std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::str
     return std::make_unique<ImageListSource>(std::move(files), sequence_fps);
   }
   if (!fs::exists(path, ec)) return fail("no such file or directory");
+  if (is_special(path)) return fail("not a regular file (a FIFO or a device); only files are read");
   if (fs::is_directory(path, ec)) {
     std::vector<std::string> files;
     for (const auto& entry : fs::directory_iterator(path, ec))
@@ -178,7 +198,10 @@ std::unique_ptr<VideoSource> open_video_source(const std::string& path, std::str
     return std::make_unique<ImageListSource>(std::move(files), sequence_fps);
   }
   if (is_image_file(path)) {
-    if (cv::imread(path, cv::IMREAD_UNCHANGED).empty()) return fail("cannot decode the image");
+    std::string bytes, why;
+    if (!read_regular_file(path, kMaxImageFileBytes, &bytes, &why) ||
+        decode_image_checked(bytes, cv::IMREAD_UNCHANGED, kMaxFrameSide, &why).empty())
+      return fail(why);
     return std::make_unique<ImageListSource>(std::vector<std::string>{path}, sequence_fps);
   }
   auto capture = std::make_unique<cv::VideoCapture>(path, cv::CAP_FFMPEG);

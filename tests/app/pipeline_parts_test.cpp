@@ -3,7 +3,9 @@
 // command. The whole command is specified by overlay_cli_test.cpp.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -49,6 +51,21 @@ TEST(OverlayParts, CheckOptionsRefusesBadOptionsBeforeTouchingAnyFile) {
   EXPECT_EQ(check_options(o, err), kExitBadInput);
   EXPECT_NE(err.str().find("--poses"), std::string::npos) << err.str();
   EXPECT_TRUE(fs::is_empty(dir));
+}
+
+// A signal that comes while the inputs are read stops the run there: no output folder, no
+// temporary (it was noticed only once the frames began, after a long load).
+TEST(OverlayParts, ASignalWhileTheInputsAreReadStopsBeforeAnyOutput) {
+  const fs::path dir = fresh_dir("parts_signal_loading");
+  OverlayOptions o = sample_options(dir / "out");
+  std::atomic<int> stop{SIGTERM};
+  o.stop_signal = &stop;
+  std::ostringstream log;
+  o.log = &log;
+  EXPECT_EQ(run_overlay(o), 128 + SIGTERM);
+  EXPECT_NE(log.str().find("stopped by SIGTERM while reading the inputs"), std::string::npos)
+      << log.str();
+  EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
 TEST(OverlayParts, OpenInputsGivesTheFirstFrameAndADetectorPerWorker) {

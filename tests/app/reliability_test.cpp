@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <sys/mount.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -499,6 +500,208 @@ TEST(Reliability, RegressRefusesAnEmptyGoldenFileAndReportsOnlyWhatItWrote) {
   EXPECT_NE(r.output.find("holds no target row"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("diff images in"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "rout/sample_000_diff.png"));
+}
+
+// --- 13. Inputs the second hostile probe tried -----------------------------------------------
+
+// A command that may block for ever, ended by SIGKILL after `seconds` (exit 137 then).
+CliRun run_bounded(const fs::path& dir, int seconds, const std::string& args) {
+  return artrack::testing::run_shell("cd '" + dir.string() + "' && timeout -s KILL " +
+                                     std::to_string(seconds) + " " + ARTRACK_EXECUTABLE + " " +
+                                     args + " 2>&1");
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The sample's scene with a corner_object target whose model is `model` (in `dir`), and its
+// first object's texture `texture` (in `dir`).
+void write_scene_with_files(const fs::path& dir, const std::string& model,
+                            const std::string& texture) {
+  auto scene = json::parse(read_all(kData + "/sample/scene.json"));
+  scene["targets"].push_back({{"name", "obj"}, {"type", "corner_object"}, {"model", model}});
+  scene["objects"][0]["texture"] = texture;
+  scene["objects"][2]["texture"] = texture;
+  std::ofstream(dir / "scene.json") << scene.dump();
+}
+
+const std::string kBoxCao =
+    "V1\n8\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n0\n0\n6\n"
+    "4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 0 4 7 3\n0\n0\n";
+
+TEST(Reliability, OutputsNeverReplaceAFileTheSceneReads) {
+  const fs::path dir = fresh_dir("rel_scene_inputs");
+  std::ofstream(dir / "sub.cao") << kBoxCao;
+  std::ofstream(dir / "m.cao") << "load(\"sub.cao\")\n";
+  fs::copy_file(kData + "/sample/texture.png", dir / "texture.png");
+  fs::create_hard_link(dir / "sub.cao", dir / "linked.csv");
+  write_scene_with_files(dir, "m.cao", "texture.png");
+  const std::string model = read_all(dir / "m.cao"), sub = read_all(dir / "sub.cao"),
+                    texture = read_all(dir / "texture.png");
+  for (const std::string outs : {" --poses m.cao", " --poses sub.cao", " --timing texture.png",
+                                 " --out ./texture.png", " --poses linked.csv",
+                                 " --tum sub.cao"}) {
+    const CliRun r = run_in(dir, "overlay --no-progress --frames 0:2 --scene scene.json" + outs);
+    EXPECT_EQ(r.exit_code, 2) << outs << ": " << r.output;
+    EXPECT_NE(r.output.find("name the same file"), std::string::npos) << outs << ": " << r.output;
+  }
+  EXPECT_EQ(read_all(dir / "m.cao"), model);
+  EXPECT_EQ(read_all(dir / "sub.cao"), sub);
+  EXPECT_EQ(read_all(dir / "texture.png"), texture);
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  EXPECT_TRUE(leftovers(dir).empty());
+}
+
+TEST(Reliability, FifosAmongTheInputsAreRefusedNotWaitedOn) {
+  const fs::path dir = fresh_dir("rel_fifo_inputs");
+  write_sample_frames(dir, 4, [](int, cv::Mat&) { return true; });
+  fs::remove(dir / "frames/0002.png");
+  ASSERT_EQ(::mkfifo((dir / "frames/0002.png").c_str(), 0644), 0);
+  ASSERT_EQ(::mkfifo((dir / "fifo.json").c_str(), 0644), 0);
+  ASSERT_EQ(::mkfifo((dir / "fifo.mp4").c_str(), 0644), 0);
+  ASSERT_EQ(::mkfifo((dir / "fifo.cao").c_str(), 0644), 0);
+  ASSERT_EQ(::mkfifo((dir / "fifo.png").c_str(), 0644), 0);
+  struct Case {
+    std::string args, named;
+  };
+  write_scene_with_files(dir, "fifo.cao", kData + "/sample/texture.png");
+  std::ofstream(dir / "scene_fifo_model.json") << read_all(dir / "scene.json");
+  write_scene_with_files(dir, "m.cao", "fifo.png");
+  std::ofstream(dir / "m.cao") << kBoxCao;
+  std::ofstream(dir / "scene_fifo_texture.json") << read_all(dir / "scene.json");
+  for (const Case& c : std::vector<Case>{
+           {"--video 'frames/%04d.png'", "frames/0002.png"},
+           {"--scene fifo.json", "fifo.json"},
+           {"--video fifo.mp4", "fifo.mp4"},
+           {"--scene scene_fifo_model.json", "fifo.cao"},
+           {"--scene scene_fifo_texture.json", "fifo.png"}}) {
+    const auto start = std::chrono::steady_clock::now();
+    const CliRun r = run_bounded(dir, 20, "overlay --no-progress --out o/o.mp4 " + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.output;
+    EXPECT_NE(r.output.find(c.named), std::string::npos) << c.args << ": " << r.output;
+    EXPECT_NE(r.output.find("regular file"), std::string::npos) << c.args << ": " << r.output;
+    EXPECT_LT(seconds_since(start), 10) << c.args;
+  }
+  EXPECT_FALSE(fs::exists(dir / "o"));
+  // `solve --input` takes a regular file or '-', and no more than 256 MB of either.
+  EXPECT_EQ(run_bounded(dir, 20, "solve --input /dev/zero").exit_code, 2);
+  const CliRun fifo = run_bounded(dir, 20, "solve --input fifo.json");
+  EXPECT_EQ(fifo.exit_code, 2) << fifo.output;
+  EXPECT_NE(fifo.output.find("fifo.json: not a regular file"), std::string::npos) << fifo.output;
+  {
+    std::ofstream big(dir / "big.json");
+    big.close();
+    fs::resize_file(dir / "big.json", (std::uintmax_t{256} << 20) + 1);  // sparse: no disk used
+  }
+  const CliRun big = run_bounded(dir, 20, "solve --input big.json");
+  EXPECT_EQ(big.exit_code, 2) << big.output;
+  EXPECT_NE(big.output.find("larger than 256 MB"), std::string::npos) << big.output;
+  const auto t0 = std::chrono::steady_clock::now();
+  const CliRun piped = artrack::testing::run_shell(
+      "cd '" + dir.string() + "' && head -c 300000000 /dev/zero | timeout -s KILL 60 " +
+      ARTRACK_EXECUTABLE + " solve 2>&1");
+  EXPECT_EQ(piped.exit_code, 2) << piped.output.substr(0, 500);
+  EXPECT_NE(piped.output.find("larger than 256 MB"), std::string::npos);
+  EXPECT_LT(seconds_since(t0), 30);
+}
+
+// A CRC-32 (PNG's chunk checksum), so that a forged header is one a decoder would accept.
+uint32_t crc32(const std::string& bytes) {
+  uint32_t c = 0xffffffffu;
+  for (unsigned char b : bytes) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xffffffffu;
+}
+
+// A valid 1x1 PNG whose header is rewritten to declare `side` x `side` pixels.
+std::string png_declaring(uint32_t side) {
+  std::vector<uchar> png;
+  cv::imencode(".png", cv::Mat(1, 1, CV_8UC3, cv::Scalar(0, 0, 255)), png);
+  std::string b(png.begin(), png.end());
+  for (int k = 0; k < 4; ++k) {
+    b[16 + k] = static_cast<char>((side >> (24 - 8 * k)) & 0xff);
+    b[20 + k] = static_cast<char>((side >> (24 - 8 * k)) & 0xff);
+  }
+  const uint32_t crc = crc32(b.substr(12, 17));  // "IHDR" and its 13 bytes
+  for (int k = 0; k < 4; ++k) b[29 + k] = static_cast<char>((crc >> (24 - 8 * k)) & 0xff);
+  return b;
+}
+
+TEST(Reliability, ImagesAreMeasuredByTheirHeaderBeforeDecoding) {
+  const fs::path dir = fresh_dir("rel_image_bomb");
+  std::ofstream(dir / "bomb.png", std::ios::binary) << png_declaring(60000);
+  std::ofstream(dir / "big.png", std::ios::binary) << png_declaring(8193);
+  std::ofstream(dir / "m.cao") << kBoxCao;
+  for (const std::string texture : {"bomb.png", "big.png"}) {
+    write_scene_with_files(dir, "m.cao", texture);
+    const auto start = std::chrono::steady_clock::now();
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << texture << ": " << r.output;
+    EXPECT_NE(r.output.find("objects[0].texture"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("more than 8192 a side"), std::string::npos) << r.output;
+    EXPECT_LT(seconds_since(start), 10);
+  }
+  EXPECT_FALSE(fs::exists(dir / "o"));
+  // A frame of a sequence declaring 60000x60000: skipped as undecodable, never decoded.
+  write_sample_frames(dir, 3, [](int, cv::Mat&) { return true; });
+  std::ofstream(dir / "frames/0001.png", std::ios::binary | std::ios::trunc) << png_declaring(60000);
+  const CliRun seq = run_in(dir, "overlay --no-progress --video frames" + sample_args());
+  EXPECT_EQ(seq.exit_code, 0) << seq.output;
+  const json timing = json::parse(read_all(dir / "out/timing.json"));
+  EXPECT_EQ(timing["summary"]["frames"], 2);
+}
+
+TEST(Reliability, TargetNamesThatWouldBreakTheCsvAreRefused) {
+  const fs::path dir = fresh_dir("rel_names");
+  for (const std::string& name :
+       std::vector<std::string>{"a,b", "a\nc", "c\"d", std::string("x\0y", 3), "x\u202ey"}) {
+    json scene = {{"targets", {{{"name", name}, {"type", "tag"}, {"id", 0}, {"size", 0.05}}}}};
+    std::ofstream(dir / "scene.json") << scene.dump();
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("scene.json: targets[0].name: must not contain"), std::string::npos)
+        << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+TEST(Reliability, TemporariesOfAKilledRunAreRemovedByTheNextRun) {
+  const fs::path dir = fresh_dir("rel_stale");
+  fs::create_directories(dir / "out");
+  const pid_t gone = fork();
+  ASSERT_GE(gone, 0);
+  if (gone == 0) _exit(0);
+  ::waitpid(gone, nullptr, 0);  // its id now names no process
+  const std::string dead = std::to_string(gone), alive = std::to_string(getpid());
+  const std::vector<std::string> stale = {".overlay." + dead + "-0000beef.partial.mp4",
+                                          ".poses." + dead + "-0123abcd.partial.csv",
+                                          ".timing." + dead + "-89abcdef.partial.json"};
+  for (const auto& name : stale) std::ofstream(dir / "out" / name) << "stale";
+  const std::string live = ".poses." + alive + "-0000beef.partial.csv";
+  std::ofstream(dir / "out" / live) << "a running process's";
+  std::ofstream(dir / "out/.notes.partial.txt") << "not of our naming";
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const auto& name : stale) EXPECT_FALSE(fs::exists(dir / "out" / name)) << name;
+  EXPECT_TRUE(fs::exists(dir / "out" / live));
+  EXPECT_TRUE(fs::exists(dir / "out/.notes.partial.txt"));
+}
+
+TEST_F(SmallDisk, ADiskFullBeforeTheFirstFrameIsAFailureNotTheCodec) {
+  {
+    std::ofstream fill(mount_ / "fill", std::ios::binary);
+    const std::string block(64 * 1024, 'x');
+    while (fill.write(block.data(), static_cast<std::streamsize>(block.size()))) fill.flush();
+  }
+  const CliRun r = run_in(dir_, "overlay --no-progress --frames 0:2 --out disk/o.mp4 --poses "
+                                "disk/p.csv --timing disk/t.json");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("no space left on disk"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("codec"), std::string::npos) << r.output;
+  EXPECT_TRUE(leftovers(mount_).empty());
 }
 
 }  // namespace

@@ -4,8 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace {
 
@@ -126,6 +129,68 @@ TEST(ModelFile, MalformedModelsNameTheFileLineAndFace) {
     EXPECT_FALSE(load_model_file(write(c.name, c.text).string(), &error)) << c.name;
     EXPECT_NE(error.find(c.message), std::string::npos) << c.name << ": " << error;
   }
+}
+
+// A diamond of includes (each file loading the next one many times) used 22 GB and 8 minutes
+// when every copy was read and expanded anew and the point limit was checked at the end: each
+// file is now read once, its copies placed, and the limit checked before each copy is made.
+TEST(ModelFile, IncludesAreReadOnceAndTheLimitHoldsWhileExpanding) {
+  const std::string box =
+      "V1\n8\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n0\n0\n6\n"
+      "4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 0 4 7 3\n0\n0\n";
+  write("d_box.cao", box);
+  write("d_pair.cao", "load(\"d_box.cao\", t=[0, 0, 0])\nload(\"d_box.cao\", t=[2, 0, 0])\n");
+  const auto top = write("d_top.cao",
+                         "load(\"d_pair.cao\", t=[0, 0, 0])\nload(\"d_pair.cao\", t=[0, 4, 0])\n");
+  std::string error;
+  const auto m = load_model_file(top.string(), &error);
+  ASSERT_TRUE(m) << error;
+  EXPECT_EQ(m->points.size(), 32u);
+  EXPECT_EQ(m->faces.size(), 24u);
+  EXPECT_DOUBLE_EQ(m->points[31].x(), 2.0);  // the last box: t=[2,0,0] inside t=[0,4,0]
+  EXPECT_DOUBLE_EQ(m->points[31].y(), 5.0);
+  ASSERT_EQ(m->files.size(), 3u) << "each file read once";
+
+  // Eight files, each loading the next ten times: 10^7 copies of the last one.
+  for (int i = 0; i < 8; ++i) {
+    std::string text;
+    for (int k = 0; k < 10; ++k)
+      text += i < 7 ? "load(\"bomb" + std::to_string(i + 1) + ".cao\")\n" : "";
+    write("bomb" + std::to_string(i) + ".cao", i < 7 ? text : box);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(load_model_file((top.parent_path() / "bomb0.cao").string(), &error, 10000));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_NE(error.find("more than 10000 points with its load( ) includes"), std::string::npos)
+      << error;
+  EXPECT_LT(seconds, 2.0);
+}
+
+// A face's size was its largest distance between two of its points, over all pairs: 24-50 s
+// for one face of 100000 points. It is now its bounding box, and a face has at most
+// kMaxFacePoints points.
+TEST(ModelFile, AFaceOfManyPointsIsCheckedInLinearTime) {
+  auto polygon = [](int n) {
+    std::ostringstream obj;
+    obj << "v 0 0 5\n";  // a fourth point off the face: a model needs four
+    for (int i = 0; i < n; ++i)
+      obj << "v " << std::cos(2 * M_PI * i / n) << " " << std::sin(2 * M_PI * i / n) << " 0\n";
+    obj << "f";
+    for (int i = 0; i < n; ++i) obj << " " << i + 2;
+    obj << "\n";
+    return obj.str();
+  };
+  std::string error;
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(load_model_file(write("huge_face.obj", polygon(100000)).string(), &error));
+  EXPECT_NE(error.find("a face of more than 1000 points"), std::string::npos) << error;
+  const auto at_limit = load_model_file(
+      write("limit_face.obj", polygon(static_cast<int>(artrack::detect::kMaxFacePoints)))
+          .string(),
+      &error);
+  ASSERT_TRUE(at_limit) << error;
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
 }
 
 }  // namespace

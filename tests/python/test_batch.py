@@ -91,6 +91,9 @@ def test_bad_manifests_are_refused_before_anything_runs(tmp_path):
                             + "\n", "m.jsonl:1: options: --out is set by the batch"),
         "duplicate": ((json.dumps(sample_entry("a", "0:2")) + "\n") * 2,
                       "m.jsonl:2: id: 'a' appears twice"),
+        # Its folder would have taken the summary's name (an IsADirectoryError traceback).
+        "reserved id": (json.dumps(sample_entry("batch_summary.json", "0:2")) + "\n",
+                        "m.jsonl:1: id: 'batch_summary.json' is reserved"),
     }
     for name, (text, message) in cases.items():
         (tmp_path / "m.jsonl").write_text(text)
@@ -98,6 +101,40 @@ def test_bad_manifests_are_refused_before_anything_runs(tmp_path):
         assert r.returncode == 2, name
         assert message in r.stderr, (name, r.stderr)
         assert not (tmp_path / "out").exists() or os.listdir(tmp_path / "out") == []
+
+
+def test_one_batch_at_a_time_into_a_folder_and_only_its_own_staging_removed(tmp_path):
+    import fcntl
+
+    write_manifest(tmp_path / "m.jsonl", [sample_entry("a", "0:2")])
+    out = tmp_path / "out"
+    out.mkdir()
+    # Another batch's staging folder, while that batch holds the folder's lock.
+    (out / ".a.tmp-0badc0de-12345678").mkdir()
+    holder = os.open(out / ".batch.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(holder, fcntl.LOCK_EX)
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--no-chart")
+    assert r.returncode == 2, r.stderr
+    assert "is in use by another batch" in r.stderr
+    assert (out / ".a.tmp-0badc0de-12345678").is_dir()
+    assert not (out / "a").exists() and not (out / "batch_summary.json").exists()
+    os.close(holder)  # that batch is gone: its staging folder is stale now
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--no-chart")
+    assert r.returncode == 0, r.stderr
+    assert staging_folders(out) == []
+    assert_complete(out / "a")
+
+
+def test_a_summary_that_cannot_be_written_is_one_line_and_no_temporary(tmp_path):
+    write_manifest(tmp_path / "m.jsonl", [sample_entry("a", "0:2")])
+    out = tmp_path / "out"
+    (out / "batch_summary.json" / "occupied").mkdir(parents=True)
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--no-chart")
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "cannot write the summary" in r.stderr
+    assert [n for n in os.listdir(out) if "tmp" in n] == []
+    assert_complete(out / "a")
 
 
 def test_an_interrupted_batch_leaves_no_half_output_and_resumes(tmp_path):

@@ -79,6 +79,22 @@ def test_bad_input_raises_with_the_cli_message(tmp_path):
         artrack.overlay(out=tmp_path / "py/o.mp4", quad_decimat=2)
 
 
+def test_wrong_types_are_type_errors_naming_the_option(tmp_path):
+    # pybind11's own "RuntimeError: Unable to cast" before, and frames=(0.5, 3) ran from 0.
+    with pytest.raises(TypeError, match="quad_decimate: must be a number, got str"):
+        artrack.overlay(out=tmp_path / "o.mp4", frames="0:2", quad_decimate="x")
+    with pytest.raises(TypeError, match="smooth: must be True or False"):
+        artrack.overlay(out=tmp_path / "o.mp4", frames="0:2", smooth="yes")
+    with pytest.raises(TypeError, match="smooth_lag: must be an integer"):
+        artrack.overlay(out=tmp_path / "o.mp4", frames="0:2", smooth_lag=1.5)
+    with pytest.raises(TypeError, match="frames: start and end must be integers"):
+        artrack.overlay(out=tmp_path / "o.mp4", frames=(0.5, 3))
+    with pytest.raises(TypeError, match="progress: must return True, False or None, got str"):
+        artrack.overlay(out=tmp_path / "p/o.mp4", frames="0:3", sequential=True,
+                        progress=lambda done, total: "go on")
+    assert not (tmp_path / "p").exists() or os.listdir(tmp_path / "p") == []
+
+
 def test_no_target_seen_is_a_run_error(tmp_path):
     scene = tmp_path / "scene.json"
     scene.write_text('{"targets": [{"name": "far", "type": "tag", "family": "tag36h11", '

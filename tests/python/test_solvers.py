@@ -237,6 +237,20 @@ def test_bad_arguments_name_the_argument_and_match_the_cli_messages():
         artrack.Camera.from_file("/nonexistent/calib.yml")
 
 
+def test_point_sets_are_real_two_dimensional_arrays_for_every_solver():
+    # A 1-D array was one point for posit and oi (a status) but raised in solve; complex
+    # numbers were cast to real without a word.
+    for solver in (artrack.solve, artrack.posit, artrack.oi, artrack.npl):
+        with pytest.raises(ValueError, match=r"object: must be an N x 3 array, got shape \(3,\)"):
+            solver(np.zeros(3), np.zeros((1, 2)))
+        with pytest.raises(TypeError, match="object: complex numbers are not points"):
+            solver(np.ones((5, 3), dtype=complex), np.zeros((5, 2)))
+        with pytest.raises(TypeError, match="image: must be an array of numbers"):
+            solver(np.ones((5, 3)), [["a", "b"]] * 5)
+    # The camera's conversions still take a single point.
+    assert CAMERA.normalized_from_pixel(np.array([CX, CY])).shape == (1, 2)
+
+
 def test_geometric_failures_are_statuses_not_exceptions():
     line = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]], dtype=float)
     r = artrack.solve(line, np.random.default_rng(0).normal(size=(4, 2)))

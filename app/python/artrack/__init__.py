@@ -12,6 +12,7 @@ checks and messages. Bad input raises :class:`BadInputError` (the CLI's exit 2) 
 """
 
 import json as _json
+import numbers as _numbers
 import os as _os
 
 import numpy as _np
@@ -189,6 +190,12 @@ def overlay(video=None, calib=None, scene=None, out="out/overlay.mp4", poses=Non
             args["frames"] = frames
         else:
             start, end = frames
+            for value in (start, end):
+                # int(0.5) would be 0: a frame number is an integer or nothing.
+                if value is not None and (isinstance(value, bool) or
+                                          not isinstance(value, _numbers.Integral)):
+                    raise TypeError(f"frames: start and end must be integers or None, got "
+                                    f"{type(value).__name__}")
             args["frames"] = f"{'' if start is None else int(start)}:" \
                              f"{'' if end is None else int(end)}"
     try:

@@ -11,7 +11,8 @@
 // Errors name the file, the line and the face: "cube.cao:18: face 2: not planar (...)".
 //
 // .cao (ViSP, "V1"): '#' starts a comment; `load("other.cao")` lines include another model
-// (its points and faces appended; relative to the including file; at most 8 deep, no cycles);
+// (its points and faces appended; relative to the including file; at most 8 deep, no cycles;
+// a file included several times is read and expanded once and its copies placed);
 // then the counts and entries of points (x y z), 3D lines (two point indices: become model
 // lines, searched as edges), faces from lines (refused), faces from points (n i1 .. in, extra
 // `key=value` words such as name= are ignored), cylinders and circles (refused when present).
@@ -32,12 +33,20 @@ struct ModelFile {
   std::vector<Vec3> points;
   std::vector<std::vector<int>> faces;  // counter-clockwise seen from outside
   std::vector<std::array<int, 2>> lines;
+  std::vector<std::string> files;  // every file read: the model and its includes, once each
 };
 
 // At most this many points, faces or lines a model (a tracked object's model, not a mesh).
 inline constexpr size_t kMaxModelElements = 100000;
 
-std::optional<ModelFile> load_model_file(const std::string& path, std::string* error);
+// At most this many points a face (its checks are linear in its points; a face of 100000
+// points is no tracked object's).
+inline constexpr size_t kMaxFacePoints = 1000;
+
+// `max_points` (at most kMaxModelElements) is checked while the includes are expanded: a
+// model past it is refused before it is built, however it is assembled.
+std::optional<ModelFile> load_model_file(const std::string& path, std::string* error,
+                                         size_t max_points = kMaxModelElements);
 
 // Newell's normal of the polygon points[face[0]], points[face[1]], ... (not normalized; its
 // length is twice the area): along the winding's right-hand normal for any planar polygon,
