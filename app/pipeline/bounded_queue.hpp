@@ -39,6 +39,14 @@ class BoundedQueue {
     not_empty_.notify_all();
     not_full_.notify_all();
   }
+  // A stage failed: what is queued is dropped and every push and pop returns at once.
+  void abort() {
+    std::lock_guard lock(mutex_);
+    items_.clear();
+    closed_ = true;
+    not_empty_.notify_all();
+    not_full_.notify_all();
+  }
 
  private:
   size_t capacity_;
@@ -77,6 +85,15 @@ class OrderedQueue {
   // Producers are done: pop drains what is left in order, then returns nullopt.
   void close() {
     std::lock_guard lock(mutex_);
+    closed_ = true;
+    ready_.notify_all();
+    room_.notify_all();
+  }
+  // A stage failed: what is queued is dropped (the item the consumer waits for may never
+  // come) and every push and pop returns at once.
+  void abort() {
+    std::lock_guard lock(mutex_);
+    items_.clear();
     closed_ = true;
     ready_.notify_all();
     room_.notify_all();

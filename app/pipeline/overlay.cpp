@@ -379,7 +379,8 @@ int run_overlay(const OverlayOptions& options_in) {
   const bool ran = run_stages(stages, frames, control, [&](Work& w) { sink(w); }, &failure);
   out.writer.release();
   if (!ran) {
-    err << "render: " << failure << "\n";
+    // A stage's exception comes worded ("overlay: decoding failed: out of memory").
+    err << (failure.rfind("overlay: ", 0) == 0 ? "" : "render: ") << failure << "\n";
     return kExitFailure;
   }
   out.pose_log.flush();

@@ -1,17 +1,37 @@
 #include "pipeline/runner.hpp"
 
 #include <atomic>
+#include <exception>
+#include <mutex>
+#include <new>
 #include <thread>
 
 #include "pipeline/bounded_queue.hpp"
 
 namespace artrack::app {
 
+namespace {
+
+// What an exception from a stage says, for the run's failure message.
+std::string describe(const std::exception_ptr& e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const std::bad_alloc&) {
+    return "out of memory";
+  } catch (const std::exception& x) {
+    return x.what();
+  } catch (...) {
+    return "an unknown exception";
+  }
+}
+
+}  // namespace
+
 bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
                 const std::function<void(Work&)>& sink, std::string* failure) {
   const auto stop = [&] { return control.stop && control.stop(); };
   const cv::Size frame_size = frames.size();  // before any frame is handed out
-  if (!control.pipelined) {
+  if (!control.pipelined) try {
     if (!stages.draw.init(failure)) return false;
     stages.track.prepare(frame_size);
     Work w;
@@ -32,16 +52,40 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     }
     stages.track.flush(draw_and_sink);
     return true;
+  } catch (...) {
+    *failure = "overlay: a stage failed: " + describe(std::current_exception());
+    return false;
   }
   BoundedQueue<Work> decoded(control.queue_capacity), drawn(control.queue_capacity);
   OrderedQueue<Work> detected(control.queue_capacity + static_cast<int>(stages.detect.size()));
   std::atomic<bool> draw_failed{false};
+  // An exception in a stage (an allocation failure, say) would end the process through
+  // std::terminate (SIGABRT) from its thread: it is caught there, every queue is aborted so
+  // that the other stages return, and the run fails with its message.
+  std::mutex failure_mutex;
+  std::string stage_failure;
+  const auto fail = [&](const char* stage_name) {
+    {
+      const std::lock_guard lock(failure_mutex);
+      if (stage_failure.empty())
+        stage_failure = std::string("overlay: ") + stage_name +
+                        " failed: " + describe(std::current_exception());
+    }
+    draw_failed = true;
+    decoded.abort();
+    detected.abort();
+    drawn.abort();
+  };
   std::thread decode_thread([&] {
-    Work w;
-    long seq = 0;
-    while (frames.next(w, stop)) {
-      w.seq = seq++;
-      if (!decoded.push(std::move(w))) break;
+    try {
+      Work w;
+      long seq = 0;
+      while (frames.next(w, stop)) {
+        w.seq = seq++;
+        if (!decoded.push(std::move(w))) break;
+      }
+    } catch (...) {
+      fail("decoding");
     }
     decoded.close();
   });
@@ -49,45 +93,58 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
   std::atomic<int> detect_running{static_cast<int>(stages.detect.size())};
   for (auto& stage_worker : stages.detect)
     detect_threads.emplace_back([&, worker = &stage_worker] {
-      while (auto w = decoded.pop()) {
-        if (!w->corrupt) worker->process(*w);
-        else worker->skip(*w);
-        const long seq = w->seq;
-        if (!detected.push(seq, std::move(*w))) break;
+      try {
+        while (auto w = decoded.pop()) {
+          if (!w->corrupt) worker->process(*w);
+          else worker->skip(*w);
+          const long seq = w->seq;
+          if (!detected.push(seq, std::move(*w))) break;
+        }
+      } catch (...) {
+        fail("detection");
       }
       if (--detect_running == 0) detected.close();
     });
   std::thread draw_thread([&] {
-    // The GL context lives on this thread.
-    if (!stages.draw.init(failure)) {
-      draw_failed = true;
-      decoded.close();
-      detected.close();
+    try {
+      // The GL context lives on this thread.
+      if (!stages.draw.init(failure)) {
+        draw_failed = true;
+        decoded.close();
+        detected.close();
+        drawn.close();
+        return;
+      }
+      stages.track.prepare(frame_size);
+      bool open = true;
+      const auto draw_and_pass = [&](Work& x) {
+        if (!open) return;
+        if (!x.corrupt) stages.draw.process(x);
+        open = drawn.push(std::move(x));
+      };
+      while (open) {
+        auto w = detected.pop();
+        if (!w) break;
+        stages.track.push(std::move(*w), draw_and_pass);
+      }
+      stages.track.flush(draw_and_pass);
       drawn.close();
-      return;
+    } catch (...) {
+      fail("tracking or drawing");
     }
-    stages.track.prepare(frame_size);
-    bool open = true;
-    const auto draw_and_pass = [&](Work& x) {
-      if (!open) return;
-      if (!x.corrupt) stages.draw.process(x);
-      open = drawn.push(std::move(x));
-    };
-    while (open) {
-      auto w = detected.pop();
-      if (!w) break;
-      stages.track.push(std::move(*w), draw_and_pass);
-    }
-    stages.track.flush(draw_and_pass);
-    drawn.close();
   });
-  while (auto w = drawn.pop()) {
-    sink(*w);
-    frames.recycle(std::move(w->frame));
+  try {
+    while (auto w = drawn.pop()) {
+      sink(*w);
+      frames.recycle(std::move(w->frame));
+    }
+  } catch (...) {
+    fail("writing");
   }
   decode_thread.join();
   for (auto& t : detect_threads) t.join();
   draw_thread.join();
+  if (!stage_failure.empty()) *failure = stage_failure;
   return !draw_failed;
 }
 

@@ -3,6 +3,8 @@
 // command. The whole command is specified by overlay_cli_test.cpp.
 #include <gtest/gtest.h>
 
+#include <malloc.h>
+
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -210,6 +212,32 @@ TEST(Reports, TrackSummaryCountsAcquisitionsLossesAndAFlip) {
   EXPECT_EQ(j.at("flips"), 1);
   EXPECT_GT(j.at("jitter_rotation_deg").get<double>(), 10.0);
   EXPECT_EQ(j.at("jitter_translation").get<double>(), 0.0);
+}
+
+// What a long run keeps per frame for timing.json: its times, not a JSON object per frame
+// (about 1 KB a frame, 10000 frames at 640x480 grew the process by 11 MB). The per-frame list
+// is still in the report, built at the end.
+TEST(Reports, TimingKeepsAtMost300BytesAFrameWhileRunning) {
+  constexpr int kFrames = 10000;
+  TimingReport report;
+  const size_t before = mallinfo2().uordblks;
+  if (before == 0) GTEST_SKIP() << "this allocator does not report its use (a sanitizer's)";
+  for (int f = 0; f < kFrames; ++f) {
+    Work w;
+    w.index = f;
+    w.times.decode = 1;
+    report.add_frame(w, 5);
+  }
+  const double per_frame =
+      (static_cast<double>(mallinfo2().uordblks) - static_cast<double>(before)) / kFrames;
+  // 128 bytes of times a frame, up to twice that while a vector has grown but not filled.
+  EXPECT_LT(per_frame, 300) << per_frame << " bytes a frame";
+  RunFacts facts;
+  facts.wall_s = 1;
+  const auto j = report.json(facts);
+  ASSERT_EQ(j.at("frames").size(), static_cast<size_t>(kFrames));
+  EXPECT_EQ(j.at("frames")[kFrames - 1].at("frame"), kFrames - 1);
+  EXPECT_EQ(j.at("frames")[0].at("decode_ms"), 1.0);
 }
 
 TEST(Reports, TimingSteadyStateLeavesTheFirstFrameOutAndBoundsByTheSlowestStage) {

@@ -183,7 +183,7 @@ TEST(ModelFile, AFaceOfManyPointsIsCheckedInLinearTime) {
   };
   std::string error;
   const auto start = std::chrono::steady_clock::now();
-  EXPECT_FALSE(load_model_file(write("huge_face.obj", polygon(100000)).string(), &error));
+  EXPECT_FALSE(load_model_file(write("huge_face.obj", polygon(99990)).string(), &error));
   EXPECT_NE(error.find("a face of more than 1000 points"), std::string::npos) << error;
   const auto at_limit = load_model_file(
       write("limit_face.obj", polygon(static_cast<int>(artrack::detect::kMaxFacePoints)))
