@@ -1,6 +1,7 @@
 // artrack: augmented-reality tracking for recorded video. Subcommands:
 //   solve   batches of pose problems in JSON (docs/DESIGN.md contract)
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <fstream>
@@ -159,7 +160,13 @@ int main(int argc, char** argv) try {
       std::vector<char> buffer(1 << 16);
       while (std::cin.read(buffer.data(), static_cast<std::streamsize>(buffer.size())) ||
              std::cin.gcount() > 0) {
-        text.append(buffer.data(), static_cast<size_t>(std::cin.gcount()));
+        const size_t n = static_cast<size_t>(std::cin.gcount());
+        // Grown by doubling, but never past the cap and one buffer: a string's own doubling
+        // held 512 MB for 300 MB of input.
+        if (text.size() + n > text.capacity())
+          text.reserve(std::min(std::max(2 * text.capacity(), text.size() + n),
+                                kMaxSolveInputBytes + buffer.size()));
+        text.append(buffer.data(), n);
         if (text.size() > kMaxSolveInputBytes) {
           std::cerr << "standard input (-): larger than 256 MB; refused\n";
           return artrack::app::kExitBadInput;

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 #include <random>
 #include <set>
@@ -57,6 +58,17 @@ long temporary_owner(const std::string& name) {
   return std::stol(id.substr(0, dash));
 }
 
+// Whether process `pid` is gone: no such process, or a zombie (dead, its parent has not yet
+// collected it; its id is still taken).
+bool process_gone(long pid) {
+  if (::kill(static_cast<pid_t>(pid), 0) != 0) return errno == ESRCH;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');
+  return close != std::string::npos && close + 2 < text.size() &&
+         (text[close + 2] == 'Z' || text[close + 2] == 'X');
+}
+
 // Removes, once per folder and process, the temporaries of StagedFile's naming whose process
 // is gone (a run killed by SIGKILL cannot remove its own). Only regular files of this user are
 // removed; a temporary of a live process, or of a process id now reused, is left.
@@ -76,7 +88,7 @@ void remove_stale_temporaries(const fs::path& folder) {
     struct stat st {};
     if (::lstat(it->path().c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_uid != geteuid())
       continue;
-    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) ::unlink(it->path().c_str());
+    if (process_gone(pid)) ::unlink(it->path().c_str());
   }
 }
 

@@ -680,12 +680,21 @@ TEST(Reliability, TemporariesOfAKilledRunAreRemovedByTheNextRun) {
                                           ".poses." + dead + "-0123abcd.partial.csv",
                                           ".timing." + dead + "-89abcdef.partial.json"};
   for (const auto& name : stale) std::ofstream(dir / "out" / name) << "stale";
+  // A run killed a moment ago whose parent has not yet collected it (a zombie) is gone too.
+  const pid_t zombie = fork();
+  ASSERT_GE(zombie, 0);
+  if (zombie == 0) _exit(0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const std::string of_zombie = ".timing." + std::to_string(zombie) + "-0badf00d.partial.json";
+  std::ofstream(dir / "out" / of_zombie) << "stale";
   const std::string live = ".poses." + alive + "-0000beef.partial.csv";
   std::ofstream(dir / "out" / live) << "a running process's";
   std::ofstream(dir / "out/.notes.partial.txt") << "not of our naming";
   const CliRun r = run_in(dir, "overlay --no-progress --frames 0:2");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const auto& name : stale) EXPECT_FALSE(fs::exists(dir / "out" / name)) << name;
+  EXPECT_FALSE(fs::exists(dir / "out" / of_zombie));
+  ::waitpid(zombie, nullptr, 0);
   EXPECT_TRUE(fs::exists(dir / "out" / live));
   EXPECT_TRUE(fs::exists(dir / "out/.notes.partial.txt"));
 }
