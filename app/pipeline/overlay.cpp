@@ -282,12 +282,12 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
     }
   }
   if (o.progress) err << (sink.tty() ? "\n" : "");
-  const nlohmann::json report = sink.timing.json(facts);
+  const std::string report = sink.timing.text(facts);
   if (sink.written == 0) {
     err << o.video << ": no frame in the requested range\n";
     return kExitBadInput;
   }
-  if (!write_text_checked(out.timing.temp(), report.dump(1) + "\n")) {
+  if (!write_text_checked(out.timing.temp(), report + "\n")) {
     err << "--timing " << o.timing << ": cannot write (disk full?); no output written\n";
     return kExitFailure;
   }
@@ -323,7 +323,7 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
     return kExitFailure;
   }
   if (o.report) {
-    o.report->timing_json = report.dump(1);
+    o.report->timing_json = report;
     o.report->tum_files = tum_files;
   }
   err << "overlay: " << sink.written << " frames (" << sink.timing.skipped()

@@ -263,6 +263,43 @@ json TimingReport::summary(const RunFacts& facts) const {
 }
 
 json TimingReport::json(const RunFacts& facts) const {
+  nlohmann::json j = without_frames(facts);
+  j["frames"] = frames_json();
+  return j;
+}
+
+std::string TimingReport::text(const RunFacts& facts) const {
+  // json(facts).dump(1), without the per-frame list as a JSON tree (about 1 KB a frame, the
+  // largest part of a long run's memory at its end): each frame's object is dumped alone
+  // and indented to its depth in the report, in its place.
+  nlohmann::json j = without_frames(facts);
+  const std::string placeholder = "\x01frames\x01";
+  j["frames"] = placeholder;
+  std::string text = j.dump(1);
+  std::string frames;
+  if (times_.empty()) {
+    frames = "[]";
+  } else {
+    frames = "[\n";
+    for (size_t i = 0; i < times_.size(); ++i) {
+      nlohmann::json f = {{"frame", index_[i]}, {"latency_ms", latency_[i]}};
+      for (int s = 0; s < 6; ++s) f[std::string(kStages[s]) + "_ms"] = stage(times_[i], s);
+      const std::string one = f.dump(1);
+      frames += "  ";
+      for (char c : one) {
+        frames += c;
+        if (c == '\n') frames += "  ";
+      }
+      frames += i + 1 < times_.size() ? ",\n" : "\n";
+    }
+    frames += " ]";
+  }
+  const std::string quoted = nlohmann::json(placeholder).dump();
+  text.replace(text.find(quoted), quoted.size(), frames);
+  return text;
+}
+
+json TimingReport::without_frames(const RunFacts& facts) const {
   const detect::AprilTagOptions& d = facts.detector;
   return {{"version", ARTRACK_VERSION},
           {"build_type", ARTRACK_BUILD_TYPE},
@@ -291,8 +328,7 @@ json TimingReport::json(const RunFacts& facts) const {
             {"full_scan_reasons", facts.full_scan_reasons}}},
           {"summary", summary(facts)},
           {"targets", targets_.json()},
-          {"corrupt_frames", skipped_},
-          {"frames", frames_json()}};
+          {"corrupt_frames", skipped_}};
 }
 
 void TumLog::add(double time_s, const std::vector<track::TargetResult>& rows) {

@@ -83,9 +83,12 @@ class TimingReport {
   long frames() const { return static_cast<long>(times_.size()); }
   long skipped() const { return static_cast<long>(skipped_.size()); }
   nlohmann::json json(const RunFacts& facts) const;
+  // json(facts).dump(1), built without the per-frame list as a JSON tree.
+  std::string text(const RunFacts& facts) const;
 
  private:
   nlohmann::json summary(const RunFacts& facts) const;
+  nlohmann::json without_frames(const RunFacts& facts) const;
   nlohmann::json frames_json() const;
 
   // Per written frame, 128 bytes here (and a pose per posed target in TrackSummary, about

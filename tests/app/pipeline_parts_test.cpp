@@ -238,6 +238,9 @@ TEST(Reports, TimingKeepsAtMost300BytesAFrameWhileRunning) {
   ASSERT_EQ(j.at("frames").size(), static_cast<size_t>(kFrames));
   EXPECT_EQ(j.at("frames")[kFrames - 1].at("frame"), kFrames - 1);
   EXPECT_EQ(j.at("frames")[0].at("decode_ms"), 1.0);
+  // The text written is that report, to the byte, its frames dumped one at a time.
+  EXPECT_EQ(report.text(facts), j.dump(1));
+  EXPECT_EQ(TimingReport().text(facts), TimingReport().json(facts).dump(1));
 }
 
 TEST(Reports, TimingSteadyStateLeavesTheFirstFrameOutAndBoundsByTheSlowestStage) {
