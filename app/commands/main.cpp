@@ -31,6 +31,16 @@ extern "C" void on_stop_signal(int sig) {
 }  // namespace
 
 int main(int argc, char** argv) try {
+  // `overlay` catches SIGINT / SIGTERM from the start, before its options are parsed: a signal
+  // while it starts or reads its inputs stops it cleanly there (130 / 143) rather than killing
+  // it or being noticed only once the frames begin.
+  if (argc > 1 && std::string(argv[1]) == "overlay") {
+    struct sigaction action {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
+  }
   CLI::App app{"artrack " ARTRACK_VERSION ": AR tracking pipeline for recorded video"};
   app.require_subcommand(1);
   app.set_version_flag("--version", ARTRACK_VERSION);
@@ -190,11 +200,6 @@ int main(int argc, char** argv) try {
       return artrack::app::kExitBadInput;
     }
     overlay_options.stop_signal = &g_stop_signal;
-    struct sigaction action {};
-    action.sa_handler = on_stop_signal;
-    sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, nullptr);
-    sigaction(SIGTERM, &action, nullptr);
     return artrack::app::run_overlay(overlay_options);
   }
   return artrack::app::kExitBadInput;

@@ -343,6 +343,7 @@ int run_overlay(const OverlayOptions& options_in) {
   if (o.calib.empty()) o.calib = data + "/sample/calib.yml";
   if (o.scene.empty()) o.scene = data + "/sample/scene.json";
   if (const int code = check_options(o, err)) return code;
+  if (const int code = stopped_while_loading(o, err)) return code;
 
   Inputs in;
   if (const int code = open_inputs(o, err, &in)) return code;
