@@ -345,9 +345,10 @@ void check(const Builder& b) {
     if (std::set<int>(face.begin(), face.end()).size() != face.size())
       throw ModelError{where(f) + "repeats a point"};
     const Vec3 normal = newell_normal(pts, face);
-    // The face's size: its bounding box's diagonal (linear in its points; the largest
-    // distance between two of them, used before, took 24-50 s on a face of 100000 points).
-    // It is within a factor sqrt(3) of that distance, which the thresholds below allow.
+    // The face's size: its bounding box's diagonal, linear in its points (the largest
+    // distance between two of them, over all pairs, took 24-50 s on a face of 100000
+    // points). It is at least that distance and at most sqrt(3) times it, so the planarity
+    // tolerance below (1 % of the size) is up to 1.7 % of the largest distance.
     Vec3 c = Vec3::Zero(), low = pts[face[0]], high = pts[face[0]];
     for (int k : face) {
       c += pts[k] / static_cast<double>(face.size());

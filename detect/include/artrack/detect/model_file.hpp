@@ -4,7 +4,8 @@
 // normal points out of the object), as .obj does and as ViSP's own models are written (its
 // mbt/cube.cao loads with every normal outward). A model is checked at load:
 //   - every index in range, every face of at least 3 distinct points, of non-zero area, and
-//     planar (no vertex further than 1 % of the face's size from its best-fit plane);
+//     planar (no vertex further than 1 % of the face's size, its bounding box's diagonal, from
+//     its best-fit plane); at most kMaxFacePoints points a face;
 //   - consistent orientation: an edge shared by two faces is run in opposite directions by
 //     them (else the two faces are named); a closed model must enclose a positive volume
 //     (else it is wound clockwise, inside out).
