@@ -5,6 +5,7 @@
 // An input is up to four files, separated by lines "====": model.cao (the one loaded), b.cao,
 // c.cao, d.cao (or .obj), so that load("b.cao") includes, diamonds and cycles between files
 // are explored (tests/fuzz/corpus/model/diamond.cao).
+#include <map>
 #include <string>
 #include <vector>
 
@@ -23,10 +24,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   constexpr size_t kLimit = 1000;  // small, so that the expansion limit is reached often
   for (const char* ext : {".cao", ".obj"}) {
     static const char* const kNames[] = {"model", "b", "c", "d"};
+    // A file is rewritten only when its content changes (most inputs are one file: the
+    // other three stay empty), so that the harness runs about as fast as with one file.
+    static std::map<std::string, std::string> written;
     for (size_t i = 0; i < 4; ++i) {
       const std::string part = i < parts.size() ? parts[i] : "";
+      const std::string name = std::string(kNames[i]) + ext;
+      const auto it = written.find(name);
+      if (it != written.end() && it->second == part) continue;
       artrack::fuzz::write_input(reinterpret_cast<const uint8_t*>(part.data()), part.size(),
-                                 (std::string(kNames[i]) + ext).c_str());
+                                 name.c_str());
+      written[name] = part;
     }
     std::string error;
     const auto m = artrack::detect::load_model_file(
