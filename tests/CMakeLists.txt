@@ -1,6 +1,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The tests' folders (::testing::TempDir(): fresh_dir, the small-disk mounts) lie in this build
+# tree, not in /tmp: the same suite run from another checkout at the same time used the same
+# /tmp folders, removing and remounting them under a running test.
+set(ARTRACK_TEST_TMPDIR "${CMAKE_BINARY_DIR}/test_tmp/")
+file(MAKE_DIRECTORY "${ARTRACK_TEST_TMPDIR}")
+set(ARTRACK_TEST_ENV "TEST_TMPDIR=${ARTRACK_TEST_TMPDIR}")
+
 # Unit tests of core/: solvers against the papers' claims over seeded trials.
 add_executable(core_tests
   core/geometry_test.cpp
@@ -15,12 +22,12 @@ add_executable(core_tests
   core/pose_covariance_test.cpp)
 target_link_libraries(core_tests PRIVATE artrack::core GTest::gtest_main artrack_warnings)
 target_include_directories(core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # render/: GL against the pinhole model (real OSMesa context).
 add_executable(render_tests render/projection_test.cpp render/matrices_test.cpp)
 target_link_libraries(render_tests PRIVATE artrack::render GTest::gtest_main artrack_warnings)
-gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # detect/: corner conventions on the bundled sample, real chessboard photos, sources, files.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
@@ -30,13 +37,13 @@ add_executable(detect_tests detect/detect_test.cpp detect/edges_test.cpp detect/
 target_link_libraries(detect_tests PRIVATE artrack::detect opencv_imgcodecs opencv_calib3d opencv_videoio
                       GTest::gtest_main artrack_warnings)
 target_compile_definitions(detect_tests PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # detect + render + core together, without the CLI.
 add_executable(integration_tests integration/tag_object_test.cpp)
 target_link_libraries(integration_tests PRIVATE artrack::detect artrack::render opencv_imgproc
                       GTest::gtest_main artrack_warnings)
-gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # Rendered sequences with known poses of unlabeled objects (tests/common/rendered_objects.hpp),
 # for the tracker's tests and benchmark.
@@ -51,7 +58,7 @@ add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.c
 target_link_libraries(track_tests PRIVATE artrack::track artrack::render artrack_rendered_objects
                       opencv_imgproc GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # End-to-end tests of the CLI: they run the real executable.
 add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp
@@ -64,7 +71,7 @@ target_compile_definitions(app_tests PRIVATE ARTRACK_EXECUTABLE="$<TARGET_FILE:a
                                              ARTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(app_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(app_tests artrack)
-gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # The include layering (docs/DESIGN.md), on the sources.
 add_test(NAME include_layering

@@ -597,6 +597,7 @@ TEST(Reliability, FifosAmongTheInputsAreRefusedNotWaitedOn) {
   const CliRun big = run_bounded(dir, 20, "solve --input big.json");
   EXPECT_EQ(big.exit_code, 2) << big.output;
   EXPECT_NE(big.output.find("larger than 256 MB"), std::string::npos) << big.output;
+  fs::remove(dir / "big.json");
   const auto t0 = std::chrono::steady_clock::now();
   const CliRun piped = artrack::testing::run_shell(
       "cd '" + dir.string() + "' && head -c 300000000 /dev/zero | timeout -s KILL 60 " +
