@@ -1,6 +1,7 @@
 // artrack: augmented-reality tracking for recorded video. Subcommands:
 //   solve   batches of pose problems in JSON (docs/DESIGN.md contract)
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <fstream>
@@ -8,7 +9,9 @@
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
+#include "artrack/detect/input_file.hpp"
 #include "pipeline/overlay.hpp"
 #include "commands/regress_command.hpp"
 #include "commands/solve_command.hpp"
@@ -28,6 +31,16 @@ extern "C" void on_stop_signal(int sig) {
 }  // namespace
 
 int main(int argc, char** argv) try {
+  // `overlay` catches SIGINT / SIGTERM from the start, before its options are parsed: a signal
+  // while it starts or reads its inputs stops it cleanly there (130 / 143) rather than killing
+  // it or being noticed only once the frames begin.
+  if (argc > 1 && std::string(argv[1]) == "overlay") {
+    struct sigaction action {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
+  }
   CLI::App app{"artrack " ARTRACK_VERSION ": AR tracking pipeline for recorded video"};
   app.require_subcommand(1);
   app.set_version_flag("--version", ARTRACK_VERSION);
@@ -149,18 +162,30 @@ int main(int argc, char** argv) try {
   }
 
   if (solve->parsed()) {
-    std::string text;
+    // The input is capped (/dev/urandom reached 4 GB in 16 s) and is a regular file or stdin:
+    // a device or a FIFO by name is refused, never read.
+    constexpr size_t kMaxSolveInputBytes = size_t{256} << 20;
+    std::string text, why;
     if (solve_input == "-") {
-      text.assign(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
-    } else {
-      std::ifstream file(solve_input, std::ios::binary);
-      if (!file) {
-        std::cerr << solve_input << ": cannot open file\n";
-        return artrack::app::kExitBadInput;
+      std::vector<char> buffer(1 << 16);
+      while (std::cin.read(buffer.data(), static_cast<std::streamsize>(buffer.size())) ||
+             std::cin.gcount() > 0) {
+        const size_t n = static_cast<size_t>(std::cin.gcount());
+        // Grown by doubling, but never past the cap and one buffer: a string's own doubling
+        // held 512 MB for 300 MB of input.
+        if (text.size() + n > text.capacity())
+          text.reserve(std::min(std::max(2 * text.capacity(), text.size() + n),
+                                kMaxSolveInputBytes + buffer.size()));
+        text.append(buffer.data(), n);
+        if (text.size() > kMaxSolveInputBytes) {
+          std::cerr << "standard input (-): larger than 256 MB; refused\n";
+          return artrack::app::kExitBadInput;
+        }
       }
-      std::ostringstream buffer;
-      buffer << file.rdbuf();
-      text = buffer.str();
+    } else if (!artrack::detect::read_regular_file(solve_input, kMaxSolveInputBytes, &text,
+                                                   &why)) {
+      std::cerr << solve_input << ": " << why << "\n";
+      return artrack::app::kExitBadInput;
     }
     return artrack::app::run_solve(text, solve_input, std::cout, std::cerr);
   }
@@ -175,11 +200,6 @@ int main(int argc, char** argv) try {
       return artrack::app::kExitBadInput;
     }
     overlay_options.stop_signal = &g_stop_signal;
-    struct sigaction action {};
-    action.sa_handler = on_stop_signal;
-    sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, nullptr);
-    sigaction(SIGTERM, &action, nullptr);
     return artrack::app::run_overlay(overlay_options);
   }
   return artrack::app::kExitBadInput;

@@ -83,15 +83,22 @@ class TimingReport {
   long frames() const { return static_cast<long>(times_.size()); }
   long skipped() const { return static_cast<long>(skipped_.size()); }
   nlohmann::json json(const RunFacts& facts) const;
+  // json(facts).dump(1), built without the per-frame list as a JSON tree.
+  std::string text(const RunFacts& facts) const;
 
  private:
   nlohmann::json summary(const RunFacts& facts) const;
+  nlohmann::json without_frames(const RunFacts& facts) const;
+  nlohmann::json frames_json() const;
 
+  // Per written frame, 128 bytes here (and a pose per posed target in TrackSummary, about
+  // 100 bytes): timing.json's per-frame list is built from these at the end. It was kept as
+  // JSON objects while running, about 1 KB a frame.
   std::vector<StageTimes> times_, cpu_times_;
   std::vector<double> latency_;
+  std::vector<long> index_;
   std::vector<long> skipped_;
   long wrong_size_ = 0;
-  nlohmann::json frames_ = nlohmann::json::array();
   TrackSummary targets_;
 };
 
