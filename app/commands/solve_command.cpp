@@ -241,6 +241,8 @@ json solve_match_problem(const json& problem, const std::string& prefix, const C
   }
   out["iterations"] = matched.pose.iterations;
   out["bases_tried"] = matched.bases_tried;
+  out["ambiguous"] = matched.ambiguous;
+  out["false_alarms"] = number_or_null(matched.false_alarms);
   out["solve_us"] = std::chrono::duration<double, std::micro>(stop - start).count();
   return out;
 }

@@ -125,6 +125,9 @@ struct PyPose {
   int points_used = 0;
   std::vector<int> assignment;  // match_points: image index per model point
   long bases_tried = 0;
+  // match_points: other readings fit as well, or chance would (correspondence.hpp).
+  bool ambiguous = false;
+  double false_alarms = kNaN;
   std::optional<py::object> alternative;  // the planar ambiguity's other minimum (a PyPose)
   bool ok() const { return status == "ok"; }
 };
@@ -481,6 +484,9 @@ PYBIND11_MODULE(_artrack, m) {
       .def_readonly("points_used", &PyPose::points_used)
       .def_readonly("assignment", &PyPose::assignment)
       .def_readonly("bases_tried", &PyPose::bases_tried)
+      .def_readonly("ambiguous", &PyPose::ambiguous)
+      .def_property_readonly("false_alarms",
+                             [](const PyPose& p) { return number_or_none(p.false_alarms); })
       .def_property_readonly("alternative",
                              [](const PyPose& p) { return p.alternative.value_or(py::none()); })
       .def("__repr__", [](const PyPose& p) {
@@ -663,6 +669,8 @@ PYBIND11_MODULE(_artrack, m) {
         PyPose p = to_py(r.pose, "match", cam, nullptr, nullptr);
         p.deformation = r.deformation;
         p.bases_tried = r.bases_tried;
+        p.ambiguous = r.ambiguous;
+        p.false_alarms = r.false_alarms;
         if (r.pose.ok()) {
           p.assignment = r.assignment;
           if (cam) {

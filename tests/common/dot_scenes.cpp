@@ -193,7 +193,7 @@ DotSequence render_dots(const DotScene& scene) {
 
 namespace artrack::testing {
 
-DotFigures track_dots(const DotSequence& s, bool from_first_pose) {
+DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_ms) {
   detect::TargetModel model;
   model.name = "dots";
   model.kind = detect::TargetModel::Kind::corner_object;
@@ -202,6 +202,7 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose) {
   track::TrackingOptions options;
   if (from_first_pose) options.initial_cam_from_target = s.truth.front();
   if (s.flat) options.facing = s.facing;
+  options.search_budget_ms = budget_ms;
   track::ObjectTracker tracker(model, options, s.camera);
   track::TargetState state;
   DotFigures f;

@@ -63,6 +63,8 @@ struct DotFigures {
 };
 inline constexpr double kRightPx = 2, kWrongPx = 5;
 
-DotFigures track_dots(const DotSequence& sequence, bool from_first_pose);
+// budget_ms: the whole-frame search's budget (TrackingOptions::search_budget_ms); 0 bounds it
+// by its count of bases instead, which a loaded machine does not change (the tests).
+DotFigures track_dots(const DotSequence& sequence, bool from_first_pose, double budget_ms = 30);
 
 }  // namespace artrack::testing

@@ -162,7 +162,8 @@ struct SearchFigures {
 // Prior-free search on asymmetric random plates of n points among `spurious` points spread over
 // the whole 640 x 480 view (the target's own spots kept apart from them), sigma_px noise.
 SearchFigures search_plates(unsigned seed, int trials, int n_lo, int n_hi, int spurious_lo,
-                            int spurious_hi, double sigma_px, double budget_ms) {
+                            int spurious_hi, double sigma_px, double budget_ms,
+                            long max_bases = 2'000'000) {
   synthetic::Rng rng(seed);
   std::uniform_int_distribution<int> points(n_lo, n_hi), extra(spurious_lo, spurious_hi);
   SearchFigures f;
@@ -171,6 +172,7 @@ SearchFigures search_plates(unsigned seed, int trials, int n_lo, int n_hi, int s
     const FlatTrial t = make_flat_trial(rng, plate, extra(rng), sigma_px);
     MatchOptions options;
     options.budget_ms = budget_ms;
+    options.max_bases = max_bases;
     options.noise = std::max(sigma_px, 0.3) / kFocal;
     const auto t0 = std::chrono::steady_clock::now();
     const MatchResult m = match_points(t.object, t.image, options);
@@ -221,17 +223,28 @@ constexpr double kMaxWrongCertainCluttered = 0.05;
 constexpr double kBudgetMs = 30;
 constexpr double kBudgetSlackMs = 8;  // the confirmation after the budget, and timer checks
 
+// What the search finds is checked with its size bounded by a count of bases (about what 30 ms
+// allows on a quiet two-core machine), so that a loaded machine does not change it; that the
+// budget in milliseconds holds is checked apart, on the cluttered plates.
+constexpr long kBasesLikeTheBudget = 60'000;
+
 TEST(PlanarCorrespondence, FindsFlatTargetsWithoutAPriorAmongAHundredSpuriousPoints) {
   for (unsigned seed : {3201u, 3204u}) {
-    const SearchFigures few = search_plates(seed, 100, 4, 12, 0, 5, 0.5, kBudgetMs);
+    const SearchFigures few = search_plates(seed, 100, 4, 12, 0, 5, 0.5, 0, kBasesLikeTheBudget);
     EXPECT_GE(few.not_worse, kMinNotWorse * few.trials) << "seed " << seed;
     EXPECT_EQ(few.wrong_certain, 0) << "seed " << seed;
-    EXPECT_LT(few.worst_ms, kBudgetMs + kBudgetSlackMs);
-    const SearchFigures many = search_plates(seed + 1, 60, 5, 8, 80, 100, 0.5, kBudgetMs);
+    const SearchFigures many =
+        search_plates(seed + 1, 60, 5, 8, 80, 100, 0.5, 0, kBasesLikeTheBudget);
     EXPECT_GE(many.not_worse, kMinNotWorseCluttered * many.trials) << "seed " << seed + 1;
     EXPECT_LE(many.wrong_certain, kMaxWrongCertainCluttered * many.trials) << "seed " << seed + 1;
-    EXPECT_LT(many.worst_ms, kBudgetMs + kBudgetSlackMs);
   }
+}
+
+// The budget is wall-clock: the search stops on it, and only the confirmation of what it found
+// comes after (kBudgetSlackMs).
+TEST(PlanarCorrespondence, TheSearchKeepsItsBudget) {
+  const SearchFigures f = search_plates(3206, 20, 5, 8, 80, 100, 0.5, kBudgetMs);
+  EXPECT_LT(f.worst_ms, kBudgetMs + kBudgetSlackMs);
 }
 
 // With the previous frame's pose (2 degrees and a few millimetres off) the gates keep the

@@ -13,9 +13,9 @@ namespace artrack::testing {
 namespace {
 
 // Of the frames with every dot in view, the share drawn within kRightPx; none drawn beyond
-// kWrongPx; the whole-frame search within its 30 ms budget (plus the confirmation's slack).
+// kWrongPx. The search is bounded by its count of bases here (a loaded machine does not change
+// the figures); the budget in milliseconds is PlanarCorrespondence.TheSearchKeepsItsBudget's.
 constexpr double kMinRightShare = 0.9, kMinRightShareGiven = 0.75;
-constexpr double kBudgetMs = 30, kBudgetSlackMs = 10;
 
 DotFigures run(DotTarget target, int spurious, unsigned seed, bool from_first_pose) {
   DotScene scene;
@@ -24,7 +24,7 @@ DotFigures run(DotTarget target, int spurious, unsigned seed, bool from_first_po
   scene.seed = seed;
   scene.frames = 30;
   const DotSequence s = render_dots(scene);
-  const DotFigures f = track_dots(s, from_first_pose);
+  const DotFigures f = track_dots(s, from_first_pose, 0);  // bounded by bases: deterministic
   std::printf("[ figures  ] %s, %d spurious, seed %u%s: %d/%d in view drawn right, %d wrong "
               "drawn, %d uncertain, worst right %.2f px, worst search %.1f ms\n",
               to_string(target).c_str(), spurious, seed, from_first_pose ? " (first pose)" : "",
@@ -43,7 +43,6 @@ TEST(DotTargets, AFlatAsymmetricPlateIsFoundAndTrackedAmongSpuriousSpots) {
       EXPECT_EQ(f.wrong_drawn, 0);
       if (spurious <= 30 || target == DotTarget::plate_grid)
         EXPECT_GE(f.right_in_view, kMinRightShare * f.in_view);
-      EXPECT_LT(f.worst_search_ms, kBudgetMs + kBudgetSlackMs);
     }
 }
 
