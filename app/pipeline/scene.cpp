@@ -1,6 +1,7 @@
 #include "pipeline/scene.hpp"
 
 #include "artrack/detect/input_file.hpp"
+#include "artrack/core/correspondence.hpp"
 #include "artrack/detect/model_file.hpp"
 
 #include <array>
@@ -339,11 +340,30 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
     throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
   if (node.contains("edge_range_px"))
     tr.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
+  // Points matched unlabeled (spots, or corners without edges to lean on) must be a model the
+  // correspondence search can work with: not all on one line, no two alike, at most its size.
+  const GeometryInfo geometry = classify_points(t.points);
+  if (t.detector != detect::TargetModel::PointDetector::corners && tr.use_points) {
+    if (geometry.geometry == PointGeometry::collinear ||
+        geometry.geometry == PointGeometry::coincident)
+      throw FieldError{prefix + ".points", "are all on one line: no pose can be found from them"};
+    for (size_t i = 0; i < t.points.size(); ++i)
+      for (size_t j = i + 1; j < t.points.size(); ++j)
+        if (t.points[i] == t.points[j])
+          throw FieldError{prefix + ".points[" + std::to_string(j) + "]",
+                           "is the same point as points[" + std::to_string(i) + "]"};
+    if (t.points.size() > static_cast<size_t>(kMaxMatchModelPoints))
+      throw FieldError{prefix + ".points", "more than " + std::to_string(kMaxMatchModelPoints) +
+                                               " spots (the correspondence search's limit)"};
+  }
   if (node.contains("facing")) {
     const Vec3 facing = vec3(node.at("facing"), prefix + ".facing");
     if (!(facing.norm() > 0)) throw FieldError{prefix + ".facing", "must not be [0, 0, 0]"};
-    if (classify_points(t.points).geometry != PointGeometry::coplanar)
+    if (geometry.geometry != PointGeometry::coplanar)
       throw FieldError{prefix + ".facing", "is for coplanar points (a flat target) only"};
+    if (std::abs(facing.normalized().dot(geometry.normal)) < 0.5)
+      throw FieldError{prefix + ".facing",
+                       "must point out of the points' plane (it lies within 60 degrees of it)"};
     tr.facing = facing.normalized();
   }
   if (node.contains("point_noise_px"))

@@ -669,6 +669,40 @@ TEST(Reliability, TargetNamesThatWouldBreakTheCsvAreRefused) {
   EXPECT_FALSE(fs::exists(dir / "o"));
 }
 
+// Spot models the correspondence search cannot work with are refused at load, naming the field:
+// points on one line, two points alike, more than the search takes, a `facing` in the plate's
+// plane or on points that are not flat.
+TEST(Reliability, SpotModelsThatCannotBePosedAreRefusedAtLoad) {
+  const fs::path dir = fresh_dir("rel_spots");
+  const json plate = {{0, 0, 0}, {0.1, 0, 0}, {0.1, 0.08, 0}, {0, 0.08, 0}, {0.03, 0.02, 0}};
+  json many = json::array();
+  for (int i = 0; i < 70; ++i) many.push_back({0.01 * (i % 10), 0.01 * (i / 10), 0});
+  struct Case {
+    json points, facing;
+    std::string field, says;
+  };
+  const std::vector<Case> cases = {
+      {{{0, 0, 0}, {0.1, 0, 0}, {0.2, 0, 0}, {0.3, 0, 0}}, nullptr, "targets[0].points",
+       "all on one line"},
+      {{{0, 0, 0}, {0.1, 0, 0}, {0.1, 0.08, 0}, {0.1, 0, 0}}, nullptr, "targets[0].points[3]",
+       "the same point as points[1]"},
+      {many, nullptr, "targets[0].points", "more than 64 spots"},
+      {plate, {1, 0, 0}, "targets[0].facing", "must point out of the points' plane"},
+      {{{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}}, {0, 0, 1}, "targets[0].facing",
+       "coplanar points"}};
+  for (const Case& c : cases) {
+    json target = {{"name", "dots"}, {"type", "corner_object"}, {"detector", "bright_blobs"},
+                   {"points", c.points}};
+    if (!c.facing.is_null()) target["facing"] = c.facing;
+    std::ofstream(dir / "scene.json") << json{{"targets", {target}}}.dump();
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find("scene.json: " + c.field + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(c.says), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
 TEST(Reliability, TemporariesOfAKilledRunAreRemovedByTheNextRun) {
   const fs::path dir = fresh_dir("rel_stale");
   fs::create_directories(dir / "out");

@@ -6,7 +6,8 @@
 // drawn within 2 px, drawn wrong (beyond 5 px; the goal is 0), uncertain, and the worst
 // whole-frame search time.
 //
-//   dots_bench [--seed S] [--count N]     (sequences S .. S+N-1; default 1000, 40)
+//   dots_bench [--seed S] [--count N] [--verbose]   (sequences S .. S+N-1; default 1000, 40;
+//                                                      --verbose: a line a frame)
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -22,13 +23,16 @@ using namespace artrack::testing;
 int main(int argc, char** argv) {
   unsigned seed = 1000;
   int count = 40;
+  bool verbose = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
       seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
     } else if (!std::strcmp(argv[i], "--count") && i + 1 < argc) {
       count = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
     } else {
-      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N]\n");
+      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--verbose]\n");
       return 2;
     }
   }
@@ -64,8 +68,15 @@ int main(int argc, char** argv) {
     scene.frames = 30;
     const DotSequence s = render_dots(scene);
     const std::string name = to_string(scene.target);
-    if (scene.target != DotTarget::constellation) add(name + " (no first pose)", track_dots(s, false));
-    add(name + " (first pose)", track_dots(s, true));
+    if (verbose)
+      std::printf("seed %u: %s, %d spurious, blur %.2f px, noise %.1f\n", scene.seed, name.c_str(),
+                  scene.spurious, scene.blur_px, scene.noise_grey);
+    if (scene.target != DotTarget::constellation) {
+      if (verbose) std::printf(" no first pose:\n");
+      add(name + " (no first pose)", track_dots(s, false, 30, verbose));
+    }
+    if (verbose) std::printf(" first pose:\n");
+    add(name + " (first pose)", track_dots(s, true, 30, verbose));
   }
   std::printf("dots_bench: seeds %u-%u (%d sequences of 30 frames, 640x480)\n", seed,
               seed + static_cast<unsigned>(count) - 1, count);

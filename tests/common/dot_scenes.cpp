@@ -187,13 +187,16 @@ DotSequence render_dots(const DotScene& scene) {
 }  // namespace artrack::testing
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 #include "artrack/detect/blobs.hpp"
 #include "artrack/track/object_tracker.hpp"
 
 namespace artrack::testing {
 
-DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_ms) {
+DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_ms,
+                      bool verbose) {
   detect::TargetModel model;
   model.name = "dots";
   model.kind = detect::TargetModel::Kind::corner_object;
@@ -217,11 +220,27 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_
     if (r.searched) f.worst_search_ms = std::max(f.worst_search_ms, ms);
     ++f.frames;
     f.in_view += s.all_visible[k];
-    if (r.status != track::TargetStatus::ok) continue;
     double error = 0;
-    for (const Vec3& p : s.points)
-      error += (s.camera.project(r.cam_from_target * p) - s.camera.project(s.truth[k] * p)).norm() /
-               static_cast<double>(s.points.size());
+    if (r.status == track::TargetStatus::ok)
+      for (const Vec3& p : s.points)
+        error += (s.camera.project(r.cam_from_target * p) - s.camera.project(s.truth[k] * p))
+                     .norm() /
+                 static_cast<double>(s.points.size());
+    if (verbose) {
+      int found = 0;
+      for (const Vec3& p : s.points) {
+        const Vec2 c = s.camera.project(s.truth[k] * p);
+        found += std::any_of(blobs.begin(), blobs.end(), [&](const cv::Point2d& b) {
+          return std::hypot(b.x - c.x(), b.y - c.y()) < 1.5;
+        });
+      }
+      std::printf("  frame %2zu: %s%s, error %.2f px, rms %.2f px, %s, dots found %d/%zu among %zu "
+                  "blobs, %.1f ms\n",
+                  k, std::string(to_string(r.status)).c_str(), r.uncertain ? " (uncertain)" : "",
+                  error, r.rms_px, r.searched ? "searched" : "tracked", found, s.points.size(),
+                  blobs.size(), ms);
+    }
+    if (r.status != track::TargetStatus::ok) continue;
     if (r.uncertain) {
       ++f.uncertain;
       continue;

@@ -65,6 +65,9 @@ inline constexpr double kRightPx = 2, kWrongPx = 5;
 
 // budget_ms: the whole-frame search's budget (TrackingOptions::search_budget_ms); 0 bounds it
 // by its count of bases instead, which a loaded machine does not change (the tests).
-DotFigures track_dots(const DotSequence& sequence, bool from_first_pose, double budget_ms = 30);
+// verbose: a line a frame on stdout (the tracker's status, its error, the dots with a blob
+// within 1.5 px).
+DotFigures track_dots(const DotSequence& sequence, bool from_first_pose, double budget_ms = 30,
+                      bool verbose = false);
 
 }  // namespace artrack::testing

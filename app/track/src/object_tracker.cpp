@@ -92,6 +92,8 @@ constexpr double kNearBestSupport = 0.9;
 // Blob models: the frame's points searched by the correspondence search (its time is the
 // budget's, TrackingOptions::search_budget_ms): at most core's limit, the strongest first.
 constexpr size_t kMaxSearchPoints = kMaxMatchImagePoints;
+// A spot fit whose residual exceeds this many times TrackingOptions::point_noise_px is uncertain.
+constexpr double kSpotResidualNoises = 3;
 // A track whose spots were told apart at most this many frames ago still chooses among the
 // readings of the whole-frame search by that frame's pose.
 constexpr int kVouchedMisses = 5;
@@ -180,7 +182,7 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOpt
 TargetState ObjectTracker::initial_state() const {
   TargetState state;
   state.last = tracking_.initial_cam_from_target;
-  state.vouched = state.last.has_value();
+  state.vouched = state.assignment_known = state.last.has_value();
   state.vouched_pose = state.last;
   state.started = true;
   return state;
@@ -199,7 +201,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
                                  const cv::Mat* gray) {
   if (!state.started) {
     state.last = tracking_.initial_cam_from_target;
-    state.vouched = state.last.has_value();
+    state.vouched = state.assignment_known = state.last.has_value();
     state.vouched_pose = state.last;
     state.started = true;
   }
@@ -227,7 +229,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   // whole-frame search gives a reading it can vouch for, the track stays uncertain.
   const bool spots = model_.detector != detect::TargetModel::PointDetector::corners;
   if (spots && tracking_.acquire && result.status == TargetStatus::ok && !result.found_by_search &&
-      !state.vouched) {
+      !state.assignment_known) {
     const auto t0 = std::chrono::steady_clock::now();
     ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
     found.search_ms =
@@ -261,8 +263,9 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     }
     state.faces_seen = faces_seen(result.cam_from_target, state.faces_seen);
     state.accept(result.cam_from_target);
-    state.vouched = spots ? !result.assignment_open : !result.uncertain;
-    if (spots && !result.assignment_open) {
+    state.vouched = !result.uncertain;
+    state.assignment_known = !result.assignment_open;
+    if (spots && !result.uncertain) {
       state.vouched_pose = result.cam_from_target;
       state.since_vouched = 0;
     }
@@ -285,7 +288,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     state.miss();  // after a lost frame: predict from the last pose alone
     ++state.missed;
   }
-  if (!(result.status == TargetStatus::ok && !result.assignment_open)) ++state.since_vouched;
+  if (!(result.status == TargetStatus::ok && !result.uncertain)) ++state.since_vouched;
   result.detect_ms = detection.wall_ms;
   result.detect_cpu_ms = detection.cpu_ms;
   return result;
@@ -308,9 +311,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       const cv::Rect region = search_region({prediction, last}, gray->cols, gray->rows);
       std::vector<cv::Point2d> corners;
       detection.run([&] { corners = detect::detect_corners(*gray, region); });
-      result = track_points(corners, prediction, state.vouched);
+      result = track_points(corners, prediction, state);
     } else {
-      result = track_points(points_px, prediction, state.vouched);
+      result = track_points(points_px, prediction, state);
     }
   }
   if (!edges_.empty() && gray != nullptr && !gray->empty()) {
@@ -740,7 +743,10 @@ MatchOptions ObjectTracker::point_match_options() const {
 }
 
 ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_px,
-                                        const Pose& prediction, bool vouched) const {
+                                        const Pose& prediction, const TargetState& state) const {
+  // The prediction decides between readings only when it came from a pose the image vouched
+  // for; which spot is which is known when the last pose's assignment was decided.
+  const bool vouched = state.vouched, assignment_known = state.assignment_known;
   ObjectTrack r;
   r.method = TrackMethod::match_oi;
   // Visible points: those of a face turned towards the camera.
@@ -782,32 +788,59 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
       }
     }
   r.points = static_cast<int>(object.size());
-  if (object.size() < 4 || candidates_px.size() < object.size()) return r;
   std::vector<Vec2> candidates;
   for (const auto& p : candidates_px) candidates.push_back(camera_.normalized_from_pixel(Vec2(p.x, p.y)));
-  MatchOptions options = point_match_options();
-  options.prior = &prediction;
-  options.gate = tracking_.gate_px / camera_.fx;
-  options.confirm = 8;
-  const MatchResult m = match_points(object, candidates, options);
-  if (!m.pose.ok()) return r;
-  // Readings the image cannot tell apart: the prediction decides only when it came from a pose
-  // that was vouched for and the rivals lie outside the motion gate around it (DeMenthon &
-  // Davis 1995 sec. 17: the deformation "and the difference from the previous pose").
-  // A rival with the same assignment (the planar pose's other minimum) leaves the pose open but
-  // not which spot is which; one with another assignment leaves that open too.
-  for (const MatchRival& rival : m.rivals)
-    if (!vouched || within_motion_gate(prediction, rival.cam_from_object)) {
-      r.uncertain = true;
-      r.assignment_open |= rival.assignment != m.assignment;
+  const bool spots = model_.detector != detect::TargetModel::PointDetector::corners;
+  auto attempt = [&](const std::vector<Vec3>& points) {
+    ObjectTrack t = r;
+    t.points = static_cast<int>(points.size());
+    if (points.size() < 4 || candidates_px.size() < points.size()) return t;
+    MatchOptions options = point_match_options();
+    options.prior = &prediction;
+    options.gate = tracking_.gate_px / camera_.fx;
+    options.confirm = 8;
+    const MatchResult m = match_points(points, candidates, options);
+    if (!m.pose.ok()) return t;
+    // Readings the image cannot tell apart: the prediction decides only when it came from a
+    // pose that was vouched for and the rivals lie outside the motion gate around it (DeMenthon
+    // & Davis 1995 sec. 17: the deformation "and the difference from the previous pose"). A
+    // rival with the same assignment (the planar pose's other minimum) leaves the pose open but
+    // not which spot is which; one with another assignment leaves that open too.
+    for (const MatchRival& rival : m.rivals)
+      if (!vouched || within_motion_gate(prediction, rival.cam_from_object)) {
+        t.uncertain = true;
+        t.assignment_open |= rival.assignment != m.assignment;
+      }
+    if (!assignment_known) t.assignment_open = t.uncertain = true;
+    std::vector<Vec2> matched_px;
+    for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
+    t.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, points, matched_px);
+    if (!(t.rms_px <= tracking_.max_rms_px)) return t;
+    t.status = TargetStatus::ok;
+    t.cam_from_target = m.pose.cam_from_object;
+    // Spots fit to a few hundredths of a pixel when the reading is right; a residual several
+    // times the centroids' noise is a stray spot or a wrong reading (posed, not drawn).
+    if (spots && t.rms_px > kSpotResidualNoises * tracking_.point_noise_px) t.uncertain = true;
+    return t;
+  };
+  r = attempt(object);
+  // A spot hidden (behind another, or merged with a stray one) leaves its model point nothing or
+  // a stand-in: spots are matched again without each point in turn when the whole set fails or
+  // fits worse than the centroids' noise explains, and the best fit without one is taken when
+  // it halves the residual (with five left at least: four spots fit a plate with two degrees of
+  // freedom to spare, too few to tell a stray spot).
+  if (spots && object.size() >= 6 &&
+      (r.status != TargetStatus::ok || r.rms_px > 2 * tracking_.point_noise_px)) {
+    std::optional<ObjectTrack> best;
+    for (size_t skip = 0; skip < object.size(); ++skip) {
+      std::vector<Vec3> fewer;
+      for (size_t i = 0; i < object.size(); ++i)
+        if (i != skip) fewer.push_back(object[i]);
+      ObjectTrack t = attempt(fewer);
+      if (t.status == TargetStatus::ok && (!best || t.rms_px < best->rms_px)) best = std::move(t);
     }
-  if (!vouched) r.assignment_open = true;
-  std::vector<Vec2> matched_px;
-  for (int j : m.assignment) matched_px.emplace_back(candidates_px[j].x, candidates_px[j].y);
-  r.rms_px = reprojection_rms_px(camera_, m.pose.cam_from_object, object, matched_px);
-  if (!(r.rms_px <= tracking_.max_rms_px)) return r;
-  r.status = TargetStatus::ok;
-  r.cam_from_target = m.pose.cam_from_object;
+    if (best && (r.status != TargetStatus::ok || best->rms_px < 0.5 * r.rms_px)) r = *best;
+  }
   return r;
 }
 

@@ -111,7 +111,7 @@ class ObjectTracker {
   void disambiguate(const detect::EdgeImage& image, const TargetState& state,
                     ObjectTrack& r) const;
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px, const Pose& prediction,
-                           bool vouched) const;
+                           const TargetState& state) const;
   ObjectTrack track_edges(const detect::EdgeImage& image, const TargetState& state,
                           const Pose& start,
                           double range_px, DetectionClock& detection) const;

@@ -102,8 +102,11 @@ struct TargetState {
   // whole-frame search stopped when its budget ran out (object_acquisition.hpp).
   bool started = false;
   // The last accepted pose was one the image (or the user's initial pose) vouched for: only
-  // then does closeness to it decide between readings the image cannot tell apart.
+  // then does closeness to it decide between readings the image cannot tell apart. Spots: and
+  // which spot is which model point was decided (it stays known through a frame whose pose
+  // alone was uncertain, the planar pose's two minima).
   bool vouched = false;
+  bool assignment_known = false;
   // Spots: the last pose whose assignment was decided, and frames since (a re-acquisition after
   // a few frames of lost or undecided spots chooses among its readings by it).
   std::optional<Pose> vouched_pose;
