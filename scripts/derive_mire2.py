@@ -280,7 +280,8 @@ def main():
             '{\n  "targets": [\n'
             '    {"name": "mire", "type": "corner_object", "detector": "bright_blobs",\n'
             '     "points": [%s],\n'
-            '     "faces": [], "use_points": true}\n'
+            # The dots are printed on the plate's +z side (z towards the camera in frame 1).
+            '     "facing": [0, 0, 1], "use_points": true}\n'
             '  ],\n  "objects": [\n'
             '    {"type": "box", "target": "mire", "size": [%.4f, %.4f, 0.004],\n'
             '     "color": [0.2, 0.6, 1.0], "opacity": 0.35, "edge_color": [1, 1, 1],'
