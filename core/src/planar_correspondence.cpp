@@ -162,8 +162,11 @@ constexpr double kPredictionSigmas = 4;
 constexpr double kSameReadingRad = 0.5 * M_PI / 180;
 // Without a noise level, residuals within this factor of the best are "equally good".
 constexpr double kSimilarResidual = 1.5;
-// The symmetry probe's own budget (milliseconds): its points are the target's alone.
-constexpr double kProbeBudgetMs = 5;
+// The symmetry probe's own budget (milliseconds): its points are the target's alone; with less
+// than kMinProbeMs left it is not run (and the reading is not vouched for). The confirmation's
+// share of the budget.
+constexpr double kProbeBudgetMs = 5, kMinProbeMs = 1;
+constexpr double kConfirmBudgetMs = 3;
 // Budget checks every this many bases.
 constexpr long kClockEvery = 256;
 
@@ -578,9 +581,14 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
   };
 
   bool stopped = false;
-  // The search leaves the symmetry probe its share of the budget.
+  // The search leaves the confirmation and the symmetry probe their shares of the budget; the
+  // confirmation stops at its share too (after one reading at least), and the probe has what is
+  // left, so that the whole stays within the budget but for one confirmation's time.
+  const double reserve_ms = probe ? kProbeBudgetMs + kConfirmBudgetMs : kConfirmBudgetMs;
   const double search_budget_ms =
-      probe ? std::max(0.75 * options.budget_ms, options.budget_ms - kProbeBudgetMs)
+      std::max(0.6 * options.budget_ms, options.budget_ms - reserve_ms);
+  const double confirm_until_ms =
+      probe ? std::max(0.8 * options.budget_ms, options.budget_ms - kProbeBudgetMs)
             : options.budget_ms;
   auto out_of_budget = [&] {
     if (options.max_bases > 0 && out.bases_tried > options.max_bases) return true;
@@ -690,8 +698,16 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
       readings.push_back({assignment_to_confirm, p, prior_cost});
     }
   };
-  for (const Scored& s : best) confirm(s.assignment);
-  if (probe && !readings.empty()) {
+  for (const Scored& s : best) {
+    if (options.budget_ms > 0 && !readings.empty() && elapsed_ms() > confirm_until_ms) break;
+    confirm(s.assignment);
+  }
+  // Without the time to look for symmetric readings, the reading is not vouched for.
+  bool unprobed = false;
+  if (probe && !readings.empty() && options.budget_ms > 0 &&
+      elapsed_ms() >= options.budget_ms - kMinProbeMs)
+    unprobed = true;
+  else if (probe && !readings.empty()) {
     // The model's own symmetries: the best reading's image points searched again, alone and
     // exhaustively. In clutter the search above can stop before it meets a symmetric reading
     // (its basis partners lie among other neighbours than the true ones), and a symmetric
@@ -704,7 +720,7 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
     for (int i = 0; i < n; ++i) own[i] = image[chosen_points[i]];
     MatchOptions alone = options;
     alone.prior = nullptr;
-    alone.budget_ms = kProbeBudgetMs;
+    alone.budget_ms = options.budget_ms > 0 ? options.budget_ms - elapsed_ms() : kProbeBudgetMs;
     const MatchResult again = match_coplanar(object, own, alone, info, false);
     auto back = [&](const std::vector<int>& a) {
       std::vector<int> mapped(n);
@@ -768,7 +784,7 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
   for (const Reading* r : alike)
     if (r != chosen)
       out.rivals.push_back({r->assignment, r->pose.cam_from_object, r->pose.residual_rms});
-  out.ambiguous = !out.rivals.empty();
+  out.ambiguous = !out.rivals.empty() || unprobed;
   // Could the chosen reading be chance? Without a prior, the search tried bases_tried bases;
   // a basis of four unrelated image points predicts the other n - 4 model points somewhere,
   // and each finds an image point within the reading's worst point residual rho (at least the

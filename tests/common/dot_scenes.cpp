@@ -206,6 +206,8 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_
   if (from_first_pose) options.initial_cam_from_target = s.truth.front();
   if (s.flat) options.facing = s.facing;
   options.search_budget_ms = budget_ms;
+  // Without a clock budget, a count of bases about what 30 ms allows on a quiet machine.
+  if (budget_ms <= 0) options.search_max_bases = 60'000;
   track::ObjectTracker tracker(model, options, s.camera);
   track::TargetState state;
   DotFigures f;

@@ -64,7 +64,8 @@ struct DotFigures {
 inline constexpr double kRightPx = 2, kWrongPx = 5;
 
 // budget_ms: the whole-frame search's budget (TrackingOptions::search_budget_ms); 0 bounds it
-// by its count of bases instead, which a loaded machine does not change (the tests).
+// by a count of bases instead (60000, about what 30 ms allows on a quiet machine), which a
+// loaded machine does not change (the tests).
 // verbose: a line a frame on stdout (the tracker's status, its error, the dots with a blob
 // within 1.5 px).
 DotFigures track_dots(const DotSequence& sequence, bool from_first_pose, double budget_ms = 30,

@@ -664,6 +664,7 @@ ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points
   for (size_t k = 0; k < points_px.size() && k < kMaxSearchPoints; ++k)
     image.push_back(camera_.normalized_from_pixel(Vec2(points_px[k].x, points_px[k].y)));
   MatchOptions options = point_match_options();
+  options.max_bases = tracking_.search_max_bases;
   options.budget_ms = tracking_.search_budget_ms *
                       (frame.area() > 0 ? static_cast<double>(frame.area()) / kBudgetPixels : 1.0);
   const MatchResult m = match_points(model_.points, image, options);

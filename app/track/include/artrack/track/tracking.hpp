@@ -53,6 +53,9 @@ struct TrackingOptions {
   // The whole-frame point search's budget (milliseconds, at 640 x 480; scaled by the frame's
   // pixels where the frame is known).
   double search_budget_ms = 30;
+  // And at most this many four-point bases (core's MatchOptions::max_bases), whatever the clock
+  // says: with search_budget_ms 0 the search's extent is then the same on any machine.
+  long search_max_bases = 2'000'000;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
