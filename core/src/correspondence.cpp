@@ -138,20 +138,11 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
   }
   const PositModel model = PositModel::build(object);
 
-  // Gate lists: the image points each model point may take.
-  std::vector<std::vector<int>> allowed(n);
-  if (options.prior) {
-    for (int i = 0; i < n; ++i) {
-      const Vec3 q = *options.prior * object[i];
-      if (!(q.z() > 0)) continue;
-      const Vec2 predicted = q.head<2>() / q.z();
-      for (int j = 0; j < m; ++j)
-        if ((image[j] - predicted).norm() <= options.gate) allowed[i].push_back(j);
-    }
-  } else {
+  // Gate lists: the image points each model point may take (all of them without a prior).
+  std::vector<std::vector<int>> allowed = detail::gate_lists(object, image, options);
+  if (!options.prior)
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < m; ++j) allowed[i].push_back(j);
-  }
 
   const std::array<int, 4> basis = best_basis(object);
   const BasisPosit four(

@@ -9,6 +9,7 @@
 
 #include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/metrics.hpp"
+#include "homography.hpp"
 
 namespace artrack {
 
@@ -26,26 +27,9 @@ constexpr double kPlanarAcceptTolerance = 1e-3;
 using Mat2 = Eigen::Matrix2d;
 using Mat32 = Eigen::Matrix<double, 3, 2>;
 
-// Homography with h22 = 1 mapping plane points (x, y) to normalized image points, by linear
-// least squares over 2n equations (exact for n = 4). Plane points are centred and scaled to
-// unit RMS by the caller, which keeps the 8x8 normal equations well conditioned.
+// The least-squares homography (homography.hpp), and not a singular one.
 bool homography(std::span<const Vec2> plane, std::span<const Vec2> image, Mat3& h) {
-  Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
-  Eigen::Matrix<double, 8, 1> atb = Eigen::Matrix<double, 8, 1>::Zero();
-  for (size_t i = 0; i < plane.size(); ++i) {
-    const double x = plane[i].x(), y = plane[i].y(), u = image[i].x(), v = image[i].y();
-    Eigen::Matrix<double, 8, 1> r1, r2;
-    r1 << x, y, 1, 0, 0, 0, -u * x, -u * y;
-    r2 << 0, 0, 0, x, y, 1, -v * x, -v * y;
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(r1);
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(r2);
-    atb += r1 * u + r2 * v;
-  }
-  const Eigen::LDLT<Eigen::Matrix<double, 8, 8>> ldlt(ata.selfadjointView<Eigen::Lower>());
-  const Eigen::Matrix<double, 8, 1> sol = ldlt.solve(atb);
-  if (ldlt.info() != Eigen::Success || !sol.allFinite()) return false;
-  h << sol(0), sol(1), sol(2), sol(3), sol(4), sol(5), sol(6), sol(7), 1.0;
-  return std::abs(h.determinant()) > 1e-12;
+  return detail::least_squares_homography(plane, image, &h) && std::abs(h.determinant()) > 1e-12;
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/planar.hpp"
+#include "homography.hpp"
 #include "planar_correspondence.hpp"
 
 namespace artrack {
@@ -250,21 +251,7 @@ class PointGrid {
 // (the plane points centred and scaled by the caller), with w > 0 at the points; false where the
 // points do not determine one or some point would be behind the camera.
 bool fit_homography(std::span<const Vec2> plane, std::span<const Vec2> image, Mat3* h) {
-  Eigen::Matrix<double, 8, 8> ata = Eigen::Matrix<double, 8, 8>::Zero();
-  Eigen::Matrix<double, 8, 1> atb = Eigen::Matrix<double, 8, 1>::Zero();
-  for (size_t i = 0; i < plane.size(); ++i) {
-    const double x = plane[i].x(), y = plane[i].y(), u = image[i].x(), v = image[i].y();
-    Eigen::Matrix<double, 8, 1> r1, r2;
-    r1 << x, y, 1, 0, 0, 0, -u * x, -u * y;
-    r2 << 0, 0, 0, x, y, 1, -v * x, -v * y;
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(r1);
-    ata.selfadjointView<Eigen::Lower>().rankUpdate(r2);
-    atb += r1 * u + r2 * v;
-  }
-  const Eigen::LDLT<Eigen::Matrix<double, 8, 8>> ldlt(ata.selfadjointView<Eigen::Lower>());
-  const Eigen::Matrix<double, 8, 1> sol = ldlt.solve(atb);
-  if (ldlt.info() != Eigen::Success || !sol.allFinite()) return false;
-  *h << sol(0), sol(1), sol(2), sol(3), sol(4), sol(5), sol(6), sol(7), 1.0;
+  if (!detail::least_squares_homography(plane, image, h)) return false;
   for (const Vec2& q : plane)
     if (!(h->row(2).dot(Vec3(q.x(), q.y(), 1.0)) > 0)) return false;
   return true;
@@ -284,6 +271,21 @@ struct Reading {
 }  // namespace
 
 namespace detail {
+
+std::vector<std::vector<int>> gate_lists(std::span<const Vec3> object,
+                                         std::span<const Vec2> image,
+                                         const MatchOptions& options) {
+  std::vector<std::vector<int>> allowed(object.size());
+  if (!options.prior) return allowed;
+  for (size_t i = 0; i < object.size(); ++i) {
+    const Vec3 q = *options.prior * object[i];
+    if (!(q.z() > 0)) continue;
+    const Vec2 predicted = q.head<2>() / q.z();
+    for (size_t j = 0; j < image.size(); ++j)
+      if ((image[j] - predicted).norm() <= options.gate) allowed[i].push_back(static_cast<int>(j));
+  }
+  return allowed;
+}
 
 double false_alarms(std::span<const Vec3> object, std::span<const Vec2> image, const Pose& pose,
                     const std::vector<int>& assignment, double noise, long bases) {
@@ -329,16 +331,7 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
   for (Vec2& q : plane) q /= rms;
 
   // Gates from the prior, as the general search (sec. 17).
-  std::vector<std::vector<int>> allowed(n);
-  if (options.prior) {
-    for (int i = 0; i < n; ++i) {
-      const Vec3 q = *options.prior * object[i];
-      if (!(q.z() > 0)) continue;
-      const Vec2 predicted = q.head<2>() / q.z();
-      for (int j = 0; j < m; ++j)
-        if ((image[j] - predicted).norm() <= options.gate) allowed[i].push_back(j);
-    }
-  }
+  const std::vector<std::vector<int>> allowed = gate_lists(object, image, options);
 
   // The model's basis. With a prior: the best-conditioned four points (gated lists are short).
   // Without: the best-conditioned of each point with three of its five nearest model neighbours

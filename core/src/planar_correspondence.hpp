@@ -8,6 +8,12 @@
 
 namespace artrack::detail {
 
+// For each model point, the image points within options.gate of where options.prior projects
+// it (DeMenthon & Davis 1995 sec. 17); empty lists without a prior.
+std::vector<std::vector<int>> gate_lists(std::span<const Vec3> object,
+                                         std::span<const Vec2> image_normalized,
+                                         const MatchOptions& options);
+
 // The a contrario count of chance readings as good as `pose` with `assignment` after `bases`
 // four-point bases were tried (planar_correspondence.cpp, where it is explained); for either
 // search without a prior.

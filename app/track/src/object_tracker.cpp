@@ -210,6 +210,14 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   DetectionClock detection;
   ObjectTrack result;
   if (state.last) result = follow(state, points_px, gray, detection);
+  // The whole-frame search, timed.
+  auto search = [&] {
+    const auto t0 = std::chrono::steady_clock::now();
+    ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
+    found.search_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return found;
+  };
   // The whole frame is searched when there is nothing to follow (no initial pose, or the
   // object has not been found yet), and after a loss: from the second frame missed in a row
   // (the first is left to the search around the last pose, which finds a briefly lost object
@@ -218,10 +226,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   // the object may move further in a frame than the search around the last pose reaches.
   if (result.status != TargetStatus::ok && tracking_.acquire &&
       (!state.last || state.missed >= 1 || !state.before)) {
-    const auto t0 = std::chrono::steady_clock::now();
-    ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
-    found.search_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ObjectTrack found = search();
     if (found.status == TargetStatus::ok || found.searched) result = std::move(found);
   }
   // A constellation of spots followed from a pose nothing vouched for (a search that could not
@@ -230,10 +235,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   const bool spots = model_.detector != detect::TargetModel::PointDetector::corners;
   if (spots && tracking_.acquire && result.status == TargetStatus::ok && !result.found_by_search &&
       !state.assignment_known) {
-    const auto t0 = std::chrono::steady_clock::now();
-    ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
-    found.search_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ObjectTrack found = search();
     if (found.status == TargetStatus::ok && !found.uncertain)
       result = std::move(found);
     else
