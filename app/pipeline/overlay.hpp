@@ -33,6 +33,7 @@ struct PoseRow {
   int points = 0;
   track::TrackState track = track::TrackState::none;  // poses.csv `track`
   double predicted_error = 0;  // NaN when not computed
+  double confidence = 0;       // edge-tracked objects' evidence confidence, NaN elsewhere
   track::SmoothState smooth = track::SmoothState::none;  // with --smooth: what the filter did
   Pose smoothed;                                          // and its pose (when smooth != none)
   bool ok() const { return status == track::TargetStatus::ok; }

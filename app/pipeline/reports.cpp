@@ -59,7 +59,7 @@ std::string format_number(double v, const char* format) {
 std::string PoseLog::header(bool smooth) {
   return std::string(
              "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
-             "track,predicted_error") +
+             "track,predicted_error,confidence") +
          (smooth ? ",smooth,smooth_rx,smooth_ry,smooth_rz,smooth_tx,smooth_ty,smooth_tz\n" : "\n");
 }
 
@@ -79,6 +79,8 @@ std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t
   }
   out << "," << track::to_string(t.track) << ",";
   if (std::isfinite(t.predicted_error)) out << format_number(t.predicted_error, "%.5f");
+  out << ",";
+  if (t.ok() && std::isfinite(t.confidence)) out << format_number(t.confidence, "%.3f");
   if (smooth) {
     out << "," << track::to_string(t.smooth);
     if (t.smooth != track::SmoothState::none) {
@@ -95,7 +97,8 @@ std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t
 
 PoseRow PoseLog::pose_row(long frame, double time_s, const track::TargetResult& t) {
   return {frame,    time_s,   t.target, t.status,          t.method, t.cam_from_target,
-          t.rms_px, t.points, t.track,  t.predicted_error, t.smooth, t.smoothed};
+          t.rms_px, t.points, t.track,  t.predicted_error, t.ok() ? t.confidence : kNaN,
+          t.smooth, t.smoothed};
 }
 
 void TrackSummary::add(long frame, const track::TargetResult& t) {

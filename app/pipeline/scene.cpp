@@ -205,7 +205,7 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       node,
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
        "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
-       "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms"},
+       "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms", "min_confidence"},
       prefix);
   if (node.contains("detector")) {
     const json& d = node.at("detector");
@@ -368,8 +368,17 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
   }
   if (node.contains("point_noise_px"))
     tr.point_noise_px = positive(node.at("point_noise_px"), prefix + ".point_noise_px");
-  if (node.contains("search_budget_ms"))
-    tr.search_budget_ms = positive(node.at("search_budget_ms"), prefix + ".search_budget_ms");
+  if (node.contains("search_budget_ms")) {
+    // 0: no clock; the search is bounded by its basis count alone (the same on any machine).
+    tr.search_budget_ms = number(node.at("search_budget_ms"), prefix + ".search_budget_ms");
+    if (!(tr.search_budget_ms >= 0 && tr.search_budget_ms <= 1e6))
+      throw FieldError{prefix + ".search_budget_ms", "must be in 0..1000000 (0: no clock)"};
+  }
+  if (node.contains("min_confidence")) {
+    tr.min_confidence = number(node.at("min_confidence"), prefix + ".min_confidence");
+    if (!(tr.min_confidence >= 0 && tr.min_confidence <= 1))
+      throw FieldError{prefix + ".min_confidence", "must be in 0..1"};
+  }
   if (node.contains("face_appear_deg"))
     tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");
   if (node.contains("face_disappear_deg"))

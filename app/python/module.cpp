@@ -370,6 +370,7 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
     row["points"] = r.points;
     row["track"] = std::string(track::to_string(r.track));
     row["predicted_error"] = number_or_none(r.predicted_error);
+    row["confidence"] = number_or_none(r.confidence);
     rows.append(row);
   }
   return py::make_tuple(code, log.str(), rows, report.timing_json, report.tum_files);

@@ -296,14 +296,15 @@ TEST(OverlayCli, PredictedErrorPerFrameAtAnAssumedNoise) {
   const auto half = read_csv(dir / "half.csv"), one = read_csv(dir / "one.csv"),
              off = read_csv(dir / "off.csv");
   ASSERT_EQ(half.size(), 21u);
-  ASSERT_EQ(one[0].back(), "predicted_error");
+  const size_t column = std::find(one[0].begin(), one[0].end(), "predicted_error") - one[0].begin();
+  ASSERT_LT(column, one[0].size());
   for (size_t i = 1; i < half.size(); ++i) {
     ASSERT_EQ(half[i][3], "ok");
-    const double a = std::stod(half[i].back()), b = std::stod(one[i].back());
+    const double a = std::stod(half[i][column]), b = std::stod(one[i][column]);
     EXPECT_GT(a, 0);
     EXPECT_NEAR(b / a, 2.0, 0.01);
-    ASSERT_EQ(off[i].size(), 15u);
-    EXPECT_EQ(off[i].back(), "");  // empty without --assumed-noise-px
+    ASSERT_EQ(off[i].size(), 16u);
+    EXPECT_EQ(off[i][column], "");  // empty without --assumed-noise-px
   }
 }
 
@@ -350,9 +351,12 @@ void expect_the_visp_cube_tracked(const std::string& scene, const std::string& m
   if (!fs::exists("/usr/share/visp-images-data/ViSP-images/mbt/cube/image0000.pgm"))
     GTEST_SKIP() << "Debian visp-images-data is not installed";
   const fs::path dir = fresh_dir("visp_cube_" + scene);
+  // The search bounded by its basis count, not the clock: the same run under a sanitizer.
+  auto json = nlohmann::json::parse(std::ifstream(kData + "/visp_cube/" + scene + ".json"));
+  json["targets"][0]["search_budget_ms"] = 0;
+  std::ofstream(dir / "scene.json") << json.dump();
   const CliRun r = run_in(dir, "overlay --no-progress --video '" + frames + "' --calib " + kData +
-                                   "/visp_cube/calib.yml --scene " + kData + "/visp_cube/" +
-                                   scene + ".json");
+                                   "/visp_cube/calib.yml --scene scene.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
   ASSERT_EQ(rows.size(), 219u);

@@ -44,6 +44,12 @@ else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")
 endif()
 
+# The evidence confidence of right and wrong poses on the rendered sequences (setting
+# TrackingOptions::min_confidence from data).
+add_executable(evidence_study evidence_study.cpp)
+target_link_libraries(evidence_study PRIVATE artrack::track artrack_rendered_objects artrack_warnings)
+target_include_directories(evidence_study PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+
 # Rendered dot targets among spurious spots (tests/common/dot_scenes.hpp), with exact truth.
 add_executable(dots_bench dots_bench.cpp)
 target_link_libraries(dots_bench PRIVATE artrack_dot_scenes artrack_warnings)

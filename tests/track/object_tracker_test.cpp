@@ -50,9 +50,17 @@ const Sequence& l_block_sequence() { return rendered(Scene::l_block); }
 const Sequence& beam_sequence() { return rendered(Scene::beam); }
 
 // A tracked object: its model and how it is tracked.
+// The whole-frame search bounded by its basis count, not the clock (search_budget_ms 0): the
+// same search on any machine, under a sanitizer too. The clock budget has its own test.
+track::TrackingOptions untimed() {
+  track::TrackingOptions tracking;
+  tracking.search_budget_ms = 0;
+  return tracking;
+}
+
 struct Target {
   detect::TargetModel model;
-  track::TrackingOptions tracking;
+  track::TrackingOptions tracking = untimed();
 };
 
 // The sequence's object (the cube unless given), tracked from `initial`.
@@ -304,7 +312,7 @@ TEST(ObjectTracker, TracksALineTargetByNll) {
   model.kind = detect::TargetModel::Kind::corner_object;
   model.points = v;
   model.lines = {{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}};
-  track::TrackingOptions tracking;
+  track::TrackingOptions tracking = untimed();
   tracking.use_points = false;
   tracking.edges = track::TrackingOptions::Edges::all;
   tracking.edge_pose = track::TrackingOptions::EdgePose::nll;
@@ -614,6 +622,91 @@ TEST(ObjectTracker, FollowsAFaceTurningEdgeOn) {
     EXPECT_EQ(t.wrong_tracked, 0) << mode_name(mode);
     EXPECT_GE(t.good_tracked, kGood) << mode_name(mode);
   }
+}
+
+}  // namespace
+}  // namespace artrack
+
+namespace artrack {
+namespace {
+
+// The verdict's score (ObjectTracker::pose_evidence; issue: a tracked state that means
+// something). On every frame of the orbit, the true pose's confidence is at least
+// kTrueConfidence; the same pose moved kOffPx sideways scores at most kOffConfidence (the
+// outline edges along the shift still lie on their image edges: measured 0.53-0.61 where a
+// third of the outline runs that way); and a frame without the object (the occluder's) gives the true
+// pose no evidence. The border is not evidence: in pan_out, where part of the cube is outside
+// the image, the true pose keeps its confidence, and in_view says how much of the outline is in
+// the image.
+TEST(ObjectTracker, EvidenceConfidenceSeparatesTheTruePoseFromPosesBesideIt) {
+  constexpr double kTrueConfidence = 0.8, kOffConfidence = 0.7, kOffPx = 6;
+  const Sequence& s = sequence();
+  ASSERT_EQ(s.gray.size(), static_cast<size_t>(kFrames)) << "no OSMesa context";
+  const Target target = cube_model(perturbed_first_pose());
+  const track::ObjectTracker tracker(target.model, target.tracking, s.camera);
+  for (int f = 0; f < kFrames; f += 3) {
+    const Pose& truth = s.truth[static_cast<size_t>(f)];
+    const auto at_truth = tracker.pose_evidence(s.gray[static_cast<size_t>(f)], truth);
+    EXPECT_GE(at_truth.confidence, kTrueConfidence) << "frame " << f;
+    EXPECT_NEAR(at_truth.in_view, 1.0, 1e-9);
+    // Moved kOffPx sideways in the image (a translation parallel to the image plane).
+    const Vec3 c = truth * Vec3(0, 0, 0.04);
+    for (const Vec3& dir : {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0.7071, -0.7071, 0)}) {
+      const Pose off(truth.rotation, truth.translation + dir * (kOffPx * c.z() / s.camera.fx));
+      const auto beside = tracker.pose_evidence(s.gray[static_cast<size_t>(f)], off);
+      EXPECT_LE(beside.confidence, kOffConfidence) << "frame " << f;
+    }
+  }
+  const Sequence& hidden = occluded_sequence();
+  ASSERT_EQ(hidden.gray.size(), static_cast<size_t>(kFrames));
+  const auto none = tracker.pose_evidence(hidden.gray[kOccludedFrom + 5], hidden.truth[kOccludedFrom + 5]);
+  EXPECT_LE(none.confidence, kOffConfidence);
+  const Sequence& panned = panned_sequence();
+  ASSERT_EQ(panned.gray.size(), static_cast<size_t>(kFrames));
+  int partly_out = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    const auto ev = tracker.pose_evidence(panned.gray[static_cast<size_t>(f)], panned.truth[static_cast<size_t>(f)]);
+    if (ev.in_view < 0.4 || ev.in_view > 0.95) continue;
+    ++partly_out;
+    EXPECT_GE(ev.confidence, kTrueConfidence) << "frame " << f << ", " << ev.in_view << " in view";
+  }
+  EXPECT_GT(partly_out, 3);
+}
+
+// The whole-frame search keeps its budget in milliseconds (issue: a search budget, item 4): on
+// seeded cluttered frames (hundreds of corners joined by straight edges, the worst case for the
+// junction search) no searched frame takes more than kOvershoot times the budget, and the search
+// says it ran out (exhausted). The budget is set well above the frame's fixed cost (corners and
+// the gradient image), which a sanitizer multiplies.
+TEST(ObjectTracker, TheWholeFrameSearchKeepsItsBudget) {
+  constexpr double kBudgetMs = 80, kOvershoot = 1.1;
+  constexpr int kClutteredFrames = 4;
+  Target target = cube_model(perturbed_first_pose());
+  target.tracking.initial_cam_from_target.reset();
+  target.tracking.use_points = false;
+  target.tracking.edges = track::TrackingOptions::Edges::outline;
+  target.tracking.search_budget_ms = kBudgetMs;
+  const Camera camera = test_camera();
+  track::ObjectTracker tracker(target.model, target.tracking, camera);
+  tracker.prepare({640, 480});
+  track::TargetState state = tracker.initial_state();
+  std::mt19937 rng(23);
+  int exhausted = 0;
+  for (int f = 0; f < kClutteredFrames; ++f) {
+    cv::Mat frame(480, 640, CV_8U, cv::Scalar(128));
+    std::uniform_int_distribution<int> x(0, 639), y(0, 479), grey(0, 255), size(8, 60);
+    for (int k = 0; k < 900; ++k) {
+      const cv::Point a(x(rng), y(rng));
+      const cv::Rect r(a, cv::Size(size(rng), size(rng)));
+      if (k % 3 == 0) cv::line(frame, a, {x(rng), y(rng)}, grey(rng), 1 + k % 2);
+      else cv::rectangle(frame, r, grey(rng), -1);
+    }
+    const track::ObjectTrack t = tracker.track(state, {}, &frame);
+    ASSERT_TRUE(t.searched) << "frame " << f;
+    EXPECT_LE(t.search_ms, kOvershoot * kBudgetMs) << "frame " << f;
+    exhausted += t.search.exhausted;
+  }
+  EXPECT_GT(exhausted, 0) << "the clutter never filled the budget: the test shows nothing";
 }
 
 }  // namespace

@@ -59,10 +59,11 @@ class FramePose:
     """One row of poses.csv: a target in a frame.
 
     ``R`` (3 x 3), ``t`` (3,) and ``rvec`` are cam_from_target, None when ``status`` is not
-    ``ok``; ``track`` is acquired / tracked / lost / reacquired or ''."""
+    ``ok``; ``track`` is acquired / tracked / lost / reacquired / uncertain or ''; ``confidence``
+    (edge-tracked objects only, else None) is the evidence score the track state rests on."""
 
     __slots__ = ("frame", "time_s", "target", "status", "method", "R", "t", "rvec", "rms_px",
-                 "points", "track", "predicted_error")
+                 "points", "track", "predicted_error", "confidence")
 
     def __init__(self, row):
         for key in self.__slots__:

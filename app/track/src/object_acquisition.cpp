@@ -192,6 +192,24 @@ bool GradientImage::supports(cv::Point2d p, cv::Point2d n, int reach, double min
   return false;
 }
 
+int GradientImage::step_sign(cv::Point2d p, cv::Point2d n, int reach, double min_step) const {
+  double strongest = 0;
+  int sign = 0;
+  for (int k = -reach; k <= reach; ++k) {
+    const int x = round_half_away(p.x + k * n.x) - origin_.x;
+    const int y = round_half_away(p.y + k * n.y) - origin_.y;
+    if (x < 0 || y < 0 || x >= g_.cols || y >= g_.rows) continue;
+    const cv::Vec2s& v = g_.at<cv::Vec2s>(y, x);
+    const double gx = v[0] / 8.0, gy = v[1] / 8.0;
+    const double along = gx * n.x + gy * n.y, across = std::abs(along);
+    if (across >= min_step && across * across >= 0.6 * (gx * gx + gy * gy) && across > strongest) {
+      strongest = across;
+      sign = along > 0 ? 1 : -1;
+    }
+  }
+  return sign;
+}
+
 int GradientImage::direction_bin(cv::Point2d n) {
   // Folded onto the upper half-plane, the angle in [0, 180) decreases with its cosine: the bin
   // is how many bin boundaries (22.5, 45, ... degrees) have a larger cosine than n's.
@@ -401,6 +419,127 @@ Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& po
   return h;
 }
 
+namespace {
+// Copies of the outline for evidence()'s chance rate: shifted in kChanceCopies directions by
+// kChanceShiftShare of the outline's bounding-box diagonal (at least kMinChanceShiftPx): beside
+// the object, on the clutter around it and on its own print.
+constexpr int kChanceCopies = 8;
+constexpr double kChanceShiftShare = 0.25;
+constexpr double kMinChanceShiftPx = 8;
+// How far from a predicted outline sample its image edge may be (pixels, along the normal).
+constexpr int kEvidenceReach = 1;
+
+struct OutlineSample {
+  cv::Point2d p, n;
+  int edge;  // which outline edge (samples of an edge are consecutive)
+};
+}  // namespace
+
+// The outline's samples at a pose (in front of the camera; anywhere in the image plane), and
+// their bounding box.
+static std::vector<OutlineSample> outline_samples(const ObjectGeometry& geometry,
+                                                  const std::vector<EdgeRole>& roles,
+                                                  const Camera& camera, const Pose& pose,
+                                                  cv::Rect2d* box) {
+  std::vector<OutlineSample> out;
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (size_t e = 0; e < geometry.edges.size(); ++e) {
+    if (roles[e] != EdgeRole::outline) continue;
+    const auto& edge = geometry.edges[e];
+    Vec3 qa = pose * geometry.points[edge.a], qb = pose * geometry.points[edge.b];
+    // Cut at the near plane: the part behind it is not seen.
+    if (qa.z() < kNearPlaneZ && qb.z() < kNearPlaneZ) continue;
+    if (qa.z() < kNearPlaneZ) qa = qb + (qb.z() - kNearPlaneZ) / (qb.z() - qa.z()) * (qa - qb);
+    if (qb.z() < kNearPlaneZ) qb = qa + (qa.z() - kNearPlaneZ) / (qa.z() - qb.z()) * (qb - qa);
+    const Vec2 pa = camera.project(qa), pb = camera.project(qb);
+    const double length = (pa - pb).norm();
+    if (!(length >= 2 * kSampleSpacingPx) || !std::isfinite(length)) continue;
+    // Far outside the image an edge says nothing; its samples are capped so that a pose with
+    // an edge across a huge span cannot cost unbounded time.
+    const int k = std::min(2000, static_cast<int>(length * (1 - 2 * kEdgeEndShare) / kSampleSpacingPx) + 1);
+    for (int s = 0; s < k; ++s) {
+      const double t = kEdgeEndShare + (1 - 2 * kEdgeEndShare) * (k > 1 ? s / (k - 1.0) : 0.5);
+      const Vec2 p = camera.project(qa + t * (qb - qa));
+      const Vec2 q = camera.project(qa + (t + 0.01) * (qb - qa));
+      out.push_back({{p.x(), p.y()}, perpendicular({q.x() - p.x(), q.y() - p.y()}), static_cast<int>(e)});
+      x0 = std::min(x0, p.x());
+      y0 = std::min(y0, p.y());
+      x1 = std::max(x1, p.x());
+      y1 = std::max(y1, p.y());
+    }
+  }
+  if (box) *box = out.empty() ? cv::Rect2d() : cv::Rect2d(x0, y0, x1 - x0, y1 - y0);
+  return out;
+}
+
+static double chance_shift_px(const cv::Rect2d& box) {
+  return std::max(kMinChanceShiftPx, kChanceShiftShare * std::hypot(box.width, box.height));
+}
+
+cv::Rect ObjectAcquirer::evidence_region(const Pose& pose, cv::Size frame) const {
+  std::vector<bool> seen;
+  cv::Rect2d box;
+  outline_samples(geometry_, edge_roles(pose, &seen), camera_, pose, &box);
+  const double d = chance_shift_px(box) + kHypothesisReach + 4;  // and the gradient's support
+  const cv::Rect2d grown(box.x - d, box.y - d, box.width + 2 * d, box.height + 2 * d);
+  const cv::Rect2d frame_box(0, 0, frame.width, frame.height);
+  const cv::Rect2d cut = grown & frame_box;
+  if (cut.empty()) return {};
+  return cv::Rect(static_cast<int>(std::floor(cut.x)), static_cast<int>(std::floor(cut.y)),
+                  static_cast<int>(std::ceil(cut.width)), static_cast<int>(std::ceil(cut.height))) &
+         cv::Rect(0, 0, frame.width, frame.height);
+}
+
+ObjectAcquirer::Evidence ObjectAcquirer::evidence(const GradientImage& gradient,
+                                                  const Pose& pose) const {
+  Evidence ev;
+  std::vector<bool> seen;
+  cv::Rect2d box;
+  const std::vector<OutlineSample> samples =
+      outline_samples(geometry_, edge_roles(pose, &seen), camera_, pose, &box);
+  if (samples.empty()) return ev;
+  const double m = kBorderMarginPx;
+  auto observable = [&](cv::Point2d p) {
+    return p.x >= m && p.y >= m && p.x <= gradient.width() - 1 - m && p.y <= gradient.height() - 1 - m;
+  };
+  // Per edge, the samples found with the edge's majority sign; `observed` counts those in view.
+  auto count = [&](cv::Point2d shift, int* observed) {
+    int found = 0, plus = 0, minus = 0;
+    *observed = 0;
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const OutlineSample& s = samples[i];
+      const cv::Point2d p = s.p + shift;
+      if (observable(p)) {
+        ++*observed;
+        const int sign = gradient.step_sign(p, s.n, kEvidenceReach, options_.min_step);
+        plus += sign > 0;
+        minus += sign < 0;
+      }
+      if (i + 1 == samples.size() || samples[i + 1].edge != s.edge) {
+        found += std::max(plus, minus);
+        plus = minus = 0;
+      }
+    }
+    return found;
+  };
+  const int found = count({0, 0}, &ev.samples);
+  ev.in_view = static_cast<double>(ev.samples) / static_cast<double>(samples.size());
+  if (ev.samples == 0) return ev;
+  ev.found = static_cast<double>(found) / ev.samples;
+  const double d = chance_shift_px(box);
+  int tried = 0, by_chance = 0;
+  for (int c = 0; c < kChanceCopies; ++c) {
+    const double a = 2 * M_PI * c / kChanceCopies;
+    int observed = 0;
+    by_chance += count({d * std::cos(a), d * std::sin(a)}, &observed);
+    tried += observed;
+  }
+  ev.chance = tried > 0 ? static_cast<double>(by_chance) / tried : 0.0;
+  ev.confidence = ev.chance < 1 ? std::clamp((ev.found - ev.chance) / (1 - ev.chance), 0.0, 1.0) : 0.0;
+  ev.explained = std::max(0.0, ev.found - ev.chance) * ev.samples;
+  return ev;
+}
+
 double ObjectAcquirer::overrun(const GradientImage& gradient, const Pose& pose) const {
   std::vector<bool> seen;
   const std::vector<EdgeRole> roles = edge_roles(pose, &seen);
@@ -440,7 +579,9 @@ double ObjectAcquirer::overrun(const GradientImage& gradient, const Pose& pose) 
 
 std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
                                                const std::vector<cv::Point2d>& all_corners,
-                                               long* cursor, AcquisitionStats* stats) const {
+                                               long* cursor, AcquisitionStats* stats,
+                                               const std::chrono::steady_clock::time_point* deadline) const {
+  auto past_deadline = [&] { return deadline && std::chrono::steady_clock::now() >= *deadline; };
   AcquisitionStats local;
   AcquisitionStats& st = stats ? *stats : local;
   st = {};
@@ -460,7 +601,13 @@ std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
   static_assert(kLegReach <= GradientImage::kMaskReach);
   static_assert(GradientImage::kMaskReach == 2);  // the mask's unrolled box
   const GradientImage::DirectionMask mask = gradient.direction_mask(options_.min_step);
-  for (int i = 0; i < m; ++i)
+  for (int i = 0; i < m; ++i) {
+    if ((i & 7) == 0 && past_deadline()) {
+      // Out of time before a single basis: the next frame starts over (the legs are the
+      // frame's own).
+      st.exhausted = true;
+      return out;
+    }
     for (int j = i + 1; j < m; ++j) {
       const cv::Point2d d = corners[j] - corners[i];
       const double length = std::sqrt(d.x * d.x + d.y * d.y);  // std::hypot: a sixth of the scan
@@ -487,6 +634,7 @@ std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
       legs[i].push_back({j, share, length, d / length});
       legs[j].push_back({i, share, length, -d / length});
     }
+  }
   // Per corner, the best supported legs (to a tenth), the longest of those first, and at most
   // two in one direction: a printed seam or a
   // texture corner half-way along an edge joins the corner to points on the same line, and a
@@ -534,7 +682,7 @@ std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
           const std::array<Vec2, 4> image{normalized[c0], normalized[l[a].to],
                                           normalized[l[b].to], normalized[l[c].to]};
           for (size_t jn = 0; jn < junctions_.size(); ++jn) {
-            if (++st.bases > options_.max_bases) {
+            if (++st.bases > options_.max_bases || ((st.bases & 31) == 0 && past_deadline())) {
               st.exhausted = true;
               *cursor = c0;  // the next frame starts at this corner
               break;

@@ -1,6 +1,8 @@
 #include "artrack/track/object_tracker.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <map>
 #include <opencv2/imgproc.hpp>
@@ -16,6 +18,7 @@
 namespace artrack::track {
 
 namespace {
+#define DBG(...) do { if (std::getenv("ARTRACK_DBG")) std::fprintf(stderr, __VA_ARGS__); } while (0)
 
 // The largest change accepted from the predicted pose (a motion gate): 15 degrees, and 10 % of
 // the distance.
@@ -52,6 +55,10 @@ constexpr double kRegionMarginPx = 12;
 // taken, and "about as well supported" (of the best's supported samples).
 constexpr int kSearchCorners = 250;
 constexpr int kRefinedHypotheses = 4;
+// The whole-frame search's share of its budget (the rest confirms its best hypotheses).
+constexpr double kSearchShare = 0.7;
+// Confirmed hypotheses explaining at least this share of the best's outline are near it.
+constexpr double kNearBestExplained = 0.9;
 constexpr double kConfirmSupport = 0.75;
 constexpr double kConfirmInView = 0.7;
 constexpr double kMaxOverrun = 0.15;
@@ -75,13 +82,12 @@ constexpr int kMaxLeftOut = 2;
 // Of two choices the model fits equally, the edges' remembered look must favour one by this
 // much (a polarity mismatch counts 1, a contrast ratio r counts |ln r|).
 constexpr double kMemoryMargin = 0.5;
-// An edge pose is uncertain when fewer than this share of the searched edges' samples are found
-// on their lines (measured: 0.68 at the least on ViSP's cube, 0.44-0.6 in a few rendered frames
-// at the image border).
-constexpr double kMinCoverage = 0.5;
-// An edge pose is uncertain when less than this share of its visible edges' samples (creases
-// too) lie on image edges (object_acquisition.hpp's support), of at least this many samples.
-constexpr double kMinEdgeSupport = 0.7;
+// Of rival readings, the best must explain this share more outline than any other
+// (ObjectAcquirer::Evidence::explained) to be taken.
+constexpr double kExplainedMargin = 0.15;
+// Two poses that place the model's points within this of each other (mean, pixels) are one.
+constexpr double kSamePlacePx = 3;
+// A pose is vouched for on at least this many observable outline samples.
 constexpr int kMinSupportSamples = 20;
 constexpr double kNearZ = kNearPlaneZ;
 // The residual of an observed edge that is wholly behind the near plane at a pose (dropped).
@@ -233,7 +239,9 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   // tell its readings apart) may follow the wrong reading, and the gates then keep it: until the
   // whole-frame search gives a reading it can vouch for, the track stays uncertain.
   const bool spots = model_.detector != detect::TargetModel::PointDetector::corners;
-  if (spots && tracking_.acquire && result.status == TargetStatus::ok && !result.found_by_search &&
+  // The same holds for an edge-tracked object whose search found two readings that explain the
+  // image alike (a cube and a look-alike box beside it).
+  if (tracking_.acquire && result.status == TargetStatus::ok && !result.found_by_search &&
       !state.assignment_known) {
     ObjectTrack found = search();
     if (found.status == TargetStatus::ok && !found.uncertain)
@@ -351,24 +359,27 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       }
     }
     if (best.status == TargetStatus::ok)
-      detection.run([&] { disambiguate(*edge_image, state, best); });
-    // Evidence that covers too little of what the pose predicts (the share of the searched
-    // edges' samples found on their lines) does not vouch for it; nor does a pose whose every
-    // visible edge, creases included, is not mostly on an image edge (a track that slid off
-    // after a face turned edge-on fits the few edges it still finds, and predicts the others
-    // where the image has none).
-    if (best.status == TargetStatus::ok && best.coverage < kMinCoverage) best.uncertain = true;
-    if (best.status == TargetStatus::ok && !best.uncertain) {
+      detection.run([&] { disambiguate(*edge_image, *gray, state, best); });
+    // The verdict: the pose is drawn only when the image vouches for it, by its outline's
+    // evidence beyond chance (ObjectAcquirer::evidence; TrackingOptions::min_confidence). A pose
+    // that fits the few edges it finds but predicts outline where the image has none (a track
+    // slid off after a face turned edge-on, a part of the model on a look-alike) scores low;
+    // outline beyond the image border is not counted against it.
+    if (best.status == TargetStatus::ok) {
       detection.run([&] {
-        const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
-        const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
-        if (h.samples >= kMinSupportSamples && h.share() < kMinEdgeSupport) best.uncertain = true;
+        const ObjectAcquirer::Evidence ev = pose_evidence(*gray, best.cam_from_target);
+        best.confidence = ev.confidence;
+        DBG(" evidence: conf %.3f found %.3f chance %.3f samples %d\n", ev.confidence, ev.found, ev.chance, ev.samples);
+        best.in_view = ev.in_view;
+        if (ev.samples < kMinSupportSamples || ev.confidence < tracking_.min_confidence)
+          best.uncertain = true;
       });
     }
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
     result.status = TargetStatus::not_converged;  // an accepted pose cannot jump
+    DBG(" motion gate\n");
   }
   return result;
 }
@@ -382,8 +393,32 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
 // is ambiguous, and the choice between its lines is made by the whole model below. Where
 // no choice fits, or two fit about as well, the pose is marked uncertain: it may be right, but
 // the image does not vouch for it.
-void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetState& state,
-                                 ObjectTrack& r) const {
+bool ObjectTracker::same_up_to_symmetry(const Pose& a, const Pose& b) const {
+  // The same explanation of the image: the model's points projected within kSamePlacePx of
+  // each other on average, for some symmetry of the model.
+  for (const Pose& sym : acquirer_->symmetries()) {
+    const Pose variant = b * sym;
+    double sum = 0;
+    int n = 0;
+    for (const Vec3& p : model_.points) {
+      const Vec3 qa = a * p, qb = variant * p;
+      if (!(qa.z() > kNearZ && qb.z() > kNearZ)) continue;
+      sum += (camera_.project(qa) - camera_.project(qb)).norm();
+      ++n;
+    }
+    if (n > 0 && sum / n <= kSamePlacePx) return true;
+  }
+  return false;
+}
+
+ObjectAcquirer::Evidence ObjectTracker::pose_evidence(const cv::Mat& gray, const Pose& pose) const {
+  if (!acquirer_ || gray.empty()) return {};
+  const GradientImage gradient(gray, acquirer_->evidence_region(pose, gray.size()));
+  return acquirer_->evidence(gradient, pose);
+}
+
+void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& gray,
+                                 const TargetState& state, ObjectTrack& r) const {
   if (r.edges.empty()) return;
   // Creases are searched only close to where the pose puts them (kCreaseRangePx): a printed
   // seam beside one is not taken for it, and is no rival.
@@ -426,7 +461,9 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetSta
       ambiguous_at.push_back(k);
       combinations *= rivals[k].size() + 1;
     }
+  DBG("  disambiguate: %d ambiguous of %zu\n", ambiguous, r.edges.size());
   if (combinations > kMaxRivalChoices) {
+    DBG("  too many combinations\n");
     r.uncertain = true;
     return;
   }
@@ -487,6 +524,7 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetSta
     return a.fit.residual_rms < b.fit.residual_rms;
   });
   if (choices.empty() || !(choices[0].fit.residual_rms <= tracking_.max_rms_px)) {
+    DBG("  no choice fits\n");
     r.uncertain = true;
     return;
   }
@@ -502,7 +540,35 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetSta
         choices[i].worst_px < kRivalResidualRatio * std::max(choices[0].worst_px, kRivalFloorPx))
       contenders.push_back(&choices[i]);
   const Choice* chosen = contenders[0];
-  if (contenders.size() > 1) {
+  // Of the choices the rigid model fits (kConsistentFitPx, as many edges kept), the one whose
+  // pose explains the most of the image wins by kExplainedMargin (its whole outline against
+  // chance, ObjectAcquirer::evidence): a row of pips or a plate's rim beside an edge fits the
+  // lines about as well, but not the rest of the outline. Choices that put the model in the same
+  // place are one. Where the evidence does not decide, the contenders by residual go on to the
+  // edges' memory below.
+  std::vector<const Choice*> fitting = contenders;
+  for (const Choice& c : choices)
+    if (c.left_out == choices[0].left_out && c.fit.residual_rms <= kConsistentFitPx &&
+        std::find(fitting.begin(), fitting.end(), &c) == fitting.end())
+      fitting.push_back(&c);
+  bool decided = fitting.size() == 1;
+  if (!decided) {
+    std::vector<double> explained;
+    for (const Choice* c : fitting)
+      explained.push_back(pose_evidence(gray, c->fit.cam_from_object).explained);
+    size_t top = 0;
+    for (size_t i = 1; i < explained.size(); ++i)
+      if (explained[i] > explained[top]) top = i;
+    decided = true;
+    for (size_t i = 0; i < explained.size() && decided; ++i)
+      if (i != top && explained[top] < (1 + kExplainedMargin) * explained[i] &&
+          !same_up_to_symmetry(fitting[i]->fit.cam_from_object, fitting[top]->fit.cam_from_object))
+        decided = false;
+    if (decided) chosen = fitting[top];
+    for (size_t i = 0; i < explained.size(); ++i) DBG("   fitting %zu explained %.1f rms %.3f worst %.2f\n", i, explained[i], fitting[i]->fit.residual_rms, fitting[i]->worst_px);
+  }
+  if (!decided && contenders.size() == 1) decided = true;  // the residual decides
+  if (!decided) {
     std::vector<bool> ambiguous_id(edges_.size(), false);  // by model edge
     for (size_t a : ambiguous_at) ambiguous_id[static_cast<size_t>(r.edge_ids[a])] = true;
     auto memory_cost = [&](const Choice& c, bool* known) {
@@ -538,9 +604,11 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const TargetSta
       chosen = contenders[lowest];
     else
       r.uncertain = true;
+    DBG("  %zu contenders, memory separated %d\n", contenders.size(), separated);
   }
   const Choice& best = *chosen;
   if (!(best.fit.residual_rms <= kConsistentFitPx)) r.uncertain = true;
+  DBG("  chosen rms %.3f left_out %d\n", best.fit.residual_rms, best.left_out);
   for (int p : best.pick) r.corrected_edges += p != 0;
   r.edges = best.obs;
   r.edge_ids = best.ids;
@@ -574,13 +642,26 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   }
   ObjectTrack out;
   out.searched = true;
+  // The budget (TrackingOptions::search_budget_ms at 640 x 480, scaled by the frame's pixels):
+  // the whole frame's image steps and the basis search get kSearchShare of it, the
+  // confirmations the rest; a confirmation is not started when the last one's time would run
+  // past the end.
+  using Clock = std::chrono::steady_clock;
+  const double budget_ms = tracking_.search_budget_ms * static_cast<double>(gray->size().area()) / kBudgetPixels;
+  const Clock::time_point begin = Clock::now();
+  const Clock::time_point end =
+      begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(budget_ms));
+  const Clock::time_point search_end =
+      begin + std::chrono::duration_cast<Clock::duration>(
+                  std::chrono::duration<double, std::milli>(kSearchShare * budget_ms));
+  const bool timed = budget_ms > 0;
   std::vector<cv::Point2d> corners;
   std::optional<GradientImage> gradient;
   std::vector<Hypothesis> hypotheses;
   detection.run([&] {
     corners = detect::detect_corners(*gray, kSearchCorners);
     gradient.emplace(*gray);
-    hypotheses = acquirer_->search(*gradient, corners, cursor, &out.search);
+    hypotheses = acquirer_->search(*gradient, corners, cursor, &out.search, timed ? &search_end : nullptr);
   });
   std::vector<size_t> order(hypotheses.size());
   for (size_t k = 0; k < order.size(); ++k) order[k] = k;
@@ -600,43 +681,65 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   }
   struct Confirmed {
     ObjectTrack track;
-    Hypothesis support;
+    ObjectAcquirer::Evidence evidence;
   };
   std::vector<Confirmed> confirmed;
+  Clock::duration longest{};
   for (size_t k = 0; k < order.size() && k < static_cast<size_t>(kRefinedHypotheses); ++k) {
+    const Clock::time_point t0 = Clock::now();
+    if (timed && t0 + longest > end) {
+      out.search.exhausted = true;
+      break;
+    }
     TargetState trial;
     trial.started = true;
     trial.last = hypotheses[order[k]].pose;
     ObjectTrack t = follow(trial, points_px, gray, detection);
+    longest = std::max(longest, Clock::now() - t0);
     if (t.status != TargetStatus::ok) continue;
     const Hypothesis check = acquirer_->support(*gradient, t.cam_from_target);
-
     // Confirmed: the refined pose's edges on image edges, and most of them in view (a pose
     // that puts most of the object outside the image rests on too little to be taken).
     // And its corners end its silhouette: the image shows no larger object around it.
     if (check.share() < kConfirmSupport || check.in_view() < kConfirmInView ||
         acquirer_->overrun(*gradient, t.cam_from_target) > kMaxOverrun)
       continue;
-    confirmed.push_back({std::move(t), check});
+    confirmed.push_back({std::move(t), acquirer_->evidence(*gradient, t.cam_from_target)});
   }
   if (confirmed.empty()) return out;
-  int best = 0;
-  for (const Confirmed& c : confirmed) best = std::max(best, c.support.supported);
+  // Whole models weighed (issue: acquisition): the hypothesis that explains the most outline
+  // beyond chance wins (a tower of the model on a cube explains the cube's outline, but the
+  // rest of the model's outline finds nothing); of those within kNearBestExplained of it, the
+  // one closest to the last pose after a loss. Another confirmed pose, not the same one up to
+  // the model's symmetries, that explains nearly as much (kExplainedMargin) leaves the reading
+  // undecided: uncertain.
+  double best = 0;
+  for (const Confirmed& c : confirmed) best = std::max(best, c.evidence.explained);
   const Confirmed* chosen = nullptr;
   for (const Confirmed& c : confirmed) {
-    if (!near_best(c.support, best)) continue;
+    if (c.evidence.explained < kNearBestExplained * best) continue;
     if (!chosen) {
       chosen = &c;
     } else if (prior) {
       if (rotation_error_rad(prior->rotation, c.track.cam_from_target.rotation) <
           rotation_error_rad(prior->rotation, chosen->track.cam_from_target.rotation))
         chosen = &c;
-    } else if (c.support.supported > chosen->support.supported) {
+    } else if (c.evidence.explained > chosen->evidence.explained) {
       chosen = &c;
     }
   }
+  bool rival = false;
+  for (const Confirmed& c : confirmed) {
+    if (&c == chosen || c.evidence.explained * (1 + kExplainedMargin) < chosen->evidence.explained)
+      continue;
+    if (!same_up_to_symmetry(c.track.cam_from_target, chosen->track.cam_from_target)) rival = true;
+  }
   const AcquisitionStats stats = out.search;
   out = chosen->track;
+  if (rival) {
+    DBG(" acquire: a rival explains as much\n");
+    out.uncertain = out.assignment_open = true;
+  }
   // Of the poses the image cannot tell apart (the model's symmetries), the one closest to the
   // last pose, after a loss; the search's own otherwise.
   if (prior) {
@@ -1095,12 +1198,14 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
     ++passes;
   }
   r.points = static_cast<int>(observed.size());
+  DBG(" track_edges: passes %d observed %zu\n", passes, observed.size());
   if (passes < 2) return r;
   if (by_nll) r.method = TrackMethod::nll_oi;
   r.rms_px = edges_rms_px(pose, observed, ids);
   size_t found = 0;
   for (const auto& o : observed) found += o.points.size();
   r.coverage = samples > 0 ? static_cast<double>(found) / samples : 0.0;
+  DBG(" track_edges: rms %.3f\n", r.rms_px);
   if (!(r.rms_px <= tracking_.max_rms_px)) return r;
   r.status = TargetStatus::ok;
   r.cam_from_target = pose;

@@ -90,6 +90,7 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
     r.cam_from_target = o.cam_from_target;
     r.rms_px = o.rms_px;
     r.predicted_error = o.predicted_error;
+    r.confidence = o.confidence;
     for (const auto& e : o.edges)
       r.evidence_px.insert(r.evidence_px.end(), e.points.begin(), e.points.end());
   }

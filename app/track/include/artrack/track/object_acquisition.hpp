@@ -21,6 +21,7 @@
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -132,6 +133,9 @@ class GradientImage {
   // An image edge runs through p (within `reach` pixels along the unit normal n): a gradient
   // of at least min_step, mostly along n.
   bool supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
+  // As supports(), with the step's sign along n: +1 (brighter along n), -1, or 0 where no edge
+  // passes (the strongest step within reach decides).
+  int step_sign(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
   // A bound on supports() with reach <= kMaskReach, one byte a pixel: bit b of a pixel is set
   // when some pixel within kMaskReach of it (a 5x5 box) has a gradient of at least min_step
   // within 39 degrees (supports()'s angle) of some normal in direction bin b (kMaskBins bins
@@ -179,9 +183,13 @@ class ObjectAcquirer {
   // The frame's hypotheses, most supported first, near-duplicates merged. corners: the frame's
   // corners (pixels, strongest first). *cursor: where the last frame's search stopped (0 at
   // the start), updated.
+  // deadline: where given, the search stops there as it stops at max_bases (exhausted, the
+  // next frame going on from where it stopped); the clock is read every few bases and leg rows,
+  // so it ends within a fraction of a millisecond of it.
   std::vector<Hypothesis> search(const GradientImage& gradient,
                                  const std::vector<cv::Point2d>& corners, long* cursor,
-                                 AcquisitionStats* stats) const;
+                                 AcquisitionStats* stats,
+                                 const std::chrono::steady_clock::time_point* deadline = nullptr) const;
   // The visible model edges at `pose`, sampled, against the image.
   Hypothesis support(const GradientImage& gradient, const Pose& pose) const;
   // How much of the image edges run on past the ends of the silhouette edges at `pose`: the
@@ -192,6 +200,31 @@ class ObjectAcquirer {
   // visible corner, which explains the edges inside it as well as the cube does). 0 with no
   // samples.
   double overrun(const GradientImage& gradient, const Pose& pose) const;
+  // How far the image vouches for a pose: the a contrario evidence of its outline (the
+  // silhouette edges, which show against any background and under any light, unlike creases).
+  // The outline is sampled every few pixels; a sample is observable when it lies in the image,
+  // kBorderMarginPx clear of the border (an edge along or beyond the border is unobservable,
+  // not missing), and found when an image edge crosses it (step_sign(): a step of at least
+  // min_step, mostly across the edge, within 1 px) with the sign most of its edge's samples
+  // have (an object's edge keeps one polarity against its background; clutter's steps come in
+  // either sign, so the rule halves what chance finds). `found` is the share found; `chance` the
+  // same share for copies of the same outline shifted beside it (where no object is), which is
+  // what clutter alone gives; `confidence` = (found - chance) / (1 - chance), clamped to 0..1:
+  // the share of the observable outline the image explains beyond chance (Desolneux, Moisan
+  // and Morel's a contrario principle: a structure is meaningful when chance would rarely
+  // produce it). `explained` = (found - chance) x observable samples: the length of outline the
+  // pose explains, which ranks rival poses of different sizes. The gradient image must cover the
+  // shifted copies (kChanceShift below) or they read as empty.
+  struct Evidence {
+    double found = 0, chance = 0, confidence = 0, explained = 0;
+    double in_view = 0;  // observable samples / all outline samples (0 with none)
+    int samples = 0;     // observable outline samples
+  };
+  Evidence evidence(const GradientImage& gradient, const Pose& pose) const;
+  // The image rectangle evidence() reads at a pose: the outline's bounding box grown by the
+  // largest shift, within the frame.
+  cv::Rect evidence_region(const Pose& pose, cv::Size frame) const;
+  static constexpr double kBorderMarginPx = 3;
   // The model's rotational symmetries (object_from_object, the identity first): rigid motions
   // that map its points onto its points and its edges onto its edges (a cube has 24). The
   // image cannot tell pose P from P * S; the tracker takes the one closest to the motion so far.

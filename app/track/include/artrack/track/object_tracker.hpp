@@ -39,6 +39,9 @@ struct ObjectTrack {
   // vouch for it (too few unambiguous edges, or a rival the pose cannot tell from its edge).
   int ambiguous_edges = 0, corrected_edges = 0;
   bool uncertain = false;
+  // Edge-tracked poses: the evidence confidence (0..1, ObjectAcquirer::evidence) the verdict
+  // rests on, and the share of the outline in the image (NaN where not computed).
+  double confidence = kNaN, in_view = kNaN;
   // Spots: which spot is which model point is not decided either (a symmetric or chance
   // reading), so the next frames cannot lean on this one's assignment.
   bool assignment_open = false;
@@ -96,6 +99,10 @@ class ObjectTracker {
   // the first searched frame costs what any other does. Optional: without it, that frame is
   // slower, nothing else changes.
   void prepare(cv::Size frame) const;
+  // How far a grey frame vouches for a pose of the object: its outline's evidence beyond chance
+  // (ObjectAcquirer::evidence), the score a tracked frame's verdict rests on. Models without
+  // faces (spots) have no outline: all zero.
+  ObjectAcquirer::Evidence pose_evidence(const cv::Mat& gray, const Pose& pose) const;
 
  private:
   // Tracking from the state's last pose (and its velocity).
@@ -108,8 +115,9 @@ class ObjectTracker {
   ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px, cv::Size frame,
                              const TargetState& state) const;
   MatchOptions point_match_options() const;
-  void disambiguate(const detect::EdgeImage& image, const TargetState& state,
+  void disambiguate(const detect::EdgeImage& image, const cv::Mat& gray, const TargetState& state,
                     ObjectTrack& r) const;
+
   ObjectTrack track_points(const std::vector<cv::Point2d>& points_px, const Pose& prediction,
                            const TargetState& state) const;
   ObjectTrack track_edges(const detect::EdgeImage& image, const TargetState& state,
@@ -121,6 +129,8 @@ class ObjectTracker {
                                                const std::vector<bool>& before) const;
   bool is_crease(int edge, const std::vector<bool>& seen) const;
   bool within_motion_gate(const Pose& last, const Pose& pose) const;
+  // Two poses that put the model in the same place, up to its symmetries.
+  bool same_up_to_symmetry(const Pose& a, const Pose& b) const;
   cv::Rect search_region(const std::vector<Pose>& poses, int width, int height) const;
   // Faces seen at a pose, with hysteresis against those seen before (empty: none known).
   std::vector<bool> faces_seen(const Pose& pose, const std::vector<bool>& before) const;

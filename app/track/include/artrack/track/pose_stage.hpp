@@ -47,6 +47,8 @@ struct TargetResult {
   double rms_px = kNaN;
   int points = 0;
   double predicted_error = kNaN;  // NPL's / NLL's bound at the assumed noise, or NaN
+  // Edge-tracked corner_object targets: the pose's evidence confidence, 0..1 (NaN elsewhere).
+  double confidence = kNaN;
   TrackState track = TrackState::none;
   std::vector<cv::Point2d> evidence_px;  // edge points the pose rests on (edge-tracked targets)
   // corner_object targets: the whole frame was searched for the target this frame

@@ -56,6 +56,11 @@ struct TrackingOptions {
   // And at most this many four-point bases (core's MatchOptions::max_bases), whatever the clock
   // says: with search_budget_ms 0 the search's extent is then the same on any machine.
   long search_max_bases = 2'000'000;
+  // Edge-tracked objects: a pose is drawn (acquired, tracked, reacquired) only when its
+  // evidence confidence (ObjectAcquirer::evidence: the share of its observable outline the image
+  // explains beyond chance) is at least this; below it the pose is uncertain. Set from the
+  // generated benchmark's development seeds (docs/TRACKING.md), not from any one sequence.
+  double min_confidence = 0.5;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
