@@ -48,8 +48,13 @@ gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONME
 
 # Rendered sequences with known poses of unlabeled objects (tests/common/rendered_objects.hpp),
 # for the tracker's tests and benchmark.
-add_library(artrack_rendered_objects STATIC common/rendered_objects.cpp)
+# object_scenes.cpp: the generated sequences (tests/common/object_scenes.hpp), on background
+# photos read where Debian installs them, and the project's data/opencv_left.
+add_library(artrack_rendered_objects STATIC common/rendered_objects.cpp common/object_scenes.cpp)
+target_compile_definitions(artrack_rendered_objects PRIVATE
+                           ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 target_link_libraries(artrack_rendered_objects PUBLIC artrack::detect artrack::render opencv_imgproc
+                      opencv_imgcodecs
                       PRIVATE artrack_warnings)
 target_include_directories(artrack_rendered_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
@@ -61,7 +66,8 @@ target_include_directories(artrack_dot_scenes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 
 # The tracking library: the object tracker on rendered sequences with known poses.
 add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp
-                           track/pose_filter_test.cpp track/dot_target_test.cpp)
+                           track/pose_filter_test.cpp track/dot_target_test.cpp
+                           track/object_scenes_test.cpp)
 target_link_libraries(track_tests PRIVATE artrack::track artrack::render artrack_rendered_objects
                       artrack_dot_scenes opencv_imgproc GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

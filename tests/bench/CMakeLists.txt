@@ -39,6 +39,10 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
   target_include_directories(object_bench SYSTEM PRIVATE ${VISP_MBT_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(object_bench PRIVATE artrack::track artrack_rendered_objects ${VISP_LIBRARIES})
   target_include_directories(object_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_link_libraries(object_bench PRIVATE opencv_imgcodecs opencv_imgproc)
+  # The generated mode (tests/common/object_scenes.hpp), two short sequences: it runs and
+  # exits 0 (no figure asserted).
+  add_test(NAME object_bench_generated_smoke COMMAND object_bench --seed 7 --count 2 --frames 10)
   message(STATUS "cube_bench: ViSP found (${VISP_mbt_LIBRARY})")
 else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")

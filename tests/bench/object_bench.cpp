@@ -11,6 +11,7 @@
 // error is to the nearest true corner (a cube is found up to its symmetry).
 //
 //   object_bench [--repeats N] [--scene NAME]
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,10 +19,16 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "artrack/track/object_tracker.hpp"
+#include "common/object_scenes.hpp"
 #include "common/rendered_objects.hpp"
 #include "visp_peer.hpp"
 
@@ -88,21 +95,362 @@ Row run_ours(const artrack::testing::RenderedSequence& s, bool points,
   return best;
 }
 
+// ---- The generated mode (tests/common/object_scenes.hpp) ----
+
+namespace gen = artrack::testing;
+
+// One tracker's frames on one sequence.
+struct FrameResult {
+  bool posed = false, tracked = false, searched = false;
+  double error = kNaN, ms = 0;
+};
+struct SeqRun {
+  std::vector<FrameResult> frames;
+};
+
+constexpr int kTrackers = 5;
+const char* const kTrackerNames[kTrackers] = {
+    "artrack outline, from the perturbed first pose", "artrack outline, no first pose (whole-frame search)",
+    "ViSP vpMbGenericTracker edges, from the perturbed first pose",
+    "ViSP vpMbGenericTracker KLT, from the perturbed first pose",
+    "ViSP vpMbGenericTracker edges+KLT, from the perturbed first pose"};
+const char* const kTrackerShort[kTrackers] = {"ours", "ours-noprior", "visp-edge", "visp-klt", "visp-hybrid"};
+
+struct SeqResult {
+  std::uint32_t seed = 0;
+  std::string object, print, light, path, distractor, background;
+  std::vector<double> in_view;
+  std::vector<bool> occluded;
+  std::vector<SeqRun> runs;  // per tracker (the ViSP ones with --peer only)
+  std::string error;
+  double render_s = 0;
+};
+
+struct Tally {
+  int seqs = 0, frames = 0, in_view = 0, right_tracked = 0, wrong_tracked = 0;
+  int events = 0, never = 0, reacq_worst = 0;
+  double reacq_sum = 0;
+  double worst_ms = 0, worst_search_ms = 0;
+  std::uint32_t worst_seed = 0, worst_search_seed = 0;
+  int worst_frame = -1, worst_search_frame = -1;
+  void add(const Tally& o) {
+    seqs += o.seqs, frames += o.frames, in_view += o.in_view, right_tracked += o.right_tracked;
+    wrong_tracked += o.wrong_tracked, events += o.events, never += o.never, reacq_sum += o.reacq_sum;
+    reacq_worst = std::max(reacq_worst, o.reacq_worst);
+    if (o.worst_ms > worst_ms) worst_ms = o.worst_ms, worst_seed = o.worst_seed, worst_frame = o.worst_frame;
+    if (o.worst_search_ms > worst_search_ms)
+      worst_search_ms = o.worst_search_ms, worst_search_seed = o.worst_search_seed,
+      worst_search_frame = o.worst_search_frame;
+  }
+  std::string reacq() const {
+    char b[64];
+    if (events == 0)
+      std::snprintf(b, sizeof b, "-/-");
+    else
+      std::snprintf(b, sizeof b, "%.1f/%d", reacq_sum / events, reacq_worst);
+    return b;
+  }
+};
+
+// In view: at least half the outline; back: 60 % and not occluded; gone: under 40 % or occluded.
+constexpr double kInView = 0.5, kBack = 0.6, kGone = 0.4;
+
+Tally tally(const SeqResult& s, const SeqRun& run) {
+  Tally t;
+  t.seqs = 1;
+  bool pending = false;
+  int start = -1;
+  for (size_t f = 0; f < run.frames.size(); ++f) {
+    const FrameResult& r = run.frames[f];
+    const bool good = r.tracked && r.error <= kWithinPx;
+    ++t.frames;
+    if (s.in_view[f] >= kInView) {
+      ++t.in_view;
+      t.right_tracked += good;
+    }
+    t.wrong_tracked += r.tracked && r.error > kWrongPx;
+    if (r.ms > t.worst_ms) t.worst_ms = r.ms, t.worst_seed = s.seed, t.worst_frame = static_cast<int>(f);
+    if (r.searched && r.ms > t.worst_search_ms)
+      t.worst_search_ms = r.ms, t.worst_search_seed = s.seed, t.worst_search_frame = static_cast<int>(f);
+    // Re-acquisition: after a frame with the object gone or not tracked, from the first frame
+    // it is back in view, the frames until it is tracked and right again.
+    const bool gone = s.in_view[f] < kGone || s.occluded[f];
+    const bool back = s.in_view[f] >= kBack && !s.occluded[f];
+    if (pending) {
+      if (gone)
+        start = -1;
+      else if (start < 0 && back)
+        start = static_cast<int>(f);
+      if (start >= 0 && good) {
+        const int n = static_cast<int>(f) - start;
+        ++t.events;
+        t.reacq_sum += n;
+        t.reacq_worst = std::max(t.reacq_worst, n);
+        pending = false;
+        start = -1;
+        continue;
+      }
+    }
+    if (!pending && (gone || !r.tracked)) pending = true, start = -1;
+  }
+  if (pending && start >= 0) ++t.never;  // back in view, never right again by the end
+  return t;
+}
+
+bool g_trace = false;  // --trace: a line a frame
+
+SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
+  artrack::track::TrackingOptions tracking;
+  tracking.use_points = false;
+  tracking.edges = artrack::track::TrackingOptions::Edges::outline;
+  tracking.acquire = true;
+  if (prior) tracking.initial_cam_from_target = gen::perturbed_first_pose(s);
+  artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
+  tracker.prepare(s.size);
+  artrack::track::TargetState state = tracker.initial_state();
+  SeqRun run;
+  if (g_trace && prior) {
+    std::printf("trace seed %u model %s:", s.seed, s.model.name.c_str());
+    for (const Vec3& p : s.model.points) std::printf(" (%.4f %.4f %.4f)", p.x(), p.y(), p.z());
+    std::printf("\n  faces:");
+    for (const auto& face : s.model.faces) {
+      std::printf(" [");
+      for (int i : face) std::printf(" %d", i);
+      std::printf(" ]");
+    }
+    std::printf("\n");
+  }
+  for (size_t f = 0; f < s.gray.size(); ++f) {
+    const auto t0 = Clock::now();
+    const artrack::track::ObjectTrack t = tracker.track(state, {}, &s.gray[f]);
+    FrameResult r;
+    r.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    r.posed = t.status == artrack::track::TargetStatus::ok;
+    r.tracked = r.posed && !t.uncertain;
+    r.searched = t.searched;
+    if (r.posed) r.error = gen::visible_corner_error_px(s, static_cast<int>(f), t.cam_from_target, !prior);
+    if (g_trace)
+      std::printf("trace seed %u %s frame %zu: in_view %.2f%s status %d uncertain %d searched %d found %d "
+                  "error %.2f px, %.1f ms (edges %d, coverage %.2f, rms %.2f)\n",
+                  s.seed, prior ? "prior" : "noprior", f, s.in_view[f], s.occluded[f] ? " occluded" : "",
+                  static_cast<int>(t.status), t.uncertain, t.searched, t.found_by_search, r.error, r.ms,
+                  t.points, t.coverage, t.rms_px);
+    run.frames.push_back(r);
+  }
+  return run;
+}
+
+SeqRun run_peer_generated(const gen::GeneratedSequence& s, int which, const std::filesystem::path& dir,
+                          std::string* error) {
+  artrack::bench::GenericSetup setup;
+  setup.cao_file = (dir / ("seed" + std::to_string(s.seed) + ".cao")).string();
+  std::ofstream(setup.cao_file) << artrack::testing::to_cao(s.model);
+  setup.fx = s.camera.fx;
+  setup.fy = s.camera.fy;
+  setup.cx = s.camera.cx;
+  setup.cy = s.camera.cy;
+  const Pose first = gen::perturbed_first_pose(s);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) setup.initial[static_cast<size_t>(4 * i + j)] = first.rotation(i, j);
+    setup.initial[static_cast<size_t>(4 * i + 3)] = first.translation(i);
+  }
+  const artrack::bench::GenericRun visp =
+      which == 2   ? artrack::bench::run_visp_generic_edge_tracker(setup, s.gray)
+      : which == 3 ? artrack::bench::run_visp_generic_klt_tracker(setup, s.gray)
+                   : artrack::bench::run_visp_generic_hybrid_tracker(setup, s.gray);
+  std::filesystem::remove(setup.cao_file);
+  SeqRun run;
+  if (!visp.error.empty()) {
+    *error = visp.error;
+    return run;
+  }
+  for (size_t f = 0; f < visp.poses.size(); ++f) {
+    const auto& m = visp.poses[f];
+    artrack::Mat3 r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = m[static_cast<size_t>(4 * i + j)];
+    FrameResult fr;
+    fr.posed = fr.tracked = !visp.failed[f];  // ViSP has no uncertain state
+    fr.ms = visp.frame_ms[f];
+    if (fr.posed) fr.error = gen::visible_corner_error_px(s, static_cast<int>(f), Pose(r, Vec3(m[3], m[7], m[11])));
+    run.frames.push_back(fr);
+  }
+  return run;
+}
+
+void print_summary(const Tally& t) {
+  std::printf("  overall: in-view %d, right+tracked %d (%.1f %%), wrong+tracked %d, reacquire %s "
+              "(mean/worst frames, %d events, %d never), worst %.1f ms (seed %u frame %d)",
+              t.in_view, t.right_tracked, t.in_view ? 100.0 * t.right_tracked / t.in_view : 0.0,
+              t.wrong_tracked, t.reacq().c_str(), t.events, t.never, t.worst_ms, t.worst_seed, t.worst_frame);
+  if (t.worst_search_frame >= 0)
+    std::printf(", worst searched frame %.1f ms (seed %u frame %d)", t.worst_search_ms, t.worst_search_seed,
+                t.worst_search_frame);
+  std::printf("\n");
+}
+
+void print_table(const char* what, const std::map<std::string, Tally>& rows) {
+  std::printf("  %-11s %4s %7s %9s %6s %9s %7s %5s %8s\n", what, "seqs", "in-view", "right+trk", "%",
+              "wrong+trk", "reacq", "never", "worst ms");
+  for (const auto& [name, t] : rows)
+    std::printf("  %-11s %4d %7d %9d %6.1f %9d %7s %5d %8.1f\n", name.c_str(), t.seqs, t.in_view,
+                t.right_tracked, t.in_view ? 100.0 * t.right_tracked / t.in_view : 0.0, t.wrong_tracked,
+                t.reacq().c_str(), t.never, t.worst_ms);
+}
+
+int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool verbose, int threads,
+                   const std::string& dump) {
+  const std::string status = gen::background_photos_status();
+  if (!status.empty()) {
+    std::fprintf(stderr, "object_bench: %s\n", status.c_str());
+    return 2;
+  }
+  const auto wall0 = Clock::now();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("artrack_object_bench_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::vector<SeqResult> results(static_cast<size_t>(count));
+  std::atomic<int> next{0};
+  std::mutex print_mutex;
+  auto worker = [&] {
+    for (int i = next++; i < count; i = next++) {
+      SeqResult& r = results[static_cast<size_t>(i)];
+      const auto t0 = Clock::now();
+      const gen::GeneratedSequence s = gen::generate_sequence(seed + static_cast<std::uint32_t>(i), frames);
+      r.render_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      r.seed = s.seed;
+      r.object = s.object, r.print = s.print, r.light = s.light, r.path = s.path;
+      r.distractor = s.distractor, r.background = s.background;
+      r.in_view = s.in_view;
+      r.occluded = s.occluded;
+      if (s.gray.empty()) {
+        r.error = "no OSMesa context";
+        continue;
+      }
+      if (!dump.empty())  // every 5th frame, the true model edges drawn over it (red: outline)
+        for (size_t f = 0; f < s.gray.size(); f += 5) {
+          cv::Mat c;
+          cv::cvtColor(s.gray[f], c, cv::COLOR_GRAY2BGR);
+          const auto& m = s.model;
+          for (const auto& face : m.faces)
+            for (size_t k = 0; k < face.size(); ++k) {
+              const Vec3 a = s.truth[f] * m.points[static_cast<size_t>(face[k])];
+              const Vec3 b = s.truth[f] * m.points[static_cast<size_t>(face[(k + 1) % face.size()])];
+              if (a.z() < 0.01 || b.z() < 0.01) continue;
+              const artrack::Vec2 pa = s.camera.project(a), pb = s.camera.project(b);
+              cv::line(c, cv::Point2d(pa.x(), pa.y()), cv::Point2d(pb.x(), pb.y()), cv::Scalar(0, 0, 255), 1,
+                       cv::LINE_AA);
+            }
+          char label[128];
+          std::snprintf(label, sizeof label, "%s %s %s %s in_view %.2f", s.object.c_str(), s.print.c_str(),
+                        s.path.c_str(), s.distractor.c_str(), s.in_view[f]);
+          cv::putText(c, label, {5, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 255, 255), 1);
+          const std::string base = dump + "/seed" + std::to_string(s.seed) + "_f" + std::to_string(f);
+          cv::imwrite(base + ".png", s.gray[f]);
+          cv::imwrite(base + "_truth.png", c);
+        }
+      r.runs.push_back(run_ours_generated(s, true));
+      r.runs.push_back(run_ours_generated(s, false));
+      if (peer)
+        for (int k = 2; k < kTrackers && r.error.empty(); ++k) r.runs.push_back(run_peer_generated(s, k, dir, &r.error));
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 0; k < std::max(1, threads); ++k) pool.emplace_back(worker);
+  for (std::thread& t : pool) t.join();
+  std::filesystem::remove_all(dir);
+  for (const SeqResult& r : results)
+    if (!r.error.empty()) {
+      std::fprintf(stderr, "object_bench: seed %u: %s\n", r.seed, r.error.c_str());
+      return 2;
+    }
+  const int trackers = peer ? kTrackers : 2;
+  std::printf("Generated sequences (tests/common/object_scenes.hpp): seeds %u-%u, %d frames 640x480 each;\n"
+              "in view: at least %.0f %% of the model's outline inside the image (and not behind the panel);\n"
+              "tracked: posed and not uncertain; right: within %.0f px (mean distance of the visible projected\n"
+              "vertices to the truth's; no first pose: to the nearest, up to symmetry); wrong: more than %.0f px;\n"
+              "reacquire: frames from the object's return (%.0f %% in view, not occluded) after a frame with it\n"
+              "under %.0f %% or occluded or not tracked, until tracked and right (never: not by the end)\n",
+              seed, seed + static_cast<std::uint32_t>(count) - 1, frames, 100 * kInView, kWithinPx, kWrongPx,
+              100 * kBack, 100 * kGone);
+  if (verbose) {
+    std::printf("\nseed  object   print     light  path       distractor | per tracker: in-view right+trk "
+                "wrong+trk reacq never worst-ms\n");
+    for (const SeqResult& r : results) {
+      std::printf("%-5u %-8s %-9s %-6s %-10s %-10s", r.seed, r.object.c_str(), r.print.c_str(), r.light.c_str(),
+                  r.path.c_str(), r.distractor.c_str());
+      for (int k = 0; k < trackers; ++k) {
+        const Tally t = tally(r, r.runs[static_cast<size_t>(k)]);
+        std::printf(" | %s %d %d %d %s %d %.0f", kTrackerShort[k], t.in_view, t.right_tracked, t.wrong_tracked,
+                    t.reacq().c_str(), t.never, t.worst_ms);
+      }
+      std::printf("  [%s]\n", r.background.c_str());
+    }
+  }
+  for (int k = 0; k < trackers; ++k) {
+    Tally all;
+    std::map<std::string, Tally> by_path, by_object, by_print;
+    for (const SeqResult& r : results) {
+      const Tally t = tally(r, r.runs[static_cast<size_t>(k)]);
+      all.add(t);
+      by_path[r.path].add(t);
+      by_object[r.object].add(t);
+      by_print[r.print].add(t);
+    }
+    std::printf("\n%s\n", kTrackerNames[k]);
+    print_summary(all);
+    print_table("path", by_path);
+    print_table("object", by_object);
+    print_table("print", by_print);
+  }
+  double render_s = 0;
+  for (const SeqResult& r : results) render_s += r.render_s;
+  std::printf("\n%d sequences on %d threads: %.1f s wall (rendering %.1f s of thread time)\n", count,
+              std::max(1, threads), std::chrono::duration<double>(Clock::now() - wall0).count(), render_s);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int repeats = 3;
   std::string only;
+  bool generated = false, peer = false, verbose = false;
+  long seed = 0;
+  int count = 1, frames = 40, threads = 2;
+  std::string dump;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) {
       repeats = std::max(1, std::atoi(argv[++i]));
     } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
       only = argv[++i];
+    } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
+      generated = true;
+      seed = std::atol(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--count") && i + 1 < argc) {
+      count = std::max(1, std::atoi(argv[++i]));
+    } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
+      frames = std::max(2, std::atoi(argv[++i]));
+    } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
+      threads = std::max(1, std::atoi(argv[++i]));
+    } else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) {
+      dump = argv[++i];
+    } else if (!std::strcmp(argv[i], "--peer")) {
+      peer = true;
+    } else if (!std::strcmp(argv[i], "--trace")) {
+      g_trace = true;
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
     } else {
-      std::fprintf(stderr, "usage: object_bench [--repeats N] [--scene NAME]\n");
+      std::fprintf(stderr,
+                   "usage: object_bench [--repeats N] [--scene NAME]\n"
+                   "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
+                   " [--dump DIR]\n");
       return 2;
     }
   }
+  if (generated)
+    return generated_mode(static_cast<std::uint32_t>(seed), count, frames, peer, verbose, threads, dump);
   using artrack::testing::Scene;
   using E = artrack::track::TrackingOptions::Edges;
   const std::filesystem::path dir =

@@ -6,6 +6,9 @@
 #include <visp3/core/vpException.h>
 #include <visp3/mbt/vpMbEdgeTracker.h>
 #include <visp3/mbt/vpMbGenericTracker.h>
+#if defined(VISP_HAVE_MODULE_KLT)
+#include <visp3/klt/vpKltOpencv.h>
+#endif
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -50,9 +53,11 @@ PeerRun run_visp_edge_tracker(const std::string& mbt_dir, const std::vector<cv::
   return run;
 }
 
-GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray) {
+namespace {
+
+GenericRun run_generic(const GenericSetup& setup, const std::vector<cv::Mat>& gray, int type) {
   GenericRun run;
-  vpMbGenericTracker tracker(1, vpMbGenericTracker::EDGE_TRACKER);
+  vpMbGenericTracker tracker(1, type);
   vpMe me;
   me.setMaskSize(5);
   me.setMaskNumber(180);
@@ -61,7 +66,21 @@ GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::v
   me.setMu1(0.5);
   me.setMu2(0.5);
   me.setSampleStep(4);
-  tracker.setMovingEdge(me);
+  if (type & vpMbGenericTracker::EDGE_TRACKER) tracker.setMovingEdge(me);
+#if defined(VISP_HAVE_MODULE_KLT) && (defined(VISP_HAVE_OPENCV) && (VISP_HAVE_OPENCV_VERSION >= 0x020100))
+  if (type & vpMbGenericTracker::KLT_TRACKER) {
+    vpKltOpencv klt;
+    klt.setMaxFeatures(300);
+    klt.setWindowSize(5);
+    klt.setQuality(0.015);
+    klt.setMinDistance(8);
+    klt.setHarrisFreeParameter(0.01);
+    klt.setBlockSize(3);
+    klt.setPyramidLevels(3);
+    tracker.setKltOpencv(klt);
+    tracker.setKltMaskBorder(5);
+  }
+#endif
   tracker.setCameraParameters(vpCameraParameters(setup.fx, setup.fy, setup.cx, setup.cy));
   tracker.setAngleAppear(vpMath::rad(65));
   tracker.setAngleDisappear(vpMath::rad(75));
@@ -100,7 +119,10 @@ GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::v
     } catch (const vpException&) {
       failed = true;
     }
-    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double frame_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ms += frame_ms;
+    run.frame_ms.push_back(frame_ms);
     vpHomogeneousMatrix pose;
     tracker.getPose(pose);
     std::array<double, 12> m;
@@ -112,5 +134,29 @@ GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::v
   run.ms_per_frame = gray.empty() ? 0 : ms / static_cast<double>(gray.size());
   return run;
 }
+
+}  // namespace
+
+GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray) {
+  return run_generic(setup, gray, vpMbGenericTracker::EDGE_TRACKER);
+}
+
+#if defined(VISP_HAVE_MODULE_KLT) && (defined(VISP_HAVE_OPENCV) && (VISP_HAVE_OPENCV_VERSION >= 0x020100))
+GenericRun run_visp_generic_klt_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray) {
+  return run_generic(setup, gray, vpMbGenericTracker::KLT_TRACKER);
+}
+GenericRun run_visp_generic_hybrid_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray) {
+  return run_generic(setup, gray, vpMbGenericTracker::EDGE_TRACKER | vpMbGenericTracker::KLT_TRACKER);
+}
+#else
+GenericRun run_visp_generic_klt_tracker(const GenericSetup&, const std::vector<cv::Mat>&) {
+  GenericRun run;
+  run.error = "this ViSP has no KLT tracker (built without its klt module or OpenCV)";
+  return run;
+}
+GenericRun run_visp_generic_hybrid_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray) {
+  return run_visp_generic_klt_tracker(setup, gray);
+}
+#endif
 
 }  // namespace artrack::bench

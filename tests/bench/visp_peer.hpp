@@ -30,7 +30,17 @@ struct GenericSetup {
 };
 struct GenericRun : PeerRun {
   std::vector<bool> failed;
+  std::vector<double> frame_ms;  // each frame's initFromPose or track(), milliseconds
 };
 GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
+
+// The same tracker following KLT points on the model's faces (KLT_TRACKER), and the hybrid of
+// moving edges and KLT points (EDGE_TRACKER | KLT_TRACKER), with ViSP's usual KLT settings (its
+// mbt tutorials' and cube.xml's: at most 300 features, window 5, quality 0.015, minimum
+// distance 8, Harris parameter 0.01, block size 3, 3 pyramid levels; faces' mask eroded by 5
+// pixels) and, for the hybrid, the moving-edge settings above. Empty runs with `error` set
+// where this ViSP was built without its KLT module (OpenCV).
+GenericRun run_visp_generic_klt_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
+GenericRun run_visp_generic_hybrid_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
 
 }  // namespace artrack::bench

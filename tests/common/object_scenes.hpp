@@ -1,0 +1,76 @@
+// Generated sequences of unlabeled objects with known poses, for object_bench's seeded mode
+// (`object_bench --seed S --count N`): everything a sequence shows is drawn from its seed
+// (std::mt19937), so a benchmark run on held-out seeds measures what no one tuned to, and a
+// failing seed can be rerun alone. Rendered as tests/common/rendered_objects.cpp renders: by
+// artrack's own Renderer in a real OSMesa context, composited on a background photo, blurred
+// like a lens (and, on the fast path, along the motion).
+//
+// Each sequence draws an object (a box of random proportions, an L-block, a house: a floor
+// slab with a tower standing on it, one model; a die; an open box: a box whose model lacks
+// some faces, as ViSP's own .cao models do), a print on its faces, a lighting (per-face light
+// factors from flat to strongly shaded), a background photo, a camera path (an orbit; a pan
+// taking the object partly or wholly out of one border and back; a fast move with motion
+// blur; a flat panel crossing in front) and sometimes a look-alike distractor (a second box
+// beside it, a plate under it).
+#pragma once
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "artrack/core/camera.hpp"
+#include "artrack/core/pose.hpp"
+#include "artrack/detect/targets.hpp"
+
+namespace artrack::testing {
+
+struct GeneratedSequence {
+  std::uint32_t seed = 0;
+  Camera camera;                 // 640 x 480, fx = fy in [600, 800], principal point near centre
+  cv::Size size{640, 480};
+  std::vector<cv::Mat> gray;     // empty when no OSMesa context could be made
+  std::vector<Pose> truth;       // cam_from_object per frame
+  // The tracked object: faces wound counter-clockwise seen from outside (faces_wound), as a
+  // model file gives them. An open box's model lacks faces the rendered object has.
+  detect::TargetModel model;
+  // What was drawn: object kind (box, l_block, house, die, open_box), print (plain,
+  // quadrants, logo, pips, photo), lighting (flat, soft, strong), path (orbit, pan_left,
+  // pan_right, pan_top, pan_bottom, fast, occluder), distractor (none, second_box, plate),
+  // and the background photo's file name.
+  std::string object, print, light, path, distractor, background;
+  // Per frame: the share of the model's visible outline (silhouette edges: between a face
+  // turned to the camera and one turned away, or of a single face turned to the camera)
+  // inside the image and not behind the occluding panel, by projected length, at the true
+  // pose; the share behind the panel; occluded: that share is 15 % or more.
+  std::vector<double> in_view, hidden;
+  std::vector<bool> occluded;
+};
+
+// An error message when no background photo is found (empty otherwise); generate_sequence
+// then renders on a plain grey background.
+std::string background_photos_status();
+// The background photos found (paths), in a fixed order.
+std::vector<std::string> background_photo_paths();
+
+// draw_frames = false: everything but the frames (gray stays empty), at no rendering cost.
+GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 40, bool draw_frames = true);
+
+// The truth of frame 0 off by about 2 degrees and 4 mm (rendered_objects' perturbed_first_pose).
+Pose perturbed_first_pose(const GeneratedSequence& s);
+
+// The outline share (GeneratedSequence::in_view) of `model` at `cam_from_object`; `hidden`
+// (optional): the share inside the image rectangle `panel` (empty: none).
+double outline_in_view(const detect::TargetModel& model, const Camera& camera, cv::Size size,
+                       const Pose& cam_from_object, const cv::Rect2d& panel = {},
+                       double* hidden = nullptr);
+
+// How far a pose is from frame f's truth (rendered_objects' corner_error_px over the visible
+// vertices): the mean distance (pixels) of the projected model vertices to the true ones, over
+// the vertices of faces turned to the camera that are in front of it and inside the image at
+// the true pose (any vertex inside the image where none is; all where none is inside).
+// up_to_symmetry: each true vertex to the nearest projected one.
+double visible_corner_error_px(const GeneratedSequence& s, int frame, const Pose& pose,
+                               bool up_to_symmetry = false);
+
+}  // namespace artrack::testing
