@@ -11,6 +11,16 @@
 // error is to the nearest true corner (a cube is found up to its symmetry).
 //
 //   object_bench [--repeats N] [--scene NAME]
+//
+// The generated mode: N sequences from tests/common/object_scenes.hpp, sequence i from seed
+// S + i, each tracked by ours (outline edges, no corners) from the perturbed first pose and
+// without one (the whole-frame search), and with --peer by ViSP's generic tracker (edges, KLT,
+// both) from the same first pose; tallied per camera path, object and print (BENCHMARKS.md).
+// --verbose: a line per sequence (rerun one alone with --seed S --count 1); --trace: a line per
+// frame of ours; --dump DIR: every 5th frame as PNG, and with the true model edges drawn.
+//
+//   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
+//                [--dump DIR]
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -20,7 +30,6 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -231,9 +240,9 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
     if (r.posed) r.error = gen::visible_corner_error_px(s, static_cast<int>(f), t.cam_from_target, !prior);
     if (g_trace)
       std::printf("trace seed %u %s frame %zu: in_view %.2f%s status %d uncertain %d searched %d found %d "
-                  "error %.2f px, %.1f ms (edges %d, coverage %.2f, rms %.2f)\n",
+                  "error %.2f px, %.1f ms (search %.1f ms, detect %.1f ms; edges %d, coverage %.2f, rms %.2f)\n",
                   s.seed, prior ? "prior" : "noprior", f, s.in_view[f], s.occluded[f] ? " occluded" : "",
-                  static_cast<int>(t.status), t.uncertain, t.searched, t.found_by_search, r.error, r.ms,
+                  static_cast<int>(t.status), t.uncertain, t.searched, t.found_by_search, r.error, r.ms, t.search_ms, t.detect_ms,
                   t.points, t.coverage, t.rms_px);
     run.frames.push_back(r);
   }
@@ -249,6 +258,7 @@ SeqRun run_peer_generated(const gen::GeneratedSequence& s, int which, const std:
   setup.fy = s.camera.fy;
   setup.cx = s.camera.cx;
   setup.cy = s.camera.cy;
+  setup.track_first_frame = true;  // frame 0 tracked from the first pose, as ours is
   const Pose first = gen::perturbed_first_pose(s);
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) setup.initial[static_cast<size_t>(4 * i + j)] = first.rotation(i, j);
@@ -311,7 +321,6 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
   std::filesystem::create_directories(dir);
   std::vector<SeqResult> results(static_cast<size_t>(count));
   std::atomic<int> next{0};
-  std::mutex print_mutex;
   auto worker = [&] {
     for (int i = next++; i < count; i = next++) {
       SeqResult& r = results[static_cast<size_t>(i)];
@@ -417,7 +426,7 @@ int main(int argc, char** argv) {
   std::string only;
   bool generated = false, peer = false, verbose = false;
   long seed = 0;
-  int count = 1, frames = 40, threads = 2;
+  int count = 1, frames = 30, threads = 2;
   std::string dump;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) {

@@ -112,10 +112,8 @@ GenericRun run_generic(const GenericSetup& setup, const std::vector<cv::Mat>& gr
     const auto t0 = std::chrono::steady_clock::now();
     bool failed = false;
     try {
-      if (f == 0)
-        tracker.initFromPose(image, c_m_o);
-      else
-        tracker.track(image);
+      if (f == 0) tracker.initFromPose(image, c_m_o);
+      if (f > 0 || setup.track_first_frame) tracker.track(image);
     } catch (const vpException&) {
       failed = true;
     }

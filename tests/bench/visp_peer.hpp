@@ -27,6 +27,9 @@ struct GenericSetup {
   std::string cao_file;
   double fx = 0, fy = 0, cx = 0, cy = 0;
   std::array<double, 12> initial{};  // cam_from_object, row-major 3x4
+  // Frame 0: initFromPose and then track() on it too, so that its pose is the tracker's own
+  // (false: frame 0's pose is the initial pose as given).
+  bool track_first_frame = false;
 };
 struct GenericRun : PeerRun {
   std::vector<bool> failed;

@@ -54,7 +54,7 @@ std::string background_photos_status();
 std::vector<std::string> background_photo_paths();
 
 // draw_frames = false: everything but the frames (gray stays empty), at no rendering cost.
-GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 40, bool draw_frames = true);
+GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 30, bool draw_frames = true);
 
 // The truth of frame 0 off by about 2 degrees and 4 mm (rendered_objects' perturbed_first_pose).
 Pose perturbed_first_pose(const GeneratedSequence& s);
