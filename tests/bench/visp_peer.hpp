@@ -27,10 +27,23 @@ struct GenericSetup {
   std::string cao_file;
   double fx = 0, fy = 0, cx = 0, cy = 0;
   std::array<double, 12> initial{};  // cam_from_object, row-major 3x4
+  // Frame 0: initFromPose and then track() on it too, so that its pose is the tracker's own
+  // (false: frame 0's pose is the initial pose as given).
+  bool track_first_frame = false;
 };
 struct GenericRun : PeerRun {
   std::vector<bool> failed;
+  std::vector<double> frame_ms;  // each frame's initFromPose or track(), milliseconds
 };
 GenericRun run_visp_generic_edge_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
+
+// The same tracker following KLT points on the model's faces (KLT_TRACKER), and the hybrid of
+// moving edges and KLT points (EDGE_TRACKER | KLT_TRACKER), with ViSP's usual KLT settings (its
+// mbt tutorials' and cube.xml's: at most 300 features, window 5, quality 0.015, minimum
+// distance 8, Harris parameter 0.01, block size 3, 3 pyramid levels; faces' mask eroded by 5
+// pixels) and, for the hybrid, the moving-edge settings above. Empty runs with `error` set
+// where this ViSP was built without its KLT module (OpenCV).
+GenericRun run_visp_generic_klt_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
+GenericRun run_visp_generic_hybrid_tracker(const GenericSetup& setup, const std::vector<cv::Mat>& gray);
 
 }  // namespace artrack::bench
