@@ -34,10 +34,12 @@ gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "$
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 add_executable(detect_tests detect/detect_test.cpp detect/edges_test.cpp detect/model_file_test.cpp
                             detect/tag_guide_test.cpp detect/pixel_convention_test.cpp
-                            detect/family_benchmark_test.cpp detect/blobs_test.cpp)
+                            detect/family_benchmark_test.cpp detect/blobs_test.cpp
+                            detect/guided_corners_test.cpp)
 target_link_libraries(detect_tests PRIVATE artrack::detect opencv_imgcodecs opencv_calib3d opencv_videoio
                       GTest::gtest_main artrack_warnings)
 target_compile_definitions(detect_tests PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_include_directories(detect_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${ARTRACK_TEST_ENV}")
 
 # detect + render + core together, without the CLI.

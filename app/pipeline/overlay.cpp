@@ -359,8 +359,13 @@ int run_overlay(const OverlayOptions& options_in) {
   Stages stages{{}, track, draw};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
   // run makes the pipelined run's plans (tag_guide.hpp).
-  detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate,
-                         o.detector.refine_corners);
+  detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate);
+  // Every tag of every target seen is searched where the target's pose in the plan's base
+  // frame puts it, hidden ones included (a tag coming out from behind an occluder).
+  guide.set_predictor([&targets = in.scene->targets, camera = in.calib->camera](
+                          const std::vector<detect::TagDetection>& found) {
+    return detect::predict_tag_quads(targets, camera, found);
+  });
   for (auto& detector : in.detectors)
     stages.detect.emplace_back(*in.scene, std::move(detector), &guide);
   FrameSource frames(*in.source, in.first, std::move(in.undecodable_before), o.first_frame,

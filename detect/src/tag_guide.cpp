@@ -1,8 +1,11 @@
 #include "artrack/detect/tag_guide.hpp"
 
+#include "artrack/detect/calibration.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <opencv2/calib3d.hpp>
 
 namespace artrack::detect {
 
@@ -19,6 +22,73 @@ double longest_side(const std::array<cv::Point2d, 4>& q) {
 constexpr auto kLongestWait = std::chrono::seconds(30);
 
 }  // namespace
+
+std::vector<PredictedTag> predict_tag_quads(const std::vector<TargetModel>& targets,
+                                            const Camera& camera,
+                                            const std::vector<TagDetection>& found) {
+  std::vector<PredictedTag> out;
+  for (const TagDetection& t : found) out.push_back({t.family, t.id, t.corners, true});
+  const cv::Mat k = camera_matrix(camera), dist = distortion_vector(camera);
+  for (const Correspondences& c : match_tags(targets, found)) {
+    const TargetModel& model = *c.model;
+    if (model.kind != TargetModel::Kind::tags || c.tags_seen == 0) continue;
+    if (static_cast<int>(model.tags.size()) == c.tags_seen) continue;  // nothing hidden
+    // Coplanar object points (a board, one tag, tags on one face): IPPE; otherwise SQPnP.
+    std::vector<cv::Point3d> object;
+    for (const Vec3& p : c.object) object.emplace_back(p.x(), p.y(), p.z());
+    cv::Mat centred(static_cast<int>(object.size()), 3, CV_64F);
+    cv::Point3d mean(0, 0, 0);
+    for (const auto& p : object) mean += p;
+    mean *= 1.0 / static_cast<double>(object.size());
+    double extent = 0;
+    for (int i = 0; i < centred.rows; ++i) {
+      const cv::Point3d d = object[static_cast<size_t>(i)] - mean;
+      centred.at<double>(i, 0) = d.x, centred.at<double>(i, 1) = d.y, centred.at<double>(i, 2) = d.z;
+      extent = std::max(extent, cv::norm(d));
+    }
+    cv::Mat sv;
+    cv::SVD::compute(centred, sv, cv::SVD::NO_UV);
+    const bool planar = sv.at<double>(2) <= 1e-6 * std::max(extent, 1e-12) * std::sqrt(centred.rows);
+    cv::Mat rvec, tvec;
+    bool ok = false;
+    try {
+      ok = cv::solvePnP(object, c.image_px, k, dist, rvec, tvec, false,
+                        planar ? cv::SOLVEPNP_IPPE : cv::SOLVEPNP_SQPNP);
+    } catch (const cv::Exception&) {
+      ok = false;
+    }
+    if (!ok) continue;
+    cv::Mat rot;
+    cv::Rodrigues(rvec, rot);
+    Mat3 r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = rot.at<double>(i, j);
+    const Pose cam_from_target(r, Vec3(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+    for (const TagPlacement& tag : model.tags) {
+      const bool seen = std::any_of(found.begin(), found.end(), [&](const TagDetection& d) {
+        return d.id == tag.id && d.family == model.family;
+      });
+      if (seen) continue;
+      const Pose cam_from_tag = cam_from_target * tag.target_from_tag;
+      // Facing the camera: the tag's z (out of its printed face) against the line of sight.
+      const Vec3 normal = cam_from_tag.rotation.col(2);
+      if (normal.dot(cam_from_tag.translation) >= 0) continue;
+      PredictedTag p{model.family, tag.id, {}, false};
+      bool in_front = true;
+      for (int q = 0; q < 4; ++q) {
+        const Vec3 x = cam_from_tag * tag_corner(tag.size, q);
+        if (!(x.z() > 1e-6)) {
+          in_front = false;
+          break;
+        }
+        const Vec2 px = camera.project(x);
+        p.quad[static_cast<size_t>(q)] = {px.x(), px.y()};
+      }
+      if (in_front) out.push_back(p);
+    }
+  }
+  return out;
+}
 
 const char* to_string(FullScanReason reason) {
   switch (reason) {
@@ -45,13 +115,11 @@ bool TagGuideOptions::is_valid(std::string* why) const {
   return true;
 }
 
-TagGuide::TagGuide(const TagGuideOptions& options, cv::Size frame, int lag, float base_decimate,
-                   bool coarsen)
+TagGuide::TagGuide(const TagGuideOptions& options, cv::Size frame, int lag, float base_decimate)
     : options_(options),
       frame_(frame),
       lag_(std::max(1, lag)),
-      base_decimate_(base_decimate),
-      coarsen_(coarsen) {}
+      base_decimate_(base_decimate) {}
 
 cv::Rect TagGuide::region_around(const std::array<cv::Point2d, 4>& quad, double margin,
                                  cv::Size frame) {
@@ -107,51 +175,53 @@ DetectionPlan TagGuide::make_plan(long seq, const Record& base, const Record* be
   if (base.skipped || base.seen.empty()) return whole(FullScanReason::nothing_seen);
   if (base.missed) return whole(FullScanReason::tag_missed);
   std::vector<cv::Rect> regions;
-  std::vector<double> sides;  // each region's tag side
   const cv::Rect image(0, 0, frame_.width, frame_.height);
-  for (const Seen& s : base.seen) {
+  const auto find = [](const Record& r, const Seen& s) -> const Seen* {
+    for (const auto* list : {&r.seen, &r.hidden})
+      for (const Seen& b : *list)
+        if (b.id == s.id && b.family == s.family) return &b;
+    return nullptr;
+  };
+  const auto search = [&](const Seen& s, bool detected) {
     // Constant image velocity of each corner over the lag (the last two records).
     std::array<cv::Point2d, 4> predicted = s.corners;
     double motion = -1;  // unknown
-    if (before)
-      for (const Seen& b : before->seen)
-        if (b.id == s.id && b.family == s.family) {
-          motion = 0;
-          for (int k = 0; k < 4; ++k) {
-            const cv::Point2d d = s.corners[k] - b.corners[k];
-            predicted[k] = s.corners[k] + d;
-            motion = std::max(motion, cv::norm(d));
-          }
-        }
+    if (const Seen* b = before ? find(*before, s) : nullptr) {
+      motion = 0;
+      for (int k = 0; k < 4; ++k) {
+        const cv::Point2d d = s.corners[k] - b->corners[k];
+        predicted[k] = s.corners[k] + d;
+        motion = std::max(motion, cv::norm(d));
+      }
+    }
     const double side = longest_side(predicted);
+    if (!(side >= 4) || !std::isfinite(side)) return;
     // A third of a side around the quad (the one-cell white border libapriltag needs is an
     // eighth to a tenth of it; the rest is for the quad's change of scale), three quarters of
     // the motion again for acceleration; a whole side when the motion is not known (the tag
-    // was not in the record before).
-    const double margin = (motion < 0 ? side : 0.3 * side + 0.75 * motion) + 10;
+    // was not in the record before). Then what libapriltag's segmentation reads around a
+    // boundary pixel, so that it thresholds and fits the quad as the whole-frame scan does: its
+    // threshold is the extrema of 4x4 tiles of the decimated image spread over their 3x3
+    // neighbours (two tiles, 8 decimated pixels, beyond the tag's white border).
+    const double reach = 8 * base_decimate_ + 4;
+    const double margin = motion < 0 ? std::max(side, reach) : 0.3 * side + 0.75 * motion + reach;
     const cv::Rect r = region_around(predicted, margin, frame_);
-    if (r.area() <= 0) continue;
+    if (r.area() <= 0) return;
     regions.push_back(r);
-    sides.push_back(side);
+    if (!detected) return;  // a hidden tag is searched, not expected
     bool inside = true;
     for (const auto& p : predicted)
       inside = inside && p.x >= 2 && p.y >= 2 && p.x <= frame_.width - 3 && p.y <= frame_.height - 3;
     if (inside) plan.expected.emplace_back(s.family, s.id);
-  }
-  const std::vector<cv::Rect> separate = regions;
+  };
+  for (const Seen& s : base.seen) search(s, true);
+  for (const Seen& s : base.hidden) search(s, false);
   regions = merge(std::move(regions));
-  // Each merged region's decimation: from the smallest tag whose region went into it. A cell
-  // of the tag stays >= 4 px wide after decimation (36h11 is 10 cells a side with its white
-  // border: d <= side / 40), at most 4.
-  for (const cv::Rect& m : regions) {
-    double smallest = 1e9;
-    for (size_t i = 0; i < separate.size(); ++i)
-      if ((separate[i] & m) == separate[i]) smallest = std::min(smallest, sides[i]);
-    float d = base_decimate_;
-    if (coarsen_)
-      d = std::max(base_decimate_, static_cast<float>(std::clamp(std::floor(smallest / 40), 1.0, 4.0)));
-    plan.decimate.push_back(d);
-  }
+  // The whole-frame scan's decimation in every region: libapriltag's quad, and so the corner
+  // re-fit that starts from it, depend on it (a region of big tags segmented at 4 where the
+  // scan used 2 gave corners up to 0.0125 px apart on rendered boards, under 0.001 at the same
+  // decimation: tests/detect/guided_corners_test.cpp).
+  plan.decimate.assign(regions.size(), base_decimate_);
   double area = 0;
   for (const auto& r : regions) area += r.area();
   if (regions.empty() || area > options_.max_region_share * image.area()) {
@@ -188,6 +258,14 @@ DetectionPlan TagGuide::plan(long seq) {
 void TagGuide::record(long seq, const DetectionPlan& plan, const std::vector<TagDetection>& found) {
   Record r;
   for (const auto& t : found) r.seen.push_back({t.family, t.id, t.corners});
+  if (predictor_ && !found.empty())
+    for (const PredictedTag& p : predictor_(found)) {
+      if (p.detected) continue;
+      const bool dup = std::any_of(r.seen.begin(), r.seen.end(), [&](const Seen& s) {
+        return s.id == p.id && s.family == p.family;
+      });
+      if (!dup) r.hidden.push_back({p.family, p.id, p.quad});
+    }
   for (const auto& expected : plan.expected) {
     const bool got = std::any_of(found.begin(), found.end(), [&](const TagDetection& t) {
       return t.id == expected.second && t.family == expected.first;

@@ -95,9 +95,9 @@ TEST(TagGuide, RegionsMergeUntilDisjoint) {
 
 // On the bundled sample (the board moving along its whole path): guided detection, planned
 // two frames back as in the pipeline, finds every tag the whole-frame scan finds, at the same
-// corners (kSameCornerPx), in a small share of the frame.
+// corners (kSameCornerPx, as in guided_corners_test.cpp), in a small share of the frame.
 TEST(TagGuide, GuidedDetectionFindsWhatTheFullScanFinds) {
-  constexpr double kSameCornerPx = 0.02;
+  constexpr double kSameCornerPx = 0.01;
   cv::VideoCapture video(kData + "/sample/sample.mp4", cv::CAP_FFMPEG);
   ASSERT_TRUE(video.isOpened());
   std::string error;

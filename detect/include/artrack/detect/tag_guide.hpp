@@ -1,7 +1,11 @@
 // Guided tag detection: where the tags of the last frames were, and so where to look in this
 // one. A frame is either scanned whole or searched only in regions around each tag's predicted
-// quad (its corners extrapolated from its last two detections), which at HD is a few percent
-// of the frame.
+// quad, which at HD is a few percent of the frame. With a predictor (set_predictor, the
+// pipeline's: predict_tag_quads), every tag of every target the frame's detections give a pose
+// for is predicted from that pose, hidden tags included, so that a tag coming out from behind
+// an occluder is searched, and found, in the first frame it is whole in view; without one,
+// only the tags detected. Each predicted quad's corners are extrapolated from the last two
+// records (constant image velocity).
 //
 // Determinism: the plan for frame f is made from the detections of frame f - lag (and
 // f - 2 lag for the velocity) only, never "whatever finished last". With lag = the number of
@@ -16,13 +20,16 @@
 #pragma once
 
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
+#include "artrack/core/camera.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
+#include "artrack/detect/targets.hpp"
 
 namespace artrack::detect {
 
@@ -45,20 +52,44 @@ struct DetectionPlan {
   bool full = true;
   FullScanReason reason = FullScanReason::first_frames;  // when full
   std::vector<cv::Rect> regions;  // when not full; disjoint
-  // Quad decimation per region, chosen from the smallest tag predicted in it (at least the
-  // detector's own): a 150 px tag is segmented as reliably at 4 as a 40 px one at 2, in a
-  // quarter of the time, and its corners are re-fitted on the full image either way.
+  // Quad decimation per region: the whole-frame scan's (base_decimate), so that a tag found by
+  // both gets the same corners.
   std::vector<float> decimate;
-  // Tags predicted wholly inside the image: if one is not found, the next plan scans whole.
+  // Tags detected in the plan's base frame and predicted wholly inside the image: if one is not
+  // found, the next plan scans whole. (Hidden tags predicted from their target's pose are
+  // searched, not expected: an occluder may still hide them.)
   std::vector<std::pair<std::string, int>> expected;  // family, id
 };
 
+// One tag where a frame's detections put it: detected (its corners) or predicted from its
+// target's pose in that frame (hidden: not detected).
+struct PredictedTag {
+  std::string family;
+  int id = -1;
+  std::array<cv::Point2d, 4> quad;  // pixels, libapriltag's corner order
+  bool detected = false;
+};
+// From one frame's detections, the tags to search for in the frames that follow.
+using TagPredictor = std::function<std::vector<PredictedTag>(const std::vector<TagDetection>&)>;
+
+// Every detected tag as it was found, and for each `tags` target (board or object) seen, every
+// other tag of it projected through `camera` (distortion included) from the target's pose
+// fitted to its detected corners (IPPE on one tag or a plane of tags, SQPnP otherwise): tags
+// behind the camera or turned away from it are left out. tag_family targets: the detected
+// tags alone (a hidden tag of a family is no target). Thread-safe (no state).
+std::vector<PredictedTag> predict_tag_quads(const std::vector<TargetModel>& targets,
+                                            const Camera& camera,
+                                            const std::vector<TagDetection>& found);
+
 class TagGuide {
  public:
-  // base_decimate: the detector's quad_decimate; coarsen: regions of big tags may be segmented
-  // at a coarser decimation (only when corners are re-fitted on the full image afterwards).
-  TagGuide(const TagGuideOptions& options, cv::Size frame, int lag, float base_decimate = 2,
-           bool coarsen = false);
+  // base_decimate: the detector's quad_decimate, used in every region as in the whole-frame
+  // scan (the same quads, so the same re-fitted corners).
+  TagGuide(const TagGuideOptions& options, cv::Size frame, int lag, float base_decimate = 2);
+
+  // Called on each record (on the recording thread, outside the guide's lock): its hidden tags
+  // are searched (not expected) in the plans made from that record. Set before the first plan.
+  void set_predictor(TagPredictor predictor) { predictor_ = std::move(predictor); }
 
   // The plan for frame `seq` (0, 1, ... in decoding order). Blocks until frame seq - lag is
   // recorded or skipped (no wait when it already is, as in a sequential run).
@@ -92,6 +123,7 @@ class TagGuide {
     bool skipped = false;
     bool missed = false;  // an expected tag was not found
     std::vector<Seen> seen;
+    std::vector<Seen> hidden;  // predicted, not detected
   };
   DetectionPlan make_plan(long seq, const Record& base, const Record* before) const;
 
@@ -99,7 +131,7 @@ class TagGuide {
   cv::Size frame_;
   int lag_;
   float base_decimate_;
-  bool coarsen_;
+  TagPredictor predictor_;
   mutable std::mutex mutex_;
   std::condition_variable recorded_;
   std::map<long, Record> records_;  // the last few frames
