@@ -81,3 +81,10 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 add_executable(warp_bench warp_bench.cpp)
 target_link_libraries(warp_bench PRIVATE artrack::render opencv_imgproc artrack_warnings)
 add_test(NAME warp_bench_smoke COMMAND warp_bench --frames 2)
+
+# Guided tag detection against the whole-frame scan on rendered occluder clips (a board uncovered
+# tag by tag, camera shake): renders the clips, runs `artrack overlay` on each twice.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc videoio)
+add_executable(occluder_bench occluder_bench.cpp)
+target_link_libraries(occluder_bench PRIVATE artrack::detect opencv_imgproc opencv_videoio artrack_warnings)
+target_include_directories(occluder_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
