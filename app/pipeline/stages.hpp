@@ -117,8 +117,15 @@ class DetectStage {
       }
     }
     if (has_tags_) {
-      const auto tags = plan.full ? detector_->detect(gray)
-                                  : detector_->detect(gray, plan.regions, plan.decimate);
+      // A tag cut by its region's edge is searched again around it (TagGuide::detect): its
+      // pixels are converted then.
+      const auto convert = [&](const cv::Rect& r) {
+        if (plan.full || whole_gray_) return;
+        cv::Mat view = gray(r);
+        cv::cvtColor(w.frame(r), view, cv::COLOR_BGR2GRAY);
+      };
+      const auto tags = guide_ ? guide_->detect(*detector_, gray, plan, convert)
+                               : detector_->detect(gray);
       if (guide_) guide_->record(w.seq, plan, tags);
       d.found = detect::match_tags(scene_.targets, tags);
     }

@@ -164,6 +164,66 @@ std::vector<cv::Rect> TagGuide::merge(std::vector<cv::Rect> regions) {
   return regions;
 }
 
+std::vector<TagDetection> TagGuide::detect(const AprilTagDetector& detector, const cv::Mat& gray,
+                                           const DetectionPlan& plan,
+                                           const std::function<void(const cv::Rect&)>& prepare) const {
+  if (plan.full) return detector.detect(gray);
+  std::vector<TagDetection> found = detector.detect(gray, plan.regions, plan.decimate);
+  const double reach = 8 * base_decimate_ + 4;
+  const cv::Rect image(0, 0, gray.cols, gray.rows);
+  std::vector<cv::Rect> searched = plan.regions;
+  // Twice at most: a search again that is cut again (a quad found far off) goes round once more.
+  for (int round = 0; round < 2; ++round) {
+    std::vector<cv::Rect> again;
+    std::vector<std::pair<std::string, int>> cut;  // the tags searched again
+    for (const TagDetection& t : found) {
+      double x0 = t.corners[0].x, x1 = x0, y0 = t.corners[0].y, y1 = y0;
+      for (const auto& p : t.corners)
+        x0 = std::min(x0, p.x), x1 = std::max(x1, p.x), y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+      // Inside a searched region with the reach around it, where the region's edge is not the
+      // image's.
+      bool clear = false;
+      for (const cv::Rect& r : searched) {
+        if (!r.contains(cv::Point(static_cast<int>(t.centre.x), static_cast<int>(t.centre.y))))
+          continue;
+        clear = (r.x == 0 || x0 - reach >= r.x) && (r.y == 0 || y0 - reach >= r.y) &&
+                (r.br().x == image.width || x1 + reach < r.br().x) &&
+                (r.br().y == image.height || y1 + reach < r.br().y);
+        if (clear) break;
+      }
+      if (clear) continue;
+      again.push_back(region_around(t.corners, longest_side(t.corners) + reach, gray.size()));
+      cut.emplace_back(t.family, t.id);
+    }
+    if (again.empty()) break;
+    again = merge(std::move(again));
+    if (prepare)
+      for (const cv::Rect& r : again) prepare(r);
+    const std::vector<TagDetection> more =
+        detector.detect(gray, again, std::vector<float>(again.size(), base_decimate_));
+    // A tag searched again is what the new search found of it (nothing: dropped); a tag the new
+    // search found that was not there before is added; the others stay as they were.
+    std::vector<TagDetection> kept;
+    const auto was_cut = [&](const TagDetection& t) {
+      return std::any_of(cut.begin(), cut.end(), [&](const auto& c) {
+        return c.second == t.id && c.first == t.family;
+      });
+    };
+    const auto was_found = [&](const TagDetection& t) {
+      return std::any_of(found.begin(), found.end(), [&](const TagDetection& x) {
+        return x.id == t.id && x.family == t.family;
+      });
+    };
+    for (const TagDetection& t : found)
+      if (!was_cut(t)) kept.push_back(t);
+    for (const TagDetection& m : more)
+      if (was_cut(m) || !was_found(m)) kept.push_back(m);
+    found = std::move(kept);
+    searched.insert(searched.end(), again.begin(), again.end());
+  }
+  return found;
+}
+
 DetectionPlan TagGuide::make_plan(long seq, const Record& base, const Record* before) const {
   DetectionPlan plan;
   const auto whole = [&](FullScanReason reason) {

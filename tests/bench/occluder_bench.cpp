@@ -6,7 +6,9 @@
 // overlay` runs on it twice, by default and with --no-guided-detection (--sequential: the same
 // plans as pipelined); per clip and act: mean and p95 rotation error of both runs, and the
 // frames where the guided run solved the board from fewer tags than the full scan.
-// Usage: occluder_bench [--artrack PATH] [--out-dir DIR] [--clips N] [--frames N]
+// Also, in process, the detection alone (this build's guide): the guided corners against the
+// whole-frame scan's, frame by frame.
+// Usage: occluder_bench [--artrack PATH] [--out-dir DIR] [--clips N] [--frames N] [--verbose] [--corners-only]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +28,7 @@
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/synthetic.hpp"
 #include "artrack/detect/calibration.hpp"
+#include "artrack/detect/tag_guide.hpp"
 #include "common/tag_board_render.hpp"
 
 namespace fs = std::filesystem;
@@ -130,6 +133,49 @@ Clip make_clip(const fs::path& dir, int seed, long frames) {
   return {dir, frames};
 }
 
+// Detection alone, in process, as the pipeline plans it (lag 2, the board's predictor): per
+// frame, the guided detection against the whole-frame scan, tag by tag and corner by corner.
+struct CornerCheck {
+  long frames = 0, guided = 0, fewer = 0;
+  double worst_px = 0;
+  long worst_frame = -1;
+};
+CornerCheck check_corners(const fs::path& dir, bool verbose) {
+  CornerCheck c;
+  std::string error;
+  const auto calib = artrack::detect::load_calibration((dir / "calib.yml").string(), &error);
+  auto detector = artrack::detect::AprilTagDetector::create({}, &error);
+  const std::vector<artrack::detect::TargetModel> targets = {artrack::testing::TagBoard::model()};
+  cv::VideoCapture video((dir / "clip.mp4").string(), cv::CAP_FFMPEG);
+  cv::Mat frame, gray;
+  artrack::detect::TagGuide guide({}, {1280, 720}, 2, 2);
+  guide.set_predictor([&](const std::vector<artrack::detect::TagDetection>& found) {
+    return artrack::detect::predict_tag_quads(targets, calib->camera, found);
+  });
+  for (long f = 0; video.read(frame); ++f, ++c.frames) {
+    cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+    const auto whole = detector->detect(gray);
+    const auto plan = guide.plan(f);
+    const auto found = plan.full ? whole : guide.detect(*detector, gray, plan);
+    guide.record(f, plan, found);
+    if (plan.full) continue;
+    ++c.guided;
+    if (found.size() < whole.size()) ++c.fewer;
+    for (const auto& w : whole)
+      for (const auto& g : found) {
+        if (g.id != w.id) continue;
+        for (int k = 0; k < 4; ++k) {
+          const double d = cv::norm(g.corners[k] - w.corners[k]);
+          if (d > c.worst_px) c.worst_px = d, c.worst_frame = f;
+          if (verbose && d > 0.01)
+            std::fprintf(stderr, "frame %ld tag %d corner %d: guided (%.3f %.3f) whole (%.3f %.3f)\n", f,
+                         w.id, k, g.corners[k].x, g.corners[k].y, w.corners[k].x, w.corners[k].y);
+        }
+      }
+  }
+  return c;
+}
+
 struct Row {
   bool ok = false;
   Pose pose;
@@ -194,15 +240,22 @@ Stats stats(std::vector<double> v) {
 int main(int argc, char** argv) {
   std::string artrack = "build/app/artrack";
   fs::path out = "out/occluder_bench";
-  int clips = 2;
+  int clips = 3;
+  bool verbose = false, corners_only = false;
   long frames = 240;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  for (int i = 1; i < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--verbose") || !std::strcmp(argv[i], "--corners-only")) {
+      (argv[i][2] == 'v' ? verbose : corners_only) = true;
+      --i;
+      continue;
+    }
+    if (i + 1 >= argc) break;
     if (!std::strcmp(argv[i], "--artrack")) artrack = argv[i + 1];
     else if (!std::strcmp(argv[i], "--out-dir")) out = argv[i + 1];
     else if (!std::strcmp(argv[i], "--clips")) clips = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--frames")) frames = std::atol(argv[i + 1]);
     else {
-      std::fprintf(stderr, "usage: occluder_bench [--artrack PATH] [--out-dir DIR] [--clips N] [--frames N]\n");
+      std::fprintf(stderr, "usage: occluder_bench [--artrack PATH] [--out-dir DIR] [--clips N] [--frames N] [--verbose] [--corners-only]\n");
       return 2;
     }
   }
@@ -211,6 +264,10 @@ int main(int argc, char** argv) {
   for (int c = 0; c < clips; ++c) {
     const fs::path dir = out / ("clip" + std::to_string(c + 1));
     if (!fs::exists(dir / "clip.mp4") || !fs::exists(dir / "ground_truth.csv")) make_clip(dir, c + 1, frames);
+    const CornerCheck cc = check_corners(dir, verbose);
+    std::fprintf(stderr, "clip %d, detection alone: %ld of %ld frames guided, %ld with fewer tags than the whole-frame scan, worst corner %.4f px (frame %ld)\n",
+                 c + 1, cc.guided, cc.frames, cc.fewer, cc.worst_px, cc.worst_frame);
+    if (corners_only) continue;
     std::map<long, Row> runs[2];
     for (int guided = 0; guided < 2; ++guided) {
       const fs::path run = dir / (guided ? "guided" : "full");

@@ -41,7 +41,7 @@ Compared compare(const AprilTagDetector& detector, const cv::Mat& gray,
   cv::Mat buffer(gray.size(), CV_8UC1);
   cv::randu(buffer, 0, 256);
   for (const cv::Rect& r : plan.regions) gray(r).copyTo(buffer(r));
-  c.guided = detector.detect(buffer, plan.regions, plan.decimate);
+  c.guided = guide.detect(detector, buffer, plan, [&](const cv::Rect& r) { gray(r).copyTo(buffer(r)); });
   for (const TagDetection& w : c.whole) {
     const TagDetection* g = nullptr;
     for (const TagDetection& t : c.guided)
@@ -114,6 +114,57 @@ TEST(TagGuide, GuidedCornersAreTheFullScansOnARealPhoto) {
   }
 }
 
+// A region that cuts a tag (a prediction off after a jerk of the camera): libapriltag may fit a
+// quad to what is left of it, pixels off; the tag is searched again around what was found, and
+// its corners are the whole-frame scan's.
+TEST(TagGuide, ATagCutByItsRegionIsSearchedAgain) {
+  std::string error;
+  auto detector = AprilTagDetector::create({}, &error);
+  ASSERT_TRUE(detector) << error;
+  const testing::TagBoard board;
+  Camera camera;
+  camera.fx = camera.fy = 1000;
+  camera.cx = 639.5, camera.cy = 359.5;
+  std::mt19937 rng(9);
+  const cv::Mat bgr = testing::render_board(board, camera, synthetic::look_at(Vec3(0.03, -0.1, 0.4), Vec3(0, 0, 0)),
+                                            {1280, 720}, rng);
+  cv::Mat gray;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  const auto whole = detector->detect(gray);
+  ASSERT_EQ(whole.size(), 4u);
+  TagGuide guide({}, gray.size(), 2, 2);
+  int searched_again = 0;
+  double worst_cut = 0;  // the corners found in the cut region alone
+  for (const TagDetection& w : whole) {
+    // A region whose right edge runs 1 px inside the tag's rightmost corner (its white border
+    // and a sliver of the black one cut off), its own margin on the other three sides.
+    double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+    for (const auto& p : w.corners)
+      x0 = std::min(x0, p.x), x1 = std::max(x1, p.x), y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+    const int left = static_cast<int>(x0 - 40) / 16 * 16, top = static_cast<int>(y0 - 40) / 16 * 16;
+    DetectionPlan plan;
+    plan.full = false;
+    plan.regions = {cv::Rect(left, top, static_cast<int>(x1 - 1) - left,
+                             static_cast<int>(y1 + 40) - top)};
+    plan.decimate = {2};
+    const auto cut_only = detector->detect(gray, plan.regions, plan.decimate);
+    int prepared = 0;
+    const auto found = guide.detect(*detector, gray, plan, [&](const cv::Rect&) { ++prepared; });
+    const TagDetection* g = nullptr;
+    for (const auto& t : found)
+      if (t.id == w.id) g = &t;
+    ASSERT_TRUE(g) << "tag " << w.id;
+    for (int k = 0; k < 4; ++k) EXPECT_LE(cv::norm(g->corners[k] - w.corners[k]), kSameCornerPx) << "tag " << w.id;
+    searched_again += prepared > 0;
+    for (const auto& t : cut_only)
+      if (t.id == w.id)
+        for (int k = 0; k < 4; ++k) worst_cut = std::max(worst_cut, cv::norm(t.corners[k] - w.corners[k]));
+  }
+  EXPECT_EQ(searched_again, 4);
+  RecordProperty("worst_corner_px_cut_region", std::to_string(worst_cut));
+  std::printf("worst corner in the cut regions alone: %.3f px\n", worst_cut);
+}
+
 // The board seen with tag 1 behind an occluder that slides away: from frame 6 tag 1 is whole
 // in view, and the guided plan of that frame (made from frame 4, where tag 1 was hidden)
 // searches where the board's pose puts it, so it is found there and then; the full scans are
@@ -156,7 +207,7 @@ TEST(TagGuide, ATagComingOutFromBehindAnOccluderIsFoundInItsFirstFrameInView) {
     ASSERT_EQ(whole.size(), f < 6 ? 3u : 4u) << "frame " << f;
     for (TagGuide* g : {&guide, &old}) {
       const DetectionPlan plan = g->plan(f);
-      const auto found = plan.full ? whole : detector->detect(gray, plan.regions, plan.decimate);
+      const auto found = plan.full ? whole : g->detect(*detector, gray, plan);
       g->record(f, plan, found);
       if (f >= 2) {
         EXPECT_FALSE(plan.full) << "frame " << f;

@@ -112,7 +112,7 @@ TEST(TagGuide, GuidedDetectionFindsWhatTheFullScanFinds) {
     cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
     const auto whole = detector->detect(gray);
     const DetectionPlan plan = guide.plan(f);
-    const auto found = plan.full ? whole : detector->detect(gray, plan.regions);
+    const auto found = guide.detect(*detector, gray, plan);
     guide.record(f, plan, found);
     if (!plan.full) {
       ++guided;

@@ -113,6 +113,17 @@ class TagGuide {
   // Overlapping or touching rectangles merged into their bounding boxes until none overlap.
   static std::vector<cv::Rect> merge(std::vector<cv::Rect> regions);
 
+  // Detection under `plan`: the whole frame, or its regions. A tag found in a region within
+  // `reach` px of the region's edge (other than the image's edge) may have been cut by it (a
+  // prediction off after a jerk of the camera: libapriltag then fits the quad to what is left,
+  // pixels off): it is searched again, in this frame, in a region around what was found (a
+  // side and the reach beyond it), and what that search finds replaces it. prepare(r) is called
+  // before a region is searched that the plan did not have (the pipeline converts its pixels
+  // to grey there).
+  std::vector<TagDetection> detect(const AprilTagDetector& detector, const cv::Mat& gray,
+                                   const DetectionPlan& plan,
+                                   const std::function<void(const cv::Rect&)>& prepare = {}) const;
+
  private:
   struct Seen {
     std::string family;
