@@ -9,19 +9,24 @@
 // Prints, per class, the confidence quantiles and, for thresholds 0.30 .. 0.80, the share of
 // right poses kept and the wrong poses let through. --csv FILE writes every row.
 //
-//   evidence_study [--csv FILE] [--scene NAME]
+// With --seed S --count N: the generated sequences of object_bench (tests/common/object_scenes.hpp)
+// instead.
+//
+//   evidence_study [--csv FILE] [--scene NAME | --seed S --count N [--frames F]]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "artrack/core/synthetic.hpp"
 #include "artrack/track/object_tracker.hpp"
+#include "common/object_scenes.hpp"
 #include "common/rendered_objects.hpp"
 
 namespace {
@@ -40,50 +45,60 @@ struct Sample {
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(std::clamp(q, 0.0, 1.0) * (v.size() - 1))];
+  return v[static_cast<size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1))];
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string csv, only;
+  long seed = 0;
+  int count = 0, frames = 30;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--csv") && i + 1 < argc) {
       csv = argv[++i];
+    } else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
+      seed = std::atol(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--count") && i + 1 < argc) {
+      count = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
+      frames = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
       only = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: evidence_study [--csv FILE] [--scene NAME]\n");
+      std::fprintf(stderr, "usage: evidence_study [--csv FILE] [--scene NAME | --seed S --count N [--frames F]]\n");
       return 2;
     }
   }
-  using artrack::testing::Scene;
   std::vector<Sample> rows;
   std::mt19937 rng(11);
-  for (Scene scene : {Scene::orbit, Scene::pan_out, Scene::occluded, Scene::on_plate,
-                      Scene::l_block, Scene::beam, Scene::edge_on}) {
-    if (!only.empty() && only != artrack::testing::scene_name(scene)) continue;
-    const artrack::testing::RenderedSequence s = artrack::testing::render_sequence(scene);
-    if (s.gray.empty()) {
-      std::fprintf(stderr, "evidence_study: no OSMesa context\n");
-      return 2;
-    }
+  // One sequence: a name, its frames, truth, model and camera, the first pose, and the error.
+  struct Clip {
+    std::string name;
+    artrack::Camera camera;
+    const std::vector<cv::Mat>* gray;
+    const std::vector<Pose>* truth;
+    const artrack::detect::TargetModel* model;
+    Pose first;
+    std::function<double(int, const Pose&, bool)> error;
+  };
+  auto study = [&](const Clip& s) {
     for (int prior = 1; prior >= 0; --prior) {
       artrack::track::TrackingOptions tracking;
       tracking.use_points = false;
       tracking.edges = artrack::track::TrackingOptions::Edges::outline;
       tracking.min_confidence = 0;  // every posed frame reported, its score recorded
       tracking.search_budget_ms = 0;  // bounded by bases: the same on any machine
-      if (prior) tracking.initial_cam_from_target = artrack::testing::perturbed_first_pose(s);
-      artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
+      if (prior) tracking.initial_cam_from_target = s.first;
+      artrack::track::ObjectTracker tracker(*s.model, tracking, s.camera);
       artrack::track::TargetState state = tracker.initial_state();
-      for (size_t f = 0; f < s.gray.size(); ++f) {
-        if (std::getenv("ARTRACK_DBG")) std::fprintf(stderr, "== %s prior %d frame %zu\n", s.name.c_str(), prior, f);
-        const artrack::track::ObjectTrack t = tracker.track(state, {}, &s.gray[f]);
+      for (size_t f = 0; f < s.gray->size(); ++f) {
+        const cv::Mat& gray = (*s.gray)[f];
+        const artrack::track::ObjectTrack t = tracker.track(state, {}, &gray);
         if (t.status == artrack::track::TargetStatus::ok) {
           Sample r{s.name, prior ? "tracked" : "tracked_no_prior", static_cast<int>(f)};
-          r.error = artrack::testing::corner_error_px(s, static_cast<int>(f), t.cam_from_target, !prior);
-          const auto ev = tracker.pose_evidence(s.gray[f], t.cam_from_target);
+          r.error = s.error(static_cast<int>(f), t.cam_from_target, !prior);
+          const auto ev = tracker.pose_evidence(gray, t.cam_from_target);
           r.confidence = ev.confidence;
           r.found = ev.found;
           r.chance = ev.chance;
@@ -92,14 +107,14 @@ int main(int argc, char** argv) {
           rows.push_back(r);
         }
         if (!prior) continue;
-        // The truth, and the truth moved off: a rotation about the object's centre and a
-        // translation, scaled so that the error is 3-12 px.
-        const Pose& truth = s.truth[f];
+        // The truth, and the truth moved off: a rotation and a translation, scaled so that the
+        // error is 3-12 px.
+        const Pose& truth = (*s.truth)[f];
         auto scored = [&](const Pose& pose, const char* source) {
-          const auto ev = tracker.pose_evidence(s.gray[f], pose);
+          const auto ev = tracker.pose_evidence(gray, pose);
           if (ev.samples == 0) return;
           Sample r{s.name, source, static_cast<int>(f)};
-          r.error = artrack::testing::corner_error_px(s, static_cast<int>(f), pose);
+          r.error = s.error(static_cast<int>(f), pose, false);
           r.confidence = ev.confidence;
           r.found = ev.found;
           r.chance = ev.chance;
@@ -112,7 +127,7 @@ int main(int argc, char** argv) {
         const Vec3 w(n(rng), n(rng), n(rng)), v(n(rng), n(rng), n(rng));
         Pose off(artrack::rotation_from_rodrigues(0.02 * w) * truth.rotation,
                  truth.translation + 0.004 * v);
-        const double e = artrack::testing::corner_error_px(s, static_cast<int>(f), off);
+        const double e = s.error(static_cast<int>(f), off, false);
         if (e > 0) {
           const double k = target_px(rng) / e;
           off = Pose(artrack::rotation_from_rodrigues(0.02 * k * w) * truth.rotation,
@@ -120,6 +135,33 @@ int main(int argc, char** argv) {
         }
         scored(off, "off");
       }
+    }
+  };
+  if (count > 0) {
+    for (int i = 0; i < count; ++i) {
+      const auto g = artrack::testing::generate_sequence(static_cast<std::uint32_t>(seed + i), frames);
+      if (g.gray.empty()) {
+        std::fprintf(stderr, "evidence_study: no OSMesa context\n");
+        return 2;
+      }
+      Clip c{"seed" + std::to_string(seed + i) + ":" + g.object + "/" + g.print + "/" + g.light + "/" + g.path,
+             g.camera, &g.gray, &g.truth, &g.model, artrack::testing::perturbed_first_pose(g),
+             [&g](int f, const Pose& p, bool sym) { return artrack::testing::visible_corner_error_px(g, f, p, sym); }};
+      study(c);
+    }
+  } else {
+    using artrack::testing::Scene;
+    for (Scene scene : {Scene::orbit, Scene::pan_out, Scene::occluded, Scene::on_plate,
+                        Scene::l_block, Scene::beam, Scene::edge_on}) {
+      if (!only.empty() && only != artrack::testing::scene_name(scene)) continue;
+      const artrack::testing::RenderedSequence s = artrack::testing::render_sequence(scene);
+      if (s.gray.empty()) {
+        std::fprintf(stderr, "evidence_study: no OSMesa context\n");
+        return 2;
+      }
+      Clip c{s.name, s.camera, &s.gray, &s.truth, &s.model, artrack::testing::perturbed_first_pose(s),
+             [&s](int f, const Pose& p, bool sym) { return artrack::testing::corner_error_px(s, f, p, sym); }};
+      study(c);
     }
   }
   if (!csv.empty()) {
@@ -145,7 +187,7 @@ int main(int argc, char** argv) {
   for (double t = 0.3; t <= 0.801; t += 0.05) {
     const auto kept = std::count_if(right.begin(), right.end(), [&](double c) { return c >= t; });
     const auto passed = std::count_if(wrong.begin(), wrong.end(), [&](double c) { return c >= t; });
-    std::printf("%9.2f  %9.1f%%  %12ld\n", t, right.empty() ? 0.0 : 100.0 * kept / right.size(),
+    std::printf("%9.2f  %9.1f%%  %12ld\n", t, right.empty() ? 0.0 : 100.0 * static_cast<double>(kept) / static_cast<double>(right.size()),
                 static_cast<long>(passed));
   }
   return 0;

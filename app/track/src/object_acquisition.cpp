@@ -1,6 +1,7 @@
 #include "artrack/track/object_acquisition.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <map>
@@ -190,24 +191,6 @@ bool GradientImage::supports(cv::Point2d p, cv::Point2d n, int reach, double min
     if (across >= min_step && across * across >= 0.6 * (gx * gx + gy * gy)) return true;
   }
   return false;
-}
-
-int GradientImage::step_sign(cv::Point2d p, cv::Point2d n, int reach, double min_step) const {
-  double strongest = 0;
-  int sign = 0;
-  for (int k = -reach; k <= reach; ++k) {
-    const int x = round_half_away(p.x + k * n.x) - origin_.x;
-    const int y = round_half_away(p.y + k * n.y) - origin_.y;
-    if (x < 0 || y < 0 || x >= g_.cols || y >= g_.rows) continue;
-    const cv::Vec2s& v = g_.at<cv::Vec2s>(y, x);
-    const double gx = v[0] / 8.0, gy = v[1] / 8.0;
-    const double along = gx * n.x + gy * n.y, across = std::abs(along);
-    if (across >= min_step && across * across >= 0.6 * (gx * gx + gy * gy) && across > strongest) {
-      strongest = across;
-      sign = along > 0 ? 1 : -1;
-    }
-  }
-  return sign;
 }
 
 int GradientImage::direction_bin(cv::Point2d n) {
@@ -426,8 +409,14 @@ namespace {
 constexpr int kChanceCopies = 8;
 constexpr double kChanceShiftShare = 0.25;
 constexpr double kMinChanceShiftPx = 8;
-// How far from a predicted outline sample its image edge may be (pixels, along the normal).
+// How far from a predicted outline sample its image edge may be (pixels, along the normal), and
+// the least step (grey levels per pixel) that counts as one. Chosen on the generated benchmark's
+// development seeds 1-20 (evidence_study): a step of 3 keeps the true pose's outline under
+// motion blur and flat light (84 % of true poses at confidence 0.6, against 65 % with a step of
+// 5, for 10.7 % against 6.2 % of poses 5 px or more off); requiring one polarity per edge cost
+// more true poses (photo backgrounds turn an edge's contrast over) than it removed wrong ones.
 constexpr int kEvidenceReach = 1;
+constexpr double kEvidenceStep = 3;
 
 struct OutlineSample {
   cv::Point2d p, n;
@@ -436,12 +425,53 @@ struct OutlineSample {
 }  // namespace
 
 // The outline's samples at a pose (in front of the camera; anywhere in the image plane), and
-// their bounding box.
+// their bounding box. Two kinds of outline edge are left out, as neither says where the object
+// is:
+//  - the parts hidden behind a face of the model itself nearer the camera (a concave model: a
+//    house's tower hides part of its floor's silhouette);
+//  - an open model's edge with a single face (ViSP's models leave faces out) where it is not on
+//    the model's projected convex hull: the face that is missing may be there in the world, and
+//    the edge then a crease; on the hull it is the solid's silhouette whatever the missing faces.
 static std::vector<OutlineSample> outline_samples(const ObjectGeometry& geometry,
                                                   const std::vector<EdgeRole>& roles,
+                                                  const std::vector<bool>& seen,
                                                   const Camera& camera, const Pose& pose,
                                                   cv::Rect2d* box) {
+  constexpr double kOnHullPx = 2;
   std::vector<OutlineSample> out;
+  // The faces seen, wholly in front of the near plane: their image polygons and planes.
+  struct Occluder {
+    int face;
+    std::vector<cv::Point2f> polygon;
+    Vec3 n;
+    double d;
+  };
+  std::vector<Occluder> occluders;
+  std::vector<cv::Point2f> projected;
+  for (const Vec3& p : geometry.points) {
+    const Vec3 q = pose * p;
+    if (q.z() > kNearPlaneZ) {
+      const Vec2 x = camera.project(q);
+      if (std::isfinite(x.x()) && std::isfinite(x.y()))
+        projected.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()));
+    }
+  }
+  for (size_t f = 0; f < geometry.faces.size(); ++f) {
+    if (f >= seen.size() || !seen[f] || geometry.faces[f].size() < 3) continue;
+    Occluder o{static_cast<int>(f), {}, pose.rotation * geometry.normals[f], 0};
+    bool in_front = true;
+    for (int i : geometry.faces[f]) {
+      const Vec3 q = pose * geometry.points[static_cast<size_t>(i)];
+      in_front = in_front && q.z() > kNearPlaneZ;
+      const Vec2 x = camera.project(q);
+      o.polygon.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()));
+    }
+    if (!in_front) continue;
+    o.d = o.n.dot(pose * geometry.points[static_cast<size_t>(geometry.faces[f][0])]);
+    occluders.push_back(std::move(o));
+  }
+  std::vector<cv::Point2f> hull;
+  if (projected.size() >= 3) cv::convexHull(projected, hull);
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (size_t e = 0; e < geometry.edges.size(); ++e) {
     if (roles[e] != EdgeRole::outline) continue;
@@ -454,13 +484,30 @@ static std::vector<OutlineSample> outline_samples(const ObjectGeometry& geometry
     const Vec2 pa = camera.project(qa), pb = camera.project(qb);
     const double length = (pa - pb).norm();
     if (!(length >= 2 * kSampleSpacingPx) || !std::isfinite(length)) continue;
+    const bool open = edge.faces.size() == 1;
     // Far outside the image an edge says nothing; its samples are capped so that a pose with
     // an edge across a huge span cannot cost unbounded time.
     const int k = std::min(2000, static_cast<int>(length * (1 - 2 * kEdgeEndShare) / kSampleSpacingPx) + 1);
     for (int s = 0; s < k; ++s) {
       const double t = kEdgeEndShare + (1 - 2 * kEdgeEndShare) * (k > 1 ? s / (k - 1.0) : 0.5);
-      const Vec2 p = camera.project(qa + t * (qb - qa));
+      const Vec3 x = qa + t * (qb - qa);
+      const Vec2 p = camera.project(x);
       const Vec2 q = camera.project(qa + (t + 0.01) * (qb - qa));
+      const cv::Point2f pf(static_cast<float>(p.x()), static_cast<float>(p.y()));
+      if (open && (hull.size() < 3 || std::abs(cv::pointPolygonTest(hull, pf, true)) > kOnHullPx))
+        continue;
+      bool hidden = false;
+      for (const Occluder& o : occluders) {
+        if (std::find(edge.faces.begin(), edge.faces.end(), o.face) != edge.faces.end()) continue;
+        const double along = o.n.dot(x);
+        if (!(std::abs(along) > 1e-12)) continue;
+        // The face's plane meets the line of sight to x at s * x: before x when s < 1.
+        if (o.d / along < 1 - 1e-6 && cv::pointPolygonTest(o.polygon, pf, false) > 0) {
+          hidden = true;
+          break;
+        }
+      }
+      if (hidden) continue;
       out.push_back({{p.x(), p.y()}, perpendicular({q.x() - p.x(), q.y() - p.y()}), static_cast<int>(e)});
       x0 = std::min(x0, p.x());
       y0 = std::min(y0, p.y());
@@ -479,7 +526,8 @@ static double chance_shift_px(const cv::Rect2d& box) {
 cv::Rect ObjectAcquirer::evidence_region(const Pose& pose, cv::Size frame) const {
   std::vector<bool> seen;
   cv::Rect2d box;
-  outline_samples(geometry_, edge_roles(pose, &seen), camera_, pose, &box);
+  const std::vector<EdgeRole> roles = edge_roles(pose, &seen);
+  outline_samples(geometry_, roles, seen, camera_, pose, &box);
   const double d = chance_shift_px(box) + kHypothesisReach + 4;  // and the gradient's support
   const cv::Rect2d grown(box.x - d, box.y - d, box.width + 2 * d, box.height + 2 * d);
   const cv::Rect2d frame_box(0, 0, frame.width, frame.height);
@@ -495,30 +543,22 @@ ObjectAcquirer::Evidence ObjectAcquirer::evidence(const GradientImage& gradient,
   Evidence ev;
   std::vector<bool> seen;
   cv::Rect2d box;
-  const std::vector<OutlineSample> samples =
-      outline_samples(geometry_, edge_roles(pose, &seen), camera_, pose, &box);
+  const std::vector<EdgeRole> roles = edge_roles(pose, &seen);
+  const std::vector<OutlineSample> samples = outline_samples(geometry_, roles, seen, camera_, pose, &box);
   if (samples.empty()) return ev;
   const double m = kBorderMarginPx;
   auto observable = [&](cv::Point2d p) {
     return p.x >= m && p.y >= m && p.x <= gradient.width() - 1 - m && p.y <= gradient.height() - 1 - m;
   };
-  // Per edge, the samples found with the edge's majority sign; `observed` counts those in view.
+  // The samples found, of those shifted by `shift`; `observed` counts those in view.
   auto count = [&](cv::Point2d shift, int* observed) {
-    int found = 0, plus = 0, minus = 0;
+    int found = 0;
     *observed = 0;
-    for (size_t i = 0; i < samples.size(); ++i) {
-      const OutlineSample& s = samples[i];
+    for (const OutlineSample& s : samples) {
       const cv::Point2d p = s.p + shift;
-      if (observable(p)) {
-        ++*observed;
-        const int sign = gradient.step_sign(p, s.n, kEvidenceReach, options_.min_step);
-        plus += sign > 0;
-        minus += sign < 0;
-      }
-      if (i + 1 == samples.size() || samples[i + 1].edge != s.edge) {
-        found += std::max(plus, minus);
-        plus = minus = 0;
-      }
+      if (!observable(p)) continue;
+      ++*observed;
+      found += gradient.supports(p, s.n, kEvidenceReach, kEvidenceStep);
     }
     return found;
   };

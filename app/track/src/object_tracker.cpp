@@ -18,7 +18,6 @@
 namespace artrack::track {
 
 namespace {
-#define DBG(...) do { if (std::getenv("ARTRACK_DBG")) std::fprintf(stderr, __VA_ARGS__); } while (0)
 
 // The largest change accepted from the predicted pose (a motion gate): 15 degrees, and 10 % of
 // the distance.
@@ -369,7 +368,6 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       detection.run([&] {
         const ObjectAcquirer::Evidence ev = pose_evidence(*gray, best.cam_from_target);
         best.confidence = ev.confidence;
-        DBG(" evidence: conf %.3f found %.3f chance %.3f samples %d\n", ev.confidence, ev.found, ev.chance, ev.samples);
         best.in_view = ev.in_view;
         if (ev.samples < kMinSupportSamples || ev.confidence < tracking_.min_confidence)
           best.uncertain = true;
@@ -379,7 +377,6 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
   }
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
     result.status = TargetStatus::not_converged;  // an accepted pose cannot jump
-    DBG(" motion gate\n");
   }
   return result;
 }
@@ -461,9 +458,7 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& 
       ambiguous_at.push_back(k);
       combinations *= rivals[k].size() + 1;
     }
-  DBG("  disambiguate: %d ambiguous of %zu\n", ambiguous, r.edges.size());
   if (combinations > kMaxRivalChoices) {
-    DBG("  too many combinations\n");
     r.uncertain = true;
     return;
   }
@@ -524,7 +519,6 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& 
     return a.fit.residual_rms < b.fit.residual_rms;
   });
   if (choices.empty() || !(choices[0].fit.residual_rms <= tracking_.max_rms_px)) {
-    DBG("  no choice fits\n");
     r.uncertain = true;
     return;
   }
@@ -565,7 +559,6 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& 
           !same_up_to_symmetry(fitting[i]->fit.cam_from_object, fitting[top]->fit.cam_from_object))
         decided = false;
     if (decided) chosen = fitting[top];
-    for (size_t i = 0; i < explained.size(); ++i) DBG("   fitting %zu explained %.1f rms %.3f worst %.2f\n", i, explained[i], fitting[i]->fit.residual_rms, fitting[i]->worst_px);
   }
   if (!decided && contenders.size() == 1) decided = true;  // the residual decides
   if (!decided) {
@@ -604,11 +597,9 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& 
       chosen = contenders[lowest];
     else
       r.uncertain = true;
-    DBG("  %zu contenders, memory separated %d\n", contenders.size(), separated);
   }
   const Choice& best = *chosen;
   if (!(best.fit.residual_rms <= kConsistentFitPx)) r.uncertain = true;
-  DBG("  chosen rms %.3f left_out %d\n", best.fit.residual_rms, best.left_out);
   for (int p : best.pick) r.corrected_edges += p != 0;
   r.edges = best.obs;
   r.edge_ids = best.ids;
@@ -737,7 +728,6 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   const AcquisitionStats stats = out.search;
   out = chosen->track;
   if (rival) {
-    DBG(" acquire: a rival explains as much\n");
     out.uncertain = out.assignment_open = true;
   }
   // Of the poses the image cannot tell apart (the model's symmetries), the one closest to the
@@ -1198,14 +1188,12 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
     ++passes;
   }
   r.points = static_cast<int>(observed.size());
-  DBG(" track_edges: passes %d observed %zu\n", passes, observed.size());
   if (passes < 2) return r;
   if (by_nll) r.method = TrackMethod::nll_oi;
   r.rms_px = edges_rms_px(pose, observed, ids);
   size_t found = 0;
   for (const auto& o : observed) found += o.points.size();
   r.coverage = samples > 0 ? static_cast<double>(found) / samples : 0.0;
-  DBG(" track_edges: rms %.3f\n", r.rms_px);
   if (!(r.rms_px <= tracking_.max_rms_px)) return r;
   r.status = TargetStatus::ok;
   r.cam_from_target = pose;

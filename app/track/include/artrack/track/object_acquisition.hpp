@@ -133,9 +133,6 @@ class GradientImage {
   // An image edge runs through p (within `reach` pixels along the unit normal n): a gradient
   // of at least min_step, mostly along n.
   bool supports(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
-  // As supports(), with the step's sign along n: +1 (brighter along n), -1, or 0 where no edge
-  // passes (the strongest step within reach decides).
-  int step_sign(cv::Point2d p, cv::Point2d n, int reach, double min_step) const;
   // A bound on supports() with reach <= kMaskReach, one byte a pixel: bit b of a pixel is set
   // when some pixel within kMaskReach of it (a 5x5 box) has a gradient of at least min_step
   // within 39 degrees (supports()'s angle) of some normal in direction bin b (kMaskBins bins
@@ -204,10 +201,10 @@ class ObjectAcquirer {
   // silhouette edges, which show against any background and under any light, unlike creases).
   // The outline is sampled every few pixels; a sample is observable when it lies in the image,
   // kBorderMarginPx clear of the border (an edge along or beyond the border is unobservable,
-  // not missing), and found when an image edge crosses it (step_sign(): a step of at least
-  // min_step, mostly across the edge, within 1 px) with the sign most of its edge's samples
-  // have (an object's edge keeps one polarity against its background; clutter's steps come in
-  // either sign, so the rule halves what chance finds). `found` is the share found; `chance` the
+  // not missing), and found when an image edge crosses it (supports(): a step of at least 3
+  // grey levels a pixel, mostly across the edge, within 1 px). Outline parts hidden behind the
+  // model's own nearer faces, and an open model's single-face edges off its projected convex
+  // hull, are not sampled. `found` is the share found; `chance` the
   // same share for copies of the same outline shifted beside it (where no object is), which is
   // what clutter alone gives; `confidence` = (found - chance) / (1 - chance), clamped to 0..1:
   // the share of the observable outline the image explains beyond chance (Desolneux, Moisan

@@ -59,8 +59,10 @@ struct TrackingOptions {
   // Edge-tracked objects: a pose is drawn (acquired, tracked, reacquired) only when its
   // evidence confidence (ObjectAcquirer::evidence: the share of its observable outline the image
   // explains beyond chance) is at least this; below it the pose is uncertain. Set from the
-  // generated benchmark's development seeds (docs/TRACKING.md), not from any one sequence.
-  double min_confidence = 0.5;
+  // generated benchmark's development seeds (docs/TRACKING.md), not from any one sequence: at
+  // 0.7, 91 % of the tracker's right poses (within 2 px) on seeds 1-60 are kept and 68 % of its
+  // wrong ones (over 5 px) refused.
+  double min_confidence = 0.7;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
