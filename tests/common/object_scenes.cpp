@@ -489,8 +489,31 @@ std::string background_photos_status() {
          std::string(ARTRACK_DATA_DIR) + "/opencv_left/*.jpg)";
 }
 
+namespace {
+// The segment from `eye` to `p` passes through the box [lo, hi] before reaching p (a point on the
+// box's surface, the object standing on a plate, is not hidden by it).
+bool blocked(const Vec3& eye, const Vec3& p, const Vec3& lo, const Vec3& hi) {
+  double t0 = 0, t1 = 1;
+  for (int i = 0; i < 3; ++i) {
+    const double d = p[i] - eye[i];
+    if (std::abs(d) < 1e-15) {
+      if (eye[i] < lo[i] || eye[i] > hi[i]) return false;
+      continue;
+    }
+    double ta = (lo[i] - eye[i]) / d, tb = (hi[i] - eye[i]) / d;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return t0 < 0.995;
+}
+}  // namespace
+
 double outline_in_view(const detect::TargetModel& model, const Camera& camera, cv::Size size,
-                       const Pose& pose, const cv::Rect2d& panel, double* hidden) {
+                       const Pose& pose, const cv::Rect2d& panel, double* hidden,
+                       const std::vector<std::array<Vec3, 2>>& boxes) {
+  const Vec3 eye = -(pose.rotation.transpose() * pose.translation);  // the camera, object frame
   const std::vector<bool> front = front_faces(model, pose);
   std::map<std::pair<int, int>, std::vector<int>> edge_faces;
   for (size_t f = 0; f < model.faces.size(); ++f) {
@@ -521,7 +544,13 @@ double outline_in_view(const detect::TargetModel& model, const Camera& camera, c
       prev = px;
       total += len;
       if (mid.x() < 0 || mid.y() < 0 || mid.x() >= size.width || mid.y() >= size.height) continue;
-      if (panel.area() > 0 && panel.contains(cv::Point2d(mid.x(), mid.y())))
+      bool covered = panel.area() > 0 && panel.contains(cv::Point2d(mid.x(), mid.y()));
+      if (!covered && !boxes.empty()) {
+        const Vec3 q = pose.rotation.transpose() *
+                       (a + (b - a) * ((k - 0.5) / kSamples) - pose.translation);  // object frame
+        for (const auto& box : boxes) covered = covered || blocked(eye, q, box[0], box[1]);
+      }
+      if (covered)
         behind += len;
       else
         inside += len;
@@ -532,9 +561,16 @@ double outline_in_view(const detect::TargetModel& model, const Camera& camera, c
 }
 
 Pose perturbed_first_pose(const GeneratedSequence& s) {
+  // rendered_objects' perturbation (2 degrees, 4 mm for an 8 cm cube 0.5 m away), turned about
+  // the object's centre and its shift scaled with the centre's depth from 0.5 m: the same few
+  // pixels for a 3 cm die at 0.25 m and a house at 1 m.
   const Pose& t = s.truth.at(0);
-  return Pose(rotation_from_rodrigues(Vec3(0.02, -0.025, 0.01)) * t.rotation,
-              t.translation + Vec3(0.003, -0.002, 0.002));
+  Vec3 lo, hi;
+  bounds_of(s.model.points, &lo, &hi);
+  const Vec3 c = 0.5 * (lo + hi);
+  const double depth = (t * c).z();
+  const Mat3 r = rotation_from_rodrigues(Vec3(0.02, -0.025, 0.01)) * t.rotation;
+  return Pose(r, t.rotation * c + t.translation - r * c + (depth / 0.5) * Vec3(0.003, -0.002, 0.002));
 }
 
 double visible_corner_error_px(const GeneratedSequence& s, int frame, const Pose& pose,
@@ -717,12 +753,20 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
   // The background.
   cv::Mat background = photo_crop(rng, 640, 480, 1.6, &seq.background);
 
+  // The distractor, as a box that may stand between the camera and the object's outline.
+  std::vector<std::array<Vec3, 2>> blockers;
+  if (!extra.model.points.empty()) {
+    Vec3 elo, ehi;
+    bounds_of(extra.model.points, &elo, &ehi);
+    blockers.push_back({elo, ehi});
+  }
   for (int k = 0; k < frames; ++k) {
     seq.truth.push_back(path.at(k));
     double hidden = 0;
-    seq.in_view.push_back(outline_in_view(seq.model, seq.camera, seq.size, seq.truth.back(), panel.rect(k), &hidden));
+    seq.in_view.push_back(
+        outline_in_view(seq.model, seq.camera, seq.size, seq.truth.back(), panel.rect(k), &hidden, blockers));
     seq.hidden.push_back(hidden);
-    seq.occluded.push_back(hidden >= 0.15);
+    seq.occluded.push_back(hidden >= 0.25);
   }
 
   if (!draw_frames) return seq;

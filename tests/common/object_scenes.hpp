@@ -14,6 +14,7 @@
 // beside it, a plate under it).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
@@ -41,8 +42,9 @@ struct GeneratedSequence {
   std::string object, print, light, path, distractor, background;
   // Per frame: the share of the model's visible outline (silhouette edges: between a face
   // turned to the camera and one turned away, or of a single face turned to the camera)
-  // inside the image and not behind the occluding panel, by projected length, at the true
-  // pose; the share behind the panel; occluded: that share is 15 % or more.
+  // inside the image and not behind the occluding panel or the distractor, by projected
+  // length, at the true pose; the share inside the image but behind them; occluded: that
+  // share is 25 % or more.
   std::vector<double> in_view, hidden;
   std::vector<bool> occluded;
 };
@@ -56,14 +58,18 @@ std::vector<std::string> background_photo_paths();
 // draw_frames = false: everything but the frames (gray stays empty), at no rendering cost.
 GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 30, bool draw_frames = true);
 
-// The truth of frame 0 off by about 2 degrees and 4 mm (rendered_objects' perturbed_first_pose).
+// The truth of frame 0 off by about 2 degrees (about the object's centre) and 4 mm at 0.5 m
+// (scaled with the depth): rendered_objects' perturbed_first_pose, the same few pixels for any
+// object size and distance.
 Pose perturbed_first_pose(const GeneratedSequence& s);
 
 // The outline share (GeneratedSequence::in_view) of `model` at `cam_from_object`; `hidden`
-// (optional): the share inside the image rectangle `panel` (empty: none).
+// (optional): the share inside the image but covered, by the image rectangle `panel` (empty:
+// none) or by one of `boxes` (axis-aligned, object frame: a distractor) between it and the
+// camera. Self-occlusion (a concave model's tower before its plate) is not counted.
 double outline_in_view(const detect::TargetModel& model, const Camera& camera, cv::Size size,
                        const Pose& cam_from_object, const cv::Rect2d& panel = {},
-                       double* hidden = nullptr);
+                       double* hidden = nullptr, const std::vector<std::array<Vec3, 2>>& boxes = {});
 
 // How far a pose is from frame f's truth (rendered_objects' corner_error_px over the visible
 // vertices): the mean distance (pixels) of the projected model vertices to the true ones, over
