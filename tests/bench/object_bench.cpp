@@ -21,6 +21,9 @@
 //
 //   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
 //                [--dump DIR]
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -283,6 +286,10 @@ SeqRun run_peer_generated(const gen::GeneratedSequence& s, int which, const std:
     fr.posed = fr.tracked = !visp.failed[f];  // ViSP has no uncertain state
     fr.ms = visp.frame_ms[f];
     if (fr.posed) fr.error = gen::visible_corner_error_px(s, static_cast<int>(f), Pose(r, Vec3(m[3], m[7], m[11])));
+    if (g_trace)
+      std::printf("trace seed %u %s frame %zu: in_view %.2f%s failed %d error %.2f px, %.1f ms\n", s.seed,
+                  kTrackerShort[which], f, s.in_view[f], s.occluded[f] ? " occluded" : "",
+                  static_cast<int>(visp.failed[f]), fr.error, fr.ms);
     run.frames.push_back(fr);
   }
   return run;
@@ -364,9 +371,32 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
         for (int k = 2; k < kTrackers && r.error.empty(); ++k) r.runs.push_back(run_peer_generated(s, k, dir, &r.error));
     }
   };
+  // ViSP writes its complaints ("Not enough key points to track", "Degenerate case") on stdout
+  // and stderr, from every thread: both go to /dev/null while the peers run (run_generic's own
+  // silencing of loadModel then saves and restores /dev/null, whatever the threads' order).
+  const bool silence = peer && !g_trace;
+  int saved_out = -1, saved_err = -1;
+  if (silence) {
+    std::fflush(stdout);
+    std::fflush(stderr);
+    saved_out = dup(1);
+    saved_err = dup(2);
+    const int null = open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      dup2(null, 1);
+      dup2(null, 2);
+      close(null);
+    }
+  }
   std::vector<std::thread> pool;
   for (int k = 0; k < std::max(1, threads); ++k) pool.emplace_back(worker);
   for (std::thread& t : pool) t.join();
+  if (silence) {
+    std::fflush(stdout);
+    std::fflush(stderr);
+    if (saved_out >= 0) dup2(saved_out, 1), close(saved_out);
+    if (saved_err >= 0) dup2(saved_err, 2), close(saved_err);
+  }
   std::filesystem::remove_all(dir);
   for (const SeqResult& r : results)
     if (!r.error.empty()) {
@@ -375,7 +405,7 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
     }
   const int trackers = peer ? kTrackers : 2;
   std::printf("Generated sequences (tests/common/object_scenes.hpp): seeds %u-%u, %d frames 640x480 each;\n"
-              "in view: at least %.0f %% of the model's outline inside the image (and not behind the panel);\n"
+              "in view: at least %.0f %% of the model's outline inside the image (not behind the panel or distractor);\n"
               "tracked: posed and not uncertain; right: within %.0f px (mean distance of the visible projected\n"
               "vertices to the truth's; no first pose: to the nearest, up to symmetry); wrong: more than %.0f px;\n"
               "reacquire: frames from the object's return (%.0f %% in view, not occluded) after a frame with it\n"

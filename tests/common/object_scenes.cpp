@@ -415,7 +415,9 @@ struct Path {
   // pan_*: the pan's amplitude (radians) and axis; fast: the shake.
   double pan = 0;
   int pan_axis = 0;  // 0: about the camera's y (left/right), 1: about its x (top/bottom)
-  double shake = 0, shake_period = 20, shake_phase = 0;
+  // fast: a swing of the camera, out by `swing` radians and back over [swing_t0, swing_t0 +
+  // swing_frames] (sin^2), about an axis in the image plane at swing_dir.
+  double swing = 0, swing_t0 = 0, swing_frames = 10, swing_dir = 0;
 
   // The pan's profile: out over the first 35 % of the frames, held to 50 %, back by 85 %.
   double profile(double t) const {
@@ -437,10 +439,9 @@ struct Path {
       const Vec3 axis = pan_axis == 0 ? Vec3(0, a, 0) : Vec3(a, 0, 0);
       p = Pose(rotation_from_rodrigues(axis), Vec3::Zero()) * p;
     }
-    if (shake != 0) {
-      const double ph = 2 * kPi * t / shake_period + shake_phase;
-      p = Pose(rotation_from_rodrigues(Vec3(0.5 * shake * std::cos(1.3 * ph), shake * std::sin(ph), 0)),
-               Vec3::Zero()) * p;
+    if (swing != 0 && t > swing_t0 && t < swing_t0 + swing_frames) {
+      const double s = std::sin(kPi * (t - swing_t0) / swing_frames), a = swing * s * s;
+      p = Pose(rotation_from_rodrigues(a * Vec3(std::cos(swing_dir), std::sin(swing_dir), 0)), Vec3::Zero()) * p;
     }
     return p;
   }
@@ -724,10 +725,13 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
     path.pan = border == 0 ? -a : border == 1 ? a : border == 2 ? a : -a;
   } else if (kind_of_path == 5) {
     path.name = "fast";
-    path.az_rate = deg(uni(rng, 1.5, 3.5)) * (pick(rng, 2) ? 1 : -1);
-    path.shake = deg(uni(rng, 2, 5));
-    path.shake_period = uni(rng, 16, 30);
-    path.shake_phase = uni(rng, 0, 2 * kPi);
+    // An orbit, and in it a swing out and back: peak speeds of 1-4 degrees a frame (12-50 px at
+    // f = 700), blurred over half to all of the frame interval.
+    path.az_rate = deg(uni(rng, 0.5, 1.5)) * (pick(rng, 2) ? 1 : -1);
+    path.swing = deg(uni(rng, 4, 10));
+    path.swing_frames = uni(rng, 8, 14);
+    path.swing_t0 = uni(rng, 0.2, 0.45) * frames;
+    path.swing_dir = uni(rng, 0, 2 * kPi);
     exposure = uni(rng, 0.5, 1.0);
   } else {
     path.name = "occluder";
