@@ -22,6 +22,7 @@
 //   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
 //                [--dump DIR]
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -136,6 +137,7 @@ struct SeqResult {
   std::vector<SeqRun> runs;  // per tracker (the ViSP ones with --peer only)
   std::string error;
   double render_s = 0;
+  double start_px = 0;  // the perturbed first pose's error
 };
 
 struct Tally {
@@ -339,6 +341,7 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
       r.distractor = s.distractor, r.background = s.background;
       r.in_view = s.in_view;
       r.occluded = s.occluded;
+      if (!s.truth.empty()) r.start_px = gen::visible_corner_error_px(s, 0, gen::perturbed_first_pose(s));
       if (s.gray.empty()) {
         r.error = "no OSMesa context";
         continue;
@@ -413,11 +416,11 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
               seed, seed + static_cast<std::uint32_t>(count) - 1, frames, 100 * kInView, kWithinPx, kWrongPx,
               100 * kBack, 100 * kGone);
   if (verbose) {
-    std::printf("\nseed  object   print     light  path       distractor | per tracker: in-view right+trk "
-                "wrong+trk reacq never worst-ms\n");
+    std::printf("\nseed  object   print     light  path       distractor start | per tracker: in-view "
+                "right+trk wrong+trk reacq never worst-ms  [background]\n");
     for (const SeqResult& r : results) {
-      std::printf("%-5u %-8s %-9s %-6s %-10s %-10s", r.seed, r.object.c_str(), r.print.c_str(), r.light.c_str(),
-                  r.path.c_str(), r.distractor.c_str());
+      std::printf("%-5u %-8s %-9s %-6s %-10s %-10s %5.1f", r.seed, r.object.c_str(), r.print.c_str(),
+                  r.light.c_str(), r.path.c_str(), r.distractor.c_str(), r.start_px);
       for (int k = 0; k < trackers; ++k) {
         const Tally t = tally(r, r.runs[static_cast<size_t>(k)]);
         std::printf(" | %s %d %d %d %s %d %.0f", kTrackerShort[k], t.in_view, t.right_tracked, t.wrong_tracked,
@@ -444,8 +447,13 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
   }
   double render_s = 0;
   for (const SeqResult& r : results) render_s += r.render_s;
-  std::printf("\n%d sequences on %d threads: %.1f s wall (rendering %.1f s of thread time)\n", count,
-              std::max(1, threads), std::chrono::duration<double>(Clock::now() - wall0).count(), render_s);
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double cpu_s = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  std::printf("\n%d sequences on %d threads: %.1f s wall, %.1f s CPU (rendering %.1f s of thread time)\n",
+              count, std::max(1, threads), std::chrono::duration<double>(Clock::now() - wall0).count(), cpu_s,
+              render_s);
   return 0;
 }
 

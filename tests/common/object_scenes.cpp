@@ -562,16 +562,17 @@ double outline_in_view(const detect::TargetModel& model, const Camera& camera, c
 }
 
 Pose perturbed_first_pose(const GeneratedSequence& s) {
-  // rendered_objects' perturbation (2 degrees, 4 mm for an 8 cm cube 0.5 m away), turned about
-  // the object's centre and its shift scaled with the centre's depth from 0.5 m: the same few
-  // pixels for a 3 cm die at 0.25 m and a house at 1 m.
+  // rendered_objects' perturbation (2 degrees, 4 mm for an 8 cm cube 0.5 m away at f = 600),
+  // turned about the object's centre and its shift scaled with the centre's depth from 0.5 m
+  // and with 600 / f: the same few pixels for a 3 cm die at 0.25 m and a house at 1 m.
   const Pose& t = s.truth.at(0);
   Vec3 lo, hi;
   bounds_of(s.model.points, &lo, &hi);
   const Vec3 c = 0.5 * (lo + hi);
   const double depth = (t * c).z();
   const Mat3 r = rotation_from_rodrigues(Vec3(0.02, -0.025, 0.01)) * t.rotation;
-  return Pose(r, t.rotation * c + t.translation - r * c + (depth / 0.5) * Vec3(0.003, -0.002, 0.002));
+  return Pose(r, t.rotation * c + t.translation - r * c +
+                     (depth / 0.5) * (600 / s.camera.fx) * Vec3(0.003, -0.002, 0.002));
 }
 
 double visible_corner_error_px(const GeneratedSequence& s, int frame, const Pose& pose,

@@ -58,9 +58,9 @@ std::vector<std::string> background_photo_paths();
 // draw_frames = false: everything but the frames (gray stays empty), at no rendering cost.
 GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 30, bool draw_frames = true);
 
-// The truth of frame 0 off by about 2 degrees (about the object's centre) and 4 mm at 0.5 m
-// (scaled with the depth): rendered_objects' perturbed_first_pose, the same few pixels for any
-// object size and distance.
+// The truth of frame 0 off by about 2 degrees (about the object's centre) and 4 mm at 0.5 m and
+// f = 600 (scaled with the depth and the focal length): rendered_objects' perturbed_first_pose,
+// the same few pixels (3-6 px) for any object size and distance.
 Pose perturbed_first_pose(const GeneratedSequence& s);
 
 // The outline share (GeneratedSequence::in_view) of `model` at `cam_from_object`; `hidden`
