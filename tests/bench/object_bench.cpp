@@ -21,6 +21,10 @@
 //
 //   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
 //                [--dump DIR]
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -133,6 +137,7 @@ struct SeqResult {
   std::vector<SeqRun> runs;  // per tracker (the ViSP ones with --peer only)
   std::string error;
   double render_s = 0;
+  double start_px = 0;  // the perturbed first pose's error
 };
 
 struct Tally {
@@ -283,6 +288,10 @@ SeqRun run_peer_generated(const gen::GeneratedSequence& s, int which, const std:
     fr.posed = fr.tracked = !visp.failed[f];  // ViSP has no uncertain state
     fr.ms = visp.frame_ms[f];
     if (fr.posed) fr.error = gen::visible_corner_error_px(s, static_cast<int>(f), Pose(r, Vec3(m[3], m[7], m[11])));
+    if (g_trace)
+      std::printf("trace seed %u %s frame %zu: in_view %.2f%s failed %d error %.2f px, %.1f ms\n", s.seed,
+                  kTrackerShort[which], f, s.in_view[f], s.occluded[f] ? " occluded" : "",
+                  static_cast<int>(visp.failed[f]), fr.error, fr.ms);
     run.frames.push_back(fr);
   }
   return run;
@@ -332,6 +341,7 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
       r.distractor = s.distractor, r.background = s.background;
       r.in_view = s.in_view;
       r.occluded = s.occluded;
+      if (!s.truth.empty()) r.start_px = gen::visible_corner_error_px(s, 0, gen::perturbed_first_pose(s));
       if (s.gray.empty()) {
         r.error = "no OSMesa context";
         continue;
@@ -364,9 +374,32 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
         for (int k = 2; k < kTrackers && r.error.empty(); ++k) r.runs.push_back(run_peer_generated(s, k, dir, &r.error));
     }
   };
+  // ViSP writes its complaints ("Not enough key points to track", "Degenerate case") on stdout
+  // and stderr, from every thread: both go to /dev/null while the peers run (run_generic's own
+  // silencing of loadModel then saves and restores /dev/null, whatever the threads' order).
+  const bool silence = peer && !g_trace;
+  int saved_out = -1, saved_err = -1;
+  if (silence) {
+    std::fflush(stdout);
+    std::fflush(stderr);
+    saved_out = dup(1);
+    saved_err = dup(2);
+    const int null = open("/dev/null", O_WRONLY);
+    if (null >= 0) {
+      dup2(null, 1);
+      dup2(null, 2);
+      close(null);
+    }
+  }
   std::vector<std::thread> pool;
   for (int k = 0; k < std::max(1, threads); ++k) pool.emplace_back(worker);
   for (std::thread& t : pool) t.join();
+  if (silence) {
+    std::fflush(stdout);
+    std::fflush(stderr);
+    if (saved_out >= 0) dup2(saved_out, 1), close(saved_out);
+    if (saved_err >= 0) dup2(saved_err, 2), close(saved_err);
+  }
   std::filesystem::remove_all(dir);
   for (const SeqResult& r : results)
     if (!r.error.empty()) {
@@ -375,7 +408,7 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
     }
   const int trackers = peer ? kTrackers : 2;
   std::printf("Generated sequences (tests/common/object_scenes.hpp): seeds %u-%u, %d frames 640x480 each;\n"
-              "in view: at least %.0f %% of the model's outline inside the image (and not behind the panel);\n"
+              "in view: at least %.0f %% of the model's outline inside the image (not behind the panel or distractor);\n"
               "tracked: posed and not uncertain; right: within %.0f px (mean distance of the visible projected\n"
               "vertices to the truth's; no first pose: to the nearest, up to symmetry); wrong: more than %.0f px;\n"
               "reacquire: frames from the object's return (%.0f %% in view, not occluded) after a frame with it\n"
@@ -383,11 +416,11 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
               seed, seed + static_cast<std::uint32_t>(count) - 1, frames, 100 * kInView, kWithinPx, kWrongPx,
               100 * kBack, 100 * kGone);
   if (verbose) {
-    std::printf("\nseed  object   print     light  path       distractor | per tracker: in-view right+trk "
-                "wrong+trk reacq never worst-ms\n");
+    std::printf("\nseed  object   print     light  path       distractor start | per tracker: in-view "
+                "right+trk wrong+trk reacq never worst-ms  [background]\n");
     for (const SeqResult& r : results) {
-      std::printf("%-5u %-8s %-9s %-6s %-10s %-10s", r.seed, r.object.c_str(), r.print.c_str(), r.light.c_str(),
-                  r.path.c_str(), r.distractor.c_str());
+      std::printf("%-5u %-8s %-9s %-6s %-10s %-10s %5.1f", r.seed, r.object.c_str(), r.print.c_str(),
+                  r.light.c_str(), r.path.c_str(), r.distractor.c_str(), r.start_px);
       for (int k = 0; k < trackers; ++k) {
         const Tally t = tally(r, r.runs[static_cast<size_t>(k)]);
         std::printf(" | %s %d %d %d %s %d %.0f", kTrackerShort[k], t.in_view, t.right_tracked, t.wrong_tracked,
@@ -414,8 +447,13 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
   }
   double render_s = 0;
   for (const SeqResult& r : results) render_s += r.render_s;
-  std::printf("\n%d sequences on %d threads: %.1f s wall (rendering %.1f s of thread time)\n", count,
-              std::max(1, threads), std::chrono::duration<double>(Clock::now() - wall0).count(), render_s);
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double cpu_s = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  std::printf("\n%d sequences on %d threads: %.1f s wall, %.1f s CPU (rendering %.1f s of thread time)\n",
+              count, std::max(1, threads), std::chrono::duration<double>(Clock::now() - wall0).count(), cpu_s,
+              render_s);
   return 0;
 }
 
