@@ -183,11 +183,11 @@ track::TargetResult posed(const std::string& target, const Pose& pose, track::Tr
 TEST(Reports, PoseLogRowsAreTheCsvColumnsInOrder) {
   const Pose pose(Mat3::Identity(), Vec3(0.1, -0.2, 1.5));
   EXPECT_EQ(PoseLog::row(7, 0.25, posed("board", pose, track::TrackState::tracked)),
-            "7,0.250000,board,ok,planar+oi,0,0,0,0.1,-0.2,1.5,0.2500,4,tracked,\n");
+            "7,0.250000,board,ok,planar+oi,0,0,0,0.1,-0.2,1.5,0.2500,4,tracked,,\n");
   track::TargetResult lost;
   lost.target = "board";
   lost.track = track::TrackState::lost;
-  EXPECT_EQ(PoseLog::row(8, 0.5, lost), "8,0.500000,board,not_seen,,,,,,,,,0,lost,\n");
+  EXPECT_EQ(PoseLog::row(8, 0.5, lost), "8,0.500000,board,not_seen,,,,,,,,,0,lost,,\n");
   EXPECT_EQ(std::string(PoseLog::header()).substr(0, 33), "frame,time_s,target,status,method");
 }
 

@@ -116,6 +116,7 @@ namespace gen = artrack::testing;
 struct FrameResult {
   bool posed = false, tracked = false, searched = false;
   double error = kNaN, ms = 0;
+  double search_ms = 0;  // the whole-frame search's own time (its budget's), where searched
 };
 struct SeqRun {
   std::vector<FrameResult> frames;
@@ -184,8 +185,8 @@ Tally tally(const SeqResult& s, const SeqRun& run) {
     }
     t.wrong_tracked += r.tracked && r.error > kWrongPx;
     if (r.ms > t.worst_ms) t.worst_ms = r.ms, t.worst_seed = s.seed, t.worst_frame = static_cast<int>(f);
-    if (r.searched && r.ms > t.worst_search_ms)
-      t.worst_search_ms = r.ms, t.worst_search_seed = s.seed, t.worst_search_frame = static_cast<int>(f);
+    if (r.searched && r.search_ms > t.worst_search_ms)
+      t.worst_search_ms = r.search_ms, t.worst_search_seed = s.seed, t.worst_search_frame = static_cast<int>(f);
     // Re-acquisition: after a frame with the object gone or not tracked, from the first frame
     // it is back in view, the frames until it is tracked and right again.
     const bool gone = s.in_view[f] < kGone || s.occluded[f];
@@ -242,6 +243,7 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
     r.posed = t.status == artrack::track::TargetStatus::ok;
     r.tracked = r.posed && !t.uncertain;
     r.searched = t.searched;
+    r.search_ms = t.search_ms;
     if (r.posed) r.error = gen::visible_corner_error_px(s, static_cast<int>(f), t.cam_from_target, !prior);
     if (g_trace)
       std::printf("trace seed %u %s frame %zu: in_view %.2f%s status %d uncertain %d searched %d found %d "
@@ -303,7 +305,7 @@ void print_summary(const Tally& t) {
               t.in_view, t.right_tracked, t.in_view ? 100.0 * t.right_tracked / t.in_view : 0.0,
               t.wrong_tracked, t.reacq().c_str(), t.events, t.never, t.worst_ms, t.worst_seed, t.worst_frame);
   if (t.worst_search_frame >= 0)
-    std::printf(", worst searched frame %.1f ms (seed %u frame %d)", t.worst_search_ms, t.worst_search_seed,
+    std::printf(", worst search %.1f ms (seed %u frame %d)", t.worst_search_ms, t.worst_search_seed,
                 t.worst_search_frame);
   std::printf("\n");
 }

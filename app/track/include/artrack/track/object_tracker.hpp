@@ -162,6 +162,8 @@ class ObjectTracker {
   Vec3 centre_ = Vec3::Zero();
   ObjectGeometry geometry_;  // every face edge and line, for the whole-frame search
   std::optional<ObjectAcquirer> acquirer_;  // built from geometry_
+  // The whole-frame search's longest confirmation so far (acquire(): the budget's guard).
+  mutable std::chrono::steady_clock::duration longest_confirmation_{};
 };
 
 }  // namespace artrack::track
