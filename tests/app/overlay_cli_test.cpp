@@ -370,9 +370,18 @@ void expect_the_visp_cube_tracked(const std::string& scene, const std::string& m
                                               {0, 0, h}, {-h, 0, h}, {-h, h, h}, {0, h, h}};
   int ok = 0, with_method = 0, off = 0;
   double sum = 0;
+  // The evidence score each verdict rests on: in 0..1 on every posed row, at least the default
+  // min_confidence (0.7) wherever the pose is drawn.
+  const size_t confidence = std::find(rows[0].begin(), rows[0].end(), "confidence") - rows[0].begin();
+  ASSERT_LT(confidence, rows[0].size());
   for (size_t i = 1; i < rows.size(); ++i) {
     if (rows[i][3] != "ok") continue;
     ++ok;
+    const double c = std::stod(rows[i][confidence]);
+    EXPECT_TRUE(c >= 0 && c <= 1) << "row " << i;
+    if (rows[i][13] != "uncertain") {
+      EXPECT_GE(c, 0.7) << "row " << i;
+    }
     with_method += rows[i][4] == method;
     const artrack::Pose pose(
         artrack::rotation_from_rodrigues(

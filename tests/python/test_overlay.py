@@ -139,6 +139,11 @@ def test_corner_object_targets_from_python(tmp_path):
                           scene=os.path.join(DATA, "visp_cube/scene.json"),
                           out=tmp_path / "cube.mp4", frames="0:30")
     assert sum(p.ok for p in res.poses) == 30
+    # The evidence score behind each verdict (tags have none).
+    assert all(0 <= p.confidence <= 1 for p in res.poses)
+    assert all(p.confidence >= 0.7 for p in res.poses if p.track != "uncertain")
+    board = artrack.overlay(out=tmp_path / "b.mp4", frames="0:3")
+    assert all(p.confidence is None for p in board.poses)
 
 
 def test_guidance_and_smoothing_options_pass_through(tmp_path):
