@@ -17,10 +17,12 @@
 // without one (the whole-frame search), and with --peer by ViSP's generic tracker (edges, KLT,
 // both) from the same first pose; tallied per camera path, object and print (BENCHMARKS.md).
 // --verbose: a line per sequence (rerun one alone with --seed S --count 1); --trace: a line per
-// frame of ours; --dump DIR: every 5th frame as PNG, and with the true model edges drawn.
+// frame of ours; --dump DIR: every 5th frame as PNG, and with the true model edges drawn;
+// --untimed: ours with search_budget_ms 0 (the whole-frame search bounded by its basis count:
+// the same tallies on any machine and under any load, for comparing two builds).
 //
 //   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
-//                [--dump DIR]
+//                [--dump DIR] [--untimed]
 #include <fcntl.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -213,12 +215,14 @@ Tally tally(const SeqResult& s, const SeqRun& run) {
 }
 
 bool g_trace = false;  // --trace: a line a frame
+bool g_untimed = false;  // --untimed: the search bounded by its basis count, not the clock
 
 SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   artrack::track::TrackingOptions tracking;
   tracking.use_points = false;
   tracking.edges = artrack::track::TrackingOptions::Edges::outline;
   tracking.acquire = true;
+  if (g_untimed) tracking.search_budget_ms = 0;
   if (prior) tracking.initial_cam_from_target = gen::perturbed_first_pose(s);
   artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
   tracker.prepare(s.size);
@@ -484,6 +488,8 @@ int main(int argc, char** argv) {
       threads = std::max(1, std::atoi(argv[++i]));
     } else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) {
       dump = argv[++i];
+    } else if (!std::strcmp(argv[i], "--untimed")) {
+      g_untimed = true;
     } else if (!std::strcmp(argv[i], "--peer")) {
       peer = true;
     } else if (!std::strcmp(argv[i], "--trace")) {
@@ -494,7 +500,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: object_bench [--repeats N] [--scene NAME]\n"
                    "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
-                   " [--dump DIR]\n");
+                   " [--trace] [--dump DIR] [--untimed]\n");
       return 2;
     }
   }

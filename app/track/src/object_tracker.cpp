@@ -56,6 +56,8 @@ constexpr int kSearchCorners = 250;
 constexpr int kRefinedHypotheses = 4;
 // The whole-frame search's share of its budget (the rest confirms its best hypotheses).
 constexpr double kSearchShare = 0.7;
+// The range of the second attempt at following, as a multiple of the first's.
+constexpr double kWideRange = 3;
 // Before any confirmation has been timed, one is taken to cost this share of the budget.
 constexpr double kFirstConfirmationShare = 0.15;
 // Confirmed hypotheses explaining at least this share of the best's outline are near it.
@@ -347,49 +349,70 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     const double range_px = tracking_.edge_range_px * (have_velocity ? 1.0 : kNoVelocityRange);
     std::vector<Pose> around = {prediction, last};
     if (result.status == TargetStatus::ok) around.push_back(result.cam_from_target);
-    std::optional<detect::EdgeImage> edge_image;
-    detection.run(
-        [&] { edge_image.emplace(*gray, search_region(around, gray->cols, gray->rows)); });
-    ObjectTrack best;
-    best.method = TrackMethod::edges_oi;
-    bool fell_back = false;
-    for (size_t k = 0; k < starts.size(); ++k) {
-      ObjectTrack t =
-          track_edges(*edge_image, state, starts[k].first, range_px, detection);
-      if (t.status == TargetStatus::ok) {
-        if (starts[k].second) t.method = TrackMethod::match_oi_edges;
-        if (best.status != TargetStatus::ok || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
+    // One attempt at a range: the edges searched from each start, the best refined on its rival
+    // lines, and the verdict.
+    auto attempt = [&](double range, double grow_px) {
+      std::optional<detect::EdgeImage> edge_image;
+      cv::Rect region = search_region(around, gray->cols, gray->rows);
+      if (grow_px > 0) {
+        const int g = static_cast<int>(std::ceil(grow_px));
+        region = cv::Rect(region.x - g, region.y - g, region.width + 2 * g, region.height + 2 * g) &
+                 cv::Rect(0, 0, gray->cols, gray->rows);
       }
-      if (k + 1 == starts.size() && best.status != TargetStatus::ok && have_velocity && !fell_back) {
-        starts.emplace_back(last, false);
-        fell_back = true;
-      }
-    }
-    if (best.status == TargetStatus::ok)
-      detection.run([&] { disambiguate(*edge_image, *gray, state, best); });
-    // The verdict: the pose is drawn only when the image vouches for it, by its outline's
-    // evidence beyond chance (ObjectAcquirer::evidence; TrackingOptions::min_confidence). A pose
-    // that fits the few edges it finds but predicts outline where the image has none (a track
-    // slid off after a face turned edge-on, a part of the model on a look-alike) scores low;
-    // outline beyond the image border is not counted against it.
-    if (best.status == TargetStatus::ok) {
-      detection.run([&] {
-        const ObjectAcquirer::Evidence ev = pose_evidence(*gray, best.cam_from_target);
-        best.confidence = ev.confidence;
-        best.in_view = ev.in_view;
-        if (ev.samples < kMinSupportSamples || ev.confidence < tracking_.min_confidence)
-          best.uncertain = true;
-        // And every visible edge, creases too, mostly on image edges (acquisition's support): a
-        // second reading of the same evidence that catches a pose whose outline lies on a
-        // look-alike's (a plate's rim) while its creases lie on nothing. Measured on the
-        // generated benchmark's development seeds 1-40: wrong and tracked 37 -> 18 frames, right
-        // and tracked 236 -> 218.
-        if (!best.uncertain) {
-          const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
-          const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
-          if (h.samples >= kMinSupportSamples && h.share() < kMinEdgeSupport) best.uncertain = true;
+      detection.run([&] { edge_image.emplace(*gray, region); });
+      ObjectTrack best;
+      best.method = TrackMethod::edges_oi;
+      std::vector<std::pair<Pose, bool>> tries = starts;
+      bool fell_back = false;
+      for (size_t k = 0; k < tries.size(); ++k) {
+        ObjectTrack t =
+            track_edges(*edge_image, state, tries[k].first, range, detection);
+        if (t.status == TargetStatus::ok) {
+          if (tries[k].second) t.method = TrackMethod::match_oi_edges;
+          if (best.status != TargetStatus::ok || t.coverage > best.coverage + kCoverageMargin) best = std::move(t);
         }
-      });
+        if (k + 1 == tries.size() && best.status != TargetStatus::ok && have_velocity && !fell_back) {
+          tries.emplace_back(last, false);
+          fell_back = true;
+        }
+      }
+      if (best.status == TargetStatus::ok)
+        detection.run([&] { disambiguate(*edge_image, *gray, state, best); });
+      // The verdict: the pose is drawn only when the image vouches for it, by its outline's
+      // evidence beyond chance (ObjectAcquirer::evidence; TrackingOptions::min_confidence). A pose
+      // that fits the few edges it finds but predicts outline where the image has none (a track
+      // slid off after a face turned edge-on, a part of the model on a look-alike) scores low;
+      // outline beyond the image border is not counted against it.
+      if (best.status == TargetStatus::ok) {
+        detection.run([&] {
+          const ObjectAcquirer::Evidence ev = pose_evidence(*gray, best.cam_from_target);
+          best.confidence = ev.confidence;
+          best.in_view = ev.in_view;
+          if (ev.samples < kMinSupportSamples || ev.confidence < tracking_.min_confidence)
+            best.uncertain = true;
+          // And every visible edge, creases too, mostly on image edges (acquisition's support): a
+          // second reading of the same evidence that catches a pose whose outline lies on a
+          // look-alike's (a plate's rim) while its creases lie on nothing. Measured on the
+          // generated benchmark's development seeds 1-40: wrong and tracked 37 -> 18 frames, right
+          // and tracked 236 -> 218.
+          if (!best.uncertain) {
+            const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
+            const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
+            if (h.samples >= kMinSupportSamples && h.share() < kMinEdgeSupport) best.uncertain = true;
+          }
+        });
+      }
+      return best;
+    };
+    ObjectTrack best = attempt(range_px, 0);
+    // A camera that accelerates (a pan starting, a swing) moves the object further than the
+    // constant-velocity prediction's range: where the image does not vouch for the first
+    // attempt, the edges are searched kWideRange times as far, and that reading is taken only
+    // when the verdict vouches for it. Dev seeds 1-40 (`object_bench --untimed`): right and
+    // tracked 214 -> 262 frames from a first pose, wrong and tracked 33 -> 38.
+    if (best.status != TargetStatus::ok || best.uncertain) {
+      ObjectTrack wide = attempt(kWideRange * range_px, (kWideRange - 1) * range_px);
+      if (wide.status == TargetStatus::ok && !wide.uncertain) best = std::move(wide);
     }
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
