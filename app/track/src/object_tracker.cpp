@@ -406,11 +406,15 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     };
     ObjectTrack best = attempt(range_px, 0);
     // A camera that accelerates (a pan starting, a swing) moves the object further than the
-    // constant-velocity prediction's range: where the image does not vouch for the first
-    // attempt, the edges are searched kWideRange times as far, and that reading is taken only
-    // when the verdict vouches for it. Dev seeds 1-40 (`object_bench --untimed`): right and
-    // tracked 214 -> 262 frames from a first pose, wrong and tracked 33 -> 38.
-    if (best.status != TargetStatus::ok || best.uncertain) {
+    // constant-velocity prediction's range: where the first attempt finds no pose at all, the
+    // edges are searched kWideRange times as far, and that reading is taken only when the
+    // verdict vouches for it. Not where the first attempt posed the object uncertain: it is
+    // then in range but ambiguous, and a wider search only adds rivals (ViSP's die: 11 frames
+    // drawn with the cube turned the wrong way). Development seeds (`object_bench --untimed`),
+    // from a first pose, right and tracked / wrong and tracked: seeds 1-40 214 / 33 -> 243 / 28,
+    // seeds 3000-3099 373 / 67 -> 476 / 71 (widening after uncertain poses too: 262 / 38 and
+    // 604 / 104).
+    if (best.status != TargetStatus::ok) {
       ObjectTrack wide = attempt(kWideRange * range_px, (kWideRange - 1) * range_px);
       if (wide.status == TargetStatus::ok && !wide.uncertain) best = std::move(wide);
     }
