@@ -18,6 +18,7 @@ packages=(
   libvisp-mbt-dev          # tests/bench/cube_bench: ViSP's own tracker as the peer
   libvisp-blob-dev libvisp-vision-dev  # tests/bench/mire2_bench: vpDot2 + vpPose as the peer
   python3-opencv           # scripts/compare_cube.py
+  opencv-doc               # tests/bench/object_bench: OpenCV's sample photos as backgrounds
   pybind11-dev python3-dev python3-pytest   # app/python (the Python module) and its tests
   python3-distributed      # scripts/batch.py (Dask distributed)
   clang libfuzzer-14-dev libclang-rt-14-dev   # scripts/fuzz.sh (libFuzzer harnesses)
