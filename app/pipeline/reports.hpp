@@ -21,7 +21,7 @@ namespace artrack::app {
 // "%.9g" (or `format`) of a finite value; "" for NaN and infinities (an empty CSV cell).
 std::string format_number(double v, const char* format = "%.9g");
 
-// poses.csv: one row per target and frame (README "Outputs").
+// poses.csv: one row per target and frame (docs/REFERENCE.md, "poses.csv").
 class PoseLog {
  public:
   // The first line, with its newline; smooth: with the smoothed pose's columns.

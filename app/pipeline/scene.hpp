@@ -1,5 +1,5 @@
 // Scene files: the targets to track and the virtual objects drawn on them (JSON; the format is
-// documented in the README).
+// documented in docs/REFERENCE.md, "Scene files").
 #pragma once
 
 #include <optional>

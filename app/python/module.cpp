@@ -1,7 +1,7 @@
 // The Python module's compiled half, `artrack._artrack` (pybind11): the camera model, every
 // solver and the overlay pipeline on numpy arrays. The package's __init__.py adds the result
 // classes of the pipeline and the exceptions' Python-side conversions; the names users see are
-// documented there and in the README.
+// documented there and in docs/REFERENCE.md.
 //
 // Conventions, as in the CLI: image points are pixels when a camera is given (undistorted
 // through it, as `artrack solve` does), normalized coordinates (x/z, y/z) when not; poses are

@@ -1,4 +1,4 @@
-// What a hostile or careless user does, and what artrack promises back (README "Reliability"):
+// What a hostile or careless user does, and what artrack promises back (docs/REFERENCE.md, "Reliability"):
 // bad input is exit 2 naming the file and field, nothing crashes or hangs, work is bounded,
 // outputs are complete or absent, inputs are never overwritten, a signal stops a run cleanly.
 // Each test here reproduced a crash, a hang or a data loss before the fix it guards.

@@ -216,7 +216,7 @@ SearchFigures search_plates(unsigned seed, int trials, int n_lo, int n_hi, int s
 // points spread over the view, five to eight dots are found within the budget less often
 // (kMinNotWorseCluttered), chance readings fit as well as the truth, and the false-alarm count
 // calls most of them ambiguous; a few wrong poses still pass as unambiguous
-// (kMaxWrongCertainCluttered: the limit this search has, stated in the README). Seeds 3201 and
+// (kMaxWrongCertainCluttered: the limit this search has, stated in BENCHMARKS.md, "Rendered dot targets"). Seeds 3201 and
 // 3202 were used in development; 3204 and 3205 are checked the same way.
 constexpr double kMinNotWorse = 0.97, kMinNotWorseCluttered = 0.75;
 constexpr double kMaxWrongCertainCluttered = 0.05;
