@@ -163,9 +163,9 @@ constexpr double kPredictionSigmas = 4;
 constexpr double kSameReadingRad = 0.5 * M_PI / 180;
 // Without a noise level, residuals within this factor of the best are "equally good".
 constexpr double kSimilarResidual = 1.5;
-// The symmetry probe's own budget (milliseconds): its points are the target's alone; with less
-// than kMinProbeMs left it is not run (and the reading is not vouched for). The confirmation's
-// share of the budget.
+// The symmetry probe's share of a timed search's budget (milliseconds): its points are the
+// target's alone; with less than kMinProbeMs left it is not run (and the reading is not vouched
+// for). The confirmation's share of the budget.
 constexpr double kProbeBudgetMs = 5, kMinProbeMs = 1;
 constexpr double kConfirmBudgetMs = 3;
 // Budget checks every this many bases.
@@ -713,7 +713,9 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
     for (int i = 0; i < n; ++i) own[i] = image[chosen_points[i]];
     MatchOptions alone = options;
     alone.prior = nullptr;
-    alone.budget_ms = options.budget_ms > 0 ? options.budget_ms - elapsed_ms() : kProbeBudgetMs;
+    // Untimed when the caller is (budget_ms 0: bounded by max_bases and by the probe's size, the
+    // target's own n points), so that an untimed search gives the same answer on any machine.
+    alone.budget_ms = options.budget_ms > 0 ? options.budget_ms - elapsed_ms() : 0;
     const MatchResult again = match_coplanar(object, own, alone, info, false);
     auto back = [&](const std::vector<int>& a) {
       std::vector<int> mapped(n);

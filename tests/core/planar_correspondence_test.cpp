@@ -221,7 +221,14 @@ SearchFigures search_plates(unsigned seed, int trials, int n_lo, int n_hi, int s
 constexpr double kMinNotWorse = 0.97, kMinNotWorseCluttered = 0.75;
 constexpr double kMaxWrongCertainCluttered = 0.05;
 constexpr double kBudgetMs = 30;
-constexpr double kBudgetSlackMs = 8;  // the confirmation after the budget, and timer checks
+// The confirmation after the budget, and timer checks. Under a sanitizer (several times slower,
+// and CI runs it beside other tests on two cores) the wall clock also counts the waits of a
+// preempted thread: the bound there is twice the budget.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kBudgetSlackMs = 30;
+#else
+constexpr double kBudgetSlackMs = 8;
+#endif
 
 // What the search finds is checked with its size bounded by a count of bases (about what 30 ms
 // allows on a quiet two-core machine), so that a loaded machine does not change it; that the

@@ -679,7 +679,13 @@ TEST(ObjectTracker, EvidenceConfidenceSeparatesTheTruePoseFromPosesBesideIt) {
 // says it ran out (exhausted). The budget is set well above the frame's fixed cost (corners and
 // the gradient image), which a sanitizer multiplies.
 TEST(ObjectTracker, TheWholeFrameSearchKeepsItsBudget) {
+  // Under a sanitizer, run beside other tests on two cores, the wall clock also counts the waits
+  // of a preempted thread: the bound there is twice the budget.
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr double kBudgetMs = 80, kOvershoot = 2.0;
+#else
   constexpr double kBudgetMs = 80, kOvershoot = 1.1;
+#endif
   constexpr int kClutteredFrames = 4;
   Target target = cube_model(perturbed_first_pose());
   target.tracking.initial_cam_from_target.reset();
