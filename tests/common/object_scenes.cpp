@@ -1,5 +1,7 @@
 #include "object_scenes.hpp"
 
+#include "rendered_objects.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -594,18 +596,7 @@ double visible_corner_error_px(const GeneratedSequence& s, int frame, const Pose
     }
   }
   const std::vector<Vec3>& scored = !visible.empty() ? visible : !in_image.empty() ? in_image : pts;
-  double sum = 0;
-  for (const Vec3& p : scored) {
-    const Vec2 t = s.camera.project(truth * p);
-    if (!up_to_symmetry) {
-      sum += (t - s.camera.project(pose * p)).norm();
-      continue;
-    }
-    double nearest = 1e300;
-    for (const Vec3& q : pts) nearest = std::min(nearest, (t - s.camera.project(pose * q)).norm());
-    sum += nearest;
-  }
-  return sum / static_cast<double>(scored.size());
+  return mean_corner_distance_px(s.camera, truth, pose, scored, pts, up_to_symmetry);
 }
 
 GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_frames) {

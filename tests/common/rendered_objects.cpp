@@ -235,15 +235,21 @@ double corner_error_px(const RenderedSequence& s, int frame, const Pose& pose, b
       scored.push_back(p);
   }
   if (scored.empty()) scored = pts;
+  return mean_corner_distance_px(s.camera, truth, pose, scored, pts, up_to_symmetry);
+}
+
+double mean_corner_distance_px(const Camera& camera, const Pose& truth, const Pose& pose,
+                               const std::vector<Vec3>& scored, const std::vector<Vec3>& points,
+                               bool up_to_symmetry) {
   double sum = 0;
   for (const Vec3& p : scored) {
-    const Vec2 t = s.camera.project(truth * p);
+    const Vec2 t = camera.project(truth * p);
     if (!up_to_symmetry) {
-      sum += (t - s.camera.project(pose * p)).norm();
+      sum += (t - camera.project(pose * p)).norm();
       continue;
     }
     double nearest = 1e300;
-    for (const Vec3& q : pts) nearest = std::min(nearest, (t - s.camera.project(pose * q)).norm());
+    for (const Vec3& q : points) nearest = std::min(nearest, (t - camera.project(pose * q)).norm());
     sum += nearest;
   }
   return sum / static_cast<double>(scored.size());

@@ -60,6 +60,13 @@ Pose perturbed_first_pose(const RenderedSequence& s);
 double corner_error_px(const RenderedSequence& s, int frame, const Pose& pose,
                        bool up_to_symmetry = false);
 
+// The mean distance (pixels) of `scored` model points projected at `pose` to the same points at
+// `truth`; up_to_symmetry: each true point to the nearest of `points` projected at `pose`.
+// corner_error_px's measure, for callers that choose the points themselves.
+double mean_corner_distance_px(const Camera& camera, const Pose& truth, const Pose& pose,
+                               const std::vector<Vec3>& scored, const std::vector<Vec3>& points,
+                               bool up_to_symmetry);
+
 // The model in ViSP's .cao format (V1: points, then faces by point index), for ViSP's tracker.
 std::string to_cao(const detect::TargetModel& model);
 

@@ -387,7 +387,6 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
         detection.run([&] {
           const ObjectAcquirer::Evidence ev = pose_evidence(*gray, best.cam_from_target);
           best.confidence = ev.confidence;
-          best.in_view = ev.in_view;
           if (ev.samples < kMinSupportSamples || ev.confidence < tracking_.min_confidence)
             best.uncertain = true;
           // And every visible edge, creases too, mostly on image edges (acquisition's support): a

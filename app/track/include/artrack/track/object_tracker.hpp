@@ -40,8 +40,8 @@ struct ObjectTrack {
   int ambiguous_edges = 0, corrected_edges = 0;
   bool uncertain = false;
   // Edge-tracked poses: the evidence confidence (0..1, ObjectAcquirer::evidence) the verdict
-  // rests on, and the share of the outline in the image (NaN where not computed).
-  double confidence = kNaN, in_view = kNaN;
+  // rests on (NaN where not computed).
+  double confidence = kNaN;
   // Spots: which spot is which model point is not decided either (a symmetric or chance
   // reading), so the next frames cannot lean on this one's assignment.
   bool assignment_open = false;
