@@ -3,7 +3,8 @@
 
     scripts/batch.py MANIFEST --out-dir DIR [--workers N] [--scheduler ADDRESS]
                      [--cluster local|slurm|pbs] [--cluster-option KEY=VALUE ...]
-                     [--retries R] [--artrack PATH] [--timeout-s S] [--no-chart]
+                     [--retries R] [--artrack PATH] [--timeout-s S] [--no-chart] [--force]
+                     [--dashboard ADDRESS | --no-dashboard]
 
 MANIFEST is JSON Lines, one video per line:
 
@@ -13,22 +14,39 @@ MANIFEST is JSON Lines, one video per line:
 `id` names the entry's output folder DIR/<id>/ (letters, digits, '.', '_', '-'; not one of the
 batch's own names, batch_summary.json and batch_summary.png); relative
 paths are relative to the manifest's folder; `options` (optional) are extra `artrack overlay`
-arguments (not --out, --poses or --timing, which the batch sets). Each entry runs as one
-`artrack overlay` on a worker, in a hidden staging folder DIR/.<id>.tmp-XXXX that is renamed
-to DIR/<id>/ only when the run succeeded: DIR/<id>/ is either complete (overlay.mp4,
-poses.csv, timing.json, log.txt) or absent. A failure while running (exit 1, a crash, a lost
-worker, a timeout) is retried up to R times (default 2); bad input (exit 2) is not. Entries
-already complete in DIR are skipped, so an interrupted batch resumes where it stopped.
+arguments (not --out, --out-dir, --poses or --timing, which the batch sets; with --no-video
+there is no overlay.mp4). Each entry runs as one `artrack overlay` on a worker, in a hidden
+staging folder DIR/.<id>.tmp-XXXX that is renamed to DIR/<id>/ only when the run succeeded:
+DIR/<id>/ is either complete (overlay.mp4, poses.csv, timing.json, log.txt, entry.json) or
+absent.
+
+A failure while running (exit 1, a crash, a lost worker, a timeout) is retried up to R times
+(default 2). A deterministic one is not, since it would fail the same way again: bad input
+(exit 2) and no target seen in any frame (exit 3). A failed entry's log (every attempt's)
+is kept in DIR/batch_logs/<id>.log, and removed once the entry succeeds.
+
+Resume: an entry whose DIR/<id>/ is complete and was made from the same inputs is skipped.
+"The same" is a hash (entry.json's `key`) of the contents of the video (every file of an
+image sequence or folder), the calibration, the scene and the model and texture files it
+names, the options, and artrack's version (`artrack --version`); paths are not part of it.
+An entry whose hash changed (`--frames 0:10` added, the scene edited, a new artrack) runs
+again and its new folder replaces the old one; --force runs every entry again.
 
 One batch at a time writes into DIR: it holds a lock on DIR/.batch.lock, and a second batch
 into the same DIR exits 2 saying the folder is in use. Staging folders left by a batch that
 is gone are removed at start; at exit a batch removes only its own.
 
-Writes DIR/batch_summary.json (per entry: id, status ok / skipped / failed / bad_input, exit
-code, attempts, frames, fps, targets seen, frames without a pose, error message) and
+Writes DIR/batch_summary.json (per entry: id, status ok / skipped / failed / bad_input /
+no_target, exit code, attempts, frames, fps, targets seen, frames without a pose, error
+message, the failure's log) and
 DIR/batch_summary.png (throughput and frames without a pose per entry). Exit 0 when every
-entry succeeded (ran or was already complete), 1 when any failed, 2 for a bad manifest or
-options.
+entry succeeded (ran or was already complete), 1 when any failed or the scheduler cannot be
+reached, 2 for a bad manifest or options.
+
+The Dask dashboard (task stream, workers' load) is started with a local cluster, on
+--dashboard (default :8787, another free port if that one is taken), and its link printed;
+with --scheduler the link is that scheduler's. Its plots need bokeh >= 2.4.2, < 3 (not a
+Debian package for this Dask): without it the page says what to install.
 
 Clusters: a LocalCluster of N single-threaded worker processes by default (N: --workers, else
 one per two cores, since each overlay pipelines over two threads); --scheduler connects to a
@@ -40,26 +58,35 @@ manifest's files and DIR under the same paths (a shared file system) and run the
 """
 
 import argparse
+import difflib
 import ctypes
 import errno
 import fcntl
+import glob
+import hashlib
+import importlib.util
 import json
 import os
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
 import uuid
 
-EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT, EXIT_NO_TARGET = 0, 1, 2, 3
+# Exit codes that running again on the same inputs would give again: never retried.
+DETERMINISTIC = {EXIT_BAD_INPUT: "bad_input", EXIT_NO_TARGET: "no_target"}
 OUTPUTS = ("overlay.mp4", "poses.csv", "timing.json")
-RESERVED = ("--out", "--poses", "--timing")
+RESERVED = ("--out", "--out-dir", "--poses", "--timing")
+ENTRY_FIELDS = ("id", "video", "calib", "scene", "options")
+LOGS = "batch_logs"
 ID_PATTERN = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}$")
 # The batch's own files in DIR: an entry of that id would collide with them (its folder
 # renamed to batch_summary.json made the summary's write fail).
-RESERVED_IDS = ("batch_summary.json", "batch_summary.png")
+RESERVED_IDS = ("batch_summary.json", "batch_summary.png", LOGS)
 LOCK_NAME = ".batch.lock"
 DEFAULT_ARTRACK = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "build", "app",
                                "artrack")
@@ -88,9 +115,12 @@ def load_manifest(path):
             raise ManifestError(f"{where}: not valid JSON: {e.msg}")
         if not isinstance(entry, dict):
             raise ManifestError(f"{where}: must be a JSON object")
-        unknown = set(entry) - {"id", "video", "calib", "scene", "options"}
+        unknown = set(entry) - set(ENTRY_FIELDS)
         if unknown:
-            raise ManifestError(f"{where}: {sorted(unknown)[0]}: is not a known field")
+            field = sorted(unknown)[0]
+            near = difflib.get_close_matches(field, ENTRY_FIELDS, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise ManifestError(f"{where}: {field}: is not a known field{hint}")
         for key in ("id", "video", "calib", "scene"):
             if not isinstance(entry.get(key), str) or not entry[key]:
                 raise ManifestError(f"{where}: {key}: must be a non-empty string")
@@ -99,7 +129,7 @@ def load_manifest(path):
                                 f"'-', not starting with '.'), got {entry['id']!r}")
         if entry["id"] in RESERVED_IDS or entry["id"].startswith("batch_summary"):
             raise ManifestError(f"{where}: id: {entry['id']!r} is reserved for the batch's own "
-                                "files (batch_summary.*)")
+                                f"files (batch_summary.*, {LOGS})")
         if entry["id"] in seen:
             raise ManifestError(f"{where}: id: {entry['id']!r} appears twice")
         seen.add(entry["id"])
@@ -118,8 +148,70 @@ def load_manifest(path):
     return entries
 
 
-def is_complete(folder):
-    return all(os.path.isfile(os.path.join(folder, name)) for name in OUTPUTS)
+def outputs_of(entry):
+    return tuple(n for n in OUTPUTS
+                 if not (n == "overlay.mp4" and "--no-video" in entry["options"]))
+
+
+def is_complete(folder, entry):
+    return all(os.path.isfile(os.path.join(folder, name)) for name in outputs_of(entry))
+
+
+def _hash_file(h, path):
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            h.update(chunk)
+
+
+def _video_files(video):
+    """The files a video names: itself, a folder's files, or a printf pattern's frames."""
+    if os.path.isdir(video):
+        return sorted(os.path.join(video, n) for n in os.listdir(video)
+                      if os.path.isfile(os.path.join(video, n)))
+    if "%" in video:
+        return sorted(glob.glob(re.sub(r"%0?\d*d", "*", glob.escape(video).replace("[%]", "%"))))
+    return [video]
+
+
+def _scene_files(scene):
+    """The model and texture files a scene names (relative to its folder); [] when it cannot
+    be read (the run then says why)."""
+    try:
+        with open(scene) as f:
+            root = json.load(f)
+    except (OSError, ValueError):
+        return []
+    base, found = os.path.dirname(scene), []
+    for key in ("targets", "objects"):
+        for node in root.get(key, []) if isinstance(root, dict) else []:
+            for field in ("model", "texture"):
+                if isinstance(node, dict) and isinstance(node.get(field), str):
+                    found.append(os.path.join(base, node[field]))
+    return found
+
+
+def entry_key(entry, version):
+    """The hash resume goes by: the inputs' contents, the options and artrack's version."""
+    h = hashlib.sha256()
+    h.update(json.dumps({"artrack": version, "options": entry["options"]}).encode())
+    parts = [("video", p) for p in _video_files(entry["video"])] + [
+        ("calib", entry["calib"]), ("scene", entry["scene"])] + [
+        ("scene file", p) for p in _scene_files(entry["scene"])]
+    for label, path in parts:
+        h.update(f"\0{label} {os.path.basename(path)}\0".encode())
+        try:
+            _hash_file(h, path)
+        except OSError as e:  # the run reports it; the key must only differ from a good one
+            h.update(f"unreadable: {e.strerror}".encode())
+    return h.hexdigest()
+
+
+def stored_key(folder):
+    try:
+        with open(os.path.join(folder, "entry.json")) as f:
+            return json.load(f).get("key")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def _die_with_parent():
@@ -132,17 +224,15 @@ def _die_with_parent():
         pass
 
 
-def run_entry(entry, out_dir, artrack, timeout_s, batch_token="x"):
-    """On a worker: one `artrack overlay` into a staging folder, renamed into place on success.
-    The staging folder's name carries the batch's token: a batch removes only its own."""
+def run_entry(entry, out_dir, artrack, timeout_s, batch_token="x", key=None, replace=False):
+    """On a worker: one `artrack overlay` into a staging folder, renamed into place on success
+    (over an earlier complete result of the entry when `replace`). The staging folder's name
+    carries the batch's token: a batch removes only its own."""
     final = os.path.join(out_dir, entry["id"])
     stage = os.path.join(out_dir, f".{entry['id']}.tmp-{batch_token}-{uuid.uuid4().hex[:8]}")
     os.makedirs(stage)
     cmd = [artrack, "overlay", "--no-progress", "--video", entry["video"], "--calib",
-           entry["calib"], "--scene", entry["scene"],
-           "--out", os.path.join(stage, "overlay.mp4"),
-           "--poses", os.path.join(stage, "poses.csv"),
-           "--timing", os.path.join(stage, "timing.json"), *entry["options"]]
+           entry["calib"], "--scene", entry["scene"], "--out-dir", stage, *entry["options"]]
     started = time.time()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
@@ -157,10 +247,21 @@ def run_entry(entry, out_dir, artrack, timeout_s, batch_token="x"):
         code, log = -1, f"batch: cannot run {artrack}: {e.strerror}"
     result = {"exit_code": code, "log": log, "wall_s": time.time() - started,
               "host": os.uname().nodename}
-    if code == EXIT_OK and is_complete(stage):
+    if code == EXIT_OK and is_complete(stage, entry):
         with open(os.path.join(stage, "log.txt"), "w") as f:
             f.write(log)
+        write_json_atomic(os.path.join(stage, "entry.json"),
+                          {"key": key, "id": entry["id"], "video": entry["video"],
+                           "calib": entry["calib"], "scene": entry["scene"],
+                           "options": entry["options"]})
         try:
+            if replace and os.path.isdir(final):
+                # Out of the way under a staging name (removed at the next start if this
+                # process dies here), then the new folder in its place.
+                old = os.path.join(out_dir, f".{entry['id']}.tmp-{batch_token}-old-"
+                                            f"{uuid.uuid4().hex[:8]}")
+                os.rename(final, old)
+                shutil.rmtree(old, ignore_errors=True)
             os.rename(stage, final)  # atomic: the folder is complete or absent
         except OSError as e:
             result["exit_code"] = -1
@@ -205,7 +306,7 @@ def make_client(args):
     from distributed import Client, LocalCluster
 
     if args.scheduler:
-        return Client(args.scheduler), None
+        return connect(args.scheduler), None
     if args.cluster in ("slurm", "pbs"):
         try:
             import dask_jobqueue
@@ -224,8 +325,71 @@ def make_client(args):
         return Client(cluster), cluster
     workers = args.workers or max(1, (os.cpu_count() or 2) // 2)
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
+                           dashboard_address=None if args.no_dashboard else args.dashboard,
+                           silence_logs=40)
     return Client(cluster), cluster
+
+
+class Unreachable(Exception):
+    pass
+
+
+def connect(address):
+    """A client of the scheduler at `address`, or Unreachable with one line saying why:
+    Dask's own Client waits 30 s and raises a traceback for a port nobody listens on."""
+    from distributed import Client
+
+    hostport = address.split("://", 1)[-1]
+    host, _, port = hostport.rpartition(":")
+    if not host or not port.isdigit():
+        raise ManifestError(f"--scheduler: {address}: must be HOST:PORT or tcp://HOST:PORT")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
+    except OSError as e:
+        why = e.strerror or str(e) or type(e).__name__
+        raise Unreachable(f"batch: --scheduler {address}: cannot connect ({why}); is "
+                          "`dask scheduler` running there?")
+    try:
+        return Client(address, timeout=10)
+    except (OSError, TimeoutError) as e:
+        raise Unreachable(f"batch: --scheduler {address}: no Dask scheduler answered ({e})")
+
+
+def print_dashboard(client):
+    link = getattr(client, "dashboard_link", None)
+    if not link:
+        return
+    note = "" if importlib.util.find_spec("bokeh") else (
+        " (its plots need bokeh >= 2.4.2, < 3, not installed here: the page says how)")
+    print(f"batch: dashboard {link}{note}", file=sys.stderr)
+
+
+def artrack_version(artrack):
+    """`artrack --version`'s text: part of every entry's key (a new artrack reruns them)."""
+    try:
+        r = subprocess.run([artrack, "--version"], capture_output=True, text=True, timeout=60)
+        return r.stdout.strip() or f"exit {r.returncode}"
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return f"unknown ({e})"
+
+
+def write_log(out_dir, entry_id, attempts):
+    """A failed entry's log, every attempt's, in DIR/batch_logs/<id>.log; its path."""
+    folder = os.path.join(out_dir, LOGS)
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, f"{entry_id}.log")
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "w") as f:
+        f.write("\n".join(attempts))
+    os.replace(tmp, path)
+    return path
+
+
+def remove_log(out_dir, entry_id):
+    try:
+        os.unlink(os.path.join(out_dir, LOGS, f"{entry_id}.log"))
+    except FileNotFoundError:
+        pass
 
 
 def write_json_atomic(path, value):
@@ -275,7 +439,7 @@ def write_chart(path, rows):
 
     ids = [r["id"] for r in rows]
     colors = {"ok": "tab:blue", "skipped": "tab:gray", "failed": "tab:red",
-              "bad_input": "tab:orange"}
+              "bad_input": "tab:orange", "no_target": "tab:brown"}
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(max(6, 0.5 * len(ids) + 2), 6),
                                       sharex=True)
     fps = [r.get("fps") or 0 for r in rows]
@@ -286,7 +450,7 @@ def write_chart(path, rows):
                      rotation=90, color=colors[r["status"]], fontsize=9)
     top.set_ylabel("frames / s")
     top.set_title("artrack batch: throughput per entry\n(blue ran, grey already complete, "
-                  "red failed, orange bad input)", fontsize=9)
+                  "red failed, orange bad input, brown no target seen)", fontsize=9)
     bottom.bar(ids, [r.get("frames_without_pose") or 0 for r in rows], color="tab:purple")
     bottom.set_ylim(bottom=0, top=max(1, *(r.get("frames_without_pose") or 0 for r in rows)))
     bottom.yaxis.get_major_locator().set_params(integer=True)
@@ -329,6 +493,11 @@ def run_batch(argv=None):
     parser.add_argument("--artrack", default=DEFAULT_ARTRACK)
     parser.add_argument("--timeout-s", type=float, default=3600)
     parser.add_argument("--no-chart", action="store_true")
+    parser.add_argument("--force", action="store_true",
+                        help="run every entry again, even those complete from the same inputs")
+    parser.add_argument("--dashboard", default=":8787",
+                        help="the local cluster's dashboard address (default :8787)")
+    parser.add_argument("--no-dashboard", action="store_true")
     args = parser.parse_args(argv)
     if args.workers < 0 or args.retries < 0 or args.timeout_s <= 0:
         print("batch: --workers, --retries must be >= 0 and --timeout-s > 0", file=sys.stderr)
@@ -361,12 +530,20 @@ def run_batch(argv=None):
 
     rows = {e["id"]: {"id": e["id"], "status": None, "exit_code": None, "attempts": 0,
                       "frames": None, "fps": None, "targets_seen": [],
-                      "frames_without_pose": None, "error": ""} for e in entries}
-    todo = []
+                      "frames_without_pose": None, "error": "", "log": None}
+            for e in entries}
+    version = artrack_version(artrack)
+    todo, keys, replace = [], {}, set()
     for e in entries:
         folder = os.path.join(out_dir, e["id"])
-        if is_complete(folder):
-            rows[e["id"]].update(status="skipped", exit_code=0, **entry_figures(folder))
+        keys[e["id"]] = entry_key(e, version)
+        if is_complete(folder, e):
+            if stored_key(folder) == keys[e["id"]] and not args.force:
+                rows[e["id"]].update(status="skipped", exit_code=0, **entry_figures(folder))
+                remove_log(out_dir, e["id"])
+            else:  # ours (complete), made from other inputs or --force: made again
+                replace.add(e["id"])
+                todo.append(e)
         else:
             if os.path.exists(folder):  # not ours to judge: never overwrite it
                 rows[e["id"]].update(status="failed", error=f"{folder} exists but is not a "
@@ -383,12 +560,14 @@ def run_batch(argv=None):
             from distributed import as_completed
 
             client, cluster = make_client(args)
+            print_dashboard(client)
             by_key = {}
+            logs = {e["id"]: [] for e in todo}
 
             def submit(entry):
                 rows[entry["id"]]["attempts"] += 1
                 f = client.submit(run_entry, entry, out_dir, artrack, args.timeout_s, token,
-                                  pure=False,
+                                  keys[entry["id"]], entry["id"] in replace, pure=False,
                                   key=f"{entry['id']}-{rows[entry['id']]['attempts']}"
                                       f"-{uuid.uuid4().hex[:6]}")
                 by_key[f.key] = entry
@@ -405,18 +584,23 @@ def run_batch(argv=None):
                     result = {"exit_code": -1, "log": f"batch: {type(e).__name__}: {e}"}
                 code = result["exit_code"]
                 row["exit_code"] = code
+                logs[entry["id"]].append(f"batch: attempt {row['attempts']}, exit {code}, on "
+                                         f"{result.get('host', '?')}\n{result['log']}")
                 if code == EXIT_OK:
                     row.update(status="ok", error="",
                                **entry_figures(os.path.join(out_dir, entry["id"])))
-                elif code == EXIT_BAD_INPUT:
-                    row.update(status="bad_input", error=last_error(result["log"]))
+                    remove_log(out_dir, entry["id"])
+                elif code in DETERMINISTIC:
+                    row.update(status=DETERMINISTIC[code], error=last_error(result["log"]),
+                               log=write_log(out_dir, entry["id"], logs[entry["id"]]))
                 elif row["attempts"] <= args.retries:
                     print(f"batch: {entry['id']}: attempt {row['attempts']} failed (exit "
                           f"{code}): {last_error(result['log'])}; retrying", file=sys.stderr)
                     pending.add(submit(entry))
                     continue
                 else:
-                    row.update(status="failed", error=last_error(result["log"]))
+                    row.update(status="failed", error=last_error(result["log"]),
+                               log=write_log(out_dir, entry["id"], logs[entry["id"]]))
                 done += 1
                 fps = f", {row['fps']:.0f} fps" if row.get("fps") else ""
                 print(f"batch: [{done}/{len(todo)}] {entry['id']}: {row['status']}"
@@ -424,6 +608,9 @@ def run_batch(argv=None):
     except ManifestError as e:
         print(e, file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Unreachable as e:
+        print(e, file=sys.stderr)
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         interrupted = True
         print("batch: interrupted; complete entries are kept, run again to resume",

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <atomic>
 #include <csignal>
+#include <filesystem>
 #include <fstream>
+#include <tuple>
 #include <iostream>
 #include <iterator>
 #include <sstream>
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "artrack/detect/input_file.hpp"
+#include "pipeline/did_you_mean.hpp"
 #include "pipeline/overlay.hpp"
 #include "commands/regress_command.hpp"
 #include "commands/solve_command.hpp"
@@ -28,6 +31,91 @@ extern "C" void on_stop_signal(int sig) {
   std::signal(sig, SIG_DFL);
 }
 
+// The long option names `sub` takes, with their dashes ("--video").
+std::vector<std::string> long_options(const CLI::App& sub) {
+  std::vector<std::string> names = {"--help"};
+  for (const CLI::Option* opt : sub.get_options())
+    for (const std::string& n : opt->get_lnames()) names.push_back("--" + n);
+  return names;
+}
+
+// What CLI11 says of an argument it did not expect ("The following arguments were not
+// expected: --vidoe x.mp4"), said about the first such argument, with the option it most
+// likely stands for; "" when every argument is known.
+std::string unknown_argument(CLI::App& app, int argc, char** argv) {
+  if (argc < 2) return "";
+  const std::string command = argv[1];
+  const CLI::App* sub = nullptr;
+  for (const CLI::App* s : app.get_subcommands([](CLI::App*) { return true; }))
+    if (s->get_name() == command) sub = s;
+  if (!sub) return "";
+  const std::vector<std::string> known = long_options(*sub);
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.rfind("--", 0) != 0 || arg == "--") continue;
+    const std::string name = arg.substr(0, arg.find('='));
+    if (std::find(known.begin(), known.end(), name) != known.end()) continue;
+    return command + ": unknown option " + name +
+           artrack::app::did_you_mean(name, known) + " (artrack " + command + " --help lists " +
+           "them)";
+  }
+  return "";
+}
+
+// Where `overlay`'s outputs go. --out-dir DIR: every output in DIR (an output named relative
+// is taken inside DIR, so `--out-dir run1 --tum traj.txt` is run1/traj.txt); otherwise the
+// pose log and timing report beside --out when only --out is named (as Python's overlay()
+// does: `--out run1/o.mp4` wrote them into ./out/, over an earlier run's); else out/.
+void place_outputs(const CLI::App& overlay, const std::string& out_dir,
+                   artrack::app::OverlayOptions& o) {
+  namespace fs = std::filesystem;
+  const bool out = overlay.count("--out") > 0, poses = overlay.count("--poses") > 0,
+             timing = overlay.count("--timing") > 0;
+  if (!out_dir.empty()) {
+    const auto inside = [&](std::string& path, bool given, const char* name) {
+      if (!given)
+        path = (fs::path(out_dir) / name).string();
+      else if (!path.empty() && fs::path(path).is_relative())
+        path = (fs::path(out_dir) / path).string();
+    };
+    inside(o.out, out, "overlay.mp4");
+    inside(o.poses, poses, "poses.csv");
+    inside(o.timing, timing, "timing.json");
+    if (!o.tum.empty() && fs::path(o.tum).is_relative()) o.tum = (fs::path(out_dir) / o.tum).string();
+    return;
+  }
+  if (out) {
+    const fs::path folder = fs::path(o.out).parent_path();
+    if (!poses) o.poses = (folder / "poses.csv").string();
+    if (!timing) o.timing = (folder / "timing.json").string();
+  }
+}
+
+// `overlay`'s inputs: all of them, or none (the bundled sample). A missing one is never filled
+// from the sample: a run without --scene used the sample's 5 cm board on a user's 10 cm tag
+// and reported poses at half the distance, with exit 0. Returns "" or the message.
+std::string check_overlay_inputs(const CLI::App& overlay, const artrack::app::OverlayOptions& o) {
+  const bool video = overlay.count("--video") > 0, calib = overlay.count("--calib") > 0,
+             scene = overlay.count("--scene") > 0, tag_size = overlay.count("--tag-size") > 0;
+  if (!video && !calib && !scene && !tag_size) return "";  // the bundled sample
+  std::vector<std::string> missing;
+  if (!video) missing.push_back("--video FILE");
+  if (!calib) missing.push_back("--calib FILE");
+  if (!scene && !tag_size) missing.push_back("--scene FILE (or --tag-size S)");
+  if (missing.empty()) {
+    for (const auto& [given, name, value] :
+         {std::tuple{video, "--video", &o.video}, {calib, "--calib", &o.calib},
+          {scene, "--scene", &o.scene}})
+      if (given && value->empty()) return std::string("overlay: ") + name + ": is empty";
+    return "";
+  }
+  std::string m = "overlay: missing ";
+  for (size_t i = 0; i < missing.size(); ++i)
+    m += (i == 0 ? "" : i + 1 == missing.size() ? " and " : ", ") + missing[i];
+  return m + " (an input was named, so none is taken from the bundled sample; `artrack overlay` "
+             "with no input runs the sample)";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
@@ -42,6 +130,15 @@ int main(int argc, char** argv) try {
     sigaction(SIGTERM, &action, nullptr);
   }
   CLI::App app{"artrack " ARTRACK_VERSION ": AR tracking pipeline for recorded video"};
+  const std::vector<std::string> commands = {"overlay", "solve", "synth", "regress"};
+  // A mistyped command: CLI11 says only "A subcommand is required".
+  if (argc > 1 && argv[1][0] != '-' &&
+      std::find(commands.begin(), commands.end(), argv[1]) == commands.end()) {
+    std::cerr << "artrack: unknown command " << argv[1]
+              << artrack::app::did_you_mean(argv[1], commands)
+              << " (commands: overlay, solve, synth, regress; artrack --help)\n";
+    return artrack::app::kExitBadInput;
+  }
   app.require_subcommand(1);
   app.set_version_flag("--version", ARTRACK_VERSION);
 
@@ -63,10 +160,24 @@ int main(int argc, char** argv) try {
                       "OpenCV calibration YAML/XML (camera_matrix, distortion_coefficients, "
                       "image_width, image_height)");
   overlay->add_option("--scene", overlay_options.scene, "scene JSON (targets and virtual objects)");
-  overlay->add_option("--out", overlay_options.out, "output video")->capture_default_str();
+  overlay
+      ->add_option("--tag-size", overlay_options.tag_size,
+                   "instead of --scene: every tag of --family is its own target (family/ID), "
+                   "each S wide (its black square), a cube drawn on each")
+      ->check(CLI::PositiveNumber);
+  std::string out_dir;
+  overlay->add_option("--out-dir", out_dir,
+                      "every output in this folder (overlay.mp4, poses.csv, timing.json; "
+                      "outputs named relative go inside it)");
+  overlay->add_option("--out", overlay_options.out,
+                      "output video (default out/overlay.mp4; poses.csv and timing.json go "
+                      "beside it unless named)");
   overlay->add_option("--poses", overlay_options.poses, "pose log CSV")->capture_default_str();
   overlay->add_option("--timing", overlay_options.timing, "frame-timing JSON")
       ->capture_default_str();
+  bool no_video = false;
+  overlay->add_flag("--no-video", no_video,
+                    "poses and timing only: nothing is rendered or encoded (no --out)");
   overlay->add_option("--tum", overlay_options.tum,
                       "also write the camera trajectory in the TUM format (timestamp tx ty tz "
                       "qx qy qz qw), one file per target when the scene has several");
@@ -116,6 +227,12 @@ int main(int argc, char** argv) try {
       ->capture_default_str();
   overlay->add_flag("!--no-progress", overlay_options.progress, "no progress line on stderr");
   overlay
+      ->add_option("--progress-every", overlay_options.progress_every_s,
+                   "when stderr is not a terminal: a progress line every S seconds (0: every "
+                   "frame)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 86400.0));
+  overlay
       ->add_option("--gl-backend", overlay_options.gl_backend,
                    "offscreen GL: osmesa, or egl (surfaceless)")
       ->capture_default_str();
@@ -156,6 +273,11 @@ int main(int argc, char** argv) try {
 
   try {
     app.parse(argc, argv);
+  } catch (const CLI::ExtrasError& e) {
+    const std::string message = unknown_argument(app, argc, argv);
+    if (message.empty()) return app.exit(e) == 0 ? 0 : artrack::app::kExitBadInput;
+    std::cerr << message << "\n";
+    return artrack::app::kExitBadInput;
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : artrack::app::kExitBadInput;
@@ -199,6 +321,17 @@ int main(int argc, char** argv) try {
       std::cerr << error << "\n";
       return artrack::app::kExitBadInput;
     }
+    if (const std::string m = check_overlay_inputs(*overlay, overlay_options); !m.empty()) {
+      std::cerr << m << "\n";
+      return artrack::app::kExitBadInput;
+    }
+    if (no_video && overlay->count("--out") > 0) {
+      std::cerr << "overlay: --no-video writes no video: drop --out " << overlay_options.out
+                << " or --no-video\n";
+      return artrack::app::kExitBadInput;
+    }
+    overlay_options.write_video = !no_video;
+    place_outputs(*overlay, out_dir, overlay_options);
     overlay_options.stop_signal = &g_stop_signal;
     return artrack::app::run_overlay(overlay_options);
   }

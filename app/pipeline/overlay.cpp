@@ -118,6 +118,18 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
     err << "--full-scan-every: " << why.substr(why.find(' ') + 1) << "\n";
     return kExitBadInput;
   }
+  if (!(o.tag_size >= 0 && o.tag_size <= 1e6)) {
+    err << "--tag-size: must be > 0 (the tag's black square, in the scene's unit)\n";
+    return kExitBadInput;
+  }
+  if (o.tag_size > 0 && !o.scene.empty()) {
+    err << "--tag-size and --scene: give one of them (--tag-size stands for a scene)\n";
+    return kExitBadInput;
+  }
+  if (!(o.progress_every_s >= 0 && o.progress_every_s <= 86400)) {
+    err << "--progress-every: must be 0..86400 seconds\n";
+    return kExitBadInput;
+  }
   if (o.smooth_lag < 0 || o.smooth_lag > 30) {
     err << "--smooth-lag: must be 0..30 frames\n";
     return kExitBadInput;
@@ -156,7 +168,8 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
     return kExitBadInput;
   }
   if (const int code = stopped_while_loading(o, err)) return code;
-  in->scene = load_scene(o.scene, &error);
+  in->scene = o.tag_size > 0 ? std::optional<Scene>(tag_family_scene(o.detector.family, o.tag_size))
+                            : load_scene(o.scene, &error);
   if (!in->scene) {
     err << error << "\n";
     return kExitBadInput;
@@ -228,14 +241,14 @@ int open_outputs(const OverlayOptions& o, double fps, cv::Size size, std::ostrea
   for (auto [file, path, label] : {std::tuple{&out->video, &o.out, "--out"},
                                    {&out->poses, &o.poses, "--poses"},
                                    {&out->timing, &o.timing, "--timing"}})
-    if (!file->create(*path, &error)) {
+    if (!path->empty() && !file->create(*path, &error)) {
       err << label << " " << error << "\n";
       return kExitBadInput;
     }
-  out->writer.open(out->video.temp(), cv::CAP_FFMPEG,
+  if (o.write_video) out->writer.open(out->video.temp(), cv::CAP_FFMPEG,
                    cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]), fps,
                    size);
-  if (!out->writer.isOpened()) {
+  if (o.write_video && !out->writer.isOpened()) {
     // OpenCV says nothing of why; a folder with no space left is the likeliest failure that
     // is not the codec's, and a failure of the machine (exit 1, worth a retry), not bad input.
     struct statvfs fs_info {};
@@ -270,7 +283,7 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
     err << "--poses " << o.poses << ": cannot write (disk full?); no output written\n";
     return kExitFailure;
   }
-  if (sink.written > 0) {
+  if (sink.written > 0 && o.write_video) {
     cv::VideoCapture check(out.video.temp(), cv::CAP_FFMPEG);
     const double frames_in_file = check.isOpened() ? check.get(cv::CAP_PROP_FRAME_COUNT) : -1;
     if (!(frames_in_file > 0) ||
@@ -281,7 +294,7 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
       return kExitFailure;
     }
   }
-  if (o.progress) err << (sink.tty() ? "\n" : "");
+  sink.end_progress();
   const std::string report = sink.timing.text(facts);
   if (sink.written == 0) {
     err << o.video << ": no frame in the requested range\n";
@@ -295,7 +308,8 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
   const bool single_target = scene.targets.size() == 1 &&
                              scene.targets[0].kind != detect::TargetModel::Kind::tag_family;
   std::vector<StagedFile> tum_staged(sink.tum.lines().size());
-  std::vector<StagedFile*> commit = {&out.video, &out.poses, &out.timing};
+  std::vector<StagedFile*> commit = {&out.poses, &out.timing};
+  if (o.write_video) commit.push_back(&out.video);
   std::vector<std::string> tum_files;
   size_t k = 0;
   std::string error;
@@ -329,10 +343,40 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
   err << "overlay: " << sink.written << " frames (" << sink.timing.skipped()
       << " undecodable) in " << format_number(facts.wall_s, "%.2f") << " s, "
       << format_number(static_cast<double>(sink.written) / std::max(facts.wall_s, 1e-9), "%.1f")
-      << " fps -> " << o.out << ", " << o.poses << ", " << o.timing;
+      << " fps -> " << (o.write_video ? o.out + ", " : "") << o.poses << ", " << o.timing;
   for (const auto& f : tum_files) err << ", " << f;
   err << "\n";
   return 0;
+}
+
+// "No target seen", with what was seen instead: the ids of the tags found (the commonest
+// mistake is a scene naming other ids, or other sizes of board, than the print), and the ids
+// the scene's tag targets wait for.
+std::string no_target_message(const OverlayOptions& o, const Scene& scene,
+                              const std::map<int, long>& tag_frames) {
+  std::string m = "overlay: no target was seen in any frame; ";
+  const auto list = [](const std::vector<std::string>& items) {
+    std::string s;
+    for (size_t i = 0; i < items.size(); ++i) s += (i ? ", " : "") + items[i];
+    return s;
+  };
+  if (tag_frames.empty()) {
+    m += "no " + o.detector.family + " tag was found either";
+  } else {
+    std::vector<std::string> seen;
+    for (const auto& [id, frames] : tag_frames)
+      seen.push_back(std::to_string(id) + " (" + std::to_string(frames) + " frames)");
+    m += o.detector.family + " tags found: " + list(seen);
+  }
+  std::vector<std::string> wanted;
+  for (const auto& t : scene.targets)
+    if (t.kind == detect::TargetModel::Kind::tags) {
+      std::vector<std::string> ids;
+      for (const auto& tag : t.tags) ids.push_back(std::to_string(tag.id));
+      wanted.push_back(t.name + " " + list(ids));
+    }
+  if (!wanted.empty()) m += "; the scene's tag targets are " + list(wanted);
+  return m + " (check the scene's ids, the tag family (--family) and the detector options)";
 }
 
 int run_overlay(const OverlayOptions& options_in) {
@@ -341,7 +385,8 @@ int run_overlay(const OverlayOptions& options_in) {
   const std::string data = ARTRACK_DATA_DIR;
   if (o.video.empty()) o.video = data + "/sample/sample.mp4";
   if (o.calib.empty()) o.calib = data + "/sample/calib.yml";
-  if (o.scene.empty()) o.scene = data + "/sample/scene.json";
+  if (o.scene.empty() && o.tag_size <= 0) o.scene = data + "/sample/scene.json";
+  if (!o.write_video) o.out.clear();  // nothing is written there: no path to check or take
   if (const int code = check_options(o, err)) return code;
   if (const int code = stopped_while_loading(o, err)) return code;
 
@@ -355,7 +400,7 @@ int run_overlay(const OverlayOptions& options_in) {
   // (BENCHMARKS.md). A value the user set is kept.
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   Drawer draw(*in.scene, *in.calib, *render::gl_backend_from_string(o.gl_backend),
-              o.draw_evidence);
+              o.draw_evidence, o.write_video);
   Stages stages{{}, track, draw};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
   // run makes the pipelined run's plans (tag_guide.hpp).
@@ -411,9 +456,8 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.full_scan_reasons = guide.full_scans_by_reason();
   if (const int code = write_outputs(o, *in.scene, out, sink, facts, err)) return code;
   if (sink.seen_frames == 0) {
-    err << "overlay: no target was seen in any frame (check the scene's targets, the tag "
-           "family and the detector options)\n";
-    return kExitFailure;
+    err << no_target_message(o, *in.scene, sink.tag_frames) << "\n";
+    return kExitNoTarget;
   }
   return kExitOk;
 }

@@ -47,7 +47,16 @@ struct OverlayReport {
 };
 
 struct OverlayOptions {
-  std::string video, calib, scene;  // empty: the bundled sample in data/sample
+  // Empty: the bundled sample in data/sample (the CLI asks for all three, or none: it never
+  // mixes a user's video with the sample's calibration or scene).
+  std::string video, calib, scene;
+  // > 0 with no scene: every tag of detector.family is its own target (named `family/ID`),
+  // each taken to be this wide (the black square, in the calibration's unit of choice), with a
+  // box drawn on it: `--tag-size`, a first run that needs no scene file.
+  double tag_size = 0;
+  // False: no video is rendered or encoded (`--no-video`); `out` is not written, and the pose
+  // log and the timing report are.
+  bool write_video = true;
   std::string out = "out/overlay.mp4";
   std::string poses = "out/poses.csv";
   std::string timing = "out/timing.json";
@@ -61,6 +70,9 @@ struct OverlayOptions {
   // expected tag is missing (detect/tag_guide.hpp); enabled = false scans every frame whole.
   detect::TagGuideOptions guide;
   bool progress = true;
+  // When stderr is not a terminal, a progress line every this many seconds (0: every frame);
+  // on a terminal one line rewritten in place, a few times a second.
+  double progress_every_s = 5;
   bool pipelined = true;  // false: every stage on one thread, one frame at a time
   // Frames each queue between the stages holds; 0: by the frame's size, about 32 MB a queue
   // (16 frames at 640x480, 12 at 1280x720, 5 at 1920x1080; 4 at least): more frames queued let

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <csignal>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <opencv2/videoio.hpp>
@@ -68,7 +69,7 @@ class FrameSink {
     }
     const auto t0 = Clock::now();
     const double c0 = thread_cpu_ms();
-    out_.writer.write(w.frame);
+    if (o_.write_video) out_.writer.write(w.frame);
     const auto t1 = Clock::now();
     w.times.encode = ms_between(t0, t1);
     w.cpu.encode = thread_cpu_ms() - c0;
@@ -81,6 +82,7 @@ class FrameSink {
     timing.add_rows(w.index, w.targets);
     if (!o_.tum.empty()) tum.add(w.time_s, w.targets);
     seen_frames += any;
+    for (int id : w.tag_ids) ++tag_frames[id];
     timing.add_frame(w, ms_between(w.started, t1));
     ++written;
     progress();
@@ -107,29 +109,55 @@ class FrameSink {
     return cancelled || (o_.stop_signal && o_.stop_signal->load() != 0);
   }
   bool tty() const { return tty_; }
+  // On a terminal, the progress line brought to the last frame and ended.
+  void end_progress() {
+    if (!o_.progress || !tty_) return;
+    if (written > 0) progress_line(Clock::now());
+    err_ << "\n";
+  }
 
   TimingReport timing;
   TumLog tum;
   long written = 0, seen_frames = 0;
+  // Frames in which each tag id was found (a target's tag or not): what "no target seen" says.
+  // Counted once per detection, so a tag found twice in a frame counts twice (never seen so).
+  std::map<int, long> tag_frames;
   std::atomic<bool> cancelled{false};
   const Clock::time_point run_start = Clock::now();
 
  private:
+  // `frame 174/300 (58 %) 173 fps ~1 s`: rewritten in place on a terminal (the first frame,
+  // then every quarter second); otherwise a line for the first frame and then one every
+  // progress_every_s, so that a log shows the run is alive without a line per frame.
   void progress() {
+    if (!o_.progress) return;
     const auto now = Clock::now();
-    if (!o_.progress || ms_between(last_progress_, now) <= (tty_ ? 500 : 5000)) return;
+    const double since_ms = ms_between(last_progress_, now);
+    if (written > 1 && since_ms < (tty_ ? 250 : 1000 * o_.progress_every_s)) return;
+    progress_line(now);
+  }
+  void progress_line(Clock::time_point now) {
     last_progress_ = now;
     const double elapsed = ms_between(run_start, now) / 1000;
     const double rate = static_cast<double>(written) / std::max(elapsed, 1e-9);
-    char line[160];
-    if (hint_ > 0) {
-      const long end = std::min(hint_, o_.last_frame < 0 ? hint_ : o_.last_frame);
-      const double left =
-          std::max(0.0, static_cast<double>(end - o_.first_frame - written) / rate);
-      std::snprintf(line, sizeof line, "overlay: %ld frames, %.1f fps, ~%.0f s left", written,
-                    rate, left);
-    } else {
-      std::snprintf(line, sizeof line, "overlay: %ld frames, %.1f fps", written, rate);
+    std::string line = "frame " + std::to_string(written);
+    if (expected_ > 0) {
+      const long total = std::max(expected_, written);
+      line += "/" + std::to_string(total) + " (" +
+              std::to_string(static_cast<long>(100.0 * static_cast<double>(written) /
+                                               static_cast<double>(total))) +
+              " %)";
+    }
+    char rest[96];
+    std::snprintf(rest, sizeof rest, " %.0f fps", rate);
+    line += rest;
+    if (expected_ > 0) {
+      const double left = static_cast<double>(std::max(0L, expected_ - written)) / rate;
+      if (left < 100)
+        std::snprintf(rest, sizeof rest, " ~%.0f s", left);
+      else
+        std::snprintf(rest, sizeof rest, " ~%.0f min", left / 60);
+      line += rest;
     }
     err_ << (tty_ ? "\r" : "") << line << (tty_ ? "   " : "\n") << std::flush;
   }

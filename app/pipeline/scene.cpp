@@ -3,6 +3,7 @@
 #include "artrack/detect/input_file.hpp"
 #include "artrack/core/correspondence.hpp"
 #include "artrack/detect/model_file.hpp"
+#include "pipeline/did_you_mean.hpp"
 
 #include <array>
 #include <cmath>
@@ -99,7 +100,10 @@ const json& required(const json& object, const char* key, const std::string& pre
 
 void check_keys(const json& object, const std::set<std::string>& known, const std::string& prefix) {
   for (const auto& [key, value] : object.items())
-    if (!known.count(key)) throw FieldError{prefix + "." + key, "is not a known field"};
+    if (!known.count(key))
+      throw FieldError{prefix + "." + key,
+                       "is not a known field" +
+                           did_you_mean(key, {known.begin(), known.end()}, "\"")};
 }
 
 // "position" [x y z] and "rotation" (Rodrigues vector, radians), both optional.
@@ -422,7 +426,10 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
     parse_tracking(node, prefix, t, tr);
   } else {
     throw FieldError{prefix + ".type",
-                     "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object"};
+                     "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object" +
+                         did_you_mean(type, {"tag", "tag_board", "tag_object", "tag_family",
+                                             "chessboard", "corner_object"},
+                                      "\"")};
   }
   return t;
 }
@@ -522,12 +529,30 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
       if (o.opacity < 0 || o.opacity > 1) throw FieldError{prefix + ".opacity", "must be in 0..1"};
     }
   } else {
-    throw FieldError{prefix + ".type", "must be box or textured_quad"};
+    throw FieldError{prefix + ".type", "must be box or textured_quad" +
+                                           did_you_mean(type, {"box", "textured_quad"}, "\"")};
   }
   return o;
 }
 
 }  // namespace
+
+Scene tag_family_scene(const std::string& family, double size) {
+  Scene scene;
+  detect::TargetModel t;
+  t.name = family;
+  t.kind = detect::TargetModel::Kind::tag_family;
+  t.family = family;
+  t.default_size = size;
+  scene.targets.push_back(t);
+  scene.tracking.emplace_back();
+  VirtualObject cube;
+  cube.target = family;
+  cube.box.size = Vec3::Constant(size / 2);
+  cube.box.face.a = 0.6f;  // the scene files' default opacity
+  scene.objects.push_back(cube);
+  return scene;
+}
 
 std::optional<Scene> load_scene(const std::string& path, std::string* error) {
   auto fail = [&](const std::string& field, const std::string& why) -> std::optional<Scene> {

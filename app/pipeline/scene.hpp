@@ -43,4 +43,9 @@ struct Scene {
 // file's folder and must exist.
 std::optional<Scene> load_scene(const std::string& path, std::string* error);
 
+// The scene `--tag-size` stands for: one tag_family target named after the family (each tag
+// seen is its own target, `tag36h11/7`), every tag `size` wide, and a cube half that size
+// standing on each tag so that the video shows the poses.
+Scene tag_family_scene(const std::string& family, double size);
+
 }  // namespace artrack::app

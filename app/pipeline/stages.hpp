@@ -75,6 +75,7 @@ struct Work {
   std::string corrupt_name, corrupt_reason;  // which frame, and why it is skipped
   cv::Mat frame;
   track::FrameDetections detections;        // detection's output, pose's input
+  std::vector<int> tag_ids;                  // every tag of the family found, a target's or not
   std::vector<track::TargetResult> targets;  // pose's output, one row per target
   StageTimes times;  // wall clock per stage
   StageTimes cpu;    // thread CPU time per stage
@@ -127,6 +128,7 @@ class DetectStage {
       const auto tags = guide_ ? guide_->detect(*detector_, gray, plan, convert)
                                : detector_->detect(gray);
       if (guide_) guide_->record(w.seq, plan, tags);
+      for (const auto& tag : tags) w.tag_ids.push_back(tag.id);
       d.found = detect::match_tags(scene_.targets, tags);
     }
     for (size_t i = 0; i < scene_.targets.size(); ++i) {
@@ -220,11 +222,18 @@ class TrackStage {
 class Drawer {
  public:
   // show_evidence: the edge points each edge-tracked pose rests on are marked on the frame.
+  // enabled = false (`--no-video`): nothing is drawn and no GL context is made.
   Drawer(const Scene& scene, const detect::Calibration& calib,
-         render::GlBackend backend = render::GlBackend::osmesa, bool show_evidence = false)
-      : scene_(scene), calib_(calib), backend_(backend), show_evidence_(show_evidence) {}
+         render::GlBackend backend = render::GlBackend::osmesa, bool show_evidence = false,
+         bool enabled = true)
+      : scene_(scene), calib_(calib), backend_(backend), show_evidence_(show_evidence),
+        enabled_(enabled) {}
 
   bool init(std::string* error) {
+    if (!enabled_) {
+      renderer_name_ = "none (no video)";
+      return true;
+    }
     // Pinhole rendering on a canvas that the distortion warp maps onto the raw frame.
     warp_ = std::make_unique<render::DistortionWarp>(calib_.camera, calib_.image_width,
                                                      calib_.image_height);
@@ -254,6 +263,7 @@ class Drawer {
   const std::string& renderer_name() const { return renderer_name_; }
 
   void process(Work& w) {
+    if (!enabled_) return;
     const auto t0 = Clock::now();
     const double c0 = thread_cpu_ms();
     renderer_->begin_frame();
@@ -316,6 +326,7 @@ class Drawer {
   const detect::Calibration& calib_;
   render::GlBackend backend_;
   bool show_evidence_ = false;
+  bool enabled_ = true;
   std::unique_ptr<render::DistortionWarp> warp_;
   std::unique_ptr<render::OffscreenContext> context_;
   std::unique_ptr<render::Renderer> renderer_;

@@ -11,6 +11,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <map>
+#include <regex>
+#include <set>
 #include <sstream>
 
 #include "common/silhouette.hpp"
@@ -238,11 +241,28 @@ TEST(OverlayCli, NoTargetEverSeenIsAFailure) {
     cv::imwrite((dir / "frames" / (std::to_string(i) + ".png")).string(), blank);
   const CliRun r = run_in(dir, "overlay --no-progress --video frames --calib " + kData +
                                    "/sample/calib.yml --scene " + kData + "/sample/scene.json");
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+  // Its own exit code (a batch does not retry it), the outputs written all the same.
+  EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("no target was seen"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no tag36h11 tag was found either"), std::string::npos) << r.output;
   const auto rows = read_csv(dir / "out/poses.csv");
   ASSERT_EQ(rows.size(), 4u);
   EXPECT_EQ(rows[1][3], "not_seen");
+}
+
+// A scene waiting for other ids than the print's: the message names the ids that were found.
+TEST(OverlayCli, NoTargetSeenNamesTheTagIdsThatWereSeen) {
+  const fs::path dir = fresh_dir("other_ids");
+  std::ofstream(dir / "scene.json")
+      << R"({"targets": [{"name": "far", "type": "tag", "id": 300, "size": 0.05}]})";
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:5 --no-video --scene scene.json "
+                               "--video " + kData + "/sample/sample.mp4 --calib " + kData +
+                               "/sample/calib.yml");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_NE(r.output.find("tag36h11 tags found: 0 (5 frames), 1 (5 frames), 2 (5 frames), 3 (5 "
+                          "frames); the scene's tag targets are far 300"),
+            std::string::npos)
+      << r.output;
 }
 
 }  // namespace
@@ -633,6 +653,178 @@ TEST(OverlayCli, AVispModelFileTracksLikeTheSameModelSpelledOut) {
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
   EXPECT_NE(bad.output.find("targets[0].model: "), std::string::npos) << bad.output;
   EXPECT_NE(bad.output.find("bad.obj:5: face 0: not planar"), std::string::npos) << bad.output;
+}
+
+}  // namespace
+
+namespace {
+
+// --- A CLI that never guesses (issue 24 item 3) ----------------------------------------------
+
+std::string sample_video() { return " --video " + kData + "/sample/sample.mp4"; }
+std::string sample_calib() { return " --calib " + kData + "/sample/calib.yml"; }
+std::string sample_scene() { return " --scene " + kData + "/sample/scene.json"; }
+
+// The bundled sample only with no input at all (BundledSample runs that); once one input is
+// named, none is taken from the sample: a run without --scene used the sample's 5 cm board on
+// a user's own tag and reported wrong poses with exit 0.
+TEST(OverlayCli, AnInputNamedNeedsAllOfThemNoneComesFromTheSample) {
+  const fs::path dir = fresh_dir("never_guess");
+  const struct {
+    std::string args, fragment;
+  } cases[] = {
+      {sample_video(), "missing --calib FILE and --scene FILE (or --tag-size S)"},
+      {sample_video() + sample_calib(), "missing --scene FILE (or --tag-size S)"},
+      {sample_scene(), "missing --video FILE and --calib FILE"},
+      {" --tag-size 0.05", "missing --video FILE and --calib FILE"},
+      {sample_video() + sample_calib() + sample_scene() + " --tag-size 0.05",
+       "--tag-size and --scene: give one of them"},
+      {sample_video() + sample_calib() + " --tag-size -1", "--tag-size"},
+      {" --frames 0:2 --no-video --out x.mp4", "--no-video writes no video"},
+  };
+  for (const auto& c : cases) {
+    const CliRun r = run_in(dir, "overlay --no-progress" + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.fragment), std::string::npos) << c.args << "\n" << r.output;
+  }
+  EXPECT_TRUE(fs::is_empty(dir));
+}
+
+// --tag-size S: every tag of the family is its own target, S wide; the sample's tags are 5 cm,
+// so each tag's pose is the board's pose moved to the tag's place on the board.
+TEST(OverlayCli, TagSizeTracksEveryTagOfTheFamilyWithoutASceneFile) {
+  const fs::path dir = fresh_dir("tag_size");
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:10 --out-dir run --tag-size 0.05" +
+                                   sample_video() + sample_calib());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto rows = read_csv(dir / "run/poses.csv");
+  ASSERT_EQ(rows.size(), 41u);  // 10 frames, 4 tags
+  const auto truth = ground_truth();
+  const std::map<std::string, artrack::Vec3> place = {{"tag36h11/0", {-0.04, 0.04, 0}},
+                                                      {"tag36h11/1", {0.04, 0.04, 0}},
+                                                      {"tag36h11/2", {-0.04, -0.04, 0}},
+                                                      {"tag36h11/3", {0.04, -0.04, 0}}};
+  std::set<std::string> targets;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    targets.insert(rows[i][2]);
+    ASSERT_EQ(rows[i][3], "ok") << rows[i][2] << " frame " << rows[i][0];
+    const artrack::Vec3 t(std::stod(rows[i][8]), std::stod(rows[i][9]), std::stod(rows[i][10]));
+    const artrack::Vec3 expected = truth[std::stoul(rows[i][0])] * place.at(rows[i][2]);
+    EXPECT_LT((t - expected).norm(), 0.003) << rows[i][2] << " frame " << rows[i][0];
+  }
+  EXPECT_EQ(targets.size(), 4u);
+  EXPECT_EQ(count_frames((dir / "run/overlay.mp4").string()), 10);
+}
+
+// --out-dir keeps every output together, and an output named relative goes inside it; --out
+// alone takes the pose log and the timing report beside it (they went to ./out/, over an
+// earlier run's, before).
+TEST(OverlayCli, OutputsStayTogether) {
+  const fs::path dir = fresh_dir("together");
+  const CliRun r = run_in(dir, "overlay --no-progress --frames 0:5 --out-dir run1 --tum traj.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* name : {"overlay.mp4", "poses.csv", "timing.json", "traj.txt"})
+    EXPECT_TRUE(fs::is_regular_file(dir / "run1" / name)) << name;
+  const CliRun beside = run_in(dir, "overlay --no-progress --frames 0:5 --out run2/o.mp4");
+  ASSERT_EQ(beside.exit_code, 0) << beside.output;
+  for (const char* name : {"o.mp4", "poses.csv", "timing.json"})
+    EXPECT_TRUE(fs::is_regular_file(dir / "run2" / name)) << name;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+// --no-video: the same poses, nothing rendered or encoded, no video file.
+TEST(OverlayCli, NoVideoWritesThePosesAndTheTimingOnly) {
+  const fs::path dir = fresh_dir("no_video");
+  const CliRun with = run_in(dir, "overlay --no-progress --frames 0:10 --out-dir with");
+  ASSERT_EQ(with.exit_code, 0) << with.output;
+  const CliRun without = run_in(dir, "overlay --no-progress --frames 0:10 --no-video --out-dir nv");
+  ASSERT_EQ(without.exit_code, 0) << without.output;
+  EXPECT_EQ(read_csv(dir / "nv/poses.csv"), read_csv(dir / "with/poses.csv"));
+  EXPECT_EQ(std::vector<fs::path>(fs::directory_iterator(dir / "nv"), {}).size(), 2u);
+  EXPECT_FALSE(fs::exists(dir / "nv/overlay.mp4"));
+  const auto timing = nlohmann::json::parse(std::ifstream(dir / "nv/timing.json"));
+  EXPECT_EQ(timing.at("renderer"), "none (no video)");
+  EXPECT_EQ(timing.at("summary").at("steady_state_ms").at("render").at("max"), 0);
+  EXPECT_EQ(without.output.find("overlay.mp4"), std::string::npos) << without.output;
+}
+
+TEST(OverlayCli, DidYouMeanForCommandsOptionsAndSceneFields) {
+  const fs::path dir = fresh_dir("did_you_mean");
+  std::ofstream(dir / "field.json")
+      << R"({"targets": [{"name": "t", "type": "tag", "id": 0, "szie": 0.05}]})";
+  std::ofstream(dir / "type.json")
+      << R"({"targets": [{"name": "t", "type": "tag_bord", "tags": []}]})";
+  std::ofstream(dir / "far.json")
+      << R"({"targets": [{"name": "t", "type": "tag", "id": 0, "size": 0.05, "zzzzzzz": 1}]})";
+  const std::string in = sample_video() + sample_calib();
+  const struct {
+    std::string args, fragment;
+  } cases[] = {
+      {"overlya", "artrack: unknown command overlya; did you mean overlay?"},
+      {"sovle", "did you mean solve?"},
+      {"overlay --vidoe x.mp4", "overlay: unknown option --vidoe; did you mean --video?"},
+      {"overlay --tag-sise=0.05", "unknown option --tag-sise; did you mean --tag-size?"},
+      {"overlay --no-vidoe", "did you mean --no-video?"},
+      {"overlay --scene field.json" + in,
+       "field.json: targets[0].szie: is not a known field; did you mean \"size\"?"},
+      {"overlay --scene type.json" + in, "; did you mean \"tag_board\"?"},
+  };
+  for (const auto& c : cases) {
+    const CliRun r = run_in(dir, c.args + " --no-progress");
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.fragment), std::string::npos) << c.args << "\n" << r.output;
+  }
+  // Nothing near: no guess offered.
+  const CliRun far = run_in(dir, "overlay --no-progress --scene far.json" + in);
+  EXPECT_EQ(far.exit_code, 2) << far.output;
+  EXPECT_NE(far.output.find("zzzzzzz: is not a known field"), std::string::npos) << far.output;
+  EXPECT_EQ(far.output.find("did you mean"), std::string::npos) << far.output;
+}
+
+// Progress off a terminal: a line for the first frame, then one every --progress-every
+// seconds (0: every frame), `frame N/TOTAL (P %) F fps ~S s`.
+TEST(OverlayCli, ProgressLinesWhenNotOnATerminal) {
+  const fs::path dir = fresh_dir("progress");
+  const std::regex line(R"(^frame (\d+)/20 \((\d+) %\) \d+ fps ~\d+ (s|min)$)");
+  const auto progress_lines = [&](const CliRun& r) {
+    std::vector<std::pair<int, int>> found;
+    std::istringstream in(r.output);
+    for (std::string l; std::getline(in, l);) {
+      std::smatch m;
+      if (std::regex_match(l, m, line)) found.emplace_back(std::stoi(m[1]), std::stoi(m[2]));
+    }
+    return found;
+  };
+  const CliRun every = run_in(dir, "overlay --frames 0:20 --no-video --progress-every 0");
+  ASSERT_EQ(every.exit_code, 0) << every.output;
+  const auto all = progress_lines(every);
+  ASSERT_EQ(all.size(), 20u) << every.output;
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_EQ(all[i].first, i + 1);
+    EXPECT_EQ(all[i].second, (i + 1) * 100 / 20);
+  }
+  // The default: the first frame at once, then every 5 s (20 lines would take 100 s).
+  const CliRun sparse = run_in(dir, "overlay --frames 0:20 --no-video");
+  ASSERT_EQ(sparse.exit_code, 0) << sparse.output;
+  const auto some = progress_lines(sparse);
+  ASSERT_GE(some.size(), 1u) << sparse.output;
+  EXPECT_EQ(some[0], std::make_pair(1, 5));
+  EXPECT_LT(some.size(), 20u) << sparse.output;
+}
+
+// On a terminal (script(1) gives the run one): one line rewritten in place with '\r', ending at
+// the last frame.
+TEST(OverlayCli, ProgressOnATerminalIsOneLineRewritten) {
+  if (artrack::testing::run_shell("script --version >/dev/null 2>&1").exit_code != 0)
+    GTEST_SKIP() << "script(1) (util-linux) is not installed";
+  const fs::path dir = fresh_dir("progress_tty");
+  const CliRun r = artrack::testing::run_shell(
+      "cd '" + dir.string() + "' && script -qec '" + ARTRACK_EXECUTABLE +
+      " overlay --frames 0:20 --no-video' /dev/null");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("\rframe 1/20 (5 %) "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("\rframe 20/20 (100 %) "), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("\nframe "), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -25,6 +25,12 @@ namespace {
 using namespace artrack::testing::cli;
 using nlohmann::json;
 
+// The sample's video and calibration, for a run that names its own scene (the CLI takes no
+// input from the sample once one is named).
+std::string sample_video_calib() {
+  return " --video " + kData + "/sample/sample.mp4 --calib " + kData + "/sample/calib.yml";
+}
+
 std::string sample_args() {
   return " --calib " + kData + "/sample/calib.yml --scene " + kData + "/sample/scene.json";
 }
@@ -130,7 +136,7 @@ TEST(Reliability, MalformedValuesAreExitTwoNeverAnAbort) {
   for (const std::string tail : {R"(, "family": 5}]})", R"(, "family": null}]})",
                                  R"(, "x": 1e400}]})"}) {
     std::ofstream(dir / "scene.json") << base + tail;
-    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4");
     EXPECT_EQ(r.exit_code, 2) << tail << ": " << r.output;
     EXPECT_NE(r.output.find("scene.json"), std::string::npos) << r.output;
   }
@@ -386,7 +392,8 @@ TEST(Reliability, MessagesNameTheRealCulprit) {
     c = c.substr(0, at) + "distortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n" +
         "   dt: d\n   data: [ " + coefficients + " ]\n";
     std::ofstream(dir / "c.yml") << c;
-    return run_in(dir, "overlay --no-progress --calib c.yml --out o/o.mp4");
+    return run_in(dir, "overlay --no-progress --calib c.yml --video " + kData +
+                           "/sample/sample.mp4 --scene " + kData + "/sample/scene.json --out o/o.mp4");
   };
   for (const std::string bad : {".nan, 0., 0., 0., 0.", "-5., 0., 0., 0., 0."}) {
     const CliRun r = with_distortion(bad);
@@ -398,7 +405,7 @@ TEST(Reliability, MessagesNameTheRealCulprit) {
   auto scene = json::parse(read_all(kData + "/sample/scene.json"));
   scene["objects"][0]["texture"] = "bad.png";
   std::ofstream(dir / "scene.json") << scene.dump();
-  const CliRun tex = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+  const CliRun tex = run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4");
   EXPECT_EQ(tex.exit_code, 2) << tex.output;
   EXPECT_NE(tex.output.find("objects[0].texture: cannot decode"), std::string::npos) << tex.output;
   // An --out that cannot be created is said so, not blamed on the codec.
@@ -429,7 +436,9 @@ TEST(Reliability, CalibrationFilesTheFuzzerFoundAreBadInput) {
   for (const std::string name :
        {"found_rows_not_a_number.yml", "found_nul_bytes.yml", "found_parser_hang.yml"}) {
     const auto start = std::chrono::steady_clock::now();
-    const CliRun r = run_in(dir, "overlay --no-progress --calib " + corpus + name + " --out o/o.mp4");
+    const CliRun r = run_in(dir, "overlay --no-progress --calib " + corpus + name + " --video " +
+                                     kData + "/sample/sample.mp4 --scene " + kData +
+                                     "/sample/scene.json --out o/o.mp4");
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_EQ(r.exit_code, 2) << name << ": " << r.output;
@@ -445,7 +454,7 @@ TEST(Reliability, OutOfRangeValuesAreRefused) {
   const fs::path dir = fresh_dir("rel_ranges");
   auto scene_run = [&](const std::string& target) {
     std::ofstream(dir / "scene.json") << R"({"targets": [)" + target + "]}";
-    return run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    return run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4");
   };
   for (const std::string id : {"587", "1e9", "-1"}) {
     const CliRun r = scene_run(R"({"name": "t", "type": "tag", "id": )" + id + R"(, "size": 0.05})");
@@ -474,7 +483,7 @@ TEST(Reliability, OutOfRangeValuesAreRefused) {
   std::ofstream(dir / "scene.json")
       << R"({"targets": [{"name": "t", "type": "tag", "id": 0, "size": 0.05}],
              "objects": [{"type": "box", "target": "t", "size": [1e30, 1, 1]}]})";
-  EXPECT_EQ(run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4").exit_code, 2);
+  EXPECT_EQ(run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4").exit_code, 2);
   for (const std::string frames : {"0x10:", "5x:10", "1:2:3", "-1:", ":0"}) {
     const CliRun r = run_in(dir, "overlay --no-progress --frames " + frames + " --out o/o.mp4");
     EXPECT_EQ(r.exit_code, 2) << frames << ": " << r.output;
@@ -542,7 +551,7 @@ TEST(Reliability, OutputsNeverReplaceAFileTheSceneReads) {
   for (const std::string outs : {" --poses m.cao", " --poses sub.cao", " --timing texture.png",
                                  " --out ./texture.png", " --poses linked.csv",
                                  " --tum sub.cao"}) {
-    const CliRun r = run_in(dir, "overlay --no-progress --frames 0:2 --scene scene.json" + outs);
+    const CliRun r = run_in(dir, "overlay --no-progress --frames 0:2 --scene scene.json" + sample_video_calib() + outs);
     EXPECT_EQ(r.exit_code, 2) << outs << ": " << r.output;
     EXPECT_NE(r.output.find("name the same file"), std::string::npos) << outs << ": " << r.output;
   }
@@ -577,7 +586,8 @@ TEST(Reliability, FifosAmongTheInputsAreRefusedNotWaitedOn) {
            {"--scene scene_fifo_model.json", "fifo.cao"},
            {"--scene scene_fifo_texture.json", "fifo.png"}}) {
     const auto start = std::chrono::steady_clock::now();
-    const CliRun r = run_bounded(dir, 20, "overlay --no-progress --out o/o.mp4 " + c.args);
+    const std::string rest = c.args.rfind("--video", 0) == 0 ? sample_args() : sample_video_calib();
+    const CliRun r = run_bounded(dir, 20, "overlay --no-progress --out o/o.mp4 " + c.args + rest);
     EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.output;
     EXPECT_NE(r.output.find(c.named), std::string::npos) << c.args << ": " << r.output;
     EXPECT_NE(r.output.find("regular file"), std::string::npos) << c.args << ": " << r.output;
@@ -639,7 +649,7 @@ TEST(Reliability, ImagesAreMeasuredByTheirHeaderBeforeDecoding) {
   for (const std::string texture : {"bomb.png", "big.png"}) {
     write_scene_with_files(dir, "m.cao", texture);
     const auto start = std::chrono::steady_clock::now();
-    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4");
     EXPECT_EQ(r.exit_code, 2) << texture << ": " << r.output;
     EXPECT_NE(r.output.find("objects[0].texture"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("more than 8192 a side"), std::string::npos) << r.output;
@@ -661,7 +671,7 @@ TEST(Reliability, TargetNamesThatWouldBreakTheCsvAreRefused) {
        std::vector<std::string>{"a,b", "a\nc", "c\"d", std::string("x\0y", 3), "x\u202ey"}) {
     json scene = {{"targets", {{{"name", name}, {"type", "tag"}, {"id", 0}, {"size", 0.05}}}}};
     std::ofstream(dir / "scene.json") << scene.dump();
-    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4");
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("scene.json: targets[0].name: must not contain"), std::string::npos)
         << r.output;
@@ -695,7 +705,7 @@ TEST(Reliability, SpotModelsThatCannotBePosedAreRefusedAtLoad) {
                    {"points", c.points}};
     if (!c.facing.is_null()) target["facing"] = c.facing;
     std::ofstream(dir / "scene.json") << json{{"targets", {target}}}.dump();
-    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json --out o/o.mp4");
+    const CliRun r = run_in(dir, "overlay --no-progress --scene scene.json" + sample_video_calib() + " --out o/o.mp4");
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_NE(r.output.find("scene.json: " + c.field + ": "), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(c.says), std::string::npos) << r.output;

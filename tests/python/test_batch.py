@@ -1,9 +1,12 @@
 """scripts/batch.py on a Dask LocalCluster: short clips of the bundled sample, one broken, one
-that fails while running, an interrupted batch resumed."""
+that sees no target, ones that fail while running, an interrupted batch resumed, resume by
+the entry's hash, the dashboard, an unreachable scheduler."""
 
 import json
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -39,11 +42,27 @@ def staging_folders(out):
 
 
 def assert_complete(folder):
-    for name in ("overlay.mp4", "poses.csv", "timing.json", "log.txt"):
+    for name in ("overlay.mp4", "poses.csv", "timing.json", "log.txt", "entry.json"):
         assert os.path.getsize(os.path.join(folder, name)) > 0, (folder, name)
 
 
-def test_runs_retries_failures_and_not_bad_input(tmp_path):
+def flaky_artrack(tmp_path):
+    """An artrack that fails while running (exit 1, as a lost GL context would) for entry
+    `doomed` always and for `flaky` the first time only; otherwise the real one."""
+    wrapper = tmp_path / "artrack"
+    wrapper.write_text(f"""#!/bin/sh
+case "$*" in
+  *.doomed.tmp-*) echo "overlay: render: the GL context was lost" >&2; exit 1 ;;
+  *.flaky.tmp-*) if [ ! -e '{tmp_path}/flaked' ]; then touch '{tmp_path}/flaked'
+                 echo "overlay: render: the GL context was lost" >&2; exit 1; fi ;;
+esac
+exec '{EXECUTABLE}' "$@"
+""")
+    wrapper.chmod(0o755)
+    return str(wrapper)
+
+
+def test_runs_retries_failures_and_not_deterministic_ones(tmp_path):
     no_target = tmp_path / "no_target.json"
     no_target.write_text('{"targets": [{"name": "far", "type": "tag", "family": "tag36h11", '
                          '"id": 300, "size": 0.05}], "objects": []}')
@@ -54,14 +73,19 @@ def test_runs_retries_failures_and_not_bad_input(tmp_path):
         {"id": "broken", "video": "missing.mp4", "calib": os.path.join(SAMPLE, "calib.yml"),
          "scene": os.path.join(SAMPLE, "scene.json")},
         sample_entry("unseen", "0:5", scene=str(no_target)),
+        sample_entry("flaky", "0:5"),
+        sample_entry("doomed", "0:5"),
+        sample_entry("poses_only", "0:5", options=["--frames", "0:5", "--no-video"]),
     ])
     out = tmp_path / "out"
-    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--workers", "2",
-              "--retries", "2")
+    r = subprocess.run([sys.executable, BATCH, str(tmp_path / "m.jsonl"), "--out-dir", str(out),
+                        "--workers", "2", "--retries", "2", "--artrack", flaky_artrack(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 1, r.stderr
     summary = json.loads((out / "batch_summary.json").read_text())
     rows = {e["id"]: e for e in summary["entries"]}
-    assert [e["id"] for e in summary["entries"]] == ["first", "second", "broken", "unseen"]
+    assert [e["id"] for e in summary["entries"]] == ["first", "second", "broken", "unseen",
+                                                      "flaky", "doomed", "poses_only"]
     assert rows["first"]["status"] == "ok" and rows["first"]["frames"] == 20
     assert rows["second"]["status"] == "ok" and rows["second"]["frames"] == 25
     assert rows["first"]["targets_seen"] == ["board"]
@@ -69,13 +93,31 @@ def test_runs_retries_failures_and_not_bad_input(tmp_path):
     assert rows["broken"]["status"] == "bad_input" and rows["broken"]["exit_code"] == 2
     assert rows["broken"]["attempts"] == 1
     assert "missing.mp4" in rows["broken"]["error"]
-    assert rows["unseen"]["status"] == "failed" and rows["unseen"]["exit_code"] == 1
-    assert rows["unseen"]["attempts"] == 3  # the first try and two retries
+    # No target seen: its own exit code, and like bad input not retried (it would not change).
+    assert rows["unseen"]["status"] == "no_target" and rows["unseen"]["exit_code"] == 3
+    assert rows["unseen"]["attempts"] == 1
     assert "no target was seen" in rows["unseen"]["error"]
-    assert summary["ok"] == 2 and summary["failed"] == 2
+    # A failure while running is retried: once for the one that then succeeds, twice more
+    # (three attempts) for the one that never does.
+    assert rows["flaky"]["status"] == "ok" and rows["flaky"]["attempts"] == 2
+    assert rows["doomed"]["status"] == "failed" and rows["doomed"]["exit_code"] == 1
+    assert rows["doomed"]["attempts"] == 3
+    assert rows["poses_only"]["status"] == "ok" and rows["poses_only"]["frames"] == 5
+    assert sorted(os.listdir(out / "poses_only")) == ["entry.json", "log.txt", "poses.csv",
+                                                       "timing.json"]
+    assert summary["ok"] == 4 and summary["failed"] == 3
     assert_complete(out / "first")
     assert_complete(out / "second")
+    assert_complete(out / "flaky")
     assert not (out / "broken").exists() and not (out / "unseen").exists()
+    # A failed entry's log is kept, every attempt of it; none for those that succeeded.
+    logs = out / "batch_logs"
+    assert sorted(os.listdir(logs)) == ["broken.log", "doomed.log", "unseen.log"]
+    assert "missing.mp4" in (logs / "broken.log").read_text()
+    assert "tag36h11 tags found: 0 (5 frames)" in (logs / "unseen.log").read_text()
+    doomed = (logs / "doomed.log").read_text()
+    assert doomed.count("the GL context was lost") == 3 and "attempt 3, exit 1" in doomed
+    assert rows["doomed"]["log"] == str(logs / "doomed.log")
     assert staging_folders(out) == []
     assert (out / "batch_summary.png").stat().st_size > 1000
 
@@ -94,6 +136,10 @@ def test_bad_manifests_are_refused_before_anything_runs(tmp_path):
         # Its folder would have taken the summary's name (an IsADirectoryError traceback).
         "reserved id": (json.dumps(sample_entry("batch_summary.json", "0:2")) + "\n",
                         "m.jsonl:1: id: 'batch_summary.json' is reserved"),
+        "logs id": (json.dumps(sample_entry("batch_logs", "0:2")) + "\n",
+                    "m.jsonl:1: id: 'batch_logs' is reserved"),
+        "mistyped field": ('{"id": "a", "vidoe": "v.mp4", "calib": "c.yml", "scene": "s"}\n',
+                           "m.jsonl:1: vidoe: is not a known field; did you mean 'video'?"),
     }
     for name, (text, message) in cases.items():
         (tmp_path / "m.jsonl").write_text(text)
@@ -203,3 +249,85 @@ def test_slurm_without_dask_jobqueue_says_what_to_install(tmp_path):
     assert r.returncode == 2, r.stderr
     assert "dask-jobqueue" in r.stderr
     assert not (tmp_path / "out" / "a").exists()
+
+
+def test_resume_goes_by_a_hash_of_the_inputs_options_and_version(tmp_path):
+    scene_dir = tmp_path / "scene"
+    scene_dir.mkdir()
+    for name in ("scene.json", "texture.png"):
+        shutil.copy(os.path.join(SAMPLE, name), scene_dir / name)
+    entry = sample_entry("a", "0:10", scene=str(scene_dir / "scene.json"))
+    out = tmp_path / "out"
+
+    def run(entry, *extra):
+        write_manifest(tmp_path / "m.jsonl", [entry])
+        r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(out), "--no-chart",
+                  "--no-dashboard", *extra)
+        assert r.returncode == 0, r.stderr
+        row = json.loads((out / "batch_summary.json").read_text())["entries"][0]
+        return row["status"], row["frames"]
+
+    assert run(entry) == ("ok", 10)
+    assert run(entry) == ("skipped", 10)
+    # The options changed: its old 10-frame result is not "skipped" but made again, in place.
+    entry["options"] = ["--frames", "0:5"]
+    assert run(entry) == ("ok", 5)
+    assert run(entry) == ("skipped", 5)
+    assert sorted(n for n in os.listdir(out) if n.startswith(".") and n != ".batch.lock") == []
+    # The contents count, not the names: the scene edited, then a file the scene names.
+    (scene_dir / "scene.json").write_text((scene_dir / "scene.json").read_text() + "\n")
+    assert run(entry) == ("ok", 5)
+    with open(scene_dir / "texture.png", "ab") as f:
+        f.write(b"\0")
+    assert run(entry) == ("ok", 5)
+    assert run(entry) == ("skipped", 5)
+    assert run(entry, "--force") == ("ok", 5)
+    key = json.loads((out / "a" / "entry.json").read_text())["key"]
+    assert len(key) == 64 and staging_folders(out) == []
+    # A new artrack (another --version) makes it again too.
+    other = tmp_path / "artrack_next"
+    other.write_text(f"""#!/bin/sh
+[ "$1" = --version ] && {{ echo 99.0.0; exit 0; }}
+exec '{EXECUTABLE}' "$@"
+""")
+    other.chmod(0o755)
+    write_manifest(tmp_path / "m.jsonl", [entry])
+    r = subprocess.run([sys.executable, BATCH, str(tmp_path / "m.jsonl"), "--out-dir", str(out),
+                        "--no-chart", "--no-dashboard", "--artrack", str(other)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "batch_summary.json").read_text())["entries"][0]["status"] == "ok"
+
+
+def test_the_dashboard_is_started_and_its_link_printed(tmp_path):
+    write_manifest(tmp_path / "m.jsonl", [sample_entry("a", "0:2")])
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out"), "--no-chart",
+              "--dashboard", "127.0.0.1:0")
+    assert r.returncode == 0, r.stderr
+    lines = [l for l in r.stderr.splitlines() if l.startswith("batch: dashboard http://127.0.0.1:")]
+    assert len(lines) == 1, r.stderr
+    assert "/status" in lines[0]
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out2"), "--no-chart",
+              "--no-dashboard")
+    assert r.returncode == 0, r.stderr
+    assert "dashboard" not in r.stderr
+
+
+def test_an_unreachable_scheduler_is_one_line(tmp_path):
+    with socket.socket() as s:  # a port nobody listens on once closed
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    write_manifest(tmp_path / "m.jsonl", [sample_entry("a", "0:2")])
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out"), "--scheduler",
+              f"tcp://127.0.0.1:{port}")
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    # Refused at once by the batch's own check, not after Dask's 30 s connect timeout
+    # ("Timed out trying to connect").
+    errors = [l for l in r.stderr.splitlines() if "scheduler" in l]
+    assert errors == [f"batch: --scheduler tcp://127.0.0.1:{port}: cannot connect (Connection "
+                      "refused); is `dask scheduler` running there?"], r.stderr
+    assert not (tmp_path / "out" / "a").exists()
+    r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out"), "--scheduler",
+              "nonsense")
+    assert r.returncode == 2 and "must be HOST:PORT" in r.stderr, r.stderr

@@ -64,8 +64,10 @@ def test_write_tum_from_python_matches_the_cli_trajectory(tmp_path):
 def test_bad_input_raises_with_the_cli_message(tmp_path):
     scene = tmp_path / "scene.json"
     scene.write_text('{"targets": [{"name": "b", "type": "tag", "id": 0, "size": -1}]}')
+    # The CLI takes no input from the sample once one is named: the sample's video and calib.
     cli = run_cli(["overlay", "--no-progress", "--scene", str(scene), "--out",
-                   str(tmp_path / "cli/o.mp4")])
+                   str(tmp_path / "cli/o.mp4"), "--video", os.path.join(SAMPLE, "sample.mp4"),
+                   "--calib", os.path.join(SAMPLE, "calib.yml")])
     assert cli.returncode == 2
     with pytest.raises(artrack.BadInputError) as e:
         artrack.overlay(scene=scene, out=tmp_path / "py/o.mp4")
