@@ -356,8 +356,14 @@ def connect(address):
 
 
 def print_dashboard(client):
+    # Only a scheduler that serves one has a dashboard in its services (Dask's client makes
+    # up a link either way).
+    try:
+        served = "dashboard" in client.scheduler_info().get("services", {})
+    except Exception:  # an old scheduler without the field: the link may still be good
+        served = True
     link = getattr(client, "dashboard_link", None)
-    if not link:
+    if not link or not served:
         return
     note = "" if importlib.util.find_spec("bokeh") else (
         " (its plots need bokeh >= 2.4.2, < 3, not installed here: the page says how)")
@@ -560,7 +566,8 @@ def run_batch(argv=None):
             from distributed import as_completed
 
             client, cluster = make_client(args)
-            print_dashboard(client)
+            if not args.no_dashboard:
+                print_dashboard(client)
             by_key = {}
             logs = {e["id"]: [] for e in todo}
 

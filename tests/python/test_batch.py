@@ -310,7 +310,7 @@ def test_the_dashboard_is_started_and_its_link_printed(tmp_path):
     r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out2"), "--no-chart",
               "--no-dashboard")
     assert r.returncode == 0, r.stderr
-    assert "dashboard" not in r.stderr
+    assert "batch: dashboard" not in r.stderr
 
 
 def test_an_unreachable_scheduler_is_one_line(tmp_path):
