@@ -153,7 +153,7 @@ int main(int argc, char** argv) try {
   CLI::App* overlay = app.add_subcommand(
       "overlay",
       "Track the scene's targets in a video and composite its virtual objects onto every frame "
-      "(no options: the bundled sample)");
+      "(no input named: the bundled sample; otherwise --video, --calib and --scene or --tag-size)");
   overlay->add_option("--video", overlay_options.video,
                       "video file, image, image sequence (frames/%04d.png) or folder of images");
   overlay->add_option("--calib", overlay_options.calib,
