@@ -103,11 +103,17 @@ class DetectStage {
     const double c0 = thread_cpu_ms();
     track::FrameDetections& d = w.detections;
     // Targets that search around their prediction take the grey frame with them (the pose
-    // stage searches it); otherwise this worker's buffer, reused frame after frame.
-    cv::Mat& gray = needs_gray_ ? d.gray : gray_;
+    // stage searches it); otherwise this worker's buffer, reused frame after frame. A grey
+    // frame (the Python module's Tracker takes them) is read in place, never into gray_ (which
+    // would then point at the caller's memory after the call).
+    const bool grey_frame = w.frame.type() == CV_8UC1;
+    cv::Mat grey_view;
+    cv::Mat& gray = needs_gray_ ? d.gray : grey_frame ? grey_view : gray_;
     const detect::DetectionPlan plan =
         guide_ && has_tags_ ? guide_->plan(w.seq) : detect::DetectionPlan{};
-    if (plan.full || whole_gray_) {
+    if (grey_frame) {
+      gray = w.frame;
+    } else if (plan.full || whole_gray_) {
       cv::cvtColor(w.frame, gray, cv::COLOR_BGR2GRAY);
     } else {  // only tags, searched in regions: only the regions are converted
       gray.create(w.frame.size(), CV_8UC1);
@@ -120,7 +126,7 @@ class DetectStage {
       // A tag cut by its region's edge is searched again around it (TagGuide::detect): its
       // pixels are converted then.
       const auto convert = [&](const cv::Rect& r) {
-        if (plan.full || whole_gray_) return;
+        if (grey_frame || plan.full || whole_gray_) return;
         cv::Mat view = gray(r);
         cv::cvtColor(w.frame(r), view, cv::COLOR_BGR2GRAY);
       };

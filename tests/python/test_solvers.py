@@ -212,7 +212,8 @@ def test_camera_model_round_trips_and_matches_the_pinhole_formula():
 
 def test_bad_arguments_name_the_argument_and_match_the_cli_messages():
     o = np.zeros((5, 3))
-    with pytest.raises(ValueError, match=r"image: must be an N x 2 array, got shape \(5, 3\)"):
+    with pytest.raises(ValueError,
+                       match=r"image: must be an N x 2 array \(or N x 1 x 2\), got shape \(5, 3\)"):
         artrack.solve(o, np.zeros((5, 3)))
     with pytest.raises(ValueError, match=r"object\[1\]\[2\]: must be finite"):
         bad = np.ones((5, 3))
@@ -241,7 +242,8 @@ def test_point_sets_are_real_two_dimensional_arrays_for_every_solver():
     # A 1-D array was one point for posit and oi (a status) but raised in solve; complex
     # numbers were cast to real without a word.
     for solver in (artrack.solve, artrack.posit, artrack.oi, artrack.npl):
-        with pytest.raises(ValueError, match=r"object: must be an N x 3 array, got shape \(3,\)"):
+        with pytest.raises(ValueError, match=r"object: must be an N x 3 array \(or N x 1 x 3\), "
+                                             r"got shape \(3,\)"):
             solver(np.zeros(3), np.zeros((1, 2)))
         with pytest.raises(TypeError, match="object: complex numbers are not points"):
             solver(np.ones((5, 3), dtype=complex), np.zeros((5, 2)))

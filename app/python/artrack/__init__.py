@@ -9,6 +9,11 @@ failure is a status, never an exception. Poses are ``cam_from_object``: X_cam = 
 The pipeline, :func:`overlay`, is ``artrack overlay`` in this process: the same files, the same
 checks and messages. Bad input raises :class:`BadInputError` (the CLI's exit 2) with the CLI's
 "file: field: reason" message; a failure while running raises :class:`RunError` (exit 1).
+
+Frames from Python, no files: :class:`Detector` finds AprilTags (and, given a camera and the
+tags' size, poses each) in a numpy image; :class:`Tracker` runs the overlay pipeline's own
+detection and pose stages on one frame after another and returns each target's pose with its
+track state, as ``artrack overlay`` would on the same frames.
 """
 
 import json as _json
@@ -20,6 +25,7 @@ import numpy as _np
 from ._artrack import (  # noqa: F401  (re-exported)
     Camera,
     PoseResult,
+    TagDetection,
     __version__,
     match_points,
     nll,
@@ -33,8 +39,8 @@ from ._artrack import (  # noqa: F401  (re-exported)
 from . import _artrack
 
 __all__ = [
-    "Camera", "PoseResult", "solve", "posit", "npl", "nll", "oi", "planar", "match_points",
-    "solve_json", "overlay", "OverlayResult", "FramePose", "Error", "BadInputError",
+    "Camera", "PoseResult", "TagDetection", "Detector", "Tracker", "solve", "posit", "npl",
+    "nll", "oi", "planar", "match_points", "solve_json", "overlay", "OverlayResult", "FramePose", "Error", "BadInputError",
     "RunError", "Cancelled", "write_tum", "__version__",
 ]
 
@@ -56,14 +62,28 @@ class Cancelled(Error):
 
 
 class FramePose:
-    """One row of poses.csv: a target in a frame.
+    """One target in one frame: a row of poses.csv (:func:`overlay`) or of
+    :meth:`Tracker.track`.
 
-    ``R`` (3 x 3), ``t`` (3,) and ``rvec`` are cam_from_target, None when ``status`` is not
-    ``ok``; ``track`` is acquired / tracked / lost / reacquired / uncertain or ''; ``confidence``
-    (edge-tracked objects only, else None) is the evidence score the track state rests on."""
+    ``R``, ``t`` and ``rvec`` are cam_from_target (X_cam = R X_target + t), None when
+    ``status`` is not ``ok``."""
 
-    __slots__ = ("frame", "time_s", "target", "status", "method", "R", "t", "rvec", "rms_px",
-                 "points", "track", "predicted_error", "confidence")
+    __slots__ = {
+        "frame": "The frame's index (decoded frames from 0; Tracker: frames tracked before it).",
+        "time_s": "The frame's time in seconds (frame / fps; Tracker: the time_s given, or None).",
+        "target": "The target's name; 'family/ID' for one tag of a tag_family target.",
+        "status": "ok, not_seen, too_few, degenerate, not_converged or invalid_input.",
+        "method": "How the pose was found: posit, planar, planar_oi, ..., match_oi, edges_oi.",
+        "R": "Rotation cam_from_target, 3 x 3 numpy array, or None.",
+        "t": "Translation cam_from_target, (3,), the scene's units, or None.",
+        "rvec": "R as a Rodrigues vector (OpenCV's rvec), (3,), or None.",
+        "rms_px": "Reprojection RMS of the target's points, pixels, or None.",
+        "points": "Points (or lines) the pose rests on.",
+        "track": "acquired, tracked, lost, reacquired, uncertain or '' (see docs/REFERENCE.md).",
+        "predicted_error": "NPL's predicted relative error at assumed_noise_px, or None.",
+        "confidence": "Edge-tracked objects: the evidence score the track state rests on "
+                      "(0..1); None elsewhere.",
+    }
 
     def __init__(self, row):
         for key in self.__slots__:
@@ -74,6 +94,7 @@ class FramePose:
 
     @property
     def ok(self):
+        """status == 'ok'."""
         return self.status == "ok"
 
     def __repr__(self):
@@ -97,6 +118,7 @@ class OverlayResult:
         self.files = files
 
     def target_names(self):
+        """The targets of the rows (sorted)."""
         return sorted({p.target for p in self.poses})
 
     def trajectory(self, target):
@@ -215,6 +237,142 @@ def overlay(video=None, calib=None, scene=None, out="out/overlay.mp4", poses=Non
     if code == _artrack.EXIT_CANCELLED:
         raise Cancelled(message)
     raise RunError(message)
+
+
+_DETECTOR_OPTIONS = ("quad_decimate", "quad_sigma", "detector_threads", "refine_edges",
+                     "decode_sharpening", "max_hamming", "refine_corners")
+
+
+def _one_of(name, value, alias, alias_value, default):
+    # pupil-apriltags' spelling of an option (families, nthreads) is taken too, not both.
+    if alias_value is None:
+        return value
+    if value != default:
+        raise TypeError(f"{name} and {alias}: give one of them")
+    return alias_value
+
+
+class Detector:
+    """AprilTag detection on numpy images: libapriltag 3 with artrack's corner re-fit, as the
+    pipeline detects (docs/REFERENCE.md, "From Python").
+
+    ``family``: one of libapriltag's families (tag36h11, tag25h9, tag16h5, tagStandard41h12,
+    ...); the other keywords are the detector options of ``artrack overlay`` (dashes as
+    underscores). pupil-apriltags' ``families`` (a single family) and ``nthreads`` are taken
+    for ``family`` and ``detector_threads``. Bad values raise ValueError, wrong types
+    TypeError, each naming the option."""
+
+    def __init__(self, family="tag36h11", *, quad_decimate=2.0, quad_sigma=0.0,
+                 detector_threads=1, refine_edges=True, decode_sharpening=0.25, max_hamming=1,
+                 refine_corners=True, families=None, nthreads=None):
+        family = _one_of("family", family, "families", families, "tag36h11")
+        if isinstance(family, str) and len(family.split()) > 1:
+            raise ValueError(f"families: one family per Detector, got {family!r} (make one "
+                             "Detector per family)")
+        detector_threads = _one_of("detector_threads", detector_threads, "nthreads", nthreads, 1)
+        values = locals()
+        options = {"family": family, **{k: values[k] for k in _DETECTOR_OPTIONS}}
+        self._detector = _artrack._Detector(options)
+
+    @property
+    def options(self):
+        """The detector's options (a dict: family, quad_decimate, ...)."""
+        return self._detector.options
+
+    @property
+    def family(self):
+        """The tag family detected."""
+        return self._detector.options["family"]
+
+    def detect(self, image, camera=None, tag_size=None, *, estimate_tag_pose=None,
+               camera_params=None):
+        """The tags in ``image`` (a list of :class:`TagDetection`).
+
+        ``image``: uint8, H x W grey or H x W x 3 BGR (OpenCV's order), read in place when its
+        rows are packed. With ``camera`` (a :class:`Camera`, a 3 x 3 matrix K or ``(fx, fy,
+        cx, cy)``) and ``tag_size`` (the black square's edge, in the unit the pose's ``t``
+        should have; or a dict ``{id: size}``, ids not in it get no pose) each tag carries its
+        ``pose``: both minima of the planar ambiguity (``pose`` and ``pose.alternative``),
+        the residual in pixels. pupil-apriltags' ``estimate_tag_pose`` and ``camera_params``
+        are taken too."""
+        if camera_params is not None:
+            if camera is not None:
+                raise TypeError("camera and camera_params: give one of them")
+            camera = camera_params
+        if estimate_tag_pose is not None and not isinstance(estimate_tag_pose, bool):
+            raise TypeError(f"estimate_tag_pose: must be True or False, got "
+                            f"{type(estimate_tag_pose).__name__}")
+        if estimate_tag_pose is False:
+            camera = tag_size = None
+        elif estimate_tag_pose and (camera is None or tag_size is None):
+            raise ValueError("estimate_tag_pose: needs camera (or camera_params) and tag_size")
+        return self._detector.detect(image, camera, tag_size)
+
+    def __repr__(self):
+        return f"Detector({', '.join(f'{k}={v!r}' for k, v in self.options.items())})"
+
+
+class Tracker:
+    """The overlay pipeline's detection and pose stages on frames you hand it, one at a time:
+    the same frames give the same poses as ``artrack overlay`` (guided tag detection, each
+    target's state: warm starts, the planar choice, acquisitions and losses).
+
+    ``calib``: an OpenCV calibration file (its image size is then checked against the first
+    frame) or a camera (a :class:`Camera`, a 3 x 3 matrix K or ``(fx, fy, cx, cy)``);
+    ``scene``: a scene file (docs/REFERENCE.md, "Scene files"). ``family``: the scene's tag
+    family unless given. The other keywords are ``artrack overlay``'s options of the same
+    names. A calibration or scene that cannot be used raises :class:`BadInputError` with the
+    CLI's message."""
+
+    def __init__(self, calib, scene, *, family=None, quad_decimate=2.0, quad_sigma=0.0,
+                 detector_threads=1, refine_edges=True, decode_sharpening=0.25, max_hamming=1,
+                 refine_corners=True, guided_detection=True, full_scan_every=10,
+                 assumed_noise_px=0.0):
+        values = locals()
+        options = {k: values[k] for k in (*_DETECTOR_OPTIONS, "guided_detection",
+                                          "full_scan_every", "assumed_noise_px")}
+        if family is not None:
+            options["family"] = family
+        if isinstance(calib, (str, bytes, _os.PathLike)):
+            calib = _os.fsdecode(calib)
+        if not isinstance(scene, (str, bytes, _os.PathLike)):
+            raise TypeError(f"scene: must be the path of a scene file, got "
+                            f"{type(scene).__name__}")
+        try:
+            self._tracker = _artrack._Tracker(calib, _os.fsdecode(scene), options)
+        except ValueError as e:
+            raise BadInputError(str(e)) from None
+
+    def track(self, frame, time_s=None):
+        """The next frame's poses: a list of :class:`FramePose`, one per target (a tag_family
+        target: one per tag seen), in poses.csv's order, with ``track`` the target's track
+        state. ``frame``: uint8, H x W x 3 BGR (as cv2 decodes) or H x W grey, of the same
+        size every call; read in place when its rows are packed. ``time_s``: the frame's
+        time, kept in the rows (None: none)."""
+        return [FramePose(row) for row in self._tracker.track(frame, time_s)]
+
+    @property
+    def camera(self):
+        """The :class:`Camera` poses are solved through."""
+        return self._tracker.camera
+
+    @property
+    def frames(self):
+        """How many frames were tracked."""
+        return self._tracker.frames
+
+    @property
+    def family(self):
+        """The tag family the detector looks for."""
+        return self._tracker.family
+
+    @property
+    def target_names(self):
+        """The scene's targets, in the scene's order."""
+        return self._tracker.target_names
+
+    def __repr__(self):
+        return f"Tracker(targets={self.target_names!r}, frames={self.frames})"
 
 
 def _path(p):
