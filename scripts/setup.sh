@@ -20,6 +20,7 @@ packages=(
   python3-opencv           # scripts/compare_cube.py
   opencv-doc               # tests/bench/object_bench: OpenCV's sample photos as backgrounds
   pybind11-dev python3-dev python3-pytest   # app/python (the Python module) and its tests
+  python3-venv             # tests/python/venv_install.sh: `pip install .` in a fresh venv
   python3-distributed      # scripts/batch.py (Dask distributed)
   clang libfuzzer-14-dev libclang-rt-14-dev   # scripts/fuzz.sh (libFuzzer harnesses)
 )
