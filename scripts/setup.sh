@@ -21,6 +21,7 @@ packages=(
   opencv-doc               # tests/bench/object_bench: OpenCV's sample photos as backgrounds
   pybind11-dev python3-dev python3-pytest   # app/python (the Python module) and its tests
   python3-venv             # tests/python/venv_install.sh: `pip install .` in a fresh venv
+  python3-mypy             # tests/python/test_api.py: the stubs checked by mypy's stubtest
   python3-distributed      # scripts/batch.py (Dask distributed)
   clang libfuzzer-14-dev libclang-rt-14-dev   # scripts/fuzz.sh (libFuzzer harnesses)
 )

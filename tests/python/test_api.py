@@ -5,6 +5,8 @@ point arrays, with errors that name the argument."""
 import ast
 import inspect
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -184,3 +186,19 @@ def test_opencv_point_arrays_n_by_1_by_2():
     with pytest.raises(ValueError, match=r"image: must be an N x 2 array \(or N x 1 x 2\), "
                                          r"got shape \(8, 2, 1\)"):
         artrack.solve(CUBE, image[:, :, None], camera=cam)
+
+
+def test_stubs_pass_mypy_stubtest(tmp_path):
+    # mypy's own check of stubs against the runtime: names, signatures, properties, __all__.
+    pytest.importorskip("mypy.stubtest", reason="python3-mypy not installed (scripts/setup.sh)")
+    config = tmp_path / "mypy.ini"
+    # The packaged scripts (_tools/) import Dask and matplotlib, which ship no stubs.
+    config.write_text("[mypy]\nignore_missing_imports = True\ncache_dir = " + str(tmp_path) +
+                      "\n[mypy-artrack._tools.*]\nignore_errors = True\n")
+    here = os.path.dirname(os.path.abspath(__file__))
+    root = os.path.dirname(PACKAGE)
+    r = subprocess.run([sys.executable, "-m", "mypy.stubtest", "artrack", "--mypy-config-file",
+                        str(config), "--allowlist", os.path.join(here, "stubtest_allowlist.txt")],
+                       cwd=root, env={**os.environ, "MYPYPATH": root}, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -6,7 +6,8 @@
 # Run by .ci/run after the test suite (not a CTest test: it builds the project once more and
 # fetches scikit-build-core for pip's isolated build). The environment takes Debian's numpy,
 # matplotlib and Dask (--system-site-packages); CMake builds against the libraries
-# scripts/setup.sh installs. The build folder build/pip is kept: a second run only relinks.
+# scripts/setup.sh installs. The build folder build/pip is kept: a second run only relinks
+# (and pip keeps no wheel of its own: each run installs what the sources are now).
 set -euo pipefail
 src=$(cd "${1:-$(dirname "$0")/../..}" && pwd)
 work=$(mktemp -d)
@@ -18,7 +19,7 @@ if command -v ccache > /dev/null && [ -z "${CMAKE_CXX_COMPILER_LAUNCHER:-}" ]; t
 fi
 export CMAKE_BUILD_PARALLEL_LEVEL=${CMAKE_BUILD_PARALLEL_LEVEL:-2}
 echo "venv_install: pip install $src (build folder $src/build/pip)"
-if ! "$venv/bin/pip" install --quiet --disable-pip-version-check \
+if ! "$venv/bin/pip" install --quiet --disable-pip-version-check --no-cache-dir \
      --config-settings=build-dir="$src/build/pip" "$src" > "$work/pip.log" 2>&1; then
   cat "$work/pip.log"
   exit 1
