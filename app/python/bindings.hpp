@@ -229,27 +229,38 @@ PyPose to_py(const PoseResult& r, std::string method, const std::optional<Camera
 // the wrong type is a TypeError naming the option. Keys not of the detector are left alone.
 void read_detector_options(const py::dict& args, detect::AprilTagOptions* options);
 
-// A keyword's value into `field`, or a TypeError naming it (pybind11's own cast_error
-// surfaced as "RuntimeError: Unable to cast ...").
+// An argument's value as T, or a TypeError naming it (pybind11's own message, "incompatible
+// function arguments", names no argument; its cast_error surfaced as "RuntimeError: Unable to
+// cast ..."). A float or a bool given where an integer is wanted is refused, not truncated.
 template <typename T>
-void read_option(const py::dict& args, const char* key, T& field) {
-  if (!args.contains(key) || args[key].is_none()) return;
-  const py::object value = args[key];
-  // A float given where an integer is wanted would be truncated (4.5 -> 4) without a word.
+T value_as(const py::handle& value, const std::string& name) {
   const bool wrong = std::is_integral_v<T> && !std::is_same_v<T, bool> &&
                      (py::isinstance<py::float_>(value) || py::isinstance<py::bool_>(value));
   try {
-    if (!wrong) {
-      field = value.cast<T>();
-      return;
-    }
+    if (!wrong && !value.is_none()) return value.cast<T>();
   } catch (const py::cast_error&) {
   }
-  const char* expected = std::is_same_v<T, bool>  ? "True or False"
-                         : std::is_integral_v<T>  ? "an integer"
-                         : std::is_same_v<T, std::string> ? "a string"
-                                                          : "a number";
-  throw py::type_error(std::string(key) + ": must be " + expected + ", got " + type_name(value));
+  const char* expected = std::is_same_v<T, bool>           ? "True or False"
+                         : std::is_integral_v<T>           ? "an integer"
+                         : std::is_same_v<T, std::string>  ? "a string"
+                                                           : "a number";
+  throw py::type_error(name + ": must be " + expected + ", got " + type_name(value));
+}
+
+// A file name: a str, bytes or os.PathLike.
+inline std::string path_arg(const py::handle& value, const std::string& name) {
+  const py::module_ os = py::module_::import("os");
+  if (!py::isinstance<py::str>(value) && !py::isinstance<py::bytes>(value) &&
+      !py::isinstance(value, os.attr("PathLike")))
+    throw py::type_error(name + ": must be a path (str or os.PathLike), got " + type_name(value));
+  return os.attr("fsdecode")(value).cast<std::string>();
+}
+
+// A keyword's value into `field` (left alone when absent or None).
+template <typename T>
+void read_option(const py::dict& args, const char* key, T& field) {
+  if (!args.contains(key) || args[key].is_none()) return;
+  field = value_as<T>(args[key], key);
 }
 
 // One row of poses.csv as the dict the package's FramePose is made from.

@@ -210,7 +210,10 @@ PYBIND11_MODULE(_artrack, m) {
                             "too.");
   def_init(
       camera_class,
-      py::init([](double fx, double fy, double cx, double cy, const py::object& dist) {
+      py::init([](const py::object& fx_in, const py::object& fy_in, const py::object& cx_in,
+                  const py::object& cy_in, const py::object& dist) {
+        const double fx = value_as<double>(fx_in, "fx"), fy = value_as<double>(fy_in, "fy");
+        const double cx = value_as<double>(cx_in, "cx"), cy = value_as<double>(cy_in, "cy");
         Mat3 k;
         k << fx, 0, cx, 0, fy, cy, 0, 0, 1;
         return camera_from_matrix(py::cast(k), dist, "camera");
@@ -220,7 +223,8 @@ PYBIND11_MODULE(_artrack, m) {
       py::arg("dist") = py::none());
   def_static(
       camera_class, "from_file",
-      [](const std::string& path) {
+      [](const py::object& path_in) {
+        const std::string path = path_arg(path_in, "path");
         std::string error;
         const auto calib = detect::load_calibration(path, &error);
         if (!calib) throw py::value_error(error);
@@ -345,10 +349,11 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "solve",
       [](const py::object& object_in, const py::object& image_in, const py::object& camera,
-         const std::string& method, const py::kwargs& options) {
+         const py::object& method, const py::kwargs& options) {
         const Array object = real_array(object_in, "object");
         const Array image = real_array(image_in, "image");
-        return solve_any(object, image, camera_arg(camera), method, options);
+        return solve_any(object, image, camera_arg(camera), value_as<std::string>(method, "method"),
+                         options);
       },
       "Pose from points (object N x 3, image N x 2) or lines (N x 6 and N x 4: two points each) "
       "by any method; keyword options as in `artrack solve`'s \"options\" (max_iterations, "
@@ -360,8 +365,11 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "posit",
       [](const py::object& object_in, const py::object& image_in, const py::object& camera,
-         const py::object& warm_start, int max_iterations, const std::string& stop,
-         double epsilon) {
+         const py::object& warm_start, const py::object& max_iterations_in,
+         const py::object& stop_in, const py::object& epsilon_in) {
+        const int max_iterations = value_as<int>(max_iterations_in, "max_iterations");
+        const auto stop = value_as<std::string>(stop_in, "stop");
+        const double epsilon = value_as<double>(epsilon_in, "epsilon");
         const Array object = real_array(object_in, "object");
         const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
@@ -394,7 +402,9 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "npl",
       [](const py::object& object_in, const py::object& image_in, const py::object& camera,
-         double assumed_noise_px, int max_linear_points) {
+         const py::object& assumed_noise_in, const py::object& max_linear_points_in) {
+        const double assumed_noise_px = value_as<double>(assumed_noise_in, "assumed_noise_px");
+        const int max_linear_points = value_as<int>(max_linear_points_in, "max_linear_points");
         const Array object = real_array(object_in, "object");
         const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
@@ -418,8 +428,11 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "oi",
       [](const py::object& object_in, const py::object& image_in, const py::object& camera,
-         const py::object& initial, const std::string& weighting, int max_iterations,
-         double tolerance) {
+         const py::object& initial, const py::object& weighting_in,
+         const py::object& max_iterations_in, const py::object& tolerance_in) {
+        const auto weighting = value_as<std::string>(weighting_in, "weighting");
+        const int max_iterations = value_as<int>(max_iterations_in, "max_iterations");
+        const double tolerance = value_as<double>(tolerance_in, "tolerance");
         const Array object = real_array(object_in, "object");
         const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
@@ -450,7 +463,8 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "planar",
       [](const py::object& object_in, const py::object& image_in, const py::object& camera,
-         bool refine) {
+         const py::object& refine_in) {
+        const bool refine = value_as<bool>(refine_in, "refine");
         const Array object = real_array(object_in, "object");
         const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
@@ -477,7 +491,8 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "nll",
       [](const py::object& object_lines_in, const py::object& image_lines_in,
-         const py::object& camera, bool refine) {
+         const py::object& camera, const py::object& refine_in) {
+        const bool refine = value_as<bool>(refine_in, "refine");
         const Array object_lines = real_array(object_lines_in, "object_lines");
         const Array image_lines = real_array(image_lines_in, "image_lines");
         return solve_any(object_lines, image_lines, camera_arg(camera), refine ? "nll+oi" : "nll",
@@ -491,7 +506,9 @@ PYBIND11_MODULE(_artrack, m) {
   def_function(
       m, "match_points",
       [](const py::object& object_in, const py::object& image_in, const py::object& camera,
-         const py::object& prior, double gate_px, int confirm) {
+         const py::object& prior, const py::object& gate_px_in, const py::object& confirm_in) {
+        const double gate_px = value_as<double>(gate_px_in, "gate_px");
+        const int confirm = value_as<int>(confirm_in, "confirm");
         const Array object = real_array(object_in, "object");
         const Array image = real_array(image_in, "image");
         const auto cam = camera_arg(camera);
@@ -534,7 +551,8 @@ PYBIND11_MODULE(_artrack, m) {
 
   def_function(
       m, "solve_json",
-      [](const std::string& text) {
+      [](const py::object& text_in) {
+        const auto text = value_as<std::string>(text_in, "text");
         std::ostringstream out, err;
         const int code = app::run_solve(text, "solve_json", out, err);
         return py::make_tuple(code, out.str(), err.str());

@@ -202,3 +202,24 @@ def test_stubs_pass_mypy_stubtest(tmp_path):
                        cwd=root, env={**os.environ, "MYPYPATH": root}, capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_scalar_arguments_of_the_wrong_type_name_the_argument():
+    # pybind11's "incompatible function arguments" listed every overload and named none.
+    o, i = np.zeros((4, 3)), np.zeros((4, 2))
+    cases = [
+        (lambda: artrack.posit(o, i, max_iterations="5"), "max_iterations: must be an integer"),
+        (lambda: artrack.posit(o, i, max_iterations=5.0), "max_iterations: must be an integer"),
+        (lambda: artrack.oi(o, i, weighting=3), "weighting: must be a string, got int"),
+        (lambda: artrack.oi(o, i, tolerance="x"), "tolerance: must be a number, got str"),
+        (lambda: artrack.planar(o, i, refine="x"), "refine: must be True or False, got str"),
+        (lambda: artrack.npl(o, i, max_linear_points=None), "max_linear_points: must be an"),
+        (lambda: artrack.match_points(o, i, gate_px="1"), "gate_px: must be a number"),
+        (lambda: artrack.solve(o, i, method=None), "method: must be a string, got NoneType"),
+        (lambda: artrack.Camera("600", 600), "fx: must be a number, got str"),
+        (lambda: artrack.Camera.from_file(3), r"path: must be a path \(str or os.PathLike\)"),
+        (lambda: artrack.solve_json(b"{}"[0]), "text: must be a string, got int"),
+    ]
+    for call, message in cases:
+        with pytest.raises(TypeError, match=message):
+            call()
