@@ -86,6 +86,8 @@ int main(int argc, char** argv) try {
                    "with --smooth: frames looked ahead (each pose smoothed with the frames up to "
                    "N after it; 0: from the frames before it only)")
       ->capture_default_str();
+  overlay->add_flag("--covariance", overlay_options.covariance,
+                    "poses.csv adds each pose's 6x6 covariance (cov_* columns)");
   overlay->add_flag("--draw-evidence", overlay_options.draw_evidence,
                     "mark the image edge points each edge-tracked pose rests on (blue dots)");
   auto& det = overlay_options.detector;

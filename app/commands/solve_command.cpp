@@ -104,6 +104,11 @@ SolveOptions parse_options(const json& root, const Camera& camera) {
       const double v = number_at(value, field);
       if (v < 0) throw FieldError{field, "must be >= 0"};
       noise_px = v;
+    } else if (key == "noise_px") {
+      // The covariance's image noise (pixels; the caller sets its camera); 0: the residual's.
+      const double v = number_at(value, field);
+      if (v < 0) throw FieldError{field, "must be >= 0"};
+      options.covariance.noise = v;
     } else if (key == "npl_max_linear_points") {
       const double v = number_at(value, field);
       if (v < 4 || v > 64 || v != std::floor(v)) throw FieldError{field, "must be in 4..64"};
@@ -268,8 +273,10 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
     for (size_t i = 0; i < image.size(); ++i)
     image[i] = normalized(camera, image_px[i], prefix + ".image_points[" + std::to_string(i) + "]");
 
+    SolveOptions with_camera = options;
+    with_camera.covariance.camera = &camera;  // corner noise in this camera's pixels
     const auto start = std::chrono::steady_clock::now();
-    const PoseResult solved = solve(method, object, image, options);
+    const PoseResult solved = solve(method, object, image, with_camera);
     const auto stop = std::chrono::steady_clock::now();
 
     const PoseResult& best = solved;
@@ -288,6 +295,16 @@ json solve_one(const json& problem, size_t index, Method method, const Camera& c
     if (std::isfinite(best.predicted_error)) out["predicted_error"] = best.predicted_error;
     if (best.points_used > 0) out["points_used"] = best.points_used;
     if (best.ok() && best.message[0] != '\0') out["note"] = best.message;
+    if (best.ok() && best.covariance.allFinite()) {
+      json rows = json::array();
+      for (int i = 0; i < 6; ++i) {
+        json row = json::array();
+        for (int j = 0; j < 6; ++j) row.push_back(best.covariance(i, j));
+        rows.push_back(row);
+      }
+      out["covariance"] = rows;
+      out["covariance_noise_px"] = best.covariance_noise;
+    }
     if (solved.alternative()) {
       json alt = pose_json(solved.alternative()->cam_from_object);
       alt["reprojection_rms_px"] = number_or_null(

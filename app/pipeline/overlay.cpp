@@ -258,7 +258,7 @@ int open_outputs(const OverlayOptions& o, double fps, cv::Size size, std::ostrea
     err << "--poses " << o.poses << ": cannot open for writing\n";
     return kExitBadInput;
   }
-  out->pose_log << PoseLog::header(o.smooth);
+  out->pose_log << PoseLog::header(o.smooth, o.covariance);
   return 0;
 }
 

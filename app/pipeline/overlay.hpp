@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "artrack/core/pose.hpp"
+#include "artrack/core/pose_covariance.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/tag_guide.hpp"
 #include "artrack/track/tracking.hpp"
@@ -36,6 +37,10 @@ struct PoseRow {
   double confidence = 0;       // edge-tracked objects' evidence confidence, NaN elsewhere
   track::SmoothState smooth = track::SmoothState::none;  // with --smooth: what the filter did
   Pose smoothed;                                          // and its pose (when smooth != none)
+  // Tags, boards, chessboards: the pose's 6x6 covariance and the corner noise it assumed
+  // (track/pose_stage.hpp, TargetResult::covariance); NaN elsewhere.
+  Mat6 covariance = Mat6::Constant(kNaN);
+  double covariance_noise_px = kNaN;
   bool ok() const { return status == track::TargetStatus::ok; }
 };
 
@@ -76,6 +81,8 @@ struct OverlayOptions {
   // Filter point targets' poses over time (track/pose_filter.hpp): drawn with the filtered
   // pose; poses.csv keeps the measured one and adds the filtered one in `smooth_*` columns.
   bool smooth = false;
+  // poses.csv adds the pose's covariance (`cov_*` columns, docs/REFERENCE.md).
+  bool covariance = false;
   // With smooth: frames looked ahead (fixed-lag smoothing: frame f's pose from frames up to
   // f + smooth_lag; each frame is drawn that many frames late); 0: the causal filter alone.
   int smooth_lag = 3;

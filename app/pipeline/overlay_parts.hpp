@@ -74,7 +74,7 @@ class FrameSink {
     w.cpu.encode = thread_cpu_ms() - c0;
     bool any = false;
     for (const track::TargetResult& t : w.targets) {
-      out_.pose_log << PoseLog::row(w.index, w.time_s, t, o_.smooth);
+      out_.pose_log << PoseLog::row(w.index, w.time_s, t, o_.smooth, o_.covariance);
       any = any || t.ok();
       if (o_.report) o_.report->rows.push_back(PoseLog::pose_row(w.index, w.time_s, t));
     }

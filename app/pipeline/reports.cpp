@@ -56,14 +56,28 @@ std::string format_number(double v, const char* format) {
   return b;
 }
 
-std::string PoseLog::header(bool smooth) {
-  return std::string(
-             "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
-             "track,predicted_error,confidence") +
-         (smooth ? ",smooth,smooth_rx,smooth_ry,smooth_rz,smooth_tx,smooth_ty,smooth_tz\n" : "\n");
+namespace {
+// The covariance's parameters, in its order: the rotation error's small angles (w: omega),
+// then the translation's error.
+constexpr const char* kCovarianceAxes[6] = {"wx", "wy", "wz", "tx", "ty", "tz"};
+}  // namespace
+
+std::string PoseLog::header(bool smooth, bool covariance) {
+  std::string h =
+      "frame,time_s,target,status,method,rx,ry,rz,tx,ty,tz,reprojection_rms_px,points,"
+      "track,predicted_error,confidence";
+  if (smooth) h += ",smooth,smooth_rx,smooth_ry,smooth_rz,smooth_tx,smooth_ty,smooth_tz";
+  if (covariance) {
+    h += ",cov_noise_px";
+    for (int i = 0; i < 6; ++i)
+      for (int j = i; j < 6; ++j)
+        h += std::string(",cov_") + kCovarianceAxes[i] + "_" + kCovarianceAxes[j];
+  }
+  return h + "\n";
 }
 
-std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t, bool smooth) {
+std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t, bool smooth,
+                         bool covariance) {
   std::ostringstream out;
   out << frame << "," << format_number(time_s, "%.6f") << "," << t.target << ","
       << track::to_string(t.status) << "," << track::to_string(t.method);
@@ -91,6 +105,13 @@ std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t
       out << ",,,,,,";
     }
   }
+  if (covariance) {
+    // Empty cells where there is none (no pose, or a corner_object target).
+    const bool has = t.ok() && t.covariance.allFinite();
+    out << "," << (has ? format_number(t.covariance_noise_px, "%.4f") : "");
+    for (int i = 0; i < 6; ++i)
+      for (int j = i; j < 6; ++j) out << "," << (has ? format_number(t.covariance(i, j)) : "");
+  }
   out << "\n";
   return out.str();
 }
@@ -98,7 +119,7 @@ std::string PoseLog::row(long frame, double time_s, const track::TargetResult& t
 PoseRow PoseLog::pose_row(long frame, double time_s, const track::TargetResult& t) {
   return {frame,    time_s,   t.target, t.status,          t.method, t.cam_from_target,
           t.rms_px, t.points, t.track,  t.predicted_error, t.ok() ? t.confidence : kNaN,
-          t.smooth, t.smoothed};
+          t.smooth, t.smoothed, t.covariance, t.covariance_noise_px};
 }
 
 void TrackSummary::add(long frame, const track::TargetResult& t) {

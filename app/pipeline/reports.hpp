@@ -24,11 +24,12 @@ std::string format_number(double v, const char* format = "%.9g");
 // poses.csv: one row per target and frame (docs/REFERENCE.md, "poses.csv").
 class PoseLog {
  public:
-  // The first line, with its newline; smooth: with the smoothed pose's columns.
-  static std::string header(bool smooth = false);
+  // The first line, with its newline; smooth: with the smoothed pose's columns; covariance:
+  // then the covariance's (cov_noise_px and the 21 entries of its upper triangle).
+  static std::string header(bool smooth = false, bool covariance = false);
   // The CSV row of one target's result, with its newline.
   static std::string row(long frame, double time_s, const track::TargetResult& t,
-                         bool smooth = false);
+                         bool smooth = false, bool covariance = false);
   static PoseRow pose_row(long frame, double time_s, const track::TargetResult& t);
 };
 

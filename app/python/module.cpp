@@ -129,6 +129,7 @@ struct PyPose {
   bool ambiguous = false;
   double false_alarms = kNaN;
   std::optional<py::object> alternative;  // the planar ambiguity's other minimum (a PyPose)
+  Mat6 covariance = Mat6::Constant(kNaN);  // solve(): core's PoseResult::covariance
   bool ok() const { return status == "ok"; }
 };
 
@@ -151,6 +152,7 @@ PyPose to_py(const PoseResult& r, std::string method, const std::optional<Camera
   p.deformation = r.deformation;
   p.predicted_error = r.predicted_error;
   p.points_used = r.points_used;
+  p.covariance = r.covariance;
   p.has_pose = r.cam_from_object.is_finite() && r.status != Status::invalid_input &&
                r.status != Status::too_few && r.status != Status::degenerate;
   if (p.has_pose) {
@@ -204,7 +206,8 @@ PyPose solve_any(const Array& object, const Array& image, const std::optional<Ca
                  const std::string& method_name, const py::dict& kwargs) {
   const Method method = method_from(method_name);
   const Camera cam = camera.value_or(Camera{});
-  const SolveOptions options = options_from(kwargs, cam);
+  SolveOptions options = options_from(kwargs, cam);
+  if (camera) options.covariance.camera = &*camera;  // the covariance's noise in pixels
   if (object.ndim() == 2 && object.shape(1) == 6) {
     const auto o = rows_of(object, 6, "object");
     const auto i = rows_of(image, 4, "image");
@@ -309,6 +312,7 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   num("draw_evidence", o.draw_evidence);
   num("smooth", o.smooth);
   num("smooth_lag", o.smooth_lag);
+  num("covariance", o.covariance);
   bool sequential = false;
   num("sequential", sequential);
   o.pipelined = !sequential;
@@ -371,6 +375,8 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
     row["track"] = std::string(track::to_string(r.track));
     row["predicted_error"] = number_or_none(r.predicted_error);
     row["confidence"] = number_or_none(r.confidence);
+    row["covariance"] = r.ok() && r.covariance.allFinite() ? py::cast(r.covariance)
+                                                            : py::object(py::none());
     rows.append(row);
   }
   return py::make_tuple(code, log.str(), rows, report.timing_json, report.tum_files);
@@ -488,6 +494,18 @@ PYBIND11_MODULE(_artrack, m) {
       .def_readonly("ambiguous", &PyPose::ambiguous)
       .def_property_readonly("false_alarms",
                              [](const PyPose& p) { return number_or_none(p.false_alarms); })
+      .def_property_readonly(
+          "covariance",
+          [](const PyPose& p) -> py::object {
+            return p.ok() && p.covariance.allFinite() ? py::cast(p.covariance) : py::none();
+          },
+          "solve() only: the pose's first-order covariance, a 6x6 array over (wx, wy, wz, tx, "
+          "ty, tz): the rotation error R_est R_true^T as small angles about the camera's axes "
+          "(radians), then the error of t (the object points' units). Gauss-Newton, "
+          "sigma^2 (J^T J)^-1, at image noise sigma isotropic in pixels with a camera "
+          "(normalized units without), sigma estimated from the residual over 2N - 6 degrees "
+          "of freedom or stated by noise_px=. None when not ok, for lines and from the "
+          "single-method functions")
       .def_property_readonly("alternative",
                              [](const PyPose& p) { return p.alternative.value_or(py::none()); })
       .def("__repr__", [](const PyPose& p) {
@@ -511,7 +529,7 @@ PYBIND11_MODULE(_artrack, m) {
       py::arg("method") = "auto",
       "Pose from points (object N x 3, image N x 2) or lines (N x 6 and N x 4: two points each) "
       "by any method; keyword options as in `artrack solve`'s \"options\" (max_iterations, "
-      "posit_stop, posit_epsilon, oi_weighting, oi_tolerance, assumed_noise_px, "
+      "posit_stop, posit_epsilon, oi_weighting, oi_tolerance, assumed_noise_px, noise_px, "
       "npl_max_linear_points)");
 
   m.def(

@@ -42,6 +42,25 @@ Vec2 Camera::pixel_from_normalized(const Vec2& normalized) const {
   return {fx * p.x() + cx, fy * p.y() + cy};
 }
 
+Eigen::Matrix2d Camera::pixel_jacobian(const Vec2& normalized) const {
+  Eigen::Matrix2d j = Eigen::Matrix2d::Identity();
+  if (has_distortion()) {
+    // The derivatives of distort() above, term by term.
+    const auto& d = dist;
+    const double x = normalized.x(), y = normalized.y();
+    const double r2 = x * x + y * y;
+    const double radial = 1 + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
+    const double dradial = d[0] + r2 * (2 * d[1] + 3 * r2 * d[4]);  // d radial / d r2
+    j(0, 0) = radial + 2 * x * x * dradial + 2 * d[2] * y + 6 * d[3] * x;
+    j(0, 1) = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
+    j(1, 0) = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
+    j(1, 1) = radial + 2 * y * y * dradial + 6 * d[2] * y + 2 * d[3] * x;
+  }
+  j.row(0) *= fx;
+  j.row(1) *= fy;
+  return j;
+}
+
 Vec2 Camera::project(const Vec3& point_in_cam) const {
   return pixel_from_normalized(point_in_cam.head<2>() / point_in_cam.z());
 }

@@ -5,10 +5,15 @@
 
 namespace artrack {
 
-std::optional<Mat6> pose_covariance(const Pose& cam_from_object, const std::vector<Vec3>& object,
-                                    double sigma_normalized) {
-  if (object.size() < 3 || !(sigma_normalized > 0) || !std::isfinite(sigma_normalized))
-    return std::nullopt;
+namespace {
+
+// sigma^2 (sum_i J_i^T J_i)^-1 with J_i = D_i d(x/z, y/z)/d(dtheta, dt), D_i = image_jacobian(
+// the point's normalized position): the identity for normalized units, the camera's pixel
+// Jacobian for pixels.
+template <typename ImageJacobian>
+std::optional<Mat6> covariance(const Pose& cam_from_object, std::span<const Vec3> object,
+                               double sigma, ImageJacobian image_jacobian) {
+  if (object.size() < 3 || !(sigma > 0) || !std::isfinite(sigma)) return std::nullopt;
   Mat6 information = Mat6::Zero();
   int used = 0;
   for (const Vec3& x : object) {
@@ -23,6 +28,7 @@ std::optional<Mat6> pose_covariance(const Pose& cam_from_object, const std::vect
     Eigen::Matrix<double, 2, 6> j;
     j.leftCols<3>() = -projection * cross;
     j.rightCols<3>() = projection;
+    j = image_jacobian(Vec2(p.head<2>() / p.z())) * j;
     information += j.transpose() * j;
     ++used;
   }
@@ -33,9 +39,34 @@ std::optional<Mat6> pose_covariance(const Pose& cam_from_object, const std::vect
   // not constrain (collinear points); its variance would be meaningless.
   const auto d = ldlt.vectorD();
   if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return std::nullopt;
-  const Mat6 covariance = ldlt.solve(Mat6::Identity()) * (sigma_normalized * sigma_normalized);
-  if (!covariance.allFinite()) return std::nullopt;
-  return Mat6(0.5 * (covariance + covariance.transpose()));
+  const Mat6 c = ldlt.solve(Mat6::Identity()) * (sigma * sigma);
+  if (!c.allFinite()) return std::nullopt;
+  return Mat6(0.5 * (c + c.transpose()));
+}
+
+}  // namespace
+
+std::optional<Mat6> pose_covariance(const Pose& cam_from_object, std::span<const Vec3> object,
+                                    double sigma_normalized) {
+  return covariance(cam_from_object, object, sigma_normalized,
+                    [](const Vec2&) { return Eigen::Matrix2d::Identity(); });
+}
+
+std::optional<Mat6> pose_covariance(const Pose& cam_from_object, const std::vector<Vec3>& object,
+                                    double sigma_normalized) {
+  return pose_covariance(cam_from_object, std::span<const Vec3>(object), sigma_normalized);
+}
+
+std::optional<Mat6> pose_covariance_px(const Camera& camera, const Pose& cam_from_object,
+                                       std::span<const Vec3> object, double sigma_px) {
+  return covariance(cam_from_object, object, sigma_px,
+                    [&camera](const Vec2& x) { return camera.pixel_jacobian(x); });
+}
+
+double noise_from_residual(double residual_rms, size_t points) {
+  const double n = static_cast<double>(points);
+  if (!(2 * n > 6) || !std::isfinite(residual_rms)) return kNaN;
+  return std::sqrt(n * residual_rms * residual_rms / (2 * n - 6));
 }
 
 }  // namespace artrack

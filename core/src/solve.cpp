@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "artrack/core/metrics.hpp"
 
@@ -81,10 +82,33 @@ PoseResult solve_planar(const CheckedPoints& points, const SolveOptions& options
   return planar_pose(points, planar_options);
 }
 
-}  // namespace
+// The covariance of an ok result at the stated noise, or at the noise its residual shows.
+void attach_covariance(PoseResult& r, std::span<const Vec3> object,
+                       std::span<const Vec2> image_normalized, const CovarianceOptions& options) {
+  if (!r.ok()) return;
+  double sigma = options.noise;
+  if (!(sigma > 0)) {
+    // The residual in the covariance's units: pixels through the camera (the observed pixel
+    // is recovered from its undistorted normalized position), else normalized units.
+    double residual = reprojection_rms_normalized(r.cam_from_object, object, image_normalized);
+    if (options.camera) {
+      std::vector<Vec2> pixels(image_normalized.size());
+      for (size_t i = 0; i < pixels.size(); ++i)
+        pixels[i] = options.camera->pixel_from_normalized(image_normalized[i]);
+      residual = reprojection_rms_px(*options.camera, r.cam_from_object, object, pixels);
+    }
+    sigma = noise_from_residual(residual, object.size());
+  }
+  const auto c = options.camera
+                     ? pose_covariance_px(*options.camera, r.cam_from_object, object, sigma)
+                     : pose_covariance(r.cam_from_object, object, sigma);
+  if (!c) return;
+  r.covariance = *c;
+  r.covariance_noise = sigma;
+}
 
-PoseResult solve(Method method, std::span<const Vec3> object,
-                 std::span<const Vec2> image_normalized, const SolveOptions& options) {
+PoseResult solve_points(Method method, std::span<const Vec3> object,
+                        std::span<const Vec2> image_normalized, const SolveOptions& options) {
   PoseResult out;
   out.method = method;
   CheckedPoints points;
@@ -149,6 +173,17 @@ PoseResult solve(Method method, std::span<const Vec3> object,
   }
   PoseResult from_weak_perspective = oi(points, options.oi);
   if (better(from_weak_perspective, out)) out = from_weak_perspective;
+  return out;
+}
+
+}  // namespace
+
+PoseResult solve(Method method, std::span<const Vec3> object,
+                 std::span<const Vec2> image_normalized, const SolveOptions& options) {
+  PoseResult out = solve_points(method, object, image_normalized, options);
+  attach_covariance(out, object, image_normalized, options.covariance);
+  for (PoseResult& other : out.alternatives)
+    attach_covariance(other, object, image_normalized, options.covariance);
   return out;
 }
 

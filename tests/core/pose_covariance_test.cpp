@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstdio>
 
 #include "artrack/core/pose_covariance.hpp"
 #include "artrack/core/solve.hpp"
@@ -76,6 +77,187 @@ TEST(PoseCovariance, ATagsFourCornersToo) {
           << "axis " << i;
     EXPECT_NEAR(s.mean_mahalanobis2, 6.0, kMahalanobisTolerance);
   }
+}
+
+// Issue 24 item 6's specification: over 500 seeded noise trials of a tag at several distances
+// and viewing angles, the standard deviation solve() predicts for each of the 6 parameters
+// (its PoseResult::covariance, at the noise each trial's own residual shows over 2N - 6
+// degrees of freedom) within 20 % of the spread of the poses it returns. The prediction is
+// the RMS over the trials of the predicted deviation (sqrt of the mean predicted variance):
+// one trial's is scaled by its residual's chi-square with 2 degrees of freedom. Of the planar
+// ambiguity's two minima the one nearer the truth is measured, as a tracker's continuity
+// chooses (pose_stage.hpp): the covariance describes the spread about a minimum, not a flip.
+constexpr int kTrials = 500;
+constexpr double kTagEdge = 0.08;   // metres
+constexpr double kNoisePx = 0.5;    // per coordinate
+constexpr double kItemRatio = 0.2;  // the item's "within 20 %"
+
+// A tag seen from `distance` with its normal `view_deg` from the line of sight, at azimuth
+// `azimuth_deg`, and off the image centre by turning the camera `off_deg` about its y axis.
+Pose tag_view(double distance, double view_deg, double azimuth_deg, double off_deg) {
+  const double v = view_deg * M_PI / 180, a = azimuth_deg * M_PI / 180;
+  const Vec3 eye = distance * Vec3(std::sin(v) * std::cos(a), std::sin(v) * std::sin(a),
+                                   std::cos(v));
+  const Mat3 turn = Eigen::AngleAxisd(off_deg * M_PI / 180, Vec3::UnitY()).toRotationMatrix();
+  return Pose(turn, Vec3::Zero()) * synthetic::look_at(eye, Vec3::Zero());
+}
+
+Eigen::Matrix<double, 6, 1> pose_error(const Pose& estimate, const Pose& truth) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = rodrigues_from_rotation(estimate.rotation * truth.rotation.transpose());
+  e.tail<3>() = estimate.translation - truth.translation;
+  return e;
+}
+
+// The ok result (best or alternative) nearest the truth.
+const PoseResult* nearest(const PoseResult& r, const Pose& truth) {
+  const PoseResult* best = nullptr;
+  double best_error = 1e300;
+  const auto consider = [&](const PoseResult& c) {
+    if (!c.ok()) return;
+    const double e = pose_error(c.cam_from_object, truth).head<3>().norm();
+    if (e < best_error) best = &c, best_error = e;
+  };
+  consider(r);
+  for (const PoseResult& a : r.alternatives) consider(a);
+  return best;
+}
+
+struct Ratios {
+  Eigen::Matrix<double, 6, 1> empirical = Eigen::Matrix<double, 6, 1>::Zero();  // std
+  Eigen::Matrix<double, 6, 1> predicted = Eigen::Matrix<double, 6, 1>::Zero();  // RMS std
+  int posed = 0;
+  double worst() const {
+    double w = 0;
+    for (int i = 0; i < 6; ++i) w = std::max(w, std::abs(predicted(i) / empirical(i) - 1));
+    return w;
+  }
+};
+
+// kTrials noisy views of `truth` through `camera` (pixel noise kNoisePx), solved by solve().
+Ratios trials(const Camera& camera, const Pose& truth, const CovarianceOptions& covariance,
+              Rng& rng) {
+  const auto corners = synthetic::tag_corners(kTagEdge);
+  std::normal_distribution<double> noise(0, kNoisePx);
+  Ratios r;
+  SolveOptions options;
+  options.covariance = covariance;
+  for (int k = 0; k < kTrials; ++k) {
+    std::vector<Vec2> image;
+    for (const Vec3& x : corners) {
+      const Vec2 px = camera.project(truth * x) + Vec2(noise(rng), noise(rng));
+      image.push_back(camera.normalized_from_pixel(px));
+    }
+    const PoseResult solved = solve(Method::automatic, corners, image, options);
+    const PoseResult* p = nearest(solved, truth);
+    if (!p || !p->covariance.allFinite()) continue;
+    ++r.posed;
+    const auto e = pose_error(p->cam_from_object, truth);
+    r.empirical += e.cwiseProduct(e);
+    r.predicted += p->covariance.diagonal();
+  }
+  r.empirical = (r.empirical / r.posed).cwiseSqrt();
+  r.predicted = (r.predicted / r.posed).cwiseSqrt();
+  return r;
+}
+
+Camera plain_camera() {
+  Camera c;
+  c.fx = c.fy = 800;
+  c.cx = 320, c.cy = 240;
+  return c;
+}
+
+// Distances 0.3 to 1.0 m (the tag 200 to 60 px across) and viewing angles 10 to 60 degrees;
+// `check` runs each setup and returns its ratios.
+template <typename Check>
+double over_setups(const char* name, Check check) {
+  double worst = 0;
+  int setup = 0;
+  for (double distance : {0.3, 0.6, 1.0})
+    for (double view : {10.0, 35.0, 60.0}) {
+      const Pose truth = tag_view(distance, view, 40.0 * setup, setup % 2 ? 8 : -5);
+      const Ratios r = check(truth, setup++);
+      EXPECT_GE(r.posed, kTrials * 9 / 10) << name << " " << distance << " m " << view << " deg";
+      std::printf("%s %.1f m %2.0f deg: predicted / empirical std (wx wy wz tx ty tz)", name,
+                  distance, view);
+      for (int i = 0; i < 6; ++i) {
+        const double ratio = r.predicted(i) / r.empirical(i);
+        std::printf(" %.3f", ratio);
+        EXPECT_NEAR(ratio, 1.0, kItemRatio) << name << " " << distance << " m " << view
+                                            << " deg, axis " << i;
+      }
+      std::printf("\n");
+      worst = std::max(worst, r.worst());
+    }
+  std::printf("%s: worst |ratio - 1| %.3f\n", name, worst);
+  return worst;
+}
+
+TEST(PoseCovariance, ASingleTagsSpreadFromEachFramesResidual) {
+  const Camera camera = plain_camera();
+  CovarianceOptions from_residual;
+  from_residual.camera = &camera;
+  over_setups("residual", [&](const Pose& truth, int setup) {
+    Rng rng(100 + setup);
+    return trials(camera, truth, from_residual, rng);
+  });
+}
+
+// The same at a stated noise, through a camera whose pixels are not square and whose lens
+// distorts (the Jacobian goes through both): the covariance is then in pixels' terms.
+TEST(PoseCovariance, AStatedPixelNoiseThroughADistortingCamera) {
+  Camera camera = plain_camera();
+  camera.fx = 840, camera.fy = 760;
+  camera.dist = {-0.28, 0.09, 0.001, -0.0008, 0};
+  CovarianceOptions stated;
+  stated.camera = &camera;
+  stated.noise = kNoisePx;
+  over_setups("stated", [&](const Pose& truth, int setup) {
+    Rng rng(200 + setup);
+    return trials(camera, truth, stated, rng);
+  });
+}
+
+TEST(PoseCovariance, PixelJacobianIsTheCamerasDerivative) {
+  Camera camera = plain_camera();
+  camera.fx = 840, camera.fy = 760;
+  camera.dist = {-0.28, 0.09, 0.001, -0.0008, 0.02};
+  for (const Vec2& x : {Vec2(0, 0), Vec2(0.3, -0.2), Vec2(-0.45, 0.35)}) {
+    const Eigen::Matrix2d j = camera.pixel_jacobian(x);
+    for (int k = 0; k < 2; ++k) {
+      const Vec2 h = 1e-6 * Vec2::Unit(k);
+      const Vec2 numeric =
+          (camera.pixel_from_normalized(x + h) - camera.pixel_from_normalized(x - h)) / 2e-6;
+      EXPECT_LT((j.col(k) - numeric).norm(), 1e-5 * numeric.norm()) << x.transpose();
+    }
+  }
+}
+
+// An exact fit (noise-free corners) leaves the residual estimate at 0: no covariance unless
+// a noise is stated; and solve() gives the alternative one too.
+TEST(PoseCovariance, ExactFitNeedsAStatedNoise) {
+  const Camera camera = plain_camera();
+  const auto corners = synthetic::tag_corners(kTagEdge);
+  const Pose truth = tag_view(0.5, 30, 20, 0);
+  std::vector<Vec2> image;
+  for (const Vec3& x : corners) image.push_back((truth * x).head<2>() / (truth * x).z());
+  SolveOptions options;
+  options.covariance.camera = &camera;
+  const PoseResult exact = solve(Method::automatic, corners, image, options);
+  ASSERT_TRUE(exact.ok());
+  EXPECT_FALSE(exact.covariance.allFinite());
+  options.covariance.noise = 0.3;
+  const PoseResult stated = solve(Method::automatic, corners, image, options);
+  ASSERT_TRUE(stated.ok());
+  EXPECT_TRUE(stated.covariance.allFinite());
+  EXPECT_EQ(stated.covariance_noise, 0.3);
+  ASSERT_TRUE(stated.alternative());
+  EXPECT_TRUE(stated.alternative()->covariance.allFinite());
+  // Stated noise scales it by the square; the same in normalized units at 0.3 / f.
+  const auto normalized = pose_covariance(stated.cam_from_object, corners, 0.3 / 800);
+  ASSERT_TRUE(normalized);
+  EXPECT_LT((stated.covariance - *normalized).norm(), 1e-9 * normalized->norm());
 }
 
 TEST(PoseCovariance, RefusesWhatDoesNotDetermineAPose) {

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <utility>
 #include <random>
 
 #include "artrack/core/metrics.hpp"
@@ -100,6 +102,67 @@ TEST(PoseStage, AssumedNoiseGivesEachTagRowNplsPredictedError) {
   const double predicted = noisy.process(frame)[0].predicted_error;
   EXPECT_TRUE(std::isfinite(predicted));
   EXPECT_GT(predicted, 0);
+}
+
+// Issue 24 item 6 through the pose stage, as poses.csv and Python get it: a tag held still
+// in front of a camera whose pixels are not square and whose lens distorts, 500 frames of
+// fresh corner noise (0.4 px per coordinate, seeded): each row's covariance, at the noise the
+// target's residuals show pooled over its frames, predicts the spread of the rows' poses,
+// each of the 6 standard deviations (RMS of the rows' predicted ones) within 20 %.
+TEST(PoseStage, EachRowsCovariancePredictsTheSpreadOfItsPoses) {
+  Camera cam = camera();
+  cam.fx = 720, cam.fy = 680;
+  cam.dist = {-0.22, 0.06, 0.0005, 0.0004, 0};
+  const std::vector<detect::TargetModel> models = {tag_target("tag")};
+  const std::vector<track::TrackingOptions> tracking(models.size());
+  constexpr double kNoisePx = 0.4;
+  int setup = 0;
+  for (const auto& [distance, view_deg] : {std::pair{0.25, 20.0}, {0.4, 45.0}, {0.6, 60.0}}) {
+    track::PoseStage stage(models, tracking, cam);
+    const double v = view_deg * M_PI / 180, a = 0.7 * setup;
+    const Pose truth = synthetic::look_at(
+        distance * Vec3(std::sin(v) * std::cos(a), std::sin(v) * std::sin(a), -std::cos(v)),
+        Vec3(0.01, 0.01, 0));
+    std::mt19937_64 rng(300 + setup++);
+    std::normal_distribution<double> noise(0, kNoisePx);
+    Eigen::Matrix<double, 6, 1> empirical = Eigen::Matrix<double, 6, 1>::Zero(),
+                                predicted = Eigen::Matrix<double, 6, 1>::Zero();
+    int posed = 0;
+    for (int f = 0; f < 500; ++f) {
+      detect::Correspondences c;
+      c.target = "tag";
+      c.model = &models[0];
+      for (int k = 0; k < 4; ++k) {
+        c.object.push_back(detect::tag_corner(kTagSize, k));
+        const Vec2 px = cam.project(truth * c.object.back()) + Vec2(noise(rng), noise(rng));
+        c.image_px.emplace_back(px.x(), px.y());
+      }
+      track::FrameDetections frame;
+      frame.found.push_back(c);
+      const auto rows = stage.process(frame);
+      ASSERT_EQ(rows.size(), 1u);
+      if (!rows[0].ok() || !rows[0].covariance.allFinite()) continue;
+      ++posed;
+      Eigen::Matrix<double, 6, 1> e;
+      e.head<3>() =
+          rodrigues_from_rotation(rows[0].cam_from_target.rotation * truth.rotation.transpose());
+      e.tail<3>() = rows[0].cam_from_target.translation - truth.translation;
+      empirical += e.cwiseProduct(e);
+      predicted += rows[0].covariance.diagonal();
+      EXPECT_GE(rows[0].covariance_noise_px, track::kMinCovarianceNoisePx);
+    }
+    ASSERT_GE(posed, 490);
+    empirical = (empirical / posed).cwiseSqrt();
+    predicted = (predicted / posed).cwiseSqrt();
+    std::printf("pose stage %.2f m %2.0f deg: predicted / empirical std (wx wy wz tx ty tz)",
+                distance, view_deg);
+    for (int i = 0; i < 6; ++i) {
+      std::printf(" %.3f", predicted(i) / empirical(i));
+      EXPECT_NEAR(predicted(i) / empirical(i), 1.0, 0.2)
+          << distance << " m " << view_deg << " deg, axis " << i;
+    }
+    std::printf("\n");
+  }
 }
 
 TEST(TargetState, PredictsAtConstantVelocityAndFromTheLastPoseAfterAMiss) {

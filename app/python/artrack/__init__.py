@@ -60,10 +60,14 @@ class FramePose:
 
     ``R`` (3 x 3), ``t`` (3,) and ``rvec`` are cam_from_target, None when ``status`` is not
     ``ok``; ``track`` is acquired / tracked / lost / reacquired / uncertain or ''; ``confidence``
-    (edge-tracked objects only, else None) is the evidence score the track state rests on."""
+    (edge-tracked objects only, else None) is the evidence score the track state rests on.
+    ``covariance`` (tags, boards, chessboards when ok, else None): the pose's 6 x 6
+    first-order covariance over (wx, wy, wz, tx, ty, tz), the rotation error as small angles
+    about the camera's axes (radians) then the error of ``t`` (scene units), at the corner
+    noise in pixels the target's residuals show (docs/REFERENCE.md, poses.csv)."""
 
     __slots__ = ("frame", "time_s", "target", "status", "method", "R", "t", "rvec", "rms_px",
-                 "points", "track", "predicted_error", "confidence")
+                 "points", "track", "predicted_error", "confidence", "covariance")
 
     def __init__(self, row):
         for key in self.__slots__:

@@ -103,13 +103,11 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
 // for one frame's estimate, so the noise is a running mean over the target's frames.
 void PoseStage::smooth(const detect::Correspondences& c, TargetState& state, double time_s,
                        TargetResult& r) const {
-  const double dof = 2.0 * static_cast<double>(c.object.size()) - 6;
-  if (dof > 0 && std::isfinite(r.rms_px)) {
-    const double s2 = r.rms_px * r.rms_px * 2 * static_cast<double>(c.object.size()) / dof;
-    state.noise_px2 = state.noise_px2 < 0 ? s2 : 0.9 * state.noise_px2 + 0.1 * s2;
-  }
   if (state.noise_px2 < 0) return;
-  const double sigma_px = std::max(std::sqrt(state.noise_px2), smoothing_->min_noise_px);
+  // The filter was tuned (measurement_inflation, BENCHMARKS) with twice the per-coordinate
+  // noise estimate (the squared RMS point distance, N rms^2 summed over 2N coordinates, was
+  // taken per coordinate); kept, bit for bit (2x is exact), so that its results stand.
+  const double sigma_px = std::max(std::sqrt(2 * state.noise_px2), smoothing_->min_noise_px);
   const auto covariance =
       pose_covariance(r.cam_from_target, c.object, camera_.normalized_length(sigma_px));
   if (!covariance) return;
@@ -161,6 +159,20 @@ TargetResult PoseStage::solve_target(const detect::Correspondences& c, TargetSta
   r.cam_from_target = chosen.cam_from_object;
   r.rms_px = reprojection_rms_px(camera_, chosen.cam_from_object, c.object, pixels);
   state.accept(chosen.cam_from_object);
+  // The target's noise: each frame's sum of squared residuals (N rms^2) over its 2N - 6
+  // degrees of freedom (as noise_from_residual, squared), pooled over the frames.
+  const double n = static_cast<double>(c.object.size()), dof = 2 * n - 6;
+  if (dof > 0 && std::isfinite(r.rms_px)) {
+    const double s2 = r.rms_px * r.rms_px * n / dof;
+    state.noise_px2 = state.noise_px2 < 0 ? s2 : 0.9 * state.noise_px2 + 0.1 * s2;
+  }
+  if (state.noise_px2 >= 0) {
+    const double sigma_px = std::max(std::sqrt(state.noise_px2), kMinCovarianceNoisePx);
+    if (const auto cov = pose_covariance_px(camera_, r.cam_from_target, c.object, sigma_px)) {
+      r.covariance = *cov;
+      r.covariance_noise_px = sigma_px;
+    }
+  }
   if (smoothing_) smooth(c, state, time_s, r);
   if (assumed_noise_px_ > 0 && c.object.size() >= 4) {
     // What NPL's linear solution on these points would be off by at this noise: the

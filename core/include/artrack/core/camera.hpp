@@ -22,6 +22,9 @@ struct Camera {
 
   // Pixel of a normalized, undistorted coordinate (applies the distortion model).
   Vec2 pixel_from_normalized(const Vec2& normalized) const;
+  // d(pixel)/d(normalized) at a normalized, undistorted coordinate: fx, fy times the
+  // distortion model's Jacobian (what maps an image error in normalized units into pixels).
+  Eigen::Matrix2d pixel_jacobian(const Vec2& normalized) const;
   // Pixel of a camera-frame point; the caller checks z > 0.
   Vec2 project(const Vec3& point_in_cam) const;
   // Inverse of pixel_from_normalized by fixed-point iteration, as cv::undistortPoints does,

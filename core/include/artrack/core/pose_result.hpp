@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "artrack/core/pose.hpp"
+#include "artrack/core/pose_covariance.hpp"
 #include "artrack/core/types.hpp"
 
 namespace artrack {
@@ -30,6 +31,13 @@ struct PoseResult {
   int points_used = 0;         // points the linear step used (NPL subsets for large n)
   double predicted_error = kNaN;  // NPL: sensitivity bound on |x_e| / |x| (paper 000 sec. 3)
   const char* message = "";    // why a status is not ok, or a note on an ok result
+  // The pose's first-order covariance (pose_covariance.hpp: over (dtheta, dt), the rotation
+  // error as small angles about the camera's axes in radians, then the translation's error in
+  // object units). solve() fills it for ok results (SolveOptions::covariance says at which
+  // noise); NaN from the single solvers, for line problems, and where the points do not
+  // determine it.
+  Mat6 covariance = Mat6::Constant(kNaN);
+  double covariance_noise = kNaN;  // the per-coordinate image noise it assumed (its units)
   // Other minima that explain the image nearly as well, best first, ok ones only: for planar
   // targets the second solution of the two-fold ambiguity (a tracker chooses by continuity).
   std::vector<PoseResult> alternatives;

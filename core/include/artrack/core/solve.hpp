@@ -11,10 +11,26 @@
 #include "artrack/core/npl.hpp"
 #include "artrack/core/oi.hpp"
 #include "artrack/core/planar.hpp"
+#include "artrack/core/camera.hpp"
 #include "artrack/core/pose_result.hpp"
 #include "artrack/core/posit.hpp"
 
 namespace artrack {
+
+// At what image noise solve() gives each ok result its covariance (PoseResult::covariance).
+struct CovarianceOptions {
+  // Set: the noise is isotropic in this camera's pixels (a detector's corners), and the
+  // Jacobian goes through its fx, fy and distortion (pose_covariance_px); null: isotropic in
+  // normalized coordinates. Must outlive the solve() call.
+  const Camera* camera = nullptr;
+  // The per-coordinate noise (pixels with `camera`, else normalized units). 0: estimated from
+  // the result's own residual over 2N - 6 degrees of freedom (noise_from_residual). A stated
+  // noise is needed where the fit is exact (noise-free data: the residual estimate is 0 and
+  // the covariance is left NaN), and is the better choice for a single tag: four corners
+  // leave 2 degrees of freedom, so one frame's estimate of sigma^2 is exponentially
+  // distributed about the truth (1 frame in 20 under a twentieth of it).
+  double noise = 0;
+};
 
 struct SolveOptions {
   PositOptions posit;
@@ -25,6 +41,7 @@ struct SolveOptions {
   // than this fraction of the nearest depth (object-like scenes, paper 002 sec. 14); wider
   // depth ranges (paper 000's Point Simulation) go to NPL, where POSIT may land wrong.
   double auto_max_relative_depth_range = 1.0;
+  CovarianceOptions covariance;
 };
 
 // Point problems: every method but nll and nll+oi. The input is checked once (check_points),

@@ -17,6 +17,7 @@
 
 #include "artrack/core/camera.hpp"
 #include "artrack/core/pose.hpp"
+#include "artrack/core/pose_covariance.hpp"
 #include "artrack/detect/targets.hpp"
 #include "artrack/track/object_tracker.hpp"
 #include "artrack/track/tracking.hpp"
@@ -26,6 +27,11 @@ namespace artrack::track {
 // When the two planar minima explain the image about equally well (residual ratio below
 // this), the one closer to the previous frame's pose is taken.
 inline constexpr double kAmbiguityResidualRatio = 1.5;
+
+// The corner noise a pose's covariance assumes is never below this (pixels): a rendered
+// clip's corners can fit to a few hundredths of a pixel, which no camera's detections do
+// (as PoseFilterOptions::min_noise_px).
+inline constexpr double kMinCovarianceNoisePx = 0.05;
 
 // What detection found in one frame, for the pose stage.
 struct FrameDetections {
@@ -56,6 +62,17 @@ struct TargetResult {
   bool searched = false, found_by_search = false, search_exhausted = false;
   bool uncertain = false;  // posed, but not vouched for (track "uncertain"; not drawn)
   double search_ms = 0;
+  // Tags, boards and chessboards, when ok: the measured pose's first-order covariance (core/
+  // pose_covariance.hpp: 6x6 over the rotation error as small angles about the camera's axes,
+  // radians, then the translation error in scene units), at corner noise isotropic in pixels
+  // (through the calibration's fx, fy and distortion). The noise, covariance_noise_px, is what
+  // the target's residuals show over their 2N - 6 degrees of freedom, pooled over its frames
+  // (a running mean over about 10 frames, this one included): a single tag's four corners
+  // leave 2 degrees of freedom, so one frame's own estimate is exponentially distributed and
+  // would make 1 frame in 20 twenty times too sure of itself. Never below
+  // kMinCovarianceNoisePx. NaN elsewhere (corner_object targets).
+  Mat6 covariance = Mat6::Constant(kNaN);
+  double covariance_noise_px = kNaN;
   // With smoothing: the filtered pose (pose_filter.hpp) and what the filter did this frame.
   Pose smoothed;
   SmoothState smooth = SmoothState::none;

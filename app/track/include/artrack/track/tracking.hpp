@@ -99,8 +99,9 @@ std::string_view to_string(TrackState state);  // poses.csv's `track` column (""
 // it (a constant-velocity prediction needs both, from consecutive accepted frames), and the
 // acquisition/loss bookkeeping.
 struct TargetState {
-  // Pose smoothing (when on): the target's filter, and its image noise estimate (pixels^2, a
-  // running mean of the residual over the points' degrees of freedom; -1 before any).
+  // Pose smoothing (when on): the target's filter. The target's image noise estimate, per
+  // coordinate (pixels^2: a running mean of the frames' squared residuals over their 2N - 6
+  // degrees of freedom; -1 before any), for its covariance and the filter.
   std::optional<PoseFilter> filter;
   double noise_px2 = -1;
   std::optional<Pose> last;    // last accepted pose (objects: the initial pose before any)
