@@ -90,13 +90,19 @@ void attach_covariance(PoseResult& r, std::span<const Vec3> object,
   if (!(sigma > 0)) {
     // The residual in the covariance's units: pixels through the camera (the observed pixel
     // is recovered from its undistorted normalized position), else normalized units.
-    double residual = reprojection_rms_normalized(r.cam_from_object, object, image_normalized);
+    std::vector<Vec2> image(image_normalized.begin(), image_normalized.end());
+    double residual = reprojection_rms_normalized(r.cam_from_object, object, image);
     if (options.camera) {
-      std::vector<Vec2> pixels(image_normalized.size());
-      for (size_t i = 0; i < pixels.size(); ++i)
-        pixels[i] = options.camera->pixel_from_normalized(image_normalized[i]);
-      residual = reprojection_rms_px(*options.camera, r.cam_from_object, object, pixels);
+      for (Vec2& x : image) x = options.camera->pixel_from_normalized(x);
+      residual = reprojection_rms_px(*options.camera, r.cam_from_object, object, image);
     }
+    // An exact fit (noise-free points, a residual at rounding level against the points'
+    // spread) says nothing of the noise: no covariance unless one is stated.
+    Vec2 mean = Vec2::Zero();
+    for (const Vec2& x : image) mean += x / static_cast<double>(image.size());
+    double spread = 0;
+    for (const Vec2& x : image) spread = std::max(spread, (x - mean).norm());
+    if (!(residual > 1e-9 * spread)) return;
     sigma = noise_from_residual(residual, object.size());
   }
   const auto c = options.camera

@@ -78,6 +78,12 @@ def assert_same(py, cli, where):
         assert py.deformation == pytest.approx(cli["deformation"], rel=1e-9, abs=1e-12), where
     if "points_used" in cli:
         assert py.points_used == cli["points_used"], where
+    if "covariance" in cli:
+        cov = np.array(cli["covariance"])
+        np.testing.assert_allclose(py.covariance, cov, rtol=1e-6,
+                                   atol=1e-9 * np.abs(cov).max(), err_msg=where)
+    else:
+        assert py.covariance is None, where
 
 
 METHODS = ["posit", "posit+oi", "npl", "npl+oi", "oi", "auto"]
@@ -112,6 +118,28 @@ def test_planar_minima_agree_with_the_cli(method):
             np.testing.assert_allclose(alt.R, np.array(cli["alternative"]["R"]), atol=POSE_TOL)
             np.testing.assert_allclose(alt.t, np.array(cli["alternative"]["t"]), atol=POSE_TOL)
             assert alt.residual_px == pytest.approx(cli["alternative"]["reprojection_rms_px"])
+
+
+def test_covariance_is_6x6_at_the_residuals_noise_or_the_stated_one():
+    rng = np.random.default_rng(11)
+    tag = problem(rng, 4, coplanar=True)
+    for n, (o, i) in ((4, tag), (8, problem(rng, 8))):
+        r = artrack.solve(o, i, camera=CAMERA)
+        assert r.ok
+        c = r.covariance
+        assert isinstance(c, np.ndarray) and c.shape == (6, 6)
+        np.testing.assert_allclose(c, c.T, rtol=0, atol=1e-15 * np.abs(c).max())
+        assert np.all(np.linalg.eigvalsh(c) > 0)
+        # The residual's noise estimate, sqrt(N rms^2 / (2N - 6)), stated gives the same.
+        sigma = np.sqrt(n * r.residual_px ** 2 / (2 * n - 6))
+        stated = artrack.solve(o, i, camera=CAMERA, noise_px=sigma).covariance
+        np.testing.assert_allclose(stated, c, rtol=1e-6, atol=1e-9 * np.abs(c).max())
+        # A stated noise scales it by its square.
+        np.testing.assert_allclose(artrack.solve(o, i, camera=CAMERA, noise_px=1.0).covariance,
+                                   stated / sigma ** 2, rtol=1e-9)
+    # Only solve() gives one (not the single-method functions), and only for a pose.
+    assert artrack.planar(*tag, camera=CAMERA)[0].covariance is None
+    assert artrack.solve(tag[0][:3], tag[1][:3], camera=CAMERA).covariance is None
 
 
 def test_planar_gives_both_minima_best_first():
