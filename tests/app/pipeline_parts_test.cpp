@@ -3,6 +3,8 @@
 // command. The whole command is specified by overlay_cli_test.cpp.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <malloc.h>
 
 #include <atomic>
@@ -189,6 +191,29 @@ TEST(Reports, PoseLogRowsAreTheCsvColumnsInOrder) {
   lost.track = track::TrackState::lost;
   EXPECT_EQ(PoseLog::row(8, 0.5, lost), "8,0.500000,board,not_seen,,,,,,,,,0,lost,,\n");
   EXPECT_EQ(std::string(PoseLog::header()).substr(0, 33), "frame,time_s,target,status,method");
+}
+
+// --covariance: cov_noise_px and the upper triangle row by row, after the other columns;
+// empty cells without a pose or a covariance.
+TEST(Reports, PoseLogCovarianceColumnsAreTheUpperTriangleAppended) {
+  const std::string header = PoseLog::header(false, true), plain = PoseLog::header();
+  EXPECT_EQ(header.substr(0, plain.size() - 1), plain.substr(0, plain.size() - 1));
+  EXPECT_NE(header.find(",confidence,cov_noise_px,cov_wx_wx,cov_wx_wy,"), std::string::npos);
+  EXPECT_EQ(header.substr(header.size() - 31), ",cov_ty_ty,cov_ty_tz,cov_tz_tz\n");
+  EXPECT_EQ(std::count(header.begin(), header.end(), ','), 15 + 22);
+  track::TargetResult t = posed("board", Pose(Mat3::Identity(), Vec3(0, 0, 1)),
+                                track::TrackState::tracked);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) t.covariance(i, j) = 10 * i + j + (i > j ? 100 : 0);
+  t.covariance_noise_px = 0.3;
+  const std::string row = PoseLog::row(1, 0, t, false, true);
+  EXPECT_NE(row.find(",tracked,,,0.3000,0,1,2,3,4,5,11,12,13,14,15,22,"), std::string::npos)
+      << row;
+  EXPECT_EQ(row.substr(row.size() - 10), ",44,45,55\n");
+  track::TargetResult lost;
+  lost.target = "board";
+  const std::string empty = PoseLog::row(2, 0, lost, true, true);
+  EXPECT_EQ(empty.substr(empty.size() - 23), std::string(22, ',') + "\n");
 }
 
 TEST(Reports, TrackSummaryCountsAcquisitionsLossesAndAFlip) {

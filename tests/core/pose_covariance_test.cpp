@@ -130,12 +130,17 @@ const PoseResult* tracked(const PoseResult& r, const Pose& truth) {
 struct Ratios {
   Eigen::Matrix<double, 6, 1> empirical = Eigen::Matrix<double, 6, 1>::Zero();  // std
   Eigen::Matrix<double, 6, 1> predicted = Eigen::Matrix<double, 6, 1>::Zero();  // RMS std
+  // The same noise taken as isotropic in normalized coordinates (pixels over sqrt(fx fy)),
+  // ignoring the camera's aspect and distortion: what the check would say of that.
+  Eigen::Matrix<double, 6, 1> naive = Eigen::Matrix<double, 6, 1>::Zero();
   int posed = 0, flips = 0;
-  double worst() const {
+  static double worst_of(const Eigen::Matrix<double, 6, 1>& p,
+                         const Eigen::Matrix<double, 6, 1>& e) {
     double w = 0;
-    for (int i = 0; i < 6; ++i) w = std::max(w, std::abs(predicted(i) / empirical(i) - 1));
+    for (int i = 0; i < 6; ++i) w = std::max(w, std::abs(p(i) / e(i) - 1));
     return w;
   }
+  double worst() const { return worst_of(predicted, empirical); }
 };
 
 // kTrials noisy views of `truth` through `camera` (pixel noise kNoisePx), solved by solve().
@@ -167,9 +172,13 @@ Ratios trials(const Camera& camera, const Pose& truth, const CovarianceOptions& 
     ++r.posed;
     r.empirical += e.cwiseProduct(e);
     r.predicted += p->covariance.diagonal();
+    r.naive += pose_covariance(p->cam_from_object, corners,
+                               camera.normalized_length(p->covariance_noise))
+                   ->diagonal();
   }
   r.empirical = (r.empirical / r.posed).cwiseSqrt();
   r.predicted = (r.predicted / r.posed).cwiseSqrt();
+  r.naive = (r.naive / r.posed).cwiseSqrt();
   return r;
 }
 
@@ -182,9 +191,10 @@ Camera plain_camera() {
 
 // Distances 0.3 to 1.0 m (the tag 210 to 64 px across) and viewing angles 15 to 60 degrees;
 // `check` runs each setup and returns its ratios.
+// Returns the worst |ratio - 1| of the naive (normalized-noise) prediction.
 template <typename Check>
 double over_setups(const char* name, Check check) {
-  double worst = 0;
+  double worst = 0, naive_worst = 0;
   int setup = 0;
   for (double distance : {0.3, 0.6, 1.0})
     for (double view : {15.0, 35.0, 60.0}) {
@@ -202,9 +212,11 @@ double over_setups(const char* name, Check check) {
       }
       std::printf("\n");
       worst = std::max(worst, r.worst());
+      naive_worst = std::max(naive_worst, Ratios::worst_of(r.naive, r.empirical));
     }
-  std::printf("%s: worst |ratio - 1| %.3f\n", name, worst);
-  return worst;
+  std::printf("%s: worst |ratio - 1| %.3f (noise isotropic in normalized units instead: %.3f)\n",
+              name, worst, naive_worst);
+  return naive_worst;
 }
 
 TEST(PoseCovariance, ASingleTagsSpreadFromEachFramesResidual) {
@@ -221,15 +233,16 @@ TEST(PoseCovariance, ASingleTagsSpreadFromEachFramesResidual) {
 // distorts (the Jacobian goes through both): the covariance is then in pixels' terms.
 TEST(PoseCovariance, AStatedPixelNoiseThroughADistortingCamera) {
   Camera camera = plain_camera();
-  camera.fx = 840, camera.fy = 760;
+  camera.fx = 1000, camera.fy = 600;  // pixels 1.67 times as tall as wide
   camera.dist = {-0.28, 0.09, 0.001, -0.0008, 0};
   CovarianceOptions stated;
   stated.camera = &camera;
   stated.noise = kNoisePx;
-  over_setups("stated", [&](const Pose& truth, int setup) {
+  const double naive = over_setups("stated", [&](const Pose& truth, int setup) {
     Rng rng(200 + setup);
     return trials(camera, truth, stated, rng);
   });
+  EXPECT_GT(naive, kItemRatio) << "the check tells the camera's pixels from normalized noise";
 }
 
 TEST(PoseCovariance, PixelJacobianIsTheCamerasDerivative) {

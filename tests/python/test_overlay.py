@@ -163,3 +163,23 @@ def test_guidance_and_smoothing_options_pass_through(tmp_path):
     assert causal.timing["targets"]["board"]["smoothed"]["frames"] == 30
     with pytest.raises(artrack.BadInputError, match="smooth-lag"):
         artrack.overlay(out=tmp_path / "y.mp4", frames="0:5", smooth=True, smooth_lag=31)
+
+
+def test_covariance_columns_are_the_rows_covariance(tmp_path):
+    res = artrack.overlay(out=tmp_path / "o.mp4", frames="0:5", covariance=True)
+    rows = read_poses(tmp_path / "poses.csv")
+    axes = ("wx", "wy", "wz", "tx", "ty", "tz")
+    names = [f"cov_{axes[i]}_{axes[j]}" for i in range(6) for j in range(i, 6)]
+    with open(tmp_path / "poses.csv") as f:
+        header = f.readline().strip().split(",")
+    # Appended after the existing columns: readers by name or by position are unaffected.
+    assert header[-22:] == ["cov_noise_px"] + names
+    for p, r in zip(res.poses, rows):
+        assert p.ok and p.covariance.shape == (6, 6)
+        assert float(r["cov_noise_px"]) >= 0.05
+        upper = [p.covariance[i, j] for i in range(6) for j in range(i, 6)]
+        np.testing.assert_allclose([float(r[n]) for n in names], upper, rtol=1e-8)
+        # Standard deviations of a 5 cm board's pose at 30-55 cm: well under a degree and a
+        # centimetre.
+        sd = np.sqrt(np.diag(p.covariance))
+        assert np.all(sd[:3] < np.radians(1)) and np.all(sd[3:] < 0.01)

@@ -175,12 +175,12 @@ def overlay(video=None, calib=None, scene=None, out="out/overlay.mp4", poses=Non
     ``family``, ``quad_decimate``, ``quad_sigma``, ``detector_threads``, ``refine_edges``,
     ``decode_sharpening``, ``max_hamming``, ``refine_corners``, ``gl_backend``,
     ``assumed_noise_px``, ``draw_evidence``, ``sequential``, ``smooth``, ``smooth_lag``,
-    ``guided_detection`` (False: ``--no-guided-detection``), ``full_scan_every`` (the CLI's options, dashes as
+    ``covariance`` (poses.csv's ``cov_*`` columns), ``guided_detection`` (False: ``--no-guided-detection``), ``full_scan_every`` (the CLI's options, dashes as
     underscores)."""
     known = {"codec", "family", "quad_decimate", "quad_sigma", "detector_threads", "refine_edges",
              "decode_sharpening", "max_hamming", "refine_corners", "gl_backend",
              "assumed_noise_px", "draw_evidence", "sequential", "smooth", "smooth_lag",
-             "guided_detection", "full_scan_every"}
+             "covariance", "guided_detection", "full_scan_every"}
     unknown = sorted(set(options) - known)
     if unknown:
         raise TypeError(f"overlay() got unknown option(s): {', '.join(unknown)}")
