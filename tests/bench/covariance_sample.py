@@ -7,7 +7,8 @@ from independent noise, which tests/core/pose_covariance_test.cpp checks.
 For each clip: per parameter (wx wy wz tx ty tz: the rotation error about the camera's axes,
 the translation error), the RMS error against ground truth over the RMS predicted standard
 deviation (1 when the covariance is right; above 1 when the poses are worse than it says), and
-the mean squared Mahalanobis distance e^T C^-1 e (6 when right).
+the mean squared Mahalanobis distance e^T C^-1 e (6 when right); and the ratios again at the
+noise the residuals show without the pose stage's 0.05 px floor.
 
 Usage: tests/bench/covariance_sample.py [ARTRACK] [CLIP_DIR ...]
   ARTRACK: build/app/artrack; CLIP_DIR: folders as `artrack synth --out-dir` writes them
@@ -47,10 +48,16 @@ def measure(artrack, clip):
         rows = list(csv.DictReader(open(os.path.join(tmp, "poses.csv"))))
     truth = {int(r["frame"]): r for r in csv.DictReader(open(os.path.join(clip, "ground_truth.csv")))}
     rot = lambda r, p: cv2.Rodrigues(np.array([float(r[p + k]) for k in ("rx", "ry", "rz")]))[0]
-    e2, var, maha, noise = [], [], [], []
+    e2, var, maha, noise, unfloored, rotation_maha = [], [], [], [], [], []
+    pooled = -1.0
     for r in rows:
         if r["status"] != "ok" or not r["cov_noise_px"]:
             continue
+        # The pose stage's pooled noise without its 0.05 px floor (pose_stage.cpp).
+        n, rms = int(r["points"]), float(r["reprojection_rms_px"])
+        s2 = rms * rms * n / (2 * n - 6)
+        pooled = s2 if pooled < 0 else 0.9 * pooled + 0.1 * s2
+        unfloored.append(np.sqrt(pooled) / float(r["cov_noise_px"]))
         g = truth[int(r["frame"])]
         e = np.concatenate([cv2.Rodrigues(rot(r, "") @ rot(g, "").T)[0].ravel(),
                             [float(r[k]) - float(g[k]) for k in ("tx", "ty", "tz")]])
@@ -58,12 +65,24 @@ def measure(artrack, clip):
         e2.append(e * e)
         var.append(np.diag(c))
         maha.append(e @ np.linalg.solve(c, e))
+        rotation_maha.append(e[:3] @ np.linalg.solve(c[:3, :3], e[:3]))
         noise.append(float(r["cov_noise_px"]))
+    # Flips (the planar ambiguity's other minimum: a rotation error no noise explains, a squared
+    # Mahalanobis distance of the rotation over 50) are counted and the ratios given without
+    # them too: the covariance describes the spread about a minimum.
+    flips = np.array(rotation_maha) > 50
+    kept = ~flips
+    ratio_kept = np.sqrt(np.mean(np.array(e2)[kept], axis=0) / np.mean(np.array(var)[kept], axis=0))
     ratio = np.sqrt(np.mean(e2, axis=0) / np.mean(var, axis=0))
+    scale = np.array(unfloored)[:, None] ** 2
+    ratio_unfloored = np.sqrt(np.mean(e2, axis=0) / np.mean(np.array(var) * scale, axis=0))
     print(f"{clip}: {len(e2)} poses, cov_noise_px median {np.median(noise):.3f}; "
           "RMS error / RMS predicted std (wx wy wz tx ty tz): "
           + " ".join(f"{x:.2f}" for x in ratio)
-          + f"; mean Mahalanobis^2 {np.mean(maha):.1f} (6 if right)")
+          + f"; mean Mahalanobis^2 {np.mean(maha):.1f} (6 if right); at the residuals' noise "
+          f"without the 0.05 px floor (median {np.median(noise) * np.median(unfloored):.3f} px): "
+          + " ".join(f"{x:.2f}" for x in ratio_unfloored)
+          + f"; {flips.sum()} flips, without them: " + " ".join(f"{x:.2f}" for x in ratio_kept))
 
 
 def main():
