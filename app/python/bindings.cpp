@@ -74,6 +74,7 @@ PyPose to_py(const PoseResult& r, std::string method, const std::optional<Camera
   p.deformation = r.deformation;
   p.predicted_error = r.predicted_error;
   p.points_used = r.points_used;
+  p.covariance = r.covariance;
   p.has_pose = r.cam_from_object.is_finite() && r.status != Status::invalid_input &&
                r.status != Status::too_few && r.status != Status::degenerate;
   if (p.has_pose) {
@@ -115,6 +116,8 @@ py::dict pose_row_dict(const app::PoseRow& r) {
   row["track"] = std::string(track::to_string(r.track));
   row["predicted_error"] = number_or_none(r.predicted_error);
   row["confidence"] = number_or_none(r.confidence);
+  row["covariance"] = r.ok() && r.covariance.allFinite() ? py::cast(r.covariance)
+                                                          : py::object(py::none());
   return row;
 }
 

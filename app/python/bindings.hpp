@@ -211,6 +211,7 @@ struct PyPose {
   bool ambiguous = false;
   double false_alarms = kNaN;
   std::optional<py::object> alternative;  // the planar ambiguity's other minimum (a PyPose)
+  Mat6 covariance = Mat6::Constant(kNaN);  // solve(): core's PoseResult::covariance
   bool ok() const { return status == "ok"; }
 };
 

@@ -66,7 +66,8 @@ PyPose solve_any(const Array& object, const Array& image, const std::optional<Ca
                  const std::string& method_name, const py::dict& kwargs) {
   const Method method = method_from(method_name);
   const Camera cam = camera.value_or(Camera{});
-  const SolveOptions options = options_from(kwargs, cam);
+  SolveOptions options = options_from(kwargs, cam);
+  if (camera) options.covariance.camera = &*camera;  // the covariance's noise in pixels
   if (object.ndim() == 2 && object.shape(1) == 6) {
     const auto o = rows_of(object, 6, "object");
     const auto i = rows_of(image, 4, "image");
@@ -145,6 +146,7 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   read_option(args, "draw_evidence", o.draw_evidence);
   read_option(args, "smooth", o.smooth);
   read_option(args, "smooth_lag", o.smooth_lag);
+  read_option(args, "covariance", o.covariance);
   bool sequential = false;
   read_option(args, "sequential", sequential);
   o.pipelined = !sequential;
@@ -335,6 +337,18 @@ PYBIND11_MODULE(_artrack, m) {
       .def_property_readonly("false_alarms", number(&PyPose::false_alarms),
                              "match_points: expected chance matches as good.")
       .def_property_readonly(
+          "covariance",
+          [](const PyPose& p) -> py::object {
+            return p.ok() && p.covariance.allFinite() ? py::cast(p.covariance) : py::none();
+          },
+          "solve() only: the pose's first-order covariance, a 6x6 array over (wx, wy, wz, tx, "
+          "ty, tz): the rotation error R_est R_true^T as small angles about the camera's axes "
+          "(radians), then the error of t (the object points' units). Gauss-Newton, "
+          "sigma^2 (J^T J)^-1, at image noise sigma isotropic in pixels with a camera "
+          "(normalized units without), sigma estimated from the residual over 2N - 6 degrees "
+          "of freedom or stated by noise_px=. None when not ok, for lines and from the "
+          "single-method functions")
+      .def_property_readonly(
           "alternative", [](const PyPose& p) { return p.alternative.value_or(py::none()); },
           "The planar ambiguity's other minimum (a PoseResult), or None.")
       .def("__repr__", [](const PyPose& p) {
@@ -357,7 +371,7 @@ PYBIND11_MODULE(_artrack, m) {
       },
       "Pose from points (object N x 3, image N x 2) or lines (N x 6 and N x 4: two points each) "
       "by any method; keyword options as in `artrack solve`'s \"options\" (max_iterations, "
-      "posit_stop, posit_epsilon, oi_weighting, oi_tolerance, assumed_noise_px, "
+      "posit_stop, posit_epsilon, oi_weighting, oi_tolerance, assumed_noise_px, noise_px, "
       "npl_max_linear_points).",
       py::arg("object"), py::arg("image"), py::arg("camera") = py::none(),
       py::arg("method") = "auto");

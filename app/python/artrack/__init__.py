@@ -83,6 +83,10 @@ class FramePose:
         "predicted_error": "NPL's predicted relative error at assumed_noise_px, or None.",
         "confidence": "Edge-tracked objects: the evidence score the track state rests on "
                       "(0..1); None elsewhere.",
+        "covariance": "Tags, boards, chessboards when ok: the pose's 6 x 6 first-order covariance "
+                      "over (wx, wy, wz, tx, ty, tz), the rotation error as small angles about the "
+                      "camera's axes (radians) then the error of t (scene units), at the corner "
+                      "noise in pixels the target's residuals show; None elsewhere.",
     }
 
     def __init__(self, row):
@@ -193,12 +197,12 @@ def overlay(video=None, calib=None, scene=None, out="out/overlay.mp4", poses=Non
     ``family``, ``quad_decimate``, ``quad_sigma``, ``detector_threads``, ``refine_edges``,
     ``decode_sharpening``, ``max_hamming``, ``refine_corners``, ``gl_backend``,
     ``assumed_noise_px``, ``draw_evidence``, ``sequential``, ``smooth``, ``smooth_lag``,
-    ``guided_detection`` (False: ``--no-guided-detection``), ``full_scan_every`` (the CLI's options, dashes as
+    ``covariance`` (poses.csv's ``cov_*`` columns), ``guided_detection`` (False: ``--no-guided-detection``), ``full_scan_every`` (the CLI's options, dashes as
     underscores)."""
     known = {"codec", "family", "quad_decimate", "quad_sigma", "detector_threads", "refine_edges",
              "decode_sharpening", "max_hamming", "refine_corners", "gl_backend",
              "assumed_noise_px", "draw_evidence", "sequential", "smooth", "smooth_lag",
-             "guided_detection", "full_scan_every"}
+             "covariance", "guided_detection", "full_scan_every"}
     unknown = sorted(set(options) - known)
     if unknown:
         raise TypeError(f"overlay() got unknown option(s): {', '.join(unknown)}")
