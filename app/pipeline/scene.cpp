@@ -209,7 +209,8 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       node,
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
        "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
-       "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms", "min_confidence"},
+       "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms", "min_confidence",
+       "texture_points"},
       prefix);
   if (node.contains("detector")) {
     const json& d = node.at("detector");
@@ -382,6 +383,11 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
     tr.min_confidence = number(node.at("min_confidence"), prefix + ".min_confidence");
     if (!(tr.min_confidence >= 0 && tr.min_confidence <= 1))
       throw FieldError{prefix + ".min_confidence", "must be in 0..1"};
+  }
+  if (node.contains("texture_points")) {
+    if (!node.at("texture_points").is_boolean())
+      throw FieldError{prefix + ".texture_points", "must be true or false"};
+    tr.texture = node.at("texture_points").get<bool>();
   }
   if (node.contains("face_appear_deg"))
     tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");

@@ -216,6 +216,9 @@ Tally tally(const SeqResult& s, const SeqRun& run) {
 
 bool g_trace = false;  // --trace: a line a frame
 bool g_untimed = false;  // --untimed: the search bounded by its basis count, not the clock
+bool g_texture = true;   // --no-texture: edges alone (TrackingOptions::texture off)
+bool g_texture_fit = false;  // --texture-fit: TrackingOptions::texture_in_fit
+bool g_texture_vouches = false;  // --texture-vouches: TrackingOptions::texture_vouches on
 
 SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   artrack::track::TrackingOptions tracking;
@@ -223,6 +226,9 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   tracking.edges = artrack::track::TrackingOptions::Edges::outline;
   tracking.acquire = true;
   if (g_untimed) tracking.search_budget_ms = 0;
+  tracking.texture = g_texture;
+  tracking.texture_in_fit = g_texture_fit;
+  tracking.texture_vouches = g_texture_vouches;
   if (prior) tracking.initial_cam_from_target = gen::perturbed_first_pose(s);
   artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
   tracker.prepare(s.size);
@@ -251,10 +257,12 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
     if (r.posed) r.error = gen::visible_corner_error_px(s, static_cast<int>(f), t.cam_from_target, !prior);
     if (g_trace)
       std::printf("trace seed %u %s frame %zu: in_view %.2f%s status %d uncertain %d searched %d found %d "
-                  "error %.2f px, %.1f ms (search %.1f ms, detect %.1f ms; edges %d, coverage %.2f, rms %.2f)\n",
+                  "error %.2f px, %.1f ms (search %.1f ms, detect %.1f ms; edges %d, coverage %.2f, rms %.2f, "
+                  "conf %.2f, klt %d/%d%s method %d)\n",
                   s.seed, prior ? "prior" : "noprior", f, s.in_view[f], s.occluded[f] ? " occluded" : "",
                   static_cast<int>(t.status), t.uncertain, t.searched, t.found_by_search, r.error, r.ms, t.search_ms, t.detect_ms,
-                  t.points, t.coverage, t.rms_px);
+                  t.points, t.coverage, t.rms_px, t.confidence, t.texture_inliers, t.texture_followed,
+                  t.vouched_by_texture ? " vouched" : "", static_cast<int>(t.method));
     run.frames.push_back(r);
   }
   return run;
@@ -490,6 +498,12 @@ int main(int argc, char** argv) {
       dump = argv[++i];
     } else if (!std::strcmp(argv[i], "--untimed")) {
       g_untimed = true;
+    } else if (!std::strcmp(argv[i], "--no-texture")) {
+      g_texture = false;
+    } else if (!std::strcmp(argv[i], "--texture-fit")) {
+      g_texture_fit = true;
+    } else if (!std::strcmp(argv[i], "--texture-vouches")) {
+      g_texture_vouches = true;
     } else if (!std::strcmp(argv[i], "--peer")) {
       peer = true;
     } else if (!std::strcmp(argv[i], "--trace")) {
@@ -500,7 +514,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: object_bench [--repeats N] [--scene NAME]\n"
                    "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
-                   " [--trace] [--dump DIR] [--untimed]\n");
+                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-fit] [--texture-vouches]\n");
       return 2;
     }
   }

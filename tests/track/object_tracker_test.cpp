@@ -85,6 +85,8 @@ struct FrameOutcome {
   bool ok = false;
   double error_px = 0, centre_x = 0, set_error_px = 0;
   bool searched = false, found_by_search = false, uncertain = false;
+  // Posed from the texture points alone (the edges found no pose): uncertain by construction.
+  bool texture_only = false;
   int ambiguous = 0, corrected = 0;
   double search_ms = 0;
 };
@@ -104,6 +106,7 @@ Errors track(const Target& target, const Sequence& s = sequence()) {
     outcome.ok = t.status == track::TargetStatus::ok;
     outcome.searched = t.searched;
     outcome.uncertain = t.uncertain;
+    outcome.texture_only = t.method == track::TrackMethod::texture_oi;
     outcome.ambiguous = t.ambiguous_edges;
     outcome.corrected = t.corrected_edges;
     outcome.found_by_search = t.found_by_search;
@@ -414,7 +417,9 @@ Tally tally(const Sequence& s, Mode mode) {
     t.ambiguous += o.ambiguous > 0;
     t.wrong += e > kWrongPx;
     t.wrong_tracked += e > kWrongPx && !o.uncertain;
-    t.false_alarms += e <= kWrongPx && o.uncertain;
+    // A false alarm: a right edge pose the verdict left uncertain. A texture-only pose (a frame
+    // the edges lost, carried on uncertain) was never the verdict's to vouch for.
+    t.false_alarms += e <= kWrongPx && o.uncertain && !o.texture_only;
     t.good_tracked += e < kGoodPx && !o.uncertain;
     t.worst_px = std::max(t.worst_px, e);
   }

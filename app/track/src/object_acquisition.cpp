@@ -97,6 +97,17 @@ ObjectGeometry object_geometry(const detect::TargetModel& model, std::vector<Vec
     if (index.emplace(key, static_cast<int>(g.edges.size())).second)
       g.edges.push_back({key.first, key.second, {}});
   }
+  double size = 0;
+  for (const Vec3& p : g.points) size = std::max(size, (p - g.points.front()).norm());
+  for (size_t f = 0; f < g.faces.size() && g.convex; ++f) {
+    if (g.faces[f].empty() || f >= g.normals.size()) continue;
+    const Vec3& a = g.points[static_cast<size_t>(g.faces[f][0])];
+    for (const Vec3& p : g.points)
+      if (g.normals[f].dot(p - a) > 1e-6 * size) {
+        g.convex = false;
+        break;
+      }
+  }
   return g;
 }
 
@@ -368,11 +379,62 @@ std::vector<bool> ObjectAcquirer::faces_seen(const std::vector<double>& cosines,
   return seen;
 }
 
+namespace {
+// A model's faces hiding its own edges (a concave model: a house's tower hides part of its
+// floor). Built for one pose from the faces seen, wholly in front of the near plane: their image
+// polygons and planes. Empty, and free to ask, for a convex model (no face of one can be in
+// front of another's edge).
+class SelfOcclusion {
+ public:
+  SelfOcclusion(const ObjectGeometry& geometry, const std::vector<bool>& seen, const Camera& camera,
+                const Pose& pose) {
+    if (geometry.convex) return;
+    for (size_t f = 0; f < geometry.faces.size(); ++f) {
+      if (f >= seen.size() || !seen[f] || geometry.faces[f].size() < 3) continue;
+      Face o{static_cast<int>(f), {}, pose.rotation * geometry.normals[f], 0};
+      bool in_front = true;
+      for (int i : geometry.faces[f]) {
+        const Vec3 q = pose * geometry.points[static_cast<size_t>(i)];
+        in_front = in_front && q.z() > kNearPlaneZ;
+        const Vec2 x = camera.project(q);
+        o.polygon.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()));
+      }
+      if (!in_front) continue;
+      o.d = o.n.dot(pose * geometry.points[static_cast<size_t>(geometry.faces[f][0])]);
+      faces_.push_back(std::move(o));
+    }
+  }
+  // Whether the camera-frame point x of an edge on `edge_faces`, seen at pixel p, lies behind
+  // another face.
+  bool hides(const std::vector<int>& edge_faces, const Vec3& x, cv::Point2f p) const {
+    for (const Face& o : faces_) {
+      if (std::find(edge_faces.begin(), edge_faces.end(), o.face) != edge_faces.end()) continue;
+      const double along = o.n.dot(x);
+      if (!(std::abs(along) > 1e-12)) continue;
+      // The face's plane meets the line of sight to x at s * x: before x when s < 1.
+      if (o.d / along < 1 - 1e-6 && cv::pointPolygonTest(o.polygon, p, false) > 0) return true;
+    }
+    return false;
+  }
+
+ private:
+  struct Face {
+    int face;
+    std::vector<cv::Point2f> polygon;
+    Vec3 n;
+    double d;
+  };
+  std::vector<Face> faces_;
+};
+}  // namespace
+
 Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& pose) const {
   Hypothesis h;
   h.pose = pose;
   std::vector<bool> seen;
   const std::vector<EdgeRole> roles = edge_roles(pose, &seen);
+  // Parts of edges behind the model's own faces are neither evidence nor its absence.
+  const SelfOcclusion occlusion(geometry_, seen, camera_, pose);
   for (size_t e = 0; e < geometry_.edges.size(); ++e) {
     const auto& edge = geometry_.edges[e];
     if (roles[e] == EdgeRole::hidden) continue;
@@ -386,13 +448,16 @@ Hypothesis ObjectAcquirer::support(const GradientImage& gradient, const Pose& po
       // Sampled along the 3D edge and projected point by point: with lens distortion the edge's
       // image is curved.
       const double t = kEdgeEndShare + (1 - 2 * kEdgeEndShare) * (k > 1 ? s / (k - 1.0) : 0.5);
-      const Vec2 p = camera_.project(qa + t * (qb - qa));
+      const Vec3 x = qa + t * (qb - qa);
+      const Vec2 p = camera_.project(x);
       const Vec2 q = camera_.project(qa + (t + 0.01) * (qb - qa));
       if (p.x() < 1 || p.y() < 1 || p.x() > gradient.width() - 2 ||
           p.y() > gradient.height() - 2) {
         ++h.outside;  // outside the image: neither evidence nor its absence
         continue;
       }
+      if (occlusion.hides(edge.faces, x, cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y()))))
+        continue;
       ++h.samples;
       if (gradient.supports({p.x(), p.y()}, perpendicular({q.x() - p.x(), q.y() - p.y()}),
                             kHypothesisReach, options_.min_step))
@@ -439,14 +504,7 @@ static std::vector<OutlineSample> outline_samples(const ObjectGeometry& geometry
                                                   cv::Rect2d* box) {
   constexpr double kOnHullPx = 2;
   std::vector<OutlineSample> out;
-  // The faces seen, wholly in front of the near plane: their image polygons and planes.
-  struct Occluder {
-    int face;
-    std::vector<cv::Point2f> polygon;
-    Vec3 n;
-    double d;
-  };
-  std::vector<Occluder> occluders;
+  const SelfOcclusion occlusion(geometry, seen, camera, pose);
   std::vector<cv::Point2f> projected;
   for (const Vec3& p : geometry.points) {
     const Vec3 q = pose * p;
@@ -455,20 +513,6 @@ static std::vector<OutlineSample> outline_samples(const ObjectGeometry& geometry
       if (std::isfinite(x.x()) && std::isfinite(x.y()))
         projected.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()));
     }
-  }
-  for (size_t f = 0; f < geometry.faces.size(); ++f) {
-    if (f >= seen.size() || !seen[f] || geometry.faces[f].size() < 3) continue;
-    Occluder o{static_cast<int>(f), {}, pose.rotation * geometry.normals[f], 0};
-    bool in_front = true;
-    for (int i : geometry.faces[f]) {
-      const Vec3 q = pose * geometry.points[static_cast<size_t>(i)];
-      in_front = in_front && q.z() > kNearPlaneZ;
-      const Vec2 x = camera.project(q);
-      o.polygon.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()));
-    }
-    if (!in_front) continue;
-    o.d = o.n.dot(pose * geometry.points[static_cast<size_t>(geometry.faces[f][0])]);
-    occluders.push_back(std::move(o));
   }
   std::vector<cv::Point2f> hull;
   if (projected.size() >= 3) cv::convexHull(projected, hull);
@@ -496,18 +540,7 @@ static std::vector<OutlineSample> outline_samples(const ObjectGeometry& geometry
       const cv::Point2f pf(static_cast<float>(p.x()), static_cast<float>(p.y()));
       if (open && (hull.size() < 3 || std::abs(cv::pointPolygonTest(hull, pf, true)) > kOnHullPx))
         continue;
-      bool hidden = false;
-      for (const Occluder& o : occluders) {
-        if (std::find(edge.faces.begin(), edge.faces.end(), o.face) != edge.faces.end()) continue;
-        const double along = o.n.dot(x);
-        if (!(std::abs(along) > 1e-12)) continue;
-        // The face's plane meets the line of sight to x at s * x: before x when s < 1.
-        if (o.d / along < 1 - 1e-6 && cv::pointPolygonTest(o.polygon, pf, false) > 0) {
-          hidden = true;
-          break;
-        }
-      }
-      if (hidden) continue;
+      if (occlusion.hides(edge.faces, x, pf)) continue;
       out.push_back({{p.x(), p.y()}, perpendicular({q.x() - p.x(), q.y() - p.y()}), static_cast<int>(e)});
       x0 = std::min(x0, p.x());
       y0 = std::min(y0, p.y());

@@ -78,6 +78,14 @@ constexpr double kRivalFitRangePx = 2;
 constexpr size_t kMaxRivalChoices = 81;
 constexpr double kRivalResidualRatio = 2.0;
 constexpr double kRivalFloorPx = 0.3;
+// Texture points (texture_points.hpp): an edge pose agrees with the texture when this share of
+// the texture pose's inliers lies within kTextureAgreePx of it.
+constexpr double kTextureAgreeShare = 0.8;
+constexpr double kTextureAgreePx = 2.0;
+// The texture is used only in a track the edges vouched for in this many frames in a row.
+// Development seeds 3000-3099 (`object_bench --untimed`), no first pose, right / wrong and
+// tracked: edges alone 78 / 12; texture from the first vouched frame 77 / 33.
+constexpr int kTextureAnchorRun = 3;
 // A choice of lines fits when its residual is within this (pixels); at most kMaxLeftOut
 // ambiguous edges are left out of a choice.
 constexpr double kConsistentFitPx = 0.6;
@@ -224,7 +232,29 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   // detection, although it runs here, around the prediction.
   DetectionClock detection;
   ObjectTrack result;
-  if (state.last) result = follow(state, points_px, gray, detection);
+  // The texture points followed into this frame, and the pose they give from the prediction.
+  std::vector<TexturePoint> followed;
+  TexturePose texture;
+  if (uses_texture() && gray != nullptr && !gray->empty() && state.last &&
+      !state.texture.points.empty()) {
+    detection.run([&] { followed = follow_texture(state.texture, *gray); });
+    // Points on a face turning edge-on are dropped: its print is foreshortened away and LK
+    // slides on what is left (measured on the rendered edge_on sequence: right poses made
+    // uncertain by a texture pose pulled off).
+    const Pose prediction = state.predict();
+    const std::vector<bool> seen = faces_seen(prediction, {});  // face_appear_deg, no hysteresis
+    std::erase_if(followed, [&](const TexturePoint& p) {
+      return p.face < 0 || static_cast<size_t>(p.face) >= seen.size() || !seen[static_cast<size_t>(p.face)];
+    });
+    texture = pose_from_texture(followed, prediction, camera_);
+    // A continuation of a track the edges have held only: not before they vouched for
+    // kTextureAnchorRun frames in a row (a pose the search found on a look-alike, vouched for
+    // once, is then not held there by its own texture), and not a pose that jumps from the last.
+    if (texture.ok && (state.texture.edge_vouched_run < kTextureAnchorRun ||
+                       !within_motion_gate(*state.last, texture.pose)))
+      texture.ok = false;
+  }
+  if (state.last) result = follow(state, points_px, gray, detection, followed, texture);
   // The whole-frame search, timed.
   auto search = [&] {
     const auto t0 = std::chrono::steady_clock::now();
@@ -308,6 +338,10 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     ++state.missed;
   }
   if (!(result.status == TargetStatus::ok && !result.uncertain)) ++state.since_vouched;
+  if (uses_texture() && gray != nullptr && !gray->empty())
+    detection.run([&] { update_texture(state, *gray, result, followed); });
+  result.texture_followed = static_cast<int>(followed.size());
+  if (texture.ok) result.texture_inliers = static_cast<int>(texture.inliers.size());
   result.detect_ms = detection.wall_ms;
   result.detect_cpu_ms = detection.cpu_ms;
   return result;
@@ -316,7 +350,9 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
 // Tracking from the last pose: the prediction places the points and edges searched.
 ObjectTrack ObjectTracker::follow(const TargetState& state,
                                   const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
-                                  DetectionClock& detection) const {
+                                  DetectionClock& detection,
+                                  const std::vector<TexturePoint>& followed,
+                                  const TexturePose& texture) const {
   const Pose last = *state.last;
   const bool have_velocity = state.before.has_value();
   // Constant velocity between accepted frames (the camera of a recording moves smoothly).
@@ -341,6 +377,20 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     // are best covered by image evidence wins. The last pose itself (no velocity) is the
     // fallback when both fail.
     std::vector<std::pair<Pose, bool>> starts;
+    // The texture's pose first: it measures this frame's motion where the prediction only
+    // extrapolates the last.
+    if (texture.ok) starts.emplace_back(texture.pose, false);
+    fit_points_.clear();
+    fit_projectors_.clear();
+    if (texture.ok && tracking_.texture_in_fit) {
+      for (int i : texture.inliers) {
+        const TexturePoint& p = followed[static_cast<size_t>(i)];
+        const Vec2 n = camera_.normalized_from_pixel(Vec2(p.image.x, p.image.y));
+        const Vec3 v(n.x(), n.y(), 1);
+        fit_points_.push_back(p.model);
+        fit_projectors_.push_back(v * v.transpose() / v.squaredNorm());  // paper 001 eq. 18
+      }
+    }
     if (result.status == TargetStatus::ok) starts.emplace_back(result.cam_from_target, true);
     starts.emplace_back(prediction, false);
     // Without a velocity (the first frame after an initial pose or a search found the object)
@@ -417,6 +467,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       ObjectTrack wide = attempt(kWideRange * range_px, (kWideRange - 1) * range_px);
       if (wide.status == TargetStatus::ok && !wide.uncertain) best = std::move(wide);
     }
+    fit_points_.clear();
+    fit_projectors_.clear();
+    if (texture.ok) detection.run([&] { weigh_texture(*gray, followed, texture, best); });
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
   if (result.status == TargetStatus::ok && !within_motion_gate(last, result.cam_from_target)) {
@@ -450,6 +503,82 @@ bool ObjectTracker::same_up_to_symmetry(const Pose& a, const Pose& b) const {
     if (n > 0 && sum / n <= kSamePlacePx) return true;
   }
   return false;
+}
+
+bool ObjectTracker::uses_texture() const {
+  return tracking_.texture && !model_.faces.empty() && !edges_.empty();
+}
+
+// The texture's part of the verdict: an edge pose the outline leaves uncertain is vouched for
+// when the texture pose's inliers agree with it. The converse (an edge pose the outline vouched
+// for made uncertain where the texture disagrees) was tried and dropped: the texture pose
+// carries the error of the pose it was anchored at, and where the edges corrected that error
+// both readings explained the outline alike (the rendered edge_on sequence: 4 right frames made
+// uncertain against 1; development seeds 1-40: 8 fewer wrong frames tracked, 29 fewer right).
+void ObjectTracker::weigh_texture(const cv::Mat& gray, const std::vector<TexturePoint>& followed,
+                                  const TexturePose& texture, ObjectTrack& best) const {
+  // The share of the texture pose's inliers within kTextureAgreePx of a pose.
+  auto agreeing = [&](const Pose& pose) {
+    int near = 0;
+    for (int i : texture.inliers)
+      near += texture_residual_px(followed[static_cast<size_t>(i)], pose, camera_) <= kTextureAgreePx;
+    return near / static_cast<double>(texture.inliers.size());
+  };
+  if (best.status == TargetStatus::ok) {
+    const double share = agreeing(best.cam_from_target);
+    if (best.uncertain && share >= kTextureAgreeShare && tracking_.texture_vouches) {
+      best.uncertain = false;
+      best.vouched_by_texture = true;
+    }
+    return;
+  }
+  // Where the edges gave no pose, the texture's own is kept, uncertain: the track goes on (the
+  // next frame predicts from it) but is not drawn. Drawn, it was wrong more often than right on
+  // the generated benchmark's development seeds 1-40 (12 frames over 5 px, none within 2 px):
+  // the points carry the error of the pose they were seeded at, and a frame the edges lose is
+  // one where nothing corrects it.
+  ObjectTrack t;
+  t.status = TargetStatus::ok;
+  t.method = TrackMethod::texture_oi;
+  t.cam_from_target = texture.pose;
+  t.rms_px = texture.rms_px;
+  t.points = static_cast<int>(texture.inliers.size());
+  t.confidence = pose_evidence(gray, texture.pose).confidence;
+  t.uncertain = true;
+  best = std::move(t);
+}
+
+// After the verdict. A pose the image vouched for keeps the points that fit it, places them again
+// and seeds new ones; a new track (found by the whole-frame search) starts afresh. Anything else
+// ends the texture: the points are used one frame past a vouched pose and no further (LK's drift
+// along curved print, measured from the true pose on seeds 5000-5119: up to 1.3 px in one
+// frame, 2.8 in two; TexturePoints.FollowedPointsGiveTheNextFramesPose).
+void ObjectTracker::update_texture(TargetState& state, const cv::Mat& gray,
+                                   const ObjectTrack& result,
+                                   const std::vector<TexturePoint>& followed) const {
+  TextureTrack& track = state.texture;
+  if (result.status == TargetStatus::ok && !result.uncertain) {
+    // A run of frames the edges vouched for, unbroken: a pose the texture vouched for continues
+    // it without adding to it, a new track (the search) starts it again.
+    if (result.found_by_search) track.edge_vouched_run = 0;
+    if (!result.vouched_by_texture) ++track.edge_vouched_run;
+    // Kept points are placed again at this pose: LK drifts along curved print (a pip's rim, a
+    // logo's stroke) by a tenth to half a pixel a frame, the same way forwards and back, so
+    // that a point's place would otherwise wander from where it was seeded. Placed again, it
+    // carries this pose's error instead, which the edges measured.
+    const TextureFaces faces{&model_.points, &model_.faces, &face_normals_};
+    std::vector<TexturePoint> keep;
+    if (!result.found_by_search) {
+      for (TexturePoint p : followed)
+        if (texture_residual_px(p, result.cam_from_target, camera_) <= kTextureAgreePx &&
+            place_on_face(p, result.cam_from_target, state.faces_seen, faces, camera_))
+          keep.push_back(p);
+    }
+    track.points = std::move(keep);
+    seed_texture(track, gray, result.cam_from_target, state.faces_seen, faces, camera_);
+    return;
+  }
+  track.clear();
 }
 
 ObjectAcquirer::Evidence ObjectTracker::pose_evidence(const cv::Mat& gray, const Pose& pose) const {
@@ -734,7 +863,7 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
       TargetState trial;
       trial.started = true;
       trial.last = hypotheses[order[k]].pose;
-      ObjectTrack t = follow(trial, points_px, gray, detection);
+      ObjectTrack t = follow(trial, points_px, gray, detection, {}, TexturePose{});
       if (t.status != TargetStatus::ok) return std::nullopt;
       const Hypothesis check = acquirer_->support(*gradient, t.cam_from_target);
       // Confirmed: the refined pose's edges on image edges, and most of them in view (a pose
@@ -1105,6 +1234,9 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
       projectors.push_back(projector);
     }
   }
+  // The texture points with their lines of sight (TrackingOptions::texture_in_fit).
+  points.insert(points.end(), fit_points_.begin(), fit_points_.end());
+  projectors.insert(projectors.end(), fit_projectors_.begin(), fit_projectors_.end());
   OiOptions options;
   options.max_iterations = kEdgeOiMaxIterations;
   PoseResult result = oi_refine_projectors(points, projectors, from, options);

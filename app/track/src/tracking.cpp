@@ -101,6 +101,8 @@ std::string_view to_string(TrackMethod method) {
       return "match+oi+edges";
     case TrackMethod::edges_oi:
       return "edges+oi";
+    case TrackMethod::texture_oi:
+      return "klt+oi";
   }
   return "";
 }

@@ -44,6 +44,9 @@ struct ObjectGeometry {
     std::vector<int> faces;
   };
   std::vector<Edge> edges;
+  // Every model point lies on the inner side of every face's plane (a box, a die; not a house
+  // with its tower): no face can then hide another's edge.
+  bool convex = true;
 };
 
 // A model's geometry: its points and faces, the faces' outward normals (as the tracker orients

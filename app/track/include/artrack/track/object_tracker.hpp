@@ -18,6 +18,7 @@
 #include "artrack/detect/edges.hpp"
 #include "artrack/detect/targets.hpp"
 #include "artrack/track/object_acquisition.hpp"
+#include "artrack/track/texture_points.hpp"
 #include "artrack/track/tracking.hpp"
 
 namespace artrack::track {
@@ -42,6 +43,10 @@ struct ObjectTrack {
   // Edge-tracked poses: the evidence confidence (0..1, ObjectAcquirer::evidence) the verdict
   // rests on (NaN where not computed).
   double confidence = kNaN;
+  // Texture points (texture_points.hpp): those followed into this frame, the inliers of their
+  // pose, and whether they vouched for this pose where the outline's evidence did not.
+  int texture_followed = 0, texture_inliers = 0;
+  bool vouched_by_texture = false;
   // Spots: which spot is which model point is not decided either (a symmetric or chance
   // reading), so the next frames cannot lean on this one's assignment.
   bool assignment_open = false;
@@ -107,7 +112,15 @@ class ObjectTracker {
  private:
   // Tracking from the state's last pose (and its velocity).
   ObjectTrack follow(const TargetState& state, const std::vector<cv::Point2d>& points_px,
-                     const cv::Mat* gray, DetectionClock& detection) const;
+                     const cv::Mat* gray, DetectionClock& detection,
+                     const std::vector<TexturePoint>& followed, const TexturePose& texture) const;
+  // The texture's part of the verdict on an edge pose (or, with none, its own pose).
+  void weigh_texture(const cv::Mat& gray, const std::vector<TexturePoint>& followed,
+                     const TexturePose& texture, ObjectTrack& best) const;
+  // After the frame's verdict: the points kept, dropped or seeded.
+  void update_texture(TargetState& state, const cv::Mat& gray, const ObjectTrack& result,
+                      const std::vector<TexturePoint>& followed) const;
+  bool uses_texture() const;
   // The whole-frame search and its confirmation.
   ObjectTrack acquire(const TargetState& state, long* cursor,
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
@@ -164,6 +177,10 @@ class ObjectTracker {
   std::optional<ObjectAcquirer> acquirer_;  // built from geometry_
   // The whole-frame search's longest confirmation so far (acquire(): the budget's guard).
   mutable std::chrono::steady_clock::duration longest_confirmation_{};
+  // While follow() fits a frame with TrackingOptions::texture_in_fit: the texture pose's inliers
+  // (model points) and their lines of sight as OI projectors, added to every edge fit.
+  mutable std::vector<Vec3> fit_points_;
+  mutable std::vector<Mat3> fit_projectors_;
 };
 
 }  // namespace artrack::track

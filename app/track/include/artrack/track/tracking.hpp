@@ -10,6 +10,7 @@
 
 #include "artrack/core/pose.hpp"
 #include "artrack/track/pose_filter.hpp"
+#include "artrack/track/texture_points.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/detect/targets.hpp"
 
@@ -63,6 +64,19 @@ struct TrackingOptions {
   // 0.7, 91 % of the tracker's right poses (within 2 px) on seeds 1-60 are kept and 68 % of its
   // wrong ones (over 5 px) refused.
   double min_confidence = 0.7;
+  // Objects with faces: follow texture points on the visible faces (texture_points.hpp) beside
+  // the edges. Their pose is a start for the edges, vouches for a pose whose outline the image
+  // does not show (a border, an occluder, a look-alike's rival lines), and carries a vouched
+  // track through frames the edges lose. Off: edges alone (as before texture points).
+  bool texture = true;
+  // And let the texture vouch for an edge pose the outline's evidence left uncertain, where the
+  // texture pose agrees with it. Off: on the development seeds it added 22 right frames and 5
+  // wrong ones (docs/TRACKING.md, "Texture points"), and wrong frames drawn are what the
+  // verdict exists to prevent.
+  bool texture_vouches = false;
+  // And fit the pose to the texture points and the edges together (OI on both: lines of sight
+  // for the points, interpretation planes for the edge points), as ViSP's hybrid tracker does.
+  bool texture_in_fit = false;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
@@ -84,6 +98,7 @@ enum class TrackMethod {
   match_oi,        // unlabeled points matched (paper 002 sec. 12), then OI
   match_oi_edges,  // the same, refined on the edges found from that pose
   edges_oi,        // edges from the prediction, OI with plane constraints
+  texture_oi,      // texture points followed by KLT, OI (texture_points.hpp)
 };
 TrackMethod track_method(Method solver_method);
 std::string_view to_string(TrackMethod method);  // poses.csv's `method` column
@@ -127,6 +142,8 @@ struct TargetState {
   // between two lines the rigid model fits equally well (ObjectTracker's rival edges).
   std::vector<int> edge_polarity;
   std::vector<double> edge_strength;
+  // corner_object targets with faces: the texture points followed (TrackingOptions::texture).
+  TextureTrack texture;
   int missed = 0;
   long search_cursor = 0;
   bool had_pose = false;       // the previous frame with a row for this target had a pose
