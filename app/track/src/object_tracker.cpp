@@ -377,8 +377,10 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     // are best covered by image evidence wins. The last pose itself (no velocity) is the
     // fallback when both fail.
     std::vector<std::pair<Pose, bool>> starts;
-    // The texture's pose first: it measures this frame's motion where the prediction only
-    // extrapolates the last.
+    // The corners' pose, then the texture's (they measure this frame's motion where the
+    // prediction only extrapolates the last), then the prediction: of equal coverage, the
+    // earlier start's pose is kept.
+    if (result.status == TargetStatus::ok) starts.emplace_back(result.cam_from_target, true);
     if (texture.ok) starts.emplace_back(texture.pose, false);
     fit_points_.clear();
     fit_projectors_.clear();
@@ -391,7 +393,6 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
         fit_projectors_.push_back(v * v.transpose() / v.squaredNorm());  // paper 001 eq. 18
       }
     }
-    if (result.status == TargetStatus::ok) starts.emplace_back(result.cam_from_target, true);
     starts.emplace_back(prediction, false);
     // Without a velocity (the first frame after an initial pose or a search found the object)
     // the object may have moved further than a tracked frame's range: the first pass searches
