@@ -84,7 +84,7 @@ constexpr double kTextureAgreeShare = 0.8;
 constexpr double kTextureAgreePx = 2.0;
 // The texture is used only in a track the edges vouched for in this many frames in a row.
 // Development seeds 3000-3099 (`object_bench --untimed`), no first pose, right / wrong and
-// tracked: edges alone 78 / 12; texture from the first vouched frame 77 / 33.
+// tracked: edges alone 78 / 12; texture from the first vouched frame 77 / 33; after three 78 / 12.
 constexpr int kTextureAnchorRun = 3;
 // A choice of lines fits when its residual is within this (pixels); at most kMaxLeftOut
 // ambiguous edges are left out of a choice.
@@ -238,9 +238,8 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   if (uses_texture() && gray != nullptr && !gray->empty() && state.last &&
       !state.texture.points.empty()) {
     detection.run([&] { followed = follow_texture(state.texture, *gray); });
-    // Points on a face turning edge-on are dropped: its print is foreshortened away and LK
-    // slides on what is left (measured on the rendered edge_on sequence: right poses made
-    // uncertain by a texture pose pulled off).
+    // Points on a face the prediction turns beyond face_appear_deg are dropped: its print is
+    // foreshortened away and LK slides on what is left.
     const Pose prediction = state.predict();
     const std::vector<bool> seen = faces_seen(prediction, {});  // face_appear_deg, no hysteresis
     std::erase_if(followed, [&](const TexturePoint& p) {
