@@ -217,7 +217,6 @@ Tally tally(const SeqResult& s, const SeqRun& run) {
 bool g_trace = false;  // --trace: a line a frame
 bool g_untimed = false;  // --untimed: the search bounded by its basis count, not the clock
 bool g_texture = true;   // --no-texture: edges alone (TrackingOptions::texture off)
-bool g_texture_fit = false;  // --texture-fit: TrackingOptions::texture_in_fit
 bool g_texture_vouches = false;  // --texture-vouches: TrackingOptions::texture_vouches on
 
 SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
@@ -227,7 +226,6 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   tracking.acquire = true;
   if (g_untimed) tracking.search_budget_ms = 0;
   tracking.texture = g_texture;
-  tracking.texture_in_fit = g_texture_fit;
   tracking.texture_vouches = g_texture_vouches;
   if (prior) tracking.initial_cam_from_target = gen::perturbed_first_pose(s);
   artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
@@ -500,8 +498,6 @@ int main(int argc, char** argv) {
       g_untimed = true;
     } else if (!std::strcmp(argv[i], "--no-texture")) {
       g_texture = false;
-    } else if (!std::strcmp(argv[i], "--texture-fit")) {
-      g_texture_fit = true;
     } else if (!std::strcmp(argv[i], "--texture-vouches")) {
       g_texture_vouches = true;
     } else if (!std::strcmp(argv[i], "--peer")) {
@@ -514,7 +510,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: object_bench [--repeats N] [--scene NAME]\n"
                    "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
-                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-fit] [--texture-vouches]\n");
+                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches]\n");
       return 2;
     }
   }

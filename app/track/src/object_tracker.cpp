@@ -381,17 +381,6 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     // earlier start's pose is kept.
     if (result.status == TargetStatus::ok) starts.emplace_back(result.cam_from_target, true);
     if (texture.ok) starts.emplace_back(texture.pose, false);
-    fit_points_.clear();
-    fit_projectors_.clear();
-    if (texture.ok && tracking_.texture_in_fit) {
-      for (int i : texture.inliers) {
-        const TexturePoint& p = followed[static_cast<size_t>(i)];
-        const Vec2 n = camera_.normalized_from_pixel(Vec2(p.image.x, p.image.y));
-        const Vec3 v(n.x(), n.y(), 1);
-        fit_points_.push_back(p.model);
-        fit_projectors_.push_back(v * v.transpose() / v.squaredNorm());  // paper 001 eq. 18
-      }
-    }
     starts.emplace_back(prediction, false);
     // Without a velocity (the first frame after an initial pose or a search found the object)
     // the object may have moved further than a tracked frame's range: the first pass searches
@@ -467,8 +456,6 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
       ObjectTrack wide = attempt(kWideRange * range_px, (kWideRange - 1) * range_px);
       if (wide.status == TargetStatus::ok && !wide.uncertain) best = std::move(wide);
     }
-    fit_points_.clear();
-    fit_projectors_.clear();
     if (texture.ok) detection.run([&] { weigh_texture(*gray, followed, texture, best); });
     if (best.status == TargetStatus::ok || !tracking_.use_points) result = std::move(best);
   }
@@ -1234,9 +1221,6 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
       projectors.push_back(projector);
     }
   }
-  // The texture points with their lines of sight (TrackingOptions::texture_in_fit).
-  points.insert(points.end(), fit_points_.begin(), fit_points_.end());
-  projectors.insert(projectors.end(), fit_projectors_.begin(), fit_projectors_.end());
   OiOptions options;
   options.max_iterations = kEdgeOiMaxIterations;
   PoseResult result = oi_refine_projectors(points, projectors, from, options);

@@ -177,10 +177,6 @@ class ObjectTracker {
   std::optional<ObjectAcquirer> acquirer_;  // built from geometry_
   // The whole-frame search's longest confirmation so far (acquire(): the budget's guard).
   mutable std::chrono::steady_clock::duration longest_confirmation_{};
-  // While follow() fits a frame with TrackingOptions::texture_in_fit: the texture pose's inliers
-  // (model points) and their lines of sight as OI projectors, added to every edge fit.
-  mutable std::vector<Vec3> fit_points_;
-  mutable std::vector<Mat3> fit_projectors_;
 };
 
 }  // namespace artrack::track

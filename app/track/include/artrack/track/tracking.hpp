@@ -74,9 +74,6 @@ struct TrackingOptions {
   // wrong ones (docs/TRACKING.md, "Texture points"), and wrong frames drawn are what the
   // verdict exists to prevent.
   bool texture_vouches = false;
-  // And fit the pose to the texture points and the edges together (OI on both: lines of sight
-  // for the points, interpretation planes for the edge points), as ViSP's hybrid tracker does.
-  bool texture_in_fit = false;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
