@@ -69,7 +69,8 @@ target_include_directories(artrack_dot_scenes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 # The tracking library: the object tracker on rendered sequences with known poses.
 add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp
                            track/pose_filter_test.cpp track/dot_target_test.cpp
-                           track/object_scenes_test.cpp track/texture_points_test.cpp)
+                           track/object_scenes_test.cpp track/texture_points_test.cpp
+                           track/keyframe_test.cpp)
 target_link_libraries(track_tests PRIVATE artrack::track artrack::render artrack_rendered_objects
                       artrack_dot_scenes opencv_imgproc GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

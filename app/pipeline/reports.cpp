@@ -135,7 +135,8 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
   r.resets += t.smooth == track::SmoothState::reset;
   if (t.searched) {
     ++r.searches;
-    r.found_by_search += t.found_by_search && t.ok();
+    r.found_by_search += t.found_by_search && !t.relocalized && t.ok();
+    r.relocalized += t.relocalized && t.ok();
     r.exhausted += t.search_exhausted;
     r.search_ms += t.search_ms;
     r.search_max_ms = std::max(r.search_max_ms, t.search_ms);
@@ -192,6 +193,7 @@ json TrackSummary::json() const {
     if (track.searches > 0)
       out[name]["search"] = {{"frames", track.searches},
                              {"found", track.found_by_search},
+                             {"relocalized", track.relocalized},
                              {"budget_exhausted", track.exhausted},
                              {"mean_ms", track.search_ms / track.searches},
                              {"max_ms", track.search_max_ms}};

@@ -51,7 +51,7 @@ class TrackSummary {
     int outliers = 0, resets = 0;
     // corner_object targets: frames the whole frame was searched, poses found so, frames the
     // search's budget ran out, and its time.
-    int searches = 0, found_by_search = 0, exhausted = 0;
+    int searches = 0, found_by_search = 0, exhausted = 0, relocalized = 0;
     double search_ms = 0, search_max_ms = 0;
   };
   std::map<std::string, Record> targets_;

@@ -2,12 +2,12 @@
 # the last poses, the planar choice, acquisitions and losses), the object tracker of
 # corner_object targets (unlabeled points by the POS deformation, edges as lines) and the
 # tracking options. Depends on core and detect; the pipeline and the commands depend on it.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video features2d)
 
 add_library(artrack_track src/tracking.cpp src/pose_stage.cpp src/object_tracker.cpp src/object_acquisition.cpp
-                          src/pose_filter.cpp src/texture_points.cpp)
+                          src/pose_filter.cpp src/texture_points.cpp src/keyframe.cpp)
 add_library(artrack::track ALIAS artrack_track)
 target_include_directories(artrack_track PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:include>)
 target_link_libraries(artrack_track PUBLIC artrack::core artrack::detect opencv_core
-                      PRIVATE opencv_imgproc opencv_video artrack_warnings)
+                      PRIVATE opencv_imgproc opencv_video opencv_features2d artrack_warnings)

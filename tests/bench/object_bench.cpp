@@ -218,6 +218,7 @@ bool g_trace = false;  // --trace: a line a frame
 bool g_untimed = false;  // --untimed: the search bounded by its basis count, not the clock
 bool g_texture = true;   // --no-texture: edges alone (TrackingOptions::texture off)
 bool g_texture_vouches = false;  // --texture-vouches: TrackingOptions::texture_vouches on
+bool g_relocalize = true;  // --no-relocalize: no keyframe relocalization (TrackingOptions::relocalize off)
 
 SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   artrack::track::TrackingOptions tracking;
@@ -227,6 +228,7 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   if (g_untimed) tracking.search_budget_ms = 0;
   tracking.texture = g_texture;
   tracking.texture_vouches = g_texture_vouches;
+  tracking.relocalize = g_relocalize;
   if (prior) tracking.initial_cam_from_target = gen::perturbed_first_pose(s);
   artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
   tracker.prepare(s.size);
@@ -256,11 +258,12 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
     if (g_trace)
       std::printf("trace seed %u %s frame %zu: in_view %.2f%s status %d uncertain %d searched %d found %d "
                   "error %.2f px, %.1f ms (search %.1f ms, detect %.1f ms; edges %d, coverage %.2f, rms %.2f, "
-                  "conf %.2f, klt %d/%d%s method %d)\n",
+                  "conf %.2f, klt %d/%d%s method %d%s)\n",
                   s.seed, prior ? "prior" : "noprior", f, s.in_view[f], s.occluded[f] ? " occluded" : "",
                   static_cast<int>(t.status), t.uncertain, t.searched, t.found_by_search, r.error, r.ms, t.search_ms, t.detect_ms,
                   t.points, t.coverage, t.rms_px, t.confidence, t.texture_inliers, t.texture_followed,
-                  t.vouched_by_texture ? " vouched" : "", static_cast<int>(t.method));
+                  t.vouched_by_texture ? " vouched" : "", static_cast<int>(t.method),
+                  t.relocalized ? " relocalized" : "");
     run.frames.push_back(r);
   }
   return run;
@@ -500,6 +503,8 @@ int main(int argc, char** argv) {
       g_texture = false;
     } else if (!std::strcmp(argv[i], "--texture-vouches")) {
       g_texture_vouches = true;
+    } else if (!std::strcmp(argv[i], "--no-relocalize")) {
+      g_relocalize = false;
     } else if (!std::strcmp(argv[i], "--peer")) {
       peer = true;
     } else if (!std::strcmp(argv[i], "--trace")) {
@@ -510,7 +515,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: object_bench [--repeats N] [--scene NAME]\n"
                    "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
-                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches]\n");
+                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches] [--no-relocalize]\n");
       return 2;
     }
   }

@@ -86,6 +86,8 @@ constexpr double kTextureAgreePx = 2.0;
 // Development seeds 3000-3099 (`object_bench --untimed`), no first pose, right / wrong and
 // tracked: edges alone 78 / 12; texture from the first vouched frame 77 / 33; after three 78 / 12.
 constexpr int kTextureAnchorRun = 3;
+// A keyframe's object lies at least this far inside the image (ORB's descriptor patch is 31 px).
+constexpr double kKeyframeMarginPx = 16;
 // A choice of lines fits when its residual is within this (pixels); at most kMaxLeftOut
 // ambiguous edges are left out of a choice.
 constexpr double kConsistentFitPx = 0.6;
@@ -254,6 +256,34 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
       texture.ok = false;
   }
   if (state.last) result = follow(state, points_px, gray, detection, followed, texture);
+  // A frame the track lost, of a track that had a keyframe: the object found again from the
+  // keyframe's print (keyframe.hpp), then followed from that pose as from a first pose (its
+  // edges, their rivals, the verdict), before the whole-frame search. Taken only where the
+  // verdict vouches for it; it then starts a new track, as the search's pose does. Not tried on
+  // uncertain frames: on the development seeds 1-40 that gave 3 right frames and 2 wrong ones
+  // more, for an ORB pass on every uncertain frame.
+  double reloc_ms = -1;
+  if (tracking_.relocalize && uses_texture() && gray != nullptr && !gray->empty() &&
+      state.keyframe.valid() && result.status != TargetStatus::ok) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Relocalization found;
+    const TextureFaces faces{&model_.points, &model_.faces, &face_normals_};
+    detection.run([&] { found = relocalize(state.keyframe, *gray, faces, camera_); });
+    if (found.ok) {
+      TargetState from = state;
+      from.last = found.pose;
+      from.before.reset();
+      from.faces_seen.clear();
+      ObjectTrack t = follow(from, points_px, gray, detection, {}, TexturePose{});
+      if (t.status == TargetStatus::ok && !t.uncertain) {
+        t.relocalized = t.found_by_search = true;
+        t.reloc_matches = found.matches;
+        t.reloc_inliers = found.inliers;
+        result = std::move(t);
+      }
+    }
+    reloc_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
   // The whole-frame search, timed.
   auto search = [&] {
     const auto t0 = std::chrono::steady_clock::now();
@@ -272,6 +302,11 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
       (!state.last || state.missed >= 1 || !state.before)) {
     ObjectTrack found = search();
     if (found.status == TargetStatus::ok || found.searched) result = std::move(found);
+  }
+  // The relocalization is a search of the frame too: its time counts in the search's.
+  if (reloc_ms >= 0) {
+    result.searched = true;
+    result.search_ms += reloc_ms;
   }
   // A constellation of spots followed from a pose nothing vouched for (a search that could not
   // tell its readings apart) may follow the wrong reading, and the gates then keep it: until the
@@ -337,8 +372,19 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     ++state.missed;
   }
   if (!(result.status == TargetStatus::ok && !result.uncertain)) ++state.since_vouched;
-  if (uses_texture() && gray != nullptr && !gray->empty())
+  if (uses_texture() && gray != nullptr && !gray->empty()) {
     detection.run([&] { update_texture(state, *gray, result, followed); });
+    // The keyframe, from a run of frames the edges vouched for (as the texture's anchor): one
+    // vouched frame alone may be a wrong pose (a first pose the edges moved off), and a
+    // keyframe carries its pose's error into every relocalization from it.
+    // And from a frame with the whole object inside the image (every model point
+    // kKeyframeMarginPx inside it): a keyframe at the border holds only the part of the print
+    // that was still in view.
+    if (tracking_.relocalize && result.status == TargetStatus::ok && !result.uncertain &&
+        state.texture.edge_vouched_run >= kTextureAnchorRun &&
+        inside_image(result.cam_from_target, gray->size(), kKeyframeMarginPx))
+      store_keyframe(state.keyframe, *gray, result.cam_from_target, state.faces_seen);
+  }
   result.texture_followed = static_cast<int>(followed.size());
   if (texture.ok) result.texture_inliers = static_cast<int>(texture.inliers.size());
   result.detect_ms = detection.wall_ms;
@@ -566,6 +612,18 @@ void ObjectTracker::update_texture(TargetState& state, const cv::Mat& gray,
     return;
   }
   track.clear();
+}
+
+bool ObjectTracker::inside_image(const Pose& pose, cv::Size size, double margin_px) const {
+  for (const Vec3& p : model_.points) {
+    const Vec3 q = pose * p;
+    if (!(q.z() > kNearZ)) return false;
+    const Vec2 u = camera_.project(q);
+    if (!(u.x() >= margin_px && u.y() >= margin_px && u.x() <= size.width - 1 - margin_px &&
+          u.y() <= size.height - 1 - margin_px))
+      return false;
+  }
+  return true;
 }
 
 ObjectAcquirer::Evidence ObjectTracker::pose_evidence(const cv::Mat& gray, const Pose& pose) const {

@@ -83,6 +83,7 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
   r.points = o.points;
   r.searched = o.searched;
   r.found_by_search = o.found_by_search;
+  r.relocalized = o.relocalized;
   r.search_exhausted = o.search.exhausted;
   r.search_ms = o.search_ms;
   r.uncertain = o.status == TargetStatus::ok && o.uncertain;

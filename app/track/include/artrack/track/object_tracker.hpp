@@ -47,6 +47,10 @@ struct ObjectTrack {
   // pose, and whether they vouched for this pose where the outline's evidence did not.
   int texture_followed = 0, texture_inliers = 0;
   bool vouched_by_texture = false;
+  // The pose was found again from the keyframe (keyframe.hpp) after a loss, then refined on the
+  // edges; the keyframe's matches and the inliers of their pose.
+  bool relocalized = false;
+  int reloc_matches = 0, reloc_inliers = 0;
   // Spots: which spot is which model point is not decided either (a symmetric or chance
   // reading), so the next frames cannot lean on this one's assignment.
   bool assignment_open = false;
@@ -121,6 +125,8 @@ class ObjectTracker {
   void update_texture(TargetState& state, const cv::Mat& gray, const ObjectTrack& result,
                       const std::vector<TexturePoint>& followed) const;
   bool uses_texture() const;
+  // Every model point in front of the camera and margin_px inside an image of `size` at `pose`.
+  bool inside_image(const Pose& pose, cv::Size size, double margin_px) const;
   // The whole-frame search and its confirmation.
   ObjectTrack acquire(const TargetState& state, long* cursor,
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,

@@ -60,6 +60,8 @@ struct TargetResult {
   // corner_object targets: the whole frame was searched for the target this frame
   // (object_acquisition.hpp), the pose came from that search, and the search's time.
   bool searched = false, found_by_search = false, search_exhausted = false;
+  // ... or the pose was found again from the target's keyframe (keyframe.hpp) instead.
+  bool relocalized = false;
   bool uncertain = false;  // posed, but not vouched for (track "uncertain"; not drawn)
   double search_ms = 0;
   // Tags, boards and chessboards, when ok: the measured pose's first-order covariance (core/

@@ -10,6 +10,7 @@
 
 #include "artrack/core/pose.hpp"
 #include "artrack/track/pose_filter.hpp"
+#include "artrack/track/keyframe.hpp"
 #include "artrack/track/texture_points.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/detect/targets.hpp"
@@ -74,6 +75,10 @@ struct TrackingOptions {
   // wrong ones (docs/TRACKING.md, "Texture points"), and wrong frames drawn are what the
   // verdict exists to prevent.
   bool texture_vouches = false;
+  // Objects with faces: after a loss, find the object again from the print's features matched
+  // against the last frame the image vouched for (keyframe.hpp), before the whole-frame search.
+  // The pose found is refined on the edges and drawn only where the verdict vouches for it.
+  bool relocalize = true;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey
@@ -141,6 +146,9 @@ struct TargetState {
   std::vector<double> edge_strength;
   // corner_object targets with faces: the texture points followed (TrackingOptions::texture).
   TextureTrack texture;
+  // corner_object targets with faces: the last frame the image vouched for, to find the object
+  // again from after a loss (TrackingOptions::relocalize).
+  Keyframe keyframe;
   int missed = 0;
   long search_cursor = 0;
   bool had_pose = false;       // the previous frame with a row for this target had a pose
