@@ -210,7 +210,7 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
        "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
        "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms", "min_confidence",
-       "texture_points"},
+       "texture_points", "relocalize"},
       prefix);
   if (node.contains("detector")) {
     const json& d = node.at("detector");
@@ -388,6 +388,11 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
     if (!node.at("texture_points").is_boolean())
       throw FieldError{prefix + ".texture_points", "must be true or false"};
     tr.texture = node.at("texture_points").get<bool>();
+  }
+  if (node.contains("relocalize")) {
+    if (!node.at("relocalize").is_boolean())
+      throw FieldError{prefix + ".relocalize", "must be true or false"};
+    tr.relocalize = node.at("relocalize").get<bool>();
   }
   if (node.contains("face_appear_deg"))
     tr.face_appear_deg = number(node.at("face_appear_deg"), prefix + ".face_appear_deg");

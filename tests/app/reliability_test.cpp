@@ -464,12 +464,14 @@ TEST(Reliability, OutOfRangeValuesAreRefused) {
   const std::string cube = R"({"name": "c", "type": "corner_object", "points": [[0,0,0],[1,0,0],
       [0,1,0],[0,0,1]], "faces": [[0,1,2]], "initial_pose": )";
   for (const std::string pose : {"5", R"({"position": [0,0,1], "rotaton": [0,0,0]})",
-                                 R"({"position": [0,0,1]}, "acquire": 1)"}) {
+                                 R"({"position": [0,0,1]}, "acquire": 1)",
+                                 R"({"position": [0,0,1]}, "relocalize": "yes")"}) {
     const CliRun r = scene_run(cube + pose + "}");
     EXPECT_EQ(r.exit_code, 2) << pose << ": " << r.output;
-    EXPECT_NE(r.output.find(pose.find("acquire") != std::string::npos ? "acquire" : "initial_pose"),
-              std::string::npos)
-        << r.output;
+    const char* field = pose.find("acquire") != std::string::npos      ? "targets[0].acquire"
+                        : pose.find("relocalize") != std::string::npos ? "targets[0].relocalize"
+                                                                        : "initial_pose";
+    EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
   }
   {
     // Without an initial pose the object is searched for; with the search off too, there is
