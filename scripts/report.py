@@ -352,8 +352,8 @@ def steps(poses, frames):
 
 
 def svg(fig, name):
-    """The figure as an inline <svg> element: no XML prolog, no metadata, its ids salted with
-    its name so that two figures on one page never share one."""
+    """The figure as an inline <svg> element: no XML prolog, no metadata, its ids prefixed
+    with its name so that two figures on one page never share one."""
     matplotlib.rcParams["svg.hashsalt"] = name
     buf = io.StringIO()
     fig.savefig(buf, format="svg", metadata={"Date": None})
@@ -361,6 +361,8 @@ def svg(fig, name):
     text = buf.getvalue()
     text = text[text.index("<svg"):]
     text = re.sub(r"<metadata>.*?</metadata>", "", text, count=1, flags=re.S)
+    # Every id and every reference to one (clip paths, markers, glyphs) prefixed by the name.
+    text = re.sub(r'(\bid="|href="#|url\(#)([^"\)]+)', lambda m: f"{m[1]}{name}-{m[2]}", text)
     return text.replace("<svg ", f'<svg class="plot" id="plot-{name}" role="img" ', 1)
 
 

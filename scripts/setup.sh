@@ -14,6 +14,7 @@ packages=(
   libosmesa6-dev libgl-dev # render/: offscreen OpenGL (llvmpipe)
   libglm-dev               # render/: the GL-side matrices
   python3-matplotlib python3-numpy  # scripts/report.py (run with /usr/bin/python3)
+  chromium                 # tests/python/test_report.py: the HTML report drawn headless
   visp-images-data         # ViSP's mbt/cube recording (GPL-2, read in place, not copied)
   libvisp-mbt-dev          # tests/bench/cube_bench: ViSP's own tracker as the peer
   libvisp-blob-dev libvisp-vision-dev  # tests/bench/mire2_bench: vpDot2 + vpPose as the peer
