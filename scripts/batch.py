@@ -457,10 +457,22 @@ def write_chart(path, rows):
     top.set_ylabel("frames / s")
     top.set_title("artrack batch: throughput per entry\n(blue ran, grey already complete, "
                   "red failed, orange bad input, brown no target seen)", fontsize=9)
-    bottom.bar(ids, [r.get("frames_without_pose") or 0 for r in rows], color="tab:purple")
-    bottom.set_ylim(bottom=0, top=max(1, *(r.get("frames_without_pose") or 0 for r in rows)))
+    # Frames with a pose and without one, stacked, each entry's count written on it: with only
+    # the frames without a pose drawn, a batch whose every frame had one showed an empty panel.
+    without = [r.get("frames_without_pose") or 0 for r in rows]
+    posed = [max(0, (r.get("frames") or 0) - w) for r, w in zip(rows, without)]
+    bottom.bar(ids, posed, color="tab:green", label="with a pose")
+    bottom.bar(ids, without, bottom=posed, color="tab:purple", label="without a pose")
+    for x, r in enumerate(rows):
+        if r.get("frames_without_pose") is None:
+            text = "did not run" if r["status"] not in ("ok", "skipped") else "?"
+        else:
+            text = f"{without[x]} of {posed[x] + without[x]}\nwithout a pose"
+        bottom.text(x, posed[x] + without[x], text, ha="center", va="bottom", fontsize=8)
+    bottom.set_ylim(bottom=0, top=1.25 * max(1, *(p + w for p, w in zip(posed, without))))
     bottom.yaxis.get_major_locator().set_params(integer=True)
-    bottom.set_ylabel("frames without a pose")
+    bottom.set_ylabel("frames")
+    bottom.legend(fontsize=8, loc="upper right")
     bottom.tick_params(axis="x", rotation=60, labelsize=8)
     fig.tight_layout()
     tmp = f"{path}.tmp-{os.getpid()}.png"

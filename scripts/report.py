@@ -713,8 +713,9 @@ pre { font-size: 0.78em; background: #f6f6f6; padding: 8px; overflow-x: auto; }
 """
 
 
-def run_parts(run_dir, smooth, uid="", heading=2):
-    """A run folder's sections (HTML), its timing report and its targets."""
+def run_parts(run_dir, smooth, uid="", heading=2, strict=True):
+    """A run folder's sections (HTML), its timing report and its targets. --smooth on a run
+    without smoothed poses is bad input (strict), or is ignored for it (a batch's entry)."""
     poses_path = os.path.join(run_dir, "poses.csv")
     timing_path = os.path.join(run_dir, "timing.json")
     for p in (timing_path, poses_path):
@@ -722,6 +723,8 @@ def run_parts(run_dir, smooth, uid="", heading=2):
             die(f"{p}: missing (not an artrack overlay output folder)")
     report = load(timing_path)
     targets, has_smooth = load_poses(poses_path)
+    if smooth and not has_smooth and not strict:
+        smooth = False
     if smooth and not has_smooth:
         die(f"{poses_path}: column smooth_tx: missing (--smooth shows the smoothed poses of a "
             "run made with `artrack overlay --smooth`)")
@@ -767,14 +770,15 @@ def batch_parts(batch_dir, smooth):
         ran = e["status"] in ("ok", "skipped") and os.path.isdir(os.path.join(batch_dir, str(e["id"])))
         if ran:
             link = f'<a href="#e{i}-summary">{link}</a>'
+        value = lambda k: "" if e.get(k) is None else html.escape(str(e[k]))  # noqa: E731
         head.append(f"<tr><td>{link}</td><td>{html.escape(e['status'])}</td>"
-                    f"<td>{e.get('frames', '')}</td><td>{'' if fps is None else format(fps, '.1f')}</td>"
-                    f"<td>{e.get('frames_without_pose', '')}</td>"
+                    f"<td>{value('frames')}</td><td>{'' if fps is None else format(fps, '.1f')}</td>"
+                    f"<td>{value('frames_without_pose')}</td>"
                     f"<td>{html.escape(', '.join(e.get('targets_seen') or []))}</td>"
                     f"<td>{html.escape(e.get('error') or '')}</td></tr>")
         if ran:
             part, _, _ = run_parts(os.path.join(batch_dir, str(e["id"])), smooth, uid=f"e{i}-",
-                                   heading=3)
+                                   heading=3, strict=False)
             body.append(f'<h2 id="entry-{i}">Entry {html.escape(str(e["id"]))}</h2>\n{part}')
     head.append("</table></section>\n")
     return "".join(head) + "".join(body)

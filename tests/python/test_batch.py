@@ -331,3 +331,23 @@ def test_an_unreachable_scheduler_is_one_line(tmp_path):
     r = batch(str(tmp_path / "m.jsonl"), "--out-dir", str(tmp_path / "out"), "--scheduler",
               "nonsense")
     assert r.returncode == 2 and "must be HOST:PORT" in r.stderr, r.stderr
+
+
+def test_the_charts_lower_panel_shows_frames_when_every_frame_had_a_pose(tmp_path):
+    """batch_summary.png drew only the frames without a pose: a batch whose every frame had
+    one got an empty lower panel. Now the frames with a pose are drawn under them."""
+    import runpy
+
+    import matplotlib.image
+    import numpy as np
+
+    write_chart = runpy.run_path(BATCH, run_name="batch")["write_chart"]
+    rows = [{"id": "a", "status": "ok", "frames": 30, "fps": 100.0, "frames_without_pose": 0},
+            {"id": "b", "status": "ok", "frames": 30, "fps": 90.0, "frames_without_pose": 0},
+            {"id": "c", "status": "bad_input", "frames": None, "fps": None,
+             "frames_without_pose": None}]
+    write_chart(str(tmp_path / "chart.png"), rows)
+    image = matplotlib.image.imread(str(tmp_path / "chart.png"))[:, :, :3]
+    lower = image[image.shape[0] // 2:]
+    green = np.abs(lower - np.array([0x2c, 0xa0, 0x2c]) / 255).max(axis=2) < 0.05  # tab:green
+    assert green.sum() > 2000, green.sum()
