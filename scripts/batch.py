@@ -39,8 +39,8 @@ is gone are removed at start; at exit a batch removes only its own.
 Writes DIR/batch_summary.json (per entry: id, status ok / skipped / failed / bad_input /
 no_target, exit code, attempts, frames, fps, targets seen, frames without a pose, error
 message, the failure's log) and
-DIR/batch_summary.png (throughput and frames without a pose per entry). Exit 0 when every
-entry succeeded (ran or was already complete), 1 when any failed or the scheduler cannot be
+DIR/batch_summary.png (throughput and frames with and without a pose per entry). Exit 0 when
+every entry succeeded (ran or was already complete), 1 when any failed or the scheduler cannot be
 reached, 2 for a bad manifest or options.
 
 The Dask dashboard (task stream, workers' load) is started with a local cluster, on
