@@ -823,10 +823,10 @@ def main(argv=None):
     parser.add_argument("inputs", nargs="+", metavar="RUN_DIR | TIMING.json",
                         help="a run's folder (poses.csv, timing.json) or a batch's, for the HTML "
                              "page; or one or two timing.json files, for the charts")
-    parser.add_argument("-o", "--output", help="the HTML page (default RUN_DIR/report.html)")
+    parser.add_argument("-o", "--output", metavar="PATH", help="the HTML page (default RUN_DIR/report.html)")
     parser.add_argument("--smooth", action="store_true",
                         help="overlay the smoothed poses (a run made with artrack overlay --smooth)")
-    parser.add_argument("--out-dir", help="timing.json files: where the charts go")
+    parser.add_argument("--out-dir", metavar="DIR", help="timing.json files: where the charts go")
     args = parser.parse_args(argv)
     if len(args.inputs) == 1 and not args.inputs[0].endswith(".json"):
         if args.out_dir:
