@@ -47,12 +47,12 @@ if(ARTRACK_FUZZ)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+include(GNUInstallDirs)  # the install layout: app/ compiles where the data lies relative to bin/
 
 add_subdirectory(core)
 add_subdirectory(detect)
 add_subdirectory(render)
 add_subdirectory(app)
-include(GNUInstallDirs)
 if(ARTRACK_BUILD_PYTHON)
   add_subdirectory(app/python)
 endif()

@@ -78,7 +78,7 @@ gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${
 # End-to-end tests of the CLI: they run the real executable.
 add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp
                          app/reliability_test.cpp app/pipeline_parts_test.cpp)
-target_link_libraries(app_tests PRIVATE artrack_app opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
+target_link_libraries(app_tests PRIVATE artrack_commands opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
                       artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +
 target_compile_definitions(app_tests PRIVATE ARTRACK_EXECUTABLE="$<TARGET_FILE:artrack>"
@@ -91,6 +91,9 @@ gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${AR
 # The include layering (docs/DESIGN.md), on the sources.
 add_test(NAME include_layering
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/layering_test.sh ${PROJECT_SOURCE_DIR})
+# ... and that it fails, naming the file, on each kind of include that runs back up or sideways.
+add_test(NAME include_layering_catches_bad_includes
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/layering_selftest.sh ${PROJECT_SOURCE_DIR})
 
 # scripts/report.py (Debian's matplotlib through /usr/bin/python3) on real timing reports.
 add_test(NAME report_script

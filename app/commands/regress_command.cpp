@@ -1,5 +1,6 @@
 #include "commands/regress_command.hpp"
 
+#include <CLI/CLI.hpp>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -11,13 +12,10 @@
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/detect/video_source.hpp"
+#include "pipeline/data_dir.hpp"
+#include "pipeline/exit_codes.hpp"
 #include "pipeline/output_files.hpp"
 #include "pipeline/stages.hpp"
-#include "commands/solve_command.hpp"
-
-#ifndef ARTRACK_DATA_DIR
-#define ARTRACK_DATA_DIR "data"
-#endif
 
 namespace artrack::app {
 
@@ -313,9 +311,10 @@ void compare_poses(const RegressEntry& entry, const RegressPolicy& policy,
 }  // namespace
 
 int run_regress(const RegressOptions& options) {
-  const std::string manifest_path = options.manifest.empty()
-                                        ? std::string(ARTRACK_DATA_DIR) + "/golden/manifest.json"
-                                        : options.manifest;
+  const std::string manifest_path =
+      options.manifest.empty()
+          ? find_data_dir(executable_path(), ARTRACK_DATA_FROM_BINARY) + "/golden/manifest.json"
+          : options.manifest;
   std::string error;
   const auto loaded = load_regress_manifest(manifest_path, &error);
   if (!loaded) {
@@ -390,6 +389,17 @@ int run_regress(const RegressOptions& options) {
             << " failed" << (diff_images ? " (diff images in " + options.out_dir + ")" : "")
             << "\n";
   return failures ? kExitFailure : kExitOk;
+}
+
+void add_regress_command(CLI::App& app, RegressCommand* c) {
+  CLI::App* regress = c->sub = app.add_subcommand(
+      "regress", "Re-run the pipeline headless on the golden frames and compare (data/golden)");
+  regress->add_option("--manifest", c->options.manifest, "golden manifest JSON");
+  regress->add_option("--out-dir", c->options.out_dir, "diff images and summary")
+      ->capture_default_str();
+  regress->add_flag("--update", c->options.update, "rewrite the golden files");
+  regress->add_option("--gl-backend", c->options.gl_backend, "osmesa or egl")
+      ->capture_default_str();
 }
 
 }  // namespace artrack::app

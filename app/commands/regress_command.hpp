@@ -1,14 +1,25 @@
 // `artrack regress`: headless regression on golden frames (data/golden/manifest.json).
 #pragma once
 
+// The CLI's layer: artrack_commands defines this for itself and for whatever links it (the
+// executable, the commands' tests). The pipeline and the Python module do not link it, so a
+// command's header included there fails to compile.
+#ifndef ARTRACK_COMMANDS_LAYER
+#error "commands/ is the CLI's layer: the pipeline and the Python module must not include it"
+#endif
+
 #include <optional>
 #include <string>
 #include <vector>
 
+namespace CLI {
+class App;
+}
+
 namespace artrack::app {
 
 struct RegressOptions {
-  std::string manifest;  // empty: data/golden/manifest.json
+  std::string manifest;  // empty: golden/manifest.json in the bundled data (find_data_dir)
   std::string out_dir = "out/regress";
   bool update = false;                // rewrite the golden files instead of comparing
   std::string gl_backend = "osmesa";  // or "egl": the same golden frames must pass with both
@@ -40,5 +51,13 @@ std::optional<RegressManifest> load_regress_manifest(const std::string& path, st
 // 0: every entry within tolerance (or updated); 1: a regression (diff images and a summary in
 // out_dir) or a renderer other than llvmpipe; 2: unreadable manifest or entry inputs.
 int run_regress(const RegressOptions& options);
+
+// What `regress`'s command line fills; run_regress(options) runs it.
+struct RegressCommand {
+  CLI::App* sub = nullptr;  // the subcommand, once added
+  RegressOptions options;
+};
+
+void add_regress_command(CLI::App& app, RegressCommand* command);
 
 }  // namespace artrack::app

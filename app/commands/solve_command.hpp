@@ -1,26 +1,31 @@
-// `artrack solve`: batches of pose problems in JSON (the contract in docs/DESIGN.md).
+// `artrack solve`: reads a solve document (a file or standard input) and writes the results
+// on standard output; the document's format is the pipeline's (pipeline/solve_json.hpp).
 #pragma once
 
-#include <iosfwd>
+// The CLI's layer: artrack_commands defines this for itself and for whatever links it (the
+// executable, the commands' tests). The pipeline and the Python module do not link it, so a
+// command's header included there fails to compile.
+#ifndef ARTRACK_COMMANDS_LAYER
+#error "commands/ is the CLI's layer: the pipeline and the Python module must not include it"
+#endif
+
 #include <string>
 
-#include "artrack/core/camera.hpp"
-#include "artrack/core/solve.hpp"
-#include "pipeline/exit_codes.hpp"
+namespace CLI {
+class App;
+}
 
 namespace artrack::app {
 
-// Reads the JSON text, solves every problem, writes the results JSON to `out`. `source_name`
-// names the input in error messages ("-" for stdin). Errors that make the whole input
-// unusable go to `err` as "source: field: reason" and return kExitBadInput; a bad problem only
-// gets a non-ok status in its own result.
-int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
-              std::ostream& err);
+// What `solve`'s command line fills.
+struct SolveCommand {
+  CLI::App* sub = nullptr;  // the subcommand, once added
+  std::string input = "-";  // a file, or "-" for standard input
+};
 
-// The `options` object of a solve document (JSON text, e.g. {"max_iterations": 50}), checked and
-// converted as `artrack solve` does, for callers that are not the CLI (the Python module): false
-// and "options.KEY: reason" in `error` for an unknown key or a bad value.
-bool parse_solve_options(const std::string& options_json, const Camera& camera,
-                         SolveOptions* options, std::string* error);
+void add_solve_command(CLI::App& app, SolveCommand* command);
+
+// The parsed command run; its exit code.
+int run_solve_command(const SolveCommand& command);
 
 }  // namespace artrack::app

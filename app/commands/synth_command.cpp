@@ -1,5 +1,6 @@
 #include "commands/synth_command.hpp"
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -17,7 +18,7 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/calibration.hpp"
-#include "commands/solve_command.hpp"
+#include "pipeline/exit_codes.hpp"
 
 namespace artrack::app {
 
@@ -305,6 +306,29 @@ int run_synth(const SynthOptions& o) {
 )";
   std::cerr << "synth: wrote " << frames << " frames to " << video_path << "\n";
   return kExitOk;
+}
+
+void add_synth_command(CLI::App& app, SynthCommand* c) {
+  CLI::App* synth = c->sub = app.add_subcommand(
+      "synth", "Make the bundled sample: a tag board clip with ground truth, calib and scene");
+  synth->add_option("--out-dir", c->options.out_dir, "output folder")->capture_default_str();
+  synth->add_option("--seconds", c->options.seconds, "clip length")->capture_default_str();
+  synth->add_option("--fps", c->options.fps, "frame rate")->capture_default_str();
+  synth->add_option("--seed", c->options.seed, "noise seed")->capture_default_str();
+  synth->add_option("--codec", c->options.codec, "fourcc (mp4v, avc1, MJPG)")
+      ->capture_default_str();
+  synth->add_option("--png-dir", c->options.png_dir, "also write each frame as PNG here");
+  synth->add_option("--width", c->options.width, "frame width")->capture_default_str();
+  synth->add_option("--height", c->options.height, "frame height")->capture_default_str();
+  synth->add_option("--focal", c->options.focal, "focal length, px (0: 600 x width / 640)")
+      ->capture_default_str();
+  synth->add_option("--k1", c->options.k1, "radial distortion k1")->capture_default_str();
+  synth->add_option("--k2", c->options.k2, "radial distortion k2")->capture_default_str();
+  synth->add_option("--shake", c->options.shake_deg, "hand-held shake of the aim, degrees")
+      ->capture_default_str();
+  synth->add_option("--distance-scale", c->options.distance_scale,
+                    "the camera's distance from the board, scaled")
+      ->capture_default_str();
 }
 
 }  // namespace artrack::app

@@ -2,10 +2,21 @@
 // textured table along a smooth camera path, with its ground truth.
 #pragma once
 
+// The CLI's layer: artrack_commands defines this for itself and for whatever links it (the
+// executable, the commands' tests). The pipeline and the Python module do not link it, so a
+// command's header included there fails to compile.
+#ifndef ARTRACK_COMMANDS_LAYER
+#error "commands/ is the CLI's layer: the pipeline and the Python module must not include it"
+#endif
+
 #include <map>
 #include <string>
 
 #include "artrack/core/pose.hpp"
+
+namespace CLI {
+class App;
+}
 
 namespace artrack::app {
 
@@ -33,5 +44,13 @@ int run_synth(const SynthOptions& options);
 // ground_truth.csv as run_synth writes it (frame,time_s,rx,ry,rz,tx,ty,tz): cam_from_board by
 // frame; rows that do not parse are skipped.
 std::map<long, Pose> read_ground_truth(const std::string& path);
+
+// What `synth`'s command line fills; run_synth(options) runs it.
+struct SynthCommand {
+  CLI::App* sub = nullptr;  // the subcommand, once added
+  SynthOptions options;
+};
+
+void add_synth_command(CLI::App& app, SynthCommand* command);
 
 }  // namespace artrack::app

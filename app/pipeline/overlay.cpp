@@ -21,6 +21,7 @@
 #include "artrack/detect/calibration.hpp"
 #include "artrack/detect/video_source.hpp"
 #include "artrack/render/gl_context.hpp"
+#include "pipeline/data_dir.hpp"
 #include "pipeline/frame_source.hpp"
 #include "pipeline/output_files.hpp"
 #include "pipeline/overlay_parts.hpp"
@@ -28,10 +29,6 @@
 #include "pipeline/runner.hpp"
 #include "pipeline/scene.hpp"
 #include "pipeline/stages.hpp"
-
-#ifndef ARTRACK_DATA_DIR
-#define ARTRACK_DATA_DIR "data"
-#endif
 
 namespace artrack::app {
 
@@ -80,19 +77,6 @@ std::string tum_path(const std::string& path, const std::string& target, bool si
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '-';
   const fs::path p(path);
   return (p.parent_path() / (p.stem().string() + "_" + name + p.extension().string())).string();
-}
-
-std::string tum_line(double time_s, const Pose& cam_from_target) {
-  // TUM RGB-D's trajectory format: the camera's position and orientation in the world (here the
-  // target's frame), orientation as a unit quaternion with the scalar last.
-  const Pose target_from_cam = cam_from_target.inverse();
-  Eigen::Quaterniond q(target_from_cam.rotation);
-  if (q.w() < 0) q.coeffs() = -q.coeffs();  // the same rotation; w >= 0 for a stable log
-  const Vec3& t = target_from_cam.translation;
-  char line[256];
-  std::snprintf(line, sizeof line, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", time_s, t.x(),
-                t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
-  return line;
 }
 
 // The files a run reads: its video, calibration and scene, and (once the scene is loaded)
@@ -382,7 +366,7 @@ std::string no_target_message(const OverlayOptions& o, const Scene& scene,
 int run_overlay(const OverlayOptions& options_in) {
   OverlayOptions o = options_in;
   std::ostream& err = o.log ? *o.log : std::cerr;
-  const std::string data = ARTRACK_DATA_DIR;
+  const std::string data = o.data_dir.empty() ? source_data_dir() : o.data_dir;
   if (o.video.empty()) o.video = data + "/sample/sample.mp4";
   if (o.calib.empty()) o.calib = data + "/sample/calib.yml";
   if (o.scene.empty() && o.tag_size <= 0) o.scene = data + "/sample/scene.json";

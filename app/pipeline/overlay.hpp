@@ -13,36 +13,13 @@
 #include <string>
 #include <vector>
 
-#include "artrack/core/pose.hpp"
-#include "artrack/core/pose_covariance.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/tag_guide.hpp"
 #include "artrack/track/tracking.hpp"
 #include "pipeline/exit_codes.hpp"
+#include "pipeline/reports.hpp"
 
 namespace artrack::app {
-
-// One row of poses.csv, as the pose log writes it.
-struct PoseRow {
-  long frame = 0;
-  double time_s = 0;
-  std::string target;
-  track::TargetStatus status = track::TargetStatus::not_seen;  // ok: cam_from_target is the pose
-  track::TrackMethod method = track::TrackMethod::none;
-  Pose cam_from_target;
-  double rms_px = 0;
-  int points = 0;
-  track::TrackState track = track::TrackState::none;  // poses.csv `track`
-  double predicted_error = 0;  // NaN when not computed
-  double confidence = 0;       // edge-tracked objects' evidence confidence, NaN elsewhere
-  track::SmoothState smooth = track::SmoothState::none;  // with --smooth: what the filter did
-  Pose smoothed;                                          // and its pose (when smooth != none)
-  // Tags, boards, chessboards: the pose's 6x6 covariance and the corner noise it assumed
-  // (track/pose_stage.hpp, TargetResult::covariance); NaN elsewhere.
-  Mat6 covariance = Mat6::Constant(kNaN);
-  double covariance_noise_px = kNaN;
-  bool ok() const { return status == track::TargetStatus::ok; }
-};
 
 // What a finished run hands back in memory (filled only when the outputs were written).
 struct OverlayReport {
@@ -52,9 +29,12 @@ struct OverlayReport {
 };
 
 struct OverlayOptions {
-  // Empty: the bundled sample in data/sample (the CLI asks for all three, or none: it never
+  // Empty: the bundled sample in data_dir/sample (the CLI asks for all three, or none: it never
   // mixes a user's video with the sample's calibration or scene).
   std::string video, calib, scene;
+  // The bundled data, as the caller found it from its own place (data_dir.hpp: the CLI from
+  // its executable, Python from its module); empty: the source tree's (tests, benchmarks).
+  std::string data_dir;
   // > 0 with no scene: every tag of detector.family is its own target (named `family/ID`),
   // each taken to be this wide (the black square, in the calibration's unit of choice), with a
   // box drawn on it: `--tag-size`, a first run that needs no scene file.
@@ -123,9 +103,5 @@ bool parse_frame_range(const std::string& text, long* first, long* last, std::st
 // other than letters, digits, '-', '_' and '.' replaced by '-' (tag_family targets are named
 // `family/ID`: traj.txt -> traj_loose-7.txt).
 std::string tum_path(const std::string& path, const std::string& target, bool single_target);
-
-// One TUM line: `timestamp tx ty tz qx qy qz qw`, the camera in the target's frame
-// (target_from_cam, the inverse of the pose the pipeline solves for).
-std::string tum_line(double time_s, const Pose& cam_from_target);
 
 }  // namespace artrack::app

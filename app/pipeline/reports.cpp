@@ -355,6 +355,19 @@ json TimingReport::without_frames(const RunFacts& facts) const {
           {"corrupt_frames", skipped_}};
 }
 
+std::string tum_line(double time_s, const Pose& cam_from_target) {
+  // TUM RGB-D's trajectory format: the camera's position and orientation in the world (here the
+  // target's frame), orientation as a unit quaternion with the scalar last.
+  const Pose target_from_cam = cam_from_target.inverse();
+  Eigen::Quaterniond q(target_from_cam.rotation);
+  if (q.w() < 0) q.coeffs() = -q.coeffs();  // the same rotation; w >= 0 for a stable log
+  const Vec3& t = target_from_cam.translation;
+  char line[256];
+  std::snprintf(line, sizeof line, "%.6f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", time_s, t.x(),
+                t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+  return line;
+}
+
 void TumLog::add(double time_s, const std::vector<track::TargetResult>& rows) {
   for (const auto& t : rows)
     if (t.ok()) lines_[t.target] += tum_line(time_s, t.cam_from_target);

@@ -12,14 +12,36 @@
 #include <vector>
 
 #include "artrack/core/pose.hpp"
+#include "artrack/core/pose_covariance.hpp"
 #include "artrack/track/pose_stage.hpp"
-#include "pipeline/overlay.hpp"
 #include "pipeline/stages.hpp"
 
 namespace artrack::app {
 
 // "%.9g" (or `format`) of a finite value; "" for NaN and infinities (an empty CSV cell).
 std::string format_number(double v, const char* format = "%.9g");
+
+// One row of poses.csv, as the pose log writes it.
+struct PoseRow {
+  long frame = 0;
+  double time_s = 0;
+  std::string target;
+  track::TargetStatus status = track::TargetStatus::not_seen;  // ok: cam_from_target is the pose
+  track::TrackMethod method = track::TrackMethod::none;
+  Pose cam_from_target;
+  double rms_px = 0;
+  int points = 0;
+  track::TrackState track = track::TrackState::none;  // poses.csv `track`
+  double predicted_error = 0;  // NaN when not computed
+  double confidence = 0;       // edge-tracked objects' evidence confidence, NaN elsewhere
+  track::SmoothState smooth = track::SmoothState::none;  // with --smooth: what the filter did
+  Pose smoothed;                                          // and its pose (when smooth != none)
+  // Tags, boards, chessboards: the pose's 6x6 covariance and the corner noise it assumed
+  // (track/pose_stage.hpp, TargetResult::covariance); NaN elsewhere.
+  Mat6 covariance = Mat6::Constant(kNaN);
+  double covariance_noise_px = kNaN;
+  bool ok() const { return status == track::TargetStatus::ok; }
+};
 
 // poses.csv: one row per target and frame (docs/REFERENCE.md, "poses.csv").
 class PoseLog {
@@ -103,7 +125,11 @@ class TimingReport {
   TrackSummary targets_;
 };
 
-// The TUM trajectories, one text per target (tum_path, tum_line in overlay.hpp).
+// One TUM line: `timestamp tx ty tz qx qy qz qw`, the camera in the target's frame
+// (target_from_cam, the inverse of the pose the pipeline solves for).
+std::string tum_line(double time_s, const Pose& cam_from_target);
+
+// The TUM trajectories, one text per target (their files: tum_path in overlay.hpp).
 class TumLog {
  public:
   void add(double time_s, const std::vector<track::TargetResult>& rows);

@@ -8,7 +8,7 @@ set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 CONFIG REQUIRED)
 
 pybind11_add_module(_artrack MODULE NO_EXTRAS module.cpp bindings.cpp frames.cpp)
-target_link_libraries(_artrack PRIVATE artrack_app artrack_warnings)
+target_link_libraries(_artrack PRIVATE artrack_pipeline artrack_warnings ${CMAKE_DL_LIBS})
 target_compile_definitions(_artrack PRIVATE ARTRACK_VERSION="${PROJECT_VERSION}")
 # pybind11's own headers trip -Wshadow / -Wconversion; they are not ours to fix.
 target_compile_options(_artrack PRIVATE -Wno-shadow -Wno-conversion)
@@ -41,15 +41,24 @@ add_dependencies(_artrack artrack_python_package)
 
 if(SKBUILD)
   # A wheel: the package at its root, the CLI among the environment's commands (artrack-batch
-  # runs it); pyproject.toml installs only this component.
+  # runs it) and the bundled data in the environment's share/artrack, where the CLI finds it
+  # from bin/; pyproject.toml installs only this component.
   set(ARTRACK_PYTHON_INSTALL_DIR "." CACHE STRING "Where the package goes, relative to the prefix")
   install(TARGETS artrack RUNTIME DESTINATION ${SKBUILD_SCRIPTS_DIR} COMPONENT python)
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/data/
+          DESTINATION ${SKBUILD_DATA_DIR}/${CMAKE_INSTALL_DATADIR}/artrack COMPONENT python)
+  # The package lands in <env>/lib/pythonX.Y/site-packages/artrack, the data in <env>/share.
+  set(ARTRACK_DATA_FROM_MODULE "../../../../${CMAKE_INSTALL_DATADIR}/artrack")
 else()
   # Debian's python3 looks in <prefix>/lib/python3.X/dist-packages (/usr/local by default).
   set(ARTRACK_PYTHON_INSTALL_DIR
       "${CMAKE_INSTALL_LIBDIR}/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
       CACHE STRING "Where `cmake --install` puts the artrack Python package, relative to the prefix")
+  file(RELATIVE_PATH ARTRACK_DATA_FROM_MODULE "/${ARTRACK_PYTHON_INSTALL_DIR}/artrack"
+       "/${CMAKE_INSTALL_DATADIR}/artrack")
 endif()
+# The installed module's data, relative to its own folder (pipeline/data_dir.hpp).
+target_compile_definitions(_artrack PRIVATE ARTRACK_DATA_FROM_MODULE="${ARTRACK_DATA_FROM_MODULE}")
 install(TARGETS _artrack LIBRARY DESTINATION ${ARTRACK_PYTHON_INSTALL_DIR}/artrack
         COMPONENT python)
 list(TRANSFORM ARTRACK_PYTHON_FILES PREPEND artrack/)

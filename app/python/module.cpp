@@ -9,6 +9,7 @@
 // cam_from_object (X_cam = R X_object + t). A solver never raises for a geometric failure: its
 // result's status says what happened, as in core/. Malformed arguments (shapes, unknown
 // options) raise ValueError with the argument named, wrong types TypeError.
+#include <dlfcn.h>
 #include <pybind11/functional.h>
 
 #include <exception>
@@ -20,13 +21,24 @@
 #include "artrack/core/nll.hpp"
 #include "artrack/detect/calibration.hpp"
 #include "bindings.hpp"
-#include "commands/solve_command.hpp"
+#include "pipeline/data_dir.hpp"
+#include "pipeline/solve_json.hpp"
 
 namespace artrack::python {
 
 void bind_frames(py::module_& m);  // frames.cpp
 
 namespace {
+
+// The bundled data, found from this module's own file when it is imported (data_dir.hpp).
+std::string g_data_dir;
+
+std::string module_data_dir() {
+  static const char here = 0;  // any address inside this module
+  Dl_info info{};
+  if (dladdr(&here, &info) == 0 || info.dli_fname == nullptr) return "";
+  return app::find_data_dir(info.dli_fname, ARTRACK_DATA_FROM_MODULE);
+}
 
 Pose pose_from(const py::object& start, const char* name) {
   // A previous result, or a pair (R, t).
@@ -121,6 +133,7 @@ PyPose solve_any(const Array& object, const Array& image, const std::optional<Ca
 // TUM files); the package's overlay() turns that into results or exceptions.
 py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   app::OverlayOptions o;
+  o.data_dir = g_data_dir;
   const auto str = [&](const char* key, std::string& field) {
     if (args.contains(key) && !args[key].is_none()) field = py::str(args[key]);
   };
@@ -205,6 +218,9 @@ PYBIND11_MODULE(_artrack, m) {
   m.doc() = "artrack's compiled core: camera model, pose solvers, tag detection and tracking on "
             "frames, the overlay pipeline";
   m.attr("__version__") = ARTRACK_VERSION;
+  // Found now: a module path relative to the working folder means this folder, not a later one.
+  g_data_dir = module_data_dir();
+  m.attr("_data_dir") = g_data_dir;
 
   py::class_<Camera> camera_class(m, "Camera",
                             "Pinhole camera with OpenCV's distortion (k1 k2 p1 p2 k3). Where a "

@@ -9,7 +9,7 @@ add_test(NAME pose_bench_smoke COMMAND pose_bench --trials 3 --repeats 1)
 # Throughput of the overlay pipeline beside a plain OpenCV loop.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc videoio calib3d)
 add_executable(overlay_bench overlay_bench.cpp)
-target_link_libraries(overlay_bench PRIVATE artrack_app artrack::detect opencv_videoio opencv_calib3d
+target_link_libraries(overlay_bench PRIVATE artrack_commands artrack::detect opencv_videoio opencv_calib3d
                       opencv_imgproc artrack_warnings)
 target_compile_definitions(overlay_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
@@ -29,7 +29,7 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
   # as C++17 (the later -std wins), with ViSP's headers as system headers.
   set_source_files_properties(visp_peer.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
   target_include_directories(cube_bench SYSTEM PRIVATE ${VISP_MBT_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
-  target_link_libraries(cube_bench PRIVATE artrack_app artrack::detect ${VISP_LIBRARIES}
+  target_link_libraries(cube_bench PRIVATE artrack_commands artrack::detect ${VISP_LIBRARIES}
                         opencv_imgproc opencv_imgcodecs)
   target_compile_definitions(cube_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   target_include_directories(cube_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
@@ -74,7 +74,7 @@ if(VISP_BLOB_INCLUDE_DIR AND VISP_VISION_INCLUDE_DIR AND VISP_blob_LIBRARY AND V
   set_source_files_properties(visp_dots_peer.cpp PROPERTIES COMPILE_OPTIONS "-std=c++17")
   target_include_directories(mire2_bench SYSTEM PRIVATE ${VISP_BLOB_INCLUDE_DIR}
                              ${OpenCV_INCLUDE_DIRS})
-  target_link_libraries(mire2_bench PRIVATE artrack_app artrack::detect ${VISP_blob_LIBRARY}
+  target_link_libraries(mire2_bench PRIVATE artrack_commands artrack::detect ${VISP_blob_LIBRARY}
                         ${VISP_vision_LIBRARY} ${VISP_core_LIBRARY} opencv_imgproc opencv_imgcodecs)
   target_compile_definitions(mire2_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   # The first 40 frames, once: keeps the benchmark building and running (exit 77, skipped, where

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <string>
 
-#include "commands/solve_command.hpp"
+#include "pipeline/solve_json.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
