@@ -65,24 +65,31 @@ elseif(ARTRACK_BUILD_TESTS)
 endif()
 
 # Installed package: the libraries core, detect, render and track with their public headers,
-# the artrack executable, a CMake package (find_package(artrack): artrack::core,
-# artrack::detect, artrack::render, artrack::track) and a pkg-config file (artrack.pc).
+# the artrack executable, the bundled data (share/artrack: the sample, golden frames, examples;
+# the executable finds them from its own folder), a CMake package with a component per library
+# (find_package(artrack COMPONENTS core ...): artrack::core, artrack::detect, artrack::render,
+# artrack::track, each exported on its own so that a component's consumer needs only that
+# component's dependencies: core needs Eigen alone) and a pkg-config file (artrack.pc).
 # tests/consumer builds against both.
 include(CMakePackageConfigHelpers)
-set_target_properties(artrack_core PROPERTIES EXPORT_NAME core)
-set_target_properties(artrack_detect PROPERTIES EXPORT_NAME detect)
-set_target_properties(artrack_render PROPERTIES EXPORT_NAME render)
-set_target_properties(artrack_track PROPERTIES EXPORT_NAME track)
+set(ARTRACK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
 set_target_properties(artrack_warnings PROPERTIES EXPORT_NAME warnings)
-install(TARGETS artrack_core artrack_detect artrack_render artrack_track artrack_warnings
-        EXPORT artrackTargets
-        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+foreach(component core detect render track)
+  set_target_properties(artrack_${component} PROPERTIES EXPORT_NAME ${component})
+  set(targets artrack_${component})
+  if(component STREQUAL "core")
+    list(APPEND targets artrack_warnings)  # every library links it (privately: its flags)
+  endif()
+  install(TARGETS ${targets} EXPORT artrack_${component}
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT artrack_${component} NAMESPACE artrack:: FILE artrack-${component}-targets.cmake
+          DESTINATION ${ARTRACK_CMAKE_DIR})
+endforeach()
 install(DIRECTORY core/include/ detect/include/ render/include/ app/track/include/
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS artrack RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-set(ARTRACK_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/artrack)
-install(EXPORT artrackTargets NAMESPACE artrack:: DESTINATION ${ARTRACK_CMAKE_DIR})
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/artrack)
 configure_package_config_file(cmake/artrackConfig.cmake.in
                               ${CMAKE_CURRENT_BINARY_DIR}/artrackConfig.cmake
                               INSTALL_DESTINATION ${ARTRACK_CMAKE_DIR})
