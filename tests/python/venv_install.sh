@@ -37,6 +37,9 @@ package = os.path.dirname(artrack.__file__)
 assert package.startswith(venv), package
 for f in ("__init__.pyi", "py.typed", "_tools/batch.py", "_tools/report.py"):
     assert os.path.isfile(os.path.join(package, f)), f
+# The bundled data in the environment's share/artrack, found from the module's own place.
+assert artrack._artrack._data_dir == os.path.join(venv, "share/artrack"), artrack._artrack._data_dir
+assert os.path.isfile(os.path.join(venv, "share/artrack/sample/sample.mp4"))
 assert str(inspect.signature(artrack.solve)) == \
     "(object, image, camera=None, method='auto', **options)"
 assert "tag_size" in inspect.signature(artrack.Detector.detect).parameters
@@ -56,6 +59,13 @@ for tool in artrack artrack-batch artrack-report; do
   [ -x "$venv/bin/$tool" ] || { echo "venv_install: $venv/bin/$tool missing"; exit 1; }
 done
 "$venv/bin/artrack" --version
+# `overlay` with no input: the sample installed in the environment, not the source tree's.
+"$venv/bin/artrack" overlay --no-progress --no-video --frames 0:5 --out-dir sample > sample.log 2>&1 ||
+  { cat sample.log; exit 1; }
+video=$("$venv/bin/python" -c "import json; print(json.load(open('sample/timing.json'))['input']['video'])")
+[ "$video" = "$venv/share/artrack/sample/sample.mp4" ] ||
+  { echo "venv_install: the CLI's sample was read from $video"; exit 1; }
+echo "venv_install: artrack overlay with no input read $video"
 # The installed commands on a real run: a one-entry batch (it finds the artrack installed
 # beside it) and the charts of its timing report.
 printf '{"id": "clip", "video": "%s", "calib": "%s", "scene": "%s", "options": ["--frames", "0:5"]}\n' \
