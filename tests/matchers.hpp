@@ -1,4 +1,4 @@
-// Geometry-aware test helpers (STYLE.md 6): rotation angle and relative translation, failing on
+// Geometry-aware test helpers: rotation angle and relative translation, failing on
 // NaN, with named tolerances.
 #pragma once
 

@@ -87,7 +87,7 @@ struct OverlayOptions {
   int queue_capacity = 0;
   std::string gl_backend = "osmesa";  // or "egl" (surfaceless)
   // > 0: each point target's row carries NPL's predicted error at this image noise (pixels,
-  // paper 000 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
+  // Ansar & Daniilidis 2003 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
   double assumed_noise_px = 0;
   bool draw_evidence = false;  // mark the edge points each edge-tracked pose rests on
   // Filter point targets' poses over time (track/pose_filter.hpp): drawn with the filtered

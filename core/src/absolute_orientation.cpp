@@ -22,9 +22,9 @@ Mat3 rotation_by_svd(const Mat3& m) {
 }  // namespace
 
 Mat3 rotation_from_cross_covariance(const Mat3& cross_covariance) {
-  // M = U S V^T; R = U V^T maximizes tr(R^T M) (paper 001 writes U^t M V = S, R = V U^t with its
-  // M^T; the same thing). If det(M) < 0 the best proper rotation flips the singular vector of
-  // the smallest singular value.
+  // M = U S V^T; R = U V^T maximizes tr(R^T M) (Lu, Hager & Mjolsness 2000 write U^t M V = S,
+  // R = V U^t with its M^T; the same thing). If det(M) < 0 the best proper rotation flips the singular
+  // vector of the smallest singular value.
   //
   // This runs once per OI iteration, so instead of an iterative SVD: the closed-form
   // eigen-decomposition of M^T M = V S^2 V^T gives v1, v2 (two largest); u1 = M v1 / |M v1|,

@@ -284,8 +284,8 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
     for (int i = 0; i < n; ++i) assigned[i] = image[c.assignment[i]];
     PositOptions posit_options;
     if (options.prior) posit_options.warm_start = options.prior;
-    // POSIT on all n points; where it fails (it can on noisy, deep objects: paper 002 sec. 14),
-    // the four-point basis pose the assignment came from.
+    // POSIT on all n points; where it fails (it can on noisy, deep objects: DeMenthon & Davis 1995
+    // sec. 14), the four-point basis pose the assignment came from.
     const PoseResult start = posit(model, assigned, posit_options);
     const Pose& from = start.ok() ? start.cam_from_object : c.pose;
     if (!from.is_finite()) continue;

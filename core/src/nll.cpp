@@ -157,8 +157,8 @@ bool translation_from_planes(std::span<const ObjectLine> object, const std::vect
 // eigenvector of sum n_i n_i^T with the smallest eigenvalue, known up to sign. Two or more such
 // directions fix R (absolute orientation of the directions, the cross product of the first two
 // added); each sign choice is a candidate, its translation comes from the planes, and the one
-// that puts every line point in front with the smallest line residual wins. (Not in paper 000:
-// its linearization needs lines in general directions.)
+// that puts every line point in front with the smallest line residual wins. (Not in Ansar &
+// Daniilidis 2003: its linearization needs lines in general directions.)
 PoseResult nll_from_families(std::span<const ObjectLine> object, std::span<const ImageLine> image,
                              const std::vector<Vec3>& v, const std::vector<Vec3>& normal,
                              const std::vector<std::vector<int>>& families) {

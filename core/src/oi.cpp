@@ -35,7 +35,8 @@ bool is_planar(const CheckedPoints& points) {
   return points.geometry.planarity <= kAcceleratePlanarity;
 }
 
-// Per-problem constants of paper 001 sec. 3.2, built once per call (never in the loop).
+// Per-problem constants of Lu, Hager & Mjolsness 2000 sec. 3.2, built once per call (never in the
+// loop).
 struct OiProblem {
   std::span<const Vec3> p;
   std::vector<Mat3> v;         // V_i = v v^T / v^T v (eq. 18)

@@ -227,7 +227,7 @@ PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized
     result.residual_rms = std::sqrt(sum / n);
     if (result.ok() && implausible_residual(result.residual_rms, image_normalized)) {
       // A converged POSIT can still sit on a wrong fixed point when depths vary as much as
-      // the distance (paper 000's Point Simulation).
+      // the distance (Ansar & Daniilidis 2003's Point Simulation).
       result.status = Status::not_converged;
       result.message = "POSIT converged to a wrong pose (residual far above any noise level)";
     }

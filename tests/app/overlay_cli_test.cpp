@@ -304,8 +304,9 @@ namespace {
 
 // Tracking marks: a target that leaves the view is "lost" on the first frame without it and
 // "reacquired" when it comes back; the timing report counts both and gives jitter and flips.
-// Per frame, NPL's predicted error (paper 000 sec. 3.2) at an assumed noise: a first-order
-// bound, so it scales with the noise exactly; the core's tests check it against real errors.
+// Per frame, NPL's predicted error (Ansar & Daniilidis 2003 sec. 3.2) at an assumed noise: a
+// first-order bound, so it scales with the noise exactly; the core's tests check it against real
+// errors.
 TEST(OverlayCli, PredictedErrorPerFrameAtAnAssumedNoise) {
   const fs::path dir = fresh_dir("predicted");
   ASSERT_EQ(run_in(dir, "overlay --no-progress --frames 0:20 --assumed-noise-px 0.5 --poses "
@@ -470,8 +471,9 @@ TEST(OverlayCli, DrawEvidenceMarksTheEdgePointsFound) {
 
 namespace {
 
-// DeMenthon's light sources (paper 002 sec. 17): six bright spots of a rigid 3D constellation,
-// unlabeled, tracked over a sequence from the first pose by the POS-deformation correspondence.
+// DeMenthon's light sources (DeMenthon & Davis 1995 sec. 17): six bright spots of a rigid 3D
+// constellation, unlabeled, tracked over a sequence from the first pose by the POS-deformation
+// correspondence.
 TEST(OverlayCli, TracksAConstellationOfLightSourcesFromUnlabeledSpots) {
   const fs::path dir = fresh_dir("leds");
   fs::create_directories(dir / "frames");

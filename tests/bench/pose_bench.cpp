@@ -1,8 +1,9 @@
 // Pose solvers against OpenCV's solvePnP (EPnP, SQPnP, ITERATIVE, IPPE) on the same seeded
 // problems in the same run: mean rotation error, mean relative translation error, median time
 // per solve, failures. Protocols:
-//   point-sim : paper 000 sec. 4.1 (f = 1500, depths 20-200, |T| < 100, sigma 1.5 px)
-//   object    : paper 002 sec. 14 (10 cm cube or n points in it, f = 760, distance ratios
+//   point-sim : Ansar & Daniilidis 2003 sec. 4.1 (f = 1500, depths 20-200, |T| < 100, sigma 1.5 px)
+//   object    : DeMenthon & Davis 1995 sec. 14 (10 cm cube or n points in it, f = 760, distance
+// ratios
 //               4 to 40, pixel quantization plus uniform +-1 px)
 //   planar    : a 10-unit tag (n = 4) or a 5x4 board (n = 20), f = 800, sigma 1 px
 // Usage: pose_bench [--trials N] [--repeats R]
@@ -183,7 +184,7 @@ int main(int argc, char** argv) {
   const std::vector<int> sizes = {4, 5, 6, 8, 11, 20};
 
   const auto sim_times = table(
-      "Point Simulation (paper 000 sec. 4.1), sigma 1.5 px", sizes,
+      "Point Simulation (Ansar & Daniilidis 2003 sec. 4.1), sigma 1.5 px", sizes,
       [](synthetic::Rng& rng, int n) { return synthetic::point_simulation(rng, n, 1.5); }, general,
       trials, repeats);
 
@@ -192,8 +193,9 @@ int main(int argc, char** argv) {
     return synthetic::object_scene(rng, n, ratio(rng), 1);
   };
   const auto times =
-      table("Object-like scenes (paper 002 sec. 14), ratio 4-40, quantized + uniform +-1 px", sizes,
-            object_scene, general, trials, repeats);
+      table("Object-like scenes (DeMenthon & Davis 1995 sec. 14), ratio 4-40, quantized + uniform "
+            "+-1 px",
+            sizes, object_scene, general, trials, repeats);
   table(
       "Object-like scenes, quantized + uniform +-2 px", {8},
       [](synthetic::Rng& rng, int n) {
@@ -221,10 +223,11 @@ int main(int argc, char** argv) {
       },
       planar, trials, repeats);
 
-  // Line Simulation 1 and 2 (paper 000 sec. 4.1): NLL, its OI refinement, and NPL on the same
-  // scenes (the segments' endpoints as points, with the same noise).
+  // Line Simulation 1 and 2 (Ansar & Daniilidis 2003 sec. 4.1): NLL, its OI refinement, and NPL on
+  // the same scenes (the segments' endpoints as points, with the same noise).
   std::printf(
-      "\n### Line Simulation (paper 000 sec. 4.1): f = 600, segments in a 20^3 box, |T| < 10\n\n");
+      "\n### Line Simulation (Ansar & Daniilidis 2003 sec. 4.1): f = 600, segments in a 20^3 box, "
+      "|T| < 10\n\n");
   std::printf(
       "| lines | sigma (px) | method | mean rot (deg) | median rot (deg) | mean trans (%%) | "
       "median time (us) | failed |\n");

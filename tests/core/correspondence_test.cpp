@@ -1,5 +1,5 @@
-// Correspondence by minimum POS deformation (paper 002 sec. 12 and 17): shuffled image points
-// plus spurious ones at 1 px noise, with and without a prior pose.
+// Correspondence by minimum POS deformation (DeMenthon & Davis 1995 sec. 12 and 17): shuffled image
+// points plus spurious ones at 1 px noise, with and without a prior pose.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,5 +1,5 @@
-// NLL (paper 000 sec. 2.3): exact on noise-free lines (n = 4 through the second step, n >= 5
-// from the first SVD alone), Line Simulations 1 and 2 (sec. 4.1), and the OI refinement.
+// NLL (Ansar & Daniilidis 2003 sec. 2.3): exact on noise-free lines (n = 4 through the second step,
+// n >= 5 from the first SVD alone), Line Simulations 1 and 2 (sec. 4.1), and the OI refinement.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -165,10 +165,10 @@ TEST(NllSensitivity, PredictsTheLinearSolutionsErrorOnLineSimulation1) {
 namespace artrack {
 namespace {
 
-// Lines in parallel families (a cube's edges, a tag board's): paper 000's linearization has no
-// unique answer there (Ker(M) of dimension 4 for a cube, measured); NLL takes each family's
-// vanishing direction instead, tries the sign choices and keeps the one in front with the
-// smallest residual. Exact on noise-free lines; at 0.3 px within kFamilyMeanDeg on average.
+// Lines in parallel families (a cube's edges, a tag board's): Ansar & Daniilidis 2003's
+// linearization has no unique answer there (Ker(M) of dimension 4 for a cube, measured); NLL takes
+// each family's vanishing direction instead, tries the sign choices and keeps the one in front with
+// the smallest residual. Exact on noise-free lines; at 0.3 px within kFamilyMeanDeg on average.
 TEST(Nll, SolvesLinesInParallelFamiliesFromTheirVanishingDirections) {
   const double h = 0.084;
   const std::vector<Vec3> c = {{0, 0, 0}, {-h, 0, 0}, {-h, h, 0}, {0, h, 0},

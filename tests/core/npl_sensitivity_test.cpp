@@ -1,5 +1,6 @@
-// Error prediction for NPL (paper 000 sec. 3.2 and 4.3): six points, 200 trials per noise level
-// from 0.5 to 5 px (Point Simulation geometry, translation within half the scene depth).
+// Error prediction for NPL (Ansar & Daniilidis 2003 sec. 3.2 and 4.3): six points, 200 trials per
+// noise level from 0.5 to 5 px (Point Simulation geometry, translation within half the scene
+// depth).
 #include <gtest/gtest.h>
 
 #include <cstdio>

@@ -1,4 +1,5 @@
-// NPL (paper 000 sec. 2.1-2.2, 3.2): exactness, coplanar points, Point Simulation 1 and 2.
+// NPL (Ansar & Daniilidis 2003 sec. 2.1-2.2, 3.2): exactness, coplanar points, Point Simulation 1
+// and 2.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -12,7 +13,7 @@ namespace {
 
 using testing::PoseNear;
 
-// Paper 000 reports rotation error as |q - q_r| of unit quaternions (sec. 4.1).
+// Ansar & Daniilidis 2003 reports rotation error as |q - q_r| of unit quaternions (sec. 4.1).
 double quaternion_error(const Mat3& truth, const Mat3& estimate) {
   const Eigen::Quaterniond a(truth);
   Eigen::Quaterniond b(estimate);

@@ -1,6 +1,6 @@
-// Orthogonal Iteration (paper 001): convergence from the weak-perspective start (sec. 3.4),
-// global convergence from random starts (sec. 3.3, 4.1), monotone objective (eq. 32), and the
-// depth weighting of sec. 3.5 (eq. 46).
+// Orthogonal Iteration (Lu, Hager & Mjolsness 2000): convergence from the weak-perspective start
+// (sec. 3.4), global convergence from random starts (sec. 3.3, 4.1), monotone objective (eq. 32),
+// and the depth weighting of sec. 3.5 (eq. 46).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -20,7 +20,8 @@ namespace {
 
 using testing::PoseNear;
 
-// Paper 001 sec. 4.1 (test D1): the corners of [-5, 5]^3, t = (5, 5, tz) with tz / 10 from
+// Lu, Hager & Mjolsness 2000 sec. 4.1 (test D1): the corners of [-5, 5]^3, t = (5, 5, tz) with tz /
+// 10 from
 // 1.5 to 50, uniformly random rotations, Gaussian noise at SNR = 70 dB, i.e.
 // sigma = 10^(-70/20) * 10 / tz in normalized units.
 struct LuProblem {
@@ -156,10 +157,10 @@ namespace artrack {
 namespace {
 
 // A planar target seen from NPL's start (about 8 degrees off on a tag's four corners): plain OI
-// (paper 001 as written) crawls along the flat valley between the two minima of the planar
-// ambiguity, and its objective rule either hits the iteration cap or stops degrees short. With
-// the acceleration for planar targets (OiOptions::accelerate) npl+oi must reach the minimum the
-// planar solver's refinement finds, say ok, and take a few tens of iterations at most.
+// (Lu, Hager & Mjolsness 2000 as written) crawls along the flat valley between the two minima of
+// the planar ambiguity, and its objective rule either hits the iteration cap or stops degrees
+// short. With the acceleration for planar targets (OiOptions::accelerate) npl+oi must reach the
+// minimum the planar solver's refinement finds, say ok, and take a few tens of iterations at most.
 constexpr double kSameMinimumDeg = 0.01;  // at 0.02 px; measured worst 0.004 (Python harness)
 constexpr int kMaxPlanarIterations = 60;  // measured: median 3 noise-free, 25 at 0.02 px, max 42
 

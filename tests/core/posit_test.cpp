@@ -1,5 +1,5 @@
-// POSIT (paper 002): Appendix A, convergence (sec. 16), stopping rules, warm start (sec. 7),
-// deformation measure (sec. 12), and its limits.
+// POSIT (DeMenthon & Davis 1995): Appendix A, convergence (sec. 16), stopping rules, warm start
+// (sec. 7), deformation measure (sec. 12), and its limits.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -164,8 +164,9 @@ TEST(Posit, ReportsCoplanarPointsInsteadOfMisSolving) {
 }
 
 TEST(Posit, SaysSoWhenItLandsWrongOnWideDepthRanges) {
-  // Paper 000's Point Simulation: depths from 20 to 200. POSIT may diverge or converge to a
-  // wrong fixed point; whenever it reports ok, the pose must be the true one (noise-free).
+  // Ansar & Daniilidis 2003's Point Simulation: depths from 20 to 200. POSIT may diverge or
+  // converge to a wrong fixed point; whenever it reports ok, the pose must be the true one
+  // (noise-free).
   synthetic::Rng rng(16);
   int ok = 0, flagged = 0;
   for (int trial = 0; trial < 1000; ++trial) {

@@ -1,6 +1,6 @@
 // A 3D target: tags on three faces of a cube, rendered by our GL renderer (real OSMesa),
 // detected by libapriltag and solved jointly. The points are not coplanar, so the solver takes
-// the POSIT path (paper 002) refined by OI, and the pose must match the rendering's.
+// the POSIT path (DeMenthon & Davis 1995) refined by OI, and the pose must match the rendering's.
 #include <gtest/gtest.h>
 
 #include <cstdio>

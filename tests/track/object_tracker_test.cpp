@@ -299,9 +299,10 @@ namespace {
 
 // A target described by its 3D lines (a tetrahedron's six edges, given as "lines", no faces):
 // each frame the lines are found around the prediction and the pose comes from NLL's linear
-// solution on them (paper 000 sec. 2.3; edge_pose "nll"), refined by OI with plane constraints.
-// The six edges run in six directions, so NLL's kernel is one-dimensional (a cube's edges, in
-// three parallel families, leave it four-dimensional: NLL then uses vanishing directions).
+// solution on them (Ansar & Daniilidis 2003 sec. 2.3; edge_pose "nll"), refined by OI with plane
+// constraints. The six edges run in six directions, so NLL's kernel is one-dimensional (a cube's
+// edges, in three parallel families, leave it four-dimensional: NLL then uses vanishing
+// directions).
 TEST(ObjectTracker, TracksALineTargetByNll) {
   const Camera camera = test_camera();
   std::string error;

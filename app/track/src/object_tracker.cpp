@@ -916,8 +916,9 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   return out;
 }
 
-// Blobs without faces: paper 002 sec. 12's search over the frame's points alone, when they are
-// few enough for it (kMaxSearchPoints); the pose must fit every model point within max_rms_px.
+// Blobs without faces: DeMenthon & Davis 1995 sec. 12's search over the frame's points alone, when
+// they are few enough for it (kMaxSearchPoints); the pose must fit every model point within
+// max_rms_px.
 ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points_px,
                                           cv::Size frame, const TargetState& state) const {
   ObjectTrack out;
@@ -999,7 +1000,8 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
 
 // The last good pose predicts where each visible point projects; detected points within the
 // gate are the candidates, and the assignment is found by the minimum POS deformation with that
-// prior (paper 002 sec. 12, 17), then refined by OI. A fit worse than max_rms_px counts as lost.
+// prior (DeMenthon & Davis 1995 sec. 12, 17), then refined by OI. A fit worse than max_rms_px
+// counts as lost.
 MatchOptions ObjectTracker::point_match_options() const {
   MatchOptions options;
   options.noise = camera_.normalized_length(tracking_.point_noise_px);
@@ -1191,10 +1193,10 @@ double ObjectTracker::edge_residual_px(const Pose& pose, const detect::EdgeObser
   return o.points.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(o.points.size()));
 }
 
-// OI with plane constraints (paper 001's iteration with V_i = I - n n^T): points of each model
-// edge, one per edge point found in the image (so that an edge counts by its evidence, and a
-// short or half-found edge less than a long one), must lie in the interpretation plane of the
-// edge's fitted image line. residual_rms: RMS edge-point distance in pixels.
+// OI with plane constraints (Lu, Hager & Mjolsness 2000's iteration with V_i = I - n n^T): points
+// of each model edge, one per edge point found in the image (so that an edge counts by its
+// evidence, and a short or half-found edge less than a long one), must lie in the interpretation
+// plane of the edge's fitted image line. residual_rms: RMS edge-point distance in pixels.
 PoseResult ObjectTracker::refine_on_edges(const Pose& from,
                                           const std::vector<detect::EdgeObservation>& observed,
                                           const std::vector<int>& ids,
@@ -1224,8 +1226,8 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
   OiOptions options;
   options.max_iterations = kEdgeOiMaxIterations;
   PoseResult result = oi_refine_projectors(points, projectors, from, options);
-  // OI never increases its objective (paper 001 eq. 32): a pose at the iteration cap is still
-  // better than the start, and the residual test below decides on it.
+  // OI never increases its objective (Lu, Hager & Mjolsness 2000 eq. 32): a pose at the iteration
+  // cap is still better than the start, and the residual test below decides on it.
   if (result.status == Status::not_converged && result.cam_from_object.is_finite())
     result.status = Status::ok;
   if (result.cam_from_object.is_finite())
@@ -1291,9 +1293,9 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
       }
       if (tracking_.edge_pose == TrackingOptions::EdgePose::nll) {
         // Tracked by NLL: the prediction only finds the lines; the pose is NLL's linear solution
-        // from them (paper 000 sec. 2.3; parallel families by their vanishing directions),
-        // refined on the edges. Where NLL has no answer (too few directions seen twice), the
-        // prediction is refined instead and the row says edges+oi.
+        // from them (Ansar & Daniilidis 2003 sec. 2.3; parallel families by their vanishing
+        // directions), refined on the edges. Where NLL has no answer (too few directions seen
+        // twice), the prediction is refined instead and the row says edges+oi.
         const PoseResult linear =
             object.size() >= kNllMinLines ? nll(object, lines) : PoseResult{};
         if (linear.ok()) {

@@ -1,5 +1,6 @@
 // Absolute orientation: the rigid transform that best maps one 3D point set onto another in the
-// least-squares sense (paper 001, sec. 3.1, eqs. 10-16; Arun/Horn/Umeyama SVD solution).
+// least-squares sense (Lu, Hager & Mjolsness 2000, sec. 3.1, eqs. 10-16; Arun/Horn/Umeyama SVD
+// solution).
 #pragma once
 
 #include <span>

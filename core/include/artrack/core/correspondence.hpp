@@ -1,5 +1,5 @@
 // Correspondence search for unlabeled image points by the minimum POS deformation measure
-// (paper 002 sec. 12 and 17), confirmed by the POSIT + OI residual.
+// (DeMenthon & Davis 1995 sec. 12 and 17), confirmed by the POSIT + OI residual.
 //
 // Given n model points and m >= n image points (extra, spurious points allowed), find which
 // image point each model point is. Without a prior: four model points spanning the largest

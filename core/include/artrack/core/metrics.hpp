@@ -1,5 +1,5 @@
-// Pose error metrics used by tests and benchmarks (paper 002 sec. 14.4 and Appendix B;
-// paper 000 sec. 4.1).
+// Pose error metrics used by tests and benchmarks (DeMenthon & Davis 1995 sec. 14.4 and Appendix B;
+// Ansar & Daniilidis 2003 sec. 4.1).
 #pragma once
 
 #include <span>
@@ -9,9 +9,10 @@
 
 namespace artrack {
 
-// Angle in radians of the rotation taking `estimate` onto `truth` (Appendix B of paper 002).
+// Angle in radians of the rotation taking `estimate` onto `truth` (Appendix B of DeMenthon & Davis
+// 1995).
 double rotation_error_rad(const Mat3& truth, const Mat3& estimate);
-// |t_est - t_true| / |t_true| (paper 002 sec. 14.4 "position error").
+// |t_est - t_true| / |t_true| (DeMenthon & Davis 1995 sec. 14.4 "position error").
 double relative_translation_error(const Vec3& truth, const Vec3& estimate);
 // RMS distance between observed normalized points and the projections of the object points.
 // Points at or behind the camera count as infinitely far (the result is +inf).

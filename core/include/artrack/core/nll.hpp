@@ -1,5 +1,5 @@
-// NLL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003), paper 000
-// sec. 2.3: pose from n >= 4 lines.
+// NLL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003), sec. 2.3:
+// pose from n >= 4 lines.
 //
 // An object line (direction v_i, point p_i) seen in the camera has direction w_i = R v_i in the
 // interpretation plane P_i of its image line, spanned by the orthonormal alpha_i, gamma_i.
@@ -55,8 +55,8 @@ PoseResult nll_refine(std::span<const ObjectLine> object, std::span<const ImageL
 PoseResult nll_refine(const CheckedLines& lines, const Pose& initial_cam_from_object,
                       const OiOptions& options = {});
 
-// The sensitivity analysis for lines (paper 000 sec. 3.1, n >= 5): the error of the linear
-// solution x (rho = 1) is bounded by eq. 15, |x_e| <= lambda |M^+|_F |M_e|_F |x|. The paper
+// The sensitivity analysis for lines (Ansar & Daniilidis 2003 sec. 3.1, n >= 5): the error of the
+// linear solution x (rho = 1) is bounded by eq. 15, |x_e| <= lambda |M^+|_F |M_e|_F |x|. The paper
 // leaves |M_e|_F to experiment ("complicated polynomial expressions"); here it is the expected
 // value, to first order, for independent noise of standard deviation sigma (normalized image
 // units) on both coordinates of both given points of every image line: M's rows are

@@ -1,5 +1,5 @@
-// NPL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003), paper 000
-// (docs/DESIGN.md lists the papers), sec. 2.1-2.2 and 3.2.
+// NPL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003; docs/DESIGN.md
+// lists the papers), sec. 2.1-2.2 and 3.2.
 //
 // Unknowns: the depth scalings t_i with camera point t_i p_i, p_i = (x_i, y_i, 1). The rigidity
 // constraints b_ij = t_i^2 p_ii + t_j^2 p_jj - 2 t_i t_j p_ij (eq. 7, p_ij = p_i . p_j) are

@@ -1,4 +1,4 @@
-// Error prediction for NPL: the sensitivity analysis of paper 000, sec. 3.2.
+// Error prediction for NPL: the sensitivity analysis of Ansar & Daniilidis 2003, sec. 3.2.
 //
 // The linear system M x = 0 of eq. 8 holds for the true x~ with the true M~ = M + M_e. The
 // error x_e = x~ - x splits into x_n, normal to Ker(M), bounded by eq. 16:

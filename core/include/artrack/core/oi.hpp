@@ -1,5 +1,5 @@
 // Orthogonal Iteration: Lu, Hager & Mjolsness, "Fast and Globally Convergent Pose Estimation
-// from Video Images" (PAMI 2000), paper 001 (docs/DESIGN.md lists the papers).
+// from Video Images" (PAMI 2000; docs/DESIGN.md lists the papers).
 //
 // Minimizes the object-space collinearity error E(R, t) = sum |(I - V_i)(R p_i + t)|^2
 // (eq. 19) with V_i = v_i v_i^T / v_i^T v_i (eq. 18): each iteration solves the absolute
@@ -44,7 +44,7 @@ struct OiOptions {
   // to come is small too, the decrease measured under one set of weights. From a start inside
   // the valley between the two minima of the planar ambiguity, plain OI crawls along it for
   // hundreds of iterations, and its objective rule stopped it degrees short. false: plain OI
-  // (paper 001 as written). Not used on general points (oi.cpp says why).
+  // (Lu, Hager & Mjolsness 2000 as written). Not used on general points (oi.cpp says why).
   bool accelerate = true;
   // Another minimum's rotation (planar_pose refines each of its two minima inside its own
   // basin): an extrapolation that would bring the rotation nearer to it than to the start is

@@ -8,8 +8,8 @@
 // least-squares solution of the projection equations. Both solutions are returned best first by
 // image residual, so that a tracker can choose by continuity.
 //
-// Why not coplanar POSIT (Oberkampf, DeMenthon & Davis 1996), the extension paper 002 points
-// to in sec. 8 and 18: implemented and measured here first, its two branches both settled in
+// Why not coplanar POSIT (Oberkampf, DeMenthon & Davis 1996), the extension DeMenthon & Davis 1995
+// points to in sec. 8 and 18: implemented and measured here first, its two branches both settled in
 // the wrong minimum in 14 of 1000 noise-free views of a tag (near fronto-parallel, off-axis),
 // even when solved in a camera turned towards the target and restarted from the mirrored pose;
 // the homography's Jacobian gives both minima in closed form and never lost the true one in the
@@ -27,7 +27,7 @@
 namespace artrack {
 
 struct PlanarOptions {
-  // Refine each solution with OI (paper 001) inside the minimum it belongs to.
+  // Refine each solution with OI (Lu, Hager & Mjolsness 2000) inside the minimum it belongs to.
   bool refine_with_oi = false;
   OiOptions oi;
   bool is_valid() const { return oi.is_valid(); }

@@ -1,4 +1,4 @@
-// A rigid transform named by the frames it maps between (STYLE.md 1).
+// A rigid transform named by the frames it maps between.
 //
 // `Pose cam_from_object` maps a point expressed in the object frame into the camera frame:
 //   point_in_cam = cam_from_object * point_in_object = R * point_in_object + t.

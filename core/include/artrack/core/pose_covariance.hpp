@@ -12,10 +12,10 @@
 // image position with respect to (dtheta, dt), the Gauss-Newton covariance is
 // sigma^2 (sum_i J_i^T J_i)^-1: the covariance of a maximum-likelihood estimate propagated
 // backwards through the measurement function (Hartley & Zisserman, Multiple View Geometry,
-// 2nd ed., sec. 5.2.3, result 5.10), Cramer-Rao for Gaussian noise. Paper 000 sec. 3 bounds the
-// error of NPL's linear solution at a given noise (a scalar, npl_sensitivity.hpp); a filter
-// weighing one frame against the next, or a user fusing poses, needs the full 6x6 shape (a tag
-// seen head-on fixes its rotation about the optical axis far better than its tilt), which this
+// 2nd ed., sec. 5.2.3, result 5.10), Cramer-Rao for Gaussian noise. Ansar & Daniilidis 2003 sec. 3
+// bounds the error of NPL's linear solution at a given noise (a scalar, npl_sensitivity.hpp); a
+// filter weighing one frame against the next, or a user fusing poses, needs the full 6x6 shape (a
+// tag seen head-on fixes its rotation about the optical axis far better than its tilt), which this
 // gives.
 //
 // Two image units. In normalized coordinates (x/z, y/z) J_i is the projection's Jacobian and

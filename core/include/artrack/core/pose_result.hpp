@@ -27,9 +27,11 @@ struct PoseResult {
   int iterations = 0;          // iterations of the method (0 for closed-form steps)
   double objective = kNaN;     // the method's own objective at exit (OI: eq. 19 / eq. 46)
   double residual_rms = kNaN;  // image-space RMS, normalized units (multiply by f for pixels)
-  double deformation = kNaN;   // POS deformation G / s^2 (paper 002 sec. 12), dimensionless
+  // POS deformation G / s^2 (DeMenthon & Davis 1995 sec. 12), dimensionless.
+  double deformation = kNaN;
   int points_used = 0;         // points the linear step used (NPL subsets for large n)
-  double predicted_error = kNaN;  // NPL: sensitivity bound on |x_e| / |x| (paper 000 sec. 3)
+  // NPL: sensitivity bound on |x_e| / |x| (Ansar & Daniilidis 2003 sec. 3).
+  double predicted_error = kNaN;
   const char* message = "";    // why a status is not ok, or a note on an ok result
   // The pose's first-order covariance (pose_covariance.hpp: over (dtheta, dt), the rotation
   // error as small angles about the camera's axes in radians, then the translation's error in

@@ -1,5 +1,5 @@
-// POS and POSIT: DeMenthon & Davis, "Model-Based Object Pose in 25 Lines of Code" (IJCV 1995),
-// paper 002 (docs/DESIGN.md lists the papers).
+// POS and POSIT: DeMenthon & Davis, "Model-Based Object Pose in 25 Lines of Code" (IJCV 1995;
+// docs/DESIGN.md lists the papers).
 //
 // POS (sec. 8) solves A I = x', A J = y' (eq. 11) with the object matrix B = pinv(A) (eq. 12),
 // where row i of A is M0Mi, the vector from the reference point M0 (the first object point) to

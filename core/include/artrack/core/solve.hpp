@@ -38,8 +38,9 @@ struct SolveOptions {
   OiOptions oi;
   PlanarOptions planar;
   // auto: POSIT's pose is trusted as OI's start only when the depths it finds vary by less
-  // than this fraction of the nearest depth (object-like scenes, paper 002 sec. 14); wider
-  // depth ranges (paper 000's Point Simulation) go to NPL, where POSIT may land wrong.
+  // than this fraction of the nearest depth (object-like scenes, DeMenthon & Davis 1995 sec. 14);
+  // wider depth ranges (Ansar & Daniilidis 2003's Point Simulation) go to NPL, where POSIT may land
+  // wrong.
   double auto_max_relative_depth_range = 1.0;
   CovarianceOptions covariance;
 };

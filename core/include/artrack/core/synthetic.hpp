@@ -1,5 +1,5 @@
 // Seeded synthetic pose problems with ground truth: the protocols of the papers, shared by tests
-// and benchmarks (STYLE.md: COLMAP's synthetic-scene generator).
+// and benchmarks (after COLMAP's synthetic-scene generator).
 #pragma once
 
 #include <random>
@@ -23,16 +23,17 @@ struct Problem {
 
 // Uniformly distributed rotation (Shoemake's method).
 Mat3 random_rotation(Rng& rng);
-// Zero-mean Gaussian with deviation sigma, resampled until within +-3 sigma (paper 000 sec. 4.1).
+// Zero-mean Gaussian with deviation sigma, resampled until within +-3 sigma (Ansar & Daniilidis
+// 2003 sec. 4.1).
 double clipped_gaussian(Rng& rng, double sigma);
 
-// Paper 000 sec. 4.1, Point Simulation 1 and 2: f = 1500, n points in front of the camera at
-// distances 20 to 200 inside a 1000 x 1000 image, a random pose with |T| < 100, Gaussian pixel
-// noise sigma clipped at 3 sigma. Depths vary as much as the distance.
+// Ansar & Daniilidis 2003 sec. 4.1, Point Simulation 1 and 2: f = 1500, n points in front of the
+// camera at distances 20 to 200 inside a 1000 x 1000 image, a random pose with |T| < 100, Gaussian
+// pixel noise sigma clipped at 3 sigma. Depths vary as much as the distance.
 Problem point_simulation(Rng& rng, int n, double sigma_px);
 
-// Paper 002 sec. 14: a 10 cm cube (8 corners; the reference corner at the origin) or n random
-// points in it, the reference point on the optical axis at `distance_ratio` x 10 cm, random
+// DeMenthon & Davis 1995 sec. 14: a 10 cm cube (8 corners; the reference corner at the origin) or n
+// random points in it, the reference point on the optical axis at `distance_ratio` x 10 cm, random
 // Euler angles, f = 760. noise_level 0: pixel quantization; 1 and 2: plus uniform +-1 / +-2 px.
 Problem object_scene(Rng& rng, int n, double distance_ratio, int noise_level);
 
@@ -48,9 +49,9 @@ struct LineProblem {
   std::vector<ImageLine> image_normalized;  // observed endpoints (with noise), normalized
 };
 
-// Paper 000 sec. 4.1, Line Simulation 1 and 2: f = 600, n segments inside a 20 x 20 x 20 box
-// in front of the camera (z from 10 to 30), a random pose with |T| < 10, Gaussian noise sigma
-// px on the image endpoints, clipped at 3 sigma.
+// Ansar & Daniilidis 2003 sec. 4.1, Line Simulation 1 and 2: f = 600, n segments inside a
+// 20 x 20 x 20 box in front of the camera (z from 10 to 30), a random pose with |T| < 10,
+// Gaussian noise sigma px on the image endpoints, clipped at 3 sigma.
 LineProblem line_simulation(Rng& rng, int n, double sigma_px);
 
 // A camera at `eye` (object frame) looking at `target`, its x axis level (normal to the

@@ -1,6 +1,6 @@
 // Basic geometric types and the status values every core solver returns.
 //
-// Error policy of core/ (STYLE.md 4): solvers never throw and never print. They return a value
+// Error policy of core/: solvers never throw and never print. They return a value
 // whose `status` says what happened and whose `message` (a static string, never owned) says why.
 #pragma once
 

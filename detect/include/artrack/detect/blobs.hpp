@@ -1,4 +1,5 @@
-// Bright or dark spots (DeMenthon's light sources, paper 002 sec. 17) as unlabeled points.
+// Bright or dark spots (DeMenthon's light sources, DeMenthon & Davis 1995 sec. 17) as unlabeled
+// points.
 //
 // A dot is an extremal region (Matas et al. 2002): a connected set of pixels brighter than every
 // pixel around it, at some grey level; all of them form the image's component tree. There is no

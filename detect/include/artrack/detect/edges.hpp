@@ -6,7 +6,7 @@
 // intensity step of one polarity (dark-to-bright or bright-to-dark across the edge, the one most
 // samples agree on). The found points are fitted by a line robustly (RANSAC on pairs, then total
 // least squares on the inliers): that line is the edge's observation, an image line for NLL
-// (paper 000 sec. 2.3) and for OI with plane constraints.
+// (Ansar & Daniilidis 2003 sec. 2.3) and for OI with plane constraints.
 #pragma once
 
 #include <opencv2/core.hpp>

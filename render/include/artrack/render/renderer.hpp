@@ -1,6 +1,6 @@
 // Draws virtual objects for one camera into the offscreen context: solid boxes with depth test
-// and their edges on top, textured planar quads and textured box faces (paper 000, Line
-// Experiment 1). The output is premultiplied RGBA, composited onto the frame by composite().
+// and their edges on top, textured planar quads and textured box faces (Ansar & Daniilidis 2003,
+// Line Experiment 1). The output is premultiplied RGBA, composited onto the frame by composite().
 #pragma once
 
 #include <array>

@@ -1,10 +1,10 @@
 // Finding a corner_object in a whole frame without a prior: at the start of a clip without an
 // `initial_pose`, and after every loss.
 //
-// Paper 002 sec. 12's search, made affordable on a frame's worth of corners: a basis of four
-// model points is matched to four image points, POSIT on the four (A square, POS exact) gives a
-// pose and the deformation G that says whether the four can be a view of the basis at all, and
-// the basis's pose predicts the rest of the model, which is then checked against the image.
+// DeMenthon & Davis 1995 sec. 12's search, made affordable on a frame's worth of corners: a basis
+// of four model points is matched to four image points, POSIT on the four (A square, POS exact)
+// gives a pose and the deformation G that says whether the four can be a view of the basis at all,
+// and the basis's pose predicts the rest of the model, which is then checked against the image.
 // Trying every ordered four of the frame's m corners (m^4: 10^8 for 100 corners) is out of
 // reach, so the bases are the model's junctions, a vertex and three of its edge neighbours (not
 // coplanar), and their image candidates are image junctions: a corner and three corners it is

@@ -1,7 +1,8 @@
 // Tracking of a corner_object target from frame to frame: its unlabeled points (corners or
-// blobs) by the POS-deformation correspondence (paper 002 sec. 12, 17), and, where the model has
-// edges, its edges observed in the image as lines (moving edges) for NLL and OI with plane
-// constraints (paper 000 sec. 2.3; paper 001's OI with V_i = I - n n^T).
+// blobs) by the POS-deformation correspondence (DeMenthon & Davis 1995 sec. 12, 17), and, where the
+// model has edges, its edges observed in the image as lines (moving edges) for NLL and OI with
+// plane constraints (Ansar & Daniilidis 2003 sec. 2.3; Lu, Hager & Mjolsness 2000's OI with
+// V_i = I - n n^T).
 #pragma once
 
 #include <time.h>
@@ -82,8 +83,8 @@ class DetectionClock {
 
 class ObjectTracker {
  public:
-  // assumed_noise_px > 0: each frame's edge lines get NLL's predicted error (paper 000
-  // sec. 3.1) at this noise on their endpoints (lines in general directions only).
+  // assumed_noise_px > 0: each frame's edge lines get NLL's predicted error (Ansar & Daniilidis
+  // 2003 sec. 3.1) at this noise on their endpoints (lines in general directions only).
   ObjectTracker(const detect::TargetModel& model, const TrackingOptions& tracking,
                 const Camera& camera, double assumed_noise_px = 0);
   // The state before the first frame: the tracking options' initial pose (if any), no velocity.

@@ -4,9 +4,9 @@
 // corner_object targets.
 //
 // Tags and chessboards are solved from their correspondences (core's solve(), POSIT warm-started
-// from the previous frame, paper 002 sec. 7); of the planar two-fold ambiguity's two minima, the
-// one closer to the previous frame's pose wins when the residuals do not decide. corner_object
-// targets are tracked by ObjectTracker from their unlabeled points and edges.
+// from the previous frame, DeMenthon & Davis 1995 sec. 7); of the planar two-fold ambiguity's two
+// minima, the one closer to the previous frame's pose wins when the residuals do not decide.
+// corner_object targets are tracked by ObjectTracker from their unlabeled points and edges.
 #pragma once
 
 #include <map>
@@ -84,8 +84,8 @@ struct TargetResult {
 class PoseStage {
  public:
   // models and tracking (one per model, same order) must outlive the stage. assumed_noise_px
-  // > 0: NPL's error prediction (paper 000 sec. 3.2) per point target and frame, NLL's
-  // (sec. 3.1) per edge-tracked target, at this image noise.
+  // > 0: NPL's error prediction (Ansar & Daniilidis 2003 sec. 3.2) per point target and frame,
+  // NLL's (sec. 3.1) per edge-tracked target, at this image noise.
   // smoothing: filter the poses of point targets (tags, boards, chessboards) over time; null:
   // off. corner_object targets are not filtered (their tracker predicts on its own).
   PoseStage(const std::vector<detect::TargetModel>& models,

@@ -92,7 +92,7 @@ std::string_view to_string(TargetStatus status);  // poses.csv's `status` column
 enum class TrackMethod {
   none,
   posit, posit_oi, npl, npl_oi, oi, planar, planar_oi, nll, nll_oi,  // core's methods
-  match_oi,        // unlabeled points matched (paper 002 sec. 12), then OI
+  match_oi,        // unlabeled points matched (DeMenthon & Davis 1995 sec. 12), then OI
   match_oi_edges,  // the same, refined on the edges found from that pose
   edges_oi,        // edges from the prediction, OI with plane constraints
   texture_oi,      // texture points followed by KLT, OI (texture_points.hpp)
