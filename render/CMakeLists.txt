@@ -8,7 +8,7 @@ find_path(OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(glm REQUIRED)  # GL-side matrices (projection.hpp)
 
-add_library(artrack_render src/gl_context.cpp src/projection.cpp src/renderer.cpp
+add_library(artrack_render src/osmesa_context.cpp src/projection.cpp src/renderer.cpp
                            src/distortion_warp.cpp src/egl_context.cpp
                            src/composite.cpp)
 add_library(artrack::render ALIAS artrack_render)
