@@ -82,8 +82,7 @@ struct OverlayOptions {
   // Frames each queue between the stages holds; 0: by the frame's size, about 32 MB a queue
   // (16 frames at 640x480, 12 at 1280x720, 5 at 1920x1080; 4 at least): more frames queued let
   // decoding and detection run ahead while the draw thread starts (its GL context and the
-  // distortion maps) and absorb one stage's hiccups. Measured at 720p against 4: 3.6 % more
-  // frames a second (median of 8 alternating runs), 96 % of the two-core bound instead of 94.
+  // distortion maps) and absorb one stage's hiccups (BENCHMARKS.md, "Queue capacity").
   int queue_capacity = 0;
   std::string gl_backend = "osmesa";  // or "egl" (surfaceless)
   // > 0: each point target's row carries NPL's predicted error at this image noise (pixels,

@@ -159,8 +159,8 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
   taken.reserve(n);
   // Full assignments are ranked by their image residual at POSIT's pose on all n points, not
   // by G alone: with spurious points inside the object's image many wrong assignments deform
-  // the object little (measured: G ranked the true one below the best five in 12 % of seeded
-  // problems, 5-8 points, 1-3 spurious, up to 1 px noise; by the residual, in none).
+  // the object little, and G can rank the true one below several of them where the residual
+  // does not (tests/core/correspondence_test.cpp).
   // Returns POSIT's pose (or the basis pose where POSIT fails) for the next prediction.
   auto consider = [&](const std::vector<int>& full, const Pose& basis_pose) -> Pose {
     for (int i = 0; i < n; ++i) assigned[i] = image[full[i]];
@@ -345,9 +345,8 @@ MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> ima
   MatchResult out = search_and_count(object, image, options);
   // On a small object a pixel of noise can deform the true basis beyond the threshold; then the
   // search confirms nothing, or a wrong assignment that leaves a residual no right one does
-  // at that noise (measured, 5-8 points with 1-3 spurious ones: wrong answers left 3-16 % of
-  // the points' image spread, right ones at most 3 %). In both cases the search runs once more
-  // with every basis allowed (costlier: about 10 ms for 8 points among 11) and the lower
+  // at that noise (wrong answers leave several times the residual of right ones). In both
+  // cases the search runs once more with every basis allowed (costlier) and the lower
   // residual wins.
   const bool nothing_fitted = out.pose.status == Status::not_converged ||
                               out.pose.status == Status::degenerate;

@@ -272,7 +272,7 @@ static PoseResult nll_linear(const CheckedLines& lines) {
   }
 
   // Lines in parallel families (a cube's or a tag board's edges): the direction equations repeat,
-  // Ker(M) grows (dimension 4 for a cube, measured) and the linearization has no unique answer.
+  // Ker(M) grows (dimension 4 for a cube) and the linearization has no unique answer.
   // Each family of two or more lines gives its camera-frame direction directly instead.
   if (const auto families = parallel_families(v); families.size() >= 2) {
     int repeated = 0;
@@ -308,7 +308,7 @@ static PoseResult nll_linear(const CheckedLines& lines) {
   } else {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kColumns, kColumns>> eigen(mtm);
     // n = 4: 40 equations, but the 12 of eq. 11 hold only 10 independent ones (R^T R and R R^T
-    // share their trace, ...): M has rank 38 and Ker(M) dimension 8 (measured). With
+    // share their trace, ...): M has rank 38 and Ker(M) dimension 8. With
     // x = sum lambda_a basis_a (eq. 4), the relations r_ii r_jk = r_ij r_ik are linear in the
     // 36 lambda_ab (eq. 5).
     constexpr int kN = 8;
@@ -412,8 +412,8 @@ PoseResult nll_refine(const CheckedLines& lines, const Pose& initial_cam_from_ob
     projectors.push_back(projector);
   }
   // Plane constraints hold a point less firmly than a line of sight, and OI converges more
-  // slowly with them (measured on Line Simulation 1 at 1 px: median 36 iterations, 90th
-  // percentile 105, worst 707): the cap is raised accordingly.
+  // slowly with them (tens of iterations typically on Line Simulation 1 at 1 px, hundreds at
+  // worst): the cap is raised accordingly.
   OiOptions line_options = options;
   line_options.max_iterations = std::max(options.max_iterations, kLineOiMaxIterations);
   PoseResult result =

@@ -29,8 +29,8 @@ constexpr double kAcceleratePlanarity = 1e-3;
 constexpr double kPlanarRotationTolerance = 1e-4;
 
 // The acceleration is for planar targets, whose objective has the flat valley; on general
-// points extrapolating can leave the basin OI's start lies in (measured on the Point
-// Simulation at n = 4-5: more answers in another minimum), so it is not used there.
+// points extrapolating can leave the basin OI's start lies in (on the Point Simulation at
+// n = 4-5 more answers land in another minimum), so it is not used there.
 bool is_planar(const CheckedPoints& points) {
   return points.geometry.planarity <= kAcceleratePlanarity;
 }
@@ -171,7 +171,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     r = problem.rotation_step();  // uses V q^(k) from objective()
     if (weighted) problem.reweight_from_depths();
     t = problem.translation(r);  // eq. 27
-    // Planar targets: the decrease is measured with one set of weights, the previous pose's
+    // Planar targets: the decrease is taken with one set of weights, the previous pose's
     // objective under the weights just re-estimated (eq. 46 moves them every iteration; across
     // two sets, in a flat valley, a decrease can look like an increase and stop OI early).
     const double e_prev = planar && weighted ? problem.value(r_before, t_before) : e;
@@ -205,7 +205,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
       // 1; from NPL's start 8 deg off, plain OI could still be 5 deg away after 100 steps).
       // Extrapolate along it, R = exp(m w) R_(k-1) with w = log(R_k R_(k-1)^T), m = 2, 4, ...,
       // t = t(R) by eq. 20, and keep the lowest objective: only a decrease is accepted, so
-      // E still never increases (eq. 32). The rate is then measured afresh.
+      // E still never increases (eq. 32). The rate is then estimated afresh.
       const Eigen::AngleAxisd step(r * r_before.transpose());
       const Vec3 w = step.angle() * step.axis();
       Mat3 best_r = r;
@@ -238,7 +238,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     }
     if (after_jump) {
       // The first plain step after a jump is still large (the jump left the iteration's own
-      // path): the rate is measured from the two steps after it.
+      // path): the rate is estimated from the two steps after it.
       after_jump = false;
       continue;
     }

@@ -21,7 +21,7 @@ namespace {
 constexpr double kSameMinimumRad = 2e-3;
 
 // Points this far from a plane (relative to their spread) are still treated as coplanar:
-// measured boards are never exactly flat.
+// real boards are never exactly flat.
 constexpr double kPlanarAcceptTolerance = 1e-3;
 
 using Mat2 = Eigen::Matrix2d;
@@ -152,9 +152,9 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
     if (options.refine_with_oi && out.cam_from_object.is_finite()) {
       // Each minimum is refined near its own start by plain OI: OI's acceleration for planar
       // targets (OiOptions::accelerate) follows the valley between the two minima, and where the
-      // second start has no basin of its own it would carry it towards the first (measured: 3
-      // of 1000 noisy tag views then kept no minimum within 8.6 degrees of the truth, against
-      // none); the better one is then converged fully, below.
+      // second start has no basin of its own it would carry it towards the first (a few noisy
+      // tag views in a thousand then keep no minimum near the truth); the better one is then
+      // converged fully, below.
       OiOptions within_basin = options.oi;
       within_basin.accelerate = false;
       const PoseResult refined = oi_refine(points, out.cam_from_object, within_basin);

@@ -94,7 +94,8 @@ TEST(Regress, CatchesAOnePixelShiftOfThePrincipalPoint) {
 TEST(Regress, CatchesAChangedBoxColourAndWritesADiffImage) {
   const fs::path dir = fresh("colour");
   auto scene = nlohmann::json::parse(read(kData + "/sample/scene.json"));
-  scene["objects"][0]["color"] = {0.15, 0.75, 1.0};  // was 0.15, 0.55, 1.0
+  // The sample's first box is (0.15, 0.55, 1.0): a green channel 0.2 brighter must be caught.
+  scene["objects"][0]["color"] = {0.15, 0.75, 1.0};
   scene["objects"][0]["texture"] = kData + "/sample/texture.png";
   scene["objects"][2]["texture"] = kData + "/sample/texture.png";
   std::ofstream(dir / "scene.json") << scene.dump(1);

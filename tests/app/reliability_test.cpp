@@ -448,7 +448,7 @@ TEST(Reliability, CalibrationFilesTheFuzzerFoundAreBadInput) {
   }
 }
 
-// --- 11. What used to be accepted silently -------------------------------------------------------
+// --- 11. Values out of range are refused, not accepted silently ----------------------------------
 
 TEST(Reliability, OutOfRangeValuesAreRefused) {
   const fs::path dir = fresh_dir("rel_ranges");

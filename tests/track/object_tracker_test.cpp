@@ -613,12 +613,11 @@ namespace {
 
 // A face turning edge-on (the weakness FINDINGS names): the cube orbited at 1.4 degrees a frame
 // through the view where one side face turns away and the opposite one towards the camera. The
-// face turning towards it shows first as a sliver whose far edge is the image's outline; with
-// only the near edge searched (the outline of the faces seen) the track locked onto the far
-// edge and slid off with the sliver (frames 45-59, up to 25 px; one of them reported tracked).
-// Now a narrow sliver's far edge is the outline (object_acquisition.hpp, edge_role): followed
-// through the turn. Measured: good-tracked 56 of 60 in both modes, worst 3.7 px (all edges:
-// 56, two frames 5-8 px off, both uncertain); ViSP's tracker: 11 frames wrong (object_bench).
+// face turning towards it shows first as a sliver whose far edge is the image's outline; a
+// tracker searching only the near edge (the outline of the faces seen) locks onto the far edge
+// and slides off with the sliver. A narrow sliver's far edge is taken as the outline
+// (object_acquisition.hpp, edge_role), so the track must follow the turn: no frame wrong and
+// tracked, and at least kGood of 60 good and tracked in both modes (a few frames of slack).
 TEST(ObjectTracker, FollowsAFaceTurningEdgeOn) {
   constexpr int kGood = 54;
   const Sequence& s = rendered(Scene::edge_on);

@@ -37,8 +37,8 @@ constexpr double kEdgeOutlierPx = 1.5;
 constexpr double kTryLinearAbovePx = 0.8;
 constexpr double kLinearBetterShare = 0.95;
 // Lines NLL's pose is taken from when tracking by NLL: with four (two directions seen twice
-// each on a cube) the vanishing directions rest on two lines apiece and drift (measured on
-// ViSP's cube: the track slid 10-20 px off within 20 frames).
+// each on a cube) the vanishing directions rest on two lines apiece and drift (on ViSP's cube
+// the track slides off within a few frames).
 constexpr size_t kNllMinLines = 5;
 // OI with plane constraints converges more slowly than with lines of sight (nll.cpp).
 constexpr int kEdgeOiMaxIterations = 150;
@@ -211,7 +211,7 @@ TargetState ObjectTracker::initial_state() const {
   return state;
 }
 
-// Measured at the model's centre, not its origin: an object's origin may lie at a corner, and
+// Taken at the model's centre, not its origin: an object's origin may lie at a corner, and
 // that corner right by the camera (a beam the camera moves along), where a share of its tiny
 // distance is no motion at all.
 bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) const {
@@ -430,9 +430,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
             best.uncertain = true;
           // And every visible edge, creases too, mostly on image edges (acquisition's support): a
           // second reading of the same evidence that catches a pose whose outline lies on a
-          // look-alike's (a plate's rim) while its creases lie on nothing. Measured on the
-          // generated benchmark's development seeds 1-40: wrong and tracked 37 -> 18 frames, right
-          // and tracked 236 -> 218.
+          // look-alike's (a plate's rim) while its creases lie on nothing: on the generated
+          // benchmark's development seeds it halves the frames wrong and tracked at a small cost
+          // in right ones (docs/TRACKING.md).
           if (!best.uncertain) {
             const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
             const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
@@ -538,8 +538,8 @@ void ObjectTracker::weigh_texture(const cv::Mat& gray, const std::vector<Texture
 // After the verdict. A pose the image vouched for keeps the points that fit it, places them again
 // and seeds new ones; a new track (found by the whole-frame search) starts afresh. Anything else
 // ends the texture: the points are used one frame past a vouched pose and no further (LK's drift
-// along curved print, measured from the true pose on seeds 5000-5119: up to 1.3 px in one
-// frame, 2.8 in two; TexturePoints.FollowedPointsGiveTheNextFramesPose).
+// along curved print grows with each frame followed unchecked:
+// TexturePoints.FollowedPointsGiveTheNextFramesPose).
 void ObjectTracker::update_texture(TargetState& state, const cv::Mat& gray,
                                    const ObjectTrack& result,
                                    const std::vector<TexturePoint>& followed) const {
@@ -552,7 +552,7 @@ void ObjectTracker::update_texture(TargetState& state, const cv::Mat& gray,
     // Kept points are placed again at this pose: LK drifts along curved print (a pip's rim, a
     // logo's stroke) by a tenth to half a pixel a frame, the same way forwards and back, so
     // that a point's place would otherwise wander from where it was seeded. Placed again, it
-    // carries this pose's error instead, which the edges measured.
+    // carries this pose's error instead, which the edges vouched for.
     const TextureFaces faces{&model_.points, &model_.faces, &face_normals_};
     std::vector<TexturePoint> keep;
     if (!result.found_by_search) {
@@ -1025,8 +1025,8 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   }
   // Of the visible corners, keep those on the outline (the convex hull of their predicted
   // projections): against the background they are sharp corners, while a corner inside the
-  // outline sits among the object's own texture corners (measured on ViSP's cube: with it, the
-  // track drifts onto texture within 100 frames).
+  // outline sits among the object's own texture corners (on ViSP's cube, keeping them lets the
+  // track drift onto the texture).
   std::vector<int> visible_ids;
   std::vector<cv::Point2f> projected;
   for (size_t i = 0; i < model_.points.size(); ++i)

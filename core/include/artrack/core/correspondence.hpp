@@ -63,8 +63,8 @@ class BasisPosit {
 //
 // Unlike POSIT's, this G is no gate for the search: four points always fit a homography, and
 // its two orthonormality conditions rest on its perspective terms, which a small or distant
-// quadrilateral hardly determines (the planar pose's two-fold ambiguity; measured on true
-// bases of 30-120 px at 0.5 px noise: G up to 3.6). A planar basis is judged by what it
+// quadrilateral hardly determines (the planar pose's two-fold ambiguity: true bases of tens of
+// pixels at half a pixel of noise can have a large G). A planar basis is judged by what it
 // predicts for the other points instead. Which side of the plane faces the camera, though, is
 // well determined (the sign of det H: the signed distance to the plane).
 class BasisPlanar {

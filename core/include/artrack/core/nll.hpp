@@ -61,7 +61,7 @@ PoseResult nll_refine(const CheckedLines& lines, const Pose& initial_cam_from_ob
 // value, to first order, for independent noise of standard deviation sigma (normalized image
 // units) on both coordinates of both given points of every image line: M's rows are
 // differentiated numerically in those 4n coordinates (J_k = dM/du_k). M^+ excludes the kernel
-// direction. The Frobenius bound is loose (measured: 50x the real error on Line Simulation 1);
+// direction. The Frobenius bound is loose (far above the real error on Line Simulation 1);
 // `predicted` is the first-order size of eq. 14's x_e = -M^+ M_e x itself,
 // lambda sigma sqrt(sum_k |M^+ J_k x|^2) / |x|, as npl_error_bound does for points.
 struct NllSensitivity {

@@ -31,9 +31,9 @@ Eigen::VectorXd npl_solution_vector(std::span<const double> depths);
 //   frobenius: eq. 16's bound |x_n| <= lambda |M^+|_F |M_e|_F |x|, every component of x_n
 //              bounded by it in eq. 19 (the bound the section derives);
 //   vector_norm: |x_n| = lambda |M^+ M_e x| exactly, bounding every component in eq. 19.
-// Measured on the sec. 4.3 experiment (tests): 73-78 % / 43-47 % of the errors underestimated
-// (lambda 1 / 2) for `vector`, 0 % for `frobenius` (100x the real error), 0.4 % / 0.1 % for
-// `vector_norm`, against the paper's 4.5 % / 1 %.
+// On the sec. 4.3 experiment (tests/core/npl_sensitivity_test.cpp prints the shares): `vector`
+// underestimates most errors, `frobenius` none but far above them, `vector_norm` about as few
+// as the paper reports.
 // Points with depth 0 make the bound NaN.
 enum class NormalPart { vector, frobenius, vector_norm };
 NplErrorBound npl_error_bound_exact(std::span<const Vec3> object,

@@ -30,8 +30,8 @@ struct OiOptions {
   // Stop when the decrease of the objective still to come is below this fraction of it. OI
   // converges linearly (successive decreases shrink by a ratio rho), so what remains is
   // estimated as d rho / (1 - rho) from the last decrease d: slowly converging problems
-  // (planar targets, rho near 1) are not stopped early. Measured (BENCHMARKS.md): 1e-3 gives
-  // the same mean pose errors as 1e-9 to the fourth digit at a third of the iterations.
+  // (planar targets, rho near 1) are not stopped early. 1e-3: tighter tolerances cost
+  // iterations without changing the mean pose errors (BENCHMARKS.md).
   double relative_tolerance = 1e-3;
   // ... or falls below this absolute value (noise-free data converge towards E = 0). The
   // weighted objective is in squared normalized image units, the unweighted one in squared
@@ -41,7 +41,7 @@ struct OiOptions {
   // Planar targets (coplanar object points): where the objective decreases slowly (successive
   // decreases shrinking by less than half), extrapolate the last rotation increment and keep
   // the lowest objective found (E never increases, eq. 32); stop only when the rotation still
-  // to come is small too, the decrease measured under one set of weights. From a start inside
+  // to come is small too, the decrease taken under one set of weights. From a start inside
   // the valley between the two minima of the planar ambiguity, plain OI crawls along it for
   // hundreds of iterations, and its objective rule stopped it degrees short. false: plain OI
   // (Lu, Hager & Mjolsness 2000 as written). Not used on general points (oi.cpp says why).

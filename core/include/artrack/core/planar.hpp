@@ -9,11 +9,11 @@
 // image residual, so that a tracker can choose by continuity.
 //
 // Why not coplanar POSIT (Oberkampf, DeMenthon & Davis 1996), the extension DeMenthon & Davis 1995
-// points to in sec. 8 and 18: implemented and measured here first, its two branches both settled in
-// the wrong minimum in 14 of 1000 noise-free views of a tag (near fronto-parallel, off-axis),
-// even when solved in a camera turned towards the target and restarted from the mirrored pose;
-// the homography's Jacobian gives both minima in closed form and never lost the true one in the
-// same trials (tests/core/planar_test.cpp).
+// points to in sec. 8 and 18: its two branches can both settle in the wrong minimum on
+// noise-free views of a tag (near fronto-parallel, off-axis), even when solved in a camera
+// turned towards the target and restarted from the mirrored pose; the homography's Jacobian
+// gives both minima in closed form and keeps the true one (tests/core/planar_test.cpp;
+// docs/FINDINGS.md).
 //
 // Preconditions: >= 4 coplanar points, not all collinear, and a non-degenerate homography (at
 // least 4 points in general position in the plane).

@@ -85,8 +85,8 @@ Status check_points(std::span<const Vec3> object, std::span<const Vec2> image,
                     CheckedPoints* checked, const char** message);
 
 // A pose whose image residual exceeds this fraction of the image points' own RMS spread explains
-// nothing: no plausible noise does that (measured on POSIT's wrong landings: 30-300 % of the
-// spread; right answers stay under 5 % at 1 px noise).
+// nothing: no plausible noise does that (right answers stay far below it at a pixel of noise,
+// a solver's landing in a wrong minimum far above it).
 inline constexpr double kImplausibleResidualShare = 0.2;
 bool implausible_residual(double residual_rms, std::span<const Vec2> image_normalized);
 

@@ -36,9 +36,9 @@ struct AprilTagOptions {
   int max_hamming = 1;
   // Re-fit the four edges of each tag on the full-resolution image (the mid-level crossing of
   // the black-white step along each edge's normal, then lines intersected): removes the
-  // corner bias of libapriltag 3.3 (measured in tests/detect: about half a pixel on the bottom
-  // and right edges of blurred tags, at decimate 1 and 2 alike; 1/8 px up and left from its
-  // refine_edges on sharp ones). Families whose quad has white inside (tagStandard*,
+  // corner bias of libapriltag 3.3 (about half a pixel on the bottom and right edges of blurred
+  // tags, at decimate 1 and 2 alike, and a fraction of a pixel up and left from its
+  // refine_edges on sharp ones: tests/detect). Families whose quad has white inside (tagStandard*,
   // tagCircle*, tagCustom48h12) are re-fitted with the step the other way.
   bool refine_corners = true;
 
@@ -73,7 +73,7 @@ struct FamilyInfo {
 std::optional<FamilyInfo> family_info(const std::string& family);
 
 // libapriltag's decode table holds codes x (1 + bits + bits (bits - 1) / 2) entries at
-// max_hamming 2 (tagStandard52h13: 64 million, 12.5 GB and 32 s to build, measured); options
+// max_hamming 2 (tagStandard52h13: 64 million, gigabytes and tens of seconds to build); options
 // whose table would exceed this many entries are refused.
 inline constexpr long kMaxDecodeTableEntries = 4'000'000;
 

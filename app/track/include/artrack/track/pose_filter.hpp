@@ -51,9 +51,8 @@ struct PoseFilterOptions {
   double max_gap_s = 0.5;
   // Fixed-lag smoothing (Rauch-Tung-Striebel over the last `lag` updates): a recorded clip's
   // pose at frame f is estimated from the frames after it too, up to f + lag, so it neither
-  // lags a manoeuvre nor follows each measurement's noise (measured on the bundled sample:
-  // rotation jitter 0.0315 deg raw, 0.0264 causal, 0.0153 with lag 3; BENCHMARKS.md). 0: the
-  // causal filter alone (each pose from the frames before it).
+  // lags a manoeuvre nor follows each measurement's noise (the jitter on the bundled sample is
+  // in BENCHMARKS.md). 0: the causal filter alone (each pose from the frames before it).
   int lag = 3;
   bool is_valid(std::string_view* why) const;
 };
