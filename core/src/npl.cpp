@@ -18,8 +18,8 @@ bool NplOptions::is_valid() const {
 namespace {
 
 // Largest spread of the LDLT pivots of K^T K for which the normal equations (with refinement)
-// are used; beyond it K is solved by QR. Measured on noise-free coplanar sets at 5-10x their
-// size: the refined normal equations stay at 1e-10 rad below 1e8.
+// are used; beyond it K is solved by QR. Below 1e8 the refined normal equations keep
+// noise-free coplanar sets at 5-10x their size as accurate as QR (tests/core/npl_test.cpp).
 constexpr double kNormalEquationsMaxCondition = 1e8;
 
 // Farthest-point sampling: a well-spread subset of `count` points for the linear step.
@@ -54,47 +54,54 @@ struct LinearForm {
   int size = 0;
 };
 
-}  // namespace
-
-PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all,
-               const NplOptions& options) {
-  CheckedPoints points;
-  PoseResult result;
-  result.method = Method::npl;
-  result.status = check_points(object_all, image_all, &points, &result.message);
-  if (!result.ok()) return result;
-  return npl(points, options);
-}
-
-PoseResult npl(const CheckedPoints& points, const NplOptions& options) {
-  const std::span<const Vec3> object_all = points.object;
-  const std::span<const Vec2> image_all = points.image;
-  PoseResult result;
-  result.method = Method::npl;
-  if (!options.is_valid()) {
-    result.status = Status::invalid_input;
-    result.message = "invalid NPL options";
-    return result;
+// One row of K: the constraints of sec. 2.2 have at most 1 x 3 + 3 x 3 non-zeros, so K is kept
+// as sparse rows.
+struct SparseRow {
+  int index[12];
+  double value[12];
+  int size = 0;
+  void add(int col, double v) {
+    for (int q = 0; q < size; ++q)
+      if (index[q] == col) {
+        value[q] += v;
+        return;
+      }
+    index[size] = col;
+    value[size++] = v;
   }
-  // Linear step on all points, or on a well-spread subset when n is large.
+};
+
+// The points NPL's linear step runs on: all of them, or a well-spread subset when there are
+// more than the options allow (the system grows as n^3).
+struct LinearStepPoints {
   std::vector<Vec3> object_sub;
   std::vector<Vec2> image_sub;
-  std::span<const Vec3> object = object_all;
-  std::span<const Vec2> image = image_all;
-  const int n_all = static_cast<int>(object_all.size());
-  if (n_all > options.max_linear_points) {
-    for (int i : spread_subset(object_all, options.max_linear_points)) {
-      object_sub.push_back(object_all[i]);
-      image_sub.push_back(image_all[i]);
-    }
-    object = object_sub;
-    image = image_sub;
-    result.message = "linear step used a well-spread subset of the points (see points_used)";
-  }
-  const int n = static_cast<int>(object.size());
+  std::span<const Vec3> object;
+  std::span<const Vec2> image;
+  bool subset = false;
+};
 
-  // Conditioning: scale the object so that the depths are about 1 (weak-perspective estimate:
-  // depth ~ object spread / image spread). The linear systems are then balanced.
+void choose_linear_step_points(std::span<const Vec3> object_all, std::span<const Vec2> image_all,
+                               int max_linear_points, LinearStepPoints* out) {
+  out->object = object_all;
+  out->image = image_all;
+  const int n_all = static_cast<int>(object_all.size());
+  if (n_all > max_linear_points) {
+    for (int i : spread_subset(object_all, max_linear_points)) {
+      out->object_sub.push_back(object_all[i]);
+      out->image_sub.push_back(image_all[i]);
+    }
+    out->object = out->object_sub;
+    out->image = out->image_sub;
+    out->subset = true;
+  }
+}
+
+// Conditioning: the scale that makes the depths about 1 (weak-perspective estimate: depth ~
+// object spread / image spread), so that the linear systems are balanced. Not positive and
+// finite when all image points coincide.
+double conditioning_scale(std::span<const Vec3> object, std::span<const Vec2> image) {
+  const int n = static_cast<int>(object.size());
   Vec3 obj_mean = Vec3::Zero();
   Vec2 img_mean = Vec2::Zero();
   for (int i = 0; i < n; ++i) {
@@ -108,99 +115,90 @@ PoseResult npl(const CheckedPoints& points, const NplOptions& options) {
     obj_spread += (object[i] - obj_mean).squaredNorm();
     img_spread += (image[i] - img_mean).squaredNorm();
   }
-  const double scale = std::sqrt(img_spread / obj_spread);  // object units -> ~depth 1
-  if (!(scale > 0) || !std::isfinite(scale)) {
-    result.status = Status::degenerate;
-    result.message = "all image points coincide";
-    return result;
+  return std::sqrt(img_spread / obj_spread);  // object units -> ~depth 1
+}
+
+// The linear form of t_xy in Lambda (kernel of eq. 8, sec. 3.2):
+//   t_ii = lambda_i / p_ii,  t_jk = (lambda_j + lambda_k - b_jk rho) / (2 p_jk),
+// with p_ij = p_i . p_j and b_ij = |w_i - w_j|^2 (eq. 7) in the conditioned units.
+LinearForm t_form(const std::vector<Vec3>& p, std::span<const Vec3> object, double scale, int x,
+                  int y) {
+  LinearForm f;
+  if (x == y) {
+    f.index[0] = x + 1;
+    f.coeff[0] = 1.0 / p[x].squaredNorm();
+    f.size = 1;
+  } else {
+    const double inv = 1.0 / (2.0 * p[x].dot(p[y]));
+    const double b = (object[x] - object[y]).squaredNorm() * scale * scale;
+    f.index[0] = 0;
+    f.coeff[0] = -b * inv;
+    f.index[1] = x + 1;
+    f.coeff[1] = inv;
+    f.index[2] = y + 1;
+    f.coeff[2] = inv;
+    f.size = 3;
   }
+  return f;
+}
 
-  // p_ij = p_i . p_j with p_i = (x_i, y_i, 1); b_ij = |w_i - w_j|^2 (eq. 7).
-  std::vector<Vec3> p(n);
-  for (int i = 0; i < n; ++i) p[i] = Vec3(image[i].x(), image[i].y(), 1.0);
-  auto b = [&](int i, int j) { return (object[i] - object[j]).squaredNorm() * scale * scale; };
+// The system K of the kernel step. Unknowns lambda_ab = lambda_a lambda_b, a <= b in 0..n
+// (eq. 5), column col_of[a * dim + b]. With rho = 1, lambda_00 = 1 is known and moves to the
+// right-hand side (the inhomogeneous form sec. 3.2 points out), so the second SVD becomes a
+// linear least-squares problem (solve_kernel below).
+struct KernelSystem {
+  int dim = 0;   // n + 1
+  int cols = 0;  // the lambda_ab
+  int rows = 0;
+  std::vector<int> col_of;
+  std::vector<SparseRow> k_rows;
+};
 
-  // Linear forms of t_xy in Lambda (kernel of eq. 8, sec. 3.2):
-  //   t_ii = lambda_i / p_ii,  t_jk = (lambda_j + lambda_k - b_jk rho) / (2 p_jk).
-  auto t_form = [&](int x, int y) {
-    LinearForm f;
-    if (x == y) {
-      f.index[0] = x + 1;
-      f.coeff[0] = 1.0 / p[x].squaredNorm();
-      f.size = 1;
-    } else {
-      const double inv = 1.0 / (2.0 * p[x].dot(p[y]));
-      f.index[0] = 0;
-      f.coeff[0] = -b(x, y) * inv;
-      f.index[1] = x + 1;
-      f.coeff[1] = inv;
-      f.index[2] = y + 1;
-      f.coeff[2] = inv;
-      f.size = 3;
-    }
-    return f;
-  };
-  for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j)
-      if (!(std::abs(p[i].dot(p[j])) > 1e-12)) {
-        result.status = Status::degenerate;
-        result.message = "image rays are perpendicular";
-        return result;
-      }
-
-  // Unknowns lambda_ab = lambda_a lambda_b, a <= b in 0..n (eq. 5). With rho = 1, lambda_00 = 1
-  // is known and moves to the right-hand side (the inhomogeneous form sec. 3.2 points out), so
-  // the second SVD becomes a linear least-squares problem, solved below by the semi-normal
-  // equations with iterative refinement (why not plain normal equations: see there).
-  const int dim = n + 1;
-  std::vector<int> col_of(dim * dim);
-  int cols = 0;
+// The constraints t_ii t_jk = t_ij t_ik for j <= k, j, k != i (n^2 (n-1) / 2 of them, sec.
+// 2.2); t_ii t_jj = t_ij^2 appears for i and for j, so it is taken once.
+KernelSystem kernel_system(const std::vector<Vec3>& p, std::span<const Vec3> object,
+                           double scale) {
+  const int n = static_cast<int>(object.size());
+  KernelSystem s;
+  s.dim = n + 1;
+  const int dim = s.dim;
+  s.col_of.resize(dim * dim);
   for (int a = 0; a < dim; ++a)
-    for (int c = a; c < dim; ++c) col_of[a * dim + c] = col_of[c * dim + a] = cols++;
-  // The constraints t_ii t_jk = t_ij t_ik for j <= k, j, k != i (n^2 (n-1) / 2 of them, sec.
-  // 2.2); t_ii t_jj = t_ij^2 appears for i and for j, so it is taken once. Each row of K has at
-  // most 1 x 3 + 3 x 3 non-zeros, so K is kept as sparse rows.
-  struct SparseRow {
-    int index[12];
-    double value[12];
-    int size = 0;
-    void add(int col, double v) {
-      for (int q = 0; q < size; ++q)
-        if (index[q] == col) {
-          value[q] += v;
-          return;
-        }
-      index[size] = col;
-      value[size++] = v;
-    }
-  };
-  const int rows = n * ((n - 1) * (n - 2) / 2) + n * (n - 1) / 2;
-  std::vector<SparseRow> k_rows(rows);
+    for (int c = a; c < dim; ++c) s.col_of[a * dim + c] = s.col_of[c * dim + a] = s.cols++;
+  s.rows = n * ((n - 1) * (n - 2) / 2) + n * (n - 1) / 2;
+  s.k_rows.resize(s.rows);
   int r = 0;
   auto add_product = [&](const LinearForm& f, const LinearForm& g, double sign) {
     for (int u = 0; u < f.size; ++u)
       for (int v = 0; v < g.size; ++v)
-        k_rows[r].add(col_of[f.index[u] * dim + g.index[v]], sign * f.coeff[u] * g.coeff[v]);
+        s.k_rows[r].add(s.col_of[f.index[u] * dim + g.index[v]], sign * f.coeff[u] * g.coeff[v]);
   };
   for (int i = 0; i < n; ++i) {
-    const LinearForm tii = t_form(i, i);
+    const LinearForm tii = t_form(p, object, scale, i, i);
     for (int j = 0; j < n; ++j) {
       if (j == i) continue;
       for (int k = j; k < n; ++k) {
         if (k == i) continue;
         if (j == k && j < i) continue;  // duplicate of (j, i, i)
-        add_product(tii, t_form(j, k), 1.0);
-        add_product(t_form(i, j), t_form(i, k), -1.0);
+        add_product(tii, t_form(p, object, scale, j, k), 1.0);
+        add_product(t_form(p, object, scale, i, j), t_form(p, object, scale, i, k), -1.0);
         ++r;
       }
     }
   }
-  // Column 0 is lambda_00 = 1 and moves to the right-hand side: K_z z = -k_0. K is
-  // ill-conditioned when the object is small against its distance, and the normal equations
-  // square that; two steps of iterative refinement on the true residual (semi-normal equations)
-  // recover what QR on K would give at a fraction of its cost (measured: noise-free tags at 10x
-  // their size 1e-5 rad off with plain normal equations, 1e-11 with QR or with refinement).
-  const int m = cols - 1;
+  return s;
+}
+
+// Solves K_z z = -k_0 (column 0 is lambda_00 = 1, moved to the right-hand side). K is
+// ill-conditioned when the object is small against its distance, and the normal equations
+// square that; two steps of iterative refinement on the true residual (semi-normal equations)
+// recover what QR on K would give at a fraction of its cost (plain normal equations lose about
+// six digits of the rotation on noise-free tags at 10x their size; QR and refinement none).
+// False where the system is singular (a critical configuration).
+bool solve_kernel(const KernelSystem& s, Eigen::VectorXd* z_out) {
+  const std::vector<SparseRow>& k_rows = s.k_rows;
+  const int rows = s.rows;
+  const int m = s.cols - 1;
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(m);
   for (const SparseRow& row : k_rows) {
@@ -250,30 +248,97 @@ PoseResult npl(const CheckedPoints& points, const NplOptions& options) {
     }
     z += equilibrate.asDiagonal() * ldlt.solve(equilibrate.asDiagonal() * correction_rhs);
   }
-  if (ldlt.info() != Eigen::Success || !z.allFinite()) {
+  *z_out = std::move(z);
+  return ldlt.info() == Eigen::Success && z_out->allFinite();
+}
+
+// Recovery of the camera-frame points from the kernel solution (sec. 2.2: depths from the
+// t_ii), back in object units. t_ii = lambda_i / p_ii with lambda_i = lambda_0i (z index =
+// column - 1). Noise can make a t_ii non-positive; lambda_ii = lambda_i^2 gives a second
+// estimate, and a point with neither is left out of the absolute orientation.
+void recover_points(const KernelSystem& s, const Eigen::VectorXd& z, const std::vector<Vec3>& p,
+                    std::span<const Vec3> object, double scale, std::vector<double>* depths,
+                    std::vector<Vec3>* cam, std::vector<Vec3>* used_object) {
+  const int n = static_cast<int>(object.size());
+  const int dim = s.dim;
+  if (depths) depths->assign(n, 0.0);
+  cam->reserve(n);
+  used_object->reserve(n);
+  for (int a = 1; a <= n; ++a) {
+    const double pii = p[a - 1].squaredNorm();
+    double tii = z(s.col_of[a] - 1) / pii;
+    if (!(tii > 0)) {
+      const double laa = z(s.col_of[a * dim + a] - 1);
+      tii = laa > 0 ? std::sqrt(laa) / pii : 0.0;
+    }
+    if (!(tii > 0)) continue;
+    cam->push_back(p[a - 1] * (std::sqrt(tii) / scale));  // back to object units
+    if (depths) (*depths)[a - 1] = std::sqrt(tii) / scale;
+    used_object->push_back(object[a - 1]);
+  }
+}
+
+}  // namespace
+
+PoseResult npl(std::span<const Vec3> object_all, std::span<const Vec2> image_all,
+               const NplOptions& options) {
+  CheckedPoints points;
+  PoseResult result;
+  result.method = Method::npl;
+  result.status = check_points(object_all, image_all, &points, &result.message);
+  if (!result.ok()) return result;
+  return npl(points, options);
+}
+
+// The steps: the points of the linear step, conditioning, the kernel system (sec. 2.2, 3.2),
+// its solve, recovery of the depths and the pose (absolute orientation, then the translation
+// from the projections).
+PoseResult npl(const CheckedPoints& points, const NplOptions& options) {
+  const std::span<const Vec3> object_all = points.object;
+  const std::span<const Vec2> image_all = points.image;
+  PoseResult result;
+  result.method = Method::npl;
+  if (!options.is_valid()) {
+    result.status = Status::invalid_input;
+    result.message = "invalid NPL options";
+    return result;
+  }
+  LinearStepPoints step;
+  choose_linear_step_points(object_all, image_all, options.max_linear_points, &step);
+  if (step.subset)
+    result.message = "linear step used a well-spread subset of the points (see points_used)";
+  const std::span<const Vec3> object = step.object;
+  const std::span<const Vec2> image = step.image;
+  const int n = static_cast<int>(object.size());
+
+  const double scale = conditioning_scale(object, image);
+  if (!(scale > 0) || !std::isfinite(scale)) {
+    result.status = Status::degenerate;
+    result.message = "all image points coincide";
+    return result;
+  }
+
+  // p_i = (x_i, y_i, 1): the image points as rays.
+  std::vector<Vec3> p(n);
+  for (int i = 0; i < n; ++i) p[i] = Vec3(image[i].x(), image[i].y(), 1.0);
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 1; j < n; ++j)
+      if (!(std::abs(p[i].dot(p[j])) > 1e-12)) {
+        result.status = Status::degenerate;
+        result.message = "image rays are perpendicular";
+        return result;
+      }
+
+  const KernelSystem system = kernel_system(p, object, scale);
+  Eigen::VectorXd z;
+  if (!solve_kernel(system, &z)) {
     result.status = Status::degenerate;
     result.message = "NPL second linear system is singular (critical configuration)";
     return result;
   }
-  // Depths: t_ii = lambda_i / p_ii with lambda_i = lambda_0i (z index = column - 1). Noise can
-  // make a t_ii non-positive; lambda_ii = lambda_i^2 gives a second estimate, and a point with
-  // neither is left out of the absolute orientation.
-  if (options.depths) options.depths->assign(n, 0.0);
+
   std::vector<Vec3> cam, used_object;
-  cam.reserve(n);
-  used_object.reserve(n);
-  for (int a = 1; a <= n; ++a) {
-    const double pii = p[a - 1].squaredNorm();
-    double tii = z(col_of[a] - 1) / pii;
-    if (!(tii > 0)) {
-      const double laa = z(col_of[a * dim + a] - 1);
-      tii = laa > 0 ? std::sqrt(laa) / pii : 0.0;
-    }
-    if (!(tii > 0)) continue;
-    cam.push_back(p[a - 1] * (std::sqrt(tii) / scale));  // back to object units
-    if (options.depths) (*options.depths)[a - 1] = std::sqrt(tii) / scale;
-    used_object.push_back(object[a - 1]);
-  }
+  recover_points(system, z, p, object, scale, options.depths, &cam, &used_object);
   if (cam.size() < 3) {
     result.status = Status::degenerate;
     result.message = "NPL recovered fewer than 3 positive depths";
