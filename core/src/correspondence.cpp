@@ -92,77 +92,81 @@ std::array<int, 4> best_basis(std::span<const Vec3> object) {
 
 namespace {
 
-MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
-                   const MatchOptions& options) {
-  const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed_ms = [&] {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-        .count();
-  };
-  MatchResult out;
+// The problem's own checks, before any search: false with out->pose's status and message set.
+bool check_match_inputs(std::span<const Vec3> object, std::span<const Vec2> image,
+                        const MatchOptions& options, MatchResult* out) {
   const int n = static_cast<int>(object.size()), m = static_cast<int>(image.size());
   if (!options.is_valid()) {
-    out.pose.message = "invalid match options";
-    return out;
+    out->pose.message = "invalid match options";
+    return false;
   }
   if (n < 4) {
-    out.pose.status = Status::too_few;
-    out.pose.message = "matching needs at least 4 model points";
-    return out;
+    out->pose.status = Status::too_few;
+    out->pose.message = "matching needs at least 4 model points";
+    return false;
   }
   if (n > kMaxMatchModelPoints || m > kMaxMatchImagePoints) {
-    out.pose.message = "matching takes at most 64 model points and 1024 image points";
-    return out;
+    out->pose.message = "matching takes at most 64 model points and 1024 image points";
+    return false;
   }
   if (m < n) {
-    out.pose.status = Status::too_few;
-    out.pose.message = "fewer image points than model points";
-    return out;
+    out->pose.status = Status::too_few;
+    out->pose.message = "fewer image points than model points";
+    return false;
   }
   for (const Vec3& p : object)
     if (!p.allFinite()) {
-      out.pose.message = "object point is not finite (NaN or inf)";
-      return out;
+      out->pose.message = "object point is not finite (NaN or inf)";
+      return false;
     }
   for (const Vec2& p : image)
     if (!p.allFinite()) {
-      out.pose.message = "image point is not finite (NaN or inf)";
-      return out;
+      out->pose.message = "image point is not finite (NaN or inf)";
+      return false;
     }
-  const GeometryInfo info = classify_points(object);
-  if (info.geometry == PointGeometry::coplanar) return detail::match_coplanar(object, image, options, info);
-  if (info.geometry != PointGeometry::general) {
-    out.pose.status = Status::degenerate;
-    out.pose.message = "matching needs model points that are not all on one line";
-    return out;
-  }
-  const PositModel model = PositModel::build(object);
+  return true;
+}
 
-  // Gate lists: the image points each model point may take (all of them without a prior).
-  std::vector<std::vector<int>> allowed = detail::gate_lists(object, image, options);
-  if (!options.prior)
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < m; ++j) allowed[i].push_back(j);
+// DeMenthon & Davis 1995 sec. 12's search over ordered fours of image points for the model's
+// basis, each four solved by four-point POSIT and gated by its deformation G; the other model
+// points are predicted from the basis pose. Keeps the `confirm` full assignments of lowest
+// image residual.
+struct BasisSearch {
+  BasisSearch(std::span<const Vec3> object_, std::span<const Vec2> image_,
+              const MatchOptions& options_, const PositModel& model_,
+              const std::vector<std::vector<int>>& allowed_, MatchResult& out_)
+      : object(object_),
+        image(image_),
+        options(options_),
+        model(model_),
+        allowed(allowed_),
+        out(out_),
+        n(static_cast<int>(object_.size())),
+        used(image_.size(), 0),
+        assigned(object_.size()),
+        assignment(object_.size(), -1) {}
 
-  const std::array<int, 4> basis = best_basis(object);
-  const BasisPosit four(
-      {object[basis[0]], object[basis[1]], object[basis[2]], object[basis[3]]});
+  std::span<const Vec3> object;
+  std::span<const Vec2> image;
+  const MatchOptions& options;
+  const PositModel& model;
+  const std::vector<std::vector<int>>& allowed;
+  MatchResult& out;
+  int n;
+
   std::vector<int> others;
-  for (int i = 0; i < n; ++i)
-    if (std::find(basis.begin(), basis.end(), i) == basis.end()) others.push_back(i);
-
-  std::vector<Candidate> best;  // the `confirm` lowest-G full assignments
-  std::vector<char> used(m, 0);
-  std::vector<Vec2> assigned(n);
-  std::vector<int> assignment(n, -1);
+  std::vector<Candidate> best;  // the `confirm` lowest-residual full assignments
+  std::vector<char> used;
+  std::vector<Vec2> assigned;
+  std::vector<int> assignment;
   std::vector<int> taken;  // reused across bases: no allocation in the search loop
-  taken.reserve(n);
+
   // Full assignments are ranked by their image residual at POSIT's pose on all n points, not
   // by G alone: with spurious points inside the object's image many wrong assignments deform
   // the object little, and G can rank the true one below several of them where the residual
   // does not (tests/core/correspondence_test.cpp).
   // Returns POSIT's pose (or the basis pose where POSIT fails) for the next prediction.
-  auto consider = [&](const std::vector<int>& full, const Pose& basis_pose) -> Pose {
+  Pose consider(const std::vector<int>& full, const Pose& basis_pose) {
     for (int i = 0; i < n; ++i) assigned[i] = image[full[i]];
     const double g = pos_deformation(model, assigned);
     ++out.assignments_scored;
@@ -181,10 +185,11 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
       if (static_cast<int>(best.size()) > options.confirm) best.pop_back();
     }
     return pose;
-  };
+  }
+
   // The non-basis model points, each to the nearest free allowed image point to its projection
   // at `pose` (the basis points stay as they are, marked used); false if one finds none.
-  auto predict_others = [&](const Pose& pose) {
+  bool predict_others(const Pose& pose) {
     bool complete = true;
     for (int i : others) {
       const Vec3 q = pose * object[i];
@@ -214,66 +219,77 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
     for (int j : taken) used[j] = 0;
     taken.clear();
     return complete;
-  };
-  bool gave_up = false;
-  for (int j0 : allowed[basis[0]]) {
-    used[j0] = 1;
-    for (int j1 : allowed[basis[1]]) {
-      if (used[j1]) continue;
-      used[j1] = 1;
-      for (int j2 : allowed[basis[2]]) {
-        if (used[j2]) continue;
-        used[j2] = 1;
-        for (int j3 : allowed[basis[3]]) {
-          if (used[j3]) continue;
-          if (++out.bases_tried > options.max_bases ||
-              (options.budget_ms > 0 && out.bases_tried % 256 == 0 &&
-               elapsed_ms() > options.budget_ms)) {
-            gave_up = true;
-            break;
+  }
+
+  // Every ordered four of allowed, distinct image points for the basis, until max_bases or
+  // the budget runs out: returns true when it gave up.
+  template <class Clock>
+  bool run(const std::array<int, 4>& basis, const Clock& elapsed_ms) {
+    const BasisPosit four(
+        {object[basis[0]], object[basis[1]], object[basis[2]], object[basis[3]]});
+    for (int i = 0; i < n; ++i)
+      if (std::find(basis.begin(), basis.end(), i) == basis.end()) others.push_back(i);
+    taken.reserve(n);
+    bool gave_up = false;
+    for (int j0 : allowed[basis[0]]) {
+      used[j0] = 1;
+      for (int j1 : allowed[basis[1]]) {
+        if (used[j1]) continue;
+        used[j1] = 1;
+        for (int j2 : allowed[basis[2]]) {
+          if (used[j2]) continue;
+          used[j2] = 1;
+          for (int j3 : allowed[basis[3]]) {
+            if (used[j3]) continue;
+            if (++out.bases_tried > options.max_bases ||
+                (options.budget_ms > 0 && out.bases_tried % 256 == 0 &&
+                 elapsed_ms() > options.budget_ms)) {
+              gave_up = true;
+              break;
+            }
+            Pose pose;
+            const double g = four.solve({image[j0], image[j1], image[j2], image[j3]}, &pose);
+            if (!(g <= options.max_basis_deformation)) continue;
+            // Predict the other model points; each takes the nearest free allowed image point.
+            // The four-point pose is only as good as four noisy points allow, so the prediction
+            // is made again from POSIT on the whole assignment, and a changed assignment is
+            // scored too (with noise and spurious points nearby, the basis pose alone can send
+            // the true assignment's other points to their neighbours).
+            used[j3] = 1;
+            std::fill(assignment.begin(), assignment.end(), -1);
+            assignment[basis[0]] = j0;
+            assignment[basis[1]] = j1;
+            assignment[basis[2]] = j2;
+            assignment[basis[3]] = j3;
+            if (predict_others(pose)) {
+              const Pose whole = consider(assignment, pose);
+              const std::vector<int> first = assignment;
+              if (predict_others(whole) && assignment != first) consider(assignment, whole);
+            }
+            used[j3] = 0;
           }
-          Pose pose;
-          const double g = four.solve({image[j0], image[j1], image[j2], image[j3]}, &pose);
-          if (!(g <= options.max_basis_deformation)) continue;
-          // Predict the other model points; each takes the nearest free allowed image point.
-          // The four-point pose is only as good as four noisy points allow, so the prediction
-          // is made again from POSIT on the whole assignment, and a changed assignment is
-          // scored too (with noise and spurious points nearby, the basis pose alone sent the
-          // true assignment's other points to their neighbours in 5 % of seeded problems).
-          used[j3] = 1;
-          std::fill(assignment.begin(), assignment.end(), -1);
-          assignment[basis[0]] = j0;
-          assignment[basis[1]] = j1;
-          assignment[basis[2]] = j2;
-          assignment[basis[3]] = j3;
-          if (predict_others(pose)) {
-            const Pose whole = consider(assignment, pose);
-            const std::vector<int> first = assignment;
-            if (predict_others(whole) && assignment != first) consider(assignment, whole);
-          }
-          used[j3] = 0;
+          used[j2] = 0;
+          if (gave_up) break;
         }
-        used[j2] = 0;
+        used[j1] = 0;
         if (gave_up) break;
       }
-      used[j1] = 0;
+      used[j0] = 0;
       if (gave_up) break;
     }
-    used[j0] = 0;
-    if (gave_up) break;
+    return gave_up;
   }
-  out.exhausted = gave_up;
-  if (best.empty()) {
-    out.search_ms = elapsed_ms();
-    out.pose.status = gave_up ? Status::not_converged : Status::degenerate;
-    out.pose.message = gave_up ? "correspondence search exceeded max_bases"
-                               : "no assignment of the image points fits the model";
-    return out;
-  }
-  // Confirm by the image residual of POSIT refined by OI. With a prior, a symmetric object can
-  // offer several assignments that explain the image equally well: among those within
-  // kSimilarResidual of the best, the one closest to the prior's prediction wins (sec. 17:
-  // "a combination of the deformation measure ... and the difference from the previous pose").
+};
+
+// Confirm by the image residual of POSIT refined by OI. With a prior, a symmetric object can
+// offer several assignments that explain the image equally well: among those within
+// kSimilarResidual of the best, the one closest to the prior's prediction wins (sec. 17:
+// "a combination of the deformation measure ... and the difference from the previous pose").
+void confirm_best(std::span<const Vec3> object, std::span<const Vec2> image,
+                  const MatchOptions& options, const PositModel& model,
+                  const std::vector<Candidate>& best, MatchResult* out) {
+  const int n = static_cast<int>(object.size());
+  std::vector<Vec2> assigned(n);
   struct Confirmed {
     PoseResult pose;
     const Candidate* candidate;
@@ -308,11 +324,51 @@ MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
       if (c.pose.residual_rms <= limit && c.prior_cost < chosen->prior_cost) chosen = &c;
   }
   if (chosen) {
-    out.pose = chosen->pose;
-    out.pose.deformation = chosen->candidate->deformation;
-    out.assignment = chosen->candidate->assignment;
-    out.deformation = chosen->candidate->deformation;
+    out->pose = chosen->pose;
+    out->pose.deformation = chosen->candidate->deformation;
+    out->assignment = chosen->candidate->assignment;
+    out->deformation = chosen->candidate->deformation;
   }
+}
+
+// The steps: the checks, coplanar models to their own search, the gate lists, the search over
+// bases (BasisSearch), the confirmation of its best (confirm_best).
+MatchResult search(std::span<const Vec3> object, std::span<const Vec2> image,
+                   const MatchOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed_ms = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+        .count();
+  };
+  MatchResult out;
+  if (!check_match_inputs(object, image, options, &out)) return out;
+  const int n = static_cast<int>(object.size()), m = static_cast<int>(image.size());
+  const GeometryInfo info = classify_points(object);
+  if (info.geometry == PointGeometry::coplanar) return detail::match_coplanar(object, image, options, info);
+  if (info.geometry != PointGeometry::general) {
+    out.pose.status = Status::degenerate;
+    out.pose.message = "matching needs model points that are not all on one line";
+    return out;
+  }
+  const PositModel model = PositModel::build(object);
+
+  // Gate lists: the image points each model point may take (all of them without a prior).
+  std::vector<std::vector<int>> allowed = detail::gate_lists(object, image, options);
+  if (!options.prior)
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < m; ++j) allowed[i].push_back(j);
+
+  BasisSearch bases(object, image, options, model, allowed, out);
+  const bool gave_up = bases.run(best_basis(object), elapsed_ms);
+  out.exhausted = gave_up;
+  if (bases.best.empty()) {
+    out.search_ms = elapsed_ms();
+    out.pose.status = gave_up ? Status::not_converged : Status::degenerate;
+    out.pose.message = gave_up ? "correspondence search exceeded max_bases"
+                               : "no assignment of the image points fits the model";
+    return out;
+  }
+  confirm_best(object, image, options, model, bases.best, &out);
   if (out.assignment.empty()) {
     out.pose.status = Status::not_converged;
     out.pose.message = "no candidate assignment gave a valid pose";
