@@ -247,6 +247,8 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
 }
 
 // NLL's linear solution (sec. 2.3) on checked lines; nll() below names the method.
+// Long (about 130 lines): the n = 4 and n >= 5 kernels and the translation share M and its
+// columns; the parallel-family case is already its own function (nll_from_families).
 static PoseResult nll_linear(const CheckedLines& lines) {
   const std::span<const ObjectLine> object = lines.object;
   const std::span<const ImageLine> image = lines.image;

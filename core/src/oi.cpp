@@ -141,6 +141,8 @@ struct OiProblem {
   }
 };
 
+// Long (about 130 lines): one iteration loop whose stopping rules (objective, planar rotation
+// rule, extrapolation) share the loop's state; each rule is commented where it acts.
 // planar: coplanar object points, stopped by the planar rule (consistent weights, the rotation
 // still to come); extrapolate: also extrapolate slow steps (OiOptions::accelerate).
 PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* initial_translation,

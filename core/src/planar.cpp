@@ -44,6 +44,8 @@ PoseResult planar_pose(std::span<const Vec3> object, std::span<const Vec2> image
   return planar_pose(points, options);
 }
 
+// Long (about 160 lines): the closed form of both minima reads best as one derivation in the
+// plane frame, its quantities named as in the comments; the refinement follows it.
 PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options) {
   const std::span<const Vec3> object = points.object;
   const std::span<const Vec2> image_normalized = points.image;

@@ -307,6 +307,10 @@ double false_alarms(std::span<const Vec3> object, std::span<const Vec2> image, c
   return std::max<double>(1, static_cast<double>(bases)) * std::pow(per_point, std::max(0, n - 4));
 }
 
+// Long (about 490 lines; not split yet): its steps (bases, predictions, scoring, confirmation,
+// the symmetry probe, the chance count) are closures over one search state and one budget, in
+// the order they run; splitting them means passing that state as a struct, as the general
+// search's BasisSearch does.
 MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> image,
                            const MatchOptions& options, const GeometryInfo& info, bool probe) {
   const Clock::time_point t0 = Clock::now();

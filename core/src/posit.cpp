@@ -92,6 +92,8 @@ Mat3 rotation_from_rows(const Vec3& i, const Vec3& j) {
 
 }  // namespace detail
 
+// Long (about 140 lines): kept as one loop numbered as DeMenthon & Davis 1995's listing (steps
+// 1-5), so that it can be read beside the paper.
 PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized,
                  const PositOptions& options) {
   PoseResult result;

@@ -408,6 +408,8 @@ double estimate_noise_sigma(const cv::Mat& gray) {
   return 0;
 }
 
+// Long (about 175 lines): the flooding is its own class (Flooder); what stays here, the ring test
+// of each candidate and the choice of one blob per dot, shares the candidates and the scratch.
 std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& options) {
   CV_Assert(gray.type() == CV_8UC1);
   thread_local Scratch scratch;
