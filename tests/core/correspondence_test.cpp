@@ -150,10 +150,9 @@ namespace {
 // The search itself (no prior): 5-8 model points in a 10 cm box at 0.3-0.6 m (f = 800), 1-3
 // spurious points inside the object's image, noise up to 1 px. The assignment returned must
 // be the true one or fit the image at least as well, in at least 99 % of seeded problems, and
-// a pose must come back whenever the true assignment fits (measured here: 992 of 1000, none
-// without a pose; a Python harness of 1200 problems in three seeds: 1194; before ranking by
-// residual and the second search, 176 of 200 and 10 without a pose). The misses are n = 5-8
-// with spurious points where a wrong assignment explains the image nearly as well.
+// a pose must come back whenever the true assignment fits (the test prints its count). The
+// misses are n = 5-8 with spurious points where a wrong assignment explains the image nearly
+// as well.
 constexpr int kSearchTrials = 1000;
 constexpr double kMinNotWorseShare = 0.99;
 
