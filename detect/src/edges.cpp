@@ -70,34 +70,28 @@ Line fit_line(const std::vector<cv::Point2d>& points) {
   return {c, {std::cos(angle), std::sin(angle)}};
 }
 
-}  // namespace
+// A local maximum of the gradient along the normal at one sample.
+struct Candidate {
+  cv::Point2d point;
+  double strength;
+};
+using SampleCandidates = std::vector<std::vector<Candidate>>;  // [sample][candidate]
 
-EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
-                                  int polarity) const {
-  EdgeObservation out;
-  const cv::Point2d ab = b - a;
-  const double length = std::hypot(ab.x, ab.y);
-  if (!(length > 2 * options.spacing_px)) return out;
-  const cv::Point2d u = ab * (1.0 / length);
-  const cv::Point2d n(-u.y, u.x);  // the normal, to the left of a -> b in image coordinates
-  const int range = static_cast<int>(std::ceil(options.range_px));
-  const double lo = options.end_margin * length, hi = (1 - options.end_margin) * length;
-
-  // Per sample and polarity, the strongest few local maxima of the gradient along n: the edge
-  // sought is not always the strongest step near it (printed texture, shadows), but it is a
-  // local maximum at most samples, and the line through most samples picks it.
-  struct Candidate {
-    cv::Point2d point;
-    double strength;
-  };
-  std::vector<std::vector<Candidate>> candidates[2];  // [polarity][sample]
+// Per sample and polarity, the strongest few local maxima of the gradient along n: the edge
+// sought is not always the strongest step near it (printed texture, shadows), but it is a
+// local maximum at most samples, and the line through most samples picks it. Samples whose
+// profile would read outside the smoothed region are skipped.
+template <class Read>
+void collect_candidates(const Read& at, const cv::Rect& region, cv::Point2d a, cv::Point2d u,
+                        cv::Point2d n, int range, double lo, double hi,
+                        const EdgeSearchOptions& options, SampleCandidates candidates[2]) {
   std::vector<double> profile(2 * range + 3), step(2 * range + 1);
   for (double s = lo; s <= hi; s += options.spacing_px) {
     const cv::Point2d base = a + u * s;
     const cv::Point2d far1 = base + n * (range + 1.0), far2 = base - n * (range + 1.0);
-    if (std::min(far1.x, far2.x) < region_.x + 1 || std::min(far1.y, far2.y) < region_.y + 1 ||
-        std::max(far1.x, far2.x) > region_.x + region_.width - 2 ||
-        std::max(far1.y, far2.y) > region_.y + region_.height - 2)
+    if (std::min(far1.x, far2.x) < region.x + 1 || std::min(far1.y, far2.y) < region.y + 1 ||
+        std::max(far1.x, far2.x) > region.x + region.width - 2 ||
+        std::max(far1.y, far2.y) > region.y + region.height - 2)
       continue;
     for (int k = -range - 1; k <= range + 1; ++k) {
       const cv::Point2d p = base + n * static_cast<double>(k);
@@ -124,43 +118,47 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
       candidates[pol].push_back(std::move(found));
     }
   }
-  out.samples = static_cast<int>(candidates[0].size());
-  const int need = std::max(options.min_inliers,
-                            static_cast<int>(std::ceil(options.min_inlier_share * out.samples)));
-  if (out.samples < need) return out;
+}
 
-  // RANSAC per polarity on pairs of candidates from different samples, drawn by a fixed LCG so
-  // that a frame always gives the same result. A line's support: the samples with a candidate
-  // within inlier_px of it (each sample counts once), ties broken by summed strength.
-  struct Hypothesis {
-    int count = 0;
-    double strength = 0;
-    Line line;
-    int pol = 0;
-  } best;
-  auto support = [&](const Line& line, int pol, std::vector<cv::Point2d>* points,
-                     double* strength_sum = nullptr) {
-    Hypothesis h;
-    h.line = line;
-    h.pol = pol;
-    for (const auto& sample : candidates[pol]) {
-      const Candidate* nearest = nullptr;
-      double nearest_d = options.inlier_px;
-      for (const auto& c : sample) {
-        const double d = line.distance(c.point);
-        if (d < nearest_d) {
-          nearest_d = d;
-          nearest = &c;
-        }
+struct Hypothesis {
+  int count = 0;
+  double strength = 0;
+  Line line;
+  int pol = 0;
+};
+
+// A line's support: the samples with a candidate within inlier_px of it (each sample counts
+// once, by its nearest candidate), their summed strength breaking ties.
+Hypothesis support(const SampleCandidates& samples, const Line& line, int pol, double inlier_px,
+                   std::vector<cv::Point2d>* points, double* strength_sum = nullptr) {
+  Hypothesis h;
+  h.line = line;
+  h.pol = pol;
+  for (const auto& sample : samples) {
+    const Candidate* nearest = nullptr;
+    double nearest_d = inlier_px;
+    for (const auto& c : sample) {
+      const double d = line.distance(c.point);
+      if (d < nearest_d) {
+        nearest_d = d;
+        nearest = &c;
       }
-      if (nearest == nullptr) continue;
-      ++h.count;
-      h.strength += nearest->strength;
-      if (points) points->push_back(nearest->point);
-      if (strength_sum) *strength_sum += nearest->strength;
     }
-    return h;
-  };
+    if (nearest == nullptr) continue;
+    ++h.count;
+    h.strength += nearest->strength;
+    if (points) points->push_back(nearest->point);
+    if (strength_sum) *strength_sum += nearest->strength;
+  }
+  return h;
+}
+
+// RANSAC per polarity on pairs of candidates from different samples, drawn by a fixed LCG so
+// that a frame always gives the same result; lines far from the projected edge's direction u
+// are not this edge. polarity > 0 / < 0 searches one polarity only.
+Hypothesis best_line(const SampleCandidates candidates[2], cv::Point2d u, int samples,
+                     int polarity, double inlier_px) {
+  Hypothesis best;
   for (int pol = 0; pol < 2; ++pol) {
     if ((polarity > 0 && pol == 1) || (polarity < 0 && pol == 0)) continue;
     std::vector<std::pair<int, int>> flat;  // (sample, candidate)
@@ -180,22 +178,48 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
       const cv::Point2d p = candidates[pol][si][ci].point, q = candidates[pol][sj][cj].point;
       const cv::Point2d d = q - p;
       const double len = std::hypot(d.x, d.y);
-      // Lines far from the projected edge's direction are not this edge.
       if (len < 1e-9 || std::abs(d.dot(u)) < kMinDirectionCos * len) continue;
-      const Hypothesis h = support({p, d * (1.0 / len)}, pol, nullptr);
+      const Hypothesis h = support(candidates[pol], {p, d * (1.0 / len)}, pol, inlier_px, nullptr);
       if (h.count > best.count || (h.count == best.count && h.strength > best.strength))
         best = h;
-      if (best.count == out.samples && best.pol == pol) break;  // every sample agrees
+      if (best.count == samples && best.pol == pol) break;  // every sample agrees
     }
   }
+  return best;
+}
+
+}  // namespace
+
+// The steps: candidates along the normals (collect_candidates), the best-supported line
+// (best_line), then least squares on its support, one re-selection about that line, the final
+// fit.
+EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
+                                  int polarity) const {
+  EdgeObservation out;
+  const cv::Point2d ab = b - a;
+  const double length = std::hypot(ab.x, ab.y);
+  if (!(length > 2 * options.spacing_px)) return out;
+  const cv::Point2d u = ab * (1.0 / length);
+  const cv::Point2d n(-u.y, u.x);  // the normal, to the left of a -> b in image coordinates
+  const int range = static_cast<int>(std::ceil(options.range_px));
+  const double lo = options.end_margin * length, hi = (1 - options.end_margin) * length;
+
+  SampleCandidates candidates[2];  // [polarity][sample]
+  collect_candidates([this](double x, double y) { return at(x, y); }, region_, a, u, n, range, lo,
+                     hi, options, candidates);
+  out.samples = static_cast<int>(candidates[0].size());
+  const int need = std::max(options.min_inliers,
+                            static_cast<int>(std::ceil(options.min_inlier_share * out.samples)));
+  if (out.samples < need) return out;
+
+  const Hypothesis best = best_line(candidates, u, out.samples, polarity, options.inlier_px);
   if (best.count < need) return out;
-  // Least squares on the supporting points, one re-selection about that line, the final fit.
   std::vector<cv::Point2d> kept;
-  support(best.line, best.pol, &kept);
+  support(candidates[best.pol], best.line, best.pol, options.inlier_px, &kept);
   Line line = fit_line(kept);
   kept.clear();
   double strength_sum = 0;
-  support(line, best.pol, &kept, &strength_sum);
+  support(candidates[best.pol], line, best.pol, options.inlier_px, &kept, &strength_sum);
   if (static_cast<int>(kept.size()) < need) return out;
   out.strength = strength_sum / static_cast<double>(kept.size());
   line = fit_line(kept);
