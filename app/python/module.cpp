@@ -405,7 +405,7 @@ PYBIND11_MODULE(_artrack, m) {
           start = pose_from(warm_start, "warm_start");
           options.warm_start = &start;
         }
-        if (!options.is_valid()) throw py::value_error("max_iterations, epsilon: out of range");
+        if (std::string why; !options.is_valid(&why)) throw py::value_error(why);
         return to_py(posit(obj, img, options), "posit", cam, &obj, &px);
       },
       "POSIT (DeMenthon & Davis): >= 4 non-coplanar points; warm_start: a previous pose.",
@@ -431,7 +431,7 @@ PYBIND11_MODULE(_artrack, m) {
           if (!cam) throw py::value_error("assumed_noise_px: needs a camera");
           options.assumed_noise = cam->normalized_length(assumed_noise_px);
         }
-        if (!options.is_valid()) throw py::value_error("max_linear_points: out of range");
+        if (std::string why; !options.is_valid(&why)) throw py::value_error(why);
         return to_py(npl(obj, img, options), "npl", cam, &obj, &px);
       },
       "NPL (Ansar & Daniilidis): linear pose from >= 4 points, coplanar or not; with "
@@ -462,7 +462,7 @@ PYBIND11_MODULE(_artrack, m) {
           options.weighting = OiWeighting::none;
         else
           throw py::value_error("weighting: must be \"depth\" or \"none\"");
-        if (!options.is_valid()) throw py::value_error("max_iterations, tolerance: out of range");
+        if (std::string why; !options.is_valid(&why)) throw py::value_error(why);
         const PoseResult r = initial.is_none()
                                  ? oi(obj, img, options)
                                  : oi_refine(obj, img, pose_from(initial, "initial"), options);
@@ -540,7 +540,7 @@ PYBIND11_MODULE(_artrack, m) {
           options.gate = cam->normalized_length(gate_px);
         }
         options.confirm = confirm;
-        if (!options.is_valid()) throw py::value_error("gate_px, confirm: out of range");
+        if (std::string why; !options.is_valid(&why)) throw py::value_error(why);
         const MatchResult r = match_points(obj, img, options);
         PyPose p = to_py(r.pose, "match", cam, nullptr, nullptr);
         p.deformation = r.deformation;

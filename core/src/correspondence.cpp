@@ -11,6 +11,8 @@
 #include "artrack/core/posit.hpp"
 #include "planar_correspondence.hpp"
 
+#include "option_checks.hpp"
+
 namespace artrack {
 
 BasisPosit::BasisPosit(const std::array<Vec3, 4>& object) : m0_(object[0]) {
@@ -89,6 +91,20 @@ std::array<int, 4> best_basis(std::span<const Vec3> object) {
 }
 
 }  // namespace
+
+bool MatchOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  if (!(gate > 0)) return option_fails(why, "gate", "> 0", gate);
+  if (!(confirm >= 1)) return option_fails(why, "confirm", ">= 1", confirm);
+  if (!(max_basis_deformation > 0))
+    return option_fails(why, "max_basis_deformation", "> 0", max_basis_deformation);
+  if (!(budget_ms >= 0)) return option_fails(why, "budget_ms", ">= 0", budget_ms);
+  if (!(noise >= 0)) return option_fails(why, "noise", ">= 0", noise);
+  if (!(distinct_sigmas > 0)) return option_fails(why, "distinct_sigmas", "> 0", distinct_sigmas);
+  if (!(facing == nullptr || facing->allFinite()))
+    return option_fails(why, "facing must be a finite direction");
+  return true;
+}
 
 namespace {
 

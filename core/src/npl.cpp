@@ -9,10 +9,14 @@
 #include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/npl_sensitivity.hpp"
 
+#include "option_checks.hpp"
+
 namespace artrack {
 
-bool NplOptions::is_valid() const {
-  return max_linear_points >= 4;
+bool NplOptions::is_valid(std::string* why) const {
+  if (!(max_linear_points >= 4))
+    return detail::option_fails(why, "max_linear_points", ">= 4", max_linear_points);
+  return true;
 }
 
 namespace {

@@ -9,11 +9,20 @@
 #include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/metrics.hpp"
 
+#include "option_checks.hpp"
+
 namespace artrack {
 
-bool OiOptions::is_valid() const {
-  return max_iterations >= 1 && relative_tolerance >= 0 && absolute_tolerance >= 0 &&
-         (history == nullptr || history_capacity >= 0);
+bool OiOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  if (!(max_iterations >= 1)) return option_fails(why, "max_iterations", ">= 1", max_iterations);
+  if (!(relative_tolerance >= 0))
+    return option_fails(why, "relative_tolerance", ">= 0", relative_tolerance);
+  if (!(absolute_tolerance >= 0))
+    return option_fails(why, "absolute_tolerance", ">= 0", absolute_tolerance);
+  if (history != nullptr && !(history_capacity >= 0))
+    return option_fails(why, "history_capacity", ">= 0", history_capacity);
+  return true;
 }
 
 namespace {

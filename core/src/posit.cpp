@@ -5,10 +5,18 @@
 #include <cmath>
 #include <limits>
 
+#include "option_checks.hpp"
+
 namespace artrack {
 
-bool PositOptions::is_valid() const {
-  return max_iterations >= 1 && epsilon_threshold >= 0 && quantization_scale > 0;
+bool PositOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  if (!(max_iterations >= 1)) return option_fails(why, "max_iterations", ">= 1", max_iterations);
+  if (!(epsilon_threshold >= 0))
+    return option_fails(why, "epsilon_threshold", ">= 0", epsilon_threshold);
+  if (!(quantization_scale > 0))
+    return option_fails(why, "quantization_scale", "> 0", quantization_scale);
+  return true;
 }
 
 PositModel PositModel::build(std::span<const Vec3> object) {

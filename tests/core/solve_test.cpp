@@ -1,6 +1,7 @@
 // The method dispatcher: every method on its home ground, auto's choices, bad input.
 #include <gtest/gtest.h>
 
+#include "artrack/core/correspondence.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/core/synthetic.hpp"
 #include "matchers.hpp"
@@ -108,6 +109,33 @@ TEST(Solve, BadInputGetsANonOkStatusAndAReason) {
   const auto tag = synthetic::planar_scene(rng, synthetic::tag_corners(10), 40, 1.0, 0.0);
   expect(solve(Method::posit, tag.object, tag.image_normalized), Status::degenerate, "coplanar");
   expect(solve(Method::posit_oi, tag.object, tag.image_normalized), Status::degenerate, "coplanar");
+}
+
+// Every solver's options check names the field, its allowed range and the value it got.
+TEST(Solve, OptionsOutOfRangeNameTheFieldAndTheRange) {
+  std::string why;
+  PositOptions posit;
+  posit.max_iterations = 0;
+  EXPECT_FALSE(posit.is_valid(&why));
+  EXPECT_EQ(why, "max_iterations must be >= 1 (got 0)");
+  OiOptions oi;
+  oi.relative_tolerance = -1;
+  EXPECT_FALSE(oi.is_valid(&why));
+  EXPECT_EQ(why, "relative_tolerance must be >= 0 (got -1)");
+  PlanarOptions planar;
+  planar.oi.max_iterations = 0;
+  EXPECT_FALSE(planar.is_valid(&why));
+  EXPECT_EQ(why, "max_iterations must be >= 1 (got 0)");
+  NplOptions npl_options;
+  npl_options.max_linear_points = 3;
+  EXPECT_FALSE(npl_options.is_valid(&why));
+  EXPECT_EQ(why, "max_linear_points must be >= 4 (got 3)");
+  MatchOptions match;
+  match.confirm = 0;
+  EXPECT_FALSE(match.is_valid(&why));
+  EXPECT_EQ(why, "confirm must be >= 1 (got 0)");
+  EXPECT_TRUE(PositOptions{}.is_valid(&why) && OiOptions{}.is_valid() && NplOptions{}.is_valid() &&
+              MatchOptions{}.is_valid(&why));
 }
 
 TEST(Solve, PointsBehindTheCameraAreReported) {

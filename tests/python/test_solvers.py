@@ -260,6 +260,13 @@ def test_bad_arguments_name_the_argument_and_match_the_cli_messages():
     with pytest.raises(ValueError) as e:
         artrack.solve(o, np.zeros((5, 2)), camera=CAMERA, max_iterations=0)
     assert str(e.value) == cli_message
+    # The solvers' own options checks name the field and its range.
+    with pytest.raises(ValueError, match=r"^max_iterations must be >= 1 \(got 0\)$"):
+        artrack.posit(o, np.zeros((5, 2)), max_iterations=0)
+    with pytest.raises(ValueError, match=r"^max_linear_points must be >= 4 \(got 3\)$"):
+        artrack.npl(o, np.zeros((5, 2)), max_linear_points=3)
+    with pytest.raises(ValueError, match=r"^confirm must be >= 1 \(got 0\)$"):
+        artrack.match_points(o, np.zeros((5, 2)), confirm=0)
     with pytest.raises(ValueError, match="options.bogus: is not a known option"):
         artrack.solve(o, np.zeros((5, 2)), bogus=1)
     with pytest.raises(ValueError, match="calib.yml"):

@@ -111,10 +111,8 @@ struct MatchOptions {
   // Coplanar points seen from one side only (dots printed on a plate): the model-frame
   // direction of that side. Poses from behind are not taken. Null: either side.
   const Vec3* facing = nullptr;
-  bool is_valid() const {
-    return gate > 0 && confirm >= 1 && max_basis_deformation > 0 && budget_ms >= 0 &&
-           noise >= 0 && distinct_sigmas > 0 && (facing == nullptr || facing->allFinite());
-  }
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // Another reading of the image that fits it as well as the chosen one, within the noise

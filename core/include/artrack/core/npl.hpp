@@ -16,6 +16,8 @@
 // sampling in the object), and the result says so (points_used < n, message).
 #pragma once
 
+#include <string>
+
 #include <span>
 #include <vector>
 
@@ -32,7 +34,8 @@ struct NplOptions {
   // Assumed image noise (standard deviation, normalized units): if > 0, the result's
   // predicted_error holds the bound of sec. 3.2 on |x_e| / |x| (lambda = 2).
   double assumed_noise = 0;
-  bool is_valid() const;
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 PoseResult npl(std::span<const Vec3> object, std::span<const Vec2> image_normalized,

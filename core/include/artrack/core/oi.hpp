@@ -14,6 +14,8 @@
 // Preconditions: >= 3 non-collinear points (>= 4 for a unique pose), normalized image points.
 #pragma once
 
+#include <string>
+
 #include <span>
 
 #include "artrack/core/pose_result.hpp"
@@ -53,7 +55,8 @@ struct OiOptions {
   // Record E after every iteration (unweighted objective, eq. 19) into `history`, for tests.
   double* history = nullptr;
   int history_capacity = 0;
-  bool is_valid() const;
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // OI from its own weak-perspective start (sec. 3.4).

@@ -30,7 +30,8 @@ struct PlanarOptions {
   // Refine each solution with OI (Lu, Hager & Mjolsness 2000) inside the minimum it belongs to.
   bool refine_with_oi = false;
   OiOptions oi;
-  bool is_valid() const { return oi.is_valid(); }
+  // The OI options' check (the only fields with a range).
+  bool is_valid(std::string* why = nullptr) const { return oi.is_valid(why); }
 };
 
 // The better of the two minima by image residual, the other in `alternatives` when it is ok

@@ -11,6 +11,8 @@
 // (focal length 1), so Z0 = 1 / s and t = (x0, y0, 1) / s.
 #pragma once
 
+#include <string>
+
 #include <span>
 #include <vector>
 
@@ -48,7 +50,8 @@ struct PositOptions {
   // instead of orthonormalizing it (sec. 10 step 5). For reproducing the paper only.
   bool raw_rotation = false;
 
-  bool is_valid() const;
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // POSIT for a prepared model. `image_normalized` has one point per model point, in model order.
