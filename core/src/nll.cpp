@@ -157,8 +157,8 @@ bool translation_from_planes(std::span<const ObjectLine> object, const std::vect
 // eigenvector of sum n_i n_i^T with the smallest eigenvalue, known up to sign. Two or more such
 // directions fix R (absolute orientation of the directions, the cross product of the first two
 // added); each sign choice is a candidate, its translation comes from the planes, and the one
-// that puts every line point in front with the smallest line residual wins. (Not in paper 000:
-// its linearization needs lines in general directions.)
+// that puts every line point in front with the smallest line residual wins. (Not in Ansar &
+// Daniilidis 2003: its linearization needs lines in general directions.)
 PoseResult nll_from_families(std::span<const ObjectLine> object, std::span<const ImageLine> image,
                              const std::vector<Vec3>& v, const std::vector<Vec3>& normal,
                              const std::vector<std::vector<int>>& families) {
@@ -247,6 +247,8 @@ PoseResult nll(std::span<const ObjectLine> object, std::span<const ImageLine> im
 }
 
 // NLL's linear solution (sec. 2.3) on checked lines; nll() below names the method.
+// Long (about 130 lines): the n = 4 and n >= 5 kernels and the translation share M and its
+// columns; the parallel-family case is already its own function (nll_from_families).
 static PoseResult nll_linear(const CheckedLines& lines) {
   const std::span<const ObjectLine> object = lines.object;
   const std::span<const ImageLine> image = lines.image;
@@ -272,7 +274,7 @@ static PoseResult nll_linear(const CheckedLines& lines) {
   }
 
   // Lines in parallel families (a cube's or a tag board's edges): the direction equations repeat,
-  // Ker(M) grows (dimension 4 for a cube, measured) and the linearization has no unique answer.
+  // Ker(M) grows (dimension 4 for a cube) and the linearization has no unique answer.
   // Each family of two or more lines gives its camera-frame direction directly instead.
   if (const auto families = parallel_families(v); families.size() >= 2) {
     int repeated = 0;
@@ -308,7 +310,7 @@ static PoseResult nll_linear(const CheckedLines& lines) {
   } else {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kColumns, kColumns>> eigen(mtm);
     // n = 4: 40 equations, but the 12 of eq. 11 hold only 10 independent ones (R^T R and R R^T
-    // share their trace, ...): M has rank 38 and Ker(M) dimension 8 (measured). With
+    // share their trace, ...): M has rank 38 and Ker(M) dimension 8. With
     // x = sum lambda_a basis_a (eq. 4), the relations r_ii r_jk = r_ij r_ik are linear in the
     // 36 lambda_ab (eq. 5).
     constexpr int kN = 8;
@@ -412,8 +414,8 @@ PoseResult nll_refine(const CheckedLines& lines, const Pose& initial_cam_from_ob
     projectors.push_back(projector);
   }
   // Plane constraints hold a point less firmly than a line of sight, and OI converges more
-  // slowly with them (measured on Line Simulation 1 at 1 px: median 36 iterations, 90th
-  // percentile 105, worst 707): the cap is raised accordingly.
+  // slowly with them (tens of iterations typically on Line Simulation 1 at 1 px, hundreds at
+  // worst): the cap is raised accordingly.
   OiOptions line_options = options;
   line_options.max_iterations = std::max(options.max_iterations, kLineOiMaxIterations);
   PoseResult result =

@@ -9,11 +9,20 @@
 #include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/metrics.hpp"
 
+#include "option_checks.hpp"
+
 namespace artrack {
 
-bool OiOptions::is_valid() const {
-  return max_iterations >= 1 && relative_tolerance >= 0 && absolute_tolerance >= 0 &&
-         (history == nullptr || history_capacity >= 0);
+bool OiOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  if (!(max_iterations >= 1)) return option_fails(why, "max_iterations", ">= 1", max_iterations);
+  if (!(relative_tolerance >= 0))
+    return option_fails(why, "relative_tolerance", ">= 0", relative_tolerance);
+  if (!(absolute_tolerance >= 0))
+    return option_fails(why, "absolute_tolerance", ">= 0", absolute_tolerance);
+  if (history != nullptr && !(history_capacity >= 0))
+    return option_fails(why, "history_capacity", ">= 0", history_capacity);
+  return true;
 }
 
 namespace {
@@ -29,13 +38,14 @@ constexpr double kAcceleratePlanarity = 1e-3;
 constexpr double kPlanarRotationTolerance = 1e-4;
 
 // The acceleration is for planar targets, whose objective has the flat valley; on general
-// points extrapolating can leave the basin OI's start lies in (measured on the Point
-// Simulation at n = 4-5: more answers in another minimum), so it is not used there.
+// points extrapolating can leave the basin OI's start lies in (on the Point Simulation at
+// n = 4-5 more answers land in another minimum), so it is not used there.
 bool is_planar(const CheckedPoints& points) {
   return points.geometry.planarity <= kAcceleratePlanarity;
 }
 
-// Per-problem constants of paper 001 sec. 3.2, built once per call (never in the loop).
+// Per-problem constants of Lu, Hager & Mjolsness 2000 sec. 3.2, built once per call (never in the
+// loop).
 struct OiProblem {
   std::span<const Vec3> p;
   std::vector<Mat3> v;         // V_i = v v^T / v^T v (eq. 18)
@@ -140,6 +150,8 @@ struct OiProblem {
   }
 };
 
+// Long (about 130 lines): one iteration loop whose stopping rules (objective, planar rotation
+// rule, extrapolation) share the loop's state; each rule is commented where it acts.
 // planar: coplanar object points, stopped by the planar rule (consistent weights, the rotation
 // still to come); extrapolate: also extrapolate slow steps (OiOptions::accelerate).
 PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* initial_translation,
@@ -170,7 +182,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     r = problem.rotation_step();  // uses V q^(k) from objective()
     if (weighted) problem.reweight_from_depths();
     t = problem.translation(r);  // eq. 27
-    // Planar targets: the decrease is measured with one set of weights, the previous pose's
+    // Planar targets: the decrease is taken with one set of weights, the previous pose's
     // objective under the weights just re-estimated (eq. 46 moves them every iteration; across
     // two sets, in a flat valley, a decrease can look like an increase and stop OI early).
     const double e_prev = planar && weighted ? problem.value(r_before, t_before) : e;
@@ -204,7 +216,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
       // 1; from NPL's start 8 deg off, plain OI could still be 5 deg away after 100 steps).
       // Extrapolate along it, R = exp(m w) R_(k-1) with w = log(R_k R_(k-1)^T), m = 2, 4, ...,
       // t = t(R) by eq. 20, and keep the lowest objective: only a decrease is accepted, so
-      // E still never increases (eq. 32). The rate is then measured afresh.
+      // E still never increases (eq. 32). The rate is then estimated afresh.
       const Eigen::AngleAxisd step(r * r_before.transpose());
       const Vec3 w = step.angle() * step.axis();
       Mat3 best_r = r;
@@ -237,7 +249,7 @@ PoseResult run_oi(OiProblem& problem, const Mat3& initial_rotation, const Vec3* 
     }
     if (after_jump) {
       // The first plain step after a jump is still large (the jump left the iteration's own
-      // path): the rate is measured from the two steps after it.
+      // path): the rate is estimated from the two steps after it.
       after_jump = false;
       continue;
     }

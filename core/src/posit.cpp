@@ -5,10 +5,18 @@
 #include <cmath>
 #include <limits>
 
+#include "option_checks.hpp"
+
 namespace artrack {
 
-bool PositOptions::is_valid() const {
-  return max_iterations >= 1 && epsilon_threshold >= 0 && quantization_scale > 0;
+bool PositOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  if (!(max_iterations >= 1)) return option_fails(why, "max_iterations", ">= 1", max_iterations);
+  if (!(epsilon_threshold >= 0))
+    return option_fails(why, "epsilon_threshold", ">= 0", epsilon_threshold);
+  if (!(quantization_scale > 0))
+    return option_fails(why, "quantization_scale", "> 0", quantization_scale);
+  return true;
 }
 
 PositModel PositModel::build(std::span<const Vec3> object) {
@@ -92,6 +100,8 @@ Mat3 rotation_from_rows(const Vec3& i, const Vec3& j) {
 
 }  // namespace detail
 
+// Long (about 140 lines): kept as one loop numbered as DeMenthon & Davis 1995's listing (steps
+// 1-5), so that it can be read beside the paper.
 PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized,
                  const PositOptions& options) {
   PoseResult result;
@@ -227,7 +237,7 @@ PoseResult posit(const PositModel& model, std::span<const Vec2> image_normalized
     result.residual_rms = std::sqrt(sum / n);
     if (result.ok() && implausible_residual(result.residual_rms, image_normalized)) {
       // A converged POSIT can still sit on a wrong fixed point when depths vary as much as
-      // the distance (paper 000's Point Simulation).
+      // the distance (Ansar & Daniilidis 2003's Point Simulation).
       result.status = Status::not_converged;
       result.message = "POSIT converged to a wrong pose (residual far above any noise level)";
     }

@@ -37,8 +37,8 @@ constexpr double kEdgeOutlierPx = 1.5;
 constexpr double kTryLinearAbovePx = 0.8;
 constexpr double kLinearBetterShare = 0.95;
 // Lines NLL's pose is taken from when tracking by NLL: with four (two directions seen twice
-// each on a cube) the vanishing directions rest on two lines apiece and drift (measured on
-// ViSP's cube: the track slid 10-20 px off within 20 frames).
+// each on a cube) the vanishing directions rest on two lines apiece and drift (on ViSP's cube
+// the track slides off within a few frames).
 constexpr size_t kNllMinLines = 5;
 // OI with plane constraints converges more slowly than with lines of sight (nll.cpp).
 constexpr int kEdgeOiMaxIterations = 150;
@@ -213,7 +213,7 @@ TargetState ObjectTracker::initial_state() const {
   return state;
 }
 
-// Measured at the model's centre, not its origin: an object's origin may lie at a corner, and
+// Taken at the model's centre, not its origin: an object's origin may lie at a corner, and
 // that corner right by the camera (a beam the camera moves along), where a share of its tiny
 // distance is no motion at all.
 bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) const {
@@ -476,9 +476,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
             best.uncertain = true;
           // And every visible edge, creases too, mostly on image edges (acquisition's support): a
           // second reading of the same evidence that catches a pose whose outline lies on a
-          // look-alike's (a plate's rim) while its creases lie on nothing. Measured on the
-          // generated benchmark's development seeds 1-40: wrong and tracked 37 -> 18 frames, right
-          // and tracked 236 -> 218.
+          // look-alike's (a plate's rim) while its creases lie on nothing: on the generated
+          // benchmark's development seeds it halves the frames wrong and tracked at a small cost
+          // in right ones (docs/TRACKING.md).
           if (!best.uncertain) {
             const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
             const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
@@ -584,8 +584,8 @@ void ObjectTracker::weigh_texture(const cv::Mat& gray, const std::vector<Texture
 // After the verdict. A pose the image vouched for keeps the points that fit it, places them again
 // and seeds new ones; a new track (found by the whole-frame search) starts afresh. Anything else
 // ends the texture: the points are used one frame past a vouched pose and no further (LK's drift
-// along curved print, measured from the true pose on seeds 5000-5119: up to 1.3 px in one
-// frame, 2.8 in two; TexturePoints.FollowedPointsGiveTheNextFramesPose).
+// along curved print grows with each frame followed unchecked:
+// TexturePoints.FollowedPointsGiveTheNextFramesPose).
 void ObjectTracker::update_texture(TargetState& state, const cv::Mat& gray,
                                    const ObjectTrack& result,
                                    const std::vector<TexturePoint>& followed) const {
@@ -598,7 +598,7 @@ void ObjectTracker::update_texture(TargetState& state, const cv::Mat& gray,
     // Kept points are placed again at this pose: LK drifts along curved print (a pip's rim, a
     // logo's stroke) by a tenth to half a pixel a frame, the same way forwards and back, so
     // that a point's place would otherwise wander from where it was seeded. Placed again, it
-    // carries this pose's error instead, which the edges measured.
+    // carries this pose's error instead, which the edges vouched for.
     const TextureFaces faces{&model_.points, &model_.faces, &face_normals_};
     std::vector<TexturePoint> keep;
     if (!result.found_by_search) {
@@ -974,8 +974,9 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   return out;
 }
 
-// Blobs without faces: paper 002 sec. 12's search over the frame's points alone, when they are
-// few enough for it (kMaxSearchPoints); the pose must fit every model point within max_rms_px.
+// Blobs without faces: DeMenthon & Davis 1995 sec. 12's search over the frame's points alone, when
+// they are few enough for it (kMaxSearchPoints); the pose must fit every model point within
+// max_rms_px.
 ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points_px,
                                           cv::Size frame, const TargetState& state) const {
   ObjectTrack out;
@@ -1057,7 +1058,8 @@ cv::Rect ObjectTracker::search_region(const std::vector<Pose>& poses, int width,
 
 // The last good pose predicts where each visible point projects; detected points within the
 // gate are the candidates, and the assignment is found by the minimum POS deformation with that
-// prior (paper 002 sec. 12, 17), then refined by OI. A fit worse than max_rms_px counts as lost.
+// prior (DeMenthon & Davis 1995 sec. 12, 17), then refined by OI. A fit worse than max_rms_px
+// counts as lost.
 MatchOptions ObjectTracker::point_match_options() const {
   MatchOptions options;
   options.noise = camera_.normalized_length(tracking_.point_noise_px);
@@ -1081,8 +1083,8 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   }
   // Of the visible corners, keep those on the outline (the convex hull of their predicted
   // projections): against the background they are sharp corners, while a corner inside the
-  // outline sits among the object's own texture corners (measured on ViSP's cube: with it, the
-  // track drifts onto texture within 100 frames).
+  // outline sits among the object's own texture corners (on ViSP's cube, keeping them lets the
+  // track drift onto the texture).
   std::vector<int> visible_ids;
   std::vector<cv::Point2f> projected;
   for (size_t i = 0; i < model_.points.size(); ++i)
@@ -1249,10 +1251,10 @@ double ObjectTracker::edge_residual_px(const Pose& pose, const detect::EdgeObser
   return o.points.empty() ? 0.0 : std::sqrt(ss / static_cast<double>(o.points.size()));
 }
 
-// OI with plane constraints (paper 001's iteration with V_i = I - n n^T): points of each model
-// edge, one per edge point found in the image (so that an edge counts by its evidence, and a
-// short or half-found edge less than a long one), must lie in the interpretation plane of the
-// edge's fitted image line. residual_rms: RMS edge-point distance in pixels.
+// OI with plane constraints (Lu, Hager & Mjolsness 2000's iteration with V_i = I - n n^T): points
+// of each model edge, one per edge point found in the image (so that an edge counts by its
+// evidence, and a short or half-found edge less than a long one), must lie in the interpretation
+// plane of the edge's fitted image line. residual_rms: RMS edge-point distance in pixels.
 PoseResult ObjectTracker::refine_on_edges(const Pose& from,
                                           const std::vector<detect::EdgeObservation>& observed,
                                           const std::vector<int>& ids,
@@ -1282,8 +1284,8 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
   OiOptions options;
   options.max_iterations = kEdgeOiMaxIterations;
   PoseResult result = oi_refine_projectors(points, projectors, from, options);
-  // OI never increases its objective (paper 001 eq. 32): a pose at the iteration cap is still
-  // better than the start, and the residual test below decides on it.
+  // OI never increases its objective (Lu, Hager & Mjolsness 2000 eq. 32): a pose at the iteration
+  // cap is still better than the start, and the residual test below decides on it.
   if (result.status == Status::not_converged && result.cam_from_object.is_finite())
     result.status = Status::ok;
   if (result.cam_from_object.is_finite())
@@ -1349,9 +1351,9 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
       }
       if (tracking_.edge_pose == TrackingOptions::EdgePose::nll) {
         // Tracked by NLL: the prediction only finds the lines; the pose is NLL's linear solution
-        // from them (paper 000 sec. 2.3; parallel families by their vanishing directions),
-        // refined on the edges. Where NLL has no answer (too few directions seen twice), the
-        // prediction is refined instead and the row says edges+oi.
+        // from them (Ansar & Daniilidis 2003 sec. 2.3; parallel families by their vanishing
+        // directions), refined on the edges. Where NLL has no answer (too few directions seen
+        // twice), the prediction is refined instead and the row says edges+oi.
         const PoseResult linear =
             object.size() >= kNllMinLines ? nll(object, lines) : PoseResult{};
         if (linear.ok()) {

@@ -1,5 +1,5 @@
 // Correspondence search for unlabeled image points by the minimum POS deformation measure
-// (paper 002 sec. 12 and 17), confirmed by the POSIT + OI residual.
+// (DeMenthon & Davis 1995 sec. 12 and 17), confirmed by the POSIT + OI residual.
 //
 // Given n model points and m >= n image points (extra, spurious points allowed), find which
 // image point each model point is. Without a prior: four model points spanning the largest
@@ -63,8 +63,8 @@ class BasisPosit {
 //
 // Unlike POSIT's, this G is no gate for the search: four points always fit a homography, and
 // its two orthonormality conditions rest on its perspective terms, which a small or distant
-// quadrilateral hardly determines (the planar pose's two-fold ambiguity; measured on true
-// bases of 30-120 px at 0.5 px noise: G up to 3.6). A planar basis is judged by what it
+// quadrilateral hardly determines (the planar pose's two-fold ambiguity: true bases of tens of
+// pixels at half a pixel of noise can have a large G). A planar basis is judged by what it
 // predicts for the other points instead. Which side of the plane faces the camera, though, is
 // well determined (the sign of det H: the signed distance to the plane).
 class BasisPlanar {
@@ -111,10 +111,8 @@ struct MatchOptions {
   // Coplanar points seen from one side only (dots printed on a plate): the model-frame
   // direction of that side. Poses from behind are not taken. Null: either side.
   const Vec3* facing = nullptr;
-  bool is_valid() const {
-    return gate > 0 && confirm >= 1 && max_basis_deformation > 0 && budget_ms >= 0 &&
-           noise >= 0 && distinct_sigmas > 0 && (facing == nullptr || facing->allFinite());
-  }
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // Another reading of the image that fits it as well as the chosen one, within the noise

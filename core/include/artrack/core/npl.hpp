@@ -1,5 +1,5 @@
-// NPL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003), paper 000
-// (docs/DESIGN.md lists the papers), sec. 2.1-2.2 and 3.2.
+// NPL: Ansar & Daniilidis, "Linear Pose Estimation from Points or Lines" (PAMI 2003; docs/DESIGN.md
+// lists the papers), sec. 2.1-2.2 and 3.2.
 //
 // Unknowns: the depth scalings t_i with camera point t_i p_i, p_i = (x_i, y_i, 1). The rigidity
 // constraints b_ij = t_i^2 p_ii + t_j^2 p_jj - 2 t_i t_j p_ij (eq. 7, p_ij = p_i . p_j) are
@@ -15,6 +15,8 @@
 // `max_linear_points` a well-spread subset is used for the linear step (farthest-point
 // sampling in the object), and the result says so (points_used < n, message).
 #pragma once
+
+#include <string>
 
 #include <span>
 #include <vector>
@@ -32,7 +34,8 @@ struct NplOptions {
   // Assumed image noise (standard deviation, normalized units): if > 0, the result's
   // predicted_error holds the bound of sec. 3.2 on |x_e| / |x| (lambda = 2).
   double assumed_noise = 0;
-  bool is_valid() const;
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 PoseResult npl(std::span<const Vec3> object, std::span<const Vec2> image_normalized,

@@ -1,5 +1,5 @@
 // Orthogonal Iteration: Lu, Hager & Mjolsness, "Fast and Globally Convergent Pose Estimation
-// from Video Images" (PAMI 2000), paper 001 (docs/DESIGN.md lists the papers).
+// from Video Images" (PAMI 2000; docs/DESIGN.md lists the papers).
 //
 // Minimizes the object-space collinearity error E(R, t) = sum |(I - V_i)(R p_i + t)|^2
 // (eq. 19) with V_i = v_i v_i^T / v_i^T v_i (eq. 18): each iteration solves the absolute
@@ -13,6 +13,8 @@
 //
 // Preconditions: >= 3 non-collinear points (>= 4 for a unique pose), normalized image points.
 #pragma once
+
+#include <string>
 
 #include <span>
 
@@ -30,8 +32,8 @@ struct OiOptions {
   // Stop when the decrease of the objective still to come is below this fraction of it. OI
   // converges linearly (successive decreases shrink by a ratio rho), so what remains is
   // estimated as d rho / (1 - rho) from the last decrease d: slowly converging problems
-  // (planar targets, rho near 1) are not stopped early. Measured (BENCHMARKS.md): 1e-3 gives
-  // the same mean pose errors as 1e-9 to the fourth digit at a third of the iterations.
+  // (planar targets, rho near 1) are not stopped early. 1e-3: tighter tolerances cost
+  // iterations without changing the mean pose errors (BENCHMARKS.md).
   double relative_tolerance = 1e-3;
   // ... or falls below this absolute value (noise-free data converge towards E = 0). The
   // weighted objective is in squared normalized image units, the unweighted one in squared
@@ -41,10 +43,10 @@ struct OiOptions {
   // Planar targets (coplanar object points): where the objective decreases slowly (successive
   // decreases shrinking by less than half), extrapolate the last rotation increment and keep
   // the lowest objective found (E never increases, eq. 32); stop only when the rotation still
-  // to come is small too, the decrease measured under one set of weights. From a start inside
+  // to come is small too, the decrease taken under one set of weights. From a start inside
   // the valley between the two minima of the planar ambiguity, plain OI crawls along it for
   // hundreds of iterations, and its objective rule stopped it degrees short. false: plain OI
-  // (paper 001 as written). Not used on general points (oi.cpp says why).
+  // (Lu, Hager & Mjolsness 2000 as written). Not used on general points (oi.cpp says why).
   bool accelerate = true;
   // Another minimum's rotation (planar_pose refines each of its two minima inside its own
   // basin): an extrapolation that would bring the rotation nearer to it than to the start is
@@ -53,7 +55,8 @@ struct OiOptions {
   // Record E after every iteration (unweighted objective, eq. 19) into `history`, for tests.
   double* history = nullptr;
   int history_capacity = 0;
-  bool is_valid() const;
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // OI from its own weak-perspective start (sec. 3.4).

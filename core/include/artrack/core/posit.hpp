@@ -1,5 +1,5 @@
-// POS and POSIT: DeMenthon & Davis, "Model-Based Object Pose in 25 Lines of Code" (IJCV 1995),
-// paper 002 (docs/DESIGN.md lists the papers).
+// POS and POSIT: DeMenthon & Davis, "Model-Based Object Pose in 25 Lines of Code" (IJCV 1995;
+// docs/DESIGN.md lists the papers).
 //
 // POS (sec. 8) solves A I = x', A J = y' (eq. 11) with the object matrix B = pinv(A) (eq. 12),
 // where row i of A is M0Mi, the vector from the reference point M0 (the first object point) to
@@ -10,6 +10,8 @@
 // reported as Status::degenerate: use planar_pose() instead. Image points are normalized
 // (focal length 1), so Z0 = 1 / s and t = (x0, y0, 1) / s.
 #pragma once
+
+#include <string>
 
 #include <span>
 #include <vector>
@@ -48,7 +50,8 @@ struct PositOptions {
   // instead of orthonormalizing it (sec. 10 step 5). For reproducing the paper only.
   bool raw_rotation = false;
 
-  bool is_valid() const;
+  // False, and the field and its allowed range in *why, for options out of range.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // POSIT for a prepared model. `image_normalized` has one point per model point, in model order.
