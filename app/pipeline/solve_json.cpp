@@ -117,7 +117,7 @@ SolveOptions parse_options(const json& root, const Camera& camera) {
       throw FieldError{field, "is not a known option"};
     }
   }
-  // NPL's error prediction (paper 000 sec. 3) works in normalized units.
+  // NPL's error prediction (Ansar & Daniilidis 2003 sec. 3) works in normalized units.
   options.npl.assumed_noise = camera.normalized_length(noise_px);
   return options;
 }
@@ -221,7 +221,7 @@ json solve_lines_problem(const json& problem, const std::string& prefix, Method 
 }
 
 // Unlabeled image points (possibly with extras): the assignment by minimum POS deformation,
-// confirmed by the POSIT + OI residual (paper 002 sec. 12).
+// confirmed by the POSIT + OI residual (DeMenthon & Davis 1995 sec. 12).
 json solve_match_problem(const json& problem, const std::string& prefix, const Camera& camera) {
   const auto object = parse_points<3>(problem, "object_points", prefix);
   const auto image_px = parse_points<2>(problem, "image_points", prefix);
