@@ -122,6 +122,8 @@ constexpr double kSpotResidualNoises = 3;
 // A track whose spots were told apart at most this many frames ago still chooses among the
 // readings of the whole-frame search by that frame's pose.
 constexpr int kVouchedMisses = 5;
+// The least budget a search is given after a relocalization spent the rest (wall clock).
+constexpr double kMinLeftMs = 0.5;
 // The frame size the search budget is stated for.
 constexpr double kBudgetPixels = 640.0 * 480.0;
 
@@ -287,7 +289,8 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   // The whole-frame search, timed.
   auto search = [&] {
     const auto t0 = std::chrono::steady_clock::now();
-    ObjectTrack found = acquire(state, &state.search_cursor, points_px, gray, detection);
+    ObjectTrack found =
+        acquire(state, &state.search_cursor, points_px, gray, detection, std::max(0.0, reloc_ms));
     found.search_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return found;
@@ -842,7 +845,7 @@ void ObjectTracker::prepare(cv::Size frame) const {
 // says which one it is.
 ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
                                    const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
-                                   DetectionClock& detection) const {
+                                   DetectionClock& detection, double spent_ms) const {
   if (gray == nullptr || gray->empty() || !acquirer_->possible()) {
     // A bare point set (blobs): the correspondence search over the frame's points alone.
     if (model_.detector != detect::TargetModel::PointDetector::corners && !points_px.empty())
@@ -856,7 +859,10 @@ ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
   // confirmations the rest; a confirmation is not started when the last one's time would run
   // past the end.
   using Clock = std::chrono::steady_clock;
-  const double budget_ms = tracking_.search_budget_ms * static_cast<double>(gray->size().area()) / kBudgetPixels;
+  // What a relocalization already spent this frame comes out of it (a search that has nothing
+  // left stops at its first clock check, exhausted, and the next frame goes on).
+  const double full_ms = tracking_.search_budget_ms * static_cast<double>(gray->size().area()) / kBudgetPixels;
+  const double budget_ms = full_ms > 0 ? std::max(kMinLeftMs, full_ms - spent_ms) : 0.0;
   const Clock::time_point begin = Clock::now();
   const Clock::time_point end =
       begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(budget_ms));

@@ -129,9 +129,10 @@ class ObjectTracker {
   // Every model point in front of the camera and margin_px inside an image of `size` at `pose`.
   bool inside_image(const Pose& pose, cv::Size size, double margin_px) const;
   // The whole-frame search and its confirmation.
+  // spent_ms: time this frame's search already took (the relocalization), out of the budget.
   ObjectTrack acquire(const TargetState& state, long* cursor,
                       const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
-                      DetectionClock& detection) const;
+                      DetectionClock& detection, double spent_ms = 0) const;
   ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px, cv::Size frame,
                              const TargetState& state) const;
   MatchOptions point_match_options() const;
