@@ -28,7 +28,8 @@ is kept in DIR/batch_logs/<id>.log, and removed once the entry succeeds.
 Resume: an entry whose DIR/<id>/ is complete and was made from the same inputs is skipped.
 "The same" is a hash (entry.json's `key`) of the contents of the video (every file of an
 image sequence or folder), the calibration, the scene and the model and texture files it
-names, the options, and artrack's version (`artrack --version`); paths are not part of it.
+names (and the files a .cao model includes by load(...)), the options, and artrack's version
+(`artrack --version`); paths are not part of it.
 An entry whose hash changed (`--frames 0:10` added, the scene edited, a new artrack) runs
 again and its new folder replaces the old one; --force runs every entry again.
 
@@ -173,9 +174,41 @@ def _video_files(video):
     return [video]
 
 
+def _cao_includes(path, seen):
+    """The files a ViSP .cao model includes by `load("name" ...)` lines (each relative to the
+    including file's folder, as detect/model_file.cpp resolves them), recursively, each once;
+    a file that cannot be read includes nothing (it hashes as unreadable)."""
+    out = []
+    try:
+        with open(path, "rb") as f:
+            text = f.read(64 << 20).decode("utf-8", "replace")
+    except OSError:
+        return out
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].lstrip(" \t\r")
+        if not line.startswith("load("):
+            continue
+        close = line.rfind(")")
+        args = line[5:close] if close >= 5 else ""
+        q1 = args.find('"')
+        q2 = args.find('"', q1 + 1) if q1 >= 0 else -1
+        if q2 < 0:
+            continue  # the run reports the malformed line
+        inner = os.path.join(os.path.dirname(path), args[q1 + 1:q2])
+        real = os.path.realpath(inner)
+        if real in seen:
+            continue
+        seen.add(real)
+        out.append(inner)
+        if inner.lower().endswith(".cao"):
+            out.extend(_cao_includes(inner, seen))
+    return out
+
+
 def _scene_files(scene):
-    """The model and texture files a scene names (relative to its folder); [] when it cannot
-    be read (the run then says why)."""
+    """The model and texture files a scene names (relative to its folder) and the files those
+    models include (.cao `load(...)`); [] when the scene cannot be read (the run then says
+    why)."""
     try:
         with open(scene) as f:
             root = json.load(f)
@@ -186,7 +219,10 @@ def _scene_files(scene):
         for node in root.get(key, []) if isinstance(root, dict) else []:
             for field in ("model", "texture"):
                 if isinstance(node, dict) and isinstance(node.get(field), str):
-                    found.append(os.path.join(base, node[field]))
+                    path = os.path.join(base, node[field])
+                    found.append(path)
+                    if field == "model" and path.lower().endswith(".cao"):
+                        found.extend(_cao_includes(path, {os.path.realpath(path)}))
     return found
 
 

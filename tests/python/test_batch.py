@@ -251,6 +251,63 @@ def test_slurm_without_dask_jobqueue_says_what_to_install(tmp_path):
     assert not (tmp_path / "out" / "a").exists()
 
 
+def load_batch_module():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("artrack_batch", BATCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_resume_hashes_the_model_a_scene_names_and_the_files_it_loads(tmp_path):
+    # A corner_object's model (relative to the scene) and the .cao files it includes by
+    # load(...) (relative to the including file) are part of the key: editing either runs the
+    # entry again, nothing edited skips it; a missing include hashes as missing.
+    mod = load_batch_module()
+    scene_dir = tmp_path / "scene"
+    (scene_dir / "parts").mkdir(parents=True)
+    shutil.copy(os.path.join(SAMPLE, "scene.json"), scene_dir / "scene.json")
+    scene = json.loads((scene_dir / "scene.json").read_text())
+    scene.setdefault("targets", []).append(
+        {"name": "box", "type": "corner_object", "model": "models/box.cao"})
+    (scene_dir / "scene.json").write_text(json.dumps(scene))
+    (scene_dir / "models").mkdir()
+    (scene_dir / "models" / "box.cao").write_text(
+        'V1\n# a box from its parts\nload("../parts/half.cao", t=[0, 0, 0], tu=[0, 0, 0])\n'
+        "0\n0\n0\n0\n0\n0\n")
+    (scene_dir / "parts" / "half.cao").write_text(
+        'V1\nload("lid.cao")\n4\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0\n0\n1\n4 0 1 2 3\n0\n0\n0\n')
+    (scene_dir / "parts" / "lid.cao").write_text("V1\n0\n0\n0\n0\n0\n0\n")
+    entry = sample_entry("a", "0:10", scene=str(scene_dir / "scene.json"))
+    entry.setdefault("options", [])
+
+    def key():
+        return mod.entry_key(entry, "1.0")
+
+    first = key()
+    assert key() == first  # unchanged: the same key, the entry is skipped
+    files = [os.path.normpath(os.path.relpath(p, scene_dir))
+             for p in mod._scene_files(entry["scene"])]
+    at = files.index(os.path.join("models", "box.cao"))
+    assert files[at + 1:at + 3] == [os.path.join("parts", "half.cao"),
+                                    os.path.join("parts", "lid.cao")]
+    with open(scene_dir / "models" / "box.cao", "a") as f:
+        f.write("\n")
+    edited_model = key()
+    assert edited_model != first
+    with open(scene_dir / "parts" / "lid.cao", "a") as f:
+        f.write("# edited\n")
+    edited_include = key()
+    assert edited_include not in (first, edited_model)
+    assert key() == edited_include
+    (scene_dir / "parts" / "lid.cao").unlink()
+    missing = key()  # no crash; a key of its own
+    assert missing not in (first, edited_model, edited_include)
+    # A model that includes itself is hashed once, not forever.
+    (scene_dir / "parts" / "lid.cao").write_text('V1\nload("lid.cao")\n')
+    assert len(mod._scene_files(entry["scene"])) == len(files)
+
+
 def test_resume_goes_by_a_hash_of_the_inputs_options_and_version(tmp_path):
     scene_dir = tmp_path / "scene"
     scene_dir.mkdir()
