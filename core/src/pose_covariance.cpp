@@ -69,4 +69,88 @@ double noise_from_residual(double residual_rms, size_t points) {
   return std::sqrt(n * residual_rms * residual_rms / (2 * n - 6));
 }
 
+namespace {
+
+// The line of a segment at a pose (homogeneous, normalized coordinates), scaled so that l . u
+// is the signed distance of u = (x, y, 1); false where undefined (behind the camera, or the
+// segment through the centre).
+bool segment_line(const Pose& pose, const Segment3& s, Vec3* pa, Vec3* pb, Vec3* line,
+                  double* scale) {
+  *pa = pose * s.first;
+  *pb = pose * s.second;
+  if (!(pa->z() > 1e-12) || !(pb->z() > 1e-12)) return false;
+  *line = pa->cross(*pb);
+  const double n = line->head<2>().norm();
+  if (!(n > 1e-15)) return false;
+  *scale = 1 / n;
+  return true;
+}
+
+}  // namespace
+
+std::optional<Mat6> edge_pose_covariance(const Pose& cam_from_object,
+                                         std::span<const Segment3> segments,
+                                         const std::vector<std::vector<Vec2>>& points,
+                                         double sigma_normalized) {
+  const double sigma = sigma_normalized;
+  if (!(sigma > 0) || !std::isfinite(sigma) || points.size() != segments.size())
+    return std::nullopt;
+  Mat6 information = Mat6::Zero();
+  size_t used = 0;
+  for (size_t k = 0; k < segments.size(); ++k) {
+    Vec3 pa, pb, l;
+    double scale = 0;
+    if (!segment_line(cam_from_object, segments[k], &pa, &pb, &l, &scale)) continue;
+    const Vec3 qa = pa - cam_from_object.translation, qb = pb - cam_from_object.translation;
+    // dP = dtheta x q + dt for each end; dl = dPa x Pb + Pa x dPb.
+    // dl/d(dtheta): (dtheta x qa) x Pb = -Pb x (dtheta x qa) = -[Pb]x (-[qa]x) dtheta.
+    auto skew = [](const Vec3& v) {
+      Mat3 m;
+      m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+      return m;
+    };
+    Eigen::Matrix<double, 3, 6> dl;
+    dl.leftCols<3>() = skew(pb) * skew(qa) - skew(pa) * skew(qb);
+    dl.rightCols<3>() = -skew(pb) + skew(pa);
+    for (const Vec2& x : points[k]) {
+      const Vec3 u(x.x(), x.y(), 1);
+      const double d = l.dot(u) * scale;
+      // d = (l . u) / |l_12|: dd = (u^T dl) / |l_12| - d (l_12^T dl_12) / |l_12|^2.
+      Eigen::Matrix<double, 1, 6> j =
+          u.transpose() * dl * scale - d * scale * scale * l.head<2>().transpose() * dl.topRows<2>();
+      if (!j.allFinite()) continue;
+      information += j.transpose() * j;
+      ++used;
+    }
+  }
+  if (used < 6) return std::nullopt;
+  const Eigen::LDLT<Mat6> ldlt(information);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return std::nullopt;
+  const auto d = ldlt.vectorD();
+  if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return std::nullopt;
+  const Mat6 c = ldlt.solve(Mat6::Identity()) * (sigma * sigma);
+  if (!c.allFinite()) return std::nullopt;
+  return Mat6(0.5 * (c + c.transpose()));
+}
+
+double edge_noise_from_residual(const Pose& cam_from_object, std::span<const Segment3> segments,
+                                const std::vector<std::vector<Vec2>>& points) {
+  if (points.size() != segments.size()) return kNaN;
+  double ss = 0;
+  size_t n = 0;
+  for (size_t k = 0; k < segments.size(); ++k) {
+    Vec3 pa, pb, l;
+    double scale = 0;
+    if (!segment_line(cam_from_object, segments[k], &pa, &pb, &l, &scale)) continue;
+    for (const Vec2& x : points[k]) {
+      const double d = l.dot(Vec3(x.x(), x.y(), 1)) * scale;
+      if (!std::isfinite(d)) continue;
+      ss += d * d;
+      ++n;
+    }
+  }
+  if (n <= 6) return kNaN;
+  return std::sqrt(ss / static_cast<double>(n - 6));
+}
+
 }  // namespace artrack

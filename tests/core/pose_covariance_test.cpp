@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
+#include "artrack/core/oi.hpp"
 #include "artrack/core/pose_covariance.hpp"
 #include "artrack/core/solve.hpp"
 #include "artrack/core/synthetic.hpp"
@@ -294,6 +297,182 @@ TEST(PoseCovariance, RefusesWhatDoesNotDetermineAPose) {
       << "collinear";
   EXPECT_FALSE(pose_covariance(pose, synthetic::tag_corners(0.05), 0));
   EXPECT_TRUE(pose_covariance(pose, synthetic::tag_corners(0.05), 1e-3));
+}
+
+
+// Edge poses (edge_pose_covariance): a box's visible edges projected at a known pose, points
+// sampled along each with Gaussian image noise, each edge's line fitted to its points and the
+// pose refined as the corner_object tracker refines it (ObjectTracker::refine_on_edges: OI with
+// the fitted lines' plane projectors, one model point per edge point). Over 500 noise seeds per
+// pose each predicted standard deviation (at the estimate, sigma from its residual, averaged over
+// the seeds) is within 20 % of the empirical one.
+struct BoxEdges {
+  std::vector<Segment3> segments;  // the edges of the faces turned towards the camera
+};
+BoxEdges visible_box_edges(const Pose& pose, const Vec3& half) {
+  std::vector<Vec3> corner;
+  for (int i = 0; i < 8; ++i)
+    corner.emplace_back((i & 1 ? 1 : -1) * half.x(), (i & 2 ? 1 : -1) * half.y(),
+                        (i & 4 ? 1 : -1) * half.z());
+  // The six faces: axis a, side s; corners with that coordinate's sign, in cyclic order.
+  std::vector<std::pair<int, int>> edges;
+  for (int a = 0; a < 3; ++a)
+    for (int side = 0; side < 2; ++side) {
+      Vec3 normal = Vec3::Zero();
+      normal[a] = side ? 1 : -1;
+      const Vec3 centre = normal.cwiseProduct(half);
+      const Vec3 eye = -pose.rotation.transpose() * pose.translation;  // camera in the object
+      if (!(normal.dot(eye - centre) > 0)) continue;
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      const int bit_a = 1 << a, bit_b = 1 << b, bit_c = 1 << c;
+      const int base = side ? bit_a : 0;
+      const int cyc[4] = {base, base | bit_b, base | bit_b | bit_c, base | bit_c};
+      for (int k = 0; k < 4; ++k)
+        edges.emplace_back(std::min(cyc[k], cyc[(k + 1) % 4]), std::max(cyc[k], cyc[(k + 1) % 4]));
+    }
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  BoxEdges out;
+  for (const auto& [i, j] : edges) out.segments.push_back({corner[i], corner[j]});
+  return out;
+}
+
+Vec2 project(const Vec3& p) { return p.head<2>() / p.z(); }
+
+TEST(PoseCovariance, PredictsTheSpreadOfEdgePoses) {
+  const double f = 800, sigma = 0.5 / f;  // half a pixel at f = 800
+  const Vec3 half(0.10, 0.07, 0.05);
+  const int per_edge = 25, trials = 500;
+  std::vector<Pose> poses;
+  {
+    Pose p;
+    p.rotation = rotation_from_rodrigues(Vec3(0.5, -0.6, 0.2));
+    p.translation = Vec3(0.02, -0.01, 0.6);
+    poses.push_back(p);
+    p.rotation = rotation_from_rodrigues(Vec3(-0.9, 0.4, 0.8));
+    p.translation = Vec3(-0.05, 0.03, 1.0);
+    poses.push_back(p);
+    p.rotation = rotation_from_rodrigues(Vec3(0.3, 1.0, -0.4));
+    p.translation = Vec3(0.03, 0.02, 0.45);
+    poses.push_back(p);
+  }
+  Rng rng(2026);
+  std::normal_distribution<double> noise(0, sigma);
+  const char* names[6] = {"w_x", "w_y", "w_z", "t_x", "t_y", "t_z"};
+  for (size_t pi = 0; pi < poses.size(); ++pi) {
+    const Pose& truth = poses[pi];
+    const BoxEdges box = visible_box_edges(truth, half);
+    ASSERT_GE(box.segments.size(), 6u);
+    Mat6 empirical = Mat6::Zero();
+    Eigen::Matrix<double, 6, 1> predicted_var = Eigen::Matrix<double, 6, 1>::Zero();
+    int counted = 0;
+    for (int trial = 0; trial < trials; ++trial) {
+      std::vector<std::vector<Vec2>> points(box.segments.size());
+      std::vector<Vec3> object;
+      std::vector<Mat3> projectors;
+      for (size_t k = 0; k < box.segments.size(); ++k) {
+        const auto& [a, b] = box.segments[k];
+        const Vec3 qa = truth * a, qb = truth * b;
+        const Vec2 pa = project(qa), pb = project(qb);
+        for (int i = 0; i < per_edge; ++i) {
+          const double t = 0.05 + 0.9 * (i + 0.5) / per_edge;
+          points[k].push_back(pa + t * (pb - pa) + Vec2(noise(rng), noise(rng)));
+        }
+        // The edge's line fitted to its points (total least squares), as the edge search fits
+        // it, and its interpretation plane's projector.
+        Vec2 mean = Vec2::Zero();
+        for (const Vec2& x : points[k]) mean += x / per_edge;
+        Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+        for (const Vec2& x : points[k]) scatter += (x - mean) * (x - mean).transpose();
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
+        const Vec2 dir = eig.eigenvectors().col(1);
+        const Vec3 nrm =
+            Vec3(mean.x(), mean.y(), 1).cross(Vec3(mean.x() + dir.x(), mean.y() + dir.y(), 1))
+                .normalized();
+        const Mat3 projector = Mat3::Identity() - nrm * nrm.transpose();
+        const Vec2 ab = pb - pa;
+        for (const Vec2& x : points[k]) {
+          const double u = std::clamp((x - pa).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+          const double s = u * qa.z() / ((1 - u) * qb.z() + u * qa.z());
+          object.push_back(a + s * (b - a));
+          projectors.push_back(projector);
+        }
+      }
+      OiOptions options;
+      const PoseResult r = oi_refine_projectors(object, projectors, truth, options);
+      ASSERT_TRUE(r.cam_from_object.is_finite());
+      const Pose& est = r.cam_from_object;
+      Eigen::Matrix<double, 6, 1> e;
+      e.head<3>() = rodrigues_from_rotation(est.rotation * truth.rotation.transpose());
+      e.tail<3>() = est.translation - truth.translation;
+      empirical += e * e.transpose() / trials;
+      const double s_hat = edge_noise_from_residual(est, box.segments, points);
+      const auto c = edge_pose_covariance(est, box.segments, points, s_hat);
+      ASSERT_TRUE(c);
+      predicted_var += c->diagonal();
+      ++counted;
+    }
+    predicted_var /= counted;
+    const auto at_truth = edge_pose_covariance(truth, box.segments,
+                                               std::vector<std::vector<Vec2>>(), sigma);
+    EXPECT_FALSE(at_truth);  // no points for the segments: undefined
+    std::printf("edge pose %zu (%zu edges, z %.2f m):", pi, box.segments.size(),
+                truth.translation.z());
+    for (int i = 0; i < 6; ++i) {
+      const double predicted = std::sqrt(predicted_var(i)), seen = std::sqrt(empirical(i, i));
+      std::printf(" %s %.3g/%.3g", names[i], predicted, seen);
+      EXPECT_NEAR(seen / predicted, 1.0, kSpreadRatio) << "pose " << pi << " " << names[i];
+    }
+    std::printf("  (predicted/empirical sigma; rad, m)\n");
+  }
+}
+
+// The Jacobian is the derivative of the point-to-line distance: the covariance from it matches
+// one from central differences.
+TEST(PoseCovariance, EdgeJacobianMatchesFiniteDifferences) {
+  Pose pose;
+  pose.rotation = rotation_from_rodrigues(Vec3(0.4, -0.3, 0.2));
+  pose.translation = Vec3(0.05, -0.02, 0.7);
+  const BoxEdges box = visible_box_edges(pose, Vec3(0.1, 0.08, 0.06));
+  std::vector<std::vector<Vec2>> points(box.segments.size());
+  Rng rng(5);
+  std::uniform_real_distribution<double> along(0, 1), off(-0.01, 0.01);
+  for (size_t k = 0; k < box.segments.size(); ++k)
+    for (int i = 0; i < 6; ++i) {
+      const Vec2 pa = project(pose * box.segments[k].first), pb = project(pose * box.segments[k].second);
+      points[k].push_back(pa + along(rng) * (pb - pa) + Vec2(off(rng), off(rng)));
+    }
+  auto distance = [&](const Pose& p, size_t k, const Vec2& x) {
+    const Vec3 l = (p * box.segments[k].first).cross(p * box.segments[k].second);
+    return l.dot(Vec3(x.x(), x.y(), 1)) / l.head<2>().norm();
+  };
+  Mat6 information = Mat6::Zero();
+  const double h = 1e-6;
+  for (size_t k = 0; k < box.segments.size(); ++k)
+    for (const Vec2& x : points[k]) {
+      Eigen::Matrix<double, 1, 6> j;
+      for (int i = 0; i < 6; ++i) {
+        Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+        d(i) = h;
+        auto moved = [&](double sign) {
+          Pose p = pose;
+          p.rotation = rotation_from_rodrigues(sign * d.head<3>()) * pose.rotation;
+          p.translation = pose.translation + sign * d.tail<3>();
+          return p;
+        };
+        j(i) = (distance(moved(1), k, x) - distance(moved(-1), k, x)) / (2 * h);
+      }
+      information += j.transpose() * j;
+    }
+  const auto c = edge_pose_covariance(pose, box.segments, points, 1.0);
+  ASSERT_TRUE(c);
+  const Mat6 numeric = information.inverse();
+  EXPECT_LT((*c - numeric).norm(), 1e-4 * numeric.norm());
+  // One edge (a line) does not fix a pose.
+  EXPECT_FALSE(edge_pose_covariance(pose, std::span(box.segments).first(1),
+                                    std::vector(points.begin(), points.begin() + 1), 1.0));
+  EXPECT_TRUE(std::isnan(edge_noise_from_residual(pose, std::span(box.segments).first(1),
+                                                  {std::vector<Vec2>(6, Vec2::Zero())})));
 }
 
 }  // namespace

@@ -33,6 +33,7 @@
 #include <Eigen/Core>
 #include <optional>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "artrack/core/camera.hpp"
@@ -56,5 +57,31 @@ std::optional<Mat6> pose_covariance_px(const Camera& camera, const Pose& cam_fro
 // the RMS image distance over the N points (reprojection_rms_*: SSR = N rms^2). NaN when
 // 2N <= 6 (an exact fit: no degrees of freedom left) or the residual is not finite.
 double noise_from_residual(double residual_rms, size_t points);
+
+// Poses fitted to edges (a corner_object tracked by its outline: track/object_tracker.hpp). The
+// measurements are image points found along each model edge, and what the fit sees of each is
+// its signed distance to the projected model edge's line (the along-edge position is not
+// measured). In normalized coordinates, with l = P_a x P_b the line through the camera points of
+// the segment's ends (the normal of its interpretation plane) and u = (x, y, 1) an edge point,
+//   d = l . u / |(l_1, l_2)|,
+// and J_i is the 1x6 Jacobian of d with respect to the same (dtheta, dt) as above (left
+// perturbation: P -> P + dtheta x (R X) + dt). The covariance is again sigma^2 (sum_i J_i^T
+// J_i)^-1, H&Z result 5.10 with one scalar measurement per point (the point-to-line error of
+// model-based edge tracking: Drummond & Cipolla 2002, Comport et al. 2006; its covariance as
+// in H&Z). sigma is the noise of one distance (normalized units): a point's image noise
+// across the edge.
+using Segment3 = std::pair<Vec3, Vec3>;
+// segments[k]'s edge points, points[k] (normalized coordinates). Nullopt with fewer than 6
+// points in front of the camera, a segment whose line is undefined at the pose being skipped,
+// an information matrix numerically singular (edges all parallel, or of one plane seen
+// edge-on), or sigma <= 0.
+std::optional<Mat6> edge_pose_covariance(const Pose& cam_from_object,
+                                         std::span<const Segment3> segments,
+                                         const std::vector<std::vector<Vec2>>& points,
+                                         double sigma_normalized);
+// The noise a fit to edges shows: sqrt(SSR / (N - 6)) over the N edge points' distances (as
+// noise_from_residual, with one coordinate per point). NaN when N <= 6 or nothing finite.
+double edge_noise_from_residual(const Pose& cam_from_object, std::span<const Segment3> segments,
+                                const std::vector<std::vector<Vec2>>& points);
 
 }  // namespace artrack
