@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
 #include <map>
+#include <Eigen/Cholesky>
 #include <random>
 
 #include "artrack/core/metrics.hpp"
@@ -21,6 +22,7 @@
 #include "artrack/render/gl_context.hpp"
 #include "artrack/render/renderer.hpp"
 #include "artrack/track/object_tracker.hpp"
+#include "artrack/track/pose_stage.hpp"
 #include "common/rendered_objects.hpp"
 
 namespace artrack {
@@ -273,6 +275,46 @@ TEST(ObjectTracker, FollowsARenderedPrintedCubeFromItsOutline) {
 // them (the faces here are lit unequally, so the creases show).
 TEST(ObjectTracker, FollowsTheRenderedCubeFromAllItsVisibleEdges) {
   expect_tracked_by_edges(track::TrackingOptions::Edges::all, kAllEdgesWorstDeg, kAllEdgesWorstMm);
+}
+
+// Edge-tracked poses carry their covariance (ObjectTracker::edge_covariance, core's
+// edge_pose_covariance) through the pose stage into the row, as tags' do: every posed frame of
+// the rendered orbit has a finite, positive definite 6x6 at a noise no lower than the floor.
+TEST(ObjectTracker, EdgePosesCarryAFiniteCovariance) {
+  const Sequence& s = sequence();
+  if (s.gray.empty()) GTEST_SKIP() << "no OSMesa context";
+  Target target = cube_model(testing::perturbed_first_pose(s));
+  target.model.name = "cube";
+  target.tracking.use_points = false;
+  target.tracking.edges = track::TrackingOptions::Edges::outline;
+  const std::vector<detect::TargetModel> models = {target.model};
+  const std::vector<track::TrackingOptions> tracking = {target.tracking};
+  track::PoseStage stage(models, tracking, s.camera);
+  int posed = 0, with_covariance = 0;
+  double ratio2 = 0;  // the true error over the predicted sigma, squared, summed (t_z)
+  for (int f = 0; f < kFrames; ++f) {
+    track::FrameDetections frame;
+    frame.gray = s.gray[f];
+    frame.time_s = f / 30.0;
+    const auto rows = stage.process(frame);
+    ASSERT_EQ(rows.size(), 1u);
+    const track::TargetResult& r = rows[0];
+    if (!r.ok()) continue;
+    ++posed;
+    if (!r.covariance.allFinite()) continue;
+    ++with_covariance;
+    EXPECT_GE(r.covariance_noise_px, track::kMinCovarianceNoisePx);
+    EXPECT_LT((r.covariance - r.covariance.transpose()).norm(), 1e-12 * r.covariance.norm());
+    EXPECT_GT(Eigen::LDLT<Mat6>(r.covariance).vectorD().minCoeff(), 0);
+    const double e = r.cam_from_target.translation.z() - s.truth[f].translation.z();
+    ratio2 += e * e / r.covariance(5, 5);
+  }
+  EXPECT_GE(posed, kFrames - 2);
+  EXPECT_EQ(with_covariance, posed);
+  if (with_covariance > 0)
+    std::printf("edge covariance on the rendered orbit: %d of %d posed frames; RMS t_z error "
+                "over predicted sigma %.2f\n",
+                with_covariance, posed, std::sqrt(ratio2 / with_covariance));
 }
 
 // Corners alone (Shi-Tomasi + the POS-deformation match + OI) are less accurate than the

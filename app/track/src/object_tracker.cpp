@@ -1293,6 +1293,29 @@ PoseResult ObjectTracker::refine_on_edges(const Pose& from,
   return result;
 }
 
+std::optional<Mat6> ObjectTracker::edge_covariance(
+    const Pose& pose, const std::vector<detect::EdgeObservation>& observed,
+    const std::vector<int>& ids, double min_noise_px, double* noise_px) const {
+  if (observed.empty() || observed.size() != ids.size()) return std::nullopt;
+  std::vector<Segment3> segments;
+  std::vector<std::vector<Vec2>> points;
+  for (size_t k = 0; k < observed.size(); ++k) {
+    Vec3 a, b;
+    if (!in_front(pose, ids[k], &a, &b)) continue;
+    segments.push_back({a, b});
+    auto& p = points.emplace_back();
+    for (const auto& x : observed[k].points)
+      p.push_back(camera_.normalized_from_pixel(Vec2(x.x, x.y)));
+  }
+  const double per_px = camera_.normalized_length(1.0);
+  const double sigma =
+      std::max(edge_noise_from_residual(pose, segments, points), min_noise_px * per_px);
+  if (!std::isfinite(sigma)) return std::nullopt;
+  auto c = edge_pose_covariance(pose, segments, points, sigma);
+  if (c && noise_px) *noise_px = sigma / per_px;
+  return c;
+}
+
 // RMS distance (pixels) of all the edge points found to their projected model edges.
 double ObjectTracker::edges_rms_px(const Pose& pose,
                                    const std::vector<detect::EdgeObservation>& observed,

@@ -94,6 +94,14 @@ TargetResult PoseStage::track_object(size_t index, const FrameDetections& frame,
     r.confidence = o.confidence;
     for (const auto& e : o.edges)
       r.evidence_px.insert(r.evidence_px.end(), e.points.begin(), e.points.end());
+    // Edge-tracked poses: the covariance of the fit to the edge points (core/
+    // pose_covariance.hpp, edge_pose_covariance), at this frame's residual noise.
+    double noise_px = kNaN;
+    if (const auto cov = tracker.edge_covariance(o.cam_from_target, o.edges, o.edge_ids,
+                                                 kMinCovarianceNoisePx, &noise_px)) {
+      r.covariance = *cov;
+      r.covariance_noise_px = noise_px;
+    }
   }
   return r;
 }

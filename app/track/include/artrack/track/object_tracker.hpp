@@ -15,6 +15,7 @@
 #include "artrack/core/camera.hpp"
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/nll.hpp"
+#include "artrack/core/pose_covariance.hpp"
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/edges.hpp"
 #include "artrack/detect/targets.hpp"
@@ -113,6 +114,15 @@ class ObjectTracker {
   // (ObjectAcquirer::evidence), the score a tracked frame's verdict rests on. Models without
   // faces (spots) have no outline: all zero.
   ObjectAcquirer::Evidence pose_evidence(const cv::Mat& gray, const Pose& pose) const;
+  // An edge-tracked pose's first-order covariance (core/pose_covariance.hpp,
+  // edge_pose_covariance): from its edge points' distances to their projected model edges (the
+  // edges' parts in front of the camera, as the fit uses them), at the noise their residual shows
+  // over its N - 6 degrees of freedom, never below min_noise_px; that noise (pixels) in
+  // *noise_px. Nullopt without edges or where the edges do not fix the pose.
+  std::optional<Mat6> edge_covariance(const Pose& pose,
+                                      const std::vector<detect::EdgeObservation>& observed,
+                                      const std::vector<int>& ids, double min_noise_px,
+                                      double* noise_px) const;
 
  private:
   // Tracking from the state's last pose (and its velocity).

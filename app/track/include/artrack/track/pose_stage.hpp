@@ -72,7 +72,11 @@ struct TargetResult {
   // (a running mean over about 10 frames, this one included): a single tag's four corners
   // leave 2 degrees of freedom, so one frame's own estimate is exponentially distributed and
   // would make 1 frame in 20 twenty times too sure of itself. Never below
-  // kMinCovarianceNoisePx. NaN elsewhere (corner_object targets).
+  // kMinCovarianceNoisePx. corner_object targets whose pose was fitted to edges: the same 6x6
+  // from the edge points' distances to their projected model edges (edge_pose_covariance), at
+  // the noise this frame's edge residual shows over its N - 6 degrees of freedom (not pooled:
+  // an outline's dozens of points leave enough), never below kMinCovarianceNoisePx. NaN
+  // elsewhere (corner_object targets posed from their corners alone).
   Mat6 covariance = Mat6::Constant(kNaN);
   double covariance_noise_px = kNaN;
   // With smoothing: the filtered pose (pose_filter.hpp) and what the filter did this frame.
