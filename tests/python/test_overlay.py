@@ -139,8 +139,16 @@ def test_corner_object_targets_from_python(tmp_path):
         pytest.skip("visp-images-data not installed")
     res = artrack.overlay(video=video, calib=os.path.join(DATA, "visp_cube/calib.yml"),
                           scene=os.path.join(DATA, "visp_cube/scene.json"),
-                          out=tmp_path / "cube.mp4", frames="0:30")
+                          out=tmp_path / "cube.mp4", frames="0:30", covariance=True)
     assert sum(p.ok for p in res.poses) == 30
+    # Edge-tracked poses carry their covariance (from the edge points), in Python and in
+    # poses.csv's cov_* columns.
+    assert all(p.covariance is not None and p.covariance.shape == (6, 6)
+               and np.isfinite(p.covariance).all() and (np.diag(p.covariance) > 0).all()
+               for p in res.poses)
+    with open(tmp_path / "poses.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert all(float(r["cov_noise_px"]) >= 0.05 and float(r["cov_tz_tz"]) > 0 for r in rows)
     # The evidence score behind each verdict (tags have none).
     assert all(0 <= p.confidence <= 1 for p in res.poses)
     assert all(p.confidence >= 0.7 for p in res.poses if p.track != "uncertain")
