@@ -208,7 +208,7 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
         << in->first.rows << " (" << o.video << ")\n";
     return kExitBadInput;
   }
-  for (const auto& t : in->scene->targets)
+  for (const auto& [t, tracking] : in->scene->targets)
     if ((t.kind == detect::TargetModel::Kind::tags ||
          t.kind == detect::TargetModel::Kind::tag_family) &&
         t.family != o.detector.family) {
@@ -290,7 +290,7 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
   }
   // TUM trajectories: one per target, kept in memory and written with the other outputs.
   const bool single_target = scene.targets.size() == 1 &&
-                             scene.targets[0].kind != detect::TargetModel::Kind::tag_family;
+                             scene.targets[0].model.kind != detect::TargetModel::Kind::tag_family;
   std::vector<StagedFile> tum_staged(sink.tum.lines().size());
   std::vector<StagedFile*> commit = {&out.poses, &out.timing};
   if (o.write_video) commit.push_back(&out.video);
@@ -353,7 +353,7 @@ std::string no_target_message(const OverlayOptions& o, const Scene& scene,
     m += o.detector.family + " tags found: " + list(seen);
   }
   std::vector<std::string> wanted;
-  for (const auto& t : scene.targets)
+  for (const auto& [t, tracking] : scene.targets)
     if (t.kind == detect::TargetModel::Kind::tags) {
       std::vector<std::string> ids;
       for (const auto& tag : t.tags) ids.push_back(std::to_string(tag.id));
@@ -391,7 +391,7 @@ int run_overlay(const OverlayOptions& options_in) {
   detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate);
   // Every tag of every target seen is searched where the target's pose in the plan's base
   // frame puts it, hidden ones included (a tag coming out from behind an occluder).
-  guide.set_predictor([&targets = in.scene->targets, camera = in.calib->camera](
+  guide.set_predictor([targets = in.scene->models(), camera = in.calib->camera](
                           const std::vector<detect::TagDetection>& found) {
     return detect::predict_tag_quads(targets, camera, found);
   });

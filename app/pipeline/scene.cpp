@@ -446,7 +446,7 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
 }
 
 VirtualObject parse_object(const json& node, const std::string& prefix, const fs::path& base,
-                           const std::vector<detect::TargetModel>& targets,
+                           const std::vector<SceneTarget>& targets,
                            std::vector<SceneFile>* files) {
   if (!node.is_object()) throw FieldError{prefix, "must be an object"};
   VirtualObject o;
@@ -455,7 +455,7 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
   o.target = target.get<std::string>();
   const std::string base_name = o.target.substr(0, o.target.find('/'));
   bool known = false;
-  for (const auto& t : targets) known = known || t.name == base_name;
+  for (const auto& t : targets) known = known || t.model.name == base_name;
   if (!known) throw FieldError{prefix + ".target", "names no target of this scene"};
   o.target_from_object = placement(node, prefix);
   if (node.contains("texture")) {
@@ -548,6 +548,20 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
 
 }  // namespace
 
+std::vector<detect::TargetModel> Scene::models() const {
+  std::vector<detect::TargetModel> out;
+  out.reserve(targets.size());
+  for (const SceneTarget& t : targets) out.push_back(t.model);
+  return out;
+}
+
+std::vector<track::TrackingOptions> Scene::tracking() const {
+  std::vector<track::TrackingOptions> out;
+  out.reserve(targets.size());
+  for (const SceneTarget& t : targets) out.push_back(t.tracking);
+  return out;
+}
+
 Scene tag_family_scene(const std::string& family, double size) {
   Scene scene;
   detect::TargetModel t;
@@ -555,8 +569,7 @@ Scene tag_family_scene(const std::string& family, double size) {
   t.kind = detect::TargetModel::Kind::tag_family;
   t.family = family;
   t.default_size = size;
-  scene.targets.push_back(t);
-  scene.tracking.emplace_back();
+  scene.targets.push_back({t, {}});
   VirtualObject cube;
   cube.target = family;
   cube.box.size = Vec3::Constant(size / 2);
@@ -588,12 +601,11 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
       throw FieldError{"targets", "must be a non-empty array"};
     std::set<std::string> names;
     for (size_t i = 0; i < targets.size(); ++i) {
-      track::TrackingOptions tracking;
-      scene.targets.push_back(parse_target(targets[i], "targets[" + std::to_string(i) + "]",
-                                           fs::path(path).parent_path(), &tracking,
-                                           &scene.files));
-      scene.tracking.push_back(tracking);
-      if (!names.insert(scene.targets.back().name).second)
+      SceneTarget target;
+      target.model = parse_target(targets[i], "targets[" + std::to_string(i) + "]",
+                                  fs::path(path).parent_path(), &target.tracking, &scene.files);
+      scene.targets.push_back(std::move(target));
+      if (!names.insert(scene.targets.back().model.name).second)
         throw FieldError{"targets[" + std::to_string(i) + "].name", "appears twice"};
     }
     if (root.contains("objects")) {

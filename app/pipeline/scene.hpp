@@ -32,11 +32,21 @@ struct SceneFile {
   std::string field, path;
 };
 
+// One target of a scene: what it is (detection and pose) and how it is tracked.
+struct SceneTarget {
+  detect::TargetModel model;
+  track::TrackingOptions tracking;
+};
+
 struct Scene {
-  std::vector<detect::TargetModel> targets;
-  std::vector<track::TrackingOptions> tracking;  // one per target, in the same order
+  std::vector<SceneTarget> targets;
   std::vector<VirtualObject> objects;
   std::vector<SceneFile> files;
+
+  // The targets' models, and their tracking options, in the scene's order (copies: for the
+  // detect and track layers, which know no Scene).
+  std::vector<detect::TargetModel> models() const;
+  std::vector<track::TrackingOptions> tracking() const;
 };
 
 // Nullopt and "path: field: reason" on failure. Texture paths are resolved against the scene

@@ -88,14 +88,14 @@ class DetectStage {
   // guide: shared by the workers of a run (null: every frame scanned whole).
   DetectStage(const Scene& scene, std::unique_ptr<detect::AprilTagDetector> detector,
               detect::TagGuide* guide = nullptr)
-      : scene_(scene), detector_(std::move(detector)), guide_(guide) {
-    for (size_t i = 0; i < scene.targets.size(); ++i) {
-      const detect::TargetModel& t = scene.targets[i];
+      : scene_(scene), models_(scene.models()), detector_(std::move(detector)), guide_(guide) {
+    for (const SceneTarget& target : scene.targets) {
+      const detect::TargetModel& t = target.model;
       has_tags_ = has_tags_ || t.kind == detect::TargetModel::Kind::tags ||
                   t.kind == detect::TargetModel::Kind::tag_family;
-      needs_gray_ = needs_gray_ || track::needs_gray_frame(t, scene.tracking[i]);
+      needs_gray_ = needs_gray_ || track::needs_gray_frame(t, target.tracking);
       whole_gray_ = whole_gray_ || t.kind == detect::TargetModel::Kind::chessboard ||
-                    track::needs_frame_blobs(t, scene.tracking[i]);
+                    track::needs_frame_blobs(t, target.tracking);
     }
     whole_gray_ = whole_gray_ || needs_gray_;
   }
@@ -135,16 +135,16 @@ class DetectStage {
                                : detector_->detect(gray);
       if (guide_) guide_->record(w.seq, plan, tags);
       for (const auto& tag : tags) w.tag_ids.push_back(tag.id);
-      d.found = detect::match_tags(scene_.targets, tags);
+      d.found = detect::match_tags(models_, tags);
     }
-    for (size_t i = 0; i < scene_.targets.size(); ++i) {
-      const detect::TargetModel& t = scene_.targets[i];
-      if (!track::needs_frame_blobs(t, scene_.tracking[i]) || d.points.count(t.detector)) continue;
+    for (const SceneTarget& target : scene_.targets) {
+      const detect::TargetModel& t = target.model;
+      if (!track::needs_frame_blobs(t, target.tracking) || d.points.count(t.detector)) continue;
       detect::BlobOptions blobs;
       blobs.bright = t.detector == detect::TargetModel::PointDetector::bright_blobs;
       d.points[t.detector] = detect::detect_blobs(gray, blobs);
     }
-    for (const auto& t : scene_.targets) {
+    for (const detect::TargetModel& t : models_) {
       if (t.kind != detect::TargetModel::Kind::chessboard) continue;
       if (auto corners = detect::detect_chessboard(gray, t.cols, t.rows)) {
         detect::Correspondences c;
@@ -165,6 +165,8 @@ class DetectStage {
 
  private:
   const Scene& scene_;
+  // The scene's target models: the correspondences found point into them.
+  std::vector<detect::TargetModel> models_;
   std::unique_ptr<detect::AprilTagDetector> detector_;
   detect::TagGuide* guide_ = nullptr;
   cv::Mat gray_;
@@ -179,7 +181,9 @@ class TrackStage {
  public:
   TrackStage(const Scene& scene, const detect::Calibration& calib, double assumed_noise_px = 0,
              const track::PoseFilterOptions* smoothing = nullptr)
-      : pose_(scene.targets, scene.tracking, calib.camera, assumed_noise_px, smoothing) {}
+      : models_(scene.models()),
+        tracking_(scene.tracking()),
+        pose_(models_, tracking_, calib.camera, assumed_noise_px, smoothing) {}
 
   // Smoothing that looks ahead (`--smooth-lag`) needs the frames after a frame before that
   // frame's smoothed pose is known: frames are poses in order, held `lag` frames (skipped ones
@@ -220,6 +224,9 @@ class TrackStage {
     if (!w.corrupt) pose_.smooth_late(w.time_s, w.targets);
     emit(w);
   }
+  // The scene's targets as the pose stage takes them (it keeps references: declared first).
+  std::vector<detect::TargetModel> models_;
+  std::vector<track::TrackingOptions> tracking_;
   track::PoseStage pose_;
   std::deque<Work> held_;
 };

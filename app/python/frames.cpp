@@ -254,7 +254,7 @@ std::unique_ptr<PyTracker> make_tracker(const py::object& calib, const std::stri
   if (!scene) throw py::value_error(error);
   t->scene = std::move(*scene);
   // The detector looks for the scene's tag family unless told otherwise.
-  for (const auto& target : t->scene.targets)
+  for (const auto& [target, tracking] : t->scene.targets)
     if (target.kind == detect::TargetModel::Kind::tags ||
         target.kind == detect::TargetModel::Kind::tag_family) {
       t->detector_options.family = target.family;
@@ -268,7 +268,7 @@ std::unique_ptr<PyTracker> make_tracker(const py::object& calib, const std::stri
     throw py::value_error("assumed_noise_px: must be a finite number >= 0");
   if (std::string why; !t->guide_options.is_valid(&why))
     throw py::value_error("full_scan_every: " + why.substr(why.find(' ') + 1));
-  for (const auto& target : t->scene.targets)
+  for (const auto& [target, tracking] : t->scene.targets)
     if ((target.kind == detect::TargetModel::Kind::tags ||
          target.kind == detect::TargetModel::Kind::tag_family) &&
         target.family != t->detector_options.family)
@@ -312,7 +312,7 @@ py::list track_frame(PyTracker& t, const py::object& frame, const py::object& ti
       t.size = view.size();
       t.guide = std::make_unique<detect::TagGuide>(t.guide_options, t.size, app::kDetectWorkers,
                                                    t.detector_options.quad_decimate);
-      t.guide->set_predictor([&targets = t.scene.targets, camera = t.calib.camera](
+      t.guide->set_predictor([targets = t.scene.models(), camera = t.calib.camera](
                                  const std::vector<detect::TagDetection>& found) {
         return detect::predict_tag_quads(targets, camera, found);
       });
@@ -430,7 +430,7 @@ void bind_frames(py::module_& m) {
           "target_names",
           [](const PyTracker& t) {
             std::vector<std::string> names;
-            for (const auto& target : t.scene.targets) names.push_back(target.name);
+            for (const auto& target : t.scene.targets) names.push_back(target.model.name);
             return names;
           },
           "The scene's targets, in the scene's order.");

@@ -81,7 +81,8 @@ TEST(OverlayParts, OpenInputsGivesTheFirstFrameAndADetectorPerWorker) {
   EXPECT_EQ(in.first.cols, 640);
   EXPECT_EQ(in.first.rows, 480);
   EXPECT_EQ(in.detectors.size(), static_cast<size_t>(kDetectWorkers));
-  EXPECT_EQ(in.scene->tracking.size(), in.scene->targets.size());
+  ASSERT_EQ(in.scene->targets.size(), 1u);
+  EXPECT_EQ(in.scene->targets[0].model.name, in.scene->models().at(0).name);
   EXPECT_TRUE(in.undecodable_before.empty());
   // A calibration of another size than the video is bad input, named.
   std::ifstream sample(kData + "/sample/calib.yml");

@@ -91,7 +91,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cube_bench: %s\n", error.c_str());
     return 2;
   }
-  const artrack::detect::TargetModel& cube = scene->targets.at(0);
+  const artrack::detect::TargetModel& cube = scene->targets.at(0).model;
   const size_t n = frames.size();
 
   // The peer.
@@ -182,7 +182,7 @@ int main(int argc, char** argv) {
   std::printf("%-28s %9s %12s %10s %10s   %-9s %s\n", "tracker", "accepted", "agree(ViSP)",
               "silhouette", "ms/frame", "closer", "agree 0-186");
   for (const Config& c : configs) {
-    artrack::track::TrackingOptions tracking = scene->tracking.at(0);
+    artrack::track::TrackingOptions tracking = scene->targets.at(0).tracking;
     tracking.use_points = c.points;
     tracking.edges = c.edges;
     tracking.edge_pose = c.pose;

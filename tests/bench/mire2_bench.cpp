@@ -214,7 +214,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mire2_bench: %s\n", error.c_str());
     return 2;
   }
-  const artrack::detect::TargetModel& mire = scene->targets.at(0);
+  const artrack::detect::TargetModel& mire = scene->targets.at(0).model;
   const artrack::Camera& camera = calib->camera;
   const size_t n = frames.size();
 
@@ -278,7 +278,7 @@ int main(int argc, char** argv) {
   std::vector<int> blob_counts(n, 0);
   std::vector<int> dots_among_blobs(n, 0);  // ViSP's dots with one of our blobs within 1 px
   for (int config = 0; config < 2; ++config) {
-    artrack::track::TrackingOptions tracking = scene->tracking.at(0);
+    artrack::track::TrackingOptions tracking = scene->targets.at(0).tracking;
     if (config == 1) {
       if (!visp.posed[0]) continue;
       tracking.initial_cam_from_target = peer.pose[0];
