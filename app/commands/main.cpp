@@ -104,7 +104,7 @@ int main(int argc, char** argv) try {
 
   if (solve.sub->parsed()) return run_solve_command(solve);
   if (synth.sub->parsed()) return run_synth(synth.options);
-  if (regress.sub->parsed()) return run_regress(regress.options);
+  if (regress.sub->parsed()) return run_regress_command(regress);
   if (overlay.sub->parsed()) return run_overlay_command(overlay);
   return kExitBadInput;
 } catch (const std::exception& e) {

@@ -173,7 +173,7 @@ void add_overlay_command(CLI::App& app, OverlayCommand* c) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 86400.0));
   overlay
-      ->add_option("--gl-backend", o.gl_backend,
+      ->add_option("--gl-backend", c->gl_backend,
                    "offscreen GL: osmesa, or egl (surfaceless)")
       ->capture_default_str();
   overlay->add_flag("!--sequential", o.pipelined,
@@ -186,6 +186,12 @@ int run_overlay_command(OverlayCommand& c) {
   if (!c.frames_range.empty() &&
       !parse_frame_range(c.frames_range, &o.first_frame, &o.last_frame, &error)) {
     std::cerr << error << "\n";
+    return kExitBadInput;
+  }
+  if (const auto backend = render::gl_backend_from_string(c.gl_backend)) {
+    o.gl_backend = *backend;
+  } else {
+    std::cerr << "--gl-backend: must be osmesa or egl\n";
     return kExitBadInput;
   }
   if (const std::string m = check_overlay_inputs(*c.sub, o); !m.empty()) {

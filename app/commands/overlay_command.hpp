@@ -24,6 +24,7 @@ struct OverlayCommand {
   CLI::App* sub = nullptr;  // the subcommand, once added
   OverlayOptions options;
   std::string frames_range, out_dir;
+  std::string gl_backend = "osmesa";  // --gl-backend, parsed into options.gl_backend
   bool no_video = false;
 };
 

@@ -321,11 +321,6 @@ int run_regress(const RegressOptions& options) {
     std::cerr << error << "\n";
     return kExitBadInput;
   }
-  const auto backend = render::gl_backend_from_string(options.gl_backend);
-  if (!backend) {
-    std::cerr << "--gl-backend: must be osmesa or egl\n";
-    return kExitBadInput;
-  }
   // Golden frames are llvmpipe's, rendered on one thread: pin both.
   setenv("GALLIUM_DRIVER", "llvmpipe", 1);
   setenv("LP_NUM_THREADS", "0", 1);
@@ -334,10 +329,10 @@ int run_regress(const RegressOptions& options) {
   json summary = json::array();
   int failures = 0, diff_images = 0;
   std::cout << "regress: " << loaded->entries.size() << " entries from " << manifest_path << " ("
-            << options.gl_backend << ")\n";
+            << render::to_string(options.gl_backend) << ")\n";
   for (const RegressEntry& entry : loaded->entries) {
     Work w;
-    if (const int code = render_entry(entry, *backend, &w)) return code;
+    if (const int code = render_entry(entry, options.gl_backend, &w)) return code;
     json result = {{"name", entry.name}};
     if (options.update) {
       std::vector<uchar> png;
@@ -391,6 +386,16 @@ int run_regress(const RegressOptions& options) {
   return failures ? kExitFailure : kExitOk;
 }
 
+int run_regress_command(RegressCommand& c) {
+  const auto backend = render::gl_backend_from_string(c.gl_backend);
+  if (!backend) {
+    std::cerr << "--gl-backend: must be osmesa or egl\n";
+    return kExitBadInput;
+  }
+  c.options.gl_backend = *backend;
+  return run_regress(c.options);
+}
+
 void add_regress_command(CLI::App& app, RegressCommand* c) {
   CLI::App* regress = c->sub = app.add_subcommand(
       "regress", "Re-run the pipeline headless on the golden frames and compare (data/golden)");
@@ -398,7 +403,7 @@ void add_regress_command(CLI::App& app, RegressCommand* c) {
   regress->add_option("--out-dir", c->options.out_dir, "diff images and summary")
       ->capture_default_str();
   regress->add_flag("--update", c->options.update, "rewrite the golden files");
-  regress->add_option("--gl-backend", c->options.gl_backend, "osmesa or egl")
+  regress->add_option("--gl-backend", c->gl_backend, "osmesa or egl")
       ->capture_default_str();
 }
 

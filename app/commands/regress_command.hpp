@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "artrack/render/gl_context.hpp"
+
 namespace CLI {
 class App;
 }
@@ -22,7 +24,8 @@ struct RegressOptions {
   std::string manifest;  // empty: golden/manifest.json in the bundled data (find_data_dir)
   std::string out_dir = "out/regress";
   bool update = false;                // rewrite the golden files instead of comparing
-  std::string gl_backend = "osmesa";  // or "egl": the same golden frames must pass with both
+  // or egl: the same golden frames must pass with both
+  render::GlBackend gl_backend = render::GlBackend::osmesa;
 };
 
 // The comparison policy (manifest "policy"; these are the defaults).
@@ -56,8 +59,11 @@ int run_regress(const RegressOptions& options);
 struct RegressCommand {
   CLI::App* sub = nullptr;  // the subcommand, once added
   RegressOptions options;
+  std::string gl_backend = "osmesa";  // --gl-backend, parsed into options.gl_backend
 };
 
 void add_regress_command(CLI::App& app, RegressCommand* command);
+// The parsed command line run: its --gl-backend read, then run_regress.
+int run_regress_command(RegressCommand& command);
 
 }  // namespace artrack::app

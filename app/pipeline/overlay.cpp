@@ -94,10 +94,6 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
     err << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
     return kExitBadInput;
   }
-  if (!render::gl_backend_from_string(o.gl_backend)) {
-    err << "--gl-backend: must be osmesa or egl\n";
-    return kExitBadInput;
-  }
   if (std::string why; !o.guide.is_valid(&why)) {
     err << "--full-scan-every: " << why.substr(why.find(' ') + 1) << "\n";
     return kExitBadInput;
@@ -383,7 +379,7 @@ int run_overlay(const OverlayOptions& options_in) {
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
   // (BENCHMARKS.md). A value the user set is kept.
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
-  Drawer draw(*in.scene, *in.calib, *render::gl_backend_from_string(o.gl_backend),
+  Drawer draw(*in.scene, *in.calib, o.gl_backend,
               o.draw_evidence, o.write_video);
   Stages stages{{}, track, draw};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
@@ -428,7 +424,7 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.pipelined = o.pipelined;
   facts.detect_workers = static_cast<int>(stages.detect.size());
   facts.renderer = draw.renderer_name();
-  facts.gl_backend = o.gl_backend;
+  facts.gl_backend = render::to_string(o.gl_backend);
   facts.video = o.video;
   facts.fps = frames.fps();
   facts.width = in.first.cols;

@@ -15,6 +15,7 @@
 
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/tag_guide.hpp"
+#include "artrack/render/gl_context.hpp"
 #include "artrack/track/tracking.hpp"
 #include "pipeline/exit_codes.hpp"
 #include "pipeline/reports.hpp"
@@ -64,7 +65,7 @@ struct OverlayOptions {
   // decoding and detection run ahead while the draw thread starts (its GL context and the
   // distortion maps) and absorb one stage's hiccups (BENCHMARKS.md, "Queue capacity").
   int queue_capacity = 0;
-  std::string gl_backend = "osmesa";  // or "egl" (surfaceless)
+  render::GlBackend gl_backend = render::GlBackend::osmesa;  // or egl (surfaceless)
   // > 0: each point target's row carries NPL's predicted error at this image noise (pixels,
   // Ansar & Daniilidis 2003 sec. 3.2, lambda = 2), the bound on |x_e| / |x| of the linear solution.
   double assumed_noise_px = 0;

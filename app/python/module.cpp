@@ -20,6 +20,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/nll.hpp"
 #include "artrack/detect/calibration.hpp"
+#include "artrack/render/gl_context.hpp"
 #include "bindings.hpp"
 #include "pipeline/data_dir.hpp"
 #include "pipeline/solve_json.hpp"
@@ -145,7 +146,11 @@ py::tuple run_overlay_py(const py::dict& args, const py::object& progress) {
   str("timing", o.timing);
   str("tum", o.tum);
   str("codec", o.codec);
-  str("gl_backend", o.gl_backend);
+  if (args.contains("gl_backend") && !args["gl_backend"].is_none()) {
+    const auto backend = render::gl_backend_from_string(std::string(py::str(args["gl_backend"])));
+    if (!backend) throw py::value_error("gl_backend: must be osmesa or egl");
+    o.gl_backend = *backend;
+  }
   if (args.contains("frames") && !args["frames"].is_none()) {
     std::string error;
     if (!app::parse_frame_range(py::str(args["frames"]), &o.first_frame, &o.last_frame, &error))

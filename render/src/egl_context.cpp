@@ -181,7 +181,11 @@ std::unique_ptr<OffscreenContext> create_egl_context(int width, int height, std:
   return result;
 }
 
-std::optional<GlBackend> gl_backend_from_string(const std::string& name) {
+std::string_view to_string(GlBackend backend) {
+  return backend == GlBackend::egl ? "egl" : "osmesa";
+}
+
+std::optional<GlBackend> gl_backend_from_string(std::string_view name) {
   if (name == "osmesa") return GlBackend::osmesa;
   if (name == "egl") return GlBackend::egl;
   return std::nullopt;

@@ -47,9 +47,11 @@ TEST(OverlayParts, CheckOptionsRefusesBadOptionsBeforeTouchingAnyFile) {
   EXPECT_EQ(check_options(o, err), 0) << err.str();
   o.codec = "h264x";
   EXPECT_EQ(check_options(o, err), kExitBadInput);
-  o = sample_options(dir);
-  o.gl_backend = "vulkan";
-  EXPECT_EQ(check_options(o, err), kExitBadInput);
+  // The GL backend is an enum: its names are read (and refused) where they come in.
+  EXPECT_EQ(render::gl_backend_from_string("egl"), render::GlBackend::egl);
+  EXPECT_EQ(render::gl_backend_from_string(render::to_string(render::GlBackend::osmesa)),
+            render::GlBackend::osmesa);
+  EXPECT_FALSE(render::gl_backend_from_string("vulkan"));
   o = sample_options(dir);
   o.poses = o.video;  // would overwrite an input
   EXPECT_EQ(check_options(o, err), kExitBadInput);

@@ -7,6 +7,7 @@
 #include <opencv2/core/types.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace artrack::render {
@@ -42,9 +43,12 @@ std::unique_ptr<OffscreenContext> create_osmesa_context(int width, int height, s
 // the surfaceless platform is missing.
 std::unique_ptr<OffscreenContext> create_egl_context(int width, int height, std::string* error);
 
+// The offscreen GL a run renders with: OSMesa, or EGL on the surfaceless platform.
 enum class GlBackend { osmesa, egl };
-// "osmesa" or "egl"; nullopt otherwise.
-std::optional<GlBackend> gl_backend_from_string(const std::string& name);
+// "osmesa" or "egl" (the CLI's --gl-backend, the Python module's gl_backend, timing.json).
+std::string_view to_string(GlBackend backend);
+// The inverse of to_string: nullopt for any other name.
+std::optional<GlBackend> gl_backend_from_string(std::string_view name);
 std::unique_ptr<OffscreenContext> create_context(GlBackend backend, int width, int height,
                                                  std::string* error);
 
