@@ -3,9 +3,30 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 namespace artrack::detect {
+
+bool EdgeSearchOptions::is_valid(std::string* why) const {
+  const auto fails = [why](const char* name, const char* range, double value) {
+    if (why) {
+      char got[32];
+      std::snprintf(got, sizeof got, "%.6g", value);
+      *why = std::string(name) + " must be " + range + " (got " + got + ")";
+    }
+    return false;
+  };
+  if (!(spacing_px > 0)) return fails("spacing_px", "> 0", spacing_px);
+  if (!(range_px > 0)) return fails("range_px", "> 0", range_px);
+  if (!(end_margin >= 0 && end_margin < 0.5)) return fails("end_margin", "in [0, 0.5)", end_margin);
+  if (!(min_step > 0)) return fails("min_step", "> 0", min_step);
+  if (!(inlier_px > 0)) return fails("inlier_px", "> 0", inlier_px);
+  if (!(min_inlier_share > 0 && min_inlier_share <= 1))
+    return fails("min_inlier_share", "in (0, 1]", min_inlier_share);
+  if (!(min_inliers >= 2)) return fails("min_inliers", ">= 2", min_inliers);
+  return true;
+}
 
 EdgeImage::EdgeImage(const cv::Mat& gray, double sigma)
     : EdgeImage(gray, cv::Rect(0, 0, gray.cols, gray.rows), sigma) {}

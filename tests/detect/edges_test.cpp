@@ -131,7 +131,9 @@ TEST(Edges, OptionsAreChecked) {
   EXPECT_FALSE(o.is_valid());
   o = {};
   o.range_px = 0;
-  EXPECT_FALSE(o.is_valid());
+  std::string why;
+  EXPECT_FALSE(o.is_valid(&why));
+  EXPECT_EQ(why, "range_px must be > 0 (got 0)");
 }
 
 }  // namespace

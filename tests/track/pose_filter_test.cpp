@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 #include <random>
+#include <string>
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/pose_covariance.hpp"
@@ -287,6 +288,20 @@ TEST(PoseFilter, AGapRestartsTheFilter) {
   }
   const Measured m = measure(truth[39], 0.3, rng);  // 0.63 s later
   EXPECT_EQ(filter.update(39.0 / kFps, m.pose, m.covariance).state, SmoothState::reset);
+}
+
+// The options check themselves, the reason naming the field, its range and the value.
+TEST(PoseFilter, OptionsAreChecked) {
+  PoseFilterOptions options;
+  EXPECT_TRUE(options.is_valid());
+  std::string why;
+  options.lag = 31;
+  EXPECT_FALSE(options.is_valid(&why));
+  EXPECT_EQ(why, "lag must be 0..30 (got 31)");
+  options = {};
+  options.gate_chi2 = 0;
+  EXPECT_FALSE(options.is_valid(&why));
+  EXPECT_EQ(why, "gate_chi2 must be finite and > 0 (got 0)");
 }
 
 }  // namespace

@@ -2,6 +2,9 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <cstdio>
+#include <string>
+#include <utility>
 
 namespace artrack::track {
 
@@ -9,20 +12,26 @@ namespace {
 constexpr int kMaxLag = 30;
 }  // namespace
 
-bool PoseFilterOptions::is_valid(std::string_view* why) const {
-  const auto fail = [&](std::string_view text) {
-    if (why) *why = text;
+bool PoseFilterOptions::is_valid(std::string* why) const {
+  const auto fails = [why](const char* name, const char* range, double value) {
+    if (why) {
+      char got[32];
+      std::snprintf(got, sizeof got, "%.6g", value);
+      *why = std::string(name) + " must be " + range + " (got " + got + ")";
+    }
     return false;
   };
   const auto positive = [](double v) { return v > 0 && std::isfinite(v); };
-  if (!positive(angular_acceleration) || !positive(linear_acceleration))
-    return fail("process noise must be > 0");
-  if (!positive(measurement_inflation) || !positive(min_noise_px) || !positive(gate_chi2) ||
-      !positive(max_gap_s))
-    return fail("inflation, noise floor, gate and gap must be > 0");
-  if (reset_after < 1) return fail("reset_after must be >= 1");
-  if (warmup < 0) return fail("warmup must be >= 0");
-  if (lag < 0 || lag > kMaxLag) return fail("lag must be 0..30 frames");
+  const std::pair<const char*, double> positives[] = {
+      {"angular_acceleration", angular_acceleration}, {"linear_acceleration", linear_acceleration},
+      {"measurement_inflation", measurement_inflation}, {"min_noise_px", min_noise_px},
+      {"gate_chi2", gate_chi2}, {"max_gap_s", max_gap_s}};
+  for (const auto& [name, value] : positives)
+    if (!positive(value)) return fails(name, "finite and > 0", value);
+  if (reset_after < 1) return fails("reset_after", ">= 1", reset_after);
+  if (warmup < 0) return fails("warmup", ">= 0", warmup);
+  static_assert(kMaxLag == 30);
+  if (lag < 0 || lag > kMaxLag) return fails("lag", "0..30", lag);
   return true;
 }
 

@@ -42,7 +42,7 @@ struct AprilTagOptions {
   // tagCircle*, tagCustom48h12) are re-fitted with the step the other way.
   bool refine_corners = true;
 
-  bool is_valid(std::string* why) const;
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 struct TagDetection {

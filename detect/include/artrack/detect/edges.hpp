@@ -10,6 +10,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 namespace artrack::detect {
@@ -22,11 +23,8 @@ struct EdgeSearchOptions {
   double inlier_px = 1.0;    // RANSAC distance of an inlier to the fitted line
   double min_inlier_share = 0.5;  // of the samples, for the edge to count as observed
   int min_inliers = 5;
-  bool is_valid() const {
-    return spacing_px > 0 && range_px > 0 && end_margin >= 0 && end_margin < 0.5 &&
-           min_step > 0 && inlier_px > 0 && min_inlier_share > 0 && min_inlier_share <= 1 &&
-           min_inliers >= 2;
-  }
+  // The reason names the field, its range and the value ("range_px must be > 0 (got 0)").
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 struct EdgeObservation {

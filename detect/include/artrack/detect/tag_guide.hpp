@@ -39,7 +39,7 @@ struct TagGuideOptions {
   // Regions covering more of the frame than this are not worth it: the whole frame is scanned
   // (detection time grows with the area searched; the per-call overhead is small).
   double max_region_share = 0.8;
-  bool is_valid(std::string* why) const;
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // Why a frame is scanned whole (timing.json counts each).

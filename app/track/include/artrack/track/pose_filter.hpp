@@ -54,7 +54,8 @@ struct PoseFilterOptions {
   // lags a manoeuvre nor follows each measurement's noise (the jitter on the bundled sample is
   // in BENCHMARKS.md). 0: the causal filter alone (each pose from the frames before it).
   int lag = 3;
-  bool is_valid(std::string_view* why) const;
+  // The reason names the field, its range and the value ("lag must be 0..30 (got 31)").
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 enum class SmoothState {
