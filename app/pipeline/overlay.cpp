@@ -94,10 +94,6 @@ int check_options(const OverlayOptions& o, std::ostream& err) {
     err << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
     return kExitBadInput;
   }
-  if (!render::gl_backend_from_string(o.gl_backend)) {
-    err << "--gl-backend: must be osmesa or egl\n";
-    return kExitBadInput;
-  }
   if (std::string why; !o.guide.is_valid(&why)) {
     err << "--full-scan-every: " << why.substr(why.find(' ') + 1) << "\n";
     return kExitBadInput;
@@ -208,7 +204,7 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
         << in->first.rows << " (" << o.video << ")\n";
     return kExitBadInput;
   }
-  for (const auto& t : in->scene->targets)
+  for (const auto& [t, tracking] : in->scene->targets)
     if ((t.kind == detect::TargetModel::Kind::tags ||
          t.kind == detect::TargetModel::Kind::tag_family) &&
         t.family != o.detector.family) {
@@ -290,7 +286,7 @@ int write_outputs(const OverlayOptions& o, const Scene& scene, Outputs& out, Fra
   }
   // TUM trajectories: one per target, kept in memory and written with the other outputs.
   const bool single_target = scene.targets.size() == 1 &&
-                             scene.targets[0].kind != detect::TargetModel::Kind::tag_family;
+                             scene.targets[0].model.kind != detect::TargetModel::Kind::tag_family;
   std::vector<StagedFile> tum_staged(sink.tum.lines().size());
   std::vector<StagedFile*> commit = {&out.poses, &out.timing};
   if (o.write_video) commit.push_back(&out.video);
@@ -353,7 +349,7 @@ std::string no_target_message(const OverlayOptions& o, const Scene& scene,
     m += o.detector.family + " tags found: " + list(seen);
   }
   std::vector<std::string> wanted;
-  for (const auto& t : scene.targets)
+  for (const auto& [t, tracking] : scene.targets)
     if (t.kind == detect::TargetModel::Kind::tags) {
       std::vector<std::string> ids;
       for (const auto& tag : t.tags) ids.push_back(std::to_string(tag.id));
@@ -383,7 +379,7 @@ int run_overlay(const OverlayOptions& options_in) {
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
   // (BENCHMARKS.md). A value the user set is kept.
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
-  Drawer draw(*in.scene, *in.calib, *render::gl_backend_from_string(o.gl_backend),
+  Drawer draw(*in.scene, *in.calib, o.gl_backend,
               o.draw_evidence, o.write_video);
   Stages stages{{}, track, draw};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
@@ -391,7 +387,7 @@ int run_overlay(const OverlayOptions& options_in) {
   detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate);
   // Every tag of every target seen is searched where the target's pose in the plan's base
   // frame puts it, hidden ones included (a tag coming out from behind an occluder).
-  guide.set_predictor([&targets = in.scene->targets, camera = in.calib->camera](
+  guide.set_predictor([targets = in.scene->models(), camera = in.calib->camera](
                           const std::vector<detect::TagDetection>& found) {
     return detect::predict_tag_quads(targets, camera, found);
   });
@@ -428,7 +424,7 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.pipelined = o.pipelined;
   facts.detect_workers = static_cast<int>(stages.detect.size());
   facts.renderer = draw.renderer_name();
-  facts.gl_backend = o.gl_backend;
+  facts.gl_backend = render::to_string(o.gl_backend);
   facts.video = o.video;
   facts.fps = frames.fps();
   facts.width = in.first.cols;

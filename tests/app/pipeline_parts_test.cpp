@@ -47,9 +47,11 @@ TEST(OverlayParts, CheckOptionsRefusesBadOptionsBeforeTouchingAnyFile) {
   EXPECT_EQ(check_options(o, err), 0) << err.str();
   o.codec = "h264x";
   EXPECT_EQ(check_options(o, err), kExitBadInput);
-  o = sample_options(dir);
-  o.gl_backend = "vulkan";
-  EXPECT_EQ(check_options(o, err), kExitBadInput);
+  // The GL backend is an enum: its names are read (and refused) where they come in.
+  EXPECT_EQ(render::gl_backend_from_string("egl"), render::GlBackend::egl);
+  EXPECT_EQ(render::gl_backend_from_string(render::to_string(render::GlBackend::osmesa)),
+            render::GlBackend::osmesa);
+  EXPECT_FALSE(render::gl_backend_from_string("vulkan"));
   o = sample_options(dir);
   o.poses = o.video;  // would overwrite an input
   EXPECT_EQ(check_options(o, err), kExitBadInput);
@@ -81,7 +83,8 @@ TEST(OverlayParts, OpenInputsGivesTheFirstFrameAndADetectorPerWorker) {
   EXPECT_EQ(in.first.cols, 640);
   EXPECT_EQ(in.first.rows, 480);
   EXPECT_EQ(in.detectors.size(), static_cast<size_t>(kDetectWorkers));
-  EXPECT_EQ(in.scene->tracking.size(), in.scene->targets.size());
+  ASSERT_EQ(in.scene->targets.size(), 1u);
+  EXPECT_EQ(in.scene->targets[0].model.name, in.scene->models().at(0).name);
   EXPECT_TRUE(in.undecodable_before.empty());
   // A calibration of another size than the video is bad input, named.
   std::ifstream sample(kData + "/sample/calib.yml");
