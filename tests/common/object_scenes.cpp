@@ -2,6 +2,8 @@
 
 #include "rendered_objects.hpp"
 
+#include "artrack/detect/model_file.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -820,6 +822,22 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
     seq.gray.push_back(gray);
   }
   return seq;
+}
+
+std::vector<bool> faces_seen(const GeneratedSequence& s, const Pose& pose) {
+  std::vector<bool> seen;
+  for (const auto& face : s.model.faces) {
+    const Vec3 n = pose.rotation * detect::newell_normal(s.model.points, face).normalized();
+    const Vec3 a = pose * s.model.points[static_cast<size_t>(face[0])];
+    seen.push_back(-n.dot(a.normalized()) > std::cos(65 * M_PI / 180));
+  }
+  return seen;
+}
+
+std::vector<Vec3> face_normals(const GeneratedSequence& s) {
+  std::vector<Vec3> out;
+  for (const auto& face : s.model.faces) out.push_back(detect::newell_normal(s.model.points, face).normalized());
+  return out;
 }
 
 }  // namespace artrack::testing

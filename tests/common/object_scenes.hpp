@@ -79,4 +79,10 @@ double outline_in_view(const detect::TargetModel& model, const Camera& camera, c
 double visible_corner_error_px(const GeneratedSequence& s, int frame, const Pose& pose,
                                bool up_to_symmetry = false);
 
+// The model's faces seen at a pose: within 65 degrees of the line of sight (the tracker's
+// default face_appear_deg), as the texture and keyframe tests place points on them.
+std::vector<bool> faces_seen(const GeneratedSequence& s, const Pose& pose);
+// The model's outward face normals (model frame, unit length).
+std::vector<Vec3> face_normals(const GeneratedSequence& s);
+
 }  // namespace artrack::testing

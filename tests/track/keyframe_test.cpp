@@ -18,22 +18,8 @@ namespace {
 
 using testing::GeneratedSequence;
 
-// A face counts as seen within 65 degrees of the line of sight (the tracker's default).
-std::vector<bool> faces_seen(const GeneratedSequence& s, const Pose& pose) {
-  std::vector<bool> seen;
-  for (const auto& face : s.model.faces) {
-    const Vec3 n = pose.rotation * detect::newell_normal(s.model.points, face).normalized();
-    const Vec3 a = pose * s.model.points[static_cast<size_t>(face[0])];
-    seen.push_back(-n.dot(a.normalized()) > std::cos(65 * M_PI / 180));
-  }
-  return seen;
-}
-
-std::vector<Vec3> normals(const GeneratedSequence& s) {
-  std::vector<Vec3> out;
-  for (const auto& face : s.model.faces) out.push_back(detect::newell_normal(s.model.points, face).normalized());
-  return out;
-}
+using testing::face_normals;
+using testing::faces_seen;
 
 // A keyframe at the truth of frame 0, relocalized into frame kLater of the same sequence (the
 // object moved and turned since): the pose is ok in at least kOkShare of the printed sequences
@@ -56,7 +42,7 @@ TEST(Keyframe, RelocalizesAPrintedObjectFramesLater) {
     if (!(s.in_view[0] >= 0.9 && s.in_view[kLater] >= 0.9 && !s.occluded[0] && !s.occluded[kLater]))
       continue;
     ++sequences;
-    const std::vector<Vec3> n = normals(s);
+    const std::vector<Vec3> n = face_normals(s);
     Keyframe k;
     store_keyframe(k, s.gray[0], s.truth[0], faces_seen(s, s.truth[0]));
     const Relocalization r = relocalize(k, s.gray[kLater], {&s.model.points, &s.model.faces, &n}, s.camera);
@@ -85,7 +71,7 @@ TEST(Keyframe, RarelyFindsAPoseInAMirroredFrame) {
     ASSERT_FALSE(s.gray.empty()) << "no OSMesa context";
     if (s.print == "plain" || s.in_view[0] < 0.9) continue;
     ++tried;
-    const std::vector<Vec3> n = normals(s);
+    const std::vector<Vec3> n = face_normals(s);
     Keyframe k;
     store_keyframe(k, s.gray[0], s.truth[0], faces_seen(s, s.truth[0]));
     cv::Mat other;

@@ -17,22 +17,8 @@ namespace {
 
 using testing::GeneratedSequence;
 
-// A face counts as seen within 65 degrees of the line of sight (the tracker's default).
-std::vector<bool> faces_seen(const GeneratedSequence& s, const Pose& pose) {
-  std::vector<bool> seen;
-  for (const auto& face : s.model.faces) {
-    const Vec3 n = pose.rotation * detect::newell_normal(s.model.points, face).normalized();
-    const Vec3 a = pose * s.model.points[static_cast<size_t>(face[0])];
-    seen.push_back(-n.dot(a.normalized()) > std::cos(65 * M_PI / 180));
-  }
-  return seen;
-}
-
-std::vector<Vec3> normals(const GeneratedSequence& s) {
-  std::vector<Vec3> out;
-  for (const auto& face : s.model.faces) out.push_back(detect::newell_normal(s.model.points, face).normalized());
-  return out;
-}
+using testing::face_normals;
+using testing::faces_seen;
 
 bool printed(const GeneratedSequence& s) { return s.print != "plain"; }
 
@@ -44,7 +30,7 @@ TEST(TexturePoints, SeededPointsLieOnTheirFacesWhereTheyWereFound) {
     ASSERT_FALSE(s.gray.empty()) << "no OSMesa context";
     if (!printed(s)) continue;
     ++sequences;
-    const std::vector<Vec3> n = normals(s);
+    const std::vector<Vec3> n = face_normals(s);
     TextureTrack track;
     seed_texture(track, s.gray[0], s.truth[0], faces_seen(s, s.truth[0]),
                  {&s.model.points, &s.model.faces, &n}, s.camera);
@@ -64,7 +50,7 @@ TEST(TexturePoints, SeededPointsLieOnTheirFacesWhereTheyWereFound) {
 // A face with nothing printed on it gives no points: a uniform frame seeds none.
 TEST(TexturePoints, AnUntexturedFrameGivesNoPoints) {
   const GeneratedSequence s = testing::generate_sequence(5000, 1, false);
-  const std::vector<Vec3> n = normals(s);
+  const std::vector<Vec3> n = face_normals(s);
   const cv::Mat flat(s.size, CV_8U, cv::Scalar(128));
   TextureTrack track;
   std::vector<bool> all(s.model.faces.size(), true);
@@ -91,7 +77,7 @@ TEST(TexturePoints, FollowedPointsGiveTheNextFramesPose) {
     if (!printed(s) || s.path == "fast") continue;  // motion blur smears the print
     if (!(s.in_view[0] >= 0.9 && s.in_view[1] >= 0.9 && !s.occluded[0] && !s.occluded[1])) continue;
     ++sequences;
-    const std::vector<Vec3> n = normals(s);
+    const std::vector<Vec3> n = face_normals(s);
     TextureTrack track;
     seed_texture(track, s.gray[0], s.truth[0], faces_seen(s, s.truth[0]),
                  {&s.model.points, &s.model.faces, &n}, s.camera);
@@ -117,7 +103,7 @@ TEST(TexturePoints, PointsAreNotFoundInAnotherImage) {
   for (std::uint32_t seed = 5000; seed < 5060; ++seed) {
     const GeneratedSequence s = testing::generate_sequence(seed, 2);
     if (!printed(s)) continue;
-    const std::vector<Vec3> n = normals(s);
+    const std::vector<Vec3> n = face_normals(s);
     TextureTrack track;
     seed_texture(track, s.gray[0], s.truth[0], faces_seen(s, s.truth[0]),
                  {&s.model.points, &s.model.faces, &n}, s.camera);

@@ -39,10 +39,7 @@ constexpr double kMinRelocSpreadPx = 8;
 constexpr double kNearZ = 1e-6;
 
 double residual_px(const Vec3& model, const cv::Point2f& at, const Pose& pose, const Camera& camera) {
-  const Vec3 q = pose * model;
-  if (!(q.z() > kNearZ)) return std::numeric_limits<double>::infinity();
-  const Vec2 u = camera.project(q);
-  return std::hypot(u.x() - at.x, u.y() - at.y);
+  return texture_residual_px(TexturePoint{model, at, -1}, pose, camera);
 }
 
 // The keyframe's keypoints on its seen faces, each placed on its face at the keyframe's pose.
@@ -80,22 +77,6 @@ void describe(Keyframe& k, const TextureFaces& model, const Camera& camera) {
     k.model.push_back(p.model);
     k.descriptors.push_back(descriptors.row(static_cast<int>(i)));
   }
-}
-
-double smaller_spread_px(const std::vector<cv::Point2f>& pts) {
-  if (pts.size() < 3) return 0;
-  double mx = 0, my = 0;
-  for (const auto& p : pts) mx += p.x, my += p.y;
-  mx /= static_cast<double>(pts.size());
-  my /= static_cast<double>(pts.size());
-  double sxx = 0, syy = 0, sxy = 0;
-  for (const auto& p : pts) {
-    sxx += (p.x - mx) * (p.x - mx), syy += (p.y - my) * (p.y - my), sxy += (p.x - mx) * (p.y - my);
-  }
-  const double n = static_cast<double>(pts.size());
-  sxx /= n, syy /= n, sxy /= n;
-  const double h = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
-  return std::sqrt(std::max(0.0, 0.5 * (sxx + syy) - h));
 }
 
 }  // namespace

@@ -61,6 +61,23 @@ double texture_residual_px(const TexturePoint& p, const Pose& pose, const Camera
   return std::hypot(u.x() - p.image.x, u.y() - p.image.y);
 }
 
+double smaller_spread_px(const std::vector<cv::Point2f>& points) {
+  if (points.empty()) return 0;
+  // The image covariance's smaller eigenvalue.
+  double mx = 0, my = 0;
+  for (const auto& p : points) mx += p.x, my += p.y;
+  mx /= static_cast<double>(points.size()), my /= static_cast<double>(points.size());
+  double sxx = 0, syy = 0, sxy = 0;
+  for (const auto& p : points) {
+    const double dx = p.x - mx, dy = p.y - my;
+    sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
+  }
+  const double n = static_cast<double>(points.size());
+  sxx /= n, syy /= n, sxy /= n;
+  const double smaller = 0.5 * (sxx + syy) - std::sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
+  return std::sqrt(std::max(0.0, smaller));
+}
+
 std::vector<TexturePoint> follow_texture(const TextureTrack& track, const cv::Mat& gray) {
   std::vector<TexturePoint> kept;
   if (track.points.empty() || track.frame.empty() || track.frame.size() != gray.size() ||
@@ -140,22 +157,12 @@ TexturePose pose_from_texture(const std::vector<TexturePoint>& followed, const P
     use.erase(use.begin() + static_cast<long>(worst));
   }
   if (!(r.rms_px > 0 || r.rms_px == 0) || static_cast<int>(use.size()) < kMinInliers) return r;
-  // Spread: the inliers' image covariance.
-  double mx = 0, my = 0;
-  for (int i : use) mx += followed[static_cast<size_t>(i)].image.x, my += followed[static_cast<size_t>(i)].image.y;
-  mx /= static_cast<double>(use.size()), my /= static_cast<double>(use.size());
-  double sxx = 0, syy = 0, sxy = 0;
-  for (int i : use) {
-    const double dx = followed[static_cast<size_t>(i)].image.x - mx, dy = followed[static_cast<size_t>(i)].image.y - my;
-    sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
-  }
-  const double n = static_cast<double>(use.size());
-  sxx /= n, syy /= n, sxy /= n;
-  const double smaller = 0.5 * (sxx + syy) - std::sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
+  std::vector<cv::Point2f> at;
+  for (int i : use) at.push_back(followed[static_cast<size_t>(i)].image);
   r.pose = pose;
   r.inliers = use;
   r.ok = static_cast<double>(use.size()) >= kMinInlierShare * r.followed &&
-         std::sqrt(std::max(0.0, smaller)) >= kMinSpreadPx;
+         smaller_spread_px(at) >= kMinSpreadPx;
   return r;
 }
 

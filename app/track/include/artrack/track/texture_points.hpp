@@ -79,6 +79,10 @@ void seed_texture(TextureTrack& track, const cv::Mat& gray, const Pose& pose,
 bool place_on_face(TexturePoint& point, const Pose& pose, const std::vector<bool>& seen,
                    const TextureFaces& model, const Camera& camera);
 
+// The smaller principal deviation (pixels) of image positions: how far a set of points spreads
+// across its narrower direction (a cluster or a row of points fixes a pose badly about one axis).
+double smaller_spread_px(const std::vector<cv::Point2f>& points);
+
 // Reprojection distance (pixels) of a point at a pose; +inf behind the camera.
 double texture_residual_px(const TexturePoint& p, const Pose& pose, const Camera& camera);
 
