@@ -7,6 +7,20 @@ namespace artrack {
 
 namespace {
 
+// sigma^2 (J^T J)^-1 from the information matrix J^T J, symmetrized; none where J^T J is not
+// positive definite or badly conditioned: a near-zero pivot relative to the largest means a
+// direction the measurements do not constrain (collinear points, parallel edges), whose variance
+// would be meaningless.
+std::optional<Mat6> covariance_from_information(const Mat6& information, double sigma) {
+  const Eigen::LDLT<Mat6> ldlt(information);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return std::nullopt;
+  const auto d = ldlt.vectorD();
+  if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return std::nullopt;
+  const Mat6 c = ldlt.solve(Mat6::Identity()) * (sigma * sigma);
+  if (!c.allFinite()) return std::nullopt;
+  return Mat6(0.5 * (c + c.transpose()));
+}
+
 // sigma^2 (sum_i J_i^T J_i)^-1 with J_i = D_i d(x/z, y/z)/d(dtheta, dt), D_i = image_jacobian(
 // the point's normalized position): the identity for normalized units, the camera's pixel
 // Jacobian for pixels.
@@ -33,15 +47,7 @@ std::optional<Mat6> covariance(const Pose& cam_from_object, std::span<const Vec3
     ++used;
   }
   if (used < 3) return std::nullopt;
-  const Eigen::LDLT<Mat6> ldlt(information);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return std::nullopt;
-  // Conditioning: a near-zero pivot relative to the largest means a direction the points do
-  // not constrain (collinear points); its variance would be meaningless.
-  const auto d = ldlt.vectorD();
-  if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return std::nullopt;
-  const Mat6 c = ldlt.solve(Mat6::Identity()) * (sigma * sigma);
-  if (!c.allFinite()) return std::nullopt;
-  return Mat6(0.5 * (c + c.transpose()));
+  return covariance_from_information(information, sigma);
 }
 
 }  // namespace
@@ -124,13 +130,7 @@ std::optional<Mat6> edge_pose_covariance(const Pose& cam_from_object,
     }
   }
   if (used < 6) return std::nullopt;
-  const Eigen::LDLT<Mat6> ldlt(information);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return std::nullopt;
-  const auto d = ldlt.vectorD();
-  if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return std::nullopt;
-  const Mat6 c = ldlt.solve(Mat6::Identity()) * (sigma * sigma);
-  if (!c.allFinite()) return std::nullopt;
-  return Mat6(0.5 * (c + c.transpose()));
+  return covariance_from_information(information, sigma);
 }
 
 double edge_noise_from_residual(const Pose& cam_from_object, std::span<const Segment3> segments,
