@@ -84,7 +84,7 @@ void describe(Keyframe& k, const TextureFaces& model, const Camera& camera) {
 void store_keyframe(Keyframe& keyframe, const cv::Mat& gray, const Pose& pose,
                     const std::vector<bool>& seen) {
   keyframe.clear();
-  gray.copyTo(keyframe.frame);
+  keyframe.frame = gray;
   keyframe.pose = pose;
   keyframe.seen = seen;
 }

@@ -386,7 +386,7 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
     if (tracking_.relocalize && result.status == TargetStatus::ok && !result.uncertain &&
         state.texture.edge_vouched_run >= kTextureAnchorRun &&
         inside_image(result.cam_from_target, gray->size(), kKeyframeMarginPx))
-      store_keyframe(state.keyframe, *gray, result.cam_from_target, state.faces_seen);
+      store_keyframe(state.keyframe, state.texture.frame, result.cam_from_target, state.faces_seen);
   }
   result.texture_followed = static_cast<int>(followed.size());
   if (texture.ok) result.texture_inliers = static_cast<int>(texture.inliers.size());

@@ -28,7 +28,7 @@
 namespace artrack::track {
 
 struct Keyframe {
-  cv::Mat frame;            // an owned grey copy of the frame at `pose`
+  cv::Mat frame;            // the grey frame at `pose` (shared, never written into)
   Pose pose;                // one the image vouched for
   std::vector<bool> seen;   // the faces seen at `pose`
   // The features, computed on first use (a keyframe is stored every vouched frame and used
@@ -40,7 +40,9 @@ struct Keyframe {
   void clear() { *this = Keyframe{}; }
 };
 
-// Stores `gray` (copied) and the pose as the target's keyframe; its features wait for use.
+// Stores `gray` and the pose as the target's keyframe; its features wait for use. The frame's
+// buffer is shared, not copied: the caller must not write into it afterwards (the tracker
+// passes the texture track's own copy of the frame, which is replaced, never changed).
 void store_keyframe(Keyframe& keyframe, const cv::Mat& gray, const Pose& pose,
                     const std::vector<bool>& seen);
 
