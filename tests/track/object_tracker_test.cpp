@@ -635,7 +635,9 @@ TEST(GradientImage, DirectionMaskNeverHidesAnEdgeTheExactTestFinds) {
     }
     EXPECT_GT(supported, 1000);  // the frame has edges enough for the check to mean something
     EXPECT_EQ(hidden, 0);
-    if (region.width == frame.cols) EXPECT_GT(ruled_out, kTrials / 2);
+    if (region.width == frame.cols) {
+      EXPECT_GT(ruled_out, kTrials / 2);
+    }
   }
   // Every direction lands in a bin, opposite normals in the same one.
   for (int d = 0; d < 360; ++d) {

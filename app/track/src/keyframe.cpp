@@ -45,29 +45,9 @@ double residual_px(const Vec3& model, const cv::Point2f& at, const Pose& pose, c
 // The keyframe's keypoints on its seen faces, each placed on its face at the keyframe's pose.
 void describe(Keyframe& k, const TextureFaces& model, const Camera& camera) {
   k.described = true;
-  const auto& points = *model.points;
-  const auto& faces = *model.faces;
-  cv::Mat mask = cv::Mat::zeros(k.frame.size(), CV_8U);
-  std::vector<std::vector<cv::Point>> polygons;
-  for (size_t f = 0; f < faces.size(); ++f) {
-    if (f >= k.seen.size() || !k.seen[f]) continue;
-    std::vector<cv::Point> poly;
-    bool front = true;
-    for (int i : faces[f]) {
-      const Vec3 q = k.pose * points[static_cast<size_t>(i)];
-      const Vec2 u = q.z() > kNearZ ? camera.project(q) : Vec2(NAN, NAN);
-      if (!u.allFinite() || std::abs(u.x()) > 1e6 || std::abs(u.y()) > 1e6) {
-        front = false;
-        break;
-      }
-      poly.emplace_back(cvRound(u.x()), cvRound(u.y()));
-    }
-    if (front && poly.size() >= 3) polygons.push_back(std::move(poly));
-  }
+  const std::vector<std::vector<cv::Point>> polygons = seen_face_polygons(k.pose, k.seen, model, camera);
   if (polygons.empty()) return;
-  cv::fillPoly(mask, polygons, cv::Scalar(255));
-  cv::erode(mask, mask,
-            cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kFaceMarginPx + 1, 2 * kFaceMarginPx + 1)));
+  const cv::Mat mask = face_mask(k.frame.size(), polygons, cv::Point(0, 0), kFaceMarginPx);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   cv::ORB::create(kKeyframeFeatures)->detectAndCompute(k.frame, mask, keypoints, descriptors);

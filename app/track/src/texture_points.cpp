@@ -211,19 +211,16 @@ bool place_on_face(TexturePoint& point, const Pose& pose, const std::vector<bool
   return true;
 }
 
-void seed_texture(TextureTrack& track, const cv::Mat& gray, const Pose& pose,
-                  const std::vector<bool>& seen, const TextureFaces& model, const Camera& camera) {
-  track.frame = gray.clone();
-  if (static_cast<double>(track.points.size()) >= kReseedShare * kMaxTexturePoints) return;
+std::vector<std::vector<cv::Point>> seen_face_polygons(const Pose& pose, const std::vector<bool>& seen,
+                                                       const TextureFaces& model, const Camera& camera,
+                                                       std::vector<cv::Point2f>* projected) {
   const auto& points = *model.points;
   const auto& faces = *model.faces;
-  // The seen faces' projections, filled, then shrunk by the margin: the mask of where a
-  // window lies on the object.
   std::vector<std::vector<cv::Point>> polygons;
-  std::vector<cv::Point2f> all;
   for (size_t f = 0; f < faces.size(); ++f) {
     if (f >= seen.size() || !seen[f]) continue;
     std::vector<cv::Point> poly;
+    std::vector<cv::Point2f> unrounded;
     bool front = true;
     for (int i : faces[f]) {
       const Vec3 q = pose * points[static_cast<size_t>(i)];
@@ -237,21 +234,40 @@ void seed_texture(TextureTrack& track, const cv::Mat& gray, const Pose& pose,
         break;
       }
       poly.emplace_back(cvRound(u.x()), cvRound(u.y()));
-      all.emplace_back(static_cast<float>(u.x()), static_cast<float>(u.y()));
+      unrounded.emplace_back(static_cast<float>(u.x()), static_cast<float>(u.y()));
     }
-    if (front && poly.size() >= 3) polygons.push_back(std::move(poly));
+    if (front && poly.size() >= 3) {
+      polygons.push_back(std::move(poly));
+      if (projected) projected->insert(projected->end(), unrounded.begin(), unrounded.end());
+    }
   }
+  return polygons;
+}
+
+cv::Mat face_mask(cv::Size size, std::vector<std::vector<cv::Point>> polygons, cv::Point origin,
+                  int margin_px) {
+  cv::Mat mask = cv::Mat::zeros(size, CV_8U);
+  for (auto& poly : polygons)
+    for (auto& p : poly) p -= origin;
+  cv::fillPoly(mask, polygons, cv::Scalar(255));
+  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * margin_px + 1, 2 * margin_px + 1)));
+  return mask;
+}
+
+void seed_texture(TextureTrack& track, const cv::Mat& gray, const Pose& pose,
+                  const std::vector<bool>& seen, const TextureFaces& model, const Camera& camera) {
+  track.frame = gray.clone();
+  if (static_cast<double>(track.points.size()) >= kReseedShare * kMaxTexturePoints) return;
+  // The seen faces' projections, filled, then shrunk by the margin: the mask of where a
+  // window lies on the object.
+  std::vector<cv::Point2f> all;
+  const std::vector<std::vector<cv::Point>> polygons = seen_face_polygons(pose, seen, model, camera, &all);
   if (polygons.empty()) return;
   const cv::Rect region = bounding_rect(all, 0, gray.size()) &
                           cv::Rect(kBorderMarginPx, kBorderMarginPx, gray.cols - 2 * kBorderMarginPx,
                                    gray.rows - 2 * kBorderMarginPx);
   if (region.width < kWindow || region.height < kWindow) return;
-  cv::Mat mask = cv::Mat::zeros(region.size(), CV_8U);
-  for (auto& poly : polygons) {
-    for (auto& p : poly) p -= region.tl();
-  }
-  cv::fillPoly(mask, polygons, cv::Scalar(255));
-  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kFaceMarginPx + 1, 2 * kFaceMarginPx + 1)));
+  cv::Mat mask = face_mask(region.size(), polygons, region.tl(), kFaceMarginPx);
   for (const auto& p : track.points) {
     const cv::Point c(cvRound(p.image.x) - region.x, cvRound(p.image.y) - region.y);
     cv::circle(mask, c, static_cast<int>(kMinPointDistancePx), cv::Scalar(0), cv::FILLED);

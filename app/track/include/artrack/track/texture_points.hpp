@@ -83,6 +83,19 @@ bool place_on_face(TexturePoint& point, const Pose& pose, const std::vector<bool
 // across its narrower direction (a cluster or a row of points fixes a pose badly about one axis).
 double smaller_spread_px(const std::vector<cv::Point2f>& points);
 
+// The seen faces' projections at `pose`, one polygon (pixels) a face; a face with a vertex
+// behind the camera or projected implausibly far away is left out. `projected`, if given, gets
+// the kept polygons' vertices unrounded.
+std::vector<std::vector<cv::Point>> seen_face_polygons(const Pose& pose, const std::vector<bool>& seen,
+                                                       const TextureFaces& model, const Camera& camera,
+                                                       std::vector<cv::Point2f>* projected = nullptr);
+
+// Where a feature's window lies on the object: `polygons` (their pixels less `origin`) filled
+// in a mask of `size`, then shrunk by margin_px. Shared by the texture's Shi-Tomasi seeding
+// and the keyframe's ORB features.
+cv::Mat face_mask(cv::Size size, std::vector<std::vector<cv::Point>> polygons, cv::Point origin,
+                  int margin_px);
+
 // Reprojection distance (pixels) of a point at a pose; +inf behind the camera.
 double texture_residual_px(const TexturePoint& p, const Pose& pose, const Camera& camera);
 
