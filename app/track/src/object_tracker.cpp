@@ -91,6 +91,9 @@ bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) const
          (before - now).norm() <= kMaxFrameTranslationShare * before.norm();
 }
 
+// Long (about 170 lines): the frame's steps (texture, following, relocalization, the whole-frame
+// search, the state's update) run in this order and hand each other the frame's result, its
+// texture points and the relocalization's time; kept whole while the tracker's split is a move.
 ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point2d>& points_px,
                                  const cv::Mat* gray) {
   if (!state.started) {

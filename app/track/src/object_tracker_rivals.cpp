@@ -52,6 +52,10 @@ constexpr double kSamePlacePx = 3;
 // parallel step most samples agree on, and a line is fitted there; an edge with such a rival
 // is ambiguous, and the choice between its lines is made by the whole model below. Where
 // no choice fits, or two fit about as well, the pose is marked uncertain: it may be right, but
+// the image does not vouch for it.
+// Long (about 190 lines): its three steps (rival lines per edge, every choice refitted, the
+// decision by evidence and then by the edges' memory) share the rivals and the choices; kept
+// whole while the tracker's split is a move.
 void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& gray,
                                  const TargetState& state, ObjectTrack& r) const {
   if (r.edges.empty()) return;
@@ -245,7 +249,6 @@ void ObjectTracker::disambiguate(const detect::EdgeImage& image, const cv::Mat& 
   r.rms_px = best.fit.residual_rms;
 }
 
-// the image does not vouch for it.
 bool ObjectTracker::same_up_to_symmetry(const Pose& a, const Pose& b) const {
   // The same explanation of the image: the model's points projected within kSamePlacePx of
   // each other on average, for some symmetry of the model.

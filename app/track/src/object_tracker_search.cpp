@@ -64,6 +64,8 @@ void ObjectTracker::prepare(cv::Size frame) const {
 // loss, among those about as well supported (kNearBestSupport), the one closest to the last
 // pose: a symmetric object (a cube) offers its symmetric poses equally, and the motion so far
 // says which one it is.
+// Long (about 140 lines): the budget's three clocks (the search's end, the confirmations' end,
+// the longest confirmation) are shared by the basis search and the confirmations after it.
 ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
                                    const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
                                    DetectionClock& detection, double spent_ms) const {
