@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <numbers>
+#include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -90,6 +91,152 @@ Pose look_at(const Vec3& eye_in_board, const Vec3& target_in_board) {
   return Pose(r, -r * eye_in_board);
 }
 
+// The options' ranges; false after saying on stderr which is out of range.
+bool synth_options_ok(const SynthOptions& o) {
+  if (!(o.seconds > 0 && o.seconds <= 3600) || !(o.fps > 0 && o.fps <= 240) ||
+      o.seconds * o.fps < 1) {
+    std::cerr << "synth: --seconds must be in (0, 3600] and --fps in (0, 240], for at least one "
+                 "frame\n";
+    return false;
+  }
+  if (!(o.shake_deg >= 0 && o.shake_deg <= 10) || !(o.distance_scale >= 0.5 && o.distance_scale <= 5)) {
+    std::cerr << "synth: --shake in 0..10 degrees, --distance-scale in 0.5..5\n";
+    return false;
+  }
+  if (o.width < 64 || o.width > 7680 || o.height < 64 || o.height > 4320 || o.focal < 0 ||
+      !(std::abs(o.k1) <= 1 && std::abs(o.k2) <= 1)) {
+    std::cerr << "synth: --width 64..7680, --height 64..4320, --focal >= 0, |--k1|, |--k2| <= 1\n";
+    return false;
+  }
+  if (o.codec.size() != 4) {
+    std::cerr << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
+    return false;
+  }
+  return true;
+}
+
+// The board's plane texture: the table, a white card, the four tags (none where libapriltag
+// cannot make the tag images).
+std::optional<cv::Mat> board_plane(std::mt19937& rng) {
+  const int tw = static_cast<int>(kPlaneWidth * kPixelsPerMetre);
+  const int th = static_cast<int>(kPlaneHeight * kPixelsPerMetre);
+  cv::Mat plane = table_texture(rng, tw, th);
+  {
+    // A white card under the tags.
+    const double half = kTagSpacing / 2 + kTagSize * 0.85;
+    const cv::Point a(static_cast<int>((kPlaneWidth / 2 - half) * kPixelsPerMetre),
+                      static_cast<int>((kPlaneHeight / 2 - half) * kPixelsPerMetre));
+    const cv::Point b(static_cast<int>((kPlaneWidth / 2 + half) * kPixelsPerMetre),
+                      static_cast<int>((kPlaneHeight / 2 + half) * kPixelsPerMetre));
+    cv::rectangle(plane, a, b, cv::Scalar(235, 238, 240), cv::FILLED);
+  }
+  for (int i = 0; i < 4; ++i) {
+    const auto tag = detect::tag_image("tag36h11", kTagIds[i]);
+    if (!tag) {
+      std::cerr << "synth: cannot make tag36h11 images\n";
+      return std::nullopt;
+    }
+    paint_tag(plane, *tag, tag_centre(i), kTagSize);
+  }
+  return plane;
+}
+
+// A texture for the virtual faces: a colour checker with a frame.
+cv::Mat face_texture() {
+  cv::Mat texture(256, 256, CV_8UC3);
+  for (int y = 0; y < 256; ++y)
+    for (int x = 0; x < 256; ++x)
+      texture.at<cv::Vec3b>(y, x) =
+          ((x / 32 + y / 32) % 2)
+              ? cv::Vec3b(40, 140, 230)
+              : cv::Vec3b(static_cast<uchar>(x), 200, static_cast<uchar>(255 - y));
+  cv::rectangle(texture, {0, 0}, {255, 255}, cv::Scalar(20, 20, 20), 10);
+  cv::putText(texture, "artrack", {30, 140}, cv::FONT_HERSHEY_SIMPLEX, 1.4,
+              cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
+  return texture;
+}
+
+// The clip's camera: the sample's focal length scaled to the width (or --focal), the principal
+// point at the centre, --k1 and --k2.
+detect::Calibration synth_calibration(const SynthOptions& o) {
+  detect::Calibration calib;
+  calib.image_width = o.width;
+  calib.image_height = o.height;
+  calib.camera.fx = calib.camera.fy = o.focal > 0 ? o.focal : 600.0 * o.width / 640.0;
+  calib.camera.cx = (o.width - 1) / 2.0;
+  calib.camera.cy = (o.height - 1) / 2.0;
+  calib.camera.dist = {o.k1, o.k2, 0, 0, 0};
+  return calib;
+}
+
+// With distortion, each output pixel takes the pinhole image at its undistorted position: the
+// maps from output pixels to pinhole ones (left empty without distortion).
+void distortion_maps(const SynthOptions& o, const detect::Calibration& calib, cv::Mat& distort_x,
+                     cv::Mat& distort_y) {
+  if (o.k1 != 0 || o.k2 != 0) {
+    std::vector<cv::Point2f> pixels;
+    pixels.reserve(static_cast<size_t>(o.width) * o.height);
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    std::vector<cv::Point2f> ideal;
+    const cv::Mat k = detect::camera_matrix(calib.camera);
+    cv::undistortPoints(pixels, ideal, k, detect::distortion_vector(calib.camera), cv::noArray(), k);
+    distort_x.create(o.height, o.width, CV_32F);
+    distort_y.create(o.height, o.width, CV_32F);
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x) {
+        distort_x.at<float>(y, x) = ideal[static_cast<size_t>(y) * o.width + x].x;
+        distort_y.at<float>(y, x) = ideal[static_cast<size_t>(y) * o.width + x].y;
+      }
+  }
+}
+
+// The camera at time t of the clip (cam_from_board).
+Pose camera_at(const SynthOptions& o, double t) {
+  const double a = 2 * std::numbers::pi * t / o.seconds;
+  // A smooth loop: the camera circles above the board, closing in and backing off, with a
+  // little hand-held wobble of the aim point.
+  const double distance = (0.42 + 0.10 * std::sin(a * 2 + 0.4)) * o.distance_scale;
+  const double azimuth = 0.55 * std::sin(a) - std::numbers::pi / 2;
+  const double elevation = 0.95 + 0.22 * std::sin(a * 3 + 1.0);
+  const Vec3 eye(distance * std::cos(elevation) * std::cos(azimuth),
+                 distance * std::cos(elevation) * std::sin(azimuth),
+                 distance * std::sin(elevation));
+  Vec3 aim(0.012 * std::sin(a * 5), 0.010 * std::cos(a * 4), 0.0);
+  if (o.shake_deg > 0) {  // a hand's tremor: a few incommensurate tones between 3 and 7 Hz
+    const double reach = distance * std::tan(o.shake_deg * std::numbers::pi / 180);
+    const double w = 2 * std::numbers::pi * t;
+    aim += reach * Vec3((std::sin(4.3 * w + 0.3) + 0.6 * std::sin(6.1 * w + 1.1)) / 1.6,
+                        (std::cos(3.7 * w) + 0.5 * std::sin(5.3 * w + 2.0)) / 1.5, 0.0);
+  }
+  return look_at(eye, aim);
+}
+
+// The scene: the board and the virtual objects of the paper's AR experiments.
+void write_scene(const std::filesystem::path& path) {
+  std::ofstream scene(path);
+  scene << R"({
+  "targets": [
+    {"name": "board", "type": "tag_board", "family": "tag36h11",
+     "tags": [
+      {"id": 0, "size": 0.05, "position": [-0.04,  0.04, 0]},
+      {"id": 1, "size": 0.05, "position": [ 0.04,  0.04, 0]},
+      {"id": 2, "size": 0.05, "position": [-0.04, -0.04, 0]},
+      {"id": 3, "size": 0.05, "position": [ 0.04, -0.04, 0]}]}
+  ],
+  "objects": [
+    {"type": "box", "target": "board", "size": [0.06, 0.06, 0.06], "position": [0, 0, 0],
+     "color": [0.15, 0.55, 1.0], "opacity": 0.55, "edge_color": [1, 1, 1], "edge_width": 2,
+     "texture": "texture.png", "textured_faces": ["top"]},
+    {"type": "box", "target": "board", "size": [0.03, 0.03, 0.03], "position": [0, 0, 0.06],
+     "color": [1.0, 0.45, 0.1], "opacity": 0.9, "edge_color": [0.1, 0.1, 0.1], "edge_width": 2},
+    {"type": "textured_quad", "target": "board", "texture": "texture.png",
+     "width": 0.07, "height": 0.07, "position": [0.13, 0, 0], "opacity": 0.9}
+  ]
+}
+)";
+}
+
 }  // namespace
 
 std::map<long, Pose> read_ground_truth(const std::string& path) {
@@ -110,89 +257,22 @@ std::map<long, Pose> read_ground_truth(const std::string& path) {
 
 int run_synth(const SynthOptions& o) {
   namespace fs = std::filesystem;
-  if (!(o.seconds > 0 && o.seconds <= 3600) || !(o.fps > 0 && o.fps <= 240) ||
-      o.seconds * o.fps < 1) {
-    std::cerr << "synth: --seconds must be in (0, 3600] and --fps in (0, 240], for at least one "
-                 "frame\n";
-    return kExitBadInput;
-  }
-  if (!(o.shake_deg >= 0 && o.shake_deg <= 10) || !(o.distance_scale >= 0.5 && o.distance_scale <= 5)) {
-    std::cerr << "synth: --shake in 0..10 degrees, --distance-scale in 0.5..5\n";
-    return kExitBadInput;
-  }
-  if (o.width < 64 || o.width > 7680 || o.height < 64 || o.height > 4320 || o.focal < 0 ||
-      !(std::abs(o.k1) <= 1 && std::abs(o.k2) <= 1)) {
-    std::cerr << "synth: --width 64..7680, --height 64..4320, --focal >= 0, |--k1|, |--k2| <= 1\n";
-    return kExitBadInput;
-  }
-  if (o.codec.size() != 4) {
-    std::cerr << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
-    return kExitBadInput;
-  }
+  if (!synth_options_ok(o)) return kExitBadInput;
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);
   std::mt19937 rng(o.seed);
 
   // Plane texture with the 2x2 board (white margin around each tag comes from its border).
-  const int tw = static_cast<int>(kPlaneWidth * kPixelsPerMetre);
-  const int th = static_cast<int>(kPlaneHeight * kPixelsPerMetre);
-  cv::Mat plane = table_texture(rng, tw, th);
-  {
-    // A white card under the tags.
-    const double half = kTagSpacing / 2 + kTagSize * 0.85;
-    const cv::Point a(static_cast<int>((kPlaneWidth / 2 - half) * kPixelsPerMetre),
-                      static_cast<int>((kPlaneHeight / 2 - half) * kPixelsPerMetre));
-    const cv::Point b(static_cast<int>((kPlaneWidth / 2 + half) * kPixelsPerMetre),
-                      static_cast<int>((kPlaneHeight / 2 + half) * kPixelsPerMetre));
-    cv::rectangle(plane, a, b, cv::Scalar(235, 238, 240), cv::FILLED);
-  }
-  for (int i = 0; i < 4; ++i) {
-    const auto tag = detect::tag_image("tag36h11", kTagIds[i]);
-    if (!tag) {
-      std::cerr << "synth: cannot make tag36h11 images\n";
-      return kExitFailure;
-    }
-    paint_tag(plane, *tag, tag_centre(i), kTagSize);
-  }
+  const std::optional<cv::Mat> board = board_plane(rng);
+  if (!board) return kExitFailure;
+  const cv::Mat& plane = *board;
 
-  // A texture for the virtual faces: a colour checker with a frame.
-  cv::Mat texture(256, 256, CV_8UC3);
-  for (int y = 0; y < 256; ++y)
-    for (int x = 0; x < 256; ++x)
-      texture.at<cv::Vec3b>(y, x) =
-          ((x / 32 + y / 32) % 2)
-              ? cv::Vec3b(40, 140, 230)
-              : cv::Vec3b(static_cast<uchar>(x), 200, static_cast<uchar>(255 - y));
-  cv::rectangle(texture, {0, 0}, {255, 255}, cv::Scalar(20, 20, 20), 10);
-  cv::putText(texture, "artrack", {30, 140}, cv::FONT_HERSHEY_SIMPLEX, 1.4,
-              cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
+  const cv::Mat texture = face_texture();
   cv::imwrite((fs::path(o.out_dir) / "texture.png").string(), texture);
 
-  detect::Calibration calib;
-  calib.image_width = o.width;
-  calib.image_height = o.height;
-  calib.camera.fx = calib.camera.fy = o.focal > 0 ? o.focal : 600.0 * o.width / 640.0;
-  calib.camera.cx = (o.width - 1) / 2.0;
-  calib.camera.cy = (o.height - 1) / 2.0;
-  calib.camera.dist = {o.k1, o.k2, 0, 0, 0};
-  // With distortion, each output pixel takes the pinhole image at its undistorted position.
+  const detect::Calibration calib = synth_calibration(o);
   cv::Mat distort_x, distort_y;
-  if (o.k1 != 0 || o.k2 != 0) {
-    std::vector<cv::Point2f> pixels;
-    pixels.reserve(static_cast<size_t>(o.width) * o.height);
-    for (int y = 0; y < o.height; ++y)
-      for (int x = 0; x < o.width; ++x) pixels.emplace_back(static_cast<float>(x), static_cast<float>(y));
-    std::vector<cv::Point2f> ideal;
-    const cv::Mat k = detect::camera_matrix(calib.camera);
-    cv::undistortPoints(pixels, ideal, k, detect::distortion_vector(calib.camera), cv::noArray(), k);
-    distort_x.create(o.height, o.width, CV_32F);
-    distort_y.create(o.height, o.width, CV_32F);
-    for (int y = 0; y < o.height; ++y)
-      for (int x = 0; x < o.width; ++x) {
-        distort_x.at<float>(y, x) = ideal[static_cast<size_t>(y) * o.width + x].x;
-        distort_y.at<float>(y, x) = ideal[static_cast<size_t>(y) * o.width + x].y;
-      }
-  }
+  distortion_maps(o, calib, distort_x, distort_y);
   std::string error;
   if (!detect::save_calibration((fs::path(o.out_dir) / "calib.yml").string(), calib, &error)) {
     std::cerr << error << "\n";
@@ -225,23 +305,7 @@ int run_synth(const SynthOptions& o) {
   cv::Mat big, frame, noisy(o.height, o.width, CV_32FC3);
   for (int f = 0; f < frames; ++f) {
     const double t = f / o.fps;
-    const double a = 2 * std::numbers::pi * t / o.seconds;
-    // A smooth loop: the camera circles above the board, closing in and backing off, with a
-    // little hand-held wobble of the aim point.
-    const double distance = (0.42 + 0.10 * std::sin(a * 2 + 0.4)) * o.distance_scale;
-    const double azimuth = 0.55 * std::sin(a) - std::numbers::pi / 2;
-    const double elevation = 0.95 + 0.22 * std::sin(a * 3 + 1.0);
-    const Vec3 eye(distance * std::cos(elevation) * std::cos(azimuth),
-                   distance * std::cos(elevation) * std::sin(azimuth),
-                   distance * std::sin(elevation));
-    Vec3 aim(0.012 * std::sin(a * 5), 0.010 * std::cos(a * 4), 0.0);
-    if (o.shake_deg > 0) {  // a hand's tremor: a few incommensurate tones between 3 and 7 Hz
-      const double reach = distance * std::tan(o.shake_deg * std::numbers::pi / 180);
-      const double w = 2 * std::numbers::pi * t;
-      aim += reach * Vec3((std::sin(4.3 * w + 0.3) + 0.6 * std::sin(6.1 * w + 1.1)) / 1.6,
-                          (std::cos(3.7 * w) + 0.5 * std::sin(5.3 * w + 2.0)) / 1.5, 0.0);
-    }
-    const Pose cam_from_board = look_at(eye, aim);
+    const Pose cam_from_board = camera_at(o, t);
     Mat3 rt;
     rt.col(0) = cam_from_board.rotation.col(0);
     rt.col(1) = cam_from_board.rotation.col(1);
@@ -282,28 +346,7 @@ int run_synth(const SynthOptions& o) {
   }
   writer.release();
 
-  // The scene: the board and the virtual objects of the paper's AR experiments.
-  std::ofstream scene(fs::path(o.out_dir) / "scene.json");
-  scene << R"({
-  "targets": [
-    {"name": "board", "type": "tag_board", "family": "tag36h11",
-     "tags": [
-      {"id": 0, "size": 0.05, "position": [-0.04,  0.04, 0]},
-      {"id": 1, "size": 0.05, "position": [ 0.04,  0.04, 0]},
-      {"id": 2, "size": 0.05, "position": [-0.04, -0.04, 0]},
-      {"id": 3, "size": 0.05, "position": [ 0.04, -0.04, 0]}]}
-  ],
-  "objects": [
-    {"type": "box", "target": "board", "size": [0.06, 0.06, 0.06], "position": [0, 0, 0],
-     "color": [0.15, 0.55, 1.0], "opacity": 0.55, "edge_color": [1, 1, 1], "edge_width": 2,
-     "texture": "texture.png", "textured_faces": ["top"]},
-    {"type": "box", "target": "board", "size": [0.03, 0.03, 0.03], "position": [0, 0, 0.06],
-     "color": [1.0, 0.45, 0.1], "opacity": 0.9, "edge_color": [0.1, 0.1, 0.1], "edge_width": 2},
-    {"type": "textured_quad", "target": "board", "texture": "texture.png",
-     "width": 0.07, "height": 0.07, "position": [0.13, 0, 0], "opacity": 0.9}
-  ]
-}
-)";
+  write_scene(fs::path(o.out_dir) / "scene.json");
   std::cerr << "synth: wrote " << frames << " frames to " << video_path << "\n";
   return kExitOk;
 }
