@@ -7,7 +7,8 @@
 set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 CONFIG REQUIRED)
 
-pybind11_add_module(_artrack MODULE NO_EXTRAS module.cpp bindings.cpp frames.cpp)
+pybind11_add_module(_artrack MODULE NO_EXTRAS module.cpp solvers.cpp overlay.cpp bindings.cpp
+                    frames.cpp)
 target_link_libraries(_artrack PRIVATE artrack_pipeline artrack_warnings ${CMAKE_DL_LIBS})
 target_compile_definitions(_artrack PRIVATE ARTRACK_VERSION="${PROJECT_VERSION}")
 # pybind11's own headers trip -Wshadow / -Wconversion; they are not ours to fix.

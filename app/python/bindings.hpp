@@ -1,7 +1,7 @@
-// What the Python module's two halves share (module.cpp: the camera, the solvers, overlay;
-// frames.cpp: Detector and Tracker on numpy frames): arguments read from numpy with the
-// argument named in every error, the pose result as Python sees it, and bindings whose
-// signatures `inspect` reads.
+// What the Python module's parts share (module.cpp: the module, the camera and the pose result;
+// solvers.cpp: the solvers; overlay.cpp: the overlay pipeline; frames.cpp: Detector and Tracker
+// on numpy frames): arguments read from numpy with the argument named in every error, the pose
+// result as Python sees it, and bindings whose signatures `inspect` reads.
 #pragma once
 
 #include <pybind11/eigen.h>
@@ -266,5 +266,13 @@ void read_option(const py::dict& args, const char* key, T& field) {
 
 // One row of poses.csv as the dict the package's FramePose is made from.
 py::dict pose_row_dict(const app::PoseRow& r);
+
+// The module's parts, one function per area, called by PYBIND11_MODULE in this order.
+void bind_camera(py::module_& m);       // module.cpp: Camera
+void bind_pose_result(py::module_& m);  // module.cpp: PoseResult
+void bind_solvers(py::module_& m);      // solvers.cpp: solve, posit, npl, oi, planar, nll, ...
+// overlay.cpp: _run_overlay and EXIT_CANCELLED; data_dir: the bundled data, found at import.
+void bind_overlay(py::module_& m, const std::string& data_dir);
+void bind_frames(py::module_& m);  // frames.cpp: Detector, Tracker
 
 }  // namespace artrack::python
