@@ -96,6 +96,12 @@ add_test(NAME include_layering
 add_test(NAME include_layering_catches_bad_includes
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/layering_selftest.sh ${PROJECT_SOURCE_DIR})
 
+# Functions over about 120 lines say why they stay whole (docs/DESIGN.md, Conventions).
+add_test(NAME long_functions_say_why
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/long_functions.py ${PROJECT_SOURCE_DIR})
+add_test(NAME long_functions_selftest
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/long_functions.py --selftest)
+
 # scripts/report.py (Debian's matplotlib through /usr/bin/python3) on real timing reports.
 add_test(NAME report_script
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/report_test.sh $<TARGET_FILE:artrack>
