@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 namespace artrack::detect {
@@ -408,10 +409,34 @@ double estimate_noise_sigma(const cv::Mat& gray) {
   return 0;
 }
 
+bool BlobOptions::is_valid(std::string* why) const {
+  const auto fails = [why](const char* name, const char* range, double value) {
+    if (why) {
+      char got[32];
+      std::snprintf(got, sizeof got, "%.6g", value);
+      *why = std::string(name) + " must be " + range + " (got " + got + ")";
+    }
+    return false;
+  };
+  if (!(min_area > 0 && std::isfinite(min_area)))
+    return fails("min_area", "finite and > 0", min_area);
+  if (!(max_area >= min_area && std::isfinite(max_area)))
+    return fails("max_area", "finite and >= min_area", max_area);
+  if (!(min_axis_ratio >= 0 && min_axis_ratio <= 1))
+    return fails("min_axis_ratio", "in [0, 1]", min_axis_ratio);
+  if (!(min_fill >= 0 && min_fill <= 1)) return fails("min_fill", "in [0, 1]", min_fill);
+  if (!(min_contrast >= 0 && std::isfinite(min_contrast)))
+    return fails("min_contrast", "finite and >= 0", min_contrast);
+  if (!std::isfinite(noise_sigma))
+    return fails("noise_sigma", "finite (<= 0: estimated from the frame)", noise_sigma);
+  return true;
+}
+
 // Long (about 175 lines): the flooding is its own class (Flooder); what stays here, the ring test
 // of each candidate and the choice of one blob per dot, shares the candidates and the scratch.
 std::vector<Blob> detect_blob_details(const cv::Mat& gray, const BlobOptions& options) {
   CV_Assert(gray.type() == CV_8UC1);
+  if (!options.is_valid()) return {};
   thread_local Scratch scratch;
   Scratch& s = scratch;
   cv::Mat img;  // dark spots are the bright ones of the negative

@@ -353,5 +353,35 @@ TEST(Blobs, ReportsTimePerFrame) {
   }
 }
 
+// Each field out of range is refused with its name, its range and the value in the reason, and
+// such options find nothing; the defaults are valid.
+TEST(BlobOptions, EachInvalidFieldIsRefusedByName) {
+  EXPECT_TRUE(BlobOptions{}.is_valid());
+  struct Case {
+    const char* field;
+    void (*spoil)(BlobOptions&);
+  };
+  const Case cases[] = {
+      {"min_area", [](BlobOptions& o) { o.min_area = 0; }},
+      {"max_area", [](BlobOptions& o) { o.max_area = 1; }},
+      {"min_axis_ratio", [](BlobOptions& o) { o.min_axis_ratio = 1.5; }},
+      {"min_fill", [](BlobOptions& o) { o.min_fill = -0.1; }},
+      {"min_contrast", [](BlobOptions& o) { o.min_contrast = std::nan(""); }},
+      {"noise_sigma", [](BlobOptions& o) { o.noise_sigma = INFINITY; }},
+  };
+  cv::Mat frame(64, 64, CV_8UC1, cv::Scalar(20));
+  cv::circle(frame, {32, 32}, 5, cv::Scalar(220), cv::FILLED, cv::LINE_AA);
+  ASSERT_EQ(detect_blobs(frame).size(), 1u);
+  for (const Case& c : cases) {
+    BlobOptions o;
+    c.spoil(o);
+    std::string why;
+    EXPECT_FALSE(o.is_valid(&why)) << c.field;
+    EXPECT_EQ(why.rfind(std::string(c.field) + " must be ", 0), 0u) << why;
+    EXPECT_NE(why.find("(got "), std::string::npos) << why;
+    EXPECT_TRUE(detect_blobs(frame, o).empty()) << c.field;
+  }
+}
+
 }  // namespace
 }  // namespace artrack::detect

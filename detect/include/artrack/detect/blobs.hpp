@@ -20,6 +20,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 namespace artrack::detect {
@@ -47,6 +48,10 @@ struct BlobOptions {
   // median absolute response of Immerkaer's 1996 Laplacian-difference mask, robust to edges and
   // texture), not under 1 (8-bit quantisation and a clean render still leave ~0.3..1).
   double noise_sigma = -1;
+
+  // In range (the reason names the field, its range and the value: "min_area must be > 0 (got
+  // 0)"); detect_blob_details finds nothing with options that are not.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // One detected spot.
