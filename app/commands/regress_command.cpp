@@ -194,7 +194,7 @@ namespace {
 
 // One golden entry rendered as the pipeline renders it (frame `entry.frame`, every stage once):
 // 0 with the frame and its rows in *w, or the exit code with the message on stderr.
-int render_entry(const RegressEntry& entry, render::GlBackend backend, Work* w) {
+int render_entry(const RegressEntry& entry, render::GlBackend backend, FrameRecord* w) {
   std::string error;
   const auto calib = detect::load_calibration(entry.calib, &error);
   const auto scene = calib ? load_scene(entry.scene, &error) : std::nullopt;
@@ -215,20 +215,20 @@ int render_entry(const RegressEntry& entry, render::GlBackend backend, Work* w) 
     return kExitBadInput;
   }
   DetectStage detect_stage(*scene, detect::AprilTagDetector::create({}, &error));
-  TrackStage tracker(*scene, *calib);
-  Drawer drawer(*scene, *calib, backend);
-  if (!drawer.init(&error)) {
+  OrderedPoseStage pose_stage(*scene, *calib);
+  RenderStage render_stage(*scene, *calib, backend);
+  if (!render_stage.init(&error)) {
     std::cerr << entry.name << ": render: " << error << "\n";
     return kExitFailure;
   }
-  if (drawer.renderer_name().find("llvmpipe") == std::string::npos) {
+  if (render_stage.renderer_name().find("llvmpipe") == std::string::npos) {
     std::cerr << "regress: golden frames are llvmpipe's; this GL renderer is "
-              << drawer.renderer_name() << "\n";
+              << render_stage.renderer_name() << "\n";
     return kExitFailure;
   }
   detect_stage.process(*w);
-  tracker.process(*w);
-  drawer.process(*w);
+  pose_stage.process(*w);
+  render_stage.process(*w);
   return kExitOk;
 }
 
@@ -331,7 +331,7 @@ int run_regress(const RegressOptions& options) {
   std::cout << "regress: " << loaded->entries.size() << " entries from " << manifest_path << " ("
             << render::to_string(options.gl_backend) << ")\n";
   for (const RegressEntry& entry : loaded->entries) {
-    Work w;
+    FrameRecord w;
     if (const int code = render_entry(entry, options.gl_backend, &w)) return code;
     json result = {{"name", entry.name}};
     if (options.update) {

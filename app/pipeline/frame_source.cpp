@@ -12,12 +12,12 @@ FrameSource::FrameSource(detect::VideoSource& source, cv::Mat first,
       last_frame_(last_frame),
       index_(static_cast<long>(undecodable_.size())) {}
 
-int FrameSource::read(Work& w) {
+int FrameSource::read(FrameRecord& w) {
   if (last_frame_ >= 0 && index_ >= last_frame_) return -1;
   const auto t0 = Clock::now();
   const double c_start = thread_cpu_ms();
   if (!undecodable_.empty()) {
-    w = Work{};
+    w = FrameRecord{};
     w.index = undecodable_.front().first;
     w.corrupt = true;
     w.corrupt_name = undecodable_.front().second;
@@ -27,7 +27,7 @@ int FrameSource::read(Work& w) {
     return w.index < first_frame_ ? 0 : 1;
   }
   detect::ReadStatus s;
-  w = Work{};
+  w = FrameRecord{};
   if (first_pending_) {
     first_pending_ = false;
     s = detect::ReadStatus::frame;

@@ -1,5 +1,5 @@
-// The decoding end of the pipeline: frames of a video source in order, as Work items, with the
-// first decodable frame (already read to check its size) handed out first, undecodable frames
+// The decoding end of the pipeline: frames of a video source in order, as FrameRecords, with
+// the first decodable frame (already read to check its size) handed out first, undecodable frames
 // and frames of another size marked to be skipped, and the decoded-frame range applied.
 #pragma once
 
@@ -25,7 +25,7 @@ class FrameSource {
               long last_frame);
   // The next frame in the range, or false at its end or once stop() returns true.
   template <typename Stop>
-  bool next(Work& w, const Stop& stop) {
+  bool next(FrameRecord& w, const Stop& stop) {
     for (;;) {
       if (stop()) return false;
       const int got = read(w);
@@ -43,7 +43,7 @@ class FrameSource {
   void recycle(cv::Mat&& frame);
 
  private:
-  int read(Work& w);  // 1: a frame in range, 0: one before the range, -1: the end
+  int read(FrameRecord& w);  // 1: a frame in range, 0: one before the range, -1: the end
 
   detect::VideoSource& source_;
   cv::Mat first_;

@@ -374,14 +374,14 @@ int run_overlay(const OverlayOptions& options_in) {
   if (const int code = open_inputs(o, err, &in)) return code;
   track::PoseFilterOptions smoothing;
   smoothing.lag = o.smooth_lag;
-  TrackStage track(*in.scene, *in.calib, o.assumed_noise_px, o.smooth ? &smoothing : nullptr);
+  OrderedPoseStage pose_stage(*in.scene, *in.calib, o.assumed_noise_px,
+                              o.smooth ? &smoothing : nullptr);
   // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
   // none (rendering on the render stage's thread) the whole pipeline ran faster here
   // (BENCHMARKS.md). A value the user set is kept.
   setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
-  Drawer draw(*in.scene, *in.calib, o.gl_backend,
-              o.draw_evidence, o.write_video);
-  Stages stages{{}, track, draw};
+  RenderStage render_stage(*in.scene, *in.calib, o.gl_backend, o.draw_evidence, o.write_video);
+  Stages stages{{}, pose_stage, render_stage};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
   // run makes the pipelined run's plans (tag_guide.hpp).
   detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate);
@@ -407,7 +407,7 @@ int run_overlay(const OverlayOptions& options_in) {
   const RunControl control{o.pipelined, queue_capacity(o.queue_capacity, frames.size()),
                            [&] { return sink.stop_requested(); }};
   std::string failure;
-  const bool ran = run_stages(stages, frames, control, [&](Work& w) { sink(w); }, &failure);
+  const bool ran = run_stages(stages, frames, control, [&](FrameRecord& w) { sink(w); }, &failure);
   out.writer.release();
   if (!ran) {
     // A stage's exception comes worded ("overlay: decoding failed: out of memory").
@@ -423,7 +423,7 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.process_cpu_ms = process_cpu_ms() - run_cpu_start;
   facts.pipelined = o.pipelined;
   facts.detect_workers = static_cast<int>(stages.detect.size());
-  facts.renderer = draw.renderer_name();
+  facts.renderer = render_stage.renderer_name();
   facts.gl_backend = render::to_string(o.gl_backend);
   facts.video = o.video;
   facts.fps = frames.fps();

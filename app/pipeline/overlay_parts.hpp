@@ -61,7 +61,7 @@ class FrameSink {
   FrameSink(const OverlayOptions& o, Outputs& out, long expected, long hint, std::ostream& err)
       : o_(o), out_(out), expected_(expected), hint_(hint), err_(err), tty_(isatty(2) != 0) {}
 
-  void operator()(Work& w) {
+  void operator()(FrameRecord& w) {
     if (w.corrupt) {
       err_ << w.corrupt_name << ": " << w.corrupt_reason << "; skipped\n";
       timing.add_skipped(w);

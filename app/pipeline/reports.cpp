@@ -210,7 +210,7 @@ json TrackSummary::json() const {
   return out;
 }
 
-void TimingReport::add_frame(const Work& w, double latency_ms) {
+void TimingReport::add_frame(const FrameRecord& w, double latency_ms) {
   times_.push_back(w.times);
   cpu_times_.push_back(w.cpu);
   latency_.push_back(latency_ms);
@@ -227,7 +227,7 @@ nlohmann::json TimingReport::frames_json() const {
   return frames;
 }
 
-void TimingReport::add_skipped(const Work& w) {
+void TimingReport::add_skipped(const FrameRecord& w) {
   skipped_.push_back(w.index);
   wrong_size_ += w.corrupt_reason.rfind("frame is ", 0) == 0;
 }

@@ -98,8 +98,8 @@ struct RunFacts {
 // CPU time per stage and the throughput bound on two cores.
 class TimingReport {
  public:
-  void add_frame(const Work& w, double latency_ms);
-  void add_skipped(const Work& w);  // undecodable or of the wrong size
+  void add_frame(const FrameRecord& w, double latency_ms);
+  void add_skipped(const FrameRecord& w);  // undecodable or of the wrong size
   void add_rows(long frame, const std::vector<track::TargetResult>& rows) {
     for (const auto& t : rows) targets_.add(frame, t);
   }

@@ -28,16 +28,16 @@ std::string describe(const std::exception_ptr& e) {
 }  // namespace
 
 bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
-                const std::function<void(Work&)>& sink, std::string* failure) {
+                const std::function<void(FrameRecord&)>& sink, std::string* failure) {
   const auto stop = [&] { return control.stop && control.stop(); };
   const cv::Size frame_size = frames.size();  // before any frame is handed out
   if (!control.pipelined) try {
-    if (!stages.draw.init(failure)) return false;
-    stages.track.prepare(frame_size);
-    Work w;
+    if (!stages.render.init(failure)) return false;
+    stages.pose.prepare(frame_size);
+    FrameRecord w;
     long seq = 0;
-    const auto draw_and_sink = [&](Work& x) {
-      if (!x.corrupt) stages.draw.process(x);
+    const auto draw_and_sink = [&](FrameRecord& x) {
+      if (!x.corrupt) stages.render.process(x);
       sink(x);
       frames.recycle(std::move(x.frame));
     };
@@ -47,17 +47,18 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
         stages.detect[0].process(w);
       else
         stages.detect[0].skip(w);
-      stages.track.push(std::move(w), draw_and_sink);
-      w = Work{};
+      stages.pose.push(std::move(w), draw_and_sink);
+      w = FrameRecord{};
     }
-    stages.track.flush(draw_and_sink);
+    stages.pose.flush(draw_and_sink);
     return true;
   } catch (...) {
     *failure = "overlay: a stage failed: " + describe(std::current_exception());
     return false;
   }
-  BoundedQueue<Work> decoded(control.queue_capacity), drawn(control.queue_capacity);
-  OrderedQueue<Work> detected(control.queue_capacity + static_cast<int>(stages.detect.size()));
+  BoundedQueue<FrameRecord> decoded(control.queue_capacity), drawn(control.queue_capacity);
+  OrderedQueue<FrameRecord> detected(control.queue_capacity +
+                                     static_cast<int>(stages.detect.size()));
   std::atomic<bool> draw_failed{false};
   // An exception in a stage (an allocation failure, say) would end the process through
   // std::terminate (SIGABRT) from its thread: it is caught there, every queue is aborted so
@@ -78,7 +79,7 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
   };
   std::thread decode_thread([&] {
     try {
-      Work w;
+      FrameRecord w;
       long seq = 0;
       while (frames.next(w, stop)) {
         w.seq = seq++;
@@ -108,26 +109,26 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
   std::thread draw_thread([&] {
     try {
       // The GL context lives on this thread.
-      if (!stages.draw.init(failure)) {
+      if (!stages.render.init(failure)) {
         draw_failed = true;
         decoded.close();
         detected.close();
         drawn.close();
         return;
       }
-      stages.track.prepare(frame_size);
+      stages.pose.prepare(frame_size);
       bool open = true;
-      const auto draw_and_pass = [&](Work& x) {
+      const auto draw_and_pass = [&](FrameRecord& x) {
         if (!open) return;
-        if (!x.corrupt) stages.draw.process(x);
+        if (!x.corrupt) stages.render.process(x);
         open = drawn.push(std::move(x));
       };
       while (open) {
         auto w = detected.pop();
         if (!w) break;
-        stages.track.push(std::move(*w), draw_and_pass);
+        stages.pose.push(std::move(*w), draw_and_pass);
       }
-      stages.track.flush(draw_and_pass);
+      stages.pose.flush(draw_and_pass);
       drawn.close();
     } catch (...) {
       fail("tracking or drawing");

@@ -15,8 +15,8 @@ namespace artrack::app {
 
 struct Stages {
   std::vector<DetectStage> detect;  // one per detection worker (the first when sequential)
-  TrackStage& track;
-  Drawer& draw;
+  OrderedPoseStage& pose;
+  RenderStage& render;
 };
 
 struct RunControl {
@@ -29,6 +29,6 @@ struct RunControl {
 // thread (skipped frames too, unprocessed). False and `failure` when the renderer could not
 // start (no frame is processed then).
 bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
-                const std::function<void(Work&)>& sink, std::string* failure);
+                const std::function<void(FrameRecord&)>& sink, std::string* failure);
 
 }  // namespace artrack::app

@@ -1,6 +1,8 @@
 // The stages of the overlay pipeline, shared by `artrack overlay` (pipelined) and
-// `artrack regress` (one frame at a time): detection, pose (tracking state), rendering and
-// compositing, and the per-frame record that travels between them.
+// `artrack regress` (one frame at a time), named as timing.json names what they time:
+// DetectStage (detect), OrderedPoseStage (pose: track::PoseStage over the frames in order) and
+// RenderStage (render, then composite), and FrameRecord, the per-frame record that travels
+// between them.
 #pragma once
 
 #include <deque>
@@ -67,7 +69,9 @@ inline double stage(const StageTimes& t, int i) {
   return v[i];
 }
 
-struct Work {
+// One frame on its way through the stages: the decoded frame, what each stage made of it, and
+// each stage's times.
+struct FrameRecord {
   long seq = 0;  // position in the decoded stream (corrupt frames included), from 0
   long index = 0;
   double time_s = 0;
@@ -99,7 +103,7 @@ class DetectStage {
     }
     whole_gray_ = whole_gray_ || needs_gray_;
   }
-  void process(Work& w) {
+  void process(FrameRecord& w) {
     const auto t0 = Clock::now();
     const double c0 = thread_cpu_ms();
     track::FrameDetections& d = w.detections;
@@ -159,7 +163,7 @@ class DetectStage {
     w.cpu.detect = thread_cpu_ms() - c0;
   }
   // An undecodable frame: the frames planned from it scan whole.
-  void skip(const Work& w) {
+  void skip(const FrameRecord& w) {
     if (guide_ && has_tags_) guide_->skip(w.seq);
   }
 
@@ -174,13 +178,15 @@ class DetectStage {
   bool whole_gray_ = false;  // a target reads the whole grey frame (not tags alone)
 };
 
-// Pose: sequential, in frame order (the pose stage keeps each target's state). The evidence
+// Pose: sequential, in frame order (track::PoseStage keeps each target's state; this stage feeds
+// it the frames in order, times it and holds frames for look-ahead smoothing). The evidence
 // that edge- and corner-tracked targets find around their prediction is searched here, and
 // timed as detection.
-class TrackStage {
+class OrderedPoseStage {
  public:
-  TrackStage(const Scene& scene, const detect::Calibration& calib, double assumed_noise_px = 0,
-             const track::PoseFilterOptions* smoothing = nullptr)
+  OrderedPoseStage(const Scene& scene, const detect::Calibration& calib,
+                   double assumed_noise_px = 0,
+                   const track::PoseFilterOptions* smoothing = nullptr)
       : models_(scene.models()),
         tracking_(scene.tracking()),
         pose_(models_, tracking_, calib.camera, assumed_noise_px, smoothing) {}
@@ -190,7 +196,7 @@ class TrackStage {
   // keep their place), and handed to `emit` in order with their final smoothed poses. Call
   // flush() after the last frame. Without look-ahead every frame is emitted at once.
   template <typename Emit>
-  void push(Work&& w, Emit&& emit) {
+  void push(FrameRecord&& w, Emit&& emit) {
     if (!w.corrupt) process(w);
     held_.push_back(std::move(w));
     while (static_cast<int>(held_.size()) > pose_.lag()) release(emit);
@@ -203,7 +209,7 @@ class TrackStage {
   // Set-up on the thread that will call push(), for frames of `frame` size (PoseStage::prepare).
   void prepare(cv::Size frame) { pose_.prepare(frame); }
 
-  void process(Work& w) {
+  void process(FrameRecord& w) {
     const auto t1 = Clock::now();
     const double c1 = thread_cpu_ms();
     track::DetectionClock detection;
@@ -219,7 +225,7 @@ class TrackStage {
  private:
   template <typename Emit>
   void release(Emit& emit) {
-    Work w = std::move(held_.front());
+    FrameRecord w = std::move(held_.front());
     held_.pop_front();
     if (!w.corrupt) pose_.smooth_late(w.time_s, w.targets);
     emit(w);
@@ -228,15 +234,15 @@ class TrackStage {
   std::vector<detect::TargetModel> models_;
   std::vector<track::TrackingOptions> tracking_;
   track::PoseStage pose_;
-  std::deque<Work> held_;
+  std::deque<FrameRecord> held_;
 };
 
 // Rendering and compositing: owns the GL context, so it lives on one thread.
-class Drawer {
+class RenderStage {
  public:
   // show_evidence: the edge points each edge-tracked pose rests on are marked on the frame.
   // enabled = false (`--no-video`): nothing is drawn and no GL context is made.
-  Drawer(const Scene& scene, const detect::Calibration& calib,
+  RenderStage(const Scene& scene, const detect::Calibration& calib,
          render::GlBackend backend = render::GlBackend::osmesa, bool show_evidence = false,
          bool enabled = true)
       : scene_(scene), calib_(calib), backend_(backend), show_evidence_(show_evidence),
@@ -275,7 +281,7 @@ class Drawer {
   }
   const std::string& renderer_name() const { return renderer_name_; }
 
-  void process(Work& w) {
+  void process(FrameRecord& w) {
     if (!enabled_) return;
     const auto t0 = Clock::now();
     const double c0 = thread_cpu_ms();

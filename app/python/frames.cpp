@@ -2,7 +2,7 @@
 // (`_Tracker`) on numpy images, for the package's Detector and Tracker (__init__.py).
 //
 // The tracker is the overlay pipeline's own detection and pose stages (app/pipeline/stages.hpp:
-// DetectStage with its guided detection, TrackStage with each target's state), fed one frame
+// DetectStage with its guided detection, OrderedPoseStage with each target's state), fed one frame
 // per call instead of by the video source: the same frames give the same poses as `artrack
 // overlay`. A numpy image is read in place when its layout allows (rows anywhere in memory,
 // pixels and channels packed, as any C-ordered array or a crop of one is); other layouts are
@@ -223,7 +223,7 @@ struct PyTracker {
   std::unique_ptr<detect::AprilTagDetector> detector;  // until the first frame
   std::unique_ptr<detect::TagGuide> guide;
   std::unique_ptr<app::DetectStage> detect;
-  std::unique_ptr<app::TrackStage> track;
+  std::unique_ptr<app::OrderedPoseStage> track;
   cv::Size size;
   long frames = 0;
   std::mutex mutex;
@@ -277,7 +277,7 @@ std::unique_ptr<PyTracker> make_tracker(const py::object& calib, const std::stri
                             t->detector_options.family + " (family=)");
   t->detector = detect::AprilTagDetector::create(t->detector_options, &error);
   if (!t->detector) throw py::value_error("detector options: " + error);
-  t->track = std::make_unique<app::TrackStage>(t->scene, t->calib, t->assumed_noise_px);
+  t->track = std::make_unique<app::OrderedPoseStage>(t->scene, t->calib, t->assumed_noise_px);
   return t;
 }
 
@@ -322,7 +322,7 @@ py::list track_frame(PyTracker& t, const py::object& frame, const py::object& ti
       throw py::value_error("frame: is " + size_text(view.size()) + ", the first frame was " +
                             size_text(t.size));
     }
-    app::Work w;
+    app::FrameRecord w;
     w.seq = w.index = index = t.frames;
     w.time_s = time_s;
     w.frame = view;
@@ -334,7 +334,7 @@ py::list track_frame(PyTracker& t, const py::object& frame, const py::object& ti
       throw;
     }
     ++t.frames;
-    t.track->push(std::move(w), [&](app::Work& done) { results = std::move(done.targets); });
+    t.track->push(std::move(w), [&](app::FrameRecord& done) { results = std::move(done.targets); });
   }
   py::list rows;
   for (const track::TargetResult& r : results)

@@ -114,7 +114,7 @@ TEST(OverlayParts, FrameSourceMarksUndecodableAndWrongSizeFramesAndKeepsTheRange
   FrameSource frames(*source, first, before, /*first_frame=*/0, /*last_frame=*/5);
   std::vector<long> index;
   std::vector<bool> skipped;
-  Work w;
+  FrameRecord w;
   while (frames.next(w, [] { return false; })) {
     index.push_back(w.index);
     skipped.push_back(w.corrupt);
@@ -143,7 +143,7 @@ TEST(OverlayParts, OutputsAppearOnlyWhenWrittenAndNotForAnEmptyRun) {
       EXPECT_FALSE(fs::exists(o.poses));
       FrameSink sink(o, out, 1, 1, err);
       if (with_frame) {
-        Work w;
+        FrameRecord w;
         w.frame = in.first.clone();
         w.started = Clock::now();
         sink(w);
@@ -251,7 +251,7 @@ TEST(Reports, TimingKeepsAtMost300BytesAFrameWhileRunning) {
   const size_t before = mallinfo2().uordblks;
   if (before == 0) GTEST_SKIP() << "this allocator does not report its use (a sanitizer's)";
   for (int f = 0; f < kFrames; ++f) {
-    Work w;
+    FrameRecord w;
     w.index = f;
     w.times.decode = 1;
     report.add_frame(w, 5);
@@ -274,7 +274,7 @@ TEST(Reports, TimingKeepsAtMost300BytesAFrameWhileRunning) {
 TEST(Reports, TimingSteadyStateLeavesTheFirstFrameOutAndBoundsByTheSlowestStage) {
   TimingReport report;
   for (int f = 0; f < 3; ++f) {
-    Work w;
+    FrameRecord w;
     w.index = f;
     const double scale = f == 0 ? 10 : 1;  // the first frame pays for initialisation
     w.cpu.decode = 1 * scale;
@@ -326,15 +326,15 @@ TEST(Runner, SequentialAndPipelinedGiveTheSameRowsInFrameOrder) {
     std::ostringstream err;
     Inputs in;
     ASSERT_EQ(open_inputs(o, err, &in), 0) << err.str();
-    TrackStage track(*in.scene, *in.calib);
-    Drawer draw(*in.scene, *in.calib);
+    OrderedPoseStage track(*in.scene, *in.calib);
+    RenderStage draw(*in.scene, *in.calib);
     Stages stages{{}, track, draw};
     for (auto& d : in.detectors) stages.detect.emplace_back(*in.scene, std::move(d));
     FrameSource frames(*in.source, in.first, in.undecodable_before, 0, o.last_frame);
     std::string failure;
     long last = -1;
     ASSERT_TRUE(run_stages(stages, frames, {o.pipelined, 4, nullptr},
-                           [&](Work& w) {
+                           [&](FrameRecord& w) {
                              EXPECT_EQ(w.index, last + 1);
                              last = w.index;
                              for (const auto& t : w.targets)
@@ -521,7 +521,7 @@ TEST(Smoothing, TheSampleSmoothedBesideTheMeasuredPoses) {
   EXPECT_LT(e.smoothed_jitter / e.raw_jitter, kSmoothedJitterRatio);
 }
 
-// Look-ahead holds frames back in the pose stage (TrackStage::push): the pipelined run gives
+// Look-ahead holds frames back in the pose stage (OrderedPoseStage::push): the pipelined run gives
 // exactly the sequential one's rows, the causal filter (lag 0) the same measured poses and
 // other smoothed ones, and every frame comes out once, in order.
 TEST(Smoothing, LookAheadIsTheSameSequentialAndPipelined) {

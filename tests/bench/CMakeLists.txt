@@ -1,5 +1,6 @@
 # Benchmarks print accuracy and speed together, beside OpenCV's solvePnP measured on the same
-# seeded problems in the same run (STYLE.md 8). Not timed tests: run them by hand.
+# seeded problems in the same run, so that a figure of ours always has its peer's beside it.
+# Not timed tests: run them by hand.
 find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
 add_executable(pose_bench pose_bench.cpp)
 target_link_libraries(pose_bench PRIVATE artrack::core opencv_core opencv_calib3d artrack_warnings)

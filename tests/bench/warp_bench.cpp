@@ -1,4 +1,4 @@
-// The distortion warp and compositing per frame, as the overlay's Drawer runs them, beside the
+// The distortion warp and compositing per frame, as the overlay's RenderStage runs them, beside the
 // plain way (cv::remap with float maps over the whole canvas, then compositing the whole frame:
 // what artrack did before and what a user writes first), measured in the same run at three
 // sizes with a strong lens (OpenCV's left_intrinsics.yml, scaled). Also checks that the outputs
