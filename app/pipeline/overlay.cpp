@@ -88,30 +88,28 @@ std::vector<NamedPath> run_inputs(const OverlayOptions& o, const Scene* scene) {
   return in;
 }
 
+bool OverlayOptions::is_valid(std::string* why) const {
+  const auto fails = [why](const std::string& reason) {
+    if (why) *why = reason;
+    return false;
+  };
+  if (codec.size() != 4) return fails("--codec: must be a four-character code (mp4v, avc1, MJPG)");
+  if (std::string guide_why; !guide.is_valid(&guide_why))
+    return fails("--full-scan-every: " + guide_why.substr(guide_why.find(' ') + 1));
+  if (!(tag_size >= 0 && tag_size <= 1e6))
+    return fails("--tag-size: must be > 0 (the tag's black square, in the scene's unit)");
+  if (tag_size > 0 && !scene.empty())
+    return fails("--tag-size and --scene: give one of them (--tag-size stands for a scene)");
+  if (!(progress_every_s >= 0 && progress_every_s <= 86400))
+    return fails("--progress-every: must be 0..86400 seconds");
+  if (smooth_lag < 0 || smooth_lag > 30) return fails("--smooth-lag: must be 0..30 frames");
+  return true;
+}
+
 // 1. The options alone, before any file is read or written.
 int check_options(const OverlayOptions& o, std::ostream& err) {
-  if (o.codec.size() != 4) {
-    err << "--codec: must be a four-character code (mp4v, avc1, MJPG)\n";
-    return kExitBadInput;
-  }
-  if (std::string why; !o.guide.is_valid(&why)) {
-    err << "--full-scan-every: " << why.substr(why.find(' ') + 1) << "\n";
-    return kExitBadInput;
-  }
-  if (!(o.tag_size >= 0 && o.tag_size <= 1e6)) {
-    err << "--tag-size: must be > 0 (the tag's black square, in the scene's unit)\n";
-    return kExitBadInput;
-  }
-  if (o.tag_size > 0 && !o.scene.empty()) {
-    err << "--tag-size and --scene: give one of them (--tag-size stands for a scene)\n";
-    return kExitBadInput;
-  }
-  if (!(o.progress_every_s >= 0 && o.progress_every_s <= 86400)) {
-    err << "--progress-every: must be 0..86400 seconds\n";
-    return kExitBadInput;
-  }
-  if (o.smooth_lag < 0 || o.smooth_lag > 30) {
-    err << "--smooth-lag: must be 0..30 frames\n";
+  if (std::string why; !o.is_valid(&why)) {
+    err << why << "\n";
     return kExitBadInput;
   }
   if (!o.tum.empty() && fs::is_directory(o.tum)) {

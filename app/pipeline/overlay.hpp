@@ -89,6 +89,10 @@ struct OverlayOptions {
   // Set (to the signal's number) by a signal handler: the run stops at the next frame, removes
   // its temporaries, keeps any earlier outputs and returns 128 + the signal.
   const std::atomic<int>* stop_signal = nullptr;
+
+  // The options alone in range, before any file is read: the reason names the CLI flag
+  // ("--smooth-lag: must be 0..30 frames"); run_overlay refuses them with it (exit 2).
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 

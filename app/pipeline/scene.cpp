@@ -435,6 +435,9 @@ detect::TargetModel parse_target(const json& node, const std::string& prefix,
   } else if (type == "corner_object") {
     parse_object_model(node, prefix, base, t, tr, files);
     parse_tracking(node, prefix, t, tr);
+    // Each field was checked as it was read, with its own message; this is the backstop for
+    // the combination (and for fields a later change adds without a check of their own).
+    if (std::string why; !tr.is_valid(&why)) throw FieldError{prefix, why};
   } else {
     throw FieldError{prefix + ".type",
                      "must be tag, tag_board, tag_object, tag_family, chessboard or corner_object" +

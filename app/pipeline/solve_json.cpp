@@ -119,6 +119,8 @@ SolveOptions parse_options(const json& root, const Camera& camera) {
   }
   // NPL's error prediction (Ansar & Daniilidis 2003 sec. 3) works in normalized units.
   options.npl.assumed_noise = camera.normalized_length(noise_px);
+  // Each field was checked as read; the struct's own check catches what the fields' do not.
+  if (std::string why; !options.is_valid(&why)) throw FieldError{"options", why};
   return options;
 }
 

@@ -11,7 +11,7 @@
 #include "artrack/core/posit.hpp"
 #include "planar_correspondence.hpp"
 
-#include "option_checks.hpp"
+#include "artrack/core/option_checks.hpp"
 
 namespace artrack {
 

@@ -9,7 +9,7 @@
 #include "artrack/core/absolute_orientation.hpp"
 #include "artrack/core/metrics.hpp"
 
-#include "option_checks.hpp"
+#include "artrack/core/option_checks.hpp"
 
 namespace artrack {
 

@@ -6,8 +6,31 @@
 #include <vector>
 
 #include "artrack/core/metrics.hpp"
+#include "artrack/core/option_checks.hpp"
 
 namespace artrack {
+
+bool CovarianceOptions::is_valid(std::string* why) const {
+  if (!(noise >= 0 && std::isfinite(noise)))
+    return detail::option_fails(why, "noise", "finite and >= 0", noise);
+  return true;
+}
+
+bool SolveOptions::is_valid(std::string* why) const {
+  // A part's reason, prefixed by the part ("posit.", "oi.", ...).
+  const auto part = [why](const char* name, bool ok) {
+    if (!ok && why) *why = std::string(name) + "." + *why;
+    return ok;
+  };
+  if (!part("posit", posit.is_valid(why)) || !part("npl", npl.is_valid(why)) ||
+      !part("oi", oi.is_valid(why)) || !part("planar", planar.is_valid(why)) ||
+      !part("covariance", covariance.is_valid(why)))
+    return false;
+  if (!(auto_max_relative_depth_range > 0 && std::isfinite(auto_max_relative_depth_range)))
+    return detail::option_fails(why, "auto_max_relative_depth_range", "finite and > 0",
+                                auto_max_relative_depth_range);
+  return true;
+}
 
 std::optional<Method> method_from_string(std::string_view name) {
   if (name == "posit") return Method::posit;

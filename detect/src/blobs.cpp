@@ -1,5 +1,7 @@
 #include "artrack/detect/blobs.hpp"
 
+#include "artrack/core/option_checks.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -411,12 +413,7 @@ double estimate_noise_sigma(const cv::Mat& gray) {
 
 bool BlobOptions::is_valid(std::string* why) const {
   const auto fails = [why](const char* name, const char* range, double value) {
-    if (why) {
-      char got[32];
-      std::snprintf(got, sizeof got, "%.6g", value);
-      *why = std::string(name) + " must be " + range + " (got " + got + ")";
-    }
-    return false;
+    return detail::option_fails(why, name, range, value);
   };
   if (!(min_area > 0 && std::isfinite(min_area)))
     return fails("min_area", "finite and > 0", min_area);

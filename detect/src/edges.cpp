@@ -1,5 +1,7 @@
 #include "artrack/detect/edges.hpp"
 
+#include "artrack/core/option_checks.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -10,12 +12,7 @@ namespace artrack::detect {
 
 bool EdgeSearchOptions::is_valid(std::string* why) const {
   const auto fails = [why](const char* name, const char* range, double value) {
-    if (why) {
-      char got[32];
-      std::snprintf(got, sizeof got, "%.6g", value);
-      *why = std::string(name) + " must be " + range + " (got " + got + ")";
-    }
-    return false;
+    return detail::option_fails(why, name, range, value);
   };
   if (!(spacing_px > 0)) return fails("spacing_px", "> 0", spacing_px);
   if (!(range_px > 0)) return fails("range_px", "> 0", range_px);

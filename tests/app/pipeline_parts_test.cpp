@@ -52,6 +52,24 @@ TEST(OverlayParts, CheckOptionsRefusesBadOptionsBeforeTouchingAnyFile) {
   EXPECT_EQ(render::gl_backend_from_string(render::to_string(render::GlBackend::osmesa)),
             render::GlBackend::osmesa);
   EXPECT_FALSE(render::gl_backend_from_string("vulkan"));
+  // The options alone: OverlayOptions::is_valid, its reason naming the CLI flag.
+  const std::pair<const char*, void (*)(OverlayOptions&)> spoiled[] = {
+      {"--codec", [](OverlayOptions& x) { x.codec = "h264x"; }},
+      {"--full-scan-every", [](OverlayOptions& x) { x.guide.full_scan_every = 0; }},
+      {"--tag-size", [](OverlayOptions& x) { x.tag_size = -1; }},
+      {"--progress-every", [](OverlayOptions& x) { x.progress_every_s = -1; }},
+      {"--smooth-lag", [](OverlayOptions& x) { x.smooth_lag = 31; }},
+  };
+  for (const auto& [flag, spoil] : spoiled) {
+    OverlayOptions x = sample_options(dir);
+    spoil(x);
+    std::string why;
+    EXPECT_FALSE(x.is_valid(&why)) << flag;
+    EXPECT_EQ(why.rfind(flag, 0), 0u) << why;
+    std::ostringstream e;
+    EXPECT_EQ(check_options(x, e), kExitBadInput) << flag;
+    EXPECT_EQ(e.str(), why + "\n");
+  }
   o = sample_options(dir);
   o.poses = o.video;  // would overwrite an input
   EXPECT_EQ(check_options(o, err), kExitBadInput);

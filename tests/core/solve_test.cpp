@@ -162,5 +162,29 @@ TEST(Solve, PointsBehindTheCameraAreReported) {
   }
 }
 
+
+// One validation shape: SolveOptions names the part and the field of what is out of range.
+TEST(SolveOptions, EachInvalidPartIsRefusedByName) {
+  EXPECT_TRUE(SolveOptions{}.is_valid());
+  struct Case {
+    const char* reason;  // how the reason starts
+    void (*spoil)(SolveOptions&);
+  };
+  const Case cases[] = {
+      {"oi.", [](SolveOptions& o) { o.oi.max_iterations = 0; }},
+      {"posit.", [](SolveOptions& o) { o.posit.max_iterations = 0; }},
+      {"covariance.noise must be ", [](SolveOptions& o) { o.covariance.noise = -1; }},
+      {"auto_max_relative_depth_range must be ",
+       [](SolveOptions& o) { o.auto_max_relative_depth_range = 0; }},
+  };
+  for (const Case& c : cases) {
+    SolveOptions o;
+    c.spoil(o);
+    std::string why;
+    EXPECT_FALSE(o.is_valid(&why)) << c.reason;
+    EXPECT_EQ(why.rfind(c.reason, 0), 0u) << why;
+  }
+}
+
 }  // namespace
 }  // namespace artrack

@@ -15,10 +15,7 @@ import sys
 
 LIMIT = 125  # "about 120"
 # Known and left for the change that next rewrites them (path: function name).
-KNOWN = {
-    # Issue 26: to be split, or given its reason, with the acquisition's next change.
-    "app/track/src/object_acquisition.cpp": "ObjectAcquirer::search",
-}
+KNOWN = {}
 HEAD_IS_FUNCTION = re.compile(
     r"\)\s*(const)?\s*(noexcept)?\s*(override)?\s*(->\s*[\w:<>, ]+)?\s*(:.*)?$", re.S)
 CONTROL = re.compile(r"\b(if|for|while|switch|catch)\s*\(")

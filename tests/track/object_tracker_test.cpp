@@ -764,5 +764,73 @@ TEST(ObjectTracker, TheWholeFrameSearchKeepsItsBudget) {
   EXPECT_GT(exhausted, 0) << "the clutter never filled the budget: the test shows nothing";
 }
 
+
+// One validation shape (bool is_valid(std::string* why)): each field out of range is refused
+// with its own name, and a tracker built with such options refuses every frame as the solvers
+// refuse theirs (invalid_input), rather than searching with a nonsense range.
+TEST(TrackingOptions, EachInvalidFieldIsRefusedByName) {
+  EXPECT_TRUE(track::TrackingOptions{}.is_valid());
+  struct Case {
+    const char* field;
+    void (*spoil)(track::TrackingOptions&);
+  };
+  const Case cases[] = {
+      {"gate_px", [](track::TrackingOptions& o) { o.gate_px = 0; }},
+      {"max_rms_px", [](track::TrackingOptions& o) { o.max_rms_px = std::nan(""); }},
+      {"edge_range_px", [](track::TrackingOptions& o) { o.edge_range_px = -1; }},
+      {"face_appear_deg", [](track::TrackingOptions& o) { o.face_appear_deg = 95; }},
+      {"face_disappear_deg", [](track::TrackingOptions& o) { o.face_disappear_deg = 60; }},
+      {"facing", [](track::TrackingOptions& o) { o.facing = Vec3::Zero(); }},
+      {"point_noise_px", [](track::TrackingOptions& o) { o.point_noise_px = INFINITY; }},
+      {"search_budget_ms", [](track::TrackingOptions& o) { o.search_budget_ms = -5; }},
+      {"search_max_bases", [](track::TrackingOptions& o) { o.search_max_bases = 0; }},
+      {"min_confidence", [](track::TrackingOptions& o) { o.min_confidence = 1.5; }},
+      {"acquire", [](track::TrackingOptions& o) { o.acquire = false; }},  // and no first pose
+      {"use_points", [](track::TrackingOptions& o) { o.use_points = false; }},  // and no edges
+  };
+  detect::TargetModel model;
+  model.kind = detect::TargetModel::Kind::corner_object;
+  model.points = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}, {0.1, 0.1, 0.05}};
+  const Camera camera{600, 600, 320, 240};
+  for (const Case& c : cases) {
+    track::TrackingOptions o;
+    c.spoil(o);
+    std::string why;
+    EXPECT_FALSE(o.is_valid(&why)) << c.field;
+    EXPECT_EQ(why.rfind(c.field, 0), 0u) << why;
+    track::ObjectTracker tracker(model, o, camera);
+    track::TargetState state = tracker.initial_state();
+    EXPECT_EQ(tracker.track(state, {{10, 10}, {50, 10}, {10, 50}, {30, 30}, {60, 60}}, nullptr).status,
+              track::TargetStatus::invalid_input)
+        << c.field;
+  }
+}
+
+TEST(AcquisitionOptions, EachInvalidFieldIsRefusedByName) {
+  EXPECT_TRUE(track::AcquisitionOptions{}.is_valid());
+  struct Case {
+    const char* field;
+    void (*spoil)(track::AcquisitionOptions&);
+  };
+  const Case cases[] = {
+      {"max_corners", [](track::AcquisitionOptions& o) { o.max_corners = 3; }},
+      {"max_bases", [](track::AcquisitionOptions& o) { o.max_bases = 0; }},
+      {"max_deformation", [](track::AcquisitionOptions& o) { o.max_deformation = 0; }},
+      {"min_support", [](track::AcquisitionOptions& o) { o.min_support = 1.1; }},
+      {"min_size_px", [](track::AcquisitionOptions& o) { o.min_size_px = -1; }},
+      {"min_leg_px", [](track::AcquisitionOptions& o) { o.min_leg_px = std::nan(""); }},
+      {"max_legs", [](track::AcquisitionOptions& o) { o.max_legs = 0; }},
+      {"min_step", [](track::AcquisitionOptions& o) { o.min_step = -2; }},
+  };
+  for (const Case& c : cases) {
+    track::AcquisitionOptions o;
+    c.spoil(o);
+    std::string why;
+    EXPECT_FALSE(o.is_valid(&why)) << c.field;
+    EXPECT_EQ(why.rfind(std::string(c.field) + " must be ", 0), 0u) << why;
+    EXPECT_NE(why.find("(got "), std::string::npos) << why;
+  }
+}
+
 }  // namespace
 }  // namespace artrack

@@ -12,6 +12,7 @@
 
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
+#include "artrack/core/option_checks.hpp"
 
 namespace artrack::track {
 
@@ -289,9 +290,29 @@ GradientImage::DirectionMask GradientImage::direction_mask(double min_step) cons
   return mask;
 }
 
+bool AcquisitionOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  if (!(max_corners >= 4)) return option_fails(why, "max_corners", ">= 4", max_corners);
+  if (!(max_bases >= 1)) return option_fails(why, "max_bases", ">= 1", static_cast<double>(max_bases));
+  if (!(max_deformation > 0 && std::isfinite(max_deformation)))
+    return option_fails(why, "max_deformation", "finite and > 0", max_deformation);
+  if (!(min_support >= 0 && min_support <= 1))
+    return option_fails(why, "min_support", "in [0, 1]", min_support);
+  if (!(min_size_px >= 0 && std::isfinite(min_size_px)))
+    return option_fails(why, "min_size_px", "finite and >= 0", min_size_px);
+  if (!(min_leg_px >= 0 && std::isfinite(min_leg_px)))
+    return option_fails(why, "min_leg_px", "finite and >= 0", min_leg_px);
+  if (!(max_legs >= 1)) return option_fails(why, "max_legs", ">= 1", max_legs);
+  if (!(min_step >= 0 && std::isfinite(min_step)))
+    return option_fails(why, "min_step", "finite and >= 0", min_step);
+  return true;
+}
+
 ObjectAcquirer::ObjectAcquirer(const ObjectGeometry& geometry, const Camera& camera,
                                double seen_cos, AcquisitionOptions options)
     : geometry_(geometry), camera_(camera), seen_cos_(seen_cos), options_(options) {
+  // Options out of range: no junctions, so possible() is false and nothing is searched.
+  if (!options_.is_valid()) return;
   // Junctions: a vertex and three of its edge neighbours spanning a volume (a twentieth of the
   // legs' box at least: a vertex of a box qualifies, three edges of one face do not).
   const int n = static_cast<int>(geometry.points.size());
@@ -650,6 +671,9 @@ double ObjectAcquirer::overrun(const GradientImage& gradient, const Pose& pose) 
   return samples > 0 ? static_cast<double>(supported) / samples : 0.0;
 }
 
+// Long (about 160 lines): its three steps (the legs between corners, the bases tried at each
+// junction, the hypotheses merged) share the legs, the budget's clock and the cursor that
+// resumes the next frame's search where this one stopped; apart, each would take all three.
 std::vector<Hypothesis> ObjectAcquirer::search(const GradientImage& gradient,
                                                const std::vector<cv::Point2d>& all_corners,
                                                long* cursor, AcquisitionStats* stats,

@@ -37,7 +37,8 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOpt
       camera_(camera),
       assumed_noise_px_(assumed_noise_px),
       appear_cos_(std::cos(tracking.face_appear_deg * M_PI / 180)),
-      disappear_cos_(std::cos(tracking.face_disappear_deg * M_PI / 180)) {
+      disappear_cos_(std::cos(tracking.face_disappear_deg * M_PI / 180)),
+      options_valid_(tracking.is_valid()) {
   for (const Vec3& p : model.points) centre_ += p / static_cast<double>(model.points.size());
   std::map<std::pair<int, int>, int> index;
   for (size_t f = 0; f < model.faces.size(); ++f) {
@@ -96,6 +97,12 @@ bool ObjectTracker::within_motion_gate(const Pose& last, const Pose& pose) const
 // texture points and the relocalization's time; kept whole while the tracker's split is a move.
 ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point2d>& points_px,
                                  const cv::Mat* gray) {
+  // Options out of range (TrackingOptions::is_valid) are refused as the solvers refuse theirs.
+  if (!options_valid_) {
+    ObjectTrack refused;
+    refused.status = TargetStatus::invalid_input;
+    return refused;
+  }
   if (!state.started) {
     state.last = tracking_.initial_cam_from_target;
     state.vouched = state.assignment_known = state.last.has_value();

@@ -1,6 +1,42 @@
 #include "artrack/track/tracking.hpp"
 
+#include <cmath>
+
+#include "artrack/core/option_checks.hpp"
+
 namespace artrack::track {
+
+bool TrackingOptions::is_valid(std::string* why) const {
+  using detail::option_fails;
+  const auto positive = [](double v) { return v > 0 && std::isfinite(v); };
+  if (!positive(gate_px)) return option_fails(why, "gate_px", "finite and > 0", gate_px);
+  if (!positive(max_rms_px)) return option_fails(why, "max_rms_px", "finite and > 0", max_rms_px);
+  if (!positive(edge_range_px))
+    return option_fails(why, "edge_range_px", "finite and > 0", edge_range_px);
+  if (!(face_appear_deg > 0 && face_appear_deg <= 90))
+    return option_fails(why, "face_appear_deg", "in (0, 90]", face_appear_deg);
+  // Hysteresis: a face seen stays seen until it turns further than it appeared at.
+  if (!(face_disappear_deg >= face_appear_deg && face_disappear_deg <= 90))
+    return option_fails(why, "face_disappear_deg", "in [face_appear_deg, 90]", face_disappear_deg);
+  if (facing && !(facing->allFinite() && facing->norm() > 0))
+    return option_fails(why, "facing: must be a finite, non-zero direction");
+  if (!positive(point_noise_px))
+    return option_fails(why, "point_noise_px", "finite and > 0", point_noise_px);
+  if (!(search_budget_ms >= 0 && search_budget_ms <= 1e6))
+    return option_fails(why, "search_budget_ms", "in [0, 1e6] (0: no clock)", search_budget_ms);
+  if (!(search_max_bases >= 1))
+    return option_fails(why, "search_max_bases", ">= 1", static_cast<double>(search_max_bases));
+  if (!(min_confidence >= 0 && min_confidence <= 1))
+    return option_fails(why, "min_confidence", "in [0, 1]", min_confidence);
+  if (initial_cam_from_target && !(initial_cam_from_target->rotation.allFinite() &&
+                                   initial_cam_from_target->translation.allFinite()))
+    return option_fails(why, "initial_cam_from_target: must be finite");
+  if (!initial_cam_from_target && !acquire)
+    return option_fails(why, "acquire: false needs initial_cam_from_target (nothing to start from)");
+  if (!use_points && edges == Edges::none)
+    return option_fails(why, "use_points: false needs edges (nothing to track)");
+  return true;
+}
 
 bool needs_gray_frame(const detect::TargetModel& model, const TrackingOptions& tracking) {
   return model.kind == detect::TargetModel::Kind::corner_object &&

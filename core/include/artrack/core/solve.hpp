@@ -3,6 +3,8 @@
 // shape every solver returns (PoseResult; `method` says which method produced it).
 #pragma once
 
+#include <string>
+
 #include <optional>
 #include <span>
 #include <string_view>
@@ -30,6 +32,9 @@ struct CovarianceOptions {
   // leave 2 degrees of freedom, so one frame's estimate of sigma^2 is exponentially
   // distributed about the truth (1 frame in 20 under a twentieth of it).
   double noise = 0;
+
+  // noise finite and >= 0, the reason naming it ("noise must be finite and >= 0 (got -1)").
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 struct SolveOptions {
@@ -43,6 +48,10 @@ struct SolveOptions {
   // wrong.
   double auto_max_relative_depth_range = 1.0;
   CovarianceOptions covariance;
+
+  // Every part in range, the reason naming the part and its field ("oi.max_iterations must be
+  // >= 1 (got 0)"). The solvers refuse their own options out of range (invalid_input).
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // Point problems: every method but nll and nll+oi. The input is checked once (check_points),

@@ -24,6 +24,7 @@
 #include <chrono>
 #include <cmath>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "artrack/core/camera.hpp"
@@ -103,6 +104,9 @@ struct AcquisitionOptions {
   double min_leg_px = 12;     // shortest image edge between two corners
   int max_legs = 10;          // edge neighbours kept per corner
   double min_step = 5;        // grey levels per pixel across an edge
+
+  // Every field in range, the reason naming it ("max_legs must be >= 1 (got 0)").
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // A candidate pose and how much of what it predicts the image shows.

@@ -184,6 +184,7 @@ class ObjectTracker {
   // would be confused with it, or with a shadow beside it, so a face that was not seen needs
   // the tighter angle to appear (TrackingOptions::face_appear_deg / face_disappear_deg).
   double appear_cos_, disappear_cos_;
+  bool options_valid_ = true;  // TrackingOptions::is_valid at construction
   struct Edge {
     int a, b;
     std::vector<int> faces;  // adjacent faces

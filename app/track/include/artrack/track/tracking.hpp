@@ -5,6 +5,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -79,6 +80,11 @@ struct TrackingOptions {
   // against the last frame the image vouched for (keyframe.hpp), before the whole-frame search.
   // The pose found is refined on the edges and drawn only where the verdict vouches for it.
   bool relocalize = true;
+
+  // Every field in range, the reason naming the field, its range and value
+  // ("edge_range_px must be finite and > 0 (got 0)"). The tracker refuses options out of range
+  // (every frame's status is invalid_input); a scene refuses them at load.
+  bool is_valid(std::string* why = nullptr) const;
 };
 
 // What the tracker needs from detection for this target, before any prediction: the grey

@@ -1,4 +1,5 @@
-// The one shape of an options check's reason: "NAME must be RANGE (got VALUE)".
+// The one shape of an options check's reason, "NAME must be RANGE (got VALUE)", shared by every
+// options struct's `bool is_valid(std::string* why = nullptr) const` in core, detect and track.
 #pragma once
 
 #include <cstdio>
