@@ -14,6 +14,7 @@ add_library(artrack_core
   src/nll.cpp
   src/correspondence.cpp
   src/planar_correspondence.cpp
+  src/symmetry.cpp
   src/oi.cpp
   src/solve.cpp
   src/synthetic.cpp)

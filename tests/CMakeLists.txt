@@ -70,7 +70,7 @@ target_include_directories(artrack_dot_scenes PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 add_executable(track_tests track/object_tracker_test.cpp track/pose_stage_test.cpp
                            track/pose_filter_test.cpp track/dot_target_test.cpp
                            track/object_scenes_test.cpp track/texture_points_test.cpp
-                           track/keyframe_test.cpp)
+                           track/keyframe_test.cpp track/die_test.cpp)
 target_link_libraries(track_tests PRIVATE artrack::track artrack::render artrack_rendered_objects
                       artrack_dot_scenes opencv_imgproc GTest::gtest_main artrack_warnings)
 target_include_directories(track_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -78,7 +78,7 @@ gtest_discover_tests(track_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${
 
 # End-to-end tests of the CLI: they run the real executable.
 add_executable(app_tests app/solve_cli_test.cpp app/overlay_cli_test.cpp app/regress_cli_test.cpp
-                         app/reliability_test.cpp app/pipeline_parts_test.cpp)
+                         app/reliability_test.cpp app/pipeline_parts_test.cpp app/visp_die_test.cpp)
 target_link_libraries(app_tests PRIVATE artrack_commands opencv_videoio opencv_imgcodecs opencv_imgproc GTest::gtest_main
                       artrack_warnings)
 target_compile_options(app_tests PRIVATE -Wno-restrict)  # GCC 12 false positive in std::string +

@@ -2,12 +2,14 @@
 
 #include "artrack/detect/input_file.hpp"
 #include "artrack/core/correspondence.hpp"
+#include "artrack/core/symmetry.hpp"
 #include "artrack/detect/model_file.hpp"
 #include "pipeline/did_you_mean.hpp"
 
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -210,7 +212,7 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
        "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
        "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms", "min_confidence",
-       "texture_points", "relocalize"},
+       "texture_points", "relocalize", "symmetry"},
       prefix);
   if (node.contains("detector")) {
     const json& d = node.at("detector");
@@ -370,6 +372,43 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
       throw FieldError{prefix + ".facing",
                        "must point out of the points' plane (it lies within 60 degrees of it)"};
     tr.facing = facing.normalized();
+  }
+  if (node.contains("symmetry")) {
+    // A spot model's symmetries: "cube" (the 24 rotations about the points' centroid of a cube
+    // whose faces are perpendicular to the target frame's axes) or a list of rigid maps
+    // {"rotation": Rodrigues vector, "position": translation} of the target frame. Each must
+    // carry the points onto themselves: a symmetry the model does not have would merge
+    // readings the image tells apart.
+    const std::string field = prefix + ".symmetry";
+    if (t.detector == detect::TargetModel::PointDetector::corners)
+      throw FieldError{field, "is for spot models (bright_blobs, dark_blobs) only"};
+    const json& sym = node.at("symmetry");
+    if (sym.is_string() && sym.get<std::string>() == "cube") {
+      Vec3 centroid = Vec3::Zero();
+      for (const Vec3& p : t.points) centroid += p / static_cast<double>(t.points.size());
+      tr.symmetries = cube_symmetries(centroid);
+    } else if (sym.is_array() && !sym.empty()) {
+      for (size_t i = 0; i < sym.size(); ++i) {
+        const std::string f = field + "[" + std::to_string(i) + "]";
+        if (!sym[i].is_object()) throw FieldError{f, "must be {\"rotation\": [...], \"position\": [...]}"};
+        check_keys(sym[i], {"rotation", "position"}, f);
+        const Vec3 r = vec3(required(sym[i], "rotation", f), f + ".rotation");
+        const Vec3 p = sym[i].contains("position") ? vec3(sym[i].at("position"), f + ".position")
+                                                   : Vec3::Zero();
+        tr.symmetries.emplace_back(rotation_from_rodrigues(r), p);
+      }
+    } else {
+      throw FieldError{field, "must be \"cube\" or a list of {\"rotation\", \"position\"}"};
+    }
+    // The points' smallest spacing sets how exactly a symmetry must map them.
+    double spacing = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < t.points.size(); ++i)
+      for (size_t j = i + 1; j < t.points.size(); ++j)
+        spacing = std::min(spacing, (t.points[i] - t.points[j]).norm());
+    for (size_t i = 0; i < tr.symmetries.size(); ++i)
+      if (!maps_onto_itself(t.points, tr.symmetries[i], 0.01 * spacing))
+        throw FieldError{field + (sym.is_array() ? "[" + std::to_string(i) + "]" : ""),
+                         "does not map the points onto themselves"};
   }
   if (node.contains("point_noise_px"))
     tr.point_noise_px = positive(node.at("point_noise_px"), prefix + ".point_noise_px");

@@ -5,7 +5,7 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video features2d)
 
 add_library(artrack_track src/tracking.cpp src/pose_stage.cpp src/object_tracker.cpp src/object_acquisition.cpp
-                          src/pose_filter.cpp src/texture_points.cpp src/keyframe.cpp)
+                          src/pose_filter.cpp src/texture_points.cpp src/keyframe.cpp src/spot_faces.cpp)
 add_library(artrack::track ALIAS artrack_track)
 target_include_directories(artrack_track PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:include>)

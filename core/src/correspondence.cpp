@@ -122,7 +122,7 @@ bool check_match_inputs(std::span<const Vec3> object, std::span<const Vec2> imag
     return false;
   }
   if (n > kMaxMatchModelPoints || m > kMaxMatchImagePoints) {
-    out->pose.message = "matching takes at most 64 model points and 1024 image points";
+    out->pose.message = "matching takes at most 128 model points and 1024 image points";
     return false;
   }
   if (m < n) {

@@ -12,6 +12,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/planar.hpp"
+#include "artrack/core/symmetry.hpp"
 #include "homography.hpp"
 #include "planar_correspondence.hpp"
 
@@ -780,8 +781,15 @@ MatchResult match_coplanar(std::span<const Vec3> object, std::span<const Vec2> i
                           : kNaN;
   }
   out.pose.deformation = out.deformation;
+  // A declared symmetry's image of the chosen reading is the chosen reading (the pose is
+  // defined up to the symmetry group: Hodan et al. 2016 sec. 2); its tolerance is what the
+  // noise lets two fits of the same points differ by.
+  const double same_tolerance =
+      std::max(options.distinct_sigmas * options.noise, 2 * chosen->pose.residual_rms);
   for (const Reading* r : alike)
-    if (r != chosen)
+    if (r != chosen &&
+        !symmetry_between(chosen->pose.cam_from_object, r->pose.cam_from_object,
+                          options.symmetries, object, same_tolerance))
       out.rivals.push_back({r->assignment, r->pose.cam_from_object, r->pose.residual_rms});
   out.ambiguous = !out.rivals.empty() || unprobed;
   // Could the chosen reading be chance? Without a prior, the search tried bases_tried bases;

@@ -688,7 +688,7 @@ TEST(Reliability, SpotModelsThatCannotBePosedAreRefusedAtLoad) {
   const fs::path dir = fresh_dir("rel_spots");
   const json plate = {{0, 0, 0}, {0.1, 0, 0}, {0.1, 0.08, 0}, {0, 0.08, 0}, {0.03, 0.02, 0}};
   json many = json::array();
-  for (int i = 0; i < 70; ++i) many.push_back({0.01 * (i % 10), 0.01 * (i / 10), 0});
+  for (int i = 0; i < 130; ++i) many.push_back({0.01 * (i % 10), 0.01 * (i / 10), 0});
   struct Case {
     json points, facing;
     std::string field, says;
@@ -698,7 +698,7 @@ TEST(Reliability, SpotModelsThatCannotBePosedAreRefusedAtLoad) {
        "all on one line"},
       {{{0, 0, 0}, {0.1, 0, 0}, {0.1, 0.08, 0}, {0.1, 0, 0}}, nullptr, "targets[0].points[3]",
        "the same point as points[1]"},
-      {many, nullptr, "targets[0].points", "more than 64 spots"},
+      {many, nullptr, "targets[0].points", "more than 128 spots"},
       {plate, {1, 0, 0}, "targets[0].facing", "must point out of the points' plane"},
       {{{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {0, 0, 0.1}}, {0, 0, 1}, "targets[0].facing",
        "coplanar points"}};

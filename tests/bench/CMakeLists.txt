@@ -43,6 +43,13 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
   # The generated mode (tests/common/object_scenes.hpp), two short sequences: it runs and
   # exits 0 (no figure asserted).
   add_test(NAME object_bench_generated_smoke COMMAND object_bench --seed 7 --count 2 --frames 10)
+  # ViSP's die (cube/ recording): artrack's pip tracker beside ViSP's edge tracker.
+  add_executable(die_bench die_bench.cpp visp_peer.cpp)
+  target_include_directories(die_bench SYSTEM PRIVATE ${VISP_MBT_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(die_bench PRIVATE artrack_pipeline artrack::detect ${VISP_LIBRARIES}
+                        opencv_imgproc opencv_imgcodecs)
+  target_compile_definitions(die_bench PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  target_include_directories(die_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   message(STATUS "cube_bench: ViSP found (${VISP_mbt_LIBRARY})")
 else()
   message(STATUS "cube_bench: ViSP (libvisp-mbt-dev) not found, not built")
@@ -98,3 +105,11 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc videoio)
 add_executable(occluder_bench occluder_bench.cpp)
 target_link_libraries(occluder_bench PRIVATE artrack::detect opencv_imgproc opencv_videoio artrack_warnings)
 target_include_directories(occluder_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+
+# ViSP's die (cube/ recording, Debian visp-images-data): its pips measured from the images on
+# the edge track's poses (data/README.md, docs/FINDINGS.md).
+add_executable(die_measure die_measure.cpp)
+target_link_libraries(die_measure PRIVATE artrack_pipeline artrack::track artrack::detect opencv_imgcodecs
+                      artrack_warnings)
+target_compile_definitions(die_measure PRIVATE ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_include_directories(die_measure PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -1,13 +1,15 @@
 // Rendered dot targets with exact ground truth (tests/common/dot_scenes.hpp): flat 4- and
 // 5-dot plates, a 3 x 4 grid with one dot missing, and a 3D constellation of light sources,
 // among 0 to 100 spurious bright spots, with random blur, noise and camera paths drawn from the
-// seed. Each sequence is tracked from its blobs without a first pose (the flat asymmetric
-// plates) and from its first pose (every target), and scored per target kind: frames in view,
-// drawn within 2 px, drawn wrong (beyond 5 px; the goal is 0), uncertain, and the worst
-// whole-frame search time.
+// seed; and for every seed, a die (72 pips on six faces, the cube's 24 rotations declared) in
+// the same clutter. Each sequence is tracked from its blobs without a first pose (the flat
+// plates and the die) and from its first pose (every target), and scored per target kind:
+// frames in view, drawn within 2 px (the die: modulo its symmetries), drawn wrong (beyond 5 px;
+// the goal is 0), uncertain, and the worst whole-frame search time.
 //
-//   dots_bench [--seed S] [--count N] [--verbose]   (sequences S .. S+N-1; default 1000, 40;
-//                                                      --verbose: a line a frame)
+//   dots_bench [--seed S] [--count N] [--die] [--verbose]
+//     sequences S .. S+N-1 (default 1000, 40); --die: the die's rows only; --verbose: a line
+//     a frame
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -23,7 +25,7 @@ using namespace artrack::testing;
 int main(int argc, char** argv) {
   unsigned seed = 1000;
   int count = 40;
-  bool verbose = false;
+  bool verbose = false, die_only = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
       seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
@@ -31,8 +33,10 @@ int main(int argc, char** argv) {
       count = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--verbose")) {
       verbose = true;
+    } else if (!std::strcmp(argv[i], "--die")) {
+      die_only = true;
     } else {
-      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--verbose]\n");
+      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--die] [--verbose]\n");
       return 2;
     }
   }
@@ -66,6 +70,19 @@ int main(int argc, char** argv) {
     scene.blur_px = 0.5 + unit(rng);
     scene.noise_grey = 1 + 5 * unit(rng);
     scene.frames = 30;
+    {
+      // The die, in this seed's clutter (the same spots, background, blur and noise).
+      DotScene die = scene;
+      die.target = DotTarget::die;
+      const DotSequence d = render_dots(die);
+      if (verbose)
+        std::printf("seed %u: die, %d spurious, blur %.2f px, noise %.1f\n no first pose:\n",
+                    die.seed, die.spurious, die.blur_px, die.noise_grey);
+      add("die (no first pose)", track_dots(d, false, 30, verbose));
+      if (verbose) std::printf(" first pose:\n");
+      add("die (first pose)", track_dots(d, true, 30, verbose));
+    }
+    if (die_only) continue;
     const DotSequence s = render_dots(scene);
     const std::string name = to_string(scene.target);
     if (verbose)

@@ -1,10 +1,12 @@
 #include "common/dot_scenes.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "artrack/core/symmetry.hpp"
 #include "artrack/core/synthetic.hpp"
 
 namespace artrack::testing {
@@ -14,6 +16,28 @@ namespace {
 constexpr double kFocal = 700;
 constexpr int kShift = 4;  // fillPoly's fractional bits: vertices to 1/16 px
 constexpr double kSub = 1 << kShift;
+constexpr double kPipRadius = 0.0035;  // the die's pips, metres (ViSP's: about 7 mm across)
+
+// The die: an 84 mm cube centred on the origin, faces perpendicular to the axes, each with 12
+// pips on a 4 x 4 grid of pitch 21 mm less its inner 4 (the nominal layout the measurement of
+// ViSP's die found, data/README.md), listed around the face's border.
+constexpr double kDieHalf = 0.042, kPipPitch = 0.021, kPipOffset = 0.0105;
+constexpr std::array<std::pair<int, int>, 12> kRing{{{0, 0}, {1, 0}, {2, 0}, {3, 0}, {3, 1}, {3, 2},
+                                                      {3, 3}, {2, 3}, {1, 3}, {0, 3}, {0, 2}, {0, 1}}};
+struct DieFace {
+  Vec3 centre, u, v, normal;  // u x v = normal, outward
+};
+std::vector<DieFace> die_faces() {
+  std::vector<DieFace> faces;
+  for (int axis = 0; axis < 3; ++axis)
+    for (double sign : {1.0, -1.0}) {
+      const Vec3 n = sign * Vec3::Unit(axis);
+      const Vec3 u = Vec3::Unit((axis + 1) % 3);
+      const Vec3 v = n.cross(u);
+      faces.push_back({kDieHalf * n, u, v, n});
+    }
+  return faces;
+}
 
 std::vector<Vec3> model_points(DotTarget target) {
   switch (target) {
@@ -32,6 +56,14 @@ std::vector<Vec3> model_points(DotTarget target) {
     case DotTarget::constellation:
       return {{0, 0, 0},       {0.1, 0, 0.01},     {0.02, 0.09, 0},
               {0, 0.01, 0.08}, {0.07, 0.06, 0.05}, {0.05, -0.02, 0.1}};
+    case DotTarget::die: {
+      std::vector<Vec3> pips;
+      for (const DieFace& f : die_faces())
+        for (const auto& [i, j] : kRing)
+          pips.push_back(f.centre + (-kDieHalf + kPipOffset + i * kPipPitch) * f.u +
+                         (-kDieHalf + kPipOffset + j * kPipPitch) * f.v);
+      return pips;
+    }
   }
   return {};
 }
@@ -62,6 +94,7 @@ std::string to_string(DotTarget target) {
     case DotTarget::plate5: return "plate5";
     case DotTarget::plate_grid: return "plate_grid";
     case DotTarget::constellation: return "constellation";
+    case DotTarget::die: return "die";
   }
   return "?";
 }
@@ -72,7 +105,16 @@ DotSequence render_dots(const DotScene& scene) {
   s.camera.cx = 319.5;
   s.camera.cy = 239.5;
   s.points = model_points(scene.target);
-  s.flat = scene.target != DotTarget::constellation;
+  s.flat = scene.target != DotTarget::constellation && scene.target != DotTarget::die;
+  const bool die = scene.target == DotTarget::die;
+  const std::vector<DieFace> faces = die ? die_faces() : std::vector<DieFace>{};
+  for (size_t f = 0; f < faces.size(); ++f) {
+    std::vector<int> ring;
+    for (size_t k = 0; k < kRing.size(); ++k) ring.push_back(static_cast<int>(f * kRing.size() + k));
+    s.faces.push_back(ring);
+  }
+  if (die) s.symmetries = cube_symmetries(Vec3::Zero());
+  const double dot_radius = die ? kPipRadius : scene.dot_radius;
   std::mt19937 rng(scene.seed);
   std::uniform_real_distribution<double> unit(0, 1);
 
@@ -151,7 +193,49 @@ DotSequence render_dots(const DotScene& scene) {
     for (const Spot& sp : spots)
       cv::circle(image, to_fixed(sp.at), static_cast<int>(sp.radius * kSub), cv::Scalar(sp.level),
                  cv::FILLED, cv::LINE_AA, kShift);
-    for (const Vec3& p : s.points) {
+    std::vector<int> scored;
+    if (die) {
+      // The black body: the faces turned to the camera (a convex body: they do not overlap),
+      // then the pips of those faces, each a disc in its face's plane.
+      bool any = false;
+      for (size_t f = 0; f < faces.size(); ++f) {
+        const DieFace& face = faces[f];
+        const Vec3 c = pose * face.centre;
+        const double cosine = -(pose.rotation * face.normal).dot(c.normalized());
+        if (!(cosine > 0)) continue;
+        std::vector<cv::Point> quad;
+        bool front = true;
+        for (const auto& [a, b] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}) {
+          const Vec3 q = pose * (face.centre + kDieHalf * (a * face.u + b * face.v));
+          front &= q.z() > 0.01;
+          if (front) quad.push_back(to_fixed(s.camera.project(q)));
+        }
+        if (!front) continue;
+        cv::fillPoly(image, std::vector<std::vector<cv::Point>>{quad}, cv::Scalar(25), cv::LINE_AA,
+                     kShift);
+        const bool seen = cosine > std::cos(65 * M_PI / 180);
+        any |= seen;
+        for (size_t k = 0; k < kRing.size(); ++k) {
+          const int id = static_cast<int>(f * kRing.size() + k);
+          const Vec3 q = pose * s.points[id];
+          const Vec2 px = s.camera.project(q);
+          const double radius_px = kFocal * dot_radius / q.z();
+          if (seen) {
+            scored.push_back(id);
+            visible &= px.x() > radius_px + 2 && px.x() < s.size.width - radius_px - 2 &&
+                       px.y() > radius_px + 2 && px.y() < s.size.height - radius_px - 2 &&
+                       radius_px * cosine > 1.0;
+          }
+          if (disc_polygon(s.camera, pose, s.points[id], face.u, face.v, dot_radius, &polygon))
+            cv::fillPoly(image, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(235),
+                         cv::LINE_AA, kShift);
+        }
+      }
+      visible &= any;
+    }
+    for (size_t id = 0; id < s.points.size() && !die; ++id) {
+      const Vec3& p = s.points[id];
+      scored.push_back(static_cast<int>(id));
       Vec3 u = Vec3::UnitX(), v = Vec3::UnitY();
       if (!s.flat) {  // a light source looks the same from every side: a disc facing the camera
         const Mat3 r = pose.rotation.transpose();
@@ -160,16 +244,17 @@ DotSequence render_dots(const DotScene& scene) {
       }
       const Vec3 q = pose * p;
       const Vec2 c = s.camera.project(q);
-      const double radius_px = kFocal * scene.dot_radius / q.z();
+      const double radius_px = kFocal * dot_radius / q.z();
       visible &= c.x() > radius_px + 2 && c.x() < s.size.width - radius_px - 2 &&
                  c.y() > radius_px + 2 && c.y() < s.size.height - radius_px - 2 &&
                  radius_px * std::abs((pose.rotation * Vec3::UnitZ()).z()) > (s.flat ? 1.0 : 0.0) &&
                  radius_px >= 1.5;
-      if (disc_polygon(s.camera, pose, p, u, v, scene.dot_radius, &polygon))
+      if (disc_polygon(s.camera, pose, p, u, v, dot_radius, &polygon))
         cv::fillPoly(image, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(235),
                      cv::LINE_AA, kShift);
     }
     s.all_visible.push_back(visible);
+    s.scored.push_back(std::move(scored));
     cv::Mat level;
     image.convertTo(level, CV_32F);
     if (scene.blur_px > 0) cv::GaussianBlur(level, level, cv::Size(), scene.blur_px);
@@ -189,6 +274,7 @@ DotSequence render_dots(const DotScene& scene) {
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "artrack/detect/blobs.hpp"
 #include "artrack/track/object_tracker.hpp"
@@ -202,7 +288,9 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_
   model.kind = detect::TargetModel::Kind::corner_object;
   model.detector = detect::TargetModel::PointDetector::bright_blobs;
   model.points = s.points;
+  model.faces = s.faces;
   track::TrackingOptions options;
+  options.symmetries = s.symmetries;
   if (from_first_pose) options.initial_cam_from_target = s.truth.front();
   if (s.flat) options.facing = s.facing;
   options.search_budget_ms = budget_ms;
@@ -222,12 +310,24 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_
     if (r.searched) f.worst_search_ms = std::max(f.worst_search_ms, ms);
     ++f.frames;
     f.in_view += s.all_visible[k];
+    // The error of the pose's nearest symmetric image (the identity alone for targets with no
+    // declared symmetry), over the dots scored at this frame.
     double error = 0;
-    if (r.status == track::TargetStatus::ok)
-      for (const Vec3& p : s.points)
-        error += (s.camera.project(r.cam_from_target * p) - s.camera.project(s.truth[k] * p))
-                     .norm() /
-                 static_cast<double>(s.points.size());
+    if (r.status == track::TargetStatus::ok) {
+      const Pose identity;
+      const std::vector<Pose> images = s.symmetries.empty() ? std::vector<Pose>{identity} : s.symmetries;
+      error = std::numeric_limits<double>::infinity();
+      for (const Pose& sym : images) {
+        double e = 0;
+        for (int id : s.scored[k]) {
+          const Vec3& p = s.points[id];
+          e += (s.camera.project(r.cam_from_target * sym * p) - s.camera.project(s.truth[k] * p))
+                   .norm() /
+               static_cast<double>(s.scored[k].size());
+        }
+        error = std::min(error, e);
+      }
+    }
     if (verbose) {
       int found = 0;
       for (const Vec3& p : s.points) {

@@ -19,6 +19,9 @@ enum class DotTarget {
   plate5,         // four at the corners and one off the centre (no symmetry)
   plate_grid,     // a 3 x 4 grid of dots, one removed (no symmetry)
   constellation,  // six light sources in 3D (DeMenthon & Davis 1995 sec. 17's mouse)
+  die,            // an 84 mm black cube, 12 white pips on each face (a 4 x 4 grid without its
+                  // inner 4, as ViSP's die: data/README.md), symmetric under the cube's 24
+                  // rotations; only the faces turned to the camera show
 };
 std::string to_string(DotTarget target);
 
@@ -38,10 +41,18 @@ struct DotSequence {
   std::vector<Vec3> points;   // the model (dot centres), target frame
   Vec3 facing = Vec3::UnitZ();  // flat targets: the side the dots are printed on
   bool flat = true;
+  // The die: its faces (polygons of pip indices, for which pips a pose shows) and its declared
+  // symmetries (TrackingOptions::symmetries); empty for the other targets.
+  std::vector<std::vector<int>> faces;
+  std::vector<Pose> symmetries;
   std::vector<cv::Mat> gray;
   std::vector<Pose> truth;    // cam_from_target per frame
-  // Per frame: every dot inside the image and its disc at least 1.5 px in radius.
+  // Per frame: every dot inside the image and its disc at least 1.5 px in radius (the die:
+  // every pip of the faces seen within 65 degrees, and at least one face).
   std::vector<bool> all_visible;
+  // The dots scored at each frame (the die: the pips of the faces seen within 65 degrees at
+  // the true pose; the others: all).
+  std::vector<std::vector<int>> scored;
 };
 
 DotSequence render_dots(const DotScene& scene);
@@ -52,7 +63,9 @@ namespace artrack::testing {
 
 // A sequence tracked as a corner_object of bright_blobs (the frame's blobs, no initial pose
 // unless `from_first_pose`), scored against the truth by the mean image distance of the
-// model's dots: right within kRightPx, wrong beyond kWrongPx (the objects' convention).
+// model's dots: right within kRightPx, wrong beyond kWrongPx (the objects' convention). A
+// symmetric target (the die) is scored modulo its symmetries: the distance of the pose's
+// nearest symmetric image (BOP's convention for symmetric objects).
 struct DotFigures {
   int frames = 0, in_view = 0;        // frames; frames with every dot in view
   int drawn = 0, uncertain = 0;       // posed and vouched for; posed but uncertain

@@ -15,6 +15,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/solve.hpp"
+#include "artrack/core/symmetry.hpp"
 #include "artrack/core/synthetic.hpp"
 
 namespace artrack {
@@ -306,6 +307,76 @@ TEST(PlanarCorrespondence, ASymmetricTargetIsReportedAmbiguousAndThePriorDecides
   EXPECT_EQ(ambiguous, kTrials);
   EXPECT_EQ(turned_rival, kTrials);
   EXPECT_EQ(prior_right, kTrials);
+}
+
+// A die's face (12 pips around the border of a 4 x 4 grid, ViSP's die: data/README.md) looks
+// the same turned by a quarter turn. Declared, those turns make the turned readings one answer:
+// the reading is decided and is a symmetric image of the truth. Declared only in part (the
+// half turn), the quarter-turned readings no declared symmetry relates stay rivals; undeclared,
+// every turned reading does.
+TEST(PlanarCorrespondence, DeclaredSymmetriesMakeSymmetricReadingsOneAnswer) {
+  std::vector<Vec3> face;
+  const std::array<std::pair<int, int>, 12> ring{{{0, 0}, {1, 0}, {2, 0}, {3, 0}, {3, 1}, {3, 2},
+                                                  {3, 3}, {2, 3}, {1, 3}, {0, 3}, {0, 2}, {0, 1}}};
+  for (const auto& [i, j] : ring) face.emplace_back(-0.0315 + 0.021 * i, -0.0315 + 0.021 * j, 0);
+  std::vector<Pose> quarter, half;
+  for (int k = 0; k < 4; ++k) {
+    quarter.emplace_back(rotation_from_rodrigues(Vec3(0, 0, k * M_PI / 2)), Vec3::Zero());
+    if (k % 2 == 0) half.push_back(quarter.back());
+  }
+  const Vec3 facing(0, 0, 1);
+  synthetic::Rng rng(3501);
+  constexpr int kTrials = 40;
+  constexpr double kNoisePx = 0.3;
+  // A reading is the truth up to a declared symmetry when its pose puts the pips where the
+  // truth's image under one of them does, within this (normalized; 1 px).
+  constexpr double kSamePx = 1.0;
+  int decided = 0, symmetric_image = 0, half_ambiguous = 0, none_ambiguous = 0;
+  for (int k = 0; k < kTrials; ++k) {
+    const FlatTrial t = make_flat_trial(rng, face, 20, kNoisePx);
+    MatchOptions options;
+    options.noise = kNoisePx / kFocal;
+    options.facing = &facing;
+    none_ambiguous += match_points(t.object, t.image, options).ambiguous;
+    options.symmetries = half;
+    half_ambiguous += match_points(t.object, t.image, options).ambiguous;
+    options.symmetries = quarter;
+    const MatchResult m = match_points(t.object, t.image, options);
+    ASSERT_TRUE(m.pose.ok()) << k;
+    decided += !m.ambiguous;
+    symmetric_image += symmetry_between(t.cam_from_object, m.pose.cam_from_object, quarter,
+                                        face, kSamePx / kFocal) != nullptr;
+  }
+  EXPECT_EQ(none_ambiguous, kTrials);
+  EXPECT_EQ(half_ambiguous, kTrials);
+  EXPECT_GE(decided, kTrials - 2);  // the planar pose's second minimum may still fit as well
+  EXPECT_EQ(symmetric_image, kTrials);
+}
+
+// The cube's rotation group: 24 distinct rotations, the identity first, each carrying the
+// cube's corners onto themselves; a reflection does not.
+TEST(Symmetry, TheCubeHasTwentyFourRotations) {
+  const Vec3 centre(-0.042, 0.042, 0.042);
+  std::vector<Vec3> corners;
+  for (int k = 0; k < 8; ++k)
+    corners.push_back(centre + 0.042 * Vec3(k & 1 ? 1 : -1, k & 2 ? 1 : -1, k & 4 ? 1 : -1));
+  const std::vector<Pose> group = cube_symmetries(centre);
+  ASSERT_EQ(group.size(), 24u);
+  EXPECT_TRUE(group.front().rotation.isIdentity(0));
+  for (size_t a = 0; a < group.size(); ++a) {
+    EXPECT_NEAR(group[a].rotation.determinant(), 1, 1e-12);
+    EXPECT_TRUE(maps_onto_itself(corners, group[a], 1e-9)) << a;
+    for (size_t b = a + 1; b < group.size(); ++b)
+      EXPECT_GT((group[a].rotation - group[b].rotation).norm(), 0.5) << a << " " << b;
+  }
+  // A mirror through the centre maps the corners, but is no rotation: it is not in the group,
+  // and a chiral point set (one pip off the face's axes) is not mapped by it.
+  const Mat3 flip = Vec3(-1, 1, 1).asDiagonal();
+  const Pose mirror(flip, centre - flip * centre);
+  EXPECT_TRUE(maps_onto_itself(corners, mirror, 1e-9));
+  std::vector<Vec3> chiral = corners;
+  chiral.push_back(centre + Vec3(0.03, 0.01, 0.042));
+  EXPECT_FALSE(maps_onto_itself(chiral, mirror, 1e-6));
 }
 
 }  // namespace

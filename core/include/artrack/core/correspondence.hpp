@@ -111,6 +111,11 @@ struct MatchOptions {
   // Coplanar points seen from one side only (dots printed on a plate): the model-frame
   // direction of that side. Poses from behind are not taken. Null: either side.
   const Vec3* facing = nullptr;
+  // The model's declared symmetries (symmetry.hpp: maps S of the object frame onto itself, the
+  // identity among them or not): a reading whose pose is another's times some S puts every
+  // model point where that one puts a point, so it is the same answer, not a rival. Readings
+  // that no declared symmetry relates stay rivals. Empty: none declared.
+  std::span<const Pose> symmetries;
   // False, and the field and its allowed range in *why, for options out of range.
   bool is_valid(std::string* why = nullptr) const;
 };
@@ -143,11 +148,11 @@ struct MatchResult {
 // POSIT's search grows with n m^4 (bases of four image points) and the planar one's with
 // n m K^3; both stop at max_bases and at the budget, and the problem's size is bounded too:
 // larger ones are refused (invalid_input).
-inline constexpr int kMaxMatchModelPoints = 64;
+inline constexpr int kMaxMatchModelPoints = 128;
 inline constexpr int kMaxMatchImagePoints = 1024;
 
 // Model points coplanar (classify_points) go to the planar search, others to POSIT's; with 4
-// to 64 model points either way.
+// to 128 model points either way.
 MatchResult match_points(std::span<const Vec3> object, std::span<const Vec2> image_normalized,
                          const MatchOptions& options = {});
 

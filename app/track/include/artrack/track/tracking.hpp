@@ -48,6 +48,11 @@ struct TrackingOptions {
   // Coplanar points printed on one side of a plate (dots): the model-frame direction that side
   // faces; poses from behind are then never taken. None: seen from either side.
   std::optional<Vec3> facing;
+  // Spot models: the model's declared symmetries (core/symmetry.hpp), maps S of the target's
+  // frame onto itself (a die's 24 rotations). Readings of the spots that are symmetric images
+  // of each other are one answer (the pose is defined up to these: Hodan et al. 2016 sec. 2);
+  // readings no symmetry relates stay rivals (uncertain). Empty: no symmetry declared.
+  std::vector<Pose> symmetries;
   // The point detector's centroid noise (pixels, one coordinate's deviation): two readings of
   // the points (a symmetric assignment, the planar pose's second minimum) whose residuals
   // differ by less than 3 of it are not told apart, and the pose is uncertain.
