@@ -21,6 +21,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
@@ -29,6 +30,7 @@
 #include "artrack/detect/blobs.hpp"
 #include "artrack/detect/calibration.hpp"
 #include "artrack/track/object_tracker.hpp"
+#include "artrack/track/spot_faces.hpp"
 #include "pipeline/scene.hpp"
 
 namespace {
@@ -87,7 +89,7 @@ Layout fit_layout(const std::vector<Observation>& obs, int face /* -1: all */) {
 
 int main(int argc, char** argv) {
   std::string dir = "/usr/share/visp-images-data/ViSP-images/cube";
-  int count = 40;
+  int count = 80;
   std::string scene_out;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--dir") && i + 1 < argc) {
@@ -137,24 +139,32 @@ int main(int argc, char** argv) {
     faces.push_back(face);
   }
 
-  // The edge track: poses of the frames it vouches for.
+  // The edge track: poses of its first kEdgeFrames frames (within about 2 px of the die's
+  // outline by eye; later it slides).
+  constexpr size_t kEdgeFrames = 40;
   artrack::track::ObjectTracker tracker(cube, scene->targets.at(0).tracking, camera);
   artrack::track::TargetState state = tracker.initial_state();
   std::vector<std::optional<Pose>> edge_pose(frames.size());
   std::vector<std::vector<cv::Point2d>> blobs(frames.size());
   for (size_t f = 0; f < frames.size(); ++f) {
     const artrack::track::ObjectTrack r = tracker.track(state, {}, &frames[f]);
-    if (r.status == artrack::track::TargetStatus::ok && !r.uncertain) edge_pose[f] = r.cam_from_target;
+    // Every posed frame, vouched for or not: the verdict leaves most of these frames uncertain
+    // (a rival line beside an edge: the paper's rim under the die), though their poses lie
+    // within about 2 px of the die's outline by eye; the second pass refits each on its pips,
+    // and the residuals say how well the two agree.
+    if (r.status == artrack::track::TargetStatus::ok && f < kEdgeFrames) edge_pose[f] = r.cam_from_target;
     blobs[f] = artrack::detect::detect_blobs(frames[f]);
   }
 
   // Faces measured: turned to the camera within kMaxAngleDeg (pips at a grazing angle are
   // slivers whose centroids are not the images of their centres).
-  constexpr double kMaxAngleDeg = 60;
+  const double kMaxAngleDeg = std::getenv("DIE_ANGLE") ? std::atof(std::getenv("DIE_ANGLE")) : 60;
   constexpr double kMarginM = 0.002;  // a centroid's line of sight may meet the plane this far
                                       // outside the face (the pose's error)
   constexpr double kCellGateM = 0.006;  // a blob farther than this from its cell's centre is not a pip
+  int inner_blobs = 0;
   auto observe = [&](const std::vector<std::optional<Pose>>& poses, const Layout& guess) {
+    inner_blobs = 0;
     std::vector<Observation> obs;
     for (size_t f = 0; f < frames.size(); ++f) {
       if (!poses[f]) continue;
@@ -179,6 +189,10 @@ int main(int argc, char** argv) {
           const int j = std::clamp(static_cast<int>(std::lround((bb - guess.ob) / guess.pb)), 0, 3);
           if (std::hypot(a - (guess.oa + i * guess.pa), bb - (guess.ob + j * guess.pb)) > kCellGateM)
             continue;
+          if (i > 0 && i < 3 && j > 0 && j < 3) {  // inside the ring: no pip is printed there
+            ++inner_blobs;
+            continue;
+          }
           best_t = t;
           best = {static_cast<int>(f), static_cast<int>(k), i, j, a, bb, Vec2(b.x, b.y)};
         }
@@ -188,6 +202,23 @@ int main(int argc, char** argv) {
     return obs;
   };
 
+  static constexpr int kRing[12][2] = {{0, 0}, {1, 0}, {2, 0}, {3, 0}, {3, 1}, {3, 2},
+                                       {3, 3}, {2, 3}, {1, 3}, {0, 3}, {0, 2}, {0, 1}};
+  // The pip model at a layout: each face's 12 pips around its border, a face of the model.
+  auto pip_model = [&](const Layout& l) {
+    artrack::detect::TargetModel m;
+    m.kind = artrack::detect::TargetModel::Kind::corner_object;
+    m.detector = artrack::detect::TargetModel::PointDetector::bright_blobs;
+    for (size_t f = 0; f < faces.size(); ++f) {
+      std::vector<int> ring;
+      for (const auto& c : kRing) {
+        ring.push_back(static_cast<int>(m.points.size()));
+        m.points.push_back(l.point(faces[f], c[0], c[1]));
+      }
+      m.faces.push_back(ring);
+    }
+    return m;
+  };
   // The starting guess: a 4 x 4 grid of cells filling the face (pitch side / 4, offset half a
   // pitch), as frame 0 looks; the fit replaces it.
   const double side = faces.front().side;
@@ -195,17 +226,21 @@ int main(int argc, char** argv) {
   std::vector<std::optional<Pose>> poses = edge_pose;
   int posed = 0;
   for (const auto& p : edge_pose) posed += p.has_value();
-  std::printf("die_measure: ViSP cube/ frames 0-%zu, edge track vouched for %d; blobs back-projected "
+  std::printf("die_measure: ViSP cube/ frames 0-%zu, posed by the edge track %d; blobs back-projected "
               "onto faces seen within %.0f deg\n",
               frames.size() - 1, posed, kMaxAngleDeg);
   std::map<int, std::vector<Layout>> per_face_layouts;
   std::vector<Observation> obs;
   for (int pass = 1; pass <= 2; ++pass) {
     obs = observe(poses, layout);
+    if (std::getenv("DIE_DUMP"))
+      for (const Observation& o : obs)
+        if (o.frame == std::atoi(std::getenv("DIE_DUMP")))
+          std::printf("  frame %d face %d cell %d,%d  a %.1f b %.1f mm  px %.1f %.1f\n", o.frame, o.face, o.i, o.j, 1e3 * o.a, 1e3 * o.b, o.pixel.x(), o.pixel.y());
     obs = observe(poses, fit_layout(obs, -1));  // once more, gated by the fitted grid
     layout = fit_layout(obs, -1);
     std::printf("\npass %d (%s):\n", pass,
-                pass == 1 ? "edge poses" : "poses refined on the pips by OI");
+                pass == 1 ? "edge poses, frames 0-39" : "poses followed on the pips, frames 0-79");
     std::printf("%-6s %7s %5s %8s %8s %8s %8s %9s %9s %s\n", "face", "frames", "pips", "o_a mm",
                 "p_a mm", "o_b mm", "p_b mm", "rms mm", "rms px", "cells seen (16 = 4x4)");
     auto report = [&](int face, const char* name) {
@@ -236,26 +271,53 @@ int main(int argc, char** argv) {
     for (size_t k = 0; k < faces.size(); ++k) report(static_cast<int>(k), std::to_string(k).c_str());
     report(-1, "all");
     if (pass == 2) break;
-    // The pips pose each frame again (OI from the edge pose) on this layout.
+    // The pips pose every frame (0-79), followed from frame 0's edge pose on this layout, the
+    // same on every face (SpotFaces::follow: each pip shown takes the nearest blob, OI refits):
+    // the side faces come into view after frame 40, where the edge track is no longer good.
+    artrack::detect::TargetModel model = pip_model(layout);
+    const artrack::track::SpotFaces spots(model, artrack::track::SpotFaces::outward_normals(model), {});
+    std::optional<Pose> last;
     for (size_t f = 0; f < frames.size(); ++f) {
-      if (!edge_pose[f]) continue;
-      std::vector<Vec3> object;
-      std::vector<Vec2> image;
-      for (const Observation& o : obs)
-        if (o.frame == static_cast<int>(f)) {
-          object.push_back(layout.point(faces[o.face], o.i, o.j));
-          image.push_back(camera.normalized_from_pixel(o.pixel));
-        }
-      if (object.size() < 6) continue;
-      const artrack::PoseResult r = artrack::oi_refine(object, image, *edge_pose[f]);
-      if (r.ok()) poses[f] = r.cam_from_object;
+      poses[f].reset();
+      if (!last) last = edge_pose[f];
+      if (!last) continue;
+      const artrack::track::SpotReading r =
+          spots.follow(camera, blobs[f], *last, 6, std::cos(kMaxAngleDeg * M_PI / 180));
+      if (!r.ok || r.model_ids.size() < 0.8 * r.expected) {
+        last.reset();
+        continue;
+      }
+      poses[f] = last = r.cam_from_target;
     }
   }
+  int followed = 0;
+  for (const auto& p : poses) followed += p.has_value();
+  std::printf("\npass 2 posed %d frames; blobs on a face's inner 4 cells (no pip there): %d\n", followed,
+              inner_blobs);
+  // The model: the measured pitch (the mean of the two edges'), centred on each face. The
+  // differences the fit shows (pitch along the two edges, the grid's centre off the face's) are
+  // of the size of what the camera (px = py = 600 is not a calibration of this camera: an
+  // aspect error of 1-2 % is not ruled out) and the edge poses (about 2 px, 3 mm) leave open;
+  // a centred square grid is what every face's quarter turns, and so the cube's rotations,
+  // require.
+  const double pitch = (layout.pa + layout.pb) / 2;
+  const Layout model_layout{side / 2 - 1.5 * pitch, pitch, side / 2 - 1.5 * pitch, pitch};
+  {
+    double ss = 0;
+    int n = 0;
+    for (const Observation& o : obs) {
+      const Vec2 px = camera.project(*poses[o.frame] * model_layout.point(faces[o.face], o.i, o.j));
+      ss += (px - o.pixel).squaredNorm();
+      ++n;
+    }
+    std::printf("model: pitch %.2f mm, offset %.2f mm from each edge (centred); its RMS on pass 2's "
+                "pips at pass 2's poses %.3f px\n",
+                1e3 * pitch, 1e3 * model_layout.oa, n ? std::sqrt(ss / n) : 0.0);
+  }
+  layout = model_layout;
   if (!scene_out.empty()) {
     // The pip model: each face's 12 pips around its border (a polygon, for which pips a pose
     // shows), at the layout common to all faces; the cube's rotations declared.
-    static constexpr int kRing[12][2] = {{0, 0}, {1, 0}, {2, 0}, {3, 0}, {3, 1}, {3, 2},
-                                         {3, 3}, {2, 3}, {1, 3}, {0, 3}, {0, 2}, {0, 1}};
     std::FILE* out = std::fopen(scene_out.c_str(), "w");
     if (!out) {
       std::fprintf(stderr, "die_measure: cannot write %s\n", scene_out.c_str());

@@ -71,6 +71,8 @@ ObjectTracker::ObjectTracker(const detect::TargetModel& model, const TrackingOpt
   // The whole-frame search looks for every edge of the model, whichever are tracked.
   geometry_ = object_geometry(model, face_normals_);
   acquirer_.emplace(geometry_, camera_, disappear_cos_);
+  if (model.detector != detect::TargetModel::PointDetector::corners && !model.faces.empty())
+    spot_faces_.emplace(model, face_normals_, tracking.symmetries);
 }
 
 TargetState ObjectTracker::initial_state() const {

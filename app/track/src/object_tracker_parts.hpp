@@ -31,6 +31,9 @@ inline constexpr double kCreaseRangePx = 3.5;
 inline constexpr double kExplainedMargin = 0.15;
 // The near plane edges are cut at and points must lie beyond (object_acquisition.hpp).
 inline constexpr double kNearZ = kNearPlaneZ;
+// A spot fit whose residual exceeds this many times TrackingOptions::point_noise_px is uncertain
+// (a followed spot model, and one found by the search over its faces).
+inline constexpr double kSpotResidualNoises = 3;
 
 inline double point_line_distance(cv::Point2d p, cv::Point2d a, cv::Point2d b) {
   const cv::Point2d ab = b - a, ap = p - a;

@@ -13,10 +13,13 @@
 
 namespace artrack::track {
 
+using namespace tracker_parts;  // the constants and helpers the tracker's files share
+
 namespace {
 
-// A spot fit whose residual exceeds this many times TrackingOptions::point_noise_px is uncertain.
-constexpr double kSpotResidualNoises = 3;
+// Spots on faces followed from a prediction: at least this share of the spots it shows must be
+// found (two of a face's twelve pips may be merged with a stray spot or cut by the border).
+constexpr double kSpotFoundShare = 0.8;
 
 }  // namespace
 
@@ -28,6 +31,7 @@ MatchOptions ObjectTracker::point_match_options() const {
   MatchOptions options;
   options.noise = camera_.normalized_length(tracking_.point_noise_px);
   if (tracking_.facing) options.facing = &*tracking_.facing;
+  options.symmetries = tracking_.symmetries;
   return options;
 }
 
@@ -36,6 +40,7 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
   // The prediction decides between readings only when it came from a pose the image vouched
   // for; which spot is which is known when the last pose's assignment was decided.
   const bool vouched = state.vouched, assignment_known = state.assignment_known;
+  if (spot_faces_) return follow_spot_faces(points_px, prediction, state);
   ObjectTrack r;
   r.method = TrackMethod::match_oi;
   // Visible points: those of a face turned towards the camera.
@@ -130,6 +135,29 @@ ObjectTrack ObjectTracker::track_points(const std::vector<cv::Point2d>& points_p
     }
     if (best && (r.status != TargetStatus::ok || best->rms_px < 0.5 * r.rms_px)) r = *best;
   }
+  return r;
+}
+
+// Spots on faces followed from the prediction: the spots it shows take the nearest frame spots
+// within the gate, OI refits (SpotFaces::follow). Most of the spots shown must be found, as a
+// hidden or merged spot or two is no reason to lose the track, but a pose that explains few of
+// the spots it shows is no reading of them.
+ObjectTrack ObjectTracker::follow_spot_faces(const std::vector<cv::Point2d>& points_px,
+                                             const Pose& prediction, const TargetState& state) const {
+  ObjectTrack r;
+  r.method = TrackMethod::match_oi;
+  const SpotReading s = spot_faces_->follow(camera_, points_px, prediction, tracking_.gate_px,
+                                            appear_cos_, point_match_options().oi);
+  if (!s.ok) return r;
+  r.points = static_cast<int>(s.model_ids.size());
+  r.rms_px = s.rms_px;
+  if (static_cast<double>(s.model_ids.size()) < kSpotFoundShare * s.expected ||
+      !(s.rms_px <= tracking_.max_rms_px))
+    return r;
+  r.status = TargetStatus::ok;
+  r.cam_from_target = s.cam_from_target;
+  if (!state.vouched || !state.assignment_known) r.uncertain = r.assignment_open = true;
+  if (s.rms_px > kSpotResidualNoises * tracking_.point_noise_px) r.uncertain = true;
   return r;
 }
 

@@ -67,6 +67,11 @@ void ObjectTracker::prepare(cv::Size frame) const {
 ObjectTrack ObjectTracker::acquire(const TargetState& state, long* cursor,
                                    const std::vector<cv::Point2d>& points_px, const cv::Mat* gray,
                                    DetectionClock& detection, double spent_ms) const {
+  // Spots on faces (a die) are searched among the frame's spots by their faces, never by edges.
+  if (spot_faces_) {
+    if (points_px.empty()) return {};
+    return acquire_points(points_px, gray != nullptr ? gray->size() : cv::Size(), state);
+  }
   if (gray == nullptr || gray->empty() || !acquirer_->possible()) {
     // A bare point set (blobs): the correspondence search over the frame's points alone.
     if (model_.detector != detect::TargetModel::PointDetector::corners && !points_px.empty())
@@ -208,6 +213,7 @@ ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points
                                           cv::Size frame, const TargetState& state) const {
   ObjectTrack out;
   out.method = TrackMethod::match_oi;
+  if (spot_faces_) return acquire_spot_faces(points_px, frame, state);
   if (points_px.size() < model_.points.size()) return out;
   out.searched = true;
   std::vector<Vec2> image;
@@ -253,6 +259,42 @@ ObjectTrack ObjectTracker::acquire_points(const std::vector<cv::Point2d>& points
   out.rms_px = reprojection_rms_px(camera_, pose, model_.points, matched);
   out.points = static_cast<int>(matched.size());
   if (!(out.rms_px <= tracking_.max_rms_px)) return out;
+  out.status = TargetStatus::ok;
+  out.cam_from_target = pose;
+  out.found_by_search = true;
+  return out;
+}
+
+// Spots on faces (spot_faces.hpp): one face of each orbit under the declared symmetries matched
+// among the frame's spots, each reading extended to the other faces its pose shows. Readings
+// that are symmetric images of each other are one answer (the pose is defined up to the
+// symmetries: Hodan et al. 2016 sec. 2); of its images, the one nearest the last vouched pose
+// is reported, so that the representative drawn stays the same from frame to frame.
+ObjectTrack ObjectTracker::acquire_spot_faces(const std::vector<cv::Point2d>& points_px,
+                                              cv::Size frame, const TargetState& state) const {
+  ObjectTrack out;
+  out.method = TrackMethod::match_oi;
+  out.searched = true;
+  MatchOptions options = point_match_options();
+  options.max_bases = tracking_.search_max_bases;
+  options.budget_ms = tracking_.search_budget_ms *
+                      (frame.area() > 0 ? static_cast<double>(frame.area()) / kBudgetPixels : 1.0);
+  const SpotReading s = spot_faces_->search(camera_, points_px, options, tracking_.gate_px, appear_cos_);
+  out.search.exhausted = s.exhausted;
+  if (!s.ok) return out;
+  out.uncertain = out.assignment_open = s.ambiguous;
+  Pose pose = s.cam_from_target;
+  if (state.vouched_pose) {
+    const Mat3& last = state.vouched_pose->rotation;
+    for (const Pose& sym : tracking_.symmetries) {
+      const Pose image = s.cam_from_target * sym;
+      if (rotation_error_rad(last, image.rotation) < rotation_error_rad(last, pose.rotation)) pose = image;
+    }
+  }
+  out.rms_px = s.rms_px;
+  out.points = static_cast<int>(s.model_ids.size());
+  if (!(out.rms_px <= tracking_.max_rms_px)) return out;
+  if (out.rms_px > kSpotResidualNoises * tracking_.point_noise_px) out.uncertain = true;
   out.status = TargetStatus::ok;
   out.cam_from_target = pose;
   out.found_by_search = true;

@@ -20,6 +20,7 @@
 #include "artrack/detect/edges.hpp"
 #include "artrack/detect/targets.hpp"
 #include "artrack/track/object_acquisition.hpp"
+#include "artrack/track/spot_faces.hpp"
 #include "artrack/track/texture_points.hpp"
 #include "artrack/track/tracking.hpp"
 
@@ -146,6 +147,10 @@ class ObjectTracker {
   ObjectTrack acquire_points(const std::vector<cv::Point2d>& points_px, cv::Size frame,
                              const TargetState& state) const;
   MatchOptions point_match_options() const;
+  ObjectTrack acquire_spot_faces(const std::vector<cv::Point2d>& points_px, cv::Size frame,
+                                 const TargetState& state) const;
+  ObjectTrack follow_spot_faces(const std::vector<cv::Point2d>& points_px, const Pose& prediction,
+                                const TargetState& state) const;
   void disambiguate(const detect::EdgeImage& image, const cv::Mat& gray, const TargetState& state,
                     ObjectTrack& r) const;
 
@@ -193,6 +198,8 @@ class ObjectTracker {
   Vec3 centre_ = Vec3::Zero();
   ObjectGeometry geometry_;  // every face edge and line, for the whole-frame search
   std::optional<ObjectAcquirer> acquirer_;  // built from geometry_
+  // Spot models with faces (a die's pips): which spots a pose shows, the search by faces.
+  std::optional<SpotFaces> spot_faces_;
   // The whole-frame search's longest confirmation so far (acquire(): the budget's guard).
   mutable std::chrono::steady_clock::duration longest_confirmation_{};
 };
