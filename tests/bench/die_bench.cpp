@@ -172,10 +172,10 @@ int main(int argc, char** argv) {
               "%.0f deg) lie within %.0f px (mean) of the frame's detected pip centroids, each pip to\n"
               "its nearest centroid, capped at %.0f px\n\n",
               n, kSeenDeg, kWithinPx, kCapPx);
-  std::printf("%-36s %8s %10s %10s %12s %10s\n", "tracker", "posed", "uncertain", "within", "within 0-39",
-              "mean px");
+  std::printf("%-36s %8s %10s %10s %12s %10s %10s\n", "tracker", "posed", "uncertain", "within", "within 0-39",
+              "within 5px", "mean px");
   for (const Row& row : rows) {
-    int posed = 0, uncertain = 0, within = 0, within_early = 0;
+    int posed = 0, uncertain = 0, within = 0, within_early = 0, within5 = 0;
     double sum = 0;
     for (size_t f = 0; f < n; ++f) {
       uncertain += row.uncertain[f];
@@ -185,9 +185,10 @@ int main(int argc, char** argv) {
       sum += e;
       within += e <= kWithinPx;
       within_early += e <= kWithinPx && f < 40;
+      within5 += e <= 5;
     }
-    std::printf("%-36s %4d/%zu %10d %10d %12d %10.2f\n", row.name.c_str(), posed, n, uncertain, within,
-                within_early, posed ? sum / posed : 0.0);
+    std::printf("%-36s %4d/%zu %10d %10d %12d %10d %10.2f\n", row.name.c_str(), posed, n, uncertain, within,
+                within_early, within5, posed ? sum / posed : 0.0);
   }
   if (verbose)
     for (size_t f = 0; f < n; ++f) {

@@ -19,9 +19,9 @@ constexpr double kSub = 1 << kShift;
 constexpr double kPipRadius = 0.0035;  // the die's pips, metres (ViSP's: about 7 mm across)
 
 // The die: an 84 mm cube centred on the origin, faces perpendicular to the axes, each with 12
-// pips on a 4 x 4 grid of pitch 21 mm less its inner 4 (the nominal layout the measurement of
-// ViSP's die found, data/README.md), listed around the face's border.
-constexpr double kDieHalf = 0.042, kPipPitch = 0.021, kPipOffset = 0.0105;
+// pips on a centred 4 x 4 grid of pitch 19.73 mm less its inner 4 (the layout measured on ViSP's
+// die, data/README.md), listed around the face's border.
+constexpr double kDieHalf = 0.042, kPipPitch = 0.01973, kPipOffset = kDieHalf - 1.5 * kPipPitch;
 constexpr std::array<std::pair<int, int>, 12> kRing{{{0, 0}, {1, 0}, {2, 0}, {3, 0}, {3, 1}, {3, 2},
                                                       {3, 3}, {2, 3}, {1, 3}, {0, 3}, {0, 2}, {0, 1}}};
 struct DieFace {
@@ -198,8 +198,8 @@ DotSequence render_dots(const DotScene& scene) {
       // The black body: the faces turned to the camera (a convex body: they do not overlap),
       // then the pips of those faces, each a disc in its face's plane.
       bool any = false;
-      for (size_t f = 0; f < faces.size(); ++f) {
-        const DieFace& face = faces[f];
+      for (size_t fc = 0; fc < faces.size(); ++fc) {
+        const DieFace& face = faces[fc];
         const Vec3 c = pose * face.centre;
         const double cosine = -(pose.rotation * face.normal).dot(c.normalized());
         if (!(cosine > 0)) continue;
@@ -216,7 +216,7 @@ DotSequence render_dots(const DotScene& scene) {
         const bool seen = cosine > std::cos(65 * M_PI / 180);
         any |= seen;
         for (size_t k = 0; k < kRing.size(); ++k) {
-          const int id = static_cast<int>(f * kRing.size() + k);
+          const int id = static_cast<int>(fc * kRing.size() + k);
           const Vec3 q = pose * s.points[id];
           const Vec2 px = s.camera.project(q);
           const double radius_px = kFocal * dot_radius / q.z();

@@ -318,7 +318,7 @@ TEST(PlanarCorrespondence, DeclaredSymmetriesMakeSymmetricReadingsOneAnswer) {
   std::vector<Vec3> face;
   const std::array<std::pair<int, int>, 12> ring{{{0, 0}, {1, 0}, {2, 0}, {3, 0}, {3, 1}, {3, 2},
                                                   {3, 3}, {2, 3}, {1, 3}, {0, 3}, {0, 2}, {0, 1}}};
-  for (const auto& [i, j] : ring) face.emplace_back(-0.0315 + 0.021 * i, -0.0315 + 0.021 * j, 0);
+  for (const auto& [i, j] : ring) face.emplace_back(-0.0296 + 0.01973 * i, -0.0296 + 0.01973 * j, 0);
   std::vector<Pose> quarter, half;
   for (int k = 0; k < 4; ++k) {
     quarter.emplace_back(rotation_from_rodrigues(Vec3(0, 0, k * M_PI / 2)), Vec3::Zero());

@@ -101,7 +101,9 @@ TEST(Die, IsTrackedWithoutAFirstPoseAndNeverDrawnWrong) {
                 "uncertain, worst right %.2f px\n",
                 spurious, f.right_in_view, f.in_view, f.wrong_drawn, f.uncertain, f.worst_right_px);
     EXPECT_EQ(f.wrong_drawn, 0) << spurious;
-    if (spurious <= 30) EXPECT_GE(f.right_in_view, kMinDieRightShare * f.in_view) << spurious;
+    if (spurious <= 30) {
+      EXPECT_GE(f.right_in_view, kMinDieRightShare * f.in_view) << spurious;
+    }
   }
 }
 
