@@ -1,19 +1,22 @@
 // ViSP's cube/ recording (Debian visp-images-data, GPL-2, read in place): the die's pips
 // measured from its images. The die is followed by artrack's edge tracker from the first pose
-// of data/visp_die/scene_prior.json (mbt/cube.cao's 84 mm cube); in the frames it vouches for,
+// of data/visp_die/scene_prior.json (mbt/cube.cao's 84 mm cube); in the frames 0-39 it poses,
 // the frame's bright blobs (detect::detect_blobs) are back-projected onto the faces turned to
 // the camera (the line of sight through each centroid meets the face's plane inside the face),
 // which gives each blob face coordinates (a, b) in millimetres from the face's first corner
 // along its two edges. Each face's blobs are then given to the nearest cell of a 4 x 4 grid and
 // the grid is fitted by linear least squares per face and axis (a = o_a + i p_a, b = o_b + j
 // p_b), with residuals; one layout common to every face seen is fitted the same way. A second
-// pass poses each frame again on its pips (OI from the edge pose, Lu, Hager & Mjolsness 2000,
-// on the first pass's layout) and measures again: the edge pose's error (up to ~2 px, ~3 mm
-// here) is the larger part of the first pass's residuals.
+// pass poses every frame on its pips (followed from frame 0's edge pose by
+// track::SpotFaces::follow: nearest blobs, OI; Lu, Hager & Mjolsness 2000) and measures again:
+// the edge pose's error (about 2 px, 3 mm here) is the larger part of the first pass's
+// residuals.
 //
-//   die_measure [--dir DIR] [--frames N] [--scene OUT.json]   (frames 0 .. N-1, default 40;
-//     --scene: write the pip model at the layout common to every face seen, as
-//     data/visp_die/scene_pips.json holds it)
+//   die_measure [--dir DIR] [--frames N] [--max-angle DEG] [--scene OUT.json]
+//     frames 0 .. N-1 (default 80; the edge poses of the first 40 only); faces measured when
+//     seen within DEG of the line of sight (default 60);
+//     --scene: write the pip model (the measured pitch, centred on every face), as
+//     data/visp_die/scene_pips.json holds it
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -91,15 +94,18 @@ int main(int argc, char** argv) {
   std::string dir = "/usr/share/visp-images-data/ViSP-images/cube";
   int count = 80;
   std::string scene_out;
+  double max_angle_deg = 60;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--dir") && i + 1 < argc) {
       dir = argv[++i];
     } else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) {
       count = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--max-angle") && i + 1 < argc) {
+      max_angle_deg = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) {
       scene_out = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: die_measure [--dir DIR] [--frames N] [--scene OUT.json]\n");
+      std::fprintf(stderr, "usage: die_measure [--dir DIR] [--frames N] [--max-angle DEG] [--scene OUT.json]\n");
       return 2;
     }
   }
@@ -158,7 +164,7 @@ int main(int argc, char** argv) {
 
   // Faces measured: turned to the camera within kMaxAngleDeg (pips at a grazing angle are
   // slivers whose centroids are not the images of their centres).
-  const double kMaxAngleDeg = std::getenv("DIE_ANGLE") ? std::atof(std::getenv("DIE_ANGLE")) : 60;
+  const double kMaxAngleDeg = max_angle_deg;
   constexpr double kMarginM = 0.002;  // a centroid's line of sight may meet the plane this far
                                       // outside the face (the pose's error)
   constexpr double kCellGateM = 0.006;  // a blob farther than this from its cell's centre is not a pip
@@ -233,10 +239,6 @@ int main(int argc, char** argv) {
   std::vector<Observation> obs;
   for (int pass = 1; pass <= 2; ++pass) {
     obs = observe(poses, layout);
-    if (std::getenv("DIE_DUMP"))
-      for (const Observation& o : obs)
-        if (o.frame == std::atoi(std::getenv("DIE_DUMP")))
-          std::printf("  frame %d face %d cell %d,%d  a %.1f b %.1f mm  px %.1f %.1f\n", o.frame, o.face, o.i, o.j, 1e3 * o.a, 1e3 * o.b, o.pixel.x(), o.pixel.y());
     obs = observe(poses, fit_layout(obs, -1));  // once more, gated by the fitted grid
     layout = fit_layout(obs, -1);
     std::printf("\npass %d (%s):\n", pass,
