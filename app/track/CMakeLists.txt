@@ -10,7 +10,7 @@ add_library(artrack_track src/tracking.cpp src/pose_stage.cpp src/object_tracker
                           src/object_tracker_rivals.cpp src/object_tracker_points.cpp
                           src/object_tracker_search.cpp src/object_tracker_texture.cpp
                           src/object_acquisition.cpp src/pose_filter.cpp src/texture_points.cpp
-                          src/keyframe.cpp)
+                          src/keyframe.cpp src/spot_faces.cpp)
 add_library(artrack::track ALIAS artrack_track)
 target_include_directories(artrack_track PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                 $<INSTALL_INTERFACE:include>)
