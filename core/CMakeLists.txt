@@ -15,6 +15,7 @@ add_library(artrack_core
   src/correspondence.cpp
   src/planar_correspondence.cpp
   src/oi.cpp
+  src/reprojection.cpp
   src/solve.cpp
   src/synthetic.cpp)
 add_library(artrack::core ALIAS artrack_core)

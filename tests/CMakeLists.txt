@@ -13,6 +13,7 @@ add_executable(core_tests
   core/geometry_test.cpp
   core/posit_test.cpp
   core/planar_test.cpp
+  core/reprojection_test.cpp
   core/npl_test.cpp
   core/oi_test.cpp
   core/nll_test.cpp

@@ -197,6 +197,22 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
       if (polished.ok()) solutions[0] = polished;
     }
   }
+  if (options.refine_reprojection) {
+    // Each minimum ends at the reprojection-error minimum of its own basin (reprojection.hpp):
+    // after OI's polish, which would otherwise move it back to OI's objective. Both are
+    // refined so that they are ranked by the residual they reach.
+    for (PoseResult& out : solutions) {
+      if (!out.ok()) continue;
+      const PoseResult refined = reprojection_refine(points, out.cam_from_object, options.reprojection);
+      if (refined.ok() && refined.residual_rms <= out.residual_rms) {
+        out.cam_from_object = refined.cam_from_object;
+        out.iterations += refined.iterations;
+        finish_result(out, object, image_normalized);
+      }
+    }
+    if (solutions[1].ok() && solutions[1].residual_rms < solutions[0].residual_rms)
+      std::swap(solutions[0], solutions[1]);
+  }
   result = solutions[0];
   // Near a fronto-parallel view the second start is no minimum of its own: refined, it reaches
   // the first one (the plain steps follow the objective across the flat valley), and it is no

@@ -98,3 +98,17 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc videoio)
 add_executable(occluder_bench occluder_bench.cpp)
 target_link_libraries(occluder_bench PRIVATE artrack::detect opencv_imgproc opencv_videoio artrack_warnings)
 target_include_directories(occluder_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+
+# The planar solver with and without its reprojection-error step against OpenCV's ITERATIVE on
+# ViSP's rendered tags (its own corner files) and on seeded synthetic planar problems.
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
+add_executable(planar_bench planar_bench.cpp)
+target_link_libraries(planar_bench PRIVATE artrack::core artrack::detect opencv_core opencv_calib3d
+                      artrack_warnings)
+add_test(NAME planar_bench_smoke COMMAND planar_bench visp synthetic --seed 1 --count 5)
+
+# The pose filter on seeded clips with cuts, shake, jerks and occlusion (tests/common/jump_clips.hpp).
+add_executable(smooth_bench smooth_bench.cpp)
+target_link_libraries(smooth_bench PRIVATE artrack::track artrack_warnings)
+target_include_directories(smooth_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+add_test(NAME smooth_bench_smoke COMMAND smooth_bench --seed 1 --count 1)

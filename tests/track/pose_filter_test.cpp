@@ -16,6 +16,7 @@
 #include "artrack/core/pose_covariance.hpp"
 #include "artrack/core/synthetic.hpp"
 #include "artrack/track/pose_filter.hpp"
+#include "common/jump_clips.hpp"
 
 namespace artrack::track {
 namespace {
@@ -196,32 +197,59 @@ TEST(PoseFilter, AFlipOrABadFrameDoesNotDragTheTrack) {
   EXPECT_LT(worst, kFlipTraceDeg);
 }
 
-// The target is knocked 20 degrees for good at frame 30: reported as outliers, then followed
-// from a reset at frame 30 + reset_after - 1, and as accurate as before a few frames later.
-TEST(PoseFilter, ARealJumpIsFollowedAfterResetAfterFrames) {
+// The target is knocked 20 degrees for good at frame 30: that frame is drawn from the
+// prediction (nothing yet says it is no outlier), frame 31 confirms it, and the filter
+// restarts from frame 30 and follows from frame 31 on (issue 23 item 5: a jump drawn off for
+// one frame at most); with look-ahead frame 30 is no outlier either. As accurate as before a
+// few frames later.
+TEST(PoseFilter, ARealJumpIsFollowedFromTheFrameAfterIt) {
+  constexpr double kFollowDeg = 1.0;  // the jump is 20 deg; the noise ~0.3 deg
   std::mt19937_64 rng(11);
   auto truth = trajectory(90, [](double) { return Vec3(0.1, 0.1, 0); });
   for (size_t f = 30; f < truth.size(); ++f)
     truth[f].rotation = rotation_from_rodrigues(Vec3(0, 0.35, 0)) * truth[f].rotation;
   PoseFilterOptions options;
+  options.lag = 3;
   PoseFilter filter(options);
-  const size_t reset = 30 + static_cast<size_t>(options.reset_after) - 1;
   double raw = 0, smoothed = 0;
   for (size_t f = 0; f < truth.size(); ++f) {
     const Measured m = measure(truth[f], 0.3, rng);
     const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
-    if (f >= 30 && f < reset) {
-      EXPECT_EQ(out.state, SmoothState::outlier) << f;
+    if (f == 30) EXPECT_EQ(out.state, SmoothState::outlier);
+    if (f == 31) {
+      EXPECT_EQ(out.state, SmoothState::filtered);
+      EXPECT_LT(rotation_error_rad(truth[f].rotation, out.pose.rotation) * kDeg, kFollowDeg);
+      EXPECT_EQ(filter.state_at(30.0 / kFps), SmoothState::reset);
     }
-    if (f == reset) {
-      EXPECT_EQ(out.state, SmoothState::reset);
+    if (f == 33) {
+      const auto at_jump = filter.smoothed(30.0 / kFps);
+      ASSERT_TRUE(at_jump.has_value());
+      EXPECT_LT(rotation_error_rad(truth[30].rotation, at_jump->rotation) * kDeg, kFollowDeg);
     }
-    if (f >= reset + 10) {
+    if (f >= 40) {
       raw += rotation_error_rad(truth[f].rotation, m.pose.rotation);
       smoothed += rotation_error_rad(truth[f].rotation, out.pose.rotation);
     }
   }
   EXPECT_LT(smoothed, raw);
+}
+
+// Measurements that disagree with the prediction and with each other (flips one way, then the
+// other) are outliers until reset_after of them ran; the filter then restarts from the newest.
+TEST(PoseFilter, DisagreeingOutliersResetAfterResetAfterFrames) {
+  std::mt19937_64 rng(12);
+  const auto truth = trajectory(60, [](double) { return Vec3(0.1, 0.1, 0); });
+  PoseFilterOptions options;
+  PoseFilter filter(options);
+  const size_t first = 30, reset = first + static_cast<size_t>(options.reset_after) - 1;
+  for (size_t f = 0; f <= reset; ++f) {
+    Measured m = measure(truth[f], 0.3, rng);
+    if (f >= first)  // 25 deg one way, then the other
+      m.pose.rotation = rotation_from_rodrigues(Vec3((f % 2 ? 1 : -1) * 0.44, 0, 0)) * m.pose.rotation;
+    const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
+    if (f >= first && f < reset) EXPECT_EQ(out.state, SmoothState::outlier) << f;
+    if (f == reset) EXPECT_EQ(out.state, SmoothState::reset);
+  }
 }
 
 // A fast pan: from still to 3 rad/s (170 deg/s) in a fifth of a second, with ~1 degree of
@@ -291,6 +319,54 @@ TEST(PoseFilter, AGapRestartsTheFilter) {
 }
 
 // The options check themselves, the reason naming the field, its range and the value.
+// Issue 23 item 5's four goals on seeded clips with cuts between acts, a hand's shake with
+// jerks of the aim, far tags and occlusion (tests/common/jump_clips.hpp): with look-ahead 3 a
+// jump's frames (confirmed by the frames after them) are never left outliers; per act the
+// drawn mean and p95 rotation error are at most the raw measurements'; no drawn frame is more
+// than kExcessDeg further from the truth than its measurement; causal, at most one frame of a
+// jump is drawn more than 0.5 deg off (and further off than its measurement). Clip seeds 1-6
+// were developed on; smooth_bench reports held-out seeds (BENCHMARKS.md).
+TEST(PoseFilter, NeverDrawsWorseThanTheMeasurementOnClipsWithJumps) {
+  constexpr double kExcessDeg = 0.2;
+  constexpr int kJumpFramesOff = 1;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    const test::JumpClip clip = test::make_jump_clip(seed, /*glitches=*/false);
+    const test::ClipFigures smooth = test::clip_figures(clip, test::run_filter(clip, 3));
+    const test::ClipFigures causal = test::clip_figures(clip, test::run_filter(clip, 0));
+    EXPECT_EQ(smooth.jump_outliers, 0) << "seed " << seed;
+    for (int a = 0; a < 4; ++a) {
+      const test::ActFigures& act = smooth.acts[a];
+      std::printf("[ measured ] seed %d %s: raw %.4f / %.4f, look-ahead %.4f / %.4f deg\n",
+                  static_cast<int>(seed), test::JumpClip::kActs[a], act.raw_mean, act.raw_p95,
+                  act.drawn_mean, act.drawn_p95);
+      EXPECT_LE(act.drawn_mean, act.raw_mean) << "seed " << seed << " " << test::JumpClip::kActs[a];
+      EXPECT_LE(act.drawn_p95, act.raw_p95) << "seed " << seed << " " << test::JumpClip::kActs[a];
+    }
+    EXPECT_LE(smooth.worst_excess_deg, kExcessDeg) << "seed " << seed;
+    EXPECT_LE(causal.worst_jump_frames_off, kJumpFramesOff) << "seed " << seed;
+    EXPECT_EQ(smooth.other_outliers, 0) << "seed " << seed;
+  }
+}
+
+// The same clips with one bad detection an act (a tag's corners 4 px off): the jumps are still
+// followed, and the outlier rejection still works: at least the glitches of the calm acts
+// (near, occluded: 12 of the 6 clips' 24) are rejected, none of the other frames. Not asserted:
+// the four goals with glitches (in the shaken act the shake opens the filter, the glitch is
+// taken, and the backward pass spreads it to its neighbours; BENCHMARKS.md).
+TEST(PoseFilter, RejectsBadFramesBetweenJumps) {
+  int rejected = 0;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    const test::JumpClip clip = test::make_jump_clip(seed, /*glitches=*/true);
+    const test::ClipFigures smooth = test::clip_figures(clip, test::run_filter(clip, 3));
+    const test::ClipFigures causal = test::clip_figures(clip, test::run_filter(clip, 0));
+    EXPECT_EQ(smooth.jump_outliers, 0) << "seed " << seed;
+    EXPECT_LE(causal.worst_jump_frames_off, 1) << "seed " << seed;
+    EXPECT_EQ(smooth.other_outliers, 0) << "seed " << seed;
+    rejected += smooth.glitch_outliers;
+  }
+  EXPECT_GE(rejected, 12);
+}
+
 TEST(PoseFilter, OptionsAreChecked) {
   PoseFilterOptions options;
   EXPECT_TRUE(options.is_valid());

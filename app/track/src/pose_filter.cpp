@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -63,7 +64,8 @@ void PoseFilter::start(double time_s, const Pose& measured, const Mat6& covarian
   const double distance = std::max(measured.translation.norm(), 1e-6);
   p_.block<3, 3>(6, 6) = Mat3::Identity() * (1.5 * 1.5);
   p_.block<3, 3>(9, 9) = Mat3::Identity() * (distance * distance);
-  record(time_s, /*start=*/true, nominal(), p_, Mat12::Identity());
+  record(time_s, /*start=*/true, nominal(), p_, Mat12::Identity(), SmoothState::reset, measured,
+         covariance);
 }
 
 PoseFilter::Nominal PoseFilter::nominal() const {
@@ -71,9 +73,11 @@ PoseFilter::Nominal PoseFilter::nominal() const {
 }
 
 void PoseFilter::record(double time_s, bool start, const Nominal& predicted,
-                        const Mat12& p_predicted, const Mat12& transition) {
+                        const Mat12& p_predicted, const Mat12& transition, SmoothState state,
+                        const Pose& measured, const Mat6& covariance) {
   if (options_.lag <= 0) return;
-  history_.push_back({time_s, start, predicted, nominal(), p_predicted, p_, transition});
+  history_.push_back({time_s, start, state, predicted, nominal(), p_predicted, p_, transition,
+                      measured, covariance * options_.measurement_inflation});
   while (history_.size() > static_cast<size_t>(options_.lag) + 1) history_.pop_front();
 }
 
@@ -102,7 +106,47 @@ std::optional<Pose> PoseFilter::smoothed(double time_s) const {
     x.angular_velocity = here.filtered.angular_velocity + e.segment<3>(6);
     x.velocity = here.filtered.velocity + e.tail<3>();
   }
+  const Step& at = history_[k];
+  if (at.state != SmoothState::outlier) {
+    // The measurement was used: a smoothed pose that it rules out (beyond the gate under its
+    // own covariance) is the backward pass carrying a later jump into this frame, which the
+    // model's white acceleration cannot tell from noise. The measurement is drawn instead.
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = rodrigues_from_rotation(x.rotation * at.measured.rotation.transpose());
+    d.tail<3>() = x.translation - at.measured.translation;
+    const Eigen::LDLT<Mat6> ldlt(at.covariance);
+    if (!(d.dot(ldlt.solve(d)) <= options_.gate_chi2)) return at.measured;
+  }
   return Pose(x.rotation, x.translation);
+}
+
+std::optional<SmoothState> PoseFilter::state_at(double time_s) const {
+  for (const Step& step : history_)
+    if (step.time_s == time_s) return step.state;
+  return std::nullopt;
+}
+
+bool PoseFilter::confirms(const Measurement& before, const Measurement& now, const Mat6& s,
+                          double m2_prediction) const {
+  // `before` carried on by the filter's velocity to now's time; the distance in the metric of
+  // now's innovation (its covariance plus before's own noise).
+  // Or standing still: a jerk of the aim that the filter took in part leaves it a velocity
+  // the camera does not have, and the nearer of the two counts.
+  const double dt = now.time_s - before.time_s;
+  const Eigen::LDLT<Mat6> ldlt(Mat6(s + before.covariance * options_.measurement_inflation));
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const double carried : {1.0, 0.0}) {
+    Eigen::Matrix<double, 6, 1> d;
+    d.head<3>() = rodrigues_from_rotation(now.pose.rotation *
+                                          (rotation_from_rodrigues(angular_velocity_ * dt * carried) *
+                                           before.pose.rotation).transpose());
+    d.tail<3>() = now.pose.translation - (before.pose.translation + velocity_ * dt * carried);
+    nearest = std::min(nearest, d.dot(ldlt.solve(d)));
+  }
+  // Twice as near to the rejected measurement as to the prediction (4x in squared distance):
+  // the camera is where the rejected frame said. A bad frame followed by a good one is the
+  // other way round.
+  return 4 * nearest < m2_prediction;
 }
 
 PoseFilter::Mat12 PoseFilter::predict(double dt) {
@@ -132,6 +176,7 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   Output out;
   const double dt = time_s - time_s_;
   if (!started_ || !(dt > 0) || dt > options_.max_gap_s || !covariance.allFinite()) {
+    rejected_measurements_.clear();
     start(time_s, measured, covariance);
     out.pose = measured;
     out.state = SmoothState::reset;
@@ -148,22 +193,66 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   const Eigen::LDLT<Mat6> ldlt(s);
   out.mahalanobis2 = innovation.dot(ldlt.solve(innovation));
   const bool gated = since_start_ >= options_.warmup;
+  const Measurement here{time_s, measured, covariance};
+  if (!rejected_measurements_.empty() &&
+      confirms(rejected_measurements_.back(), here, s, out.mahalanobis2)) {
+    // The frame before was no outlier: this one confirms it, so the camera jumped there (a
+    // cut, a jerk of the aim). Restart from it and take this frame again on top; the frames
+    // before it that nothing confirmed stay outliers. The process noise stays as it was: the
+    // restart explains the jump, and opening it (as for disagreeing frames running) let the
+    // next bad frame through.
+    const Measurement first = rejected_measurements_.back();
+    while (!history_.empty() && history_.back().time_s >= first.time_s) history_.pop_back();
+    rejected_measurements_.clear();
+    start(first.time_s, first.pose, first.covariance, /*keep_adapt=*/false);
+    return update_unchecked(time_s, measured, covariance);
+  }
   if (gated && !(out.mahalanobis2 <= options_.gate_chi2)) {
     // Two disagreeing frames running: the motion is rougher than the model (a shaking hand, a
     // pan); the process noise opens up tenfold, and stays open through a reset.
     if (rejected_ >= 1) adapt_ = std::min(options_.max_adapt, adapt_ * 10);
     if (++rejected_ >= options_.reset_after) {
+      rejected_measurements_.clear();
       start(time_s, measured, covariance, /*keep_adapt=*/true);
       out.pose = measured;
       out.state = SmoothState::reset;
       return out;
     }
+    rejected_measurements_.push_back(here);
+    if (rejected_measurements_.size() > static_cast<size_t>(options_.reset_after))
+      rejected_measurements_.erase(rejected_measurements_.begin());
     out.pose = Pose(rotation_, translation_);
     out.state = SmoothState::outlier;
-    record(time_s, false, predicted, p_predicted, transition);
+    record(time_s, false, predicted, p_predicted, transition, SmoothState::outlier, measured,
+           covariance);
     return out;
   }
   rejected_ = 0;
+  rejected_measurements_.clear();
+  return correct(out, measured, covariance, predicted, p_predicted, transition, innovation, ldlt);
+}
+
+PoseFilter::Output PoseFilter::update_unchecked(double time_s, const Pose& measured,
+                                                const Mat6& covariance) {
+  Output out;
+  const Mat12 transition = predict(time_s - time_s_);
+  const Nominal predicted = nominal();
+  const Mat12 p_predicted = p_;
+  time_s_ = time_s;
+  Eigen::Matrix<double, 6, 1> innovation;
+  innovation.head<3>() = rodrigues_from_rotation(measured.rotation * rotation_.transpose());
+  innovation.tail<3>() = measured.translation - translation_;
+  const Eigen::LDLT<Mat6> ldlt(Mat6(p_.topLeftCorner<6, 6>() +
+                                    covariance * options_.measurement_inflation));
+  out.mahalanobis2 = innovation.dot(ldlt.solve(innovation));
+  return correct(out, measured, covariance, predicted, p_predicted, transition, innovation, ldlt);
+}
+
+PoseFilter::Output PoseFilter::correct(Output out, const Pose& measured, const Mat6& covariance,
+                                       const Nominal& predicted, const Mat12& p_predicted,
+                                       const Mat12& transition,
+                                       const Eigen::Matrix<double, 6, 1>& innovation,
+                                       const Eigen::LDLT<Mat6>& ldlt) {
   ++since_start_;
   // The normalized innovation of an accepted frame, 1 on average when the model holds. A
   // rejected one does not count: an isolated bad frame must not open the filter (a pan's
@@ -187,7 +276,8 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   p_ = 0.5 * (p_ + p_.transpose());
   out.pose = Pose(rotation_, translation_);
   out.state = SmoothState::filtered;
-  record(time_s, false, predicted, p_predicted, transition);
+  record(time_s_, false, predicted, p_predicted, transition, SmoothState::filtered, measured,
+         covariance);
   return out;
 }
 

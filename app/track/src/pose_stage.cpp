@@ -133,6 +133,8 @@ void PoseStage::smooth_late(double time_s, std::vector<TargetResult>& rows) cons
     const TargetState* s = state(r.target);
     if (!s || !s->filter) continue;
     if (const auto pose = s->filter->smoothed(time_s)) r.smoothed = *pose;
+    // A measurement the frames after it confirmed (a jump) is no longer an outlier.
+    if (const auto st = s->filter->state_at(time_s)) r.smooth = *st;
   }
 }
 

@@ -11,15 +11,26 @@
 // Outliers: a measurement whose innovation is improbable under the filter's own prediction
 // (Mahalanobis distance squared above the chi-square gate, 6 degrees of freedom) is not used:
 // a planar flip or a bad frame does not drag the track, and the filter reports its prediction
-// for that frame (`outlier`). If the measurements disagree with the prediction for
-// `reset_after` frames running, the target really moved that way: the filter restarts from
-// the measurement (`reset`). A gap longer than `max_gap_s` restarts it too.
+// for that frame (`outlier`). A rejected measurement that the next frame confirms (the next
+// one lies much nearer to it than to the prediction: the camera jumped, at a cut or a jerk of
+// the aim) was no outlier: the filter restarts from it and takes the frames after it
+// again (`reset`), so that the causal filter draws at most the jump's first frame from its
+// prediction, and with look-ahead (smoothed()) none. If the measurements disagree with the
+// prediction and with each other for `reset_after` frames running, the filter restarts from
+// the newest. A gap longer than `max_gap_s` restarts it too.
+//
+// With look-ahead a smoothed pose is never drawn where its own measurement rules it out: one
+// whose distance to an accepted measurement is beyond the gate under that measurement's
+// covariance alone (the backward pass carried a neighbour's jump into it) gives way to the
+// measurement.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <deque>
 #include <optional>
 #include <string_view>
+#include <vector>
 
 #include "artrack/core/pose.hpp"
 #include "artrack/core/pose_covariance.hpp"
@@ -86,6 +97,10 @@ class PoseFilter {
   // C_k = P_k|k F_k^T P_k+1|k^-1, on the error state (rotations differenced on the left).
   // Nothing when no update was made at that time or it is no longer kept.
   std::optional<Pose> smoothed(double time_s) const;
+  // The state of the update made at `time_s` as the frames since have left it (an outlier
+  // that the next frame confirmed is `reset`, the frames replayed after it `filtered`), or
+  // nothing when it is no longer kept (the last `lag` + 1 updates are).
+  std::optional<SmoothState> state_at(double time_s) const;
 
  private:
   using Vec12 = Eigen::Matrix<double, 12, 1>;
@@ -99,14 +114,34 @@ class PoseFilter {
   struct Step {
     double time_s = 0;
     bool start = false;  // a (re)start: nothing before it is smoothed with it
+    SmoothState state = SmoothState::filtered;
     Nominal predicted, filtered;
     Mat12 p_predicted, p_filtered, transition;
+    Pose measured;
+    Mat6 covariance = Mat6::Zero();  // the measurement's, inflated
   };
+  // A rejected measurement, kept until the next frames decide whether it was a jump.
+  struct Measurement {
+    double time_s = 0;
+    Pose pose;
+    Mat6 covariance;
+  };
+  // Whether `now` (innovation covariance s, squared Mahalanobis distance m2_prediction to the
+  // prediction) confirms the rejected measurement `before`: it lies much nearer to it, carried
+  // on by the filter's velocity, than to the prediction.
+  bool confirms(const Measurement& before, const Measurement& now, const Mat6& s,
+                double m2_prediction) const;
   void start(double time_s, const Pose& measured, const Mat6& covariance, bool keep_adapt = false);
+  Output update_unchecked(double time_s, const Pose& measured, const Mat6& covariance);
   Mat12 predict(double dt);  // returns the transition
   Nominal nominal() const;
   void record(double time_s, bool start, const Nominal& predicted, const Mat12& p_predicted,
-              const Mat12& transition);
+              const Mat12& transition, SmoothState state, const Pose& measured,
+              const Mat6& covariance);
+  // The Kalman update of an accepted measurement (after predict()).
+  Output correct(Output out, const Pose& measured, const Mat6& covariance,
+                 const Nominal& predicted, const Mat12& p_predicted, const Mat12& transition,
+                 const Eigen::Matrix<double, 6, 1>& innovation, const Eigen::LDLT<Mat6>& ldlt);
   std::deque<Step> history_;
 
   PoseFilterOptions options_;
@@ -116,6 +151,7 @@ class PoseFilter {
   Vec3 translation_ = Vec3::Zero(), angular_velocity_ = Vec3::Zero(), velocity_ = Vec3::Zero();
   Mat12 p_ = Mat12::Zero();
   int rejected_ = 0;  // consecutive outliers
+  std::vector<Measurement> rejected_measurements_;  // theirs, oldest first
   int since_start_ = 0;  // measurements taken since the last (re)start
   double adapt_ = 1;  // the process noise's current scale
 };
