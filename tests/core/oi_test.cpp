@@ -181,6 +181,7 @@ PlanarRun npl_oi_on_tags(double noise_px, bool accelerate) {
     const PoseResult r = solve(Method::npl_oi, problem.object, problem.image_normalized, options);
     PlanarOptions reference;
     reference.refine_with_oi = true;
+    reference.refine_reprojection = false;  // OI's own minimum, which npl+oi must reach
     reference.oi.relative_tolerance = 1e-12;
     reference.oi.max_iterations = 5000;
     const PoseResult p = planar_pose(problem.object, problem.image_normalized, reference);
