@@ -128,10 +128,9 @@ std::optional<SmoothState> PoseFilter::state_at(double time_s) const {
 
 bool PoseFilter::confirms(const Measurement& before, const Measurement& now, const Mat6& s,
                           double m2_prediction) const {
-  // `before` carried on by the filter's velocity to now's time; the distance in the metric of
-  // now's innovation (its covariance plus before's own noise).
-  // Or standing still: a jerk of the aim that the filter took in part leaves it a velocity
-  // the camera does not have, and the nearer of the two counts.
+  // `before` carried on to now's time by the filter's velocity, or standing still (a jerk of
+  // the aim that the filter took in part leaves it a velocity the camera does not have): the
+  // nearer of the two, in the metric of now's innovation (its covariance plus before's noise).
   const double dt = now.time_s - before.time_s;
   const Eigen::LDLT<Mat6> ldlt(Mat6(s + before.covariance * options_.measurement_inflation));
   double nearest = std::numeric_limits<double>::infinity();
@@ -198,9 +197,9 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
       confirms(rejected_measurements_.back(), here, s, out.mahalanobis2)) {
     // The frame before was no outlier: this one confirms it, so the camera jumped there (a
     // cut, a jerk of the aim). Restart from it and take this frame again on top; the frames
-    // before it that nothing confirmed stay outliers. The process noise stays as it was: the
-    // restart explains the jump, and opening it (as for disagreeing frames running) let the
-    // next bad frame through.
+    // before it that nothing confirmed stay outliers. The process noise's adaptation starts
+    // afresh: the restart explains the jump, and keeping it open (as the reset below does)
+    // let the next bad frames through on the development clips.
     const Measurement first = rejected_measurements_.back();
     while (!history_.empty() && history_.back().time_s >= first.time_s) history_.pop_back();
     rejected_measurements_.clear();
