@@ -201,7 +201,11 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
     // Each minimum ends at the reprojection-error minimum of its own basin (reprojection.hpp):
     // after OI's polish, which would otherwise move it back to OI's objective. Both are
     // refined so that they are ranked by the residual they reach.
-    for (PoseResult& out : solutions) {
+    const bool apart = solutions[0].ok() && solutions[1].ok() &&
+                       rotation_error_rad(solutions[0].cam_from_object.rotation,
+                                          solutions[1].cam_from_object.rotation) > kSameMinimumRad;
+    std::array<PoseResult, 2> refined_solutions = solutions;
+    for (PoseResult& out : refined_solutions) {
       if (!out.ok()) continue;
       const PoseResult refined = reprojection_refine(points, out.cam_from_object, options.reprojection);
       if (refined.ok() && refined.residual_rms <= out.residual_rms) {
@@ -210,6 +214,14 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
         finish_result(out, object, image_normalized);
       }
     }
+    // Where the second minimum has no basin of its own in the image error (it slides into the
+    // first), it stays as OI or the closed form left it: the tracker's choice by continuity
+    // needs the other side of the ambiguity (Planar.OneOfTheTwoMinimaIsTheTruePoseUnderNoise).
+    solutions[0] = refined_solutions[0];
+    if (!(apart && refined_solutions[1].ok() &&
+          rotation_error_rad(refined_solutions[0].cam_from_object.rotation,
+                             refined_solutions[1].cam_from_object.rotation) <= kSameMinimumRad))
+      solutions[1] = refined_solutions[1];
     if (solutions[1].ok() && solutions[1].residual_rms < solutions[0].residual_rms)
       std::swap(solutions[0], solutions[1]);
   }
