@@ -11,6 +11,8 @@ namespace artrack::track {
 
 namespace {
 constexpr int kMaxLag = 30;
+// Chi-square, 3 degrees of freedom, 99.9 %: the translation part of an innovation.
+constexpr double kMovedChi2 = 16.27;
 }  // namespace
 
 bool PoseFilterOptions::is_valid(std::string* why) const {
@@ -193,7 +195,20 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
   out.mahalanobis2 = innovation.dot(ldlt.solve(innovation));
   const bool gated = since_start_ >= options_.warmup;
   const Measurement here{time_s, measured, covariance};
-  if (!rejected_measurements_.empty() &&
+  // A jump of the camera moves the target's position too (a cut; a jerk of the aim turns the
+  // camera about its centre, so the target moves across the view); the planar ambiguity's
+  // other minimum does not (it keeps the tag's centre where the image puts it), and far, small
+  // tags flip two frames running often enough: a rotation alone needs reset_after frames.
+  // Measured against the two measurements' own noise: the prediction's spread, wide open in a
+  // shake, would hide the move.
+  bool moved = false;
+  if (!rejected_measurements_.empty()) {
+    const Vec3 dt_innovation = innovation.tail<3>();
+    const Mat3 noise = (covariance + rejected_measurements_.back().covariance)
+                           .bottomRightCorner<3, 3>() * options_.measurement_inflation;
+    moved = dt_innovation.dot(Eigen::LDLT<Mat3>(noise).solve(dt_innovation)) > kMovedChi2;
+  }
+  if (moved && !rejected_measurements_.empty() &&
       confirms(rejected_measurements_.back(), here, s, out.mahalanobis2)) {
     // The frame before was no outlier: this one confirms it, so the camera jumped there (a
     // cut, a jerk of the aim). Restart from it and take this frame again on top; the frames
