@@ -201,27 +201,26 @@ PoseResult planar_pose(const CheckedPoints& points, const PlanarOptions& options
     // Each minimum ends at the reprojection-error minimum of its own basin (reprojection.hpp):
     // after OI's polish, which would otherwise move it back to OI's objective. Both are
     // refined so that they are ranked by the residual they reach.
-    const bool apart = solutions[0].ok() && solutions[1].ok() &&
-                       rotation_error_rad(solutions[0].cam_from_object.rotation,
-                                          solutions[1].cam_from_object.rotation) > kSameMinimumRad;
-    std::array<PoseResult, 2> refined_solutions = solutions;
-    for (PoseResult& out : refined_solutions) {
+    // Each minimum is refined within its own basin: a step that carries it more than half way
+    // towards the other one (where the image error has no minimum of its own there, or LM
+    // wanders along the valley between them) is not taken, so both sides of the ambiguity
+    // stay for the tracker's choice by continuity (Planar.OneOfTheTwoMinimaIsTheTruePoseUnderNoise).
+    const double between =
+        solutions[0].ok() && solutions[1].ok()
+            ? rotation_error_rad(solutions[0].cam_from_object.rotation,
+                                 solutions[1].cam_from_object.rotation)
+            : std::numeric_limits<double>::infinity();
+    for (PoseResult& out : solutions) {
       if (!out.ok()) continue;
       const PoseResult refined = reprojection_refine(points, out.cam_from_object, options.reprojection);
-      if (refined.ok() && refined.residual_rms <= out.residual_rms) {
+      if (refined.ok() && refined.residual_rms <= out.residual_rms &&
+          rotation_error_rad(refined.cam_from_object.rotation, out.cam_from_object.rotation) <
+              0.5 * between) {
         out.cam_from_object = refined.cam_from_object;
         out.iterations += refined.iterations;
         finish_result(out, object, image_normalized);
       }
     }
-    // Where the second minimum has no basin of its own in the image error (it slides into the
-    // first), it stays as OI or the closed form left it: the tracker's choice by continuity
-    // needs the other side of the ambiguity (Planar.OneOfTheTwoMinimaIsTheTruePoseUnderNoise).
-    solutions[0] = refined_solutions[0];
-    if (!(apart && refined_solutions[1].ok() &&
-          rotation_error_rad(refined_solutions[0].cam_from_object.rotation,
-                             refined_solutions[1].cam_from_object.rotation) <= kSameMinimumRad))
-      solutions[1] = refined_solutions[1];
     if (solutions[1].ok() && solutions[1].residual_rms < solutions[0].residual_rms)
       std::swap(solutions[0], solutions[1]);
   }

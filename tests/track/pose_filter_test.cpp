@@ -197,17 +197,21 @@ TEST(PoseFilter, AFlipOrABadFrameDoesNotDragTheTrack) {
   EXPECT_LT(worst, kFlipTraceDeg);
 }
 
-// The target is knocked 20 degrees for good at frame 30: that frame is drawn from the
+// The camera is knocked 20 degrees for good at frame 30: that frame is drawn from the
 // prediction (nothing yet says it is no outlier), frame 31 confirms it, and the filter
 // restarts from frame 30 and follows from frame 31 on (issue 23 item 5: a jump drawn off for
 // one frame at most); with look-ahead frame 30 is no outlier either. As accurate as before a
 // few frames later.
 TEST(PoseFilter, ARealJumpIsFollowedFromTheFrameAfterIt) {
-  constexpr double kFollowDeg = 1.0;  // the jump is 20 deg; the noise ~0.3 deg
+  constexpr double kFollowDeg = 3.0;  // the jump is 20 deg; the tilt noise of one frame ~0.8 deg
   std::mt19937_64 rng(11);
   auto truth = trajectory(90, [](double) { return Vec3(0.1, 0.1, 0); });
+  // The camera's aim knocked: turned about its centre, so the tag moves across the view too
+  // (a rotation alone of the tag about its own centre is a planar flip's signature, and is
+  // followed after reset_after frames: DisagreeingOutliersResetAfterResetAfterFrames).
+  const Mat3 knock = rotation_from_rodrigues(Vec3(0, 0.35, 0));
   for (size_t f = 30; f < truth.size(); ++f)
-    truth[f].rotation = rotation_from_rodrigues(Vec3(0, 0.35, 0)) * truth[f].rotation;
+    truth[f] = Pose(knock * truth[f].rotation, knock * truth[f].translation);
   PoseFilterOptions options;
   options.lag = 3;
   PoseFilter filter(options);
