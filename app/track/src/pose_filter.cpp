@@ -13,6 +13,9 @@ namespace {
 constexpr int kMaxLag = 30;
 // Chi-square, 3 degrees of freedom, 99.9 %: the translation part of an innovation.
 constexpr double kMovedChi2 = 16.27;
+// The next frame of a 20-60 fps video (1.2 frames at 24 fps): a jump is confirmed by the frame
+// right after it.
+constexpr double kNextFrameS = 0.05;
 }  // namespace
 
 bool PoseFilterOptions::is_valid(std::string* why) const {
@@ -208,7 +211,11 @@ PoseFilter::Output PoseFilter::update(double time_s, const Pose& measured, const
                            .bottomRightCorner<3, 3>() * options_.measurement_inflation;
     moved = dt_innovation.dot(Eigen::LDLT<Mat3>(noise).solve(dt_innovation)) > kMovedChi2;
   }
-  if (moved && !rejected_measurements_.empty() &&
+  // And only by the very next frame: a rejected frame and one seen again after frames without
+  // the target (a far tag lost and found) may be the same flip twice.
+  const bool next_frame =
+      !rejected_measurements_.empty() && time_s - rejected_measurements_.back().time_s <= kNextFrameS;
+  if (moved && next_frame &&
       confirms(rejected_measurements_.back(), here, s, out.mahalanobis2)) {
     // The frame before was no outlier: this one confirms it, so the camera jumped there (a
     // cut, a jerk of the aim). Restart from it and take this frame again on top; the frames
