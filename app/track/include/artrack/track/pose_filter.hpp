@@ -11,9 +11,10 @@
 // Outliers: a measurement whose innovation is improbable under the filter's own prediction
 // (Mahalanobis distance squared above the chi-square gate, 6 degrees of freedom) is not used:
 // a planar flip or a bad frame does not drag the track, and the filter reports its prediction
-// for that frame (`outlier`). A rejected measurement that the next frame confirms (the next
-// one lies much nearer to it than to the prediction: the camera jumped, at a cut or a jerk of
-// the aim) was no outlier: the filter restarts from it and takes the frames after it
+// for that frame (`outlier`). A rejected measurement that the very next frame confirms (the
+// next one lies much nearer to it than to the prediction, and the target moved beyond the two
+// measurements' translation noise: the camera jumped, at a cut or a jerk of the aim; a planar
+// flip keeps the tag's centre) was no outlier: the filter restarts from it and takes the frames after it
 // again (`reset`), so that the causal filter draws at most the jump's first frame from its
 // prediction, and with look-ahead (smoothed()) none. If the measurements disagree with the
 // prediction and with each other for `reset_after` frames running, the filter restarts from
