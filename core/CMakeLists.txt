@@ -16,6 +16,7 @@ add_library(artrack_core
   src/planar_correspondence.cpp
   src/symmetry.cpp
   src/oi.cpp
+  src/reprojection.cpp
   src/solve.cpp
   src/synthetic.cpp)
 add_library(artrack::core ALIAS artrack_core)
