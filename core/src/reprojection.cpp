@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "option_checks.hpp"
+#include "artrack/core/option_checks.hpp"
 
 namespace artrack {
 

@@ -1,5 +1,7 @@
 #include "artrack/track/pose_filter.hpp"
 
+#include "artrack/core/option_checks.hpp"
+
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <cstdio>
@@ -20,12 +22,7 @@ constexpr double kNextFrameS = 0.05;
 
 bool PoseFilterOptions::is_valid(std::string* why) const {
   const auto fails = [why](const char* name, const char* range, double value) {
-    if (why) {
-      char got[32];
-      std::snprintf(got, sizeof got, "%.6g", value);
-      *why = std::string(name) + " must be " + range + " (got " + got + ")";
-    }
-    return false;
+    return detail::option_fails(why, name, range, value);
   };
   const auto positive = [](double v) { return v > 0 && std::isfinite(v); };
   const std::pair<const char*, double> positives[] = {
