@@ -529,6 +529,9 @@ def main(argv=None):
     """Every failure is one line on stderr and an exit code, never a traceback."""
     try:
         return run_batch(argv)
+    except KeyboardInterrupt:  # before any entry was submitted (reading, hashing the inputs)
+        print("batch: interrupted before any entry ran; nothing written", file=sys.stderr)
+        return 128 + _stop_signal[0]
     except OSError as e:
         where = f": {e.filename}" if getattr(e, "filename", None) else ""
         print(f"batch: {e.strerror or e}{where}", file=sys.stderr)
@@ -677,7 +680,7 @@ def run_batch(argv=None):
             cluster.close()
         remove_staging(out_dir, token)
     if interrupted:
-        return 130
+        return 128 + _stop_signal[0]
 
     table = [rows[e["id"]] for e in entries]
     summary_path = os.path.join(out_dir, "batch_summary.json")
@@ -698,6 +701,17 @@ def run_batch(argv=None):
     return EXIT_OK if not bad else EXIT_FAILURE
 
 
+# The signal that interrupted the batch (SIGINT unless SIGTERM came): its exit is 128 + it.
+_stop_signal = [signal.SIGINT]
+
+
+def _on_sigterm(signum, frame):
+    _stop_signal[0] = signum
+    raise KeyboardInterrupt
+
+
 if __name__ == "__main__":
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    # Before anything slow (Dask is imported only once there is work): a SIGTERM while the
+    # manifest is read or the inputs hashed stops the batch as Ctrl-C does, exit 143.
+    signal.signal(signal.SIGTERM, _on_sigterm)
     sys.exit(main())

@@ -3,8 +3,10 @@
 // own: the command's name and unknown options answered with what they most likely stand for.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cstring>
 #include <exception>
 #include <iostream>
+#include <new>
 #include <optional>
 #include <string>
 #include <vector>
@@ -79,12 +81,27 @@ std::optional<int> parse(CLI::App& app, int argc, char** argv) {
 }  // namespace
 }  // namespace artrack::app
 
+namespace {
+
+// `overlay` catches SIGINT / SIGTERM from the earliest point a program can: its executable's
+// preinit array, which the dynamic loader runs once it has mapped and relocated the libraries
+// and before any of their constructors (OpenCV's, Mesa's, LLVM's: about a third of the start)
+// and before main. A signal while it starts or reads its inputs then stops it cleanly (130 /
+// 143) instead of killing it. What comes before (exec and the loader's relocation of the 250
+// or so libraries) cannot catch a signal: docs/REFERENCE.md, "Reliability", says how long.
+// Only `overlay` checks the flag; the other commands keep the default action (a flag nobody
+// reads would make them ignore the signal).
+void catch_stop_signals_early(int argc, char** argv, char**) {
+  if (argc > 1 && std::strcmp(argv[1], "overlay") == 0) artrack::app::catch_stop_signals();
+}
+
+__attribute__((section(".preinit_array"), used)) void (*const kCatchStopSignalsEarly)(
+    int, char**, char**) = &catch_stop_signals_early;
+
+}  // namespace
+
 int main(int argc, char** argv) try {
   using namespace artrack::app;
-  // `overlay` catches SIGINT / SIGTERM from the start, before its options are parsed: a signal
-  // while it starts or reads its inputs stops it cleanly there (130 / 143) rather than killing
-  // it or being noticed only once the frames begin.
-  if (argc > 1 && std::string(argv[1]) == "overlay") catch_stop_signals();
   if (const std::string m = unknown_command(argc, argv); !m.empty()) {
     std::cerr << m << "\n";
     return kExitBadInput;
@@ -107,6 +124,10 @@ int main(int argc, char** argv) try {
   if (regress.sub->parsed()) return run_regress_command(regress);
   if (overlay.sub->parsed()) return run_overlay_command(overlay);
   return kExitBadInput;
+} catch (const std::bad_alloc&) {
+  // An allocation failure no step reported itself (a failure of the machine: worth a retry).
+  std::cerr << "artrack: out of memory\n";
+  return artrack::app::kExitFailure;
 } catch (const std::exception& e) {
   // Every known bad input is reported where it is read; this is the net for what is not.
   std::cerr << "artrack: internal error: " << e.what() << "\n";

@@ -148,11 +148,14 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
     return kExitBadInput;
   }
   if (const int code = stopped_while_loading(o, err)) return code;
+  SceneLoad load;
+  load.stop = [&] { return o.stop_signal && o.stop_signal->load() != 0; };
   in->scene = o.tag_size > 0 ? std::optional<Scene>(tag_family_scene(o.detector.family, o.tag_size))
-                            : load_scene(o.scene, &error);
+                            : load_scene(o.scene, &error, &load);
   if (!in->scene) {
+    if (const int code = stopped_while_loading(o, err)) return code;
     err << error << "\n";
-    return kExitBadInput;
+    return load.out_of_memory ? kExitFailure : kExitBadInput;
   }
   if (const int code = stopped_while_loading(o, err)) return code;
   // The scene's own inputs (models, their includes, textures) are inputs of the run too: an
@@ -409,6 +412,9 @@ int run_overlay(const OverlayOptions& options_in) {
   std::string failure;
   const bool ran = run_stages(stages, frames, control, [&](Work& w) { sink(w); }, &failure);
   out.writer.release();
+  // A stop that came while the renderer started (between two textures) ended the stages: it
+  // is the signal's exit, not a failure.
+  if (!ran && sink.stop_requested()) return sink.stopped();
   if (!ran) {
     // A stage's exception comes worded ("overlay: decoding failed: out of memory").
     err << (failure.rfind("overlay: ", 0) == 0 ? "" : "render: ") << failure << "\n";

@@ -129,8 +129,8 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
   r.reacquisitions += t.track == track::TrackState::reacquired;
   if (t.track == track::TrackState::lost) ++r.losses;
   r.uncertain += t.track == track::TrackState::uncertain;
-  if (t.ok()) r.poses.push_back({frame, t.cam_from_target});
-  if (t.smooth != track::SmoothState::none) r.smoothed.push_back({frame, t.smoothed});
+  if (t.ok()) r.poses.add(frame, t.cam_from_target);
+  if (t.smooth != track::SmoothState::none) r.smoothed.add(frame, t.smoothed);
   r.outliers += t.smooth == track::SmoothState::outlier;
   r.resets += t.smooth == track::SmoothState::reset;
   if (t.searched) {
@@ -143,53 +143,48 @@ void TrackSummary::add(long frame, const track::TargetResult& t) {
   }
 }
 
-namespace {
-
-// Jitter (RMS of the second difference over consecutive frames, rotation in degrees and
-// translation) and flips of one pose sequence.
-struct Jitter {
-  double rotation_deg = 0, translation = 0;
-  int flips = 0;
-};
-Jitter jitter(const std::vector<std::pair<long, Pose>>& p) {
-  double rot_sq = 0, trans_sq = 0;
-  int count = 0;
-  Jitter j;
-  for (size_t i = 2; i < p.size(); ++i) {
-    if (p[i].first != p[i - 1].first + 1 || p[i - 1].first != p[i - 2].first + 1) continue;
-    const Pose& a = p[i - 2].second;
-    const Pose& b = p[i - 1].second;
-    const Pose& c = p[i].second;
+// Jitter: the RMS of the second difference over consecutive frames, rotation in degrees and
+// translation; flips: a rotation jump of more than kFlipDeg that comes back within one frame.
+void JitterSum::add(long frame, const Pose& pose) {
+  if (++poses_ >= 3 && frame == last_[1].first + 1 && last_[1].first == last_[0].first + 1) {
+    const Pose& a = last_[0].second;
+    const Pose& b = last_[1].second;
+    const Pose& c = pose;
     // Second differences: (c - b) - (b - a), in translation and in rotation angle.
     const Vec3 dt = (c.translation - b.translation) - (b.translation - a.translation);
     const Mat3 rb = b.rotation * a.rotation.transpose(), rc = c.rotation * b.rotation.transpose();
     const double dr = rotation_error_rad(rb, rc) * 180 / M_PI;
-    rot_sq += dr * dr;
-    trans_sq += dt.squaredNorm();
-    ++count;
+    rot_sq_ += dr * dr;
+    trans_sq_ += dt.squaredNorm();
+    ++count_;
     const double jump_in = rotation_error_rad(a.rotation, b.rotation) * 180 / M_PI;
     const double back = rotation_error_rad(a.rotation, c.rotation) * 180 / M_PI;
-    if (jump_in > kFlipDeg && back < kFlipDeg / 2) ++j.flips;
+    if (jump_in > kFlipDeg && back < kFlipDeg / 2) ++flips_;
   }
-  j.rotation_deg = count ? std::sqrt(rot_sq / count) : 0.0;
-  j.translation = count ? std::sqrt(trans_sq / count) : 0.0;
-  return j;
+  last_[0] = last_[1];
+  last_[1] = {frame, pose};
 }
 
-}  // namespace
+double JitterSum::rotation_deg() const {
+  return count_ ? std::sqrt(rot_sq_ / static_cast<double>(count_)) : 0.0;
+}
+
+double JitterSum::translation() const {
+  return count_ ? std::sqrt(trans_sq_ / static_cast<double>(count_)) : 0.0;
+}
 
 json TrackSummary::json() const {
   nlohmann::json out = nlohmann::json::object();
   for (const auto& [name, track] : targets_) {
-    const Jitter raw = jitter(track.poses);
-    out[name] = {{"frames_with_pose", track.poses.size()},
+    const JitterSum& raw = track.poses;
+    out[name] = {{"frames_with_pose", raw.poses()},
                  {"acquisitions", track.acquisitions},
                  {"reacquisitions", track.reacquisitions},
                  {"losses", track.losses},
                  {"uncertain_frames", track.uncertain},
-                 {"jitter_rotation_deg", raw.rotation_deg},
-                 {"jitter_translation", raw.translation},
-                 {"flips", raw.flips}};
+                 {"jitter_rotation_deg", raw.rotation_deg()},
+                 {"jitter_translation", raw.translation()},
+                 {"flips", raw.flips()}};
     if (track.searches > 0)
       out[name]["search"] = {{"frames", track.searches},
                              {"found", track.found_by_search},
@@ -197,14 +192,14 @@ json TrackSummary::json() const {
                              {"budget_exhausted", track.exhausted},
                              {"mean_ms", track.search_ms / track.searches},
                              {"max_ms", track.search_max_ms}};
-    if (!track.smoothed.empty()) {
-      const Jitter s = jitter(track.smoothed);
-      out[name]["smoothed"] = {{"frames", track.smoothed.size()},
+    if (track.smoothed.poses() > 0) {
+      const JitterSum& s = track.smoothed;
+      out[name]["smoothed"] = {{"frames", s.poses()},
                                {"outliers", track.outliers},
                                {"resets", track.resets},
-                               {"jitter_rotation_deg", s.rotation_deg},
-                               {"jitter_translation", s.translation},
-                               {"flips", s.flips}};
+                               {"jitter_rotation_deg", s.rotation_deg()},
+                               {"jitter_translation", s.translation()},
+                               {"flips", s.flips()}};
     }
   }
   return out;

@@ -60,6 +60,26 @@ class PoseLog {
 // rotation jump of more than kFlipDeg that comes back within one frame: the planar ambiguity
 // resolved the wrong way).
 inline constexpr double kFlipDeg = 10.0;
+// The jitter and flips of one pose sequence, taken a pose at a time: only the last two poses
+// are kept, so that a target's summary costs the same after a million frames as after ten
+// (its poses, kept whole, were 104 bytes a frame). The sums run in frame order, as a pass over
+// the whole sequence would.
+class JitterSum {
+ public:
+  void add(long frame, const Pose& pose);
+  long poses() const { return poses_; }
+  double rotation_deg() const;
+  double translation() const;
+  int flips() const { return flips_; }
+
+ private:
+  long poses_ = 0;
+  std::pair<long, Pose> last_[2];  // the newest second
+  double rot_sq_ = 0, trans_sq_ = 0;
+  long count_ = 0;
+  int flips_ = 0;
+};
+
 class TrackSummary {
  public:
   void add(long frame, const track::TargetResult& t);
@@ -68,8 +88,8 @@ class TrackSummary {
  private:
   struct Record {
     int acquisitions = 0, reacquisitions = 0, losses = 0, uncertain = 0;
-    std::vector<std::pair<long, Pose>> poses;
-    std::vector<std::pair<long, Pose>> smoothed;  // with --smooth
+    JitterSum poses;
+    JitterSum smoothed;  // with --smooth
     int outliers = 0, resets = 0;
     // corner_object targets: frames the whole frame was searched, poses found so, frames the
     // search's budget ran out, and its time.

@@ -1,9 +1,12 @@
 #include "pipeline/runner.hpp"
 
 #include <atomic>
+#include <cstdio>
+#include <cstring>
 #include <exception>
 #include <mutex>
 #include <new>
+#include <opencv2/core.hpp>
 #include <thread>
 
 #include "pipeline/bounded_queue.hpp"
@@ -12,17 +15,35 @@ namespace artrack::app {
 
 namespace {
 
-// What an exception from a stage says, for the run's failure message.
-std::string describe(const std::exception_ptr& e) {
+// A stage's failure message, written into a fixed buffer: the failure is often an allocation
+// failure, and a handler that allocated (a std::string) threw again from the stage's thread,
+// which ends the process through std::terminate (SIGABRT).
+constexpr size_t kFailureChars = 512;
+
+// "overlay: <step> failed: <what the exception says>" on one line, without allocating.
+void describe(const char* step, const std::exception_ptr& e, char (&out)[kFailureChars]) noexcept {
+  const char* what = "an unknown exception";
+  const char* detail = "";
   try {
     std::rethrow_exception(e);
   } catch (const std::bad_alloc&) {
-    return "out of memory";
+    what = "out of memory";
+  } catch (const cv::Exception& x) {
+    // OpenCV's what() spans lines and names its own source file; its code and err say it.
+    if (x.code == cv::Error::StsNoMem) {
+      what = "out of memory: ";
+      detail = x.err.c_str();
+    } else {
+      what = x.what();
+    }
   } catch (const std::exception& x) {
-    return x.what();
+    what = x.what();
   } catch (...) {
-    return "an unknown exception";
   }
+  std::snprintf(out, kFailureChars, "overlay: %s failed: %s%s", step, what, detail);
+  for (char* c = out; *c; ++c)
+    if (*c == '\n' || *c == '\r') *c = ' ';
+  for (size_t n = std::strlen(out); n > 0 && out[n - 1] == ' '; --n) out[n - 1] = '\0';
 }
 
 }  // namespace
@@ -32,7 +53,7 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
   const auto stop = [&] { return control.stop && control.stop(); };
   const cv::Size frame_size = frames.size();  // before any frame is handed out
   if (!control.pipelined) try {
-    if (!stages.draw.init(failure)) return false;
+    if (!stages.draw.init(failure, stop)) return false;
     stages.track.prepare(frame_size);
     Work w;
     long seq = 0;
@@ -53,7 +74,9 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     stages.track.flush(draw_and_sink);
     return true;
   } catch (...) {
-    *failure = "overlay: a stage failed: " + describe(std::current_exception());
+    char message[kFailureChars];
+    describe("a stage", std::current_exception(), message);
+    *failure = message;  // on the calling thread: an allocation failure here reaches main's net
     return false;
   }
   BoundedQueue<Work> decoded(control.queue_capacity), drawn(control.queue_capacity);
@@ -63,20 +86,33 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
   // std::terminate (SIGABRT) from its thread: it is caught there, every queue is aborted so
   // that the other stages return, and the run fails with its message.
   std::mutex failure_mutex;
-  std::string stage_failure;
-  const auto fail = [&](const char* stage_name) {
+  char stage_failure[kFailureChars] = "";
+  const auto fail = [&](const char* stage_name) noexcept {
     {
       const std::lock_guard lock(failure_mutex);
-      if (stage_failure.empty())
-        stage_failure = std::string("overlay: ") + stage_name +
-                        " failed: " + describe(std::current_exception());
+      if (stage_failure[0] == '\0') describe(stage_name, std::current_exception(), stage_failure);
     }
     draw_failed = true;
     decoded.abort();
     detected.abort();
     drawn.abort();
   };
-  std::thread decode_thread([&] {
+  // Every thread is started through `start`: one that cannot be started (pthread_create fails
+  // when memory is short) fails the run like a stage, and those already running are joined
+  // (a joinable std::thread destroyed by the exception would call std::terminate).
+  std::vector<std::thread> threads;
+  threads.reserve(stages.detect.size() + 2);
+  const auto start = [&](auto body) {
+    try {
+      threads.emplace_back(std::move(body));
+      return true;
+    } catch (...) {
+      fail("starting the stages' threads");
+      return false;
+    }
+  };
+  std::atomic<int> detect_running{static_cast<int>(stages.detect.size())};
+  bool started = start([&] {
     try {
       Work w;
       long seq = 0;
@@ -89,33 +125,34 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
     }
     decoded.close();
   });
-  std::vector<std::thread> detect_threads;
-  std::atomic<int> detect_running{static_cast<int>(stages.detect.size())};
   for (auto& stage_worker : stages.detect)
-    detect_threads.emplace_back([&, worker = &stage_worker] {
-      try {
-        while (auto w = decoded.pop()) {
-          if (!w->corrupt) worker->process(*w);
-          else worker->skip(*w);
-          const long seq = w->seq;
-          if (!detected.push(seq, std::move(*w))) break;
-        }
-      } catch (...) {
-        fail("detection");
-      }
-      if (--detect_running == 0) detected.close();
-    });
-  std::thread draw_thread([&] {
+    started = started && start([&, worker = &stage_worker] {
+                try {
+                  while (auto w = decoded.pop()) {
+                    if (!w->corrupt) worker->process(*w);
+                    else worker->skip(*w);
+                    const long seq = w->seq;
+                    if (!detected.push(seq, std::move(*w))) break;
+                  }
+                } catch (...) {
+                  fail("detection");
+                }
+                if (--detect_running == 0) detected.close();
+              });
+  started = started && start([&] {
+    const char* step = "starting the renderer (GL context, textures)";
     try {
       // The GL context lives on this thread.
-      if (!stages.draw.init(failure)) {
+      if (!stages.draw.init(failure, stop)) {
         draw_failed = true;
         decoded.close();
         detected.close();
         drawn.close();
         return;
       }
+      step = "preparing the trackers";
       stages.track.prepare(frame_size);
+      step = "tracking or drawing";
       bool open = true;
       const auto draw_and_pass = [&](Work& x) {
         if (!open) return;
@@ -130,21 +167,19 @@ bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
       stages.track.flush(draw_and_pass);
       drawn.close();
     } catch (...) {
-      fail("tracking or drawing");
+      fail(step);
     }
   });
-  try {
-    while (auto w = drawn.pop()) {
-      sink(*w);
-      frames.recycle(std::move(w->frame));
+  if (started) try {
+      while (auto w = drawn.pop()) {
+        sink(*w);
+        frames.recycle(std::move(w->frame));
+      }
+    } catch (...) {
+      fail("writing");
     }
-  } catch (...) {
-    fail("writing");
-  }
-  decode_thread.join();
-  for (auto& t : detect_threads) t.join();
-  draw_thread.join();
-  if (!stage_failure.empty()) *failure = stage_failure;
+  for (auto& t : threads) t.join();
+  if (stage_failure[0] != '\0') *failure = stage_failure;
   return !draw_failed;
 }
 

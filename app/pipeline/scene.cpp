@@ -23,10 +23,13 @@ namespace fs = std::filesystem;
 
 struct FieldError {
   std::string field, reason;
+  bool out_of_memory = false;  // the machine's failure, not the file's
 };
 
+// load_scene stopped by its caller (SceneLoad::stop) between two of its steps.
+struct Stopped {};
+
 constexpr size_t kMaxSceneFileBytes = size_t{64} << 20;
-constexpr size_t kMaxTextureFileBytes = size_t{256} << 20;
 // At most this many points for one tracked object's model.
 constexpr size_t kMaxObjectPoints = 10000;
 
@@ -467,13 +470,16 @@ VirtualObject parse_object(const json& node, const std::string& prefix, const fs
     // Decoded now, so that a bad image is bad input (exit 2), not a renderer failure later;
     // its header's size first (a 69-byte PNG may declare 60000x60000 pixels).
     std::string bytes, why;
-    if (!detect::read_regular_file(p.string(), kMaxTextureFileBytes, &bytes, &why))
+    if (!detect::read_regular_file(p.string(), detect::kMaxImageFileBytes, &bytes, &why))
       throw FieldError{prefix + ".texture", p.string() + ": " + why};
-    if (detect::decode_image_checked(bytes, cv::IMREAD_UNCHANGED, detect::kMaxTextureSide, &why)
+    bool out_of_memory = false;
+    if (detect::decode_image_checked(bytes, cv::IMREAD_UNCHANGED, detect::kMaxTextureSide, &why,
+                                     &out_of_memory)
             .empty())
-      throw FieldError{prefix + ".texture", why.rfind("cannot decode", 0) == 0
-                                               ? why + " " + p.string()
-                                               : p.string() + ": " + why};
+      throw FieldError{prefix + ".texture",
+                       why.rfind("cannot decode", 0) == 0 ? why + " " + p.string()
+                                                          : p.string() + ": " + why,
+                       out_of_memory};
     o.texture_path = p.string();
     files->push_back({prefix + ".texture", o.texture_path});
   }
@@ -578,10 +584,14 @@ Scene tag_family_scene(const std::string& family, double size) {
   return scene;
 }
 
-std::optional<Scene> load_scene(const std::string& path, std::string* error) {
+std::optional<Scene> load_scene(const std::string& path, std::string* error, SceneLoad* load) {
   auto fail = [&](const std::string& field, const std::string& why) -> std::optional<Scene> {
     if (error) *error = path + ": " + (field.empty() ? "" : field + ": ") + why;
     return std::nullopt;
+  };
+  // Between two targets or two objects: a model or a texture can take a second to read.
+  const auto check_stop = [&] {
+    if (load && load->stop && load->stop()) throw Stopped{};
   };
   // Only a regular file is opened (a FIFO named as the scene blocked in open()).
   std::string text, why;
@@ -601,6 +611,7 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
       throw FieldError{"targets", "must be a non-empty array"};
     std::set<std::string> names;
     for (size_t i = 0; i < targets.size(); ++i) {
+      check_stop();
       SceneTarget target;
       target.model = parse_target(targets[i], "targets[" + std::to_string(i) + "]",
                                   fs::path(path).parent_path(), &target.tracking, &scene.files);
@@ -612,16 +623,25 @@ std::optional<Scene> load_scene(const std::string& path, std::string* error) {
       const json& objects = root.at("objects");
       if (!objects.is_array()) throw FieldError{"objects", "must be an array"};
       const fs::path base = fs::path(path).parent_path();
-      for (size_t i = 0; i < objects.size(); ++i)
+      for (size_t i = 0; i < objects.size(); ++i) {
+        check_stop();
         scene.objects.push_back(
             parse_object(objects[i], "objects[" + std::to_string(i) + "]", base, scene.targets,
                          &scene.files));
+      }
     }
     return scene;
   } catch (const FieldError& e) {
     std::string field = e.field;
     if (field.rfind("scene.", 0) == 0) field = field.substr(6);
+    if (load) load->out_of_memory = e.out_of_memory;
     return fail(field, e.reason);
+  } catch (const Stopped&) {
+    if (load) load->stopped = true;
+    return fail("", "stopped while loading");
+  } catch (const std::bad_alloc&) {  // a model's points and faces, say
+    if (load) load->out_of_memory = true;
+    return fail("", "out of memory while loading the scene");
   }
 }
 

@@ -2,6 +2,7 @@
 // documented in docs/REFERENCE.md, "Scene files").
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,9 +50,21 @@ struct Scene {
   std::vector<track::TrackingOptions> tracking() const;
 };
 
+// What a caller of load_scene may ask and learn beyond the error's text.
+struct SceneLoad {
+  // Asked between the scene's targets and objects (each may read a model or decode a
+  // texture); true stops the load (nullopt, `stopped`).
+  std::function<bool()> stop;
+  bool stopped = false;
+  // The load failed for want of memory (a texture too large for what is free): the machine's
+  // failure (exit 1), not the file's (exit 2).
+  bool out_of_memory = false;
+};
+
 // Nullopt and "path: field: reason" on failure. Texture paths are resolved against the scene
 // file's folder and must exist.
-std::optional<Scene> load_scene(const std::string& path, std::string* error);
+std::optional<Scene> load_scene(const std::string& path, std::string* error,
+                                SceneLoad* load = nullptr);
 
 // The scene `--tag-size` stands for: one tag_family target named after the family (each tag
 // seen is its own target, `tag36h11/7`), every tag `size` wide, and a cube half that size

@@ -3,7 +3,10 @@
 // compositing, and the per-frame record that travels between them.
 #pragma once
 
+#include <cstdlib>
 #include <deque>
+#include <functional>
+#include <new>
 
 #include <time.h>
 
@@ -12,12 +15,14 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "artrack/detect/blobs.hpp"
 #include "artrack/detect/calibration.hpp"
 #include "artrack/detect/chessboard.hpp"
+#include "artrack/detect/input_file.hpp"
 #include "artrack/detect/tag_guide.hpp"
 #include "artrack/render/composite.hpp"
 #include "artrack/render/distortion_warp.hpp"
@@ -231,6 +236,16 @@ class TrackStage {
   std::deque<Work> held_;
 };
 
+// Whether `bytes` more could be allocated now: a block that size is taken and given back
+// untouched. Mesa does not check all of its allocations (OSMesaCreateContextAttribs crashed
+// with SIGSEGV when the address space was nearly spent, glTexImage2D copies the texture):
+// calls into it are preceded by this, so that a shortage is reported, not a crash.
+inline bool memory_available(size_t bytes) {
+  void* block = std::malloc(bytes);
+  std::free(block);
+  return block != nullptr;
+}
+
 // Rendering and compositing: owns the GL context, so it lives on one thread.
 class Drawer {
  public:
@@ -242,7 +257,13 @@ class Drawer {
       : scene_(scene), calib_(calib), backend_(backend), show_evidence_(show_evidence),
         enabled_(enabled) {}
 
-  bool init(std::string* error) {
+  // False and `error` when the renderer cannot start or a texture cannot be read; false with
+  // `error` "stopped" when `stop` turned true between two textures (a texture of 8192x8192
+  // takes over a second to decode: a signal is not left waiting for all of them). An
+  // allocation failure throws (std::bad_alloc, OpenCV's out-of-memory error, or a
+  // std::runtime_error saying "out of memory" and naming the texture), for the stage that
+  // called this to report.
+  bool init(std::string* error, const std::function<bool()>& stop = {}) {
     if (!enabled_) {
       renderer_name_ = "none (no video)";
       return true;
@@ -250,6 +271,11 @@ class Drawer {
     // Pinhole rendering on a canvas that the distortion warp maps onto the raw frame.
     warp_ = std::make_unique<render::DistortionWarp>(calib_.camera, calib_.image_width,
                                                      calib_.image_height);
+    // The context's own working memory (llvmpipe's, and the canvas's colour and depth).
+    constexpr size_t kContextHeadroomBytes = size_t{64} << 20;
+    if (!memory_available(kContextHeadroomBytes +
+                          size_t{8} * warp_->render_width() * warp_->render_height()))
+      throw std::runtime_error("out of memory for the GL context");
     context_ =
         render::create_context(backend_, warp_->render_width(), warp_->render_height(), error);
     if (!context_) return false;
@@ -260,12 +286,32 @@ class Drawer {
       if (!o.texture_path.empty()) {
         auto it = texture_ids_.find(o.texture_path);
         if (it == texture_ids_.end()) {
-          const cv::Mat image = cv::imread(o.texture_path, cv::IMREAD_COLOR);
-          if (image.empty()) {
-            *error = o.texture_path + ": cannot decode the texture";
+          if (stop && stop()) {
+            *error = "stopped";
             return false;
           }
-          it = texture_ids_.emplace(o.texture_path, renderer_->add_texture(image)).first;
+          // Read as the scene's check read it (a file replaced since by a larger one is still
+          // measured by its header first).
+          std::string bytes, why;
+          bool out_of_memory = false;
+          const cv::Mat image =
+              detect::read_regular_file(o.texture_path, detect::kMaxImageFileBytes, &bytes, &why)
+                  ? detect::decode_image_checked(bytes, cv::IMREAD_COLOR, detect::kMaxTextureSide,
+                                                 &why, &out_of_memory)
+                  : cv::Mat();
+          if (out_of_memory) throw std::runtime_error(o.texture_path + ": " + why);
+          if (image.empty()) {
+            *error = o.texture_path + ": cannot read the texture: " + why;
+            return false;
+          }
+          bytes = std::string();
+          // The RGBA copy add_texture makes, and the GL's own copy of it.
+          if (!memory_available(size_t{8} * image.total()))
+            throw std::runtime_error(o.texture_path + ": out of memory for the texture's GL copy");
+          const int added = renderer_->add_texture(image);
+          if (added < 0)  // the GL said GL_OUT_OF_MEMORY
+            throw std::runtime_error(o.texture_path + ": out of memory in the GL for the texture");
+          it = texture_ids_.emplace(o.texture_path, added).first;
         }
         id = it->second;
       }

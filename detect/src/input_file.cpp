@@ -151,7 +151,9 @@ std::optional<cv::Size> image_header_size(const std::string& b) {
   return std::nullopt;
 }
 
-cv::Mat decode_image_checked(const std::string& bytes, int flags, int max_side, std::string* why) {
+cv::Mat decode_image_checked(const std::string& bytes, int flags, int max_side, std::string* why,
+                             bool* out_of_memory) {
+  if (out_of_memory) *out_of_memory = false;
   const auto limit = [&](cv::Size s) {
     if (s.width <= max_side && s.height <= max_side) return true;
     *why = "the image is " + std::to_string(s.width) + "x" + std::to_string(s.height) +
@@ -170,9 +172,12 @@ cv::Mat decode_image_checked(const std::string& bytes, int flags, int max_side, 
     if (!limit(image.size())) return {};
     return image;
   } catch (const cv::Exception& e) {
-    *why = "cannot decode the image: " + e.err;
+    const bool no_memory = e.code == cv::Error::StsNoMem;
+    if (out_of_memory) *out_of_memory = no_memory;
+    *why = (no_memory ? "out of memory decoding the image: " : "cannot decode the image: ") + e.err;
   } catch (const std::bad_alloc&) {
-    *why = "cannot decode the image: out of memory";
+    if (out_of_memory) *out_of_memory = true;
+    *why = "out of memory decoding the image";
   }
   return {};
 }

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cctype>
 #include <filesystem>
+#include <new>
 #include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -19,9 +20,6 @@ namespace artrack::detect {
 namespace {
 
 namespace fs = std::filesystem;
-
-// An image file (a frame or a still) is read whole; none of a sane size comes near this.
-constexpr size_t kMaxImageFileBytes = size_t{256} << 20;
 
 // Whether an existing path is anything but a regular file (after symlinks): a FIFO, a device,
 // a socket. Such a path is never opened (it would block, or never end).
@@ -54,7 +52,10 @@ class ImageListSource final : public VideoSource {
     // not waited on, and a header declaring more than kMaxFrameSide a side is not decoded.
     std::string bytes, why;
     if (!read_regular_file(current_, kMaxImageFileBytes, &bytes, &why)) return ReadStatus::corrupt;
-    frame = decode_image_checked(bytes, cv::IMREAD_COLOR, kMaxFrameSide, &why);
+    bool out_of_memory = false;
+    frame = decode_image_checked(bytes, cv::IMREAD_COLOR, kMaxFrameSide, &why, &out_of_memory);
+    // A frame the machine had no memory for is not a corrupt frame to skip: the run fails.
+    if (out_of_memory) throw std::bad_alloc();
     if (frame.empty()) return ReadStatus::corrupt;
     to_bgr(frame);
     return ReadStatus::frame;

@@ -57,8 +57,14 @@ int Renderer::add_texture(const cv::Mat& image) {
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; ++i) {
+  }  // earlier errors cleared, so that the one read below is this upload's
   glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA, rgba.cols, rgba.rows, 0, GL_RGBA, GL_UNSIGNED_BYTE,
                rgba.isContinuous() ? rgba.data : rgba.clone().data);
+  if (glGetError() == GL_OUT_OF_MEMORY) {
+    glDeleteTextures(1, &id);
+    return -1;
+  }
   textures_.push_back(id);
   return static_cast<int>(textures_.size()) - 1;
 }

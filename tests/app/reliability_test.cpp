@@ -4,6 +4,7 @@
 // Each test here reproduced a crash, a hang or a data loss before the fix it guards.
 #include <gtest/gtest.h>
 #include <sys/mount.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -761,3 +762,276 @@ TEST_F(SmallDisk, ADiskFullBeforeTheFirstFrameIsAFailureNotTheCodec) {
 }
 
 }  // namespace
+
+// --- 14. Signals at every step, allocation failures, memory over a long run ---------------------
+
+namespace proc {
+
+// A field of /proc/PID/status ("VmPeak:", "SigCgt:") as its first number (kB for the Vm
+// fields, a hex mask for SigCgt); -1 when the process or the field is gone.
+long long status_field(pid_t pid, const std::string& field, int base = 10) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind(field, 0) == 0) return std::stoll(line.substr(field.size()), nullptr, base);
+  return -1;
+}
+
+// Whether `pid` catches SIGTERM yet (its handler is in place).
+bool catches_sigterm(pid_t pid) {
+  const long long mask = status_field(pid, "SigCgt:", 16);
+  return mask > 0 && (mask >> (SIGTERM - 1)) & 1;
+}
+
+// `artrack ARGS` started in `dir`, its stderr (and stdout) into dir/log.txt; with
+// `address_space_bytes` > 0 under that RLIMIT_AS.
+pid_t start(const fs::path& dir, const std::vector<std::string>& args,
+            rlim_t address_space_bytes = 0) {
+  const pid_t pid = fork();
+  if (pid != 0) return pid;
+  if (::chdir(dir.c_str()) != 0) _exit(126);
+  std::freopen("log.txt", "w", stderr);
+  std::freopen("log.txt", "a", stdout);
+  if (address_space_bytes > 0) {
+    const rlimit cap{address_space_bytes, address_space_bytes};
+    if (::setrlimit(RLIMIT_AS, &cap) != 0) _exit(125);
+  }
+  std::vector<char*> argv = {const_cast<char*>("artrack")};
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  execv(ARTRACK_EXECUTABLE, argv.data());
+  _exit(127);
+}
+
+// Waits for `pid`; its wait status, and (when given) its peak resident memory in kB.
+int wait_for(pid_t pid, long* max_rss_kb = nullptr) {
+  int status = 0;
+  rusage usage{};
+  ::wait4(pid, &status, 0, &usage);
+  if (max_rss_kb) *max_rss_kb = usage.ru_maxrss;
+  return status;
+}
+
+}  // namespace proc
+
+// What a signal leaves: nothing of the run's outputs, no temporary, one line saying so.
+void expect_stopped_cleanly(const fs::path& dir, int status, int sig, const std::string& when) {
+  ASSERT_TRUE(WIFEXITED(status)) << when << ": ended by signal " << WTERMSIG(status)
+                                 << " instead of stopping";
+  EXPECT_EQ(WEXITSTATUS(status), 128 + sig) << when << ": " << read_all(dir / "log.txt");
+  const std::string log = read_all(dir / "log.txt");
+  EXPECT_NE(log.find(sig == SIGINT ? "stopped by SIGINT" : "stopped by SIGTERM"), std::string::npos)
+      << when << ": " << log;
+  for (const char* name : {"out/overlay.mp4", "out/poses.csv", "out/timing.json"})
+    EXPECT_FALSE(fs::exists(dir / name)) << when << ": " << name;
+  EXPECT_TRUE(leftovers(dir).empty()) << when;
+}
+
+// SIGINT and SIGTERM at each step of a run: as soon as the process catches them (before its
+// options are parsed), while the scene's textures are checked, while the renderer loads them
+// (the staged outputs exist), and in the frame loop. Each ends the run within kStopWithinS.
+// Eight 4096x4096 textures take seconds to read twice; each one's decode is the longest step
+// that cannot be interrupted (about 0.4 s of CPU here), so a run that checked its stop flag
+// only between the loading steps (the scene's load is one) missed the bound.
+TEST(Reliability, ASignalAtAnyStepEndsTheRunPromptlyWithNothingWritten) {
+  constexpr double kStopWithinS = 2.0;
+  constexpr int kTextures = 8;
+  const fs::path dir = fresh_dir("rel_signal_steps");
+  {
+    cv::Mat texture(4096, 4096, CV_8UC3);
+    for (int r = 0; r < texture.rows; ++r)
+      for (int c = 0; c < texture.cols; ++c)
+        texture.at<cv::Vec3b>(r, c) = {static_cast<uchar>(c), static_cast<uchar>(r), 128};
+    ASSERT_TRUE(cv::imwrite((dir / "t0.png").string(), texture));
+  }
+  auto scene = json::parse(read_all(kData + "/sample/scene.json"));
+  scene["objects"][0]["texture"] = "t0.png";
+  scene["objects"][2]["texture"] = "t0.png";
+  for (int k = 1; k < kTextures; ++k) {
+    const std::string name = "t" + std::to_string(k) + ".png";
+    fs::create_hard_link(dir / "t0.png", dir / name);  // another path: read again
+    auto quad = scene["objects"][2];
+    quad["texture"] = name;
+    scene["objects"].push_back(quad);
+  }
+  std::ofstream(dir / "scene.json") << scene.dump();
+  const std::vector<std::string> textured = {"overlay", "--no-progress", "--scene", "scene.json",
+                                             "--video", kData + "/sample/sample.mp4",
+                                             "--calib", kData + "/sample/calib.yml"};
+  const std::vector<std::string> sample = {"overlay", "--no-progress"};
+  struct Step {
+    std::string name;
+    std::vector<std::string> args;
+    bool after_outputs;  // wait for the staged outputs, else for the handler only
+    int delay_ms;        // then this long
+  };
+  const std::vector<Step> steps = {{"at start", textured, false, 0},
+                                   {"checking the textures", textured, false, 600},
+                                   {"loading the textures", textured, true, 100},
+                                   {"in the frame loop", sample, true, 500}};
+  for (const Step& step : steps)
+    for (const int sig : {SIGINT, SIGTERM}) {
+      const std::string when = step.name + ", " + (sig == SIGINT ? "SIGINT" : "SIGTERM");
+      fs::remove_all(dir / "out");
+      const pid_t pid = proc::start(dir, step.args);
+      ASSERT_GT(pid, 0);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!proc::catches_sigterm(pid) && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      while (step.after_outputs && leftovers(dir / "out").empty() &&
+             std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      std::this_thread::sleep_for(std::chrono::milliseconds(step.delay_ms));
+      const auto sent = std::chrono::steady_clock::now();
+      ::kill(pid, sig);
+      const int status = proc::wait_for(pid);
+      EXPECT_LT(seconds_since(sent), kStopWithinS) << when;
+      expect_stopped_cleanly(dir, status, sig, when);
+    }
+}
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;  // their shadow memory does not fit under an address-space cap
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// A legal texture (8192x8192, the largest taken) under an address-space cap it does not fit
+// in: the run fails with exit 1 and one line naming the step and the shortage, never SIGABRT
+// (an exception thrown again from a stage thread's handler, a std::thread left joinable when
+// another could not start) or SIGSEGV (Mesa's context made with no memory left), and leaves
+// no output. Two caps: just above what the process holds at start (the scene's check of the
+// texture fails), and just above what a run with the sample's small texture peaks at (the
+// renderer's copy of it fails).
+TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
+  if (kSanitized) GTEST_SKIP() << "sanitizer shadow memory does not fit under RLIMIT_AS";
+  // Below what the texture needs (201 MB decoded, 268 MB as RGBA, 268 MB in the GL), above
+  // what a few frames of the sample and the growth of a run's bookkeeping need.
+  constexpr long long kMarginBytes = 120ll << 20;
+  const fs::path dir = fresh_dir("rel_memory_cap");
+  {
+    cv::Mat texture(8192, 8192, CV_8UC3);
+    for (int r = 0; r < texture.rows; ++r)
+      for (int c = 0; c < texture.cols; ++c)
+        texture.at<cv::Vec3b>(r, c) = {static_cast<uchar>(c), static_cast<uchar>(r), 64};
+    ASSERT_TRUE(cv::imwrite((dir / "big.png").string(), texture));
+  }
+  auto scene = json::parse(read_all(kData + "/sample/scene.json"));
+  std::ofstream(dir / "small.json") << scene.dump();
+  fs::copy_file(kData + "/sample/texture.png", dir / "texture.png");
+  scene["objects"][0]["texture"] = "big.png";
+  scene["objects"][2]["texture"] = "big.png";
+  std::ofstream(dir / "big.json") << scene.dump();
+  const auto args = [&](const std::string& scene_file) {
+    return std::vector<std::string>{"overlay", "--no-progress", "--frames", "0:3", "--scene",
+                                    scene_file, "--video", kData + "/sample/sample.mp4",
+                                    "--calib", kData + "/sample/calib.yml"};
+  };
+  // What the process holds once its libraries are loaded, and what a small run peaks at
+  // (VmPeak only grows: its last reading is within the sampling interval of the end).
+  long long at_start_kb = -1, small_peak_kb = -1;
+  {
+    const pid_t pid = proc::start(dir, args("small.json"));
+    ASSERT_GT(pid, 0);
+    while (!proc::catches_sigterm(pid) && proc::status_field(pid, "VmPeak:") >= 0)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    at_start_kb = proc::status_field(pid, "VmSize:");
+    for (long long kb; (kb = proc::status_field(pid, "VmPeak:")) >= 0;) {
+      small_peak_kb = kb;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const int status = proc::wait_for(pid);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << read_all(dir / "log.txt");
+    ASSERT_GT(at_start_kb, 0);
+    ASSERT_GT(small_peak_kb, at_start_kb);
+  }
+  fs::remove_all(dir / "out");
+  for (const long long cap_kb : {at_start_kb + (kMarginBytes >> 10), small_peak_kb + (kMarginBytes >> 10)}) {
+    const std::string when = "cap " + std::to_string(cap_kb >> 10) + " MB";
+    const pid_t pid = proc::start(dir, args("big.json"), static_cast<rlim_t>(cap_kb) << 10);
+    ASSERT_GT(pid, 0);
+    const int status = proc::wait_for(pid);
+    const std::string log = read_all(dir / "log.txt");
+    ASSERT_TRUE(WIFEXITED(status)) << when << ": killed by signal " << WTERMSIG(status) << "\n"
+                                   << log;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << when << ": " << log;
+    // One line says it, naming the step: the scene's field or the pipeline's stage.
+    std::vector<std::string> lines;
+    std::stringstream ss(log);
+    for (std::string line; std::getline(ss, line);)
+      if (line.find("out of memory") != std::string::npos) lines.push_back(line);
+    ASSERT_EQ(lines.size(), 1u) << when << ": " << log;
+    const bool named = lines[0].find("objects[0].texture") != std::string::npos ||
+                       lines[0].rfind("overlay: ", 0) == 0 && lines[0].find(" failed: ") != std::string::npos;
+    EXPECT_TRUE(named) << when << ": " << lines[0];
+    for (const char* name : {"out/overlay.mp4", "out/poses.csv", "out/timing.json"})
+      EXPECT_FALSE(fs::exists(dir / name)) << when << ": " << name;
+    EXPECT_TRUE(leftovers(dir).empty()) << when;
+  }
+}
+
+// A long run's memory stays flat: what a frame adds once the pipeline is warm is the rows kept
+// for the reports (timing.json's stage times, the summaries' poses), which REFERENCE.md states
+// as about 0.25 KB a frame for one target. The clip is a short synthetic one looped (a synth
+// clip as long would take minutes to render); RSS is read beside the progress line's frame
+// count, and the growth from the first quarter to the end is divided by the frames between.
+TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
+  constexpr double kMaxGrowthBytesPerFrame = 1024;  // the rows kept, with room for the noise
+  constexpr int kLoops = 25, kFramesPerLoop = 120;   // 3000 frames
+  const fs::path dir = fresh_dir("rel_long_run");
+  const CliRun synth =
+      run_in(dir, "synth --seconds 4 --fps 30 --width 320 --height 240 --out-dir clip");
+  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+  {
+    std::vector<cv::Mat> frames;
+    cv::VideoCapture in((dir / "clip/sample.mp4").string(), cv::CAP_FFMPEG);
+    for (cv::Mat f; in.read(f);) frames.push_back(f.clone());
+    ASSERT_EQ(static_cast<int>(frames.size()), kFramesPerLoop);
+    cv::VideoWriter out((dir / "long.mp4").string(), cv::CAP_FFMPEG,
+                        cv::VideoWriter::fourcc('m', 'p', '4', 'v'), 30, frames[0].size());
+    ASSERT_TRUE(out.isOpened());
+    for (int loop = 0; loop < kLoops; ++loop)
+      for (int i = 0; i < kFramesPerLoop; ++i) {
+        // Forward then backward, so that the board never jumps.
+        out.write(frames[loop % 2 == 0 ? i : kFramesPerLoop - 1 - i]);
+      }
+  }
+  const pid_t pid = proc::start(dir, {"overlay", "--progress-every", "0.2", "--video", "long.mp4",
+                                      "--calib", "clip/calib.yml", "--scene",
+                                      kData + "/sample/scene.json"});
+  ASSERT_GT(pid, 0);
+  constexpr long kTotal = long{kLoops} * kFramesPerLoop;
+  std::vector<std::pair<long, long long>> samples;  // (frames written, RSS kB)
+  for (long long rss; (rss = proc::status_field(pid, "VmRSS:")) >= 0;) {
+    const std::string log = read_all(dir / "log.txt");
+    const auto at = log.rfind("frame ");
+    if (at != std::string::npos) {
+      const long frames = std::atol(log.c_str() + at + 6);
+      if (frames > 0 && frames < kTotal && (samples.empty() || samples.back().first != frames))
+        samples.emplace_back(frames, rss);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const int status = proc::wait_for(pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << read_all(dir / "log.txt");
+  std::pair<long, long long> early{0, 0}, late{0, 0};
+  for (const auto& s : samples) {
+    if (early.first == 0 && s.first >= kTotal / 4) early = s;
+    if (s.first <= kTotal * 95 / 100) late = s;
+  }
+  ASSERT_GT(early.first, 0) << "no progress line in the first quarter";
+  ASSERT_GT(late.first - early.first, kTotal / 2) << "too few progress lines";
+  const double per_frame =
+      1024.0 * static_cast<double>(late.second - early.second) / static_cast<double>(late.first - early.first);
+  EXPECT_LT(per_frame, kMaxGrowthBytesPerFrame)
+      << "RSS " << early.second << " kB at frame " << early.first << ", " << late.second
+      << " kB at frame " << late.first;
+  std::printf("RSS %lld kB at frame %ld, %lld kB at frame %ld: %.0f bytes a frame\n", early.second,
+              early.first, late.second, late.first, per_frame);
+}

@@ -220,6 +220,30 @@ def test_an_interrupted_batch_leaves_no_half_output_and_resumes(tmp_path):
         assert_complete(out / i)
 
 
+def test_sigterm_stops_a_batch_with_143_and_nothing_half_written(tmp_path):
+    # SIGTERM once the batch holds its folder (it then hashes the inputs, starts the cluster
+    # and runs): the same clean stop as Ctrl-C, with SIGTERM's exit code.
+    ids = [f"clip{i}" for i in range(3)]
+    write_manifest(tmp_path / "m.jsonl", [sample_entry(i, "0:90") for i in ids])
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, BATCH, str(tmp_path / "m.jsonl"), "--out-dir",
+                             str(out), "--workers", "1", "--artrack", EXECUTABLE],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (out / ".batch.lock").exists() and time.time() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    assert staging_folders(out) == []
+    assert not (out / "batch_summary.json").exists()
+    for i in ids:
+        if (out / i).exists():
+            assert_complete(out / i)
+
+
 def test_runs_on_a_running_scheduler_given_by_address(tmp_path):
     # A cluster started apart from the driver, on the loopback interface (as `dask scheduler`
     # and `dask worker` would be on other machines); the driver only gets its address.

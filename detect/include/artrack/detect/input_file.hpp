@@ -24,12 +24,16 @@ std::optional<cv::Size> image_header_size(const std::string& bytes);
 // Decodes an image of at most `max_side` pixels a side: its header's size is checked first
 // (formats whose header is not read here are decoded, then checked), and a decoder's error or
 // an allocation failure is returned as a reason, never thrown. An empty Mat and a reason on
-// failure.
-cv::Mat decode_image_checked(const std::string& bytes, int flags, int max_side, std::string* why);
+// failure; `out_of_memory` (when given) tells an allocation failure (the machine's: worth a
+// retry) from an image that cannot be decoded (the file's).
+cv::Mat decode_image_checked(const std::string& bytes, int flags, int max_side, std::string* why,
+                             bool* out_of_memory = nullptr);
 
 // Textures are at most this many pixels a side (8192 x 8192 RGBA is 256 MB decoded); a video
 // frame at most kMaxFrameSide (the calibration's own limit).
 inline constexpr int kMaxTextureSide = 8192;
 inline constexpr int kMaxFrameSide = 16384;
+// An image file (a texture, a frame of a sequence) is read whole: at most this many bytes.
+inline constexpr size_t kMaxImageFileBytes = size_t{256} << 20;
 
 }  // namespace artrack::detect

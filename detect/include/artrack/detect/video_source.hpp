@@ -18,6 +18,8 @@ enum class ReadStatus {
 class VideoSource {
  public:
   virtual ~VideoSource() = default;
+  // Throws std::bad_alloc when a frame could not be decoded for want of memory (a failure of
+  // the run, not a corrupt frame to skip).
   virtual ReadStatus read(cv::Mat& frame) = 0;
   // Frames per second of the input (30 for images and sequences unless the caller sets one).
   virtual double fps() const = 0;

@@ -49,7 +49,7 @@ class Renderer {
   Renderer(OffscreenContext& context, const Camera& camera, double near_plane = 0.01,
            double far_plane = 1000.0);
 
-  // Uploads a BGR or BGRA image; returns its id.
+  // Uploads a BGR or BGRA image; returns its id, or -1 when the GL had no memory for it.
   int add_texture(const cv::Mat& image);
 
   void begin_frame();
