@@ -803,12 +803,21 @@ pid_t start(const fs::path& dir, const std::vector<std::string>& args,
   _exit(127);
 }
 
-// Waits for `pid`; its wait status, and (when given) its peak resident memory in kB.
-int wait_for(pid_t pid, long* max_rss_kb = nullptr) {
+// Waits for `pid`, at most `limit_s` (then it is killed: a hang fails the test rather than
+// holding it); its wait status.
+int wait_for(pid_t pid, double limit_s = 120) {
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<long>(limit_s * 1000));
   int status = 0;
-  rusage usage{};
-  ::wait4(pid, &status, 0, &usage);
-  if (max_rss_kb) *max_rss_kb = usage.ru_maxrss;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      ADD_FAILURE() << "the process did not end within " << limit_s << " s: killed";
+      return status;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   return status;
 }
 
@@ -914,6 +923,10 @@ TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
   // Below what the texture needs (201 MB decoded, 268 MB as RGBA, 268 MB in the GL), above
   // what a few frames of the sample and the growth of a run's bookkeeping need.
   constexpr long long kMarginBytes = 120ll << 20;
+  // OpenBLAS's worker thread (OpenCV loads it) takes a 128 MB buffer as the process starts;
+  // under a cap that leaves it less it retries for ever and the process hangs at exit
+  // (REFERENCE.md, "Reliability"): the cap at start leaves it that much more.
+  constexpr long long kBlasBufferBytes = 128ll << 20;
   const fs::path dir = fresh_dir("rel_memory_cap");
   {
     cv::Mat texture(8192, 8192, CV_8UC3);
@@ -952,7 +965,9 @@ TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
     ASSERT_GT(small_peak_kb, at_start_kb);
   }
   fs::remove_all(dir / "out");
-  for (const long long cap_kb : {at_start_kb + (kMarginBytes >> 10), small_peak_kb + (kMarginBytes >> 10)}) {
+  for (const long long cap_kb :
+       {at_start_kb + ((kBlasBufferBytes + kMarginBytes) >> 10),
+        small_peak_kb + (kMarginBytes >> 10)}) {
     const std::string when = "cap " + std::to_string(cap_kb >> 10) + " MB";
     const pid_t pid = proc::start(dir, args("big.json"), static_cast<rlim_t>(cap_kb) << 10);
     ASSERT_GT(pid, 0);
@@ -965,10 +980,13 @@ TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
     std::vector<std::string> lines;
     std::stringstream ss(log);
     for (std::string line; std::getline(ss, line);)
-      if (line.find("out of memory") != std::string::npos) lines.push_back(line);
+      if (line.find("out of memory") != std::string::npos ||
+          line.find("Resource temporarily unavailable") != std::string::npos)  // a thread's stack
+        lines.push_back(line);
     ASSERT_EQ(lines.size(), 1u) << when << ": " << log;
     const bool named = lines[0].find("objects[0].texture") != std::string::npos ||
-                       lines[0].rfind("overlay: ", 0) == 0 && lines[0].find(" failed: ") != std::string::npos;
+                       (lines[0].rfind("overlay: ", 0) == 0 &&
+                        lines[0].find(" failed: ") != std::string::npos);
     EXPECT_TRUE(named) << when << ": " << lines[0];
     for (const char* name : {"out/overlay.mp4", "out/poses.csv", "out/timing.json"})
       EXPECT_FALSE(fs::exists(dir / name)) << when << ": " << name;
@@ -1027,8 +1045,8 @@ TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
   }
   ASSERT_GT(early.first, 0) << "no progress line in the first quarter";
   ASSERT_GT(late.first - early.first, kTotal / 2) << "too few progress lines";
-  const double per_frame =
-      1024.0 * static_cast<double>(late.second - early.second) / static_cast<double>(late.first - early.first);
+  const double per_frame = 1024.0 * static_cast<double>(late.second - early.second) /
+                           static_cast<double>(late.first - early.first);
   EXPECT_LT(per_frame, kMaxGrowthBytesPerFrame)
       << "RSS " << early.second << " kB at frame " << early.first << ", " << late.second
       << " kB at frame " << late.first;
