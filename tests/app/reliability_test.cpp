@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -996,9 +997,9 @@ TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
 
 // A long run's memory stays flat: what a frame adds once the pipeline is warm is the rows kept
 // for the reports (timing.json's stage times, the summaries' poses), which REFERENCE.md states
-// as about 0.25 KB a frame for one target. The clip is a short synthetic one looped (a synth
-// clip as long would take minutes to render); RSS is read beside the progress line's frame
-// count, and the growth from the first quarter to the end is divided by the frames between.
+// as 128 bytes a frame, and the MP4 writer's index. The clip is a short synthetic one looped
+// (a synth clip as long would take minutes to render); RSS is read beside the progress line's
+// frame count, and the growth between two windows of the run is divided by the frames between.
 TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
   constexpr double kMaxGrowthBytesPerFrame = 1024;  // the rows kept, with room for the noise
   constexpr int kLoops = 25, kFramesPerLoop = 120;   // 3000 frames
@@ -1038,13 +1039,23 @@ TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
   }
   const int status = proc::wait_for(pid);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << read_all(dir / "log.txt");
-  std::pair<long, long long> early{0, 0}, late{0, 0};
-  for (const auto& s : samples) {
-    if (early.first == 0 && s.first >= kTotal / 4) early = s;
-    if (s.first <= kTotal * 95 / 100) late = s;
-  }
-  ASSERT_GT(early.first, 0) << "no progress line in the first quarter";
-  ASSERT_GT(late.first - early.first, kTotal / 2) << "too few progress lines";
+  // Each window's median frame and median RSS: one reading is off by the frames that happen
+  // to be in the queues then (230 kB each here).
+  const auto window = [&](double from, double to) {
+    std::vector<long> frames;
+    std::vector<long long> rss;
+    for (const auto& [f, kb] : samples)
+      if (f >= from * kTotal && f <= to * kTotal) {
+        frames.push_back(f);
+        rss.push_back(kb);
+      }
+    if (frames.empty()) return std::pair<long, long long>{0, 0};
+    std::sort(rss.begin(), rss.end());
+    return std::pair<long, long long>{frames[frames.size() / 2], rss[rss.size() / 2]};
+  };
+  const auto early = window(0.2, 0.35), late = window(0.8, 0.95);
+  ASSERT_GT(early.first, 0) << "no progress line between 20 and 35 % of the run";
+  ASSERT_GT(late.first - early.first, kTotal / 3) << "too few progress lines";
   const double per_frame = 1024.0 * static_cast<double>(late.second - early.second) /
                            static_cast<double>(late.first - early.first);
   EXPECT_LT(per_frame, kMaxGrowthBytesPerFrame)
