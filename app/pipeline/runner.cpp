@@ -48,6 +48,9 @@ void describe(const char* step, const std::exception_ptr& e, char (&out)[kFailur
 
 }  // namespace
 
+// Long (about 135 lines): the sequential loop and the pipelined one (its threads, queues and
+// the guard that fails the run when a thread cannot start) share the stop check, the failure
+// text and the step names the out-of-memory message reports; apart, each half repeats them.
 bool run_stages(Stages& stages, FrameSource& frames, const RunControl& control,
                 const std::function<void(FrameRecord&)>& sink, std::string* failure) {
   const auto stop = [&] { return control.stop && control.stop(); };

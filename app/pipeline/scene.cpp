@@ -297,6 +297,9 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
 }
 
 // How a corner_object is tracked (track::TrackingOptions).
+// Long (about 150 lines): one block per scene field, in the order the fields depend on each
+// other (acquire needs initial_pose, use_points needs edges, facing needs the points' plane);
+// each block is a few lines and reads alone.
 void parse_tracking(const json& node, const std::string& prefix, const detect::TargetModel& t,
                     track::TrackingOptions& tr) {
   // Without an initial pose the object is searched for in the whole frame.

@@ -1001,7 +1001,11 @@ TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
 // (a synth clip as long would take minutes to render); RSS is read beside the progress line's
 // frame count, and the growth between two windows of the run is divided by the frames between.
 TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
-  constexpr double kMaxGrowthBytesPerFrame = 1024;  // the rows kept, with room for the noise
+  // The rows kept (about 500 B a frame measured, sequential: 770-1000 under a second process)
+  // and the RSS readings' noise, about a megabyte over the 1700 frames between the windows
+  // (page-granular, with malloc's trimming): a leak of a frame's copy (230 kB) or of a page a
+  // frame still fails it by far.
+  constexpr double kMaxGrowthBytesPerFrame = 2048;
   constexpr int kLoops = 25, kFramesPerLoop = 120;   // 3000 frames
   const fs::path dir = fresh_dir("rel_long_run");
   const CliRun synth =
@@ -1021,7 +1025,10 @@ TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
         out.write(frames[loop % 2 == 0 ? i : kFramesPerLoop - 1 - i]);
       }
   }
-  const pid_t pid = proc::start(dir, {"overlay", "--progress-every", "0.2", "--video", "long.mp4",
+  // Sequential: the pipeline's queues hold a varying number of frames (230 kB each here) by
+  // how the stages happen to be scheduled, which under a loaded machine moved the windows'
+  // medians by more than the rows being measured; one thread holds one frame at a time.
+  const pid_t pid = proc::start(dir, {"overlay", "--sequential", "--progress-every", "0.2", "--video", "long.mp4",
                                       "--calib", "clip/calib.yml", "--scene",
                                       kData + "/sample/scene.json"});
   ASSERT_GT(pid, 0);
@@ -1045,7 +1052,8 @@ TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
     std::vector<long> frames;
     std::vector<long long> rss;
     for (const auto& [f, kb] : samples)
-      if (f >= from * kTotal && f <= to * kTotal) {
+      if (static_cast<double>(f) >= from * static_cast<double>(kTotal) &&
+          static_cast<double>(f) <= to * static_cast<double>(kTotal)) {
         frames.push_back(f);
         rss.push_back(kb);
       }

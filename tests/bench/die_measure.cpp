@@ -285,7 +285,7 @@ int main(int argc, char** argv) {
       if (!last) continue;
       const artrack::track::SpotReading r =
           spots.follow(camera, blobs[f], *last, 6, std::cos(kMaxAngleDeg * M_PI / 180));
-      if (!r.ok || r.model_ids.size() < 0.8 * r.expected) {
+      if (!r.ok || static_cast<double>(r.model_ids.size()) < 0.8 * r.expected) {
         last.reset();
         continue;
       }

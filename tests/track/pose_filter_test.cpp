@@ -219,7 +219,9 @@ TEST(PoseFilter, ARealJumpIsFollowedFromTheFrameAfterIt) {
   for (size_t f = 0; f < truth.size(); ++f) {
     const Measured m = measure(truth[f], 0.3, rng);
     const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
-    if (f == 30) EXPECT_EQ(out.state, SmoothState::outlier);
+    if (f == 30) {
+      EXPECT_EQ(out.state, SmoothState::outlier);
+    }
     if (f == 31) {
       EXPECT_EQ(out.state, SmoothState::filtered);
       EXPECT_LT(rotation_error_rad(truth[f].rotation, out.pose.rotation) * kDeg, kFollowDeg);
@@ -251,8 +253,12 @@ TEST(PoseFilter, DisagreeingOutliersResetAfterResetAfterFrames) {
     if (f >= first)  // 25 deg one way, then the other
       m.pose.rotation = rotation_from_rodrigues(Vec3((f % 2 ? 1 : -1) * 0.44, 0, 0)) * m.pose.rotation;
     const auto out = filter.update(static_cast<double>(f) / kFps, m.pose, m.covariance);
-    if (f >= first && f < reset) EXPECT_EQ(out.state, SmoothState::outlier) << f;
-    if (f == reset) EXPECT_EQ(out.state, SmoothState::reset);
+    if (f >= first && f < reset) {
+      EXPECT_EQ(out.state, SmoothState::outlier) << f;
+    }
+    if (f == reset) {
+      EXPECT_EQ(out.state, SmoothState::reset);
+    }
   }
 }
 
