@@ -496,11 +496,11 @@ constexpr int kChanceCopies = 8;
 constexpr double kChanceShiftShare = 0.25;
 constexpr double kMinChanceShiftPx = 8;
 // How far from a predicted outline sample its image edge may be (pixels, along the normal), and
-// the least step (grey levels per pixel) that counts as one. Chosen on the generated benchmark's
-// development seeds 1-20 (evidence_study): a step of 3 keeps the true pose's outline under
-// motion blur and flat light (84 % of true poses at confidence 0.6, against 65 % with a step of
-// 5, for 10.7 % against 6.2 % of poses 5 px or more off); requiring one polarity per edge cost
-// more true poses (photo backgrounds turn an edge's contrast over) than it removed wrong ones.
+// the least step (grey levels per pixel) that counts as one. Chosen on the generated benchmark
+// (evidence_study): a small step keeps the true pose's outline under motion blur and flat light
+// at a small rise in wrong poses scored high; requiring one polarity per edge cost more true
+// poses (photo backgrounds turn an edge's contrast over) than it removed wrong ones
+// (docs/TRACKING.md, "Rules and their evidence").
 constexpr int kEvidenceReach = 1;
 constexpr double kEvidenceStep = 3;
 

@@ -21,9 +21,9 @@ namespace {
 // the distance.
 constexpr double kMaxFrameRotationRad = 0.26;
 constexpr double kMaxFrameTranslationShare = 0.10;
-// The texture is used only in a track the edges vouched for in this many frames in a row.
-// Development seeds 3000-3099 (`object_bench --untimed`), no first pose, right / wrong and
-// tracked: edges alone 78 / 12; texture from the first vouched frame 77 / 33; after three 78 / 12.
+// The texture is used only in a track the edges vouched for in this many frames in a row: from
+// the first vouched frame, a pose the search found on a look-alike held itself there by its own
+// texture (docs/TRACKING.md, "Rules and their evidence").
 constexpr int kTextureAnchorRun = 3;
 // A keyframe's object lies at least this far inside the image (ORB's descriptor patch is 31 px).
 constexpr double kKeyframeMarginPx = 16;
@@ -141,8 +141,8 @@ ObjectTrack ObjectTracker::track(TargetState& state, const std::vector<cv::Point
   // keyframe's print (keyframe.hpp), then followed from that pose as from a first pose (its
   // edges, their rivals, the verdict), before the whole-frame search. Taken only where the
   // verdict vouches for it; it then starts a new track, as the search's pose does. Not tried on
-  // uncertain frames: on the development seeds 1-40 that gave 3 right frames and 2 wrong ones
-  // more, for an ORB pass on every uncertain frame.
+  // uncertain frames: it added about as many wrong frames as right ones, for an ORB pass on
+  // every uncertain frame (docs/TRACKING.md, "Rules and their evidence").
   double reloc_ms = -1;
   if (tracking_.relocalize && uses_texture() && gray != nullptr && !gray->empty() &&
       state.keyframe.valid() && result.status != TargetStatus::ok) {

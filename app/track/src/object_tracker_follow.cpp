@@ -116,9 +116,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
             best.uncertain = true;
           // And every visible edge, creases too, mostly on image edges (acquisition's support): a
           // second reading of the same evidence that catches a pose whose outline lies on a
-          // look-alike's (a plate's rim) while its creases lie on nothing: on the generated
-          // benchmark's development seeds it halves the frames wrong and tracked at a small cost
-          // in right ones (docs/TRACKING.md).
+          // look-alike's (a plate's rim) while its creases lie on nothing. It costs a few right
+          // frames where lighting hides the creases, for many fewer wrong ones (docs/TRACKING.md,
+          // "Rules and their evidence").
           if (!best.uncertain) {
             const GradientImage gradient(*gray, search_region({best.cam_from_target}, gray->cols, gray->rows));
             const Hypothesis h = acquirer_->support(gradient, best.cam_from_target);
@@ -134,10 +134,9 @@ ObjectTrack ObjectTracker::follow(const TargetState& state,
     // edges are searched kWideRange times as far, and that reading is taken only when the
     // verdict vouches for it. Not where the first attempt posed the object uncertain: it is
     // then in range but ambiguous, and a wider search only adds rivals (ViSP's die: 11 frames
-    // drawn with the cube turned the wrong way). Development seeds (`object_bench --untimed`),
-    // from a first pose, right and tracked / wrong and tracked: seeds 1-40 214 / 33 -> 243 / 28,
-    // seeds 3000-3099 373 / 67 -> 476 / 71 (widening after uncertain poses too: 262 / 38 and
-    // 604 / 104).
+    // drawn with the cube turned the wrong way). On the generated benchmark it gains right
+    // frames and loses wrong ones; widening after uncertain poses too gains fewer right frames
+    // and adds wrong ones (docs/TRACKING.md, "Rules and their evidence").
     if (best.status != TargetStatus::ok) {
       ObjectTrack wide = attempt(kWideRange * range_px, (kWideRange - 1) * range_px);
       if (wide.status == TargetStatus::ok && !wide.uncertain) best = std::move(wide);

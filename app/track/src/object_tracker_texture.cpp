@@ -27,8 +27,8 @@ bool ObjectTracker::uses_texture() const {
 // when the texture pose's inliers agree with it. The converse (an edge pose the outline vouched
 // for made uncertain where the texture disagrees) was tried and dropped: the texture pose
 // carries the error of the pose it was anchored at, and where the edges corrected that error
-// both readings explained the outline alike (the rendered edge_on sequence: 4 right frames made
-// uncertain against 1; development seeds 1-40: 8 fewer wrong frames tracked, 29 fewer right).
+// both readings explained the outline alike, so it made more right frames uncertain than it
+// saved wrong ones (docs/TRACKING.md, "Rules and their evidence").
 void ObjectTracker::weigh_texture(const cv::Mat& gray, const std::vector<TexturePoint>& followed,
                                   const TexturePose& texture, ObjectTrack& best) const {
   // The share of the texture pose's inliers within kTextureAgreePx of a pose.
@@ -47,10 +47,9 @@ void ObjectTracker::weigh_texture(const cv::Mat& gray, const std::vector<Texture
     return;
   }
   // Where the edges gave no pose, the texture's own is kept, uncertain: the track goes on (the
-  // next frame predicts from it) but is not drawn. Drawn, it was wrong more often than right on
-  // the generated benchmark's development seeds 1-40 (12 frames over 5 px, none within 2 px):
-  // the points carry the error of the pose they were seeded at, and a frame the edges lose is
-  // one where nothing corrects it.
+  // next frame predicts from it) but is not drawn. Drawn, it was wrong more often than right
+  // (docs/TRACKING.md, "Rules and their evidence"): the points carry the error of the pose they
+  // were seeded at, and a frame the edges lose is one where nothing corrects it.
   ObjectTrack t;
   t.status = TargetStatus::ok;
   t.method = TrackMethod::texture_oi;

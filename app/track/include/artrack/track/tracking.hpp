@@ -67,9 +67,8 @@ struct TrackingOptions {
   // Edge-tracked objects: a pose is drawn (acquired, tracked, reacquired) only when its
   // evidence confidence (ObjectAcquirer::evidence: the share of its observable outline the image
   // explains beyond chance) is at least this; below it the pose is uncertain. Set from the
-  // generated benchmark's development seeds (docs/TRACKING.md), not from any one sequence: at
-  // 0.7, 91 % of the tracker's right poses (within 2 px) on seeds 1-60 are kept and 68 % of its
-  // wrong ones (over 5 px) refused.
+  // generated benchmark's development seeds, not from any one sequence (docs/TRACKING.md, "How
+  // the numbers were chosen").
   double min_confidence = 0.7;
   // Objects with faces: follow texture points on the visible faces (texture_points.hpp) beside
   // the edges. Their pose is a start for the edges, vouches for a pose whose outline the image
@@ -77,9 +76,8 @@ struct TrackingOptions {
   // track through frames the edges lose. Off: edges alone (as before texture points).
   bool texture = true;
   // And let the texture vouch for an edge pose the outline's evidence left uncertain, where the
-  // texture pose agrees with it. Off: on the development seeds it added 22 right frames and 5
-  // wrong ones (docs/TRACKING.md, "Texture points"), and wrong frames drawn are what the
-  // verdict exists to prevent.
+  // texture pose agrees with it. Off: it added wrong frames beside right ones (docs/TRACKING.md,
+  // "Texture points"), and wrong frames drawn are what the verdict exists to prevent.
   bool texture_vouches = false;
   // Objects with faces: after a loss, find the object again from the print's features matched
   // against the last frame the image vouched for (keyframe.hpp), before the whole-frame search.
