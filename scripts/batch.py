@@ -338,6 +338,27 @@ def last_error(log):
     return (errors or lines or [""])[-1]
 
 
+def with_signals_held(fn):
+    """fn's result, with SIGINT and SIGTERM held while it runs, and the signals that came.
+
+    Dask's import and a local cluster's start cannot be interrupted cleanly: a
+    KeyboardInterrupt inside them leaves a half-made cluster, whose own exit handler then prints
+    a traceback as it closes it. A signal during those few seconds is acted on once fn returns,
+    when the caller holds the cluster and closes it as after any interrupt."""
+    held = []
+
+    def hold(signum, frame):
+        held.append(signum)
+
+    old = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        result = fn()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    return result, held
+
+
 def make_client(args):
     from distributed import Client, LocalCluster
 
@@ -614,9 +635,15 @@ def run_batch(argv=None):
     interrupted = False
     try:
         if todo:
-            from distributed import as_completed
+            def start():
+                from distributed import as_completed  # noqa: F401 (imported with signals held)
+                return make_client(args)
 
-            client, cluster = make_client(args)
+            (client, cluster), held = with_signals_held(start)
+            if held:  # the cluster is whole now: it closes below as after any interrupt
+                _stop_signal[0] = held[0]
+                raise KeyboardInterrupt
+            from distributed import as_completed
             if not args.no_dashboard:
                 print_dashboard(client)
             by_key = {}

@@ -220,10 +220,36 @@ def test_an_interrupted_batch_leaves_no_half_output_and_resumes(tmp_path):
         assert_complete(out / i)
 
 
+def test_sigterm_while_the_cluster_starts_is_one_line_and_143(tmp_path):
+    # SIGTERM at several moments after the batch says what it will run: Dask is then being
+    # imported or its local cluster started. Those hold the signal until the cluster is whole,
+    # then stop as after any interrupt. (A KeyboardInterrupt inside them used to leave Dask's
+    # own traceback, from about 0.5 s on.)
+    for k, delay in enumerate((0.0, 0.3, 0.6, 1.0)):
+        ids = [f"clip{i}" for i in range(2)]
+        write_manifest(tmp_path / f"m{k}.jsonl", [sample_entry(i, "0:90") for i in ids])
+        out = tmp_path / f"out{k}"
+        log = tmp_path / f"stderr{k}.txt"
+        with open(log, "w") as err_file:
+            proc = subprocess.Popen([sys.executable, BATCH, str(tmp_path / f"m{k}.jsonl"),
+                                     "--out-dir", str(out), "--workers", "1", "--artrack",
+                                     EXECUTABLE],
+                                    stdout=subprocess.DEVNULL, stderr=err_file, text=True)
+            deadline = time.time() + 60
+            while "to run" not in log.read_text() and time.time() < deadline:
+                time.sleep(0.01)
+            time.sleep(delay)
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=120)
+        err = log.read_text()
+        assert proc.returncode == 143, (delay, err)
+        assert "Traceback" not in err, (delay, err)
+        assert "interrupted" in err, (delay, err)
+        assert not out.exists() or staging_folders(out) == [], delay
+
+
 def test_sigterm_stops_a_batch_with_143_and_nothing_half_written(tmp_path):
     # SIGTERM once an entry is done: the same clean stop as Ctrl-C, with SIGTERM's exit code.
-    # (A signal while Dask's local cluster is still starting stops the batch too, but Dask's
-    # own exit handler then prints a traceback closing the half-made cluster.)
     ids = [f"clip{i}" for i in range(3)]
     write_manifest(tmp_path / "m.jsonl", [sample_entry(i, "0:90") for i in ids])
     out = tmp_path / "out"
