@@ -1001,6 +1001,9 @@ TEST(Reliability, AnAllocationFailureIsExitOneNamingTheStepNeverAnAbort) {
 // (a synth clip as long would take minutes to render); RSS is read beside the progress line's
 // frame count, and the growth between two windows of the run is divided by the frames between.
 TEST(Reliability, ALongRunsMemoryGrowsOnlyByTheRowsItKeeps) {
+  // ASan keeps freed blocks in its quarantine and adds its own metadata: RSS then grows with
+  // the allocations made, not with what the program keeps (8.6 kB a frame measured under it).
+  if (kSanitized) GTEST_SKIP() << "a sanitizer's allocator grows RSS by what it quarantines";
   // The rows kept (about 500 B a frame measured, sequential: 770-1000 under a second process)
   // and the RSS readings' noise, about a megabyte over the 1700 frames between the windows
   // (page-granular, with malloc's trimming): a leak of a frame's copy (230 kB) or of a page a

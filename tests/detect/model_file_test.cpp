@@ -10,6 +10,18 @@
 #include <fstream>
 #include <sstream>
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -190,7 +202,9 @@ TEST(ModelFile, AFaceOfManyPointsIsCheckedInLinearTime) {
           .string(),
       &error);
   ASSERT_TRUE(at_limit) << error;
-  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  // Linear: 0.14 s in a Release build. The all-pairs measure took 24-50 s there, and a
+  // sanitizer's 10-20x slows both alike, so its bound is scaled with it.
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(kSanitized ? 30 : 2));
 }
 
 }  // namespace
