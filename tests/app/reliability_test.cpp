@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "cli_helpers.hpp"
+#include "sanitized.hpp"
 
 namespace {
 
@@ -900,17 +901,7 @@ TEST(Reliability, ASignalAtAnyStepEndsTheRunPromptlyWithNothingWritten) {
     }
 }
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitized = true;  // their shadow memory does not fit under an address-space cap
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-#else
-constexpr bool kSanitized = false;
-#endif
+using artrack::testing::kSanitized;  // a sanitizer's shadow memory does not fit under an address-space cap
 
 // A legal texture (8192x8192, the largest taken) under an address-space cap it does not fit
 // in: the run fails with exit 1 and one line naming the step and the shortage, never SIGABRT
