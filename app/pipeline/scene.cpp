@@ -213,7 +213,7 @@ void parse_object_model(const json& node, const std::string& prefix, const fs::p
   check_keys(
       node,
       {"name", "type", "points", "faces", "initial_pose", "gate_px", "max_rms_px", "detector",
-       "edges", "edge_range_px", "edge_pose", "use_points", "lines", "face_appear_deg",
+       "edges", "edge_range_px", "edge_hypotheses", "edge_pose", "use_points", "lines", "face_appear_deg",
        "face_disappear_deg", "model", "acquire", "facing", "point_noise_px", "search_budget_ms", "min_confidence",
        "texture_points", "relocalize", "symmetry"},
       prefix);
@@ -353,6 +353,11 @@ void parse_tracking(const json& node, const std::string& prefix, const detect::T
     throw FieldError{prefix + ".use_points", "false needs \"edges\" (nothing to track)"};
   if (node.contains("edge_range_px"))
     tr.edge_range_px = positive(node.at("edge_range_px"), prefix + ".edge_range_px");
+  if (node.contains("edge_hypotheses")) {
+    tr.edge_hypotheses = integer(node.at("edge_hypotheses"), prefix + ".edge_hypotheses");
+    if (!(tr.edge_hypotheses >= 1 && tr.edge_hypotheses <= 8))
+      throw FieldError{prefix + ".edge_hypotheses", "must be in 1..8"};
+  }
   // Points matched unlabeled (spots, or corners without edges to lean on) must be a model the
   // correspondence search can work with: not all on one line, no two alike, at most its size.
   const GeometryInfo geometry = classify_points(t.points);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 namespace artrack::detect {
@@ -22,6 +23,7 @@ bool EdgeSearchOptions::is_valid(std::string* why) const {
   if (!(min_inlier_share > 0 && min_inlier_share <= 1))
     return fails("min_inlier_share", "in (0, 1]", min_inlier_share);
   if (!(min_inliers >= 2)) return fails("min_inliers", ">= 2", min_inliers);
+  if (!(max_lines >= 1 && max_lines <= 8)) return fails("max_lines", "in [1, 8]", max_lines);
   return true;
 }
 
@@ -206,11 +208,53 @@ Hypothesis best_line(const SampleCandidates candidates[2], cv::Point2d u, int sa
   return best;
 }
 
+
+// The least-squares line on a hypothesis' support, one re-selection about it, the final fit;
+// found is false when the support falls below `need`.
+EdgeObservation finish_line(const SampleCandidates& candidates, const Hypothesis& best, int need,
+                            double inlier_px, cv::Point2d a, cv::Point2d b) {
+  EdgeObservation out;
+  std::vector<cv::Point2d> kept;
+  support(candidates, best.line, best.pol, inlier_px, &kept);
+  Line line = fit_line(kept);
+  kept.clear();
+  double strength_sum = 0;
+  support(candidates, line, best.pol, inlier_px, &kept, &strength_sum);
+  if (static_cast<int>(kept.size()) < need) return out;
+  out.strength = strength_sum / static_cast<double>(kept.size());
+  line = fit_line(kept);
+  double ss = 0;
+  for (const auto& p : kept) ss += line.distance(p) * line.distance(p);
+  out.rms_px = std::sqrt(ss / static_cast<double>(kept.size()));
+  out.inliers = static_cast<int>(kept.size());
+  auto foot = [&](cv::Point2d p) {
+    return line.point + line.direction * (p - line.point).dot(line.direction);
+  };
+  out.a = foot(a);
+  out.b = foot(b);
+  out.polarity = best.pol == 0 ? 1 : -1;
+  out.points = std::move(kept);
+  out.found = true;
+  return out;
+}
+
+// Takes a line's inliers out of the candidates, so that the next RANSAC finds another line.
+void remove_points(SampleCandidates* candidates, const std::vector<cv::Point2d>& points) {
+  for (auto& sample : *candidates)
+    sample.erase(std::remove_if(sample.begin(), sample.end(),
+                                [&](const Candidate& c) {
+                                  return std::any_of(points.begin(), points.end(),
+                                                     [&](const cv::Point2d& p) { return p == c.point; });
+                                }),
+                 sample.end());
+}
+
 }  // namespace
 
 // The steps: candidates along the normals (collect_candidates), the best-supported line
 // (best_line), then least squares on its support, one re-selection about that line, the final
-// fit.
+// fit (finish_line). With max_lines > 1 the lines' inliers are taken out and the next line is
+// sought among the rest, and the one returned is the best supported or the nearest.
 EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearchOptions& options,
                                   int polarity) const {
   EdgeObservation out;
@@ -230,29 +274,33 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
                             static_cast<int>(std::ceil(options.min_inlier_share * out.samples)));
   if (out.samples < need) return out;
 
-  const Hypothesis best = best_line(candidates, u, out.samples, polarity, options.inlier_px);
-  if (best.count < need) return out;
-  std::vector<cv::Point2d> kept;
-  support(candidates[best.pol], best.line, best.pol, options.inlier_px, &kept);
-  Line line = fit_line(kept);
-  kept.clear();
-  double strength_sum = 0;
-  support(candidates[best.pol], line, best.pol, options.inlier_px, &kept, &strength_sum);
-  if (static_cast<int>(kept.size()) < need) return out;
-  out.strength = strength_sum / static_cast<double>(kept.size());
-  line = fit_line(kept);
-  double ss = 0;
-  for (const auto& p : kept) ss += line.distance(p) * line.distance(p);
-  out.rms_px = std::sqrt(ss / static_cast<double>(kept.size()));
-  out.inliers = static_cast<int>(kept.size());
-  auto foot = [&](cv::Point2d p) {
-    return line.point + line.direction * (p - line.point).dot(line.direction);
-  };
-  out.a = foot(a);
-  out.b = foot(b);
-  out.polarity = best.pol == 0 ? 1 : -1;
-  out.points = std::move(kept);
-  out.found = true;
+  const int samples = out.samples;
+  double nearest_px = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < options.max_lines; ++k) {
+    const Hypothesis best = best_line(candidates, u, samples, polarity, options.inlier_px);
+    if (best.count < need) break;
+    EdgeObservation line = finish_line(candidates[best.pol], best, need, options.inlier_px, a, b);
+    if (!line.found) break;
+    line.samples = samples;
+    // How far the line lies from the projected edge: RMS of its two feet's offsets.
+    const double off = std::sqrt((std::pow(cv::norm(line.a - a), 2) + std::pow(cv::norm(line.b - b), 2)) / 2);
+    if (k == 0 || (options.nearest && off < nearest_px)) {
+      nearest_px = off;
+      out = line;
+    }
+    if (!options.nearest) break;
+    remove_points(&candidates[best.pol], line.points);
+    // Only a line nearer than the nearest so far can replace it: candidates further from the
+    // projected edge than such a line can reach (its ends' offsets are at most sqrt 2 times
+    // their RMS, its inliers within inlier_px of it) are left out of the next draws, which
+    // also ends the search early where no nearer step is left.
+    const double reach = std::sqrt(2.0) * nearest_px + options.inlier_px;
+    for (auto& polarity_samples : candidates)
+      for (auto& sample : polarity_samples)
+        sample.erase(std::remove_if(sample.begin(), sample.end(),
+                                    [&](const Candidate& c) { return std::abs((c.point - a).dot(n)) > reach; }),
+                     sample.end());
+  }
   return out;
 }
 

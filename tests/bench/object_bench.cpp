@@ -22,7 +22,7 @@
 // the same tallies on any machine and under any load, for comparing two builds).
 //
 //   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
-//                [--dump DIR] [--untimed]
+//                [--dump DIR] [--untimed] [--edge-hypotheses N]
 #include <fcntl.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -219,6 +219,7 @@ bool g_untimed = false;  // --untimed: the search bounded by its basis count, no
 bool g_texture = true;   // --no-texture: edges alone (TrackingOptions::texture off)
 bool g_texture_vouches = false;  // --texture-vouches: TrackingOptions::texture_vouches on
 bool g_relocalize = true;  // --no-relocalize: no keyframe relocalization (TrackingOptions::relocalize off)
+int g_edge_hypotheses = 4;  // --edge-hypotheses N (TrackingOptions::edge_hypotheses; 1: the tracker before)
 
 SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   artrack::track::TrackingOptions tracking;
@@ -229,6 +230,7 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   tracking.texture = g_texture;
   tracking.texture_vouches = g_texture_vouches;
   tracking.relocalize = g_relocalize;
+  tracking.edge_hypotheses = g_edge_hypotheses;
   if (prior) tracking.initial_cam_from_target = gen::perturbed_first_pose(s);
   artrack::track::ObjectTracker tracker(s.model, tracking, s.camera);
   tracker.prepare(s.size);
@@ -505,6 +507,8 @@ int main(int argc, char** argv) {
       g_texture_vouches = true;
     } else if (!std::strcmp(argv[i], "--no-relocalize")) {
       g_relocalize = false;
+    } else if (!std::strcmp(argv[i], "--edge-hypotheses") && i + 1 < argc) {
+      g_edge_hypotheses = std::clamp(std::atoi(argv[++i]), 1, 8);
     } else if (!std::strcmp(argv[i], "--peer")) {
       peer = true;
     } else if (!std::strcmp(argv[i], "--trace")) {
@@ -515,7 +519,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: object_bench [--repeats N] [--scene NAME]\n"
                    "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
-                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches] [--no-relocalize]\n");
+                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches] [--no-relocalize]"
+                   " [--edge-hypotheses N]\n");
       return 2;
     }
   }

@@ -124,6 +124,51 @@ TEST(Edges, FindsAParallelStepBesideAnEdgeAndNoneBesideALoneOne) {
   EXPECT_TRUE(lone_edges.parallel_steps(l, 2.0, 7.0, 0.6, options).empty());
 }
 
+// Multiple hypotheses: the object's edge 3 px from the prediction and a background edge 6 px
+// the other side of it, twice as strong and as long (a crossing print, a table's rim). The
+// best-supported line is the background's; with `nearest` the object's, to kNearPx, over seeded
+// noise and offsets (either side, so that the choice is by distance, not by side or polarity).
+TEST(Edges, TheNearestOfSeveralLinesIsTheObjectsWhereTheStrongestIsNot) {
+  constexpr double kNearPx = 0.2;  // the fit of a 1.0-sigma step under noise 2 (cf. 0.04 above)
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> offset(2.5, 3.5);
+    const double side = seed % 2 ? 1.0 : -1.0;
+    const double object_y = 120, background_y = object_y - side * 6;
+    const double predicted_y = object_y + side * offset(rng);
+    cv::Mat image(240, 320, CV_32F, cv::Scalar(100));
+    // The object below (or above) its edge 40 grey levels brighter; the background's step 80.
+    for (int y = 0; y < image.rows; ++y) {
+      const bool object_side = side > 0 ? y >= object_y : y < object_y;
+      const bool beyond_background = side > 0 ? y < background_y : y >= background_y;
+      float v = object_side ? 140.f : 100.f;
+      if (beyond_background) v = 20.f;
+      image.row(y).setTo(v);
+    }
+    cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+    std::normal_distribution<float> noise(0, 2);
+    for (auto it = image.begin<float>(); it != image.end<float>(); ++it) *it += noise(rng);
+    cv::Mat gray;
+    image.convertTo(gray, CV_8U);
+    const EdgeImage edges(gray);
+    EdgeSearchOptions options;
+    options.range_px = 14;
+    const cv::Point2d a(20, predicted_y), b(300, predicted_y);
+    const EdgeObservation strongest = edges.search(a, b, options);
+    ASSERT_TRUE(strongest.found) << seed;
+    options.nearest = true;
+    options.max_lines = 4;
+    const EdgeObservation nearest = edges.search(a, b, options);
+    ASSERT_TRUE(nearest.found) << seed;
+    const double edge_y = object_y - 0.5;  // the step between rows object_y - 1 and object_y
+    const double background_edge_y = background_y - 0.5;
+    EXPECT_NEAR((nearest.a.y + nearest.b.y) / 2, edge_y, kNearPx) << seed;
+    EXPECT_NEAR((strongest.a.y + strongest.b.y) / 2, background_edge_y, kNearPx)
+        << seed << ": the test needs the background to be the best-supported line";
+    EXPECT_EQ(nearest.samples, strongest.samples);
+  }
+}
+
 TEST(Edges, OptionsAreChecked) {
   EdgeSearchOptions o;
   EXPECT_TRUE(o.is_valid());
@@ -134,6 +179,10 @@ TEST(Edges, OptionsAreChecked) {
   std::string why;
   EXPECT_FALSE(o.is_valid(&why));
   EXPECT_EQ(why, "range_px must be > 0 (got 0)");
+  o = {};
+  o.max_lines = 0;
+  EXPECT_FALSE(o.is_valid(&why));
+  EXPECT_EQ(why, "max_lines must be in [1, 8] (got 0)");
 }
 
 }  // namespace

@@ -64,19 +64,25 @@ bool clip_to_image(cv::Size size, Vec2* a, Vec2* b) {
 
 cv::Point2d to_cv(const Vec2& v) { return {v.x(), v.y()}; }
 
+
 }  // namespace
 
 std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeImage& image,
                                                             const Pose& pose, double range_px,
                                                             std::vector<int>* edge_ids,
                                                             int* samples, bool creases,
-                                                            const std::vector<bool>& before) const {
+                                                            const std::vector<bool>& before,
+                                                            bool nearest) const {
   const std::vector<double> cosines = face_cosines(geometry_, pose, kNearZ);
   const std::vector<bool> seen = faces_seen(cosines, before);
   const std::vector<bool> narrow =
       narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
   detect::EdgeSearchOptions options;
   options.range_px = range_px;
+  if (nearest) {
+    options.nearest = true;
+    options.max_lines = tracking_.edge_hypotheses;
+  }
   std::vector<detect::EdgeObservation> out;
   edge_ids->clear();
   *samples = 0;
@@ -213,6 +219,8 @@ double ObjectTracker::edges_rms_px(const Pose& pose,
 // dropped and the fit repeated. A second, narrower search from that pose refines it. NLL on the
 // same lines (no prior) is the alternative start when the fit is poor, or (edge_pose nll) the
 // start every pass.
+// Long (about 130 lines): the passes, the fit and the outlier loop share the observations, their
+// edge ids and the pose so far; split, each part would take and return all three.
 ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const TargetState& state,
                                        const Pose& start, double range_px,
                                        DetectionClock& detection) const {
@@ -225,20 +233,31 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
   int samples = 0;
   int passes = 0;  // completed
   bool by_nll = false;  // the last pass's pose came from NLL's linear solution
-  for (int pass = 0; pass < 2; ++pass) {
-    const double range = pass == 0 ? range_px : std::max(3.0, kSecondPassShare * range_px);
+  // Multiple-hypothesis moving edges (Vacchetti, Lepetit & Fua 2004, sec. 3): with
+  // edge_hypotheses > 1 each edge keeps several lines, and each pass takes the one nearest the
+  // edge's projection at the pose so far, not the best supported. The fit then moves towards the
+  // object's edges near the start rather than onto a stronger background edge that crosses or
+  // runs beside the outline within the range, which from a start a few pixels off pulled the
+  // whole fit 7-42 px away (docs/TRACKING.md, "Where the frames go"). The choice is remade at
+  // the refined pose (a second pass at the full range: the nearest lines of a better pose are
+  // more often the object's), then the narrow pass refines. One hypothesis: the best-supported
+  // line and two passes, the tracker before.
+  const bool hypotheses = tracking_.edge_hypotheses > 1;
+  const int last_pass = hypotheses ? 2 : 1;
+  for (int pass = 0; pass <= last_pass; ++pass) {
+    const double range = pass < last_pass ? range_px : std::max(3.0, kSecondPassShare * range_px);
     // With "all", the creases are searched too, but only close to where the start pose puts
     // them (kCreaseRangePx): printed seams run parallel to them a little further away, while
     // the outline alone cannot place a crease where the silhouette runs straight past it.
     const bool creases = tracking_.edges == TrackingOptions::Edges::all;
     detection.run([&] {
-      observed = observe(image, pose, range, &ids, &samples, creases, state.faces_seen);
+      observed = observe(image, pose, range, &ids, &samples, creases, state.faces_seen, hypotheses);
       // Partial visibility: with part of the object outside the image, too few outline edges
       // are left inside it; the creases between the faces still in view (searched close, as
       // with "all") carry the pose until the visible evidence runs out (issue: unlabeled
       // objects, item 2). A frame that has its outline is unchanged.
       if (!creases && static_cast<int>(observed.size()) < kMinEdges)
-        observed = observe(image, pose, range, &ids, &samples, true, state.faces_seen);
+        observed = observe(image, pose, range, &ids, &samples, true, state.faces_seen, hypotheses);
     });
     auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
       std::vector<ObjectLine> object;
@@ -281,7 +300,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
     };
     if (static_cast<int>(observed.size()) < kMinEdges) break;
     PoseResult refined;
-    bool linear = fit(pose, pass == 1, &refined);
+    bool linear = fit(pose, pass == last_pass, &refined);
     while (refined.ok() && static_cast<int>(observed.size()) > kMinEdges) {
       size_t worst = 0;
       double worst_px = 0;
@@ -309,7 +328,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
       }
       observed.erase(observed.begin() + static_cast<long>(worst));
       ids.erase(ids.begin() + static_cast<long>(worst));
-      linear = fit(pose, pass == 1, &refined);
+      linear = fit(pose, pass == last_pass, &refined);
     }
     if (!refined.ok()) break;
     by_nll = linear;
@@ -317,7 +336,7 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
     ++passes;
   }
   r.points = static_cast<int>(observed.size());
-  if (passes < 2) return r;
+  if (passes <= last_pass) return r;
   if (by_nll) r.method = TrackMethod::nll_oi;
   r.rms_px = edges_rms_px(pose, observed, ids);
   size_t found = 0;

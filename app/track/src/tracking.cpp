@@ -13,6 +13,8 @@ bool TrackingOptions::is_valid(std::string* why) const {
   if (!positive(max_rms_px)) return option_fails(why, "max_rms_px", "finite and > 0", max_rms_px);
   if (!positive(edge_range_px))
     return option_fails(why, "edge_range_px", "finite and > 0", edge_range_px);
+  if (!(edge_hypotheses >= 1 && edge_hypotheses <= 8))
+    return option_fails(why, "edge_hypotheses", "in [1, 8]", edge_hypotheses);
   if (!(face_appear_deg > 0 && face_appear_deg <= 90))
     return option_fails(why, "face_appear_deg", "in (0, 90]", face_appear_deg);
   // Hysteresis: a face seen stays seen until it turns further than it appeared at.

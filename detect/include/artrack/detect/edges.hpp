@@ -23,6 +23,13 @@ struct EdgeSearchOptions {
   double inlier_px = 1.0;    // RANSAC distance of an inlier to the fitted line
   double min_inlier_share = 0.5;  // of the samples, for the edge to count as observed
   int min_inliers = 5;
+  // Of the distinct lines the samples support (each with the inliers above; up to max_lines),
+  // the one returned: the best supported (the default), or with `nearest` the one nearest the
+  // projected edge. A start a few pixels off lies nearer its own edge than a background edge
+  // that crosses it or runs beside it, which may be the better supported (multiple-hypothesis
+  // moving edges: Vacchetti, Lepetit & Fua 2004, sec. 3; ViSP's vpMe keeps several too).
+  int max_lines = 1;
+  bool nearest = false;
   // The reason names the field, its range and the value ("range_px must be > 0 (got 0)").
   bool is_valid(std::string* why = nullptr) const;
 };

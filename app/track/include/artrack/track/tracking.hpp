@@ -41,6 +41,11 @@ struct TrackingOptions {
   enum class Edges { none, outline, all };
   Edges edges = Edges::none;
   double edge_range_px = 7;
+  // Lines kept per searched edge (multiple-hypothesis moving edges, 1 to 8): the fit takes each
+  // edge's line nearest the pose so far, and remakes the choice at the refined pose. 1: each
+  // edge's best-supported line only (the tracker before; object_bench's --edge-hypotheses 1
+  // compares the two).
+  int edge_hypotheses = 4;
   enum class EdgePose { oi, nll };
   EdgePose edge_pose = EdgePose::oi;
   // A face counts as seen when its normal is within face_appear_deg of the line of sight, and
