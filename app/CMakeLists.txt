@@ -31,6 +31,7 @@ target_compile_definitions(artrack_pipeline PRIVATE ARTRACK_VERSION="${PROJECT_V
 file(RELATIVE_PATH ARTRACK_DATA_FROM_BINARY "/${CMAKE_INSTALL_BINDIR}"
      "/${CMAKE_INSTALL_DATADIR}/artrack")
 add_library(artrack_commands STATIC commands/overlay_command.cpp commands/solve_command.cpp
+                                    commands/stop_signals.cpp
                                     commands/synth_command.cpp commands/regress_command.cpp)
 target_link_libraries(artrack_commands PUBLIC artrack_pipeline CLI11::CLI11
                       PRIVATE artrack_warnings)

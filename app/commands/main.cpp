@@ -14,6 +14,7 @@
 #include "commands/overlay_command.hpp"
 #include "commands/regress_command.hpp"
 #include "commands/solve_command.hpp"
+#include "commands/stop_signals.hpp"
 #include "commands/synth_command.hpp"
 #include "pipeline/did_you_mean.hpp"
 #include "pipeline/exit_codes.hpp"
@@ -83,16 +84,19 @@ std::optional<int> parse(CLI::App& app, int argc, char** argv) {
 
 namespace {
 
-// `overlay` catches SIGINT / SIGTERM from the earliest point a program can: its executable's
-// preinit array, which the dynamic loader runs once it has mapped and relocated the libraries
-// and before any of their constructors (OpenCV's, Mesa's, LLVM's: about a third of the start)
-// and before main. A signal while it starts or reads its inputs then stops it cleanly (130 /
-// 143) instead of killing it. What comes before (exec and the loader's relocation of the 250
-// or so libraries) cannot catch a signal: docs/REFERENCE.md, "Reliability", says how long.
-// Only `overlay` checks the flag; the other commands keep the default action (a flag nobody
-// reads would make them ignore the signal).
+// Every command catches SIGINT / SIGTERM from the earliest point a program can: its
+// executable's preinit array, which the dynamic loader runs once it has mapped and relocated
+// the libraries and before any of their constructors (OpenCV's, Mesa's, LLVM's: about a third
+// of the start) and before main. A signal while it starts or reads its inputs then stops it
+// cleanly (130 / 143) instead of killing it. What comes before (exec and the loader's
+// relocation of the 250 or so libraries) cannot catch a signal: docs/REFERENCE.md,
+// "Reliability", says how long. Each of the four commands checks the flag at its long steps
+// (overlay, solve, synth and regress); anything else (--help, --version, a mistyped command)
+// keeps the default action: a flag nobody reads would make it ignore the signal.
 void catch_stop_signals_early(int argc, char** argv, char**) {
-  if (argc > 1 && std::strcmp(argv[1], "overlay") == 0) artrack::app::catch_stop_signals();
+  if (argc < 2) return;
+  for (const char* command : {"overlay", "solve", "synth", "regress"})
+    if (std::strcmp(argv[1], command) == 0) artrack::app::catch_stop_signals();
 }
 
 __attribute__((section(".preinit_array"), used)) void (*const kCatchStopSignalsEarly)(
@@ -120,7 +124,7 @@ int main(int argc, char** argv) try {
   if (const std::optional<int> code = parse(app, argc, argv)) return *code;
 
   if (solve.sub->parsed()) return run_solve_command(solve);
-  if (synth.sub->parsed()) return run_synth(synth.options);
+  if (synth.sub->parsed()) return run_synth_command(synth);
   if (regress.sub->parsed()) return run_regress_command(regress);
   if (overlay.sub->parsed()) return run_overlay_command(overlay);
   return kExitBadInput;

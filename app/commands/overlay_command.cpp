@@ -1,29 +1,19 @@
 #include "commands/overlay_command.hpp"
 
 #include <CLI/CLI.hpp>
-#include <atomic>
-#include <csignal>
 #include <filesystem>
 #include <iostream>
 #include <string>
 #include <tuple>
 #include <vector>
 
+#include "commands/stop_signals.hpp"
 #include "pipeline/data_dir.hpp"
 #include "pipeline/exit_codes.hpp"
 
 namespace artrack::app {
 
 namespace {
-
-// SIGINT / SIGTERM during `overlay`: the run stops at the next frame and cleans up (a second
-// signal is not caught: it ends the process at once).
-std::atomic<int> g_stop_signal{0};
-
-extern "C" void on_stop_signal(int sig) {
-  g_stop_signal.store(sig);
-  std::signal(sig, SIG_DFL);
-}
 
 // Where `overlay`'s outputs go. --out-dir DIR: every output in DIR (an output named relative
 // is taken inside DIR, so `--out-dir run1 --tum traj.txt` is run1/traj.txt); otherwise the
@@ -79,14 +69,6 @@ std::string check_overlay_inputs(const CLI::App& overlay, const OverlayOptions& 
 }
 
 }  // namespace
-
-void catch_stop_signals() {
-  struct sigaction action {};
-  action.sa_handler = on_stop_signal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
-}
 
 void add_overlay_command(CLI::App& app, OverlayCommand* c) {
   OverlayOptions& o = c->options;
@@ -204,7 +186,7 @@ int run_overlay_command(OverlayCommand& c) {
   }
   o.write_video = !c.no_video;
   place_outputs(*c.sub, c.out_dir, o);
-  o.stop_signal = &g_stop_signal;
+  o.stop_signal = stop_signal();  // SIGINT / SIGTERM: stopped at the next frame, cleanly
   o.data_dir = find_data_dir(executable_path(), ARTRACK_DATA_FROM_BINARY);
   return run_overlay(o);
 }

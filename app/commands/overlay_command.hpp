@@ -30,12 +30,6 @@ struct OverlayCommand {
 
 void add_overlay_command(CLI::App& app, OverlayCommand* command);
 
-// From now on SIGINT / SIGTERM stop a run at its next frame, cleanly (130 / 143); a second
-// signal is not caught. The executable calls it before main (main.cpp's preinit entry), so that
-// a signal while the run starts or reads its inputs is not missed. It only calls sigaction: it
-// may run before any library is initialised.
-void catch_stop_signals();
-
 // The parsed command run; its exit code.
 int run_overlay_command(OverlayCommand& command);
 

@@ -12,6 +12,7 @@
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/detect/video_source.hpp"
+#include "commands/stop_signals.hpp"
 #include "pipeline/data_dir.hpp"
 #include "pipeline/exit_codes.hpp"
 #include "pipeline/output_files.hpp"
@@ -192,18 +193,29 @@ std::optional<RegressManifest> load_regress_manifest(const std::string& manifest
 
 namespace {
 
+// What render_entry returns when the stop flag was set: the caller says so and stops.
+constexpr int kEntryStopped = -1;
+
+bool stop_set(const std::atomic<int>* stop) { return stop && stop->load() != 0; }
+
 // One golden entry rendered as the pipeline renders it (frame `entry.frame`, every stage once):
-// 0 with the frame and its rows in *w, or the exit code with the message on stderr.
-int render_entry(const RegressEntry& entry, render::GlBackend backend, FrameRecord* w) {
+// 0 with the frame and its rows in *w, or the exit code with the message on stderr, or
+// kEntryStopped once `stop` holds a signal (checked at each frame read on the way to
+// entry.frame, which may be ten million frames in, and before and after the renderer starts).
+int render_entry(const RegressEntry& entry, render::GlBackend backend,
+                 const std::atomic<int>* stop, FrameRecord* w) {
   std::string error;
   const auto calib = detect::load_calibration(entry.calib, &error);
   const auto scene = calib ? load_scene(entry.scene, &error) : std::nullopt;
+  if (stop_set(stop)) return kEntryStopped;
   auto source = scene ? detect::open_video_source(entry.video, &error) : nullptr;
   if (!source) {
+    if (stop_set(stop)) return kEntryStopped;
     std::cerr << entry.name << ": " << error << "\n";
     return kExitBadInput;
   }
   for (long i = 0; i <= entry.frame; ++i) {
+    if (stop_set(stop)) return kEntryStopped;
     if (source->read(w->frame) != detect::ReadStatus::frame) {
       std::cerr << entry.name << ": " << entry.video << ": no decodable frame " << entry.frame
                 << "\n";
@@ -217,6 +229,7 @@ int render_entry(const RegressEntry& entry, render::GlBackend backend, FrameReco
   DetectStage detect_stage(*scene, detect::AprilTagDetector::create({}, &error));
   OrderedPoseStage pose_stage(*scene, *calib);
   RenderStage render_stage(*scene, *calib, backend);
+  if (stop_set(stop)) return kEntryStopped;
   if (!render_stage.init(&error)) {
     std::cerr << entry.name << ": render: " << error << "\n";
     return kExitFailure;
@@ -226,11 +239,47 @@ int render_entry(const RegressEntry& entry, render::GlBackend backend, FrameReco
               << render_stage.renderer_name() << "\n";
     return kExitFailure;
   }
+  if (stop_set(stop)) return kEntryStopped;
   detect_stage.process(*w);
   pose_stage.process(*w);
   render_stage.process(*w);
   return kExitOk;
 }
+
+// Every file a run writes (the golden files with --update, the diff images, summary.json),
+// staged beside its final name (pipeline/output_files.hpp) and renamed together once the
+// whole run is done: a run stopped by a signal, or ended by a later entry's error, replaces
+// no golden file and leaves no partial image.
+class RegressOutputs {
+ public:
+  // `bytes` staged for `path`: false and the reason in *error.
+  bool add(const std::string& path, const std::string& bytes, std::string* error) {
+    files_.emplace_back();
+    if (!files_.back().create(path, error)) return false;
+    if (!write_text_checked(files_.back().temp(), bytes)) {
+      *error = path + ": cannot write (disk full?)";
+      return false;
+    }
+    return true;
+  }
+  // `image` as PNG staged for `path`.
+  bool add_png(const std::string& path, const cv::Mat& image, std::string* error) {
+    std::vector<uchar> png;
+    if (!cv::imencode(".png", image, png)) {
+      *error = path + ": cannot encode the image";
+      return false;
+    }
+    return add(path, std::string(png.begin(), png.end()), error);
+  }
+  bool commit(std::string* error) {
+    std::vector<StagedFile*> all;
+    for (StagedFile& f : files_) all.push_back(&f);
+    return commit_all(all, error);
+  }
+
+ private:
+  std::vector<StagedFile> files_;
+};
 
 struct Comparison {
   std::vector<std::string> reasons;  // empty: the entry passes
@@ -238,10 +287,10 @@ struct Comparison {
   bool wrote_diff_images = false;
 };
 
-// The frame against the golden image; on a difference, the diff and actual images are written
-// to out_dir for a person to read.
+// The frame against the golden image; on a difference, the diff and actual images are staged
+// for out_dir, for a person to read.
 void compare_image(const RegressEntry& entry, const RegressPolicy& policy, const cv::Mat& frame,
-                   const std::string& out_dir, Comparison* c) {
+                   const std::string& out_dir, RegressOutputs* outputs, Comparison* c) {
   const cv::Mat golden = cv::imread(entry.expected_image, cv::IMREAD_COLOR);
   if (golden.empty() || golden.size() != frame.size()) {
     c->reasons.push_back(entry.expected_image + ": missing or of another size");
@@ -265,9 +314,10 @@ void compare_image(const RegressEntry& entry, const RegressPolicy& policy, const
   // A diff image a person can read: differences amplified, beyond-tolerance pixels red.
   cv::Mat shown = diff * 8;
   shown.setTo(cv::Scalar(0, 0, 255), worst > policy.pixel_tolerance);
+  std::string error;
   c->wrote_diff_images =
-      cv::imwrite((fs::path(out_dir) / (entry.name + "_diff.png")).string(), shown) &&
-      cv::imwrite((fs::path(out_dir) / (entry.name + "_actual.png")).string(), frame);
+      outputs->add_png((fs::path(out_dir) / (entry.name + "_diff.png")).string(), shown, &error) &&
+      outputs->add_png((fs::path(out_dir) / (entry.name + "_actual.png")).string(), frame, &error);
   if (!c->wrote_diff_images)
     c->reasons.push_back("(could not write the diff images in " + out_dir + ")");
 }
@@ -310,6 +360,17 @@ void compare_poses(const RegressEntry& entry, const RegressPolicy& policy,
 
 }  // namespace
 
+// 128 + the signal, with one line, once SIGINT / SIGTERM has come (nothing is committed then:
+// the staged outputs are removed with RegressOutputs); else 0.
+int regress_stopped(const RegressOptions& options, size_t entries_done) {
+  const int sig = options.stop_signal ? options.stop_signal->load() : 0;
+  if (sig == 0) return 0;
+  std::cout.flush();
+  std::cerr << "regress: stopped by " << stop_signal_name(sig) << " after " << entries_done
+            << " entries; no output written\n";
+  return 128 + sig;
+}
+
 int run_regress(const RegressOptions& options) {
   const std::string manifest_path =
       options.manifest.empty()
@@ -324,32 +385,32 @@ int run_regress(const RegressOptions& options) {
   // Golden frames are llvmpipe's, rendered on one thread: pin both.
   setenv("GALLIUM_DRIVER", "llvmpipe", 1);
   setenv("LP_NUM_THREADS", "0", 1);
-  std::error_code ec;
-  fs::create_directories(options.out_dir, ec);
+  RegressOutputs outputs;
   json summary = json::array();
+  std::vector<std::string> updated;  // said once the golden files are in place
   int failures = 0, diff_images = 0;
   std::cout << "regress: " << loaded->entries.size() << " entries from " << manifest_path << " ("
             << render::to_string(options.gl_backend) << ")\n";
-  for (const RegressEntry& entry : loaded->entries) {
+  for (size_t done = 0; done < loaded->entries.size(); ++done) {
+    const RegressEntry& entry = loaded->entries[done];
+    if (const int code = regress_stopped(options, done)) return code;
     FrameRecord w;
-    if (const int code = render_entry(entry, options.gl_backend, &w)) return code;
+    if (const int code = render_entry(entry, options.gl_backend, options.stop_signal, &w))
+      return code == kEntryStopped ? regress_stopped(options, done) : code;
     json result = {{"name", entry.name}};
     if (options.update) {
-      std::vector<uchar> png;
-      if (!cv::imencode(".png", w.frame, png) ||
-          !write_file_atomically(entry.expected_image, std::string(png.begin(), png.end()),
-                                 &error) ||
-          !write_file_atomically(entry.expected_poses, poses_csv(w.targets), &error)) {
+      if (!outputs.add_png(entry.expected_image, w.frame, &error) ||
+          !outputs.add(entry.expected_poses, poses_csv(w.targets), &error)) {
         std::cerr << entry.name << ": " << error << "\n";
         return kExitFailure;
       }
       result["updated"] = true;
-      std::cout << "  " << entry.name << ": updated " << entry.expected_image << "\n";
+      updated.push_back("  " + entry.name + ": updated " + entry.expected_image);
       summary.push_back(result);
       continue;
     }
     Comparison c;
-    compare_image(entry, loaded->policy, w.frame, options.out_dir, &c);
+    compare_image(entry, loaded->policy, w.frame, options.out_dir, &outputs, &c);
     compare_poses(entry, loaded->policy, w.targets, &c);
     diff_images += c.wrote_diff_images;
     result["pass"] = c.reasons.empty();
@@ -369,13 +430,20 @@ int run_regress(const RegressOptions& options) {
     for (const auto& r : c.reasons) std::cout << "      " << r << "\n";
     failures += !c.reasons.empty();
   }
-  if (!write_file_atomically((fs::path(options.out_dir) / "summary.json").string(),
-                             json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) + "\n",
-                             &error)) {
+  if (!outputs.add((fs::path(options.out_dir) / "summary.json").string(),
+                   json{{"manifest", manifest_path}, {"entries", summary}}.dump(1) + "\n",
+                   &error)) {
+    std::cerr << "regress: " << error << "\n";
+    return kExitFailure;
+  }
+  // The last check: a signal after it comes too late, every output is complete.
+  if (const int code = regress_stopped(options, loaded->entries.size())) return code;
+  if (!outputs.commit(&error)) {
     std::cerr << "regress: " << error << "\n";
     return kExitFailure;
   }
   if (options.update) {
+    for (const std::string& line : updated) std::cout << line << "\n";
     std::cout
         << "regress: golden files rewritten; `git diff --stat data/golden` shows what changed\n";
     return kExitOk;
@@ -393,6 +461,7 @@ int run_regress_command(RegressCommand& c) {
     return kExitBadInput;
   }
   c.options.gl_backend = *backend;
+  c.options.stop_signal = stop_signal();  // SIGINT / SIGTERM: stopped at the next step
   return run_regress(c.options);
 }
 

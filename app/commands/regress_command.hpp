@@ -8,6 +8,7 @@
 #error "commands/ is the CLI's layer: the pipeline and the Python module must not include it"
 #endif
 
+#include <atomic>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,6 +27,9 @@ struct RegressOptions {
   bool update = false;                // rewrite the golden files instead of comparing
   // or egl: the same golden frames must pass with both
   render::GlBackend gl_backend = render::GlBackend::osmesa;
+  // Set (to the signal's number) by a signal handler: the run stops at the next entry or frame
+  // read, writes nothing (no golden file replaced, no summary) and returns 128 + the signal.
+  const std::atomic<int>* stop_signal = nullptr;
 };
 
 // The comparison policy (manifest "policy"; these are the defaults).
@@ -52,7 +56,8 @@ struct RegressManifest {
 std::optional<RegressManifest> load_regress_manifest(const std::string& path, std::string* error);
 
 // 0: every entry within tolerance (or updated); 1: a regression (diff images and a summary in
-// out_dir) or a renderer other than llvmpipe; 2: unreadable manifest or entry inputs.
+// out_dir) or a renderer other than llvmpipe; 2: unreadable manifest or entry inputs; 128 + the
+// signal when stopped. Every output is written at the end, all or none.
 int run_regress(const RegressOptions& options);
 
 // What `regress`'s command line fills; run_regress(options) runs it.

@@ -19,7 +19,9 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/calibration.hpp"
+#include "commands/stop_signals.hpp"
 #include "pipeline/exit_codes.hpp"
+#include "pipeline/output_files.hpp"
 
 namespace artrack::app {
 
@@ -213,9 +215,8 @@ Pose camera_at(const SynthOptions& o, double t) {
 }
 
 // The scene: the board and the virtual objects of the paper's AR experiments.
-void write_scene(const std::filesystem::path& path) {
-  std::ofstream scene(path);
-  scene << R"({
+const char* scene_json() {
+  return R"({
   "targets": [
     {"name": "board", "type": "tag_board", "family": "tag36h11",
      "tags": [
@@ -237,6 +238,92 @@ void write_scene(const std::filesystem::path& path) {
 )";
 }
 
+// The clip's frames: the board's plane seen from the camera, rendered at 2x and area-averaged
+// down, distorted by the lens, blurred and with sensor noise.
+class FrameMaker {
+ public:
+  FrameMaker(const SynthOptions& o, const cv::Mat& plane, const detect::Calibration& calib,
+             cv::Mat distort_x, cv::Mat distort_y)
+      : o_(o), plane_(plane), distort_x_(std::move(distort_x)), distort_y_(std::move(distort_y)),
+        noise_(0.0f, static_cast<float>(o.noise_sigma)), noisy_(o.height, o.width, CV_32FC3) {
+    // Pixel i of the output covers 2i and 2i+1 of the supersampled image, whose centre is at
+    // 2i + 0.5.
+    k_ss_ << calib.camera.fx * kSs, 0, calib.camera.cx * kSs + (kSs - 1) / 2.0, 0,
+        calib.camera.fy * kSs, calib.camera.cy * kSs + (kSs - 1) / 2.0, 0, 0, 1;
+    // Texture pixel (u, v) -> board point: its centre at X = (u + 0.5) / ppm - W / 2.
+    board_from_texture_ << 1 / kPixelsPerMetre, 0, 0.5 / kPixelsPerMetre - kPlaneWidth / 2, 0,
+        -1 / kPixelsPerMetre, kPlaneHeight / 2 - 0.5 / kPixelsPerMetre, 0, 0, 1;
+  }
+
+  // The frame seen from `cam_from_board`; the noise drawn from `rng`.
+  const cv::Mat& frame(const Pose& cam_from_board, std::mt19937& rng) {
+    Mat3 rt;
+    rt.col(0) = cam_from_board.rotation.col(0);
+    rt.col(1) = cam_from_board.rotation.col(1);
+    rt.col(2) = cam_from_board.translation;
+    const Mat3 h = k_ss_ * rt * board_from_texture_;
+    cv::Matx33d hm;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) hm(r, c) = h(r, c);
+    cv::warpPerspective(plane_, big_, hm, cv::Size(o_.width * kSs, o_.height * kSs),
+                        cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(70, 70, 70));
+    cv::resize(big_, frame_, cv::Size(o_.width, o_.height), 0, 0, cv::INTER_AREA);
+    if (!distort_x_.empty()) {
+      cv::Mat pinhole = frame_.clone();
+      cv::remap(pinhole, frame_, distort_x_, distort_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                cv::Scalar(70, 70, 70));
+    }
+    cv::GaussianBlur(frame_, frame_, cv::Size(0, 0), o_.blur_sigma);
+    frame_.convertTo(noisy_, CV_32FC3);
+    for (int y = 0; y < noisy_.rows; ++y)
+      for (int x = 0; x < noisy_.cols; ++x) {
+        cv::Vec3f& p = noisy_.at<cv::Vec3f>(y, x);
+        p += cv::Vec3f(noise_(rng), noise_(rng), noise_(rng));
+      }
+    noisy_.convertTo(frame_, CV_8UC3);
+    return frame_;
+  }
+
+ private:
+  static constexpr int kSs = 2;  // supersampling factor
+  const SynthOptions& o_;
+  const cv::Mat& plane_;
+  cv::Mat distort_x_, distort_y_;
+  std::normal_distribution<float> noise_;
+  Mat3 k_ss_, board_from_texture_;
+  cv::Mat big_, frame_, noisy_;
+};
+
+// One ground-truth row: frame, time, cam_from_board as Rodrigues vector and translation.
+std::string truth_row(int f, double t, const Pose& cam_from_board) {
+  const Vec3 rvec = rodrigues_from_rotation(cam_from_board.rotation);
+  char line[256];
+  std::snprintf(line, sizeof line, "%d,%.6f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", f, t, rvec.x(),
+                rvec.y(), rvec.z(), cam_from_board.translation.x(),
+                cam_from_board.translation.y(), cam_from_board.translation.z());
+  return line;
+}
+
+// 128 + the signal, with one line, once SIGINT / SIGTERM has come (the staged outputs are then
+// removed by their destructors: nothing final is written); else 0.
+int synth_stopped(const SynthOptions& o, int frames_done) {
+  const int sig = o.stop_signal ? o.stop_signal->load() : 0;
+  if (sig == 0) return 0;
+  std::cerr << "synth: stopped by " << stop_signal_name(sig);
+  if (frames_done >= 0) std::cerr << " after " << frames_done << " frames";
+  std::cerr << "; no output written\n";
+  return 128 + sig;
+}
+
+// Stages `path` (a temporary beside it, pipeline/output_files.hpp) into `file`: false after
+// saying why on stderr.
+bool stage(const std::filesystem::path& path, StagedFile* file) {
+  std::string error;
+  if (file->create(path.string(), &error)) return true;
+  std::cerr << "synth: " << error << "\n";
+  return false;
+}
+
 }  // namespace
 
 std::map<long, Pose> read_ground_truth(const std::string& path) {
@@ -255,100 +342,87 @@ std::map<long, Pose> read_ground_truth(const std::string& path) {
   return truth;
 }
 
+// Every output is written to a temporary beside its final name (StagedFile: the naming, and
+// the removal of a dead run's temporaries, are overlay's) and all are renamed together once
+// the clip is complete: a run stopped by a signal, or one that fails, leaves no partial clip.
 int run_synth(const SynthOptions& o) {
   namespace fs = std::filesystem;
   if (!synth_options_ok(o)) return kExitBadInput;
-  std::error_code ec;
-  fs::create_directories(o.out_dir, ec);
   std::mt19937 rng(o.seed);
+  const fs::path dir(o.out_dir);
 
   // Plane texture with the 2x2 board (white margin around each tag comes from its border).
   const std::optional<cv::Mat> board = board_plane(rng);
   if (!board) return kExitFailure;
-  const cv::Mat& plane = *board;
+  if (const int code = synth_stopped(o, -1)) return code;
 
-  const cv::Mat texture = face_texture();
-  cv::imwrite((fs::path(o.out_dir) / "texture.png").string(), texture);
-
+  StagedFile video, truth, calib_file, scene, texture;
+  const auto cannot_write = [&](const fs::path& path) {
+    std::cerr << "synth: " << path.string() << ": cannot write (disk full?)\n";
+    return kExitFailure;
+  };
+  if (!stage(dir / "texture.png", &texture)) return kExitFailure;
+  if (!cv::imwrite(texture.temp(), face_texture())) return cannot_write(dir / "texture.png");
   const detect::Calibration calib = synth_calibration(o);
+  std::string error;
+  if (!stage(dir / "calib.yml", &calib_file)) return kExitFailure;
+  if (!detect::save_calibration(calib_file.temp(), calib, &error))
+    return cannot_write(dir / "calib.yml");
+  if (!stage(dir / "scene.json", &scene)) return kExitFailure;
+  if (!write_text_checked(scene.temp(), scene_json())) return cannot_write(dir / "scene.json");
   cv::Mat distort_x, distort_y;
   distortion_maps(o, calib, distort_x, distort_y);
-  std::string error;
-  if (!detect::save_calibration((fs::path(o.out_dir) / "calib.yml").string(), calib, &error)) {
-    std::cerr << error << "\n";
-    return kExitFailure;
-  }
+  if (const int code = synth_stopped(o, -1)) return code;
 
-  const std::string video_path = (fs::path(o.out_dir) / "sample.mp4").string();
+  const std::string video_path = (dir / "sample.mp4").string();
+  if (!stage(video_path, &video)) return kExitFailure;
   const int fourcc = cv::VideoWriter::fourcc(o.codec[0], o.codec[1], o.codec[2], o.codec[3]);
-  cv::VideoWriter writer(video_path, cv::CAP_FFMPEG, fourcc, o.fps, cv::Size(o.width, o.height));
+  // The temporary keeps the extension: the writer picks its container from it.
+  cv::VideoWriter writer(video.temp(), cv::CAP_FFMPEG, fourcc, o.fps, cv::Size(o.width, o.height));
   if (!writer.isOpened()) {
     std::cerr << video_path << ": cannot open for writing with codec " << o.codec << "\n";
     return kExitFailure;
   }
-  std::ofstream truth(fs::path(o.out_dir) / "ground_truth.csv");
-  truth << "frame,time_s,rx,ry,rz,tx,ty,tz\n";
+  if (!stage(dir / "ground_truth.csv", &truth)) return kExitFailure;
+  std::ofstream truth_out(truth.temp(), std::ios::binary | std::ios::trunc);
+  truth_out << "frame,time_s,rx,ry,rz,tx,ty,tz\n";
 
-  // Render at 2x and area-average down: pixel i of the output covers 2i and 2i+1 of the
-  // supersampled image, whose centre is at 2i + 0.5.
-  const int ss = 2;
-  const Mat3 k_ss = (Mat3() << calib.camera.fx * ss, 0, calib.camera.cx * ss + (ss - 1) / 2.0, 0,
-                     calib.camera.fy * ss, calib.camera.cy * ss + (ss - 1) / 2.0, 0, 0, 1)
-                        .finished();
-  // Texture pixel (u, v) -> board point: its centre at X = (u + 0.5) / ppm - W / 2.
-  const Mat3 board_from_texture =
-      (Mat3() << 1 / kPixelsPerMetre, 0, 0.5 / kPixelsPerMetre - kPlaneWidth / 2, 0,
-       -1 / kPixelsPerMetre, kPlaneHeight / 2 - 0.5 / kPixelsPerMetre, 0, 0, 1)
-          .finished();
-  std::normal_distribution<float> noise(0.0f, static_cast<float>(o.noise_sigma));
+  FrameMaker maker(o, *board, calib, distort_x, distort_y);
   const int frames = static_cast<int>(std::lround(o.seconds * o.fps));
-  cv::Mat big, frame, noisy(o.height, o.width, CV_32FC3);
+  std::vector<StagedFile> pngs;  // --png-dir's frames, staged like the rest
   for (int f = 0; f < frames; ++f) {
+    if (const int code = synth_stopped(o, f)) return code;
     const double t = f / o.fps;
     const Pose cam_from_board = camera_at(o, t);
-    Mat3 rt;
-    rt.col(0) = cam_from_board.rotation.col(0);
-    rt.col(1) = cam_from_board.rotation.col(1);
-    rt.col(2) = cam_from_board.translation;
-    const Mat3 h = k_ss * rt * board_from_texture;
-    cv::Matx33d hm;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) hm(r, c) = h(r, c);
-    cv::warpPerspective(plane, big, hm, cv::Size(o.width * ss, o.height * ss), cv::INTER_LINEAR,
-                        cv::BORDER_CONSTANT, cv::Scalar(70, 70, 70));
-    cv::resize(big, frame, cv::Size(o.width, o.height), 0, 0, cv::INTER_AREA);
-    if (!distort_x.empty()) {
-      cv::Mat pinhole = frame.clone();
-      cv::remap(pinhole, frame, distort_x, distort_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                cv::Scalar(70, 70, 70));
-    }
-    cv::GaussianBlur(frame, frame, cv::Size(0, 0), o.blur_sigma);
-    frame.convertTo(noisy, CV_32FC3);
-    for (int y = 0; y < noisy.rows; ++y)
-      for (int x = 0; x < noisy.cols; ++x) {
-        cv::Vec3f& p = noisy.at<cv::Vec3f>(y, x);
-        p += cv::Vec3f(noise(rng), noise(rng), noise(rng));
-      }
-    noisy.convertTo(frame, CV_8UC3);
+    const cv::Mat& frame = maker.frame(cam_from_board, rng);
     writer.write(frame);
     if (!o.png_dir.empty()) {
       char name[64];
       std::snprintf(name, sizeof name, "%04d.png", f);
-      fs::create_directories(o.png_dir, ec);
-      cv::imwrite((fs::path(o.png_dir) / name).string(), frame);
+      pngs.emplace_back();
+      if (!stage(fs::path(o.png_dir) / name, &pngs.back())) return kExitFailure;
+      if (!cv::imwrite(pngs.back().temp(), frame)) return cannot_write(fs::path(o.png_dir) / name);
     }
-    const Vec3 rvec = rodrigues_from_rotation(cam_from_board.rotation);
-    char line[256];
-    std::snprintf(line, sizeof line, "%d,%.6f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f\n", f, t, rvec.x(),
-                  rvec.y(), rvec.z(), cam_from_board.translation.x(),
-                  cam_from_board.translation.y(), cam_from_board.translation.z());
-    truth << line;
+    truth_out << truth_row(f, t, cam_from_board);
   }
   writer.release();
-
-  write_scene(fs::path(o.out_dir) / "scene.json");
+  truth_out.close();
+  if (!truth_out) return cannot_write(dir / "ground_truth.csv");
+  // The last check: a signal after it comes too late, the outputs are complete.
+  if (const int code = synth_stopped(o, frames)) return code;
+  std::vector<StagedFile*> commit = {&video, &truth, &calib_file, &scene, &texture};
+  for (StagedFile& png : pngs) commit.push_back(&png);
+  if (!commit_all(commit, &error)) {
+    std::cerr << "synth: " << error << "\n";
+    return kExitFailure;
+  }
   std::cerr << "synth: wrote " << frames << " frames to " << video_path << "\n";
   return kExitOk;
+}
+
+int run_synth_command(SynthCommand& c) {
+  c.options.stop_signal = stop_signal();  // SIGINT / SIGTERM: stopped at the next frame
+  return run_synth(c.options);
 }
 
 void add_synth_command(CLI::App& app, SynthCommand* c) {

@@ -9,6 +9,7 @@
 #error "commands/ is the CLI's layer: the pipeline and the Python module must not include it"
 #endif
 
+#include <atomic>
 #include <map>
 #include <string>
 
@@ -36,21 +37,28 @@ struct SynthOptions {
   double blur_sigma = 0.6;   // optical blur, pixels
   std::string codec = "mp4v";
   std::string png_dir;  // also write every frame losslessly as PNG here (empty: no)
+  // Set (to the signal's number) by a signal handler: the run stops at the next frame, removes
+  // its temporaries, writes nothing and returns 128 + the signal. Null: never stopped.
+  const std::atomic<int>* stop_signal = nullptr;
 };
 
-// Writes sample.mp4, calib.yml, scene.json, texture.png and ground_truth.csv into out_dir.
+// Writes sample.mp4, calib.yml, scene.json, texture.png and ground_truth.csv into out_dir (and
+// the frames into png_dir): each staged beside its final name and all renamed together at the
+// end, so that a stopped or failed run leaves none of them, not even in part.
 int run_synth(const SynthOptions& options);
 
 // ground_truth.csv as run_synth writes it (frame,time_s,rx,ry,rz,tx,ty,tz): cam_from_board by
 // frame; rows that do not parse are skipped.
 std::map<long, Pose> read_ground_truth(const std::string& path);
 
-// What `synth`'s command line fills; run_synth(options) runs it.
+// What `synth`'s command line fills.
 struct SynthCommand {
   CLI::App* sub = nullptr;  // the subcommand, once added
   SynthOptions options;
 };
 
 void add_synth_command(CLI::App& app, SynthCommand* command);
+// The parsed command run with the stop flag of SIGINT / SIGTERM (commands/stop_signals.hpp).
+int run_synth_command(SynthCommand& command);
 
 }  // namespace artrack::app

@@ -1,6 +1,7 @@
 #include "pipeline/solve_json.hpp"
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -23,6 +24,9 @@ using nlohmann::json;
 // of millions of points is a mistake, not a measurement). Lines and matching have their own,
 // smaller limits in core (kMaxNllLines, kMaxMatchModelPoints, kMaxMatchImagePoints).
 constexpr size_t kMaxSolvePoints = 100000;
+
+// Thrown from the parser's callback when a stop signal has come (run_solve's stop_signal).
+struct StoppedParse {};
 
 // An input error with the JSON path of the field at fault.
 struct FieldError {
@@ -337,14 +341,35 @@ bool parse_solve_options(const std::string& options_json, const Camera& camera,
 }
 
 int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
-              std::ostream& err) {
+              std::ostream& err, const std::atomic<int>* stop_signal) {
+  const auto stopped = [&](const std::string& when) {
+    const int sig = stop_signal ? stop_signal->load() : 0;
+    if (sig != 0)
+      err << "solve: stopped by "
+          << (sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal") << " " << when
+          << "; no output written\n";
+    return sig == 0 ? 0 : 128 + sig;
+  };
   json root;
   try {
-    root = json::parse(json_text);
+    if (stop_signal) {
+      // The parse of a large document is a long step (about 2 s for 100 MB): the flag is read
+      // at every 4096th element, and a signal ends the parse there.
+      long events = 0;
+      root = json::parse(json_text, [&](int, json::parse_event_t, json&) {
+        if (++events % 4096 == 0 && stop_signal->load() != 0) throw StoppedParse{};
+        return true;
+      });
+    } else {
+      root = json::parse(json_text);
+    }
+  } catch (const StoppedParse&) {
+    return stopped("while reading the input");
   } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
     err << source_name << ": not valid JSON: " << e.what() << "\n";
     return kExitBadInput;
   }
+  if (const int code = stopped("while reading the input")) return code;
   try {
     if (!root.is_object()) throw FieldError{"(top level)", "must be an object"};
     const Camera camera = parse_camera(root);
@@ -363,9 +388,17 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
     const json& problems = root.at("problems");
     if (!problems.is_array()) throw FieldError{"problems", "must be an array"};
     json results = json::array();
-    for (size_t i = 0; i < problems.size(); ++i)
+    for (size_t i = 0; i < problems.size(); ++i) {
+      // The results are written once all are solved: a run stopped between problems writes
+      // nothing, never a partial document.
+      if (const int code = stopped("after " + std::to_string(i) + " of " +
+                                   std::to_string(problems.size()) + " problems"))
+        return code;
       results.push_back(solve_one(problems[i], i, method, camera, options));
-    out << json{{"results", results}}.dump(1) << "\n";
+    }
+    const std::string text = json{{"results", results}}.dump(1);
+    if (const int code = stopped("after solving every problem")) return code;
+    out << text << "\n";
     return kExitOk;
   } catch (const FieldError& e) {
     err << source_name << ": " << e.field << ": " << e.reason << "\n";

@@ -825,15 +825,18 @@ int wait_for(pid_t pid, double limit_s = 120) {
 
 }  // namespace proc
 
-// What a signal leaves: nothing of the run's outputs, no temporary, one line saying so.
-void expect_stopped_cleanly(const fs::path& dir, int status, int sig, const std::string& when) {
+// What a signal leaves: nothing of the run's outputs (`outputs`, relative to `dir`: overlay's
+// by default), no temporary, one line saying so.
+void expect_stopped_cleanly(const fs::path& dir, int status, int sig, const std::string& when,
+                            const std::vector<std::string>& outputs = {
+                                "out/overlay.mp4", "out/poses.csv", "out/timing.json"}) {
   ASSERT_TRUE(WIFEXITED(status)) << when << ": ended by signal " << WTERMSIG(status)
                                  << " instead of stopping";
   EXPECT_EQ(WEXITSTATUS(status), 128 + sig) << when << ": " << read_all(dir / "log.txt");
   const std::string log = read_all(dir / "log.txt");
   EXPECT_NE(log.find(sig == SIGINT ? "stopped by SIGINT" : "stopped by SIGTERM"), std::string::npos)
       << when << ": " << log;
-  for (const char* name : {"out/overlay.mp4", "out/poses.csv", "out/timing.json"})
+  for (const std::string& name : outputs)
     EXPECT_FALSE(fs::exists(dir / name)) << when << ": " << name;
   EXPECT_TRUE(leftovers(dir).empty()) << when;
 }
@@ -898,6 +901,184 @@ TEST(Reliability, ASignalAtAnyStepEndsTheRunPromptlyWithNothingWritten) {
       const int status = proc::wait_for(pid);
       EXPECT_LT(seconds_since(sent), kStopWithinS) << when;
       expect_stopped_cleanly(dir, status, sig, when);
+    }
+}
+
+// `synth` stages every output (the clip, the ground truth, calib, scene, texture, the
+// --png-dir frames) beside its final name, like overlay. A signal mid-render stops it at the
+// next frame within kStopWithinS: none of the outputs, no temporary. Before, it wrote under
+// the final names and kept the default action: SIGTERM killed it with a partial clip and
+// ground truth in place. A temporary of a dead run of the same naming, planted in its folder,
+// is removed as overlay's are (the same StagedFile).
+TEST(Reliability, ASignalStopsSynthMidRenderWithNoClipLeft) {
+  constexpr double kStopWithinS = 2.0;
+  const fs::path dir = fresh_dir("rel_signal_synth");
+  const std::vector<std::string> outputs = {"clip/sample.mp4", "clip/ground_truth.csv",
+                                            "clip/calib.yml", "clip/scene.json",
+                                            "clip/texture.png", "frames/0000.png"};
+  const pid_t gone = fork();
+  ASSERT_GE(gone, 0);
+  if (gone == 0) _exit(0);
+  ::waitpid(gone, nullptr, 0);  // its id now names no process
+  for (const int sig : {SIGINT, SIGTERM}) {
+    const std::string when = sig == SIGINT ? "SIGINT" : "SIGTERM";
+    fs::remove_all(dir / "clip");
+    fs::remove_all(dir / "frames");
+    fs::create_directories(dir / "clip");
+    std::ofstream(dir / "clip" / (".sample." + std::to_string(gone) + "-0000beef.partial.mp4"))
+        << "stale";
+    // A minute of frames: minutes to render, so the signal always comes mid-render.
+    const pid_t pid = proc::start(dir, {"synth", "--out-dir", "clip", "--seconds", "60",
+                                        "--png-dir", "frames"});
+    ASSERT_GT(pid, 0);
+    // The clip's writer has started: its staged video exists (or, before, the clip itself).
+    const auto started = [&] {
+      for (const auto& path : leftovers(dir / "clip"))
+        if (path.find("/.sample.") != std::string::npos &&
+            path.find(std::to_string(gone)) == std::string::npos)
+          return true;
+      return fs::exists(dir / "clip/sample.mp4");
+    };
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (!started() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // a few frames in
+    const auto sent = std::chrono::steady_clock::now();
+    ::kill(pid, sig);
+    const int status = proc::wait_for(pid);
+    EXPECT_LT(seconds_since(sent), kStopWithinS) << when;
+    expect_stopped_cleanly(dir, status, sig, when, outputs);
+    EXPECT_FALSE(fs::exists(dir / "frames") && !fs::is_empty(dir / "frames")) << when;
+  }
+}
+
+// `solve` checks the flag while it reads and parses its input and between problems, and writes
+// its results only once every problem is solved: a signal at any of those steps is 130 / 143
+// with one line and nothing on standard output. Before, it kept the default action (killed by
+// the signal). Three moments: waiting on a standard input that never comes (the read returns at
+// the signal), a document of many problems mid-solve, and early in the run.
+TEST(Reliability, ASignalStopsSolveWithNothingWritten) {
+  constexpr double kStopWithinS = 2.0;
+  const fs::path dir = fresh_dir("rel_signal_solve");
+  {
+    // About 5 s of solving here in Release (each problem a noisy cube: POSIT, then OI).
+    json problems = json::array();
+    for (int i = 0; i < 20000; ++i) {
+      const double d = 0.01 * (i % 97);
+      problems.push_back(
+          {{"object_points",
+            {{0, 0, 0}, {10, 0, 0}, {10, 10, 0}, {0, 10, 0}, {0, 0, 10}, {10, 0, 10},
+             {10, 10, 10}, {0, 10, 10}}},
+           {"image_points",
+            {{0 + d, 0}, {80, -93 + d}, {245, -77}, {185 - d, 32}, {32, 135}, {99, 35 + d},
+             {247, 62}, {195, 179}}}});
+    }
+    std::ofstream(dir / "many.json")
+        << json{{"camera", {{"fx", 760}, {"fy", 760}, {"cx", 0}, {"cy", 0}}},
+                {"method", "posit+oi"},
+                {"problems", problems}}
+               .dump();
+  }
+  struct Moment {
+    std::string name;
+    std::vector<std::string> args;
+    int delay_ms;  // after the handler is in place
+  };
+  const std::vector<Moment> moments = {{"waiting on standard input", {"solve", "--input", "-"}, 300},
+                                       {"mid-solve", {"solve", "--input", "many.json"}, 1500},
+                                       {"early", {"solve", "--input", "many.json"}, 0}};
+  for (const Moment& m : moments)
+    for (const int sig : {SIGINT, SIGTERM}) {
+      const std::string when = m.name + ", " + (sig == SIGINT ? "SIGINT" : "SIGTERM");
+      // Standard input a pipe this test holds open and never writes to.
+      int input[2];
+      ASSERT_EQ(::pipe(input), 0);
+      const pid_t pid = fork();
+      ASSERT_GE(pid, 0);
+      if (pid == 0) {
+        ::dup2(input[0], STDIN_FILENO);
+        ::close(input[0]);
+        ::close(input[1]);
+        if (::chdir(dir.c_str()) != 0) _exit(126);
+        std::freopen("log.txt", "w", stderr);
+        std::freopen("log.txt", "a", stdout);
+        std::vector<char*> argv = {const_cast<char*>("artrack")};
+        for (const auto& a : m.args) argv.push_back(const_cast<char*>(a.c_str()));
+        argv.push_back(nullptr);
+        execv(ARTRACK_EXECUTABLE, argv.data());
+        _exit(127);
+      }
+      ::close(input[0]);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!proc::catches_sigterm(pid) && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      std::this_thread::sleep_for(std::chrono::milliseconds(m.delay_ms));
+      const auto sent = std::chrono::steady_clock::now();
+      ::kill(pid, sig);
+      const int status = proc::wait_for(pid);
+      ::close(input[1]);
+      EXPECT_LT(seconds_since(sent), kStopWithinS) << when;
+      expect_stopped_cleanly(dir, status, sig, when, {});
+      EXPECT_EQ(read_all(dir / "log.txt").find("results"), std::string::npos) << when;
+    }
+}
+
+// `regress` stages its golden files (--update), diff images and summary and renames them only
+// when every entry is done: a signal between entries, or while one reads its way to its frame,
+// is 130 / 143 with one line, no golden file replaced, no summary, no temporary. Before, it kept
+// the default action, and --update had rewritten the golden files of the entries done so far.
+TEST(Reliability, ASignalStopsRegressAndReplacesNoGoldenFile) {
+  constexpr double kStopWithinS = 2.0;
+  constexpr int kEntries = 8;
+  const fs::path dir = fresh_dir("rel_signal_regress");
+  json entries = json::array();
+  for (int k = 0; k < kEntries; ++k) {
+    const std::string name = "e" + std::to_string(k);
+    // Frame 250 of the sample: each entry decodes 250 frames before it renders.
+    entries.push_back({{"name", name}, {"video", kData + "/sample/sample.mp4"},
+                       {"calib", kData + "/sample/calib.yml"},
+                       {"scene", kData + "/sample/scene.json"}, {"frame", 250}});
+  }
+  std::ofstream(dir / "manifest.json") << json{{"entries", entries}}.dump();
+  for (const std::string mode : {"--update", "compare"})
+    for (const int sig : {SIGINT, SIGTERM}) {
+      const std::string when = mode + ", " + (sig == SIGINT ? "SIGINT" : "SIGTERM");
+      // Golden files that differ from what the entries render: compared, each entry fails
+      // and would write its diff images; updated, each would be replaced.
+      for (int k = 0; k < kEntries; ++k) {
+        fs::copy_file(kData + "/golden/sample_000.png", dir / ("e" + std::to_string(k) + ".png"),
+                      fs::copy_options::overwrite_existing);
+        fs::copy_file(kData + "/golden/sample_000.csv", dir / ("e" + std::to_string(k) + ".csv"),
+                      fs::copy_options::overwrite_existing);
+      }
+      fs::remove_all(dir / "rout");
+      std::vector<std::string> args = {"regress", "--manifest", "manifest.json", "--out-dir",
+                                       "rout"};
+      if (mode == "--update") args.push_back("--update");
+      const pid_t pid = proc::start(dir, args);
+      ASSERT_GT(pid, 0);
+      // 1.5 s after its handler is in place: in its first or second entry (each about a second
+      // here), reading frames or rendering.
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!proc::catches_sigterm(pid) && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+      const auto sent = std::chrono::steady_clock::now();
+      ::kill(pid, sig);
+      const int status = proc::wait_for(pid);
+      EXPECT_LT(seconds_since(sent), kStopWithinS) << when;
+      std::vector<std::string> outputs = {"rout/summary.json"};
+      for (int k = 0; k < kEntries; ++k) {
+        outputs.push_back("rout/e" + std::to_string(k) + "_diff.png");
+        outputs.push_back("rout/e" + std::to_string(k) + "_actual.png");
+        EXPECT_EQ(read_all(dir / ("e" + std::to_string(k) + ".png")),
+                  read_all(kData + "/golden/sample_000.png"))
+            << when << ": e" << k << ".png replaced";
+        EXPECT_EQ(read_all(dir / ("e" + std::to_string(k) + ".csv")),
+                  read_all(kData + "/golden/sample_000.csv"))
+            << when << ": e" << k << ".csv replaced";
+      }
+      expect_stopped_cleanly(dir, status, sig, when, outputs);
     }
 }
 
