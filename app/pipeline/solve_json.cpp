@@ -25,8 +25,27 @@ using nlohmann::json;
 // smaller limits in core (kMaxNllLines, kMaxMatchModelPoints, kMaxMatchImagePoints).
 constexpr size_t kMaxSolvePoints = 100000;
 
-// Thrown from the parser's callback when a stop signal has come (run_solve's stop_signal).
-struct StoppedParse {};
+// json::parse with the stop flag read at every 1024th object or array (a few dozen problems):
+// nlohmann's DOM parser with its start_object / start_array wrapped, so that a signal ends the
+// parse of a large document (about 4 s for 100 MB here), which is otherwise one long step. Not
+// json::parse's callback: that parser took 220 s for the 100 MB that json::parse read in 4 s.
+class StoppableParser : public nlohmann::detail::json_sax_dom_parser<json> {
+ public:
+  StoppableParser(json& root, const std::atomic<int>* stop)
+      : json_sax_dom_parser(root, /*allow_exceptions=*/true), stop_(stop) {}
+  bool start_object(std::size_t n) { return go_on() && json_sax_dom_parser::start_object(n); }
+  bool start_array(std::size_t n) { return go_on() && json_sax_dom_parser::start_array(n); }
+  bool stopped() const { return stopped_; }
+
+ private:
+  bool go_on() {
+    if (++opened_ % 1024 == 0 && stop_->load() != 0) stopped_ = true;
+    return !stopped_;
+  }
+  const std::atomic<int>* stop_;
+  long opened_ = 0;
+  bool stopped_ = false;
+};
 
 // An input error with the JSON path of the field at fault.
 struct FieldError {
@@ -353,18 +372,12 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
   json root;
   try {
     if (stop_signal) {
-      // The parse of a large document is a long step (about 2 s for 100 MB): the flag is read
-      // at every 4096th element, and a signal ends the parse there.
-      long events = 0;
-      root = json::parse(json_text, [&](int, json::parse_event_t, json&) {
-        if (++events % 4096 == 0 && stop_signal->load() != 0) throw StoppedParse{};
-        return true;
-      });
+      StoppableParser parser(root, stop_signal);
+      if (!json::sax_parse(json_text, &parser) && parser.stopped())
+        return stopped("while reading the input");
     } else {
       root = json::parse(json_text);
     }
-  } catch (const StoppedParse&) {
-    return stopped("while reading the input");
   } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
     err << source_name << ": not valid JSON: " << e.what() << "\n";
     return kExitBadInput;

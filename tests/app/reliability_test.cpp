@@ -956,14 +956,15 @@ TEST(Reliability, ASignalStopsSynthMidRenderWithNoClipLeft) {
 // its results only once every problem is solved: a signal at any of those steps is 130 / 143
 // with one line and nothing on standard output. Before, it kept the default action (killed by
 // the signal). Three moments: waiting on a standard input that never comes (the read returns at
-// the signal), a document of many problems mid-solve, and early in the run.
+// the signal), a document of many problems mid-run (parsing or solving), and early in the run.
 TEST(Reliability, ASignalStopsSolveWithNothingWritten) {
   constexpr double kStopWithinS = 2.0;
   const fs::path dir = fresh_dir("rel_signal_solve");
   {
-    // About 5 s of solving here in Release (each problem a noisy cube: POSIT, then OI).
+    // About 4 s of CPU here in Release (each problem a noisy cube: POSIT, then OI; 20000 took
+    // 1.2 s), so that the signal 1 s in always comes mid-run.
     json problems = json::array();
-    for (int i = 0; i < 20000; ++i) {
+    for (int i = 0; i < 60000; ++i) {
       const double d = 0.01 * (i % 97);
       problems.push_back(
           {{"object_points",
@@ -985,7 +986,7 @@ TEST(Reliability, ASignalStopsSolveWithNothingWritten) {
     int delay_ms;  // after the handler is in place
   };
   const std::vector<Moment> moments = {{"waiting on standard input", {"solve", "--input", "-"}, 300},
-                                       {"mid-solve", {"solve", "--input", "many.json"}, 1500},
+                                       {"mid-run", {"solve", "--input", "many.json"}, 1000},
                                        {"early", {"solve", "--input", "many.json"}, 0}};
   for (const Moment& m : moments)
     for (const int sig : {SIGINT, SIGTERM}) {
