@@ -14,7 +14,8 @@ find_package(Threads REQUIRED)
 add_library(artrack_pipeline STATIC pipeline/scene.cpp pipeline/overlay.cpp
                                     pipeline/output_files.cpp pipeline/reports.cpp
                                     pipeline/frame_source.cpp pipeline/runner.cpp
-                                    pipeline/solve_json.cpp pipeline/data_dir.cpp)
+                                    pipeline/solve_json.cpp pipeline/data_dir.cpp
+                                    pipeline/stop_signals.cpp)
 target_include_directories(artrack_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(artrack_pipeline PUBLIC artrack::core artrack::detect artrack::render
                       artrack::track nlohmann_json::nlohmann_json opencv_core opencv_imgproc
@@ -31,7 +32,6 @@ target_compile_definitions(artrack_pipeline PRIVATE ARTRACK_VERSION="${PROJECT_V
 file(RELATIVE_PATH ARTRACK_DATA_FROM_BINARY "/${CMAKE_INSTALL_BINDIR}"
      "/${CMAKE_INSTALL_DATADIR}/artrack")
 add_library(artrack_commands STATIC commands/overlay_command.cpp commands/solve_command.cpp
-                                    commands/stop_signals.cpp
                                     commands/synth_command.cpp commands/regress_command.cpp)
 target_link_libraries(artrack_commands PUBLIC artrack_pipeline CLI11::CLI11
                       PRIVATE artrack_warnings)

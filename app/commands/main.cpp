@@ -14,10 +14,10 @@
 #include "commands/overlay_command.hpp"
 #include "commands/regress_command.hpp"
 #include "commands/solve_command.hpp"
-#include "commands/stop_signals.hpp"
 #include "commands/synth_command.hpp"
 #include "pipeline/did_you_mean.hpp"
 #include "pipeline/exit_codes.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 namespace {

@@ -7,9 +7,9 @@
 #include <tuple>
 #include <vector>
 
-#include "commands/stop_signals.hpp"
 #include "pipeline/data_dir.hpp"
 #include "pipeline/exit_codes.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 

@@ -12,11 +12,11 @@
 
 #include "artrack/core/metrics.hpp"
 #include "artrack/detect/video_source.hpp"
-#include "commands/stop_signals.hpp"
 #include "pipeline/data_dir.hpp"
 #include "pipeline/exit_codes.hpp"
 #include "pipeline/output_files.hpp"
 #include "pipeline/stages.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 

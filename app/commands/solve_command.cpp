@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "artrack/detect/input_file.hpp"
-#include "commands/stop_signals.hpp"
 #include "pipeline/exit_codes.hpp"
 #include "pipeline/solve_json.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 

@@ -19,9 +19,9 @@
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/apriltag_detector.hpp"
 #include "artrack/detect/calibration.hpp"
-#include "commands/stop_signals.hpp"
 #include "pipeline/exit_codes.hpp"
 #include "pipeline/output_files.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 

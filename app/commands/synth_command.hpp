@@ -58,7 +58,7 @@ struct SynthCommand {
 };
 
 void add_synth_command(CLI::App& app, SynthCommand* command);
-// The parsed command run with the stop flag of SIGINT / SIGTERM (commands/stop_signals.hpp).
+// The parsed command run with the stop flag of SIGINT / SIGTERM (pipeline/stop_signals.hpp).
 int run_synth_command(SynthCommand& command);
 
 }  // namespace artrack::app

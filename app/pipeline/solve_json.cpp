@@ -1,7 +1,6 @@
 #include "pipeline/solve_json.hpp"
 
 #include <chrono>
-#include <csignal>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -13,6 +12,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/solve.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 
@@ -364,8 +364,7 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
   const auto stopped = [&](const std::string& when) {
     const int sig = stop_signal ? stop_signal->load() : 0;
     if (sig != 0)
-      err << "solve: stopped by "
-          << (sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "a signal") << " " << when
+      err << "solve: stopped by " << stop_signal_name(sig) << " " << when
           << "; no output written\n";
     return sig == 0 ? 0 : 128 + sig;
   };

@@ -1,13 +1,8 @@
 // SIGINT / SIGTERM for every command: a flag the command's long steps check, so that a signal
 // stops the run where it is, its temporaries removed and nothing final written (130 / 143).
+// In the pipeline because the four commands share it (a command's file includes no other
+// command's header); only the executable installs it (main.cpp), never the Python module.
 #pragma once
-
-// The CLI's layer: artrack_commands defines this for itself and for whatever links it (the
-// executable, the commands' tests). The pipeline and the Python module do not link it, so a
-// command's header included there fails to compile.
-#ifndef ARTRACK_COMMANDS_LAYER
-#error "commands/ is the CLI's layer: the pipeline and the Python module must not include it"
-#endif
 
 #include <atomic>
 

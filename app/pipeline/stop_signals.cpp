@@ -1,4 +1,4 @@
-#include "commands/stop_signals.hpp"
+#include "pipeline/stop_signals.hpp"
 
 #include <csignal>
 
