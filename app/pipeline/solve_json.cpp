@@ -12,6 +12,7 @@
 #include "artrack/core/correspondence.hpp"
 #include "artrack/core/metrics.hpp"
 #include "artrack/core/solve.hpp"
+#include "pipeline/stop_signals.hpp"
 
 namespace artrack::app {
 
@@ -23,6 +24,28 @@ using nlohmann::json;
 // of millions of points is a mistake, not a measurement). Lines and matching have their own,
 // smaller limits in core (kMaxNllLines, kMaxMatchModelPoints, kMaxMatchImagePoints).
 constexpr size_t kMaxSolvePoints = 100000;
+
+// json::parse with the stop flag read at every 1024th object or array (a few dozen problems):
+// nlohmann's DOM parser with its start_object / start_array wrapped, so that a signal ends the
+// parse of a large document (about 4 s for 100 MB here), which is otherwise one long step. Not
+// json::parse's callback: that parser took 220 s for the 100 MB that json::parse read in 4 s.
+class StoppableParser : public nlohmann::detail::json_sax_dom_parser<json> {
+ public:
+  StoppableParser(json& root, const std::atomic<int>* stop)
+      : json_sax_dom_parser(root, /*allow_exceptions=*/true), stop_(stop) {}
+  bool start_object(std::size_t n) { return go_on() && json_sax_dom_parser::start_object(n); }
+  bool start_array(std::size_t n) { return go_on() && json_sax_dom_parser::start_array(n); }
+  bool stopped() const { return stopped_; }
+
+ private:
+  bool go_on() {
+    if (++opened_ % 1024 == 0 && stop_->load() != 0) stopped_ = true;
+    return !stopped_;
+  }
+  const std::atomic<int>* stop_;
+  long opened_ = 0;
+  bool stopped_ = false;
+};
 
 // An input error with the JSON path of the field at fault.
 struct FieldError {
@@ -337,14 +360,28 @@ bool parse_solve_options(const std::string& options_json, const Camera& camera,
 }
 
 int run_solve(const std::string& json_text, const std::string& source_name, std::ostream& out,
-              std::ostream& err) {
+              std::ostream& err, const std::atomic<int>* stop_signal) {
+  const auto stopped = [&](const std::string& when) {
+    const int sig = stop_signal ? stop_signal->load() : 0;
+    if (sig != 0)
+      err << "solve: stopped by " << stop_signal_name(sig) << " " << when
+          << "; no output written\n";
+    return sig == 0 ? 0 : 128 + sig;
+  };
   json root;
   try {
-    root = json::parse(json_text);
+    if (stop_signal) {
+      StoppableParser parser(root, stop_signal);
+      if (!json::sax_parse(json_text, &parser) && parser.stopped())
+        return stopped("while reading the input");
+    } else {
+      root = json::parse(json_text);
+    }
   } catch (const json::exception& e) {  // syntax, and numbers out of range (1e400)
     err << source_name << ": not valid JSON: " << e.what() << "\n";
     return kExitBadInput;
   }
+  if (const int code = stopped("while reading the input")) return code;
   try {
     if (!root.is_object()) throw FieldError{"(top level)", "must be an object"};
     const Camera camera = parse_camera(root);
@@ -363,9 +400,17 @@ int run_solve(const std::string& json_text, const std::string& source_name, std:
     const json& problems = root.at("problems");
     if (!problems.is_array()) throw FieldError{"problems", "must be an array"};
     json results = json::array();
-    for (size_t i = 0; i < problems.size(); ++i)
+    for (size_t i = 0; i < problems.size(); ++i) {
+      // The results are written once all are solved: a run stopped between problems writes
+      // nothing, never a partial document.
+      if (const int code = stopped("after " + std::to_string(i) + " of " +
+                                   std::to_string(problems.size()) + " problems"))
+        return code;
       results.push_back(solve_one(problems[i], i, method, camera, options));
-    out << json{{"results", results}}.dump(1) << "\n";
+    }
+    const std::string text = json{{"results", results}}.dump(1);
+    if (const int code = stopped("after solving every problem")) return code;
+    out << text << "\n";
     return kExitOk;
   } catch (const FieldError& e) {
     err << source_name << ": " << e.field << ": " << e.reason << "\n";
