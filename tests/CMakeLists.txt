@@ -56,7 +56,7 @@ gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONME
 add_library(artrack_rendered_objects STATIC common/rendered_objects.cpp common/object_scenes.cpp)
 target_compile_definitions(artrack_rendered_objects PRIVATE
                            ARTRACK_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-target_link_libraries(artrack_rendered_objects PUBLIC artrack::detect artrack::render opencv_imgproc
+target_link_libraries(artrack_rendered_objects PUBLIC artrack::detect artrack::render artrack_dot_scenes opencv_imgproc
                       opencv_imgcodecs
                       PRIVATE artrack_warnings)
 target_include_directories(artrack_rendered_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -7,9 +7,11 @@
 // frames in view, drawn within 2 px (the die: modulo its symmetries), drawn wrong (beyond 5 px;
 // the goal is 0), uncertain, and the worst whole-frame search time.
 //
-//   dots_bench [--seed S] [--count N] [--die] [--verbose]
+//   dots_bench [--seed S] [--count N] [--die] [--verbose] [--untimed]
 //     sequences S .. S+N-1 (default 1000, 40); --die: the die's rows only; --verbose: a line
-//     a frame
+//     a frame; --untimed: the whole-frame search bounded by its count of bases, not by the
+//     clock (search_budget_ms 0, as object_bench's --untimed): the same figures on any machine
+//     under any load (the search times are still printed, but bound nothing)
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -26,6 +28,7 @@ int main(int argc, char** argv) {
   unsigned seed = 1000;
   int count = 40;
   bool verbose = false, die_only = false;
+  double budget_ms = 30;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
       seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
@@ -35,8 +38,10 @@ int main(int argc, char** argv) {
       verbose = true;
     } else if (!std::strcmp(argv[i], "--die")) {
       die_only = true;
+    } else if (!std::strcmp(argv[i], "--untimed")) {
+      budget_ms = 0;
     } else {
-      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--die] [--verbose]\n");
+      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--die] [--verbose] [--untimed]\n");
       return 2;
     }
   }
@@ -78,9 +83,9 @@ int main(int argc, char** argv) {
       if (verbose)
         std::printf("seed %u: die, %d spurious, blur %.2f px, noise %.1f\n no first pose:\n",
                     die.seed, die.spurious, die.blur_px, die.noise_grey);
-      add("die (no first pose)", track_dots(d, false, 30, verbose));
+      add("die (no first pose)", track_dots(d, false, budget_ms, verbose));
       if (verbose) std::printf(" first pose:\n");
-      add("die (first pose)", track_dots(d, true, 30, verbose));
+      add("die (first pose)", track_dots(d, true, budget_ms, verbose));
     }
     if (die_only) continue;
     const DotSequence s = render_dots(scene);
@@ -90,13 +95,14 @@ int main(int argc, char** argv) {
                   scene.spurious, scene.blur_px, scene.noise_grey);
     if (scene.target != DotTarget::constellation) {
       if (verbose) std::printf(" no first pose:\n");
-      add(name + " (no first pose)", track_dots(s, false, 30, verbose));
+      add(name + " (no first pose)", track_dots(s, false, budget_ms, verbose));
     }
     if (verbose) std::printf(" first pose:\n");
-    add(name + " (first pose)", track_dots(s, true, 30, verbose));
+    add(name + " (first pose)", track_dots(s, true, budget_ms, verbose));
   }
-  std::printf("dots_bench: seeds %u-%u (%d sequences of 30 frames, 640x480)\n", seed,
-              seed + static_cast<unsigned>(count) - 1, count);
+  std::printf("dots_bench: seeds %u-%u (%d sequences of 30 frames, 640x480)%s\n", seed,
+              seed + static_cast<unsigned>(count) - 1, count,
+              budget_ms > 0 ? "" : ", untimed (search bounded by 60000 bases)");
   std::printf("%-28s %5s %8s %14s %11s %10s %11s %10s\n", "target", "seqs", "in view",
               "right drawn", "wrong drawn", "uncertain", "worst right", "search max");
   for (const auto& [key, r] : rows) {

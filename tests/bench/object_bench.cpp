@@ -20,9 +20,19 @@
 // frame of ours; --dump DIR: every 5th frame as PNG, and with the true model edges drawn;
 // --untimed: ours with search_budget_ms 0 (the whole-frame search bounded by its basis count:
 // the same tallies on any machine and under any load, for comparing two builds).
+// --library objects|dots|all: the edge objects (the default: the sequences as before the dot
+// targets), the dot targets alone (a 4-dot and a 5-dot plate, a 3D constellation, the die as
+// its pips: issue 22 item 4), or both (a seed's own stream picks a dot target in 4 of 9, and a
+// seed that draws an edge object draws the same sequence as with `objects`). A dot target is
+// tracked by the point path (a corner_object of bright_blobs, as dots_bench tracks it:
+// tests/common/dot_scenes.hpp's dot_tracking), from the perturbed first pose and without one;
+// it is in view when every dot it shows is (dots_bench's rule), right within 2 px of the mean
+// image distance of those dots (modulo the die's symmetries); its search time is the match's
+// (track() on the frame's blobs, the detector's time apart). ViSP's trackers (--peer) have no
+// model of dots: they skip those sequences.
 //
 //   object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T] [--trace]
-//                [--dump DIR] [--untimed]
+//                [--dump DIR] [--untimed] [--library objects|dots|all]
 #include <fcntl.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -42,6 +52,7 @@
 #include <thread>
 #include <vector>
 
+#include "artrack/detect/blobs.hpp"
 #include "artrack/track/object_tracker.hpp"
 #include "common/object_scenes.hpp"
 #include "common/rendered_objects.hpp"
@@ -134,6 +145,7 @@ const char* const kTrackerShort[kTrackers] = {"ours", "ours-noprior", "visp-edge
 
 struct SeqResult {
   std::uint32_t seed = 0;
+  bool dots = false;  // a dot target (tracked by its blobs; no peer)
   std::string object, print, light, path, distractor, background;
   std::vector<double> in_view;
   std::vector<bool> occluded;
@@ -145,6 +157,7 @@ struct SeqResult {
 
 struct Tally {
   int seqs = 0, frames = 0, in_view = 0, right_tracked = 0, wrong_tracked = 0;
+  int posed_in_view = 0;  // in-view frames posed (tracked or uncertain)
   int events = 0, never = 0, reacq_worst = 0;
   double reacq_sum = 0;
   double worst_ms = 0, worst_search_ms = 0;
@@ -152,6 +165,7 @@ struct Tally {
   int worst_frame = -1, worst_search_frame = -1;
   void add(const Tally& o) {
     seqs += o.seqs, frames += o.frames, in_view += o.in_view, right_tracked += o.right_tracked;
+    posed_in_view += o.posed_in_view;
     wrong_tracked += o.wrong_tracked, events += o.events, never += o.never, reacq_sum += o.reacq_sum;
     reacq_worst = std::max(reacq_worst, o.reacq_worst);
     if (o.worst_ms > worst_ms) worst_ms = o.worst_ms, worst_seed = o.worst_seed, worst_frame = o.worst_frame;
@@ -170,20 +184,26 @@ struct Tally {
 };
 
 // In view: at least half the outline; back: 60 % and not occluded; gone: under 40 % or occluded.
+// A dot target: in view and back when every dot it shows is in view (its in_view share is 1),
+// gone otherwise (the point path poses a target from all of its dots, or a die's face from
+// its pips: dots_bench's rule).
 constexpr double kInView = 0.5, kBack = 0.6, kGone = 0.4;
 
 Tally tally(const SeqResult& s, const SeqRun& run) {
   Tally t;
   t.seqs = 1;
+  const double in_view_at = s.dots ? 1.0 : kInView, back_at = s.dots ? 1.0 : kBack,
+               gone_below = s.dots ? 1.0 : kGone;
   bool pending = false;
   int start = -1;
   for (size_t f = 0; f < run.frames.size(); ++f) {
     const FrameResult& r = run.frames[f];
     const bool good = r.tracked && r.error <= kWithinPx;
     ++t.frames;
-    if (s.in_view[f] >= kInView) {
+    if (s.in_view[f] >= in_view_at) {
       ++t.in_view;
       t.right_tracked += good;
+      t.posed_in_view += r.posed;
     }
     t.wrong_tracked += r.tracked && r.error > kWrongPx;
     if (r.ms > t.worst_ms) t.worst_ms = r.ms, t.worst_seed = s.seed, t.worst_frame = static_cast<int>(f);
@@ -191,8 +211,8 @@ Tally tally(const SeqResult& s, const SeqRun& run) {
       t.worst_search_ms = r.search_ms, t.worst_search_seed = s.seed, t.worst_search_frame = static_cast<int>(f);
     // Re-acquisition: after a frame with the object gone or not tracked, from the first frame
     // it is back in view, the frames until it is tracked and right again.
-    const bool gone = s.in_view[f] < kGone || s.occluded[f];
-    const bool back = s.in_view[f] >= kBack && !s.occluded[f];
+    const bool gone = s.in_view[f] < gone_below || s.occluded[f];
+    const bool back = s.in_view[f] >= back_at && !s.occluded[f];
     if (pending) {
       if (gone)
         start = -1;
@@ -269,6 +289,36 @@ SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   return run;
 }
 
+// A dot target: the point path on the frame's bright blobs (dot_scenes' dot_tracking, as
+// dots_bench runs it), from the perturbed first pose or without one.
+SeqRun run_dots_generated(const gen::GeneratedSequence& s, bool prior) {
+  gen::DotTracking dt = gen::dot_tracking(s.dot, g_untimed ? 0 : 30);
+  if (prior) dt.options.initial_cam_from_target = gen::perturbed_first_pose(s);
+  artrack::track::ObjectTracker tracker(dt.model, dt.options, s.camera);
+  artrack::track::TargetState state;
+  SeqRun run;
+  for (size_t f = 0; f < s.gray.size(); ++f) {
+    const std::vector<cv::Point2d> blobs = artrack::detect::detect_blobs(s.gray[f]);
+    const auto t0 = Clock::now();
+    const artrack::track::ObjectTrack t = tracker.track(state, blobs, nullptr);
+    FrameResult r;
+    r.ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    r.posed = t.status == artrack::track::TargetStatus::ok;
+    r.tracked = r.posed && !t.uncertain;
+    r.searched = t.searched;
+    r.search_ms = r.ms;  // the match's time where the whole frame was searched (dots_bench's)
+    if (r.posed) r.error = gen::dot_error_px(s.dot, s.camera, s.scored[f], s.truth[f], t.cam_from_target);
+    if (g_trace)
+      std::printf("trace seed %u %s %s frame %zu: in_view %.2f%s status %d uncertain %d searched %d error "
+                  "%.2f px, rms %.2f px, %zu blobs, %.1f ms\n",
+                  s.seed, s.object.c_str(), prior ? "prior" : "noprior", f, s.in_view[f],
+                  s.occluded[f] ? " occluded" : "", static_cast<int>(t.status), t.uncertain, t.searched,
+                  r.error, t.rms_px, blobs.size(), r.ms);
+    run.frames.push_back(r);
+  }
+  return run;
+}
+
 SeqRun run_peer_generated(const gen::GeneratedSequence& s, int which, const std::filesystem::path& dir,
                           std::string* error) {
   artrack::bench::GenericSetup setup;
@@ -323,17 +373,20 @@ void print_summary(const Tally& t) {
   std::printf("\n");
 }
 
+// posed: in-view frames posed (tracked or uncertain); search ms: the worst whole-frame search.
 void print_table(const char* what, const std::map<std::string, Tally>& rows) {
-  std::printf("  %-11s %4s %7s %9s %6s %9s %7s %5s %8s\n", what, "seqs", "in-view", "right+trk", "%",
-              "wrong+trk", "reacq", "never", "worst ms");
+  std::printf("  %-13s %4s %7s %6s %9s %6s %9s %7s %5s %8s %9s\n", what, "seqs", "in-view", "posed",
+              "right+trk", "%", "wrong+trk", "reacq", "never", "worst ms", "search ms");
   for (const auto& [name, t] : rows)
-    std::printf("  %-11s %4d %7d %9d %6.1f %9d %7s %5d %8.1f\n", name.c_str(), t.seqs, t.in_view,
-                t.right_tracked, t.in_view ? 100.0 * t.right_tracked / t.in_view : 0.0, t.wrong_tracked,
-                t.reacq().c_str(), t.never, t.worst_ms);
+    std::printf("  %-13s %4d %7d %6d %9d %6.1f %9d %7s %5d %8.1f %9.1f\n", name.c_str(), t.seqs, t.in_view,
+                t.posed_in_view, t.right_tracked, t.in_view ? 100.0 * t.right_tracked / t.in_view : 0.0,
+                t.wrong_tracked, t.reacq().c_str(), t.never, t.worst_ms, t.worst_search_ms);
 }
 
+// Long (about 155 lines): the run (threads, the peers' silencing) and its report in one
+// place, so that what is printed is visibly what was run.
 int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool verbose, int threads,
-                   const std::string& dump) {
+                   const std::string& dump, gen::Library library) {
   const std::string status = gen::background_photos_status();
   if (!status.empty()) {
     std::fprintf(stderr, "object_bench: %s\n", status.c_str());
@@ -349,14 +402,18 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
     for (int i = next++; i < count; i = next++) {
       SeqResult& r = results[static_cast<size_t>(i)];
       const auto t0 = Clock::now();
-      const gen::GeneratedSequence s = gen::generate_sequence(seed + static_cast<std::uint32_t>(i), frames);
+      const gen::GeneratedSequence s =
+          gen::generate_sequence(seed + static_cast<std::uint32_t>(i), frames, true, library);
       r.render_s = std::chrono::duration<double>(Clock::now() - t0).count();
       r.seed = s.seed;
       r.object = s.object, r.print = s.print, r.light = s.light, r.path = s.path;
       r.distractor = s.distractor, r.background = s.background;
       r.in_view = s.in_view;
       r.occluded = s.occluded;
-      if (!s.truth.empty()) r.start_px = gen::visible_corner_error_px(s, 0, gen::perturbed_first_pose(s));
+      r.dots = s.dots;
+      if (!s.truth.empty())
+        r.start_px = s.dots ? gen::dot_error_px(s.dot, s.camera, s.scored[0], s.truth[0], gen::perturbed_first_pose(s))
+                            : gen::visible_corner_error_px(s, 0, gen::perturbed_first_pose(s));
       if (s.gray.empty()) {
         r.error = "no OSMesa context";
         continue;
@@ -383,6 +440,11 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
           cv::imwrite(base + ".png", s.gray[f]);
           cv::imwrite(base + "_truth.png", c);
         }
+      if (s.dots) {
+        r.runs.push_back(run_dots_generated(s, true));
+        r.runs.push_back(run_dots_generated(s, false));
+        continue;  // no peer has a model of dots
+      }
       r.runs.push_back(run_ours_generated(s, true));
       r.runs.push_back(run_ours_generated(s, false));
       if (peer)
@@ -430,13 +492,18 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
               "under %.0f %% or occluded or not tracked, until tracked and right (never: not by the end)\n",
               seed, seed + static_cast<std::uint32_t>(count) - 1, frames, 100 * kInView, kWithinPx, kWrongPx,
               100 * kBack, 100 * kGone);
+  if (library != gen::Library::objects)
+    std::printf("dot targets (plate4, plate5, constellation, dot_die): in view, and back, when every dot they show\n"
+                "is (inside the image, resolved, not behind the panel); right: the mean image distance of those\n"
+                "dots within %.0f px (the die modulo its symmetries); search ms: the match's (track() on the blobs)\n",
+                kWithinPx);
   if (verbose) {
     std::printf("\nseed  object   print     light  path       distractor start | per tracker: in-view "
                 "right+trk wrong+trk reacq never worst-ms  [background]\n");
     for (const SeqResult& r : results) {
       std::printf("%-5u %-8s %-9s %-6s %-10s %-10s %5.1f", r.seed, r.object.c_str(), r.print.c_str(),
                   r.light.c_str(), r.path.c_str(), r.distractor.c_str(), r.start_px);
-      for (int k = 0; k < trackers; ++k) {
+      for (int k = 0; k < trackers && k < static_cast<int>(r.runs.size()); ++k) {
         const Tally t = tally(r, r.runs[static_cast<size_t>(k)]);
         std::printf(" | %s %d %d %d %s %d %.0f", kTrackerShort[k], t.in_view, t.right_tracked, t.wrong_tracked,
                     t.reacq().c_str(), t.never, t.worst_ms);
@@ -446,16 +513,23 @@ int generated_mode(std::uint32_t seed, int count, int frames, bool peer, bool ve
   }
   for (int k = 0; k < trackers; ++k) {
     Tally all;
-    std::map<std::string, Tally> by_path, by_object, by_print;
+    std::map<std::string, Tally> by_path, by_object, by_print, by_kind;
     for (const SeqResult& r : results) {
+      if (k >= static_cast<int>(r.runs.size())) continue;  // a dot target: no peer
       const Tally t = tally(r, r.runs[static_cast<size_t>(k)]);
       all.add(t);
       by_path[r.path].add(t);
       by_object[r.object].add(t);
       by_print[r.print].add(t);
+      by_kind[r.dots ? "dot targets" : "edge objects"].add(t);
     }
-    std::printf("\n%s\n", kTrackerNames[k]);
+    if (all.seqs == 0) continue;
+    std::printf("\n%s%s\n", kTrackerNames[k],
+                k < 2 && library != gen::Library::objects
+                    ? " (dot targets: bright blobs, the point path; edge objects: outline)"
+                    : "");
     print_summary(all);
+    if (library == gen::Library::all) print_table("kind", by_kind);
     print_table("path", by_path);
     print_table("object", by_object);
     print_table("print", by_print);
@@ -481,6 +555,7 @@ int main(int argc, char** argv) {
   long seed = 0;
   int count = 1, frames = 30, threads = 2;
   std::string dump;
+  artrack::testing::Library library = artrack::testing::Library::objects;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) {
       repeats = std::max(1, std::atoi(argv[++i]));
@@ -499,6 +574,13 @@ int main(int argc, char** argv) {
       dump = argv[++i];
     } else if (!std::strcmp(argv[i], "--untimed")) {
       g_untimed = true;
+    } else if (!std::strcmp(argv[i], "--library") && i + 1 < argc &&
+               (!std::strcmp(argv[i + 1], "objects") || !std::strcmp(argv[i + 1], "dots") ||
+                !std::strcmp(argv[i + 1], "all"))) {
+      const std::string l = argv[++i];
+      library = l == "dots"  ? artrack::testing::Library::dots
+                : l == "all" ? artrack::testing::Library::all
+                             : artrack::testing::Library::objects;
     } else if (!std::strcmp(argv[i], "--no-texture")) {
       g_texture = false;
     } else if (!std::strcmp(argv[i], "--texture-vouches")) {
@@ -515,12 +597,13 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: object_bench [--repeats N] [--scene NAME]\n"
                    "       object_bench --seed S --count N [--frames F] [--peer] [--verbose] [--threads T]"
-                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches] [--no-relocalize]\n");
+                   " [--trace] [--dump DIR] [--untimed] [--no-texture] [--texture-vouches] [--no-relocalize]\n"
+                   "                    [--library objects|dots|all]\n");
       return 2;
     }
   }
   if (generated)
-    return generated_mode(static_cast<std::uint32_t>(seed), count, frames, peer, verbose, threads, dump);
+    return generated_mode(static_cast<std::uint32_t>(seed), count, frames, peer, verbose, threads, dump, library);
   using artrack::testing::Scene;
   using E = artrack::track::TrackingOptions::Edges;
   const std::filesystem::path dir =

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -99,22 +100,152 @@ std::string to_string(DotTarget target) {
   return "?";
 }
 
+DotModel dot_model(DotTarget target, double dot_radius) {
+  DotModel m;
+  m.target = target;
+  m.points = model_points(target);
+  m.flat = target != DotTarget::constellation && target != DotTarget::die;
+  const bool die = target == DotTarget::die;
+  m.dot_radius = die ? kPipRadius : dot_radius;
+  if (die) {
+    const std::vector<DieFace> faces = die_faces();
+    for (size_t f = 0; f < faces.size(); ++f) {
+      std::vector<int> ring;
+      for (size_t k = 0; k < kRing.size(); ++k) ring.push_back(static_cast<int>(f * kRing.size() + k));
+      m.faces.push_back(ring);
+      const DieFace& d = faces[f];
+      m.drawn.push_back({d.centre - kDieHalf * (d.u + d.v), d.u, d.v, d.normal, 2 * kDieHalf,
+                         2 * kDieHalf, ring});
+    }
+    m.symmetries = cube_symmetries(Vec3::Zero());
+  } else if (m.flat) {
+    // The dark plate, 2 cm round the dots (render_dots draws the same).
+    Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+    for (const Vec3& p : m.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    DotFace plate{Vec3(lo.x() - 0.02, lo.y() - 0.02, 0), Vec3::UnitX(), Vec3::UnitY(), Vec3::UnitZ(),
+                  hi.x() - lo.x() + 0.04, hi.y() - lo.y() + 0.04, {}};
+    for (size_t i = 0; i < m.points.size(); ++i) plate.dots.push_back(static_cast<int>(i));
+    m.drawn.push_back(plate);
+  }
+  return m;
+}
+
+DotsShown dots_shown(const DotModel& model, const Camera& camera, cv::Size size, const Pose& pose) {
+  DotsShown out;
+  bool visible = true;
+  auto inside = [&](const Vec2& c, double radius_px) {
+    return c.x() > radius_px + 2 && c.x() < size.width - radius_px - 2 && c.y() > radius_px + 2 &&
+           c.y() < size.height - radius_px - 2;
+  };
+  if (model.target == DotTarget::die) {
+    // The faces within 65 degrees of the line of sight (the tracker's face_appear_deg), none
+    // reaching behind the camera.
+    bool any = false;
+    const std::vector<DieFace> faces = die_faces();
+    for (size_t fc = 0; fc < faces.size(); ++fc) {
+      const DieFace& face = faces[fc];
+      const Vec3 c = pose * face.centre;
+      const double cosine = -(pose.rotation * face.normal).dot(c.normalized());
+      if (!(cosine > 0)) continue;
+      bool front = true;
+      for (const auto& [a, b] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}})
+        front &= front && (pose * (face.centre + kDieHalf * (a * face.u + b * face.v))).z() > 0.01;
+      if (!front) continue;
+      const bool seen = cosine > std::cos(65 * M_PI / 180);
+      any |= seen;
+      if (!seen) continue;
+      for (size_t k = 0; k < kRing.size(); ++k) {
+        const int id = static_cast<int>(fc * kRing.size() + k);
+        const Vec3 q = pose * model.points[id];
+        const double radius_px = camera.fx * model.dot_radius / q.z();
+        const bool ok = inside(camera.project(q), radius_px) && radius_px * cosine > 1.0;
+        out.scored.push_back(id);
+        out.resolved.push_back(ok);
+        visible &= ok;
+      }
+    }
+    out.all_in_view = visible && any;
+    return out;
+  }
+  for (size_t id = 0; id < model.points.size(); ++id) {
+    const Vec3 q = pose * model.points[id];
+    const double radius_px = camera.fx * model.dot_radius / q.z();
+    const bool ok =
+        inside(camera.project(q), radius_px) &&
+        radius_px * std::abs((pose.rotation * Vec3::UnitZ()).z()) > (model.flat ? 1.0 : 0.0) &&
+        radius_px >= 1.5;
+    out.scored.push_back(static_cast<int>(id));
+    out.resolved.push_back(ok);
+    visible &= ok;
+  }
+  out.all_in_view = visible;
+  return out;
+}
+
+double dot_error_px(const DotModel& model, const Camera& camera, const std::vector<int>& scored,
+                    const Pose& truth, const Pose& pose) {
+  const Pose identity;
+  const std::vector<Pose> images =
+      model.symmetries.empty() ? std::vector<Pose>{identity} : model.symmetries;
+  double error = std::numeric_limits<double>::infinity();
+  for (const Pose& sym : images) {
+    double e = 0;
+    for (int id : scored) {
+      const Vec3& p = model.points[id];
+      e += (camera.project(pose * sym * p) - camera.project(truth * p)).norm() /
+           static_cast<double>(scored.size());
+    }
+    error = std::min(error, e);
+  }
+  return error;
+}
+
+DotTracking dot_tracking(const DotModel& m, double budget_ms) {
+  DotTracking t;
+  t.model.name = "dots";
+  t.model.kind = detect::TargetModel::Kind::corner_object;
+  t.model.detector = detect::TargetModel::PointDetector::bright_blobs;
+  t.model.points = m.points;
+  t.model.faces = m.faces;
+  t.options.symmetries = m.symmetries;
+  if (m.flat) t.options.facing = m.facing;
+  t.options.search_budget_ms = budget_ms;
+  // Without a clock budget, a count of bases about what 30 ms allows on a quiet machine.
+  if (budget_ms <= 0) t.options.search_max_bases = 60'000;
+  return t;
+}
+
+std::vector<Spot> draw_spots(std::mt19937& rng, int n, cv::Size size) {
+  std::uniform_real_distribution<double> unit(0, 1);
+  const double w = size.width - 10, h = size.height - 10;
+  std::vector<Spot> spots;
+  for (int k = 0; k < n; ++k)
+    spots.push_back({Vec2(5 + unit(rng) * w, 5 + unit(rng) * h), 1.5 + unit(rng) * 4.5,
+                     150 + unit(rng) * 100});
+  return spots;
+}
+
+void paint_spots(cv::Mat& image, const std::vector<Spot>& spots, const cv::Rect2d& skip) {
+  for (const Spot& sp : spots)
+    if (!(skip.area() > 0 && skip.contains(cv::Point2d(sp.at.x(), sp.at.y()))))
+      cv::circle(image, to_fixed(sp.at), static_cast<int>(sp.radius * kSub),
+                 cv::Scalar::all(sp.level), cv::FILLED, cv::LINE_AA, kShift);
+}
+
 DotSequence render_dots(const DotScene& scene) {
   DotSequence s;
   s.camera.fx = s.camera.fy = kFocal;
   s.camera.cx = 319.5;
   s.camera.cy = 239.5;
-  s.points = model_points(scene.target);
-  s.flat = scene.target != DotTarget::constellation && scene.target != DotTarget::die;
+  const DotModel model = dot_model(scene.target, scene.dot_radius);
+  s.points = model.points;
+  s.flat = model.flat;
+  s.facing = model.facing;
+  s.faces = model.faces;
+  s.symmetries = model.symmetries;
   const bool die = scene.target == DotTarget::die;
   const std::vector<DieFace> faces = die ? die_faces() : std::vector<DieFace>{};
-  for (size_t f = 0; f < faces.size(); ++f) {
-    std::vector<int> ring;
-    for (size_t k = 0; k < kRing.size(); ++k) ring.push_back(static_cast<int>(f * kRing.size() + k));
-    s.faces.push_back(ring);
-  }
-  if (die) s.symmetries = cube_symmetries(Vec3::Zero());
-  const double dot_radius = die ? kPipRadius : scene.dot_radius;
+  const double dot_radius = model.dot_radius;
   std::mt19937 rng(scene.seed);
   std::uniform_real_distribution<double> unit(0, 1);
 
@@ -133,14 +264,7 @@ DotSequence render_dots(const DotScene& scene) {
     cv::rectangle(background, a, b, cv::Scalar(k % 2 ? 235 : 30), cv::FILLED);
   }
   // Spurious spots: fixed in the scene (lamps, reflections), each a few pixels across.
-  struct Spot {
-    Vec2 at;
-    double radius, level;
-  };
-  std::vector<Spot> spots;
-  for (int k = 0; k < scene.spurious; ++k)
-    spots.push_back({Vec2(5 + unit(rng) * 630, 5 + unit(rng) * 470), 1.5 + unit(rng) * 4.5,
-                     150 + unit(rng) * 100});
+  const std::vector<Spot> spots = draw_spots(rng, scene.spurious, s.size);
 
   // The camera path: around the target at 0.35-0.7 m, tilted 10-55 degrees off its normal,
   // turning and drifting so that the target crosses part of the image.
@@ -169,7 +293,6 @@ DotSequence render_dots(const DotScene& scene) {
 
     cv::Mat image = background.clone();
     std::vector<cv::Point> polygon;
-    bool visible = true;
     if (s.flat) {
       // The dark plate, 2 cm around the dots.
       double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
@@ -190,14 +313,10 @@ DotSequence render_dots(const DotScene& scene) {
       if (in_front) cv::fillPoly(image, std::vector<std::vector<cv::Point>>{plate}, cv::Scalar(25),
                                  cv::LINE_AA, kShift);
     }
-    for (const Spot& sp : spots)
-      cv::circle(image, to_fixed(sp.at), static_cast<int>(sp.radius * kSub), cv::Scalar(sp.level),
-                 cv::FILLED, cv::LINE_AA, kShift);
-    std::vector<int> scored;
+    paint_spots(image, spots);
     if (die) {
       // The black body: the faces turned to the camera (a convex body: they do not overlap),
       // then the pips of those faces, each a disc in its face's plane.
-      bool any = false;
       for (size_t fc = 0; fc < faces.size(); ++fc) {
         const DieFace& face = faces[fc];
         const Vec3 c = pose * face.centre;
@@ -213,48 +332,29 @@ DotSequence render_dots(const DotScene& scene) {
         if (!front) continue;
         cv::fillPoly(image, std::vector<std::vector<cv::Point>>{quad}, cv::Scalar(25), cv::LINE_AA,
                      kShift);
-        const bool seen = cosine > std::cos(65 * M_PI / 180);
-        any |= seen;
         for (size_t k = 0; k < kRing.size(); ++k) {
           const int id = static_cast<int>(fc * kRing.size() + k);
-          const Vec3 q = pose * s.points[id];
-          const Vec2 px = s.camera.project(q);
-          const double radius_px = kFocal * dot_radius / q.z();
-          if (seen) {
-            scored.push_back(id);
-            visible &= px.x() > radius_px + 2 && px.x() < s.size.width - radius_px - 2 &&
-                       px.y() > radius_px + 2 && px.y() < s.size.height - radius_px - 2 &&
-                       radius_px * cosine > 1.0;
-          }
           if (disc_polygon(s.camera, pose, s.points[id], face.u, face.v, dot_radius, &polygon))
             cv::fillPoly(image, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(235),
                          cv::LINE_AA, kShift);
         }
       }
-      visible &= any;
     }
     for (size_t id = 0; id < s.points.size() && !die; ++id) {
       const Vec3& p = s.points[id];
-      scored.push_back(static_cast<int>(id));
       Vec3 u = Vec3::UnitX(), v = Vec3::UnitY();
       if (!s.flat) {  // a light source looks the same from every side: a disc facing the camera
         const Mat3 r = pose.rotation.transpose();
         u = r.col(0);
         v = r.col(1);
       }
-      const Vec3 q = pose * p;
-      const Vec2 c = s.camera.project(q);
-      const double radius_px = kFocal * dot_radius / q.z();
-      visible &= c.x() > radius_px + 2 && c.x() < s.size.width - radius_px - 2 &&
-                 c.y() > radius_px + 2 && c.y() < s.size.height - radius_px - 2 &&
-                 radius_px * std::abs((pose.rotation * Vec3::UnitZ()).z()) > (s.flat ? 1.0 : 0.0) &&
-                 radius_px >= 1.5;
       if (disc_polygon(s.camera, pose, p, u, v, dot_radius, &polygon))
         cv::fillPoly(image, std::vector<std::vector<cv::Point>>{polygon}, cv::Scalar(235),
                      cv::LINE_AA, kShift);
     }
-    s.all_visible.push_back(visible);
-    s.scored.push_back(std::move(scored));
+    DotsShown shown = dots_shown(model, s.camera, s.size, pose);
+    s.all_visible.push_back(shown.all_in_view);
+    s.scored.push_back(std::move(shown.scored));
     cv::Mat level;
     image.convertTo(level, CV_32F);
     if (scene.blur_px > 0) cv::GaussianBlur(level, level, cv::Size(), scene.blur_px);
@@ -283,20 +383,15 @@ namespace artrack::testing {
 
 DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_ms,
                       bool verbose) {
-  detect::TargetModel model;
-  model.name = "dots";
-  model.kind = detect::TargetModel::Kind::corner_object;
-  model.detector = detect::TargetModel::PointDetector::bright_blobs;
-  model.points = s.points;
-  model.faces = s.faces;
-  track::TrackingOptions options;
-  options.symmetries = s.symmetries;
-  if (from_first_pose) options.initial_cam_from_target = s.truth.front();
-  if (s.flat) options.facing = s.facing;
-  options.search_budget_ms = budget_ms;
-  // Without a clock budget, a count of bases about what 30 ms allows on a quiet machine.
-  if (budget_ms <= 0) options.search_max_bases = 60'000;
-  track::ObjectTracker tracker(model, options, s.camera);
+  DotModel m;
+  m.points = s.points;
+  m.flat = s.flat;
+  m.facing = s.facing;
+  m.faces = s.faces;
+  m.symmetries = s.symmetries;
+  DotTracking t = dot_tracking(m, budget_ms);
+  if (from_first_pose) t.options.initial_cam_from_target = s.truth.front();
+  track::ObjectTracker tracker(t.model, t.options, s.camera);
   track::TargetState state;
   DotFigures f;
   double total_ms = 0;
@@ -312,22 +407,9 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_
     f.in_view += s.all_visible[k];
     // The error of the pose's nearest symmetric image (the identity alone for targets with no
     // declared symmetry), over the dots scored at this frame.
-    double error = 0;
-    if (r.status == track::TargetStatus::ok) {
-      const Pose identity;
-      const std::vector<Pose> images = s.symmetries.empty() ? std::vector<Pose>{identity} : s.symmetries;
-      error = std::numeric_limits<double>::infinity();
-      for (const Pose& sym : images) {
-        double e = 0;
-        for (int id : s.scored[k]) {
-          const Vec3& p = s.points[id];
-          e += (s.camera.project(r.cam_from_target * sym * p) - s.camera.project(s.truth[k] * p))
-                   .norm() /
-               static_cast<double>(s.scored[k].size());
-        }
-        error = std::min(error, e);
-      }
-    }
+    const double error = r.status == track::TargetStatus::ok
+                             ? dot_error_px(m, s.camera, s.scored[k], s.truth[k], r.cam_from_target)
+                             : 0;
     if (verbose) {
       int found = 0;
       for (const Vec3& p : s.points) {

@@ -6,11 +6,14 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "artrack/core/camera.hpp"
 #include "artrack/core/pose.hpp"
+#include "artrack/detect/targets.hpp"
+#include "artrack/track/tracking.hpp"
 
 namespace artrack::testing {
 
@@ -56,6 +59,69 @@ struct DotSequence {
 };
 
 DotSequence render_dots(const DotScene& scene);
+
+// ---- What dots_bench and object_bench's generated mode share (object_scenes.hpp) ----
+
+// A dot target's model: its dots (target frame), the die's faces (pip polygons) and declared
+// symmetries (the cube's 24 rotations), and the rectangles a renderer draws it as (a flat
+// plate: the plate 2 cm round its dots; the die: its six faces; the constellation: none, its
+// light sources are drawn as discs facing the camera).
+struct DotFace {
+  Vec3 origin, u, v, normal;  // a corner; unit axes along its sides; u x v = normal, outward
+  double width = 0, height = 0;  // metres, along u and v
+  std::vector<int> dots;         // the dots on it
+};
+struct DotModel {
+  DotTarget target = DotTarget::plate5;
+  std::vector<Vec3> points;
+  bool flat = true;
+  Vec3 facing = Vec3::UnitZ();
+  double dot_radius = 0.006;  // metres (the die's pips: 3.5 mm, measured on ViSP's)
+  std::vector<std::vector<int>> faces;
+  std::vector<Pose> symmetries;
+  std::vector<DotFace> drawn;
+};
+// dot_radius: the plates' and the constellation's (the die's pips keep their measured size).
+DotModel dot_model(DotTarget target, double dot_radius = 0.006);
+
+// Which dots a pose shows, and whether every one is in view: the die, the pips of the faces
+// turned within 65 degrees of the line of sight (none when a face reaches behind the camera);
+// the others, all. resolved[k] for scored[k]: inside the image (its disc clear of the border by
+// 2 px) and large enough to find (the disc's foreshortened radius over 1 px; a light source's
+// at least 1.5 px). all_in_view: every scored dot resolved (the die: and a face seen).
+struct DotsShown {
+  std::vector<int> scored;
+  std::vector<bool> resolved;
+  bool all_in_view = false;
+};
+DotsShown dots_shown(const DotModel& model, const Camera& camera, cv::Size size, const Pose& pose);
+
+// The mean image distance (pixels) of the `scored` dots at `pose` from their true projections,
+// modulo the model's symmetries (the nearest symmetric image: BOP's convention, Hodan et al.
+// 2018 sec. 2.2).
+double dot_error_px(const DotModel& model, const Camera& camera, const std::vector<int>& scored,
+                    const Pose& truth, const Pose& pose);
+
+// The tracker a dot target is followed by: a corner_object of bright_blobs with the model's
+// faces, symmetries and facing. budget_ms: the whole-frame search's (search_budget_ms); 0
+// bounds it by a count of bases instead (60000, about what 30 ms allows on a quiet machine),
+// the same on any machine under any load.
+struct DotTracking {
+  detect::TargetModel model;
+  track::TrackingOptions options;
+};
+DotTracking dot_tracking(const DotModel& model, double budget_ms);
+
+// Spurious bright spots (lamps, reflections), fixed in the image: n of them, radius 1.5-6 px,
+// grey 150-250, anywhere in `size`.
+struct Spot {
+  Vec2 at;
+  double radius, level;
+};
+std::vector<Spot> draw_spots(std::mt19937& rng, int n, cv::Size size);
+// Paints them (antialiased, to 1/16 px) into an 8-bit image of any channel count; `skip`: a
+// rectangle whose spots are hidden (an occluder before them).
+void paint_spots(cv::Mat& image, const std::vector<Spot>& spots, const cv::Rect2d& skip = {});
 
 }  // namespace artrack::testing
 

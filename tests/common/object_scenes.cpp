@@ -147,6 +147,9 @@ struct RFace {
   cv::Rect2d bounds;    // the face's extent in its (u, v) frame: its texture covers it
   std::vector<Piece> pieces;
   int pips = 0;         // a die's face value
+  // A dot target's face: its dots' centres in the (u, v) frame and their radius (metres).
+  std::vector<cv::Point2d> dots;
+  double dot_radius = 0;
 };
 
 struct Solid {
@@ -198,6 +201,7 @@ class Builder {
     face(o, U / w, V / h, {{0, 0}, {w, 0}, {w, h}, {0, h}}, {cv::Rect2d(0, 0, w, h)}, in_model, pips);
   }
   Solid take() { return std::move(solid_); }
+  Solid& peek() { return solid_; }
 
  private:
   int vertex(const Vec3& p) {
@@ -271,9 +275,28 @@ Solid house_solid(double L, double W, double hs, double a, double b, double d, d
   return bl.take();
 }
 
+// A dot target's faces as the renderer draws them (dot_scenes' DotModel::drawn): each face a
+// rectangle seen from outside (u right, -v down, so that the outward normal is u x v), with its
+// dots. None is in the tracked model (that is the dots: dot_tracking).
+Solid dot_solid(const DotModel& m) {
+  Builder b("dots");
+  for (const DotFace& f : m.drawn) {
+    const Vec3 o = f.origin + f.height * f.v;  // the top-left corner seen from outside
+    b.rect(o, f.width * f.u, -f.height * f.v, false);
+    Solid& s = b.peek();
+    RFace& rf = s.faces.back();
+    rf.dot_radius = m.dot_radius;
+    for (int id : f.dots) {
+      const Vec3 d = m.points[static_cast<size_t>(id)] - o;
+      rf.dots.emplace_back(d.dot(f.u), -d.dot(f.v));
+    }
+  }
+  return b.take();
+}
+
 // ---- Prints ----
 
-enum class Print { plain, quadrants, logo, pips, photo };
+enum class Print { plain, quadrants, logo, pips, photo, dots };
 const char* print_name(Print p) {
   switch (p) {
     case Print::plain: return "plain";
@@ -281,6 +304,7 @@ const char* print_name(Print p) {
     case Print::logo: return "logo";
     case Print::pips: return "pips";
     case Print::photo: return "photo";
+    case Print::dots: return "dots";
   }
   return "";
 }
@@ -354,6 +378,8 @@ cv::Mat make_print(Print print, Rng& rng, int w, int h, double light, int pips) 
     case Print::photo:
       img = photo_crop(rng, w, h, 3.0);
       break;
+    case Print::dots:  // dots_print draws these: the dots' places are the face's
+      break;
   }
   img.convertTo(img, -1, light);
   return img;
@@ -382,6 +408,24 @@ double light_factor(const Lighting& l, const Vec3& normal, Rng& rng) {
   return std::clamp(1.0 - l.strength * (1.0 - lambert) + uni(rng, -0.015, 0.015), 0.05, 1.0);
 }
 
+// A dot target's face: a dark plate (grey 15-45) with white dots (grey 215-250), each a disc
+// at its place, to 1/16 texel, dimmed by the face's light factor (printed dots are lit like
+// the plate: in strong shading a face turned from the light shows them dim). A texel's centre
+// is at (i + 0.5) / w of the quad's side (OpenGL's convention), hence the half texel.
+cv::Mat dots_print(Rng& rng, int w, int h, double light, const RFace& f) {
+  cv::Mat img(h, w, CV_8UC3, cv::Scalar::all(uni(rng, 15, 45)));
+  const cv::Scalar white = cv::Scalar::all(uni(rng, 215, 250));
+  const double sx = w / f.bounds.width, sy = h / f.bounds.height;
+  for (const cv::Point2d& d : f.dots)
+    cv::circle(img,
+               cv::Point(static_cast<int>(std::lround(((d.x - f.bounds.x) * sx - 0.5) * 16)),
+                         static_cast<int>(std::lround(((d.y - f.bounds.y) * sy - 0.5) * 16))),
+               static_cast<int>(std::lround(f.dot_radius * 0.5 * (sx + sy) * 16)), white, cv::FILLED,
+               cv::LINE_AA, 4);
+  img.convertTo(img, -1, light);
+  return img;
+}
+
 // The textures of a solid's pieces (crops of each face's print), in draw order.
 struct Drawn {
   std::array<Vec3, 4> corners;
@@ -394,7 +438,8 @@ std::vector<Drawn> upload(const Solid& solid, Print print, const Lighting& light
     const double s = 320.0 / std::max(f.bounds.width, f.bounds.height);
     const int tw = std::max(16, static_cast<int>(std::lround(f.bounds.width * s)));
     const int th = std::max(16, static_cast<int>(std::lround(f.bounds.height * s)));
-    const cv::Mat tex = make_print(print, rng, tw, th, light_factor(light, f.normal, rng), f.pips);
+    const cv::Mat tex = print == Print::dots ? dots_print(rng, tw, th, light_factor(light, f.normal, rng), f)
+                                             : make_print(print, rng, tw, th, light_factor(light, f.normal, rng), f.pips);
     for (const Piece& p : f.pieces) {
       const int x0 = static_cast<int>(std::lround((p.uv.x - f.bounds.x) / f.bounds.width * tw));
       const int x1 = static_cast<int>(std::lround((p.uv.x + p.uv.width - f.bounds.x) / f.bounds.width * tw));
@@ -601,11 +646,25 @@ double visible_corner_error_px(const GeneratedSequence& s, int frame, const Pose
   return mean_corner_distance_px(s.camera, truth, pose, scored, pts, up_to_symmetry);
 }
 
-GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_frames) {
+bool draws_dot_target(std::uint32_t seed) {
+  std::seed_seq own{seed, 22u};
+  Rng rng(own);
+  return pick(rng, 9) < 4;  // 4 dot targets among the library's 9 kinds
+}
+
+// Long (about 290 lines): one sequence's draws, in their order; split, the order that keeps a
+// seed's sequence from one version to the next would be spread over functions.
+GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_frames, Library library) {
   GeneratedSequence seq;
   seq.seed = seed;
   frames = std::max(1, frames);
+  // A dot target's draws come from a stream of their own, so that no edge object's changes.
+  const bool dots = library == Library::dots || (library == Library::all && draws_dot_target(seed));
   Rng rng(seed);
+  if (dots) {
+    std::seed_seq own{seed, 0xd075u};
+    rng.seed(own);
+  }
 
   // The camera.
   const double f = uni(rng, 600, 800);
@@ -614,9 +673,17 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
   seq.camera.cy = 239.5 + uni(rng, -6, 6);
 
   // The object.
-  const int kind = pick(rng, 5);
+  const int kind = dots ? -1 : pick(rng, 5);
   Solid solid;
-  if (kind == 0) {  // a box of random proportions
+  if (dots) {
+    static constexpr DotTarget kDotTargets[4] = {DotTarget::plate4, DotTarget::plate5,
+                                                 DotTarget::constellation, DotTarget::die};
+    const DotTarget target = kDotTargets[pick(rng, 4)];
+    seq.dots = true;
+    seq.dot = dot_model(target);
+    solid = dot_solid(seq.dot);
+    seq.object = target == DotTarget::die ? "dot_die" : to_string(target);
+  } else if (kind == 0) {  // a box of random proportions
     double s[3];
     do {
       for (double& x : s) x = uni(rng, 0.035, 0.15);
@@ -649,8 +716,8 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
                       {false, true, true, open < 1, true, open < 2});
     seq.object = "open_box";
   }
-  seq.model = solid.model;
-  const Print print = kind == 3 ? Print::pips : static_cast<Print>(pick(rng, 5));
+  seq.model = dots ? dot_tracking(seq.dot, 0).model : solid.model;
+  const Print print = dots ? Print::dots : kind == 3 ? Print::pips : static_cast<Print>(pick(rng, 5));
   seq.print = print_name(print);
   const Lighting light = draw_lighting(rng);
   seq.light = light.name;
@@ -664,7 +731,11 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
   const int distractor = pick(rng, 5);  // 0, 1, 2: none; 3: a second box; 4: a plate
   Solid extra;
   Print extra_print = print;
-  if (distractor == 3) {
+  std::vector<Spot> spots;  // a dot target's distractor
+  if (dots) {
+    if (distractor >= 3) spots = draw_spots(rng, 1 + pick(rng, 100), seq.size);
+    seq.distractor = spots.empty() ? "none" : "spots";
+  } else if (distractor == 3) {
     const Vec3 ext = hi - lo;
     const double sx = ext.x() * uni(rng, 0.6, 1.1), sy = ext.y() * uni(rng, 0.6, 1.1),
                  sz = ext.z() * uni(rng, 0.6, 1.1);
@@ -750,6 +821,7 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
 
   // The background.
   cv::Mat background = photo_crop(rng, 640, 480, 1.6, &seq.background);
+  paint_spots(background, spots);  // lamps and reflections behind the target
 
   // The distractor, as a box that may stand between the camera and the object's outline.
   std::vector<std::array<Vec3, 2>> blockers;
@@ -758,7 +830,25 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
     bounds_of(extra.model.points, &elo, &ehi);
     blockers.push_back({elo, ehi});
   }
-  for (int k = 0; k < frames; ++k) {
+  for (int k = 0; k < frames && dots; ++k) {
+    // A dot target: the share of the dots it shows (dots_shown) that are resolved and not
+    // behind the panel.
+    seq.truth.push_back(path.at(k));
+    const DotsShown shown = dots_shown(seq.dot, seq.camera, seq.size, seq.truth.back());
+    const cv::Rect2d covering = panel.rect(k);
+    int clear = 0, behind = 0;
+    for (size_t j = 0; j < shown.scored.size(); ++j) {
+      if (!shown.resolved[j]) continue;
+      const Vec2 px = seq.camera.project(seq.truth.back() * seq.dot.points[static_cast<size_t>(shown.scored[j])]);
+      (covering.area() > 0 && covering.contains(cv::Point2d(px.x(), px.y())) ? behind : clear) += 1;
+    }
+    const double n = std::max<double>(1, static_cast<double>(shown.scored.size()));
+    seq.in_view.push_back(shown.scored.empty() || !shown.all_in_view ? std::min(clear / n, 0.99) : clear / n);
+    seq.hidden.push_back(behind / n);
+    seq.occluded.push_back(behind / n >= 0.25);
+    seq.scored.push_back(shown.scored);
+  }
+  for (int k = 0; k < frames && !dots; ++k) {
     seq.truth.push_back(path.at(k));
     double hidden = 0;
     seq.in_view.push_back(
@@ -774,6 +864,28 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
   render::Renderer renderer(*context, seq.camera);
   const std::vector<Drawn> object = upload(solid, print, light, rng, renderer);
   const std::vector<Drawn> others = upload(extra, extra_print, light, rng, renderer);
+  // The constellation's light sources: each a disc facing the camera (dot_scenes draws them so),
+  // a quad turned to the camera every frame with a disc of premultiplied alpha, unlit.
+  int light_texture = -1;
+  double light_half = 0;
+  if (dots && seq.dot.target == DotTarget::constellation) {
+    constexpr int kTex = 64;
+    constexpr double kDisc = 30;  // the disc's radius in texels
+    cv::Mat alpha(kTex * 4, kTex * 4, CV_8U, cv::Scalar(0));  // supersampled 4 x
+    cv::circle(alpha, cv::Point(2 * kTex * 16 - 8, 2 * kTex * 16 - 8), static_cast<int>(kDisc * 4 * 16),
+               cv::Scalar(255), cv::FILLED, cv::LINE_AA, 4);
+    cv::resize(alpha, alpha, cv::Size(kTex, kTex), 0, 0, cv::INTER_AREA);
+    const double level = uni(rng, 215, 250) / 255.0;
+    cv::Mat bgra(kTex, kTex, CV_8UC4);
+    for (int y = 0; y < kTex; ++y)
+      for (int x = 0; x < kTex; ++x) {
+        const double a = alpha.at<std::uint8_t>(y, x);
+        const auto c = static_cast<std::uint8_t>(std::lround(a * level));
+        bgra.at<cv::Vec4b>(y, x) = cv::Vec4b(c, c, c, static_cast<std::uint8_t>(a));
+      }
+    light_texture = renderer.add_texture(bgra);
+    light_half = seq.dot.dot_radius * (kTex / 2.0) / kDisc;
+  }
   int panel_texture = -1;
   if (panel.on) {
     const int pw = 256, ph = std::max(16, static_cast<int>(256 * panel.h / panel.w));
@@ -786,6 +898,11 @@ GeneratedSequence generate_sequence(std::uint32_t seed, int frames, bool draw_fr
     renderer.begin_frame();
     for (const Drawn& d : object) renderer.draw_textured_quad(pose, d.corners, d.texture, 1.0f);
     for (const Drawn& d : others) renderer.draw_textured_quad(pose, d.corners, d.texture, 1.0f);
+    if (light_texture >= 0) {
+      const Vec3 u = light_half * pose.rotation.transpose().col(0), v = light_half * pose.rotation.transpose().col(1);
+      for (const Vec3& p : seq.dot.points)
+        renderer.draw_textured_quad(pose, {p - u - v, p + u - v, p + u + v, p - u + v}, light_texture, 1.0f);
+    }
     if (panel.on) {
       const cv::Rect2d r = panel.rect(t);
       auto back = [&](double x, double y) {

@@ -12,6 +12,17 @@
 // taking the object partly or wholly out of one border and back; a fast move with motion
 // blur; a flat panel crossing in front) and sometimes a look-alike distractor (a second box
 // beside it, a plate under it).
+//
+// The dot targets (tests/common/dot_scenes.hpp's models, issue 22 item 4) are objects of the
+// same library, drawn only when asked for (Library::dots, or Library::all: there a stream of its
+// own, seeded by {seed, 22}, decides per seed), so that a seed that draws an edge object draws
+// the same sequence whatever the library: a 4-dot and a 5-dot plate (white dots printed on a
+// dark plate, 2 cm round them), a 3D constellation of six light sources (drawn as discs
+// facing the camera, unlit), and the die as its 72 pips (an 84 mm black cube, 12 white pips a
+// face). Their sequences draw the camera, lighting, background photo, path and lens as the
+// edge objects' do (from their own stream); their print is "dots" and their distractor
+// "spots": 1 to 100 spurious bright spots (dot_scenes' draw_spots) painted on the background
+// photo, fixed in the image like it, where an edge object would draw a second box or a plate.
 #pragma once
 
 #include <array>
@@ -23,8 +34,16 @@
 #include "artrack/core/camera.hpp"
 #include "artrack/core/pose.hpp"
 #include "artrack/detect/targets.hpp"
+#include "common/dot_scenes.hpp"
 
 namespace artrack::testing {
+
+// Which objects a seed may draw: the edge objects (the default; the sequences as before the dot
+// targets were added), the dot targets alone, or both (4 of 9 seeds a dot target).
+enum class Library { objects, dots, all };
+// Library::all: whether `seed` draws a dot target (its own stream; the edge objects' draws are
+// untouched by it).
+bool draws_dot_target(std::uint32_t seed);
 
 struct GeneratedSequence {
   std::uint32_t seed = 0;
@@ -47,6 +66,13 @@ struct GeneratedSequence {
   // share is 25 % or more.
   std::vector<double> in_view, hidden;
   std::vector<bool> occluded;
+  // A dot target (object plate4, plate5, constellation or dot_die): its model (`model` is then
+  // its tracked corner_object of bright_blobs: dot_tracking), and per frame the dots scored at
+  // the true pose (dots_shown). For these, in_view and hidden are shares of the scored dots
+  // (resolved and not behind the panel; resolved but behind it), not of an outline.
+  bool dots = false;
+  DotModel dot;
+  std::vector<std::vector<int>> scored;
 };
 
 // An error message when no background photo is found (empty otherwise); generate_sequence
@@ -56,7 +82,8 @@ std::string background_photos_status();
 std::vector<std::string> background_photo_paths();
 
 // draw_frames = false: everything but the frames (gray stays empty), at no rendering cost.
-GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 30, bool draw_frames = true);
+GeneratedSequence generate_sequence(std::uint32_t seed, int frames = 30, bool draw_frames = true,
+                                    Library library = Library::objects);
 
 // The truth of frame 0 off by about 2 degrees (about the object's centre) and 4 mm at 0.5 m and
 // f = 600 (scaled with the depth and the focal length): rendered_objects' perturbed_first_pose,
