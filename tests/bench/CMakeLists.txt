@@ -44,6 +44,9 @@ if(VISP_MBT_INCLUDE_DIR AND VISP_mbt_LIBRARY AND VISP_core_LIBRARY)
   # The generated mode (tests/common/object_scenes.hpp), two short sequences: it runs and
   # exits 0 (no figure asserted).
   add_test(NAME object_bench_generated_smoke COMMAND object_bench --seed 7 --count 2 --frames 10)
+  # The dot targets of its library (two 5-dot plates), tracked by their blobs.
+  add_test(NAME object_bench_generated_dots_smoke
+           COMMAND object_bench --seed 5 --count 2 --frames 10 --library dots)
   # ViSP's die (cube/ recording): artrack's pip tracker beside ViSP's edge tracker.
   add_executable(die_bench die_bench.cpp visp_peer.cpp)
   target_include_directories(die_bench SYSTEM PRIVATE ${VISP_MBT_INCLUDE_DIR} ${OpenCV_INCLUDE_DIRS})

@@ -7,11 +7,12 @@
 // frames in view, drawn within 2 px (the die: modulo its symmetries), drawn wrong (beyond 5 px;
 // the goal is 0), uncertain, and the worst whole-frame search time.
 //
-//   dots_bench [--seed S] [--count N] [--die] [--verbose] [--untimed]
+//   dots_bench [--seed S] [--count N] [--die] [--verbose] [--untimed] [--bases B]
 //     sequences S .. S+N-1 (default 1000, 40); --die: the die's rows only; --verbose: a line
 //     a frame; --untimed: the whole-frame search bounded by its count of bases, not by the
 //     clock (search_budget_ms 0, as object_bench's --untimed): the same figures on any machine
-//     under any load (the search times are still printed, but bound nothing)
+//     under any load (the search times are still printed, but bound nothing); --bases B: that
+//     count B instead of 60000 (a smaller one stands for a slower or loaded machine)
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
   int count = 40;
   bool verbose = false, die_only = false;
   double budget_ms = 30;
+  long bases = 60'000;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
       seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
@@ -40,8 +42,10 @@ int main(int argc, char** argv) {
       die_only = true;
     } else if (!std::strcmp(argv[i], "--untimed")) {
       budget_ms = 0;
+    } else if (!std::strcmp(argv[i], "--bases") && i + 1 < argc) {
+      bases = std::max(1L, std::atol(argv[++i]));
     } else {
-      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--die] [--verbose] [--untimed]\n");
+      std::fprintf(stderr, "usage: dots_bench [--seed S] [--count N] [--die] [--verbose] [--untimed] [--bases B]\n");
       return 2;
     }
   }
@@ -83,9 +87,9 @@ int main(int argc, char** argv) {
       if (verbose)
         std::printf("seed %u: die, %d spurious, blur %.2f px, noise %.1f\n no first pose:\n",
                     die.seed, die.spurious, die.blur_px, die.noise_grey);
-      add("die (no first pose)", track_dots(d, false, budget_ms, verbose));
+      add("die (no first pose)", track_dots(d, false, budget_ms, verbose, bases));
       if (verbose) std::printf(" first pose:\n");
-      add("die (first pose)", track_dots(d, true, budget_ms, verbose));
+      add("die (first pose)", track_dots(d, true, budget_ms, verbose, bases));
     }
     if (die_only) continue;
     const DotSequence s = render_dots(scene);
@@ -95,14 +99,14 @@ int main(int argc, char** argv) {
                   scene.spurious, scene.blur_px, scene.noise_grey);
     if (scene.target != DotTarget::constellation) {
       if (verbose) std::printf(" no first pose:\n");
-      add(name + " (no first pose)", track_dots(s, false, budget_ms, verbose));
+      add(name + " (no first pose)", track_dots(s, false, budget_ms, verbose, bases));
     }
     if (verbose) std::printf(" first pose:\n");
-    add(name + " (first pose)", track_dots(s, true, budget_ms, verbose));
+    add(name + " (first pose)", track_dots(s, true, budget_ms, verbose, bases));
   }
   std::printf("dots_bench: seeds %u-%u (%d sequences of 30 frames, 640x480)%s\n", seed,
               seed + static_cast<unsigned>(count) - 1, count,
-              budget_ms > 0 ? "" : ", untimed (search bounded by 60000 bases)");
+              budget_ms > 0 ? "" : (", untimed (search bounded by " + std::to_string(bases) + " bases)").c_str());
   std::printf("%-28s %5s %8s %14s %11s %10s %11s %10s\n", "target", "seqs", "in view",
               "right drawn", "wrong drawn", "uncertain", "worst right", "search max");
   for (const auto& [key, r] : rows) {

@@ -200,7 +200,7 @@ double dot_error_px(const DotModel& model, const Camera& camera, const std::vect
   return error;
 }
 
-DotTracking dot_tracking(const DotModel& m, double budget_ms) {
+DotTracking dot_tracking(const DotModel& m, double budget_ms, long max_bases) {
   DotTracking t;
   t.model.name = "dots";
   t.model.kind = detect::TargetModel::Kind::corner_object;
@@ -211,7 +211,7 @@ DotTracking dot_tracking(const DotModel& m, double budget_ms) {
   if (m.flat) t.options.facing = m.facing;
   t.options.search_budget_ms = budget_ms;
   // Without a clock budget, a count of bases about what 30 ms allows on a quiet machine.
-  if (budget_ms <= 0) t.options.search_max_bases = 60'000;
+  if (budget_ms <= 0) t.options.search_max_bases = max_bases;
   return t;
 }
 
@@ -382,14 +382,14 @@ DotSequence render_dots(const DotScene& scene) {
 namespace artrack::testing {
 
 DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_ms,
-                      bool verbose) {
+                      bool verbose, long max_bases) {
   DotModel m;
   m.points = s.points;
   m.flat = s.flat;
   m.facing = s.facing;
   m.faces = s.faces;
   m.symmetries = s.symmetries;
-  DotTracking t = dot_tracking(m, budget_ms);
+  DotTracking t = dot_tracking(m, budget_ms, max_bases);
   if (from_first_pose) t.options.initial_cam_from_target = s.truth.front();
   track::ObjectTracker tracker(t.model, t.options, s.camera);
   track::TargetState state;
@@ -418,11 +418,11 @@ DotFigures track_dots(const DotSequence& s, bool from_first_pose, double budget_
           return std::hypot(b.x - c.x(), b.y - c.y()) < 1.5;
         });
       }
-      std::printf("  frame %2zu: %s%s, error %.2f px, rms %.2f px, %s, dots found %d/%zu among %zu "
+      std::printf("  frame %2zu: %s%s, error %.2f px, rms %.2f px, %s%s, dots found %d/%zu among %zu "
                   "blobs, %.1f ms\n",
                   k, std::string(to_string(r.status)).c_str(), r.uncertain ? " (uncertain)" : "",
-                  error, r.rms_px, r.searched ? "searched" : "tracked", found, s.points.size(),
-                  blobs.size(), ms);
+                  error, r.rms_px, r.searched ? "searched" : "tracked",
+                  r.search.exhausted ? " (exhausted)" : "", found, s.points.size(), blobs.size(), ms);
     }
     if (r.status != track::TargetStatus::ok) continue;
     if (r.uncertain) {

@@ -110,7 +110,7 @@ struct DotTracking {
   detect::TargetModel model;
   track::TrackingOptions options;
 };
-DotTracking dot_tracking(const DotModel& model, double budget_ms);
+DotTracking dot_tracking(const DotModel& model, double budget_ms, long max_bases = 60'000);
 
 // Spurious bright spots (lamps, reflections), fixed in the image: n of them, radius 1.5-6 px,
 // grey 150-250, anywhere in `size`.
@@ -147,7 +147,9 @@ inline constexpr double kRightPx = 2, kWrongPx = 5;
 // loaded machine does not change (the tests).
 // verbose: a line a frame on stdout (the tracker's status, its error, the dots with a blob
 // within 1.5 px).
+// max_bases: the count of bases that bounds the search when budget_ms is 0 (a smaller one
+// stands for a slower or loaded machine, reproducibly).
 DotFigures track_dots(const DotSequence& sequence, bool from_first_pose, double budget_ms = 30,
-                      bool verbose = false);
+                      bool verbose = false, long max_bases = 60'000);
 
 }  // namespace artrack::testing

@@ -4,8 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
+#include <set>
 #include <utility>
+
+#include "artrack/detect/blobs.hpp"
 
 namespace artrack::testing {
 namespace {
@@ -46,6 +50,66 @@ TEST(ObjectScenes, ModelsAreWoundConsistently) {
     }
   }
   EXPECT_EQ(seen.size(), 5u);  // box, l_block, house, die, open_box
+}
+
+// The dot targets join the library without moving the edge objects' draws: with
+// Library::all a seed that draws an edge object draws the very sequence Library::objects gives
+// it, and the others draw one of the four dot targets, tracked by their blobs.
+TEST(ObjectScenes, DotTargetsLeaveTheEdgeObjectsDrawsAlone) {
+  std::set<std::string> dots;
+  int edge_seeds = 0;
+  for (std::uint32_t seed = 1; seed <= 60; ++seed) {
+    const GeneratedSequence a = generate_sequence(seed, 8, false, Library::all);
+    if (draws_dot_target(seed)) {
+      EXPECT_TRUE(a.dots) << "seed " << seed;
+      EXPECT_EQ(a.model.detector, detect::TargetModel::PointDetector::bright_blobs);
+      EXPECT_EQ(a.print, "dots");
+      EXPECT_EQ(a.scored.size(), a.truth.size());
+      dots.insert(a.object);
+      continue;
+    }
+    ++edge_seeds;
+    const GeneratedSequence b = generate_sequence(seed, 8, false, Library::objects);
+    EXPECT_FALSE(a.dots);
+    EXPECT_EQ(a.object, b.object) << "seed " << seed;
+    EXPECT_EQ(a.print, b.print);
+    EXPECT_EQ(a.light, b.light);
+    EXPECT_EQ(a.path, b.path);
+    EXPECT_EQ(a.distractor, b.distractor);
+    EXPECT_EQ(a.background, b.background);
+    EXPECT_EQ(a.in_view, b.in_view);
+    for (size_t f = 0; f < a.truth.size(); ++f) {
+      EXPECT_EQ(a.truth[f].rotation, b.truth[f].rotation) << "seed " << seed << " frame " << f;
+      EXPECT_EQ(a.truth[f].translation, b.truth[f].translation);
+    }
+  }
+  EXPECT_GT(edge_seeds, 20);
+  EXPECT_EQ(dots, (std::set<std::string>{"plate4", "plate5", "constellation", "dot_die"}));
+}
+
+// A rendered dot lies where the model says: the blob detector finds the dots a frame shows
+// within half a pixel of their true projections (the texture's half-texel convention, the light
+// sources' billboards). Two in three, not all: a light source over a bright part of the
+// background photo merges with it.
+TEST(ObjectScenes, RenderedDotsAreWhereTheModelPutsThem) {
+  std::set<std::string> checked;
+  for (std::uint32_t seed = 1; seed <= 40 && checked.size() < 4; ++seed) {
+    const GeneratedSequence plan = generate_sequence(seed, 1, false, Library::dots);
+    if (checked.count(plan.object) || plan.in_view[0] < 1 || plan.distractor != "none") continue;
+    const GeneratedSequence s = generate_sequence(seed, 1, true, Library::dots);
+    ASSERT_EQ(s.gray.size(), 1u) << "no OSMesa context";
+    checked.insert(s.object);
+    const std::vector<cv::Point2d> blobs = detect::detect_blobs(s.gray[0]);
+    size_t found = 0;
+    for (int id : s.scored[0]) {
+      const Vec2 c = s.camera.project(s.truth[0] * s.dot.points[static_cast<size_t>(id)]);
+      double nearest = 1e9;
+      for (const cv::Point2d& b : blobs) nearest = std::min(nearest, std::hypot(b.x - c.x(), b.y - c.y()));
+      found += nearest < 0.5;
+    }
+    EXPECT_GE(3 * found, 2 * s.scored[0].size()) << s.object << " seed " << seed;
+  }
+  EXPECT_EQ(checked.size(), 4u);
 }
 
 TEST(ObjectScenes, InViewIsTheOutlineShareInTheImage) {
