@@ -138,7 +138,8 @@ int stopped_while_loading(const OverlayOptions& o, std::ostream& err) {
   return 128 + sig;
 }
 
-int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
+int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in,
+                const std::function<void()>& loaded) {
   std::string error;
   in->calib = detect::load_calibration(o.calib, &error);
   if (!in->calib) {
@@ -165,6 +166,7 @@ int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in) {
     err << error << "\n";
     return kExitBadInput;
   }
+  if (loaded) loaded();
   // One detector per detection worker (a libapriltag detector serves one call at a time).
   for (int i = 0; i < (o.pipelined ? kDetectWorkers : 1); ++i) {
     in->detectors.push_back(detect::AprilTagDetector::create(o.detector, &error));
@@ -371,18 +373,26 @@ int run_overlay(const OverlayOptions& options_in) {
   if (const int code = check_options(o, err)) return code;
   if (const int code = stopped_while_loading(o, err)) return code;
 
+  // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
+  // none (rendering on the render stage's thread) the whole pipeline ran faster here
+  // (BENCHMARKS.md). A value the user set is kept. Set before any GL context is made.
+  setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   Inputs in;
-  if (const int code = open_inputs(o, err, &in)) return code;
+  // The renderer (warp maps, GL context, textures, shader compilation) starts on a thread of
+  // its own as soon as the scene and calibration are loaded, while the video is opened and its
+  // first frame decoded and detected: the first frame no longer waits for it (BENCHMARKS.md,
+  // "What each change bought").
+  std::optional<RenderStage> render_stage;
+  const auto start_renderer = [&] {
+    render_stage.emplace(*in.scene, *in.calib, o.gl_backend, o.draw_evidence, o.write_video);
+    render_stage->start_init([&o] { return o.stop_signal && o.stop_signal->load() != 0; });
+  };
+  if (const int code = open_inputs(o, err, &in, start_renderer)) return code;
   track::PoseFilterOptions smoothing;
   smoothing.lag = o.smooth_lag;
   OrderedPoseStage pose_stage(*in.scene, *in.calib, o.assumed_noise_px,
                               o.smooth ? &smoothing : nullptr);
-  // llvmpipe's own render threads compete with the pipeline's stages for the two cores; with
-  // none (rendering on the render stage's thread) the whole pipeline ran faster here
-  // (BENCHMARKS.md). A value the user set is kept.
-  setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
-  RenderStage render_stage(*in.scene, *in.calib, o.gl_backend, o.draw_evidence, o.write_video);
-  Stages stages{{}, pose_stage, render_stage};
+  Stages stages{{}, pose_stage, *render_stage};
   // The plan for frame f comes from frame f - kDetectWorkers in both modes, so a sequential
   // run makes the pipelined run's plans (tag_guide.hpp).
   detect::TagGuide guide(o.guide, in.first.size(), kDetectWorkers, o.detector.quad_decimate);
@@ -427,7 +437,7 @@ int run_overlay(const OverlayOptions& options_in) {
   facts.process_cpu_ms = process_cpu_ms() - run_cpu_start;
   facts.pipelined = o.pipelined;
   facts.detect_workers = static_cast<int>(stages.detect.size());
-  facts.renderer = render_stage.renderer_name();
+  facts.renderer = render_stage->renderer_name();
   facts.gl_backend = render::to_string(o.gl_backend);
   facts.video = o.video;
   facts.fps = frames.fps();

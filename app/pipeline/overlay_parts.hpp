@@ -9,6 +9,7 @@
 #include <atomic>
 #include <csignal>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -41,7 +42,10 @@ struct Inputs {
   std::vector<std::pair<long, std::string>> undecodable_before;  // frames before `first`
 };
 
-int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in);
+// `loaded`, if given, is called once the calibration and the scene are loaded and checked,
+// before the detectors, the video and its first frame (run_overlay starts the renderer there).
+int open_inputs(const OverlayOptions& o, std::ostream& err, Inputs* in,
+                const std::function<void()>& loaded = {});
 
 // 3. The outputs: exclusive temporaries beside the final names, renamed into place at the end
 // (output_files.hpp); destroyed, they remove themselves.

@@ -7,6 +7,7 @@
 
 #include <cstdlib>
 #include <deque>
+#include <exception>
 #include <functional>
 #include <new>
 
@@ -19,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "artrack/detect/blobs.hpp"
@@ -269,7 +271,50 @@ class RenderStage {
   // allocation failure throws (std::bad_alloc, OpenCV's out-of-memory error, or a
   // std::runtime_error saying "out of memory" and naming the texture), for the stage that
   // called this to report.
+  //
+  // After start_init(), this waits for that thread and takes its result (its exception
+  // rethrown here), and makes the context current on the calling thread.
   bool init(std::string* error, const std::function<bool()>& stop = {}) {
+    if (early_.joinable()) {
+      early_.join();
+      if (early_exception_) std::rethrow_exception(early_exception_);
+      if (!early_ok_) {
+        *error = early_error_;
+        return false;
+      }
+      if (enabled_ && !context_->make_current()) {
+        *error = "cannot make the GL context current on the render thread";
+        return false;
+      }
+      return true;
+    }
+    return init_here(error, stop);
+  }
+
+  // init() begun now on a thread of its own: the warp maps, the GL context, the textures and
+  // the shaders' compilation (warm_up) then overlap what the caller does meanwhile (opening
+  // the video, decoding and detecting the first frame) instead of delaying the first frame
+  // (at 720p with distortion they were most of its 460-690 ms). init() later joins it. The
+  // scene and calibration must stay as they are until then; `stop` is called from that thread.
+  void start_init(std::function<bool()> stop) {
+    if (early_.joinable()) return;
+    early_ = std::thread([this, stop = std::move(stop)] {
+      try {
+        early_ok_ = init_here(&early_error_, stop);
+        if (early_ok_ && context_) context_->release_current();  // taken by init()'s thread
+      } catch (...) {
+        early_exception_ = std::current_exception();
+      }
+    });
+  }
+  ~RenderStage() {
+    if (early_.joinable()) early_.join();
+  }
+  RenderStage(const RenderStage&) = delete;
+  RenderStage& operator=(const RenderStage&) = delete;
+
+ private:
+  bool init_here(std::string* error, const std::function<bool()>& stop) {
     if (!enabled_) {
       renderer_name_ = "none (no video)";
       return true;
@@ -323,8 +368,47 @@ class RenderStage {
       }
       object_textures_.push_back(id);
     }
+    warm_up();
     return true;
   }
+
+  // llvmpipe compiles a shader variant for each state at its first draw (the boxes' faces,
+  // their textured faces, the edges, the textured quads): 100-300 ms that fell on the first
+  // frame. Each object is drawn once here, in front of the camera, and read back and warped as
+  // a frame is. The next begin_frame() clears what this drew (drawn_regions), so no frame
+  // shows it.
+  void warm_up() {
+    renderer_->begin_frame();
+    for (size_t i = 0; i < scene_.objects.size(); ++i) {
+      const VirtualObject& o = scene_.objects[i];
+      const double extent = o.kind == VirtualObject::Kind::box
+                                ? o.box.size.norm()
+                                : std::hypot(o.width, o.height);
+      const Pose ahead(Mat3::Identity(), Vec3(0, 0, 0.1 + 3 * std::max(extent, 1e-3)));
+      draw(i, ahead);
+    }
+    const std::uint8_t* overlay = renderer_->finish();
+    if (!warp_->identity())
+      for (const cv::Rect& r : renderer_->drawn_regions())
+        warp_->apply(overlay, warped_, warp_->output_region(r));
+  }
+
+  void draw(size_t i, const Pose& cam_from_object) {
+    const VirtualObject& o = scene_.objects[i];
+    if (o.kind == VirtualObject::Kind::box) {
+      render::BoxStyle style = o.box;
+      style.texture = object_textures_[i];
+      renderer_->draw_box(cam_from_object, style);
+    } else {
+      const double w2 = o.width / 2, h2 = o.height / 2;
+      renderer_->draw_textured_quad(
+          cam_from_object,
+          {Vec3(-w2, h2, 0), Vec3(w2, h2, 0), Vec3(w2, -h2, 0), Vec3(-w2, -h2, 0)},
+          object_textures_[i], o.opacity);
+    }
+  }
+
+ public:
   const std::string& renderer_name() const { return renderer_name_; }
 
   void process(FrameRecord& w) {
@@ -339,18 +423,7 @@ class RenderStage {
         if (!t.ok() || t.track == track::TrackState::uncertain) continue;  // not vouched for
         const bool match = t.target == o.target || t.target.rfind(o.target + "/", 0) == 0;
         if (!match) continue;
-        const Pose cam_from_object = t.shown_pose() * o.target_from_object;
-        if (o.kind == VirtualObject::Kind::box) {
-          render::BoxStyle style = o.box;
-          style.texture = object_textures_[i];
-          renderer_->draw_box(cam_from_object, style);
-        } else {
-          const double w2 = o.width / 2, h2 = o.height / 2;
-          renderer_->draw_textured_quad(
-              cam_from_object,
-              {Vec3(-w2, h2, 0), Vec3(w2, h2, 0), Vec3(w2, -h2, 0), Vec3(-w2, -h2, 0)},
-              object_textures_[i], o.opacity);
-        }
+        draw(i, t.shown_pose() * o.target_from_object);
         drew = true;
       }
     }
@@ -399,6 +472,11 @@ class RenderStage {
   std::map<std::string, int> texture_ids_;
   std::vector<int> object_textures_;
   std::string renderer_name_;
+  // start_init()'s thread and what it left for init().
+  std::thread early_;
+  bool early_ok_ = false;
+  std::string early_error_;
+  std::exception_ptr early_exception_;
 };
 
 }  // namespace artrack::app

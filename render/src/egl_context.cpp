@@ -110,6 +110,9 @@ class EglContext final : public OffscreenContext {
     fn_.bind_framebuffer(GL_FRAMEBUFFER, fbo_);
     return true;
   }
+  void release_current() override {
+    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+  }
   const std::uint8_t* pixels() const override {
     glFinish();
     glPixelStorei(GL_PACK_ALIGNMENT, 1);

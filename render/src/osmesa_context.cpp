@@ -31,6 +31,7 @@ class OsmesaContext final : public OffscreenContext {
     OSMesaPixelStore(OSMESA_Y_UP, 0);
     return true;
   }
+  void release_current() override { OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0); }
   const std::uint8_t* pixels() const override {
     glFinish();
     return buffer_.data();

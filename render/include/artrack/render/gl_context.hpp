@@ -17,6 +17,10 @@ class OffscreenContext {
   virtual ~OffscreenContext() = default;
   // Makes the context current on the calling thread (a context is used by one thread at a time).
   virtual bool make_current() = 0;
+  // Makes no context current on the calling thread, so that another thread may take this one
+  // (a context is set up and warmed on a thread of its own while the inputs load, then used
+  // on the render stage's thread).
+  virtual void release_current() = 0;
   // RGBA8 pixels of the last frame, rows top-down (row 0 is the image's top row), width*4 bytes
   // per row. Valid until the next draw.
   virtual const std::uint8_t* pixels() const = 0;
