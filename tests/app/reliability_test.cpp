@@ -1030,7 +1030,9 @@ TEST(Reliability, ASignalStopsSolveWithNothingWritten) {
 // the default action, and --update had rewritten the golden files of the entries done so far.
 TEST(Reliability, ASignalStopsRegressAndReplacesNoGoldenFile) {
   constexpr double kStopWithinS = 2.0;
-  constexpr int kEntries = 8;
+  // Enough entries that the run is still going when the signal comes 1.5 s in: 8 took 1.3 s in
+  // all on a quiet machine (about 0.16 s an entry), and the run had ended by then.
+  constexpr int kEntries = 40;
   const fs::path dir = fresh_dir("rel_signal_regress");
   json entries = json::array();
   for (int k = 0; k < kEntries; ++k) {
@@ -1058,8 +1060,8 @@ TEST(Reliability, ASignalStopsRegressAndReplacesNoGoldenFile) {
       if (mode == "--update") args.push_back("--update");
       const pid_t pid = proc::start(dir, args);
       ASSERT_GT(pid, 0);
-      // 1.5 s after its handler is in place: in its first or second entry (each about a second
-      // here), reading frames or rendering.
+      // 1.5 s after its handler is in place: part-way through the entries (0.16 s each on a
+      // quiet machine, a second or more under load), reading frames or rendering.
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
       while (!proc::catches_sigterm(pid) && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(1));

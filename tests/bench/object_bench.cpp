@@ -239,7 +239,8 @@ bool g_untimed = false;  // --untimed: the search bounded by its basis count, no
 bool g_texture = true;   // --no-texture: edges alone (TrackingOptions::texture off)
 bool g_texture_vouches = false;  // --texture-vouches: TrackingOptions::texture_vouches on
 bool g_relocalize = true;  // --no-relocalize: no keyframe relocalization (TrackingOptions::relocalize off)
-int g_edge_hypotheses = 4;  // --edge-hypotheses N (TrackingOptions::edge_hypotheses; 1: the tracker before)
+// --edge-hypotheses N (TrackingOptions::edge_hypotheses; its default 1: the best-supported line)
+int g_edge_hypotheses = artrack::track::TrackingOptions{}.edge_hypotheses;
 
 SeqRun run_ours_generated(const gen::GeneratedSequence& s, bool prior) {
   artrack::track::TrackingOptions tracking;

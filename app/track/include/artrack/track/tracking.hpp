@@ -41,11 +41,12 @@ struct TrackingOptions {
   enum class Edges { none, outline, all };
   Edges edges = Edges::none;
   double edge_range_px = 7;
-  // Lines kept per searched edge (multiple-hypothesis moving edges, 1 to 8): the fit takes each
-  // edge's line nearest the pose so far, and remakes the choice at the refined pose. 1: each
-  // edge's best-supported line only (the tracker before; object_bench's --edge-hypotheses 1
-  // compares the two).
-  int edge_hypotheses = 4;
+  // Lines kept per searched edge (multiple-hypothesis moving edges, 1 to 8): above 1 the fit
+  // takes each edge's line nearest the pose so far, and remakes the choice at the refined pose.
+  // 1 (the default): each edge's best-supported line. 4 gained right frames and lost wrong ones
+  // on the development seeds but drew more wrong frames on the held-out ones (docs/TRACKING.md,
+  // "Several lines per edge"), and wrong frames drawn are what the verdict exists to prevent.
+  int edge_hypotheses = 1;
   enum class EdgePose { oi, nll };
   EdgePose edge_pose = EdgePose::oi;
   // A face counts as seen when its normal is within face_appear_deg of the line of sight, and
