@@ -238,17 +238,6 @@ EdgeObservation finish_line(const SampleCandidates& candidates, const Hypothesis
   return out;
 }
 
-// Takes a line's inliers out of the candidates, so that the next RANSAC finds another line.
-void remove_points(SampleCandidates* candidates, const std::vector<cv::Point2d>& points) {
-  for (auto& sample : *candidates)
-    sample.erase(std::remove_if(sample.begin(), sample.end(),
-                                [&](const Candidate& c) {
-                                  return std::any_of(points.begin(), points.end(),
-                                                     [&](const cv::Point2d& p) { return p == c.point; });
-                                }),
-                 sample.end());
-}
-
 }  // namespace
 
 // The steps: candidates along the normals (collect_candidates), the best-supported line
@@ -289,16 +278,19 @@ EdgeObservation EdgeImage::search(cv::Point2d a, cv::Point2d b, const EdgeSearch
       out = line;
     }
     if (!options.nearest) break;
-    remove_points(&candidates[best.pol], line.points);
-    // Only a line nearer than the nearest so far can replace it: candidates further from the
-    // projected edge than such a line can reach (its ends' offsets are at most sqrt 2 times
-    // their RMS, its inliers within inlier_px of it) are left out of the next draws, which
-    // also ends the search early where no nearer step is left.
+    // The next draws are among the rest: this line's inliers are taken out, and so are the
+    // candidates further from the projected edge than a line nearer than the nearest so far can
+    // reach (its ends' offsets are at most sqrt 2 times their RMS, its inliers within inlier_px
+    // of it), which also ends the search early where no nearer step is left.
     const double reach = std::sqrt(2.0) * nearest_px + options.inlier_px;
     for (auto& polarity_samples : candidates)
       for (auto& sample : polarity_samples)
         sample.erase(std::remove_if(sample.begin(), sample.end(),
-                                    [&](const Candidate& c) { return std::abs((c.point - a).dot(n)) > reach; }),
+                                    [&](const Candidate& c) {
+                                      return std::abs((c.point - a).dot(n)) > reach ||
+                                             std::find(line.points.begin(), line.points.end(),
+                                                       c.point) != line.points.end();
+                                    }),
                      sample.end());
   }
   return out;

@@ -71,18 +71,16 @@ std::vector<detect::EdgeObservation> ObjectTracker::observe(const detect::EdgeIm
                                                             const Pose& pose, double range_px,
                                                             std::vector<int>* edge_ids,
                                                             int* samples, bool creases,
-                                                            const std::vector<bool>& before,
-                                                            bool nearest) const {
+                                                            const std::vector<bool>& before) const {
   const std::vector<double> cosines = face_cosines(geometry_, pose, kNearZ);
   const std::vector<bool> seen = faces_seen(cosines, before);
   const std::vector<bool> narrow =
       narrow_slivers(geometry_, pose, camera_, cosines, seen, kNarrowSliverPx);
   detect::EdgeSearchOptions options;
   options.range_px = range_px;
-  if (nearest) {
-    options.nearest = true;
-    options.max_lines = tracking_.edge_hypotheses;
-  }
+  // Multiple-hypothesis moving edges (track_edges says why): the nearest of several lines.
+  options.nearest = tracking_.edge_hypotheses > 1;
+  options.max_lines = tracking_.edge_hypotheses;
   std::vector<detect::EdgeObservation> out;
   edge_ids->clear();
   *samples = 0;
@@ -251,13 +249,13 @@ ObjectTrack ObjectTracker::track_edges(const detect::EdgeImage& image, const Tar
     // the outline alone cannot place a crease where the silhouette runs straight past it.
     const bool creases = tracking_.edges == TrackingOptions::Edges::all;
     detection.run([&] {
-      observed = observe(image, pose, range, &ids, &samples, creases, state.faces_seen, hypotheses);
+      observed = observe(image, pose, range, &ids, &samples, creases, state.faces_seen);
       // Partial visibility: with part of the object outside the image, too few outline edges
       // are left inside it; the creases between the faces still in view (searched close, as
       // with "all") carry the pose until the visible evidence runs out (issue: unlabeled
       // objects, item 2). A frame that has its outline is unchanged.
       if (!creases && static_cast<int>(observed.size()) < kMinEdges)
-        observed = observe(image, pose, range, &ids, &samples, true, state.faces_seen, hypotheses);
+        observed = observe(image, pose, range, &ids, &samples, true, state.faces_seen);
     });
     auto fit = [&](const Pose& from, bool try_linear, PoseResult* out) {
       std::vector<ObjectLine> object;

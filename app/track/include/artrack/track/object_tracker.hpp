@@ -162,8 +162,7 @@ class ObjectTracker {
   std::vector<detect::EdgeObservation> observe(const detect::EdgeImage& image, const Pose& pose,
                                                double range_px, std::vector<int>* edge_ids,
                                                int* samples, bool creases,
-                                               const std::vector<bool>& before,
-                                               bool nearest = false) const;
+                                               const std::vector<bool>& before) const;
   bool is_crease(int edge, const std::vector<bool>& seen) const;
   bool within_motion_gate(const Pose& last, const Pose& pose) const;
   // Two poses that put the model in the same place, up to its symmetries.
